@@ -1,0 +1,35 @@
+# The README's two commands: `make test` and `make eval`. Everything a fresh machine needs is installed here.
+PYTHON ?= python3
+VENV   := .venv
+PY     := $(VENV)/bin/python
+STAMP  := $(VENV)/.installed-stamp
+# torch 2.13.0 (CPU build) is the one this machine kind keeps on disk; any other resolves to a multi-GB CUDA build.
+TORCH  ?= torch==2.13.0
+
+export MUJOCO_GL ?= egl
+
+.PHONY: test lint eval bench docs clean
+
+$(STAMP): pyproject.toml Makefile
+	test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --disable-pip-version-check "$(TORCH)"
+	$(PY) -m pip install --quiet --disable-pip-version-check -e ".[train,dev]"
+	touch $(STAMP)
+
+lint: $(STAMP)
+	$(VENV)/bin/ruff check .
+
+test: lint
+	$(PY) -m pytest -q
+
+eval: $(STAMP)
+	$(PY) -m scara_gym.manipulability
+
+bench: $(STAMP)
+	for b in benchmarks/*.py; do echo "== $$b"; $(PY) $$b || exit 1; done
+
+docs: $(STAMP)
+	$(PY) tools/doc_tables.py
+
+clean:
+	rm -rf $(VENV) .pytest_cache

@@ -1,0 +1,1 @@
+"""scara-gym: a MuJoCo SCARA robot tracking a 3D path."""

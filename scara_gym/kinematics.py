@@ -17,16 +17,31 @@ import math
 import numpy as np
 
 from scara_gym.params import JOINT_NAMES, ScaraParams
-from scara_gym.validation import floats4
+from scara_gym.validation import floats4, vec
+
+
+def _planar(t1, t2, a1: float, a2: float, sin, cos):
+    """(x, y, J11, J12, J21, J22) of the planar arm; works on floats (math) and on arrays (numpy)."""
+    s1, c1, s12, c12 = sin(t1), cos(t1), sin(t1 + t2), cos(t1 + t2)
+    return a1 * c1 + a2 * c12, a1 * s1 + a2 * s12, -a1 * s1 - a2 * s12, -a2 * s12, a1 * c1 + a2 * c12, a2 * c12
+
+
+def _planar_dot(t1, t2, w1, w2, a1: float, a2: float, sin, cos):
+    """(J̇11, J̇12, J̇21, J̇22), the time derivative of the planar block along (θ̇1, θ̇2)."""
+    s1, c1, s12, c12 = sin(t1), cos(t1), sin(t1 + t2), cos(t1 + t2)
+    w12 = w1 + w2
+    return (-a1 * c1 * w1 - a2 * c12 * w12, -a2 * c12 * w12, -a1 * s1 * w1 - a2 * s12 * w12, -a2 * s12 * w12)
 
 
 def forward(q: np.ndarray, params: ScaraParams) -> np.ndarray:
-    """x_e = k(q) = (x, y, z, φ) [m, m, m, rad]."""
+    """x_e = k(q) = (x, y, z, φ) [m, m, m, rad]; ``q`` of shape (4,) or (N, 4)."""
+    if np.ndim(q) == 2:
+        Q = _batch(q, "q")
+        x, y, *_ = _planar(Q[:, 0], Q[:, 1], params.a1, params.a2, np.sin, np.cos)
+        return np.column_stack([x, y, params.d0 - Q[:, 2], Q[:, 0] + Q[:, 1] - Q[:, 3]])
     t1, t2, d3, t4 = floats4(q, "q")
-    a1, a2 = params.a1, params.a2
-    t12 = t1 + t2
-    return np.array([a1 * math.cos(t1) + a2 * math.cos(t12), a1 * math.sin(t1) + a2 * math.sin(t12),
-                     params.d0 - d3, t12 - t4])
+    x, y, *_ = _planar(t1, t2, params.a1, params.a2, math.sin, math.cos)
+    return np.array([x, y, params.d0 - d3, t1 + t2 - t4])
 
 
 def pose(q: np.ndarray, params: ScaraParams) -> np.ndarray:
@@ -37,57 +52,82 @@ def pose(q: np.ndarray, params: ScaraParams) -> np.ndarray:
 
 
 def jacobian(q: np.ndarray, params: ScaraParams) -> np.ndarray:
-    """J_A(q) = ∂k/∂q (4×4): rows (ẋ, ẏ, ż, φ̇), columns (θ̇1, θ̇2, ḋ3, θ̇4)."""
+    """J_A(q) = ∂k/∂q (4×4, or N×4×4 for ``q`` of shape (N, 4)): rows (ẋ, ẏ, ż, φ̇), columns (θ̇1, θ̇2, ḋ3, θ̇4)."""
+    if np.ndim(q) == 2:
+        Q = _batch(q, "q")
+        J = np.zeros((len(Q), 4, 4))
+        _, _, J[:, 0, 0], J[:, 0, 1], J[:, 1, 0], J[:, 1, 1] = _planar(
+            Q[:, 0], Q[:, 1], params.a1, params.a2, np.sin, np.cos)
+        J[:, 2, 2] = -1.0
+        J[:, 3] = (1.0, 1.0, 0.0, -1.0)
+        return J
     t1, t2, _, _ = floats4(q, "q")
-    a1, a2 = params.a1, params.a2
-    s1, c1 = math.sin(t1), math.cos(t1)
-    s12, c12 = math.sin(t1 + t2), math.cos(t1 + t2)
-    return np.array([[-a1 * s1 - a2 * s12, -a2 * s12, 0.0, 0.0],
-                     [a1 * c1 + a2 * c12, a2 * c12, 0.0, 0.0],
-                     [0.0, 0.0, -1.0, 0.0],
-                     [1.0, 1.0, 0.0, -1.0]])
+    _, _, j11, j12, j21, j22 = _planar(t1, t2, params.a1, params.a2, math.sin, math.cos)
+    return np.array([[j11, j12, 0.0, 0.0], [j21, j22, 0.0, 0.0], [0.0, 0.0, -1.0, 0.0], [1.0, 1.0, 0.0, -1.0]])
 
 
 def jacobian_dot(q: np.ndarray, qd: np.ndarray, params: ScaraParams) -> np.ndarray:
-    """J̇_A(q, q̇) (4×4), the time derivative of :func:`jacobian` along q̇."""
+    """J̇_A(q, q̇) (4×4, or N×4×4), the time derivative of :func:`jacobian` along q̇."""
+    if np.ndim(q) == 2:
+        Q, W = _batch(q, "q"), _batch(qd, "qd", len(q))
+        Jd = np.zeros((len(Q), 4, 4))
+        Jd[:, 0, 0], Jd[:, 0, 1], Jd[:, 1, 0], Jd[:, 1, 1] = _planar_dot(
+            Q[:, 0], Q[:, 1], W[:, 0], W[:, 1], params.a1, params.a2, np.sin, np.cos)
+        return Jd
     t1, t2, _, _ = floats4(q, "q")
     w1, w2, _, _ = floats4(qd, "qd")
-    a1, a2 = params.a1, params.a2
-    s1, c1 = math.sin(t1), math.cos(t1)
-    s12, c12 = math.sin(t1 + t2), math.cos(t1 + t2)
-    w12 = w1 + w2
-    return np.array([[-a1 * c1 * w1 - a2 * c12 * w12, -a2 * c12 * w12, 0.0, 0.0],
-                     [-a1 * s1 * w1 - a2 * s12 * w12, -a2 * s12 * w12, 0.0, 0.0],
-                     [0.0, 0.0, 0.0, 0.0],
-                     [0.0, 0.0, 0.0, 0.0]])
+    d11, d12, d21, d22 = _planar_dot(t1, t2, w1, w2, params.a1, params.a2, math.sin, math.cos)
+    return np.array([[d11, d12, 0.0, 0.0], [d21, d22, 0.0, 0.0], [0.0] * 4, [0.0] * 4])
 
 
 def inverse(x: np.ndarray, params: ScaraParams, elbow: int = -1, check_limits: bool = True) -> np.ndarray:
     """Closed-form inverse kinematics: q with k(q) = x, on the ``elbow`` branch (sign of θ2).
 
-    θ1 is returned in (−π, π]; θ4 = θ1 + θ2 − φ keeps φ's winding (φ is not wrapped). With ``check_limits``
-    a q outside the joint ranges raises ``ValueError`` naming the joint. A planar position outside the annulus
-    |a1 − a2| ≤ r ≤ a1 + a2 raises ``ValueError`` with the radius.
+    ``x`` of shape (4,) or (N, 4). θ1 is returned in (−π, π]; θ4 = θ1 + θ2 − φ keeps φ's winding (φ is not
+    wrapped). A planar position outside the annulus |a1 − a2| ≤ r ≤ a1 + a2 raises ``ValueError`` with the radius;
+    with ``check_limits`` a q outside the joint ranges raises ``ValueError`` naming the joint.
     """
-    px, py, pz, phi = floats4(x, "x")
     if elbow not in (1, -1):
         raise ValueError(f"elbow must be +1 or -1, got {elbow!r}")
+    X = _batch(x, "x") if np.ndim(x) == 2 else vec(x, "x")[None, :]
     a1, a2 = params.a1, params.a2
-    r2 = px * px + py * py
+    r2 = X[:, 0] ** 2 + X[:, 1] ** 2
     c2 = (r2 - a1 * a1 - a2 * a2) / (2.0 * a1 * a2)
-    if c2 > 1.0 + 1e-12 or c2 < -1.0 - 1e-12:
+    bad = np.flatnonzero(np.abs(c2) > 1.0 + 1e-12)
+    if bad.size:
+        i = bad[0]
         raise ValueError(
-            f"x = {[px, py, pz, phi]} is unreachable: planar radius {math.sqrt(r2):.6g} m lies outside "
+            f"x = {X[i].tolist()} is unreachable: planar radius {math.sqrt(r2[i]):.6g} m lies outside "
             f"[{abs(a1 - a2):.6g}, {a1 + a2:.6g}] m")
-    c2 = min(1.0, max(-1.0, c2))
-    s2 = elbow * math.sqrt(max(0.0, 1.0 - c2 * c2))
-    t2 = math.atan2(s2, c2)
-    t1 = math.atan2(py, px) - math.atan2(a2 * s2, a1 + a2 * c2)
-    t1 = math.atan2(math.sin(t1), math.cos(t1))
-    q = np.array([t1, t2, params.d0 - pz, t1 + t2 - phi])
+    c2 = np.clip(c2, -1.0, 1.0)
+    s2 = elbow * np.sqrt(np.maximum(0.0, 1.0 - c2 * c2))
+    t2 = np.arctan2(s2, c2)
+    t1 = np.arctan2(X[:, 1], X[:, 0]) - np.arctan2(a2 * s2, a1 + a2 * c2)
+    t1 = np.arctan2(np.sin(t1), np.cos(t1))
+    Q = np.column_stack([t1, t2, params.d0 - X[:, 2], t1 + t2 - X[:, 3]])
     if check_limits:
-        check_joint_limits(q, params, what=f"x = {[px, py, pz, phi]}")
-    return q
+        outside = (Q < params.lower) | (Q > params.upper)
+        if outside.any():
+            i, j = np.argwhere(outside)[0]
+            check_joint_limits(Q[i], params, what=f"x = {X[i].tolist()}")
+    return Q if np.ndim(x) == 2 else Q[0]
+
+
+def inverse_differential(q: np.ndarray, xd: np.ndarray, xdd: np.ndarray, params: ScaraParams):
+    """(q̇, q̈) with ẋ = J_A q̇ and ẍ = J_A q̈ + J̇_A q̇, for batches (N, 4) of q, ẋ, ẍ (J_A must be regular)."""
+    J = jacobian(q, params)
+    qd = np.linalg.solve(J, _batch(xd, "xd", len(q))[..., None])[..., 0]
+    rhs = _batch(xdd, "xdd", len(q)) - np.einsum("nij,nj->ni", jacobian_dot(q, qd, params), qd)
+    return qd, np.linalg.solve(J, rhs[..., None])[..., 0]
+
+
+def _batch(value: object, name: str, n: int | None = None) -> np.ndarray:
+    arr = np.asarray(value, dtype=np.float64)
+    if arr.ndim != 2 or arr.shape[1] != 4 or (n is not None and arr.shape[0] != n):
+        raise ValueError(f"{name} must have shape ({n if n is not None else 'N'}, 4), got shape {arr.shape}")
+    if not np.isfinite(arr).all():
+        raise ValueError(f"{name} must be finite")
+    return arr
 
 
 def check_joint_limits(q: np.ndarray, params: ScaraParams, what: str = "q", tol: float = 0.0) -> None:

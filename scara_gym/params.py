@@ -66,7 +66,7 @@ class ScaraParams:
     # Limits: joint ranges [rad, rad, m, rad] and actuator effort limits [N m, N m, N, N m]
     joint_lower: Vec4 = (-math.radians(170.0), -math.radians(175.0), 0.25, -2.0 * math.pi)
     joint_upper: Vec4 = (math.radians(170.0), math.radians(175.0), 1.05, 2.0 * math.pi)
-    effort_limits: Vec4 = (250.0, 100.0, 400.0, 10.0)
+    effort_limits: Vec4 = (100.0, 50.0, 300.0, 10.0)
 
     gravity: float = 9.81  #: g0 [m/s²], along −z of the base frame
 

@@ -19,8 +19,52 @@ def _manipulability() -> str:
     return report_table()
 
 
+def _via_table() -> str:
+    import numpy as np
+
+    from scara_gym.trajectory import report_trajectory
+
+    traj = report_trajectory()
+    t = np.arange(0.0, traj.duration, 1e-4)
+    x, _, _ = traj.sample(t)
+    rows = ["| via point | (x, y, z) [m] | closest approach [mm] | at t_k [mm] | bound (a_in + a_out)Δt'²/8 [mm] |",
+            "| --- | --- | --- | --- | --- |"]
+    for k in traj.via_indices:
+        p = traj.points[k, :3]
+        miss = np.linalg.norm(x[:, :3] - p, axis=1).min()
+        at = np.linalg.norm(traj.sample(traj.knot_times[k])[0][:3] - p)
+        rows.append(f"| {k + 1} | ({p[0]:g}, {p[1]:g}, {p[2]:g}) | {miss * 1e3:.2f} | {at * 1e3:.2f} | "
+                    f"{traj.via_miss_bound(k) * 1e3:.2f} |")
+    rows.append(f"\nMaximum ‖ẍ_d‖ bound over the path: {traj.max_acceleration:.3f} m/s².")
+    return "\n".join(rows)
+
+
+def _effort_table() -> str:
+    import numpy as np
+
+    from scara_gym import dynamics
+    from scara_gym.params import JOINT_NAMES, ScaraParams
+    from scara_gym.trajectory import report_trajectory
+
+    p = ScaraParams()
+    traj = report_trajectory(p)
+    q, qd, qdd = traj.sample_joint(np.arange(0.0, traj.duration, 0.002))
+    tau = np.array([dynamics.inverse_dynamics(a, b, c, p) for a, b, c in zip(q, qd, qdd, strict=True)])
+    units = ("N m", "N m", "N", "N m")
+    rows = ["| joint | range used | peak q̇_d | peak q̈_d | peak τ (3 kg payload) | limit | peak / limit |",
+            "| --- | --- | --- | --- | --- | --- | --- |"]
+    for i, name in enumerate(JOINT_NAMES):
+        peak = np.abs(tau[:, i]).max()
+        rows.append(f"| {name} | [{q[:, i].min():.3f}, {q[:, i].max():.3f}] | {np.abs(qd[:, i]).max():.3f} | "
+                    f"{np.abs(qdd[:, i]).max():.3f} | {peak:.2f} {units[i]} | {p.effort_limits[i]:g} {units[i]} | "
+                    f"{peak / p.effort_limits[i]:.1%} |")
+    return "\n".join(rows)
+
+
 GENERATORS: dict[str, Callable[[], str]] = {
     "manipulability-table": _manipulability,
+    "via-table": _via_table,
+    "effort-table": _effort_table,
 }
 
 

@@ -1,0 +1,257 @@
+"""The trajectory planner: exact stops, bounded via misses, continuity, derivatives, arcs, reachability."""
+
+import math
+
+import numpy as np
+import pytest
+
+from scara_gym import kinematics
+from scara_gym.params import ScaraParams
+from scara_gym.trajectory import (
+    REPORT_POINTS,
+    Trajectory,
+    load_path,
+    random_path,
+    report_trajectory,
+    save_path,
+)
+
+GRID = 1e-4  # s: fine grid for continuity checks
+
+
+@pytest.fixture(scope="module")
+def report():
+    return report_trajectory()
+
+
+@pytest.fixture(scope="module")
+def fine(report):
+    t = np.arange(-0.5, report.duration + 0.5, GRID)
+    return (t, *report.sample(t))
+
+
+def _switch_times(traj):
+    """Times where the trapezoids switch phase (acceleration may jump there)."""
+    out = []
+    for j in range(len(traj.points) - 1):
+        t0, t1 = traj.segment_window(j)
+        out += [t0, t0 + traj.blend_time, t1 - traj.blend_time, t1]
+    return np.array(out)
+
+
+def test_report_path_is_table_4_1(report):
+    assert len(report.points) == 21
+    np.testing.assert_array_equal(report.points[:, :3], [p[:3] for p in REPORT_POINTS])
+    assert report.marks.count("via") == 9 and report.marks.count("circle") == 1
+    assert report.marks[2] == "circle"
+    np.testing.assert_array_equal(report.points[0], report.points[-1])  # start = end, φ included
+    assert report.duration == 40.0
+    np.testing.assert_array_equal(report.knot_times, 2.0 * np.arange(21))
+    np.testing.assert_array_equal(report.points[:4, 3], [0, math.pi / 2, 0, math.pi / 2])
+
+
+def test_stop_points_are_hit_exactly_at_rest(report):
+    for k in report.stop_indices:
+        x, xd, _ = report.sample(report.knot_times[k])
+        assert np.abs(x - report.points[k]).max() <= 1e-12
+        assert np.abs(xd).max() <= 1e-12
+
+
+def test_via_points_are_missed_by_a_bounded_positive_distance(report, fine):
+    t, x, _, _ = fine
+    for k in report.via_indices:
+        miss = np.linalg.norm(x[:, :3] - report.points[k, :3], axis=1).min()
+        assert 0.0 < miss <= report.via_miss_bound(k)
+        # at the knot time itself the bound holds too, and the motion does not stop there
+        xk, xdk, _ = report.sample(report.knot_times[k])
+        assert np.linalg.norm(xk[:3] - report.points[k, :3]) <= report.via_miss_bound(k)
+        assert np.linalg.norm(xdk[:3]) > 0.01
+
+
+def test_position_and_velocity_are_continuous(report, fine):
+    t, x, xd, xdd = fine
+    vmax, amax = np.abs(xd).max(), np.abs(xdd).max()
+    # a continuous signal with bounded derivative moves at most max|derivative|·Δt between grid points
+    assert np.abs(np.diff(x, axis=0)).max() <= vmax * GRID * (1 + 1e-6)
+    assert np.abs(np.diff(xd, axis=0)).max() <= amax * GRID * (1 + 1e-6)
+    # and the same holds straight across every knot and blend end
+    eps = 1e-9
+    for ts in _switch_times(report):
+        (a, va, _), (b, vb, _) = report.sample(ts - eps), report.sample(ts + eps)
+        assert np.abs(a - b).max() < 1e-7 and np.abs(va - vb).max() < 1e-7
+
+
+def test_acceleration_is_bounded_by_the_documented_maximum(report, fine):
+    t, _, _, xdd = fine
+    acc = np.linalg.norm(xdd[:, :3], axis=1)
+    assert (acc <= report.acceleration_bound(t) + 1e-12).all()
+    assert acc.max() <= report.max_acceleration + 1e-12
+    assert report.max_acceleration < 2.0  # m/s²: a gentle path, as the report's figures show
+
+
+def test_derivatives_are_finite_differences(report):
+    h = 1e-6
+    t = np.linspace(0.01, report.duration - 0.01, 4001)
+    sw = _switch_times(report)
+    smooth = np.min(np.abs(t[:, None] - sw[None, :]), axis=1) > 10 * h
+    x, xd, xdd = report.sample(t)
+    xp, xdp, _ = report.sample(t + h)
+    xm, xdm, _ = report.sample(t - h)
+    np.testing.assert_allclose((xp - xm) / (2 * h), xd, atol=1e-7)
+    np.testing.assert_allclose(((xdp - xdm) / (2 * h))[smooth], xdd[smooth], atol=1e-6)
+
+
+def test_circular_portion_lies_on_its_circle(report):
+    for seg in (1, 2):  # 2 -> 3 and 3 -> 4
+        centre, radius = report.arc(seg)
+        t0, t1 = report.segment_window(seg)
+        # outside the blend windows the path is the arc alone
+        lo = t0 + (report.blend_time if report.marks[seg] == "via" else 0.0)
+        hi = t1 - (report.blend_time if report.marks[seg + 1] == "via" else 0.0)
+        x, xd, _ = report.sample(np.linspace(lo, hi, 2001))
+        np.testing.assert_allclose(np.linalg.norm(x[:, :3] - centre, axis=1), radius, atol=1e-9)
+        np.testing.assert_allclose(x[:, 2], 0.0, atol=1e-12)  # in the plane z = 0
+        # the velocity is tangent to the circle
+        np.testing.assert_allclose(np.einsum("ij,ij->i", x[:, :3] - centre, xd[:, :3]), 0.0, atol=1e-9)
+    centre, radius = report.arc(1)
+    # the circle goes through points 2, 3 and 4 (circumcentre of the three points, solved here independently)
+    p2, p3, p4 = (report.points[i, :2] for i in (1, 2, 3))
+    A = 2 * np.array([p3 - p2, p4 - p3])
+    b = np.array([p3 @ p3 - p2 @ p2, p4 @ p4 - p3 @ p3])
+    np.testing.assert_allclose(centre[:2], np.linalg.solve(A, b), atol=1e-12)
+    assert report.arc(0) is None and report.arc(3) is None
+
+
+def test_holds_end_points_at_rest_outside_the_path(report):
+    for t, k in ((-3.0, 0), (0.0, 0), (report.duration, -1), (report.duration + 7.0, -1)):
+        x, xd, xdd = report.sample(t)
+        np.testing.assert_array_equal(x, report.points[k])
+        assert not xd.any() and not xdd.any()
+
+
+def test_batched_and_scalar_sampling_agree(report):
+    t = np.linspace(-1, 41, 97)
+    xb, vb, ab = report.sample(t)
+    for i, ti in enumerate(t):
+        x, v, a = report.sample(float(ti))
+        np.testing.assert_array_equal(x, xb[i])
+        np.testing.assert_array_equal(v, vb[i])
+        np.testing.assert_array_equal(a, ab[i])
+
+
+def test_path_without_via_points_stops_at_every_point():
+    pts = np.array([[0.5, 0.0, 0.2, 0.0], [0.6, 0.2, 0.3, 0.5], [0.4, 0.3, 0.1, 0.0], [0.5, -0.2, 0.2, 1.0]])
+    traj = Trajectory(pts, ["stop"] * 4, segment_time=[1.5, 2.0, 2.5], blend_time=0.5)
+    assert traj.duration == 6.0
+    for k, tk in enumerate(traj.knot_times):
+        x, xd, _ = traj.sample(tk)
+        assert np.abs(x - pts[k]).max() <= 1e-12 and np.abs(xd).max() == 0.0
+    # between two stops the motion is a straight line
+    t = np.linspace(0, 1.5, 50)
+    x, _, _ = traj.sample(t)
+    d = pts[1, :3] - pts[0, :3]
+    resid = np.cross(x[:, :3] - pts[0, :3], d)
+    np.testing.assert_allclose(resid, 0.0, atol=1e-12)
+
+
+def test_trapezoid_cruise_rule():
+    pts = np.array([[0.5, 0.0, 0.2], [0.8, 0.0, 0.2]])
+    traj = Trajectory(pts, ["stop", "stop"], segment_time=2.0, blend_time=0.7)
+    _, xd, xdd = traj.sample(np.array([0.35, 1.0, 1.65]))
+    v_c = 0.3 / (2.0 - 0.7)  # L / (T - Δt')
+    np.testing.assert_allclose(xd[1, 0], v_c)
+    np.testing.assert_allclose(xdd[:, 0], [v_c / 0.7, 0.0, -v_c / 0.7])
+
+
+def test_whole_report_path_is_reachable(report):
+    t = np.arange(0, report.duration, 0.01)
+    x, _, _ = report.sample(t)
+    q = kinematics.inverse(x, ScaraParams(), elbow=report.elbow)  # raises if any sample is unreachable
+    np.testing.assert_allclose(kinematics.forward(q, ScaraParams()), x, atol=1e-12)
+
+
+def test_joint_reference_is_consistent_with_the_operational_one(report):
+    p = ScaraParams()
+    t = np.linspace(0.3, 39.7, 500)
+    q, qd, qdd = report.sample_joint(t)
+    x, xd, xdd = report.sample(t)
+    J, Jd = kinematics.jacobian(q, p), kinematics.jacobian_dot(q, qd, p)
+    np.testing.assert_allclose(np.einsum("nij,nj->ni", J, qd), xd, atol=1e-10)
+    np.testing.assert_allclose(np.einsum("nij,nj->ni", J, qdd) + np.einsum("nij,nj->ni", Jd, qd), xdd, atol=1e-9)
+
+
+def test_random_paths_are_reachable_and_of_the_same_kind():
+    rng = np.random.default_rng(2024)
+    p = ScaraParams()
+    for _ in range(100):
+        traj = random_path(rng)
+        assert len(traj.points) == 21 and traj.duration == 40.0
+        assert "circle" in traj.marks and "via" in traj.marks
+        t = np.arange(0, traj.duration, 0.02)
+        x, _, _ = traj.sample(t)
+        kinematics.inverse(x, p, elbow=traj.elbow)
+
+
+def test_random_paths_are_deterministic():
+    a = random_path(np.random.default_rng(7))
+    b = random_path(np.random.default_rng(7))
+    c = random_path(np.random.default_rng(8))
+    np.testing.assert_array_equal(a.points, b.points)
+    assert a.marks == b.marks
+    assert not np.array_equal(a.points, c.points)
+
+
+def test_toml_round_trip(tmp_path, report):
+    f = tmp_path / "path.toml"
+    save_path(report, f)
+    back = load_path(f)
+    np.testing.assert_array_equal(back.points, report.points)
+    assert back.marks == report.marks and back.duration == report.duration
+    t = np.linspace(0, 40, 333)
+    np.testing.assert_array_equal(back.sample(t)[0], report.sample(t)[0])
+
+
+def test_toml_file_by_hand(tmp_path):
+    f = tmp_path / "p.toml"
+    f.write_text('segment_time = 1.5\nblend_time = 0.4\n[[points]]\nx = 0.5\ny = 0.0\nz = 0.1\n'
+                 '[[points]]\nx = 0.6\ny = 0.2\nz = 0.2\nmark = "via"\n[[points]]\nx = 0.4\ny = 0.3\nz = 0.3\n')
+    traj = load_path(f)
+    assert traj.marks == ("stop", "via", "stop") and traj.duration == 3.0 and traj.blend_time == 0.4
+
+
+@pytest.mark.parametrize("points, marks, kwargs, match", [
+    ([[0.5, 0, 0.2], [1.5, 0, 0.2]], ["stop", "stop"], {}, "point 2 .*not reachable.*radius"),
+    ([[0.5, 0, 0.2], [0.6, 0, 5.0]], ["stop", "stop"], {}, "point 2 .*not reachable.*d3"),
+    ([[0.5, 0, 0.2], [0.6, float("nan"), 0.2]], ["stop", "stop"], {}, "point 2 is not finite"),
+    ([[0.5, 0, 0.2], [0.5, 0, 0.2], [0.6, 0, 0.2]], ["stop"] * 3, {}, "points 1 and 2 are duplicates"),
+    ([[0.5, 0, 0.2], [0.6, 0, 0.2]], ["stop", "stop"], {"segment_time": 0.0}, "segment_time"),
+    ([[0.5, 0, 0.2], [0.6, 0, 0.2]], ["stop", "stop"], {"segment_time": -1.0}, "segment_time"),
+    ([[0.5, 0, 0.2], [0.6, 0, 0.2]], ["stop", "stop"], {"blend_time": 0.0}, "blend_time"),
+    ([[0.5, 0, 0.2], [0.6, 0, 0.2]], ["stop", "stop"], {"blend_time": 3.0}, "blend_time"),
+    ([[0.5, 0, 0.2], [0.6, 0, 0.2]], ["via", "stop"], {}, "first and last"),
+    ([[0.5, 0, 0.2], [0.6, 0, 0.2]], ["stop", "jump"], {}, "mark must be one of"),
+    ([[0.5, 0, 0.2], [0.6, 0, 0.2], [0.7, 0, 0.2]], ["stop", "circle", "stop"], {}, "collinear"),
+    ([[0.5, 0.3, 0.2], [0.6, 0, 0.2]], ["stop"], {}, "one entry per point"),
+    # the straight segment from (0.5, 0.3) to (-0.5, -0.3) passes the base axis, inside the arm's inner radius
+    ([[0.5, 0.3, 0.2], [-0.5, -0.28, 0.2]], ["stop", "stop"], {}, "segment 1->2"),
+])
+def test_bad_user_paths_are_rejected(points, marks, kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        Trajectory(np.array(points, dtype=float), marks, **kwargs)
+
+
+def test_bad_path_files_are_rejected(tmp_path):
+    with pytest.raises(ValueError, match="cannot be read"):
+        load_path(tmp_path / "missing.toml")
+    f = tmp_path / "bad.toml"
+    f.write_text("[[points]]\nx = 0.5\ny = 0.1\n")
+    with pytest.raises(ValueError, match="lacks"):
+        load_path(f)
+
+
+def test_bad_sample_times_and_rng():
+    traj = report_trajectory()
+    with pytest.raises(ValueError, match="finite"):
+        traj.sample(float("nan"))
+    with pytest.raises(ValueError, match="Generator"):
+        random_path(42)

@@ -1,1 +1,25 @@
-"""scara-gym: a MuJoCo SCARA robot tracking a 3D path."""
+"""scara-gym: a Gymnasium environment of a MuJoCo SCARA robot tracking a 3D path.
+
+Importing the package registers ``Scara-Track-v0`` (``gym.make("Scara-Track-v0")``).
+"""
+
+import gymnasium as gym
+
+from scara_gym.params import ScaraParams, dynamic_parameters
+from scara_gym.task import InnerController, Task
+from scara_gym.trajectory import Trajectory, load_path, random_path, report_trajectory
+
+__version__ = "0.1.0"
+
+ENV_ID = "Scara-Track-v0"
+
+if ENV_ID not in gym.registry:
+    # The env enforces reset-before-step itself and is checked by tests with both env checkers, so gym.make
+    # skips the two wrappers that would otherwise cost ~10 % of a 1 kHz step.
+    gym.register(id=ENV_ID, entry_point="scara_gym.env:ScaraTrackEnv", order_enforce=False,
+                 disable_env_checker=True)
+
+__all__ = [
+    "ENV_ID", "InnerController", "ScaraParams", "Task", "Trajectory", "dynamic_parameters", "load_path",
+    "random_path", "report_trajectory",
+]

@@ -13,6 +13,7 @@ tool's yaw about the base z axis is φ = θ1 + θ2 − θ4. φ is not wrapped: i
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -33,15 +34,25 @@ def _planar_dot(t1, t2, w1, w2, a1: float, a2: float, sin, cos):
     return (-a1 * c1 * w1 - a2 * c12 * w12, -a2 * c12 * w12, -a1 * s1 * w1 - a2 * s12 * w12, -a2 * s12 * w12)
 
 
+def forward_list(q: Sequence[float], params: ScaraParams) -> list[float]:
+    """k(q) on four plain floats, unchecked: the 1 kHz form used inside the env's step.
+
+    (The same formula as :func:`_planar`, inlined: a function call costs as much as the arithmetic here.)
+    """
+    t1 = q[0]
+    t12 = t1 + q[1]
+    a1, a2 = params.a1, params.a2
+    return [a1 * math.cos(t1) + a2 * math.cos(t12), a1 * math.sin(t1) + a2 * math.sin(t12), params.d0 - q[2],
+            t12 - q[3]]
+
+
 def forward(q: np.ndarray, params: ScaraParams) -> np.ndarray:
     """x_e = k(q) = (x, y, z, φ) [m, m, m, rad]; ``q`` of shape (4,) or (N, 4)."""
     if np.ndim(q) == 2:
         Q = _batch(q, "q")
         x, y, *_ = _planar(Q[:, 0], Q[:, 1], params.a1, params.a2, np.sin, np.cos)
         return np.column_stack([x, y, params.d0 - Q[:, 2], Q[:, 0] + Q[:, 1] - Q[:, 3]])
-    t1, t2, d3, t4 = floats4(q, "q")
-    x, y, *_ = _planar(t1, t2, params.a1, params.a2, math.sin, math.cos)
-    return np.array([x, y, params.d0 - d3, t1 + t2 - t4])
+    return np.array(forward_list(floats4(q, "q"), params))
 
 
 def pose(q: np.ndarray, params: ScaraParams) -> np.ndarray:

@@ -61,6 +61,7 @@ def to_xml(params: ScaraParams, integrator: str = "implicitfast") -> str:
     <quality shadowsize="2048"/>
   </visual>
   <asset>
+    <texture type="skybox" builtin="gradient" rgb1="0.55 0.65 0.80" rgb2="0.10 0.12 0.16" width="256" height="256"/>
     <texture name="grid" type="2d" builtin="checker" rgb1=".82 .84 .86" rgb2=".72 .74 .76" width="300" height="300"/>
     <material name="floor" texture="grid" texrepeat="8 8" reflectance="0.05"/>
     <material name="orange" rgba="0.93 0.45 0.10 1"/>
@@ -80,7 +81,7 @@ def to_xml(params: ScaraParams, integrator: str = "implicitfast") -> str:
     <light name="key" pos="0.5 -1.5 3" dir="-0.2 0.5 -1" directional="true"/>
     <geom name="floor" type="plane" size="{_f(2 * reach)} {_f(2 * reach)} 0.05" pos="0 0 -0.01" material="floor"
           contype="0" conaffinity="0"/>
-    <camera name="overview" pos="{_f(1.6 * reach)} {_f(-1.9 * reach)} {_f(p.d0 + 0.9)}"
+    <camera name="overview" pos="{_f(2.0 * reach)} {_f(-2.3 * reach)} {_f(p.d0 + 1.2)}"
             xyaxes="0.77 0.64 0 -0.3 0.36 0.88"/>
     <camera name="top" pos="0.3 0 {_f(p.d0 + 2.2)}" xyaxes="1 0 0 0 1 0"/>
     <body name="base" childclass="scara">
@@ -125,9 +126,13 @@ def load_model(params: ScaraParams | None = None, integrator: str = "implicitfas
     return mujoco.MjModel.from_xml_string(to_xml(params if params is not None else ScaraParams(), integrator))
 
 
-def set_payload(model: mujoco.MjModel, params: ScaraParams) -> None:
-    """Write ``params``' payload mass and inertia into a compiled ``model`` (no recompilation)."""
+def set_payload(model: mujoco.MjModel, params: ScaraParams, data: mujoco.MjData | None = None) -> None:
+    """Write ``params``' payload mass and inertia into a compiled ``model`` (no recompilation).
+
+    ``mj_setConst`` then refreshes the derived constants (subtree masses, constraint weights); it uses ``data``
+    as scratch space, so reset ``data`` afterwards.
+    """
     bid = model.body(PAYLOAD_BODY).id
     model.body_mass[bid] = params.payload_mass
     model.body_inertia[bid] = params.payload_inertia
-    mujoco.mj_setConst(model, mujoco.MjData(model))
+    mujoco.mj_setConst(model, data if data is not None else mujoco.MjData(model))

@@ -67,6 +67,7 @@ class ScaraParams:
     joint_lower: Vec4 = (-math.radians(170.0), -math.radians(175.0), 0.25, -2.0 * math.pi)
     joint_upper: Vec4 = (math.radians(170.0), math.radians(175.0), 1.05, 2.0 * math.pi)
     effort_limits: Vec4 = (100.0, 50.0, 300.0, 10.0)
+    velocity_limits: Vec4 = (7.0, 12.0, 1.5, 35.0)  #: [rad/s, rad/s, m/s, rad/s]; the env ends an episode beyond
 
     gravity: float = 9.81  #: g0 [m/s²], along −z of the base frame
 
@@ -82,12 +83,13 @@ class ScaraParams:
         for name in ("link1_inertia", "link2_inertia", "quill_inertia", "wrist_inertia", "payload_inertia"):
             _check_inertia(name, getattr(self, name))
         for name in ("gear_ratios", "rotor_inertias", "motor_viscous", "joint_lower", "joint_upper",
-                     "effort_limits"):
+                     "effort_limits", "velocity_limits"):
             _check_vec4(name, getattr(self, name))
         _require(all(k > 0 for k in self.gear_ratios), "gear_ratios", "must be positive")
         _require(all(i >= 0 for i in self.rotor_inertias), "rotor_inertias", "must be non-negative")
         _require(all(f >= 0 for f in self.motor_viscous), "motor_viscous", "must be non-negative")
         _require(all(t > 0 for t in self.effort_limits), "effort_limits", "must be positive")
+        _require(all(v > 0 for v in self.velocity_limits), "velocity_limits", "must be positive")
         for i, (lo, hi) in enumerate(zip(self.joint_lower, self.joint_upper, strict=True)):
             _require(lo < hi, "joint_lower", f"joint {JOINT_NAMES[i]} has an empty range [{lo}, {hi}]")
         _require(self.joint_upper[1] <= math.pi and self.joint_lower[1] >= -math.pi, "joint_upper",

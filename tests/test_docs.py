@@ -17,3 +17,12 @@ def test_every_generator_is_used_somewhere():
     text = "".join(p.read_text() for p in doc_tables.doc_files())
     unused = [name for name in doc_tables.GENERATORS if f"<!-- {name} -->" not in text]
     assert not unused
+
+
+def test_every_env_kwarg_is_documented():
+    import inspect
+
+    from scara_gym.env import KWARG_DOCS, ScaraTrackEnv
+
+    names = [n for n in inspect.signature(ScaraTrackEnv.__init__).parameters if n != "self"]
+    assert sorted(names) == sorted(KWARG_DOCS)

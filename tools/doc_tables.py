@@ -61,10 +61,62 @@ def _effort_table() -> str:
     return "\n".join(rows)
 
 
+def _env_observation() -> str:
+    from scara_gym.env import OBSERVATION_PARTS
+
+    rows = ["| slice | part | size | meaning |", "| --- | --- | --- | --- |"]
+    i = 0
+    for name, size, meaning in OBSERVATION_PARTS:
+        rows.append(f"| {i}:{i + size} | `{name}` | {size} | {meaning} |")
+        i += size
+    rows.append(f"\nTotal: {i} entries, float32.")
+    return "\n".join(rows)
+
+
+def _env_info() -> str:
+    from scara_gym.env import INFO_KEYS
+
+    return "\n".join(["| key | meaning |", "| --- | --- |"] + [f"| `{k}` | {v} |" for k, v in INFO_KEYS])
+
+
+def _env_kwargs() -> str:
+    import inspect
+
+    from scara_gym.env import KWARG_DOCS, ScaraTrackEnv
+
+    rows = ["| kwarg | default | meaning |", "| --- | --- | --- |"]
+    for name, par in inspect.signature(ScaraTrackEnv.__init__).parameters.items():
+        if name == "self":
+            continue
+        rows.append(f"| `{name}` | `{par.default!r}` | {KWARG_DOCS[name]} |")
+    return "\n".join(rows)
+
+
+def _env_reward() -> str:
+    import inspect
+
+    from scara_gym.env import DEFAULT_REWARD_WEIGHTS, ScaraTrackEnv
+
+    d = inspect.signature(ScaraTrackEnv.__init__).parameters
+    w = DEFAULT_REWARD_WEIGHTS
+    return "\n".join([
+        "| term | formula | default weight | range |", "| --- | --- | --- | --- |",
+        f"| `reward_position` | w_p · exp(−‖e_p‖ / σ_p), σ_p = {d['position_scale'].default} m | {w['position']} | "
+        f"[0, w_p] |",
+        f"| `reward_orientation` | w_φ · exp(−\\|e_φ\\| / σ_φ), σ_φ = {d['orientation_scale'].default} rad | "
+        f"{w['orientation']} | [0, w_φ] |",
+        f"| `reward_effort` | −w_τ · ‖a‖² / 4 (a: the clipped action) | {w['effort']} | [−w_τ, 0] |",
+    ])
+
+
 GENERATORS: dict[str, Callable[[], str]] = {
     "manipulability-table": _manipulability,
     "via-table": _via_table,
     "effort-table": _effort_table,
+    "env-observation": _env_observation,
+    "env-info": _env_info,
+    "env-kwargs": _env_kwargs,
+    "env-reward": _env_reward,
 }
 
 

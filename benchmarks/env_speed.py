@@ -1,0 +1,76 @@
+"""Env steps/s of Scara-Track-v0 (gym.make, control_dt = 1 ms, zero action) against raw mj_step/s of the same
+model in the same run, and the same ratio for Gymnasium's Reacher-v5 (frame_skip=1) as the peer.
+
+Raw stepping replays the same states as the env: it restarts from the env's initial state whenever the env's
+episode ended, so both integrate the same motions (a falling quill reaching its joint limit costs more).
+
+Run: .venv/bin/python benchmarks/env_speed.py [--steps N]
+"""
+
+import argparse
+import copy
+import time
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+
+import scara_gym  # noqa: F401  (registers Scara-Track-v0)
+
+
+def env_rate(env, n: int) -> tuple[float, list[int]]:
+    action = np.zeros(env.action_space.shape, dtype=np.float32)
+    env.reset(seed=0)
+    lengths, k = [], 0
+    t0 = time.perf_counter()
+    for _ in range(n):
+        _, _, terminated, truncated, _ = env.step(action)
+        k += 1
+        if terminated or truncated:
+            lengths.append(k)
+            k = 0
+            env.reset(seed=0)
+    elapsed = time.perf_counter() - t0
+    lengths.append(k)
+    return n / elapsed, lengths
+
+
+def raw_rate(env, lengths: list[int]) -> float:
+    env.reset(seed=0)
+    model, data = env.unwrapped.model, env.unwrapped.data
+    start = copy.copy(data)
+    steps = 0
+    t0 = time.perf_counter()
+    for length in lengths:
+        mujoco.mj_copyData(data, model, start)
+        for _ in range(length):
+            mujoco.mj_step(model, data)
+        steps += length
+    return steps / (time.perf_counter() - t0)
+
+
+def measure(env_id: str, n: int, **kwargs) -> tuple[float, float]:
+    env = gym.make(env_id, **kwargs)
+    env_rate(env, n // 10)  # warm-up (reference tables, caches)
+    rate, lengths = env_rate(env, n)
+    raw = raw_rate(env, lengths)
+    env.close()
+    return rate, raw
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--steps", type=int, default=30000)
+    args = parser.parse_args()
+    rows = [("Scara-Track-v0", *measure("Scara-Track-v0", args.steps)),
+            ("Reacher-v5 (frame_skip=1)", *measure("Reacher-v5", args.steps, frame_skip=1))]
+    print(f"{'env':<28}{'env steps/s':>14}{'raw mj_step/s':>16}{'ratio':>8}")
+    for name, rate, raw in rows:
+        print(f"{name:<28}{rate:>14,.0f}{raw:>16,.0f}{rate / raw:>8.2f}")
+    ratio_scara, ratio_reacher = rows[0][1] / rows[0][2], rows[1][1] / rows[1][2]
+    print(f"\nScara-Track-v0 ratio / Reacher-v5 ratio = {ratio_scara / ratio_reacher:.2f}"
+          f"  (target: ratio >= 0.33 and better than Reacher's)")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,400 @@
+"""Scara-Track-v0: checkers, determinism, physics agreement, rendering, vectorisation, bad input."""
+
+import os
+import pickle
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import gymnasium as gym  # noqa: E402
+import mujoco  # noqa: E402
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+from gymnasium.utils.env_checker import check_env as gym_check_env  # noqa: E402
+
+import scara_gym  # noqa: E402, F401
+from scara_gym import dynamics  # noqa: E402
+from scara_gym.env import INFO_KEYS, OBSERVATION_PARTS, REFERENCE_PARTS, ScaraTrackEnv  # noqa: E402
+from scara_gym.trajectory import Trajectory  # noqa: E402
+
+ENV_ID = "Scara-Track-v0"
+
+
+def _hold_policy(env):
+    """Gravity compensation of the quill only: keeps the episode alive without being a controller under test."""
+    p = env.unwrapped.params.with_payload(env.unwrapped.payload_mass)
+    g3 = -dynamics.gravity(np.zeros(4), p)[2]
+    return np.array([0.0, 0.0, -g3 / p.effort_limits[2], 0.0], dtype=np.float32)
+
+
+@pytest.mark.parametrize("control_dt", [0.001, 0.01])
+def test_gymnasium_checker(control_dt):
+    env = gym.make(ENV_ID, control_dt=control_dt)
+    gym_check_env(env.unwrapped, skip_render_check=True)
+
+
+@pytest.mark.parametrize("control_dt", [0.001, 0.01])
+def test_stable_baselines3_checker(control_dt):
+    from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+    sb3_check_env(ScaraTrackEnv(control_dt=control_dt), warn=True)
+
+
+def test_registered_through_the_package_prefix():
+    env = gym.make("scara_gym:Scara-Track-v0")
+    assert isinstance(env.unwrapped, ScaraTrackEnv)
+
+
+def test_observation_structure_and_info_keys():
+    env = gym.make(ENV_ID)
+    obs, info = env.reset(seed=0)
+    u = env.unwrapped
+    assert obs.dtype == np.float32 and obs.shape == (sum(n for _, n, _ in OBSERVATION_PARTS),)
+    assert list(u.observation_structure) == [name for name, _, _ in OBSERVATION_PARTS]
+    assert set(info) == {k for k, _ in INFO_KEYS}
+    parts = u.observation_parts(obs)
+    np.testing.assert_allclose(parts["q"], info["q"], rtol=1e-6, atol=1e-6)
+    np.testing.assert_allclose(parts["x_ref"], info["x_ref"], rtol=1e-6, atol=1e-7)
+    ref = {name: info["reference"][a:b] for name, a, b in REFERENCE_PARTS}
+    x, xd, xdd = u.task.trajectory.sample(0.0)
+    np.testing.assert_array_equal(ref["x_ref"], x)
+    np.testing.assert_array_equal(ref["xd_ref"], xd)
+    # the episode starts on the reference at rest
+    np.testing.assert_allclose(info["x"], x, atol=1e-12)
+    assert info["position_error"] < 1e-12 and info["t"] == 0.0
+
+
+def test_reward_terms_sum_to_the_reward_and_are_bounded():
+    env = gym.make(ENV_ID, reward_weights={"position": 2.0, "orientation": 0.5, "effort": 0.1})
+    env.reset(seed=1)
+    rng = np.random.default_rng(0)
+    for _ in range(200):
+        obs, r, term, trunc, info = env.step(rng.uniform(-1.2, 1.2, 4).astype(np.float32))
+        assert r == info["reward_position"] + info["reward_orientation"] + info["reward_effort"]
+        assert 0.0 <= info["reward_position"] <= 2.0 and 0.0 <= info["reward_orientation"] <= 0.5
+        assert -0.1 <= info["reward_effort"] <= 0.0
+        assert isinstance(r, float) and isinstance(term, bool) and isinstance(trunc, bool)
+        if term or trunc:
+            break
+
+
+def test_out_of_range_actions_are_clipped_and_counted():
+    env = gym.make(ENV_ID)
+    env.reset(seed=0)
+    _, _, _, _, info = env.step(np.array([2.0, -3.0, 0.0, 0.5], dtype=np.float32))
+    assert info["clipped"] == 2 and info["clip_count"] == 2
+    np.testing.assert_allclose(info["tau"][:2], [100.0, -50.0])
+    _, _, _, _, info = env.step(np.array([1.5, 0.0, 0.0, 0.0], dtype=np.float32))
+    assert info["clipped"] == 1 and info["clip_count"] == 3
+
+
+def _pd(env, info):
+    """A stiff joint PD on the env's joint reference with quill gravity compensation (a test helper)."""
+    ref = info["reference"]
+    eff = env.unwrapped.params.effort
+    kp, kd = np.array([2000.0, 1000.0, 20000.0, 50.0]), np.array([200.0, 60.0, 2000.0, 2.0])
+    tau = kp * (ref[12:16] - info["q"]) + kd * (ref[16:20] - info["qd"])
+    tau[2] -= (env.unwrapped.params.quill_mass + env.unwrapped.params.wrist_mass + info["payload_mass"]) * 9.81
+    return (tau / eff).astype(np.float32)
+
+
+def _rollout(env, n, seed, policy=None):
+    obs, info = env.reset(seed=seed)
+    out = [(obs.copy(), None, dict(info))]
+    for _ in range(n):
+        a = policy(obs, info) if policy else _pd(env, info)
+        obs, r, term, trunc, info = env.step(a)
+        out.append((obs.copy(), r, dict(info)))
+        if term or trunc:
+            break
+    return out
+
+
+def _same(a, b):
+    assert len(a) == len(b)
+    for (o1, r1, i1), (o2, r2, i2) in zip(a, b, strict=True):
+        np.testing.assert_array_equal(o1, o2)
+        assert r1 == r2
+        for k in i1:
+            np.testing.assert_array_equal(i1[k], i2[k])
+
+
+RANDOMISED = {"payload_range": (1.0, 5.0), "friction_range": (0.8, 1.2), "init_noise": 1e-3,
+              "position_noise": 1e-5, "velocity_noise": 1e-4}
+
+
+def test_same_seed_same_bits_over_2000_steps():
+    env1, env2 = gym.make(ENV_ID, **RANDOMISED), gym.make(ENV_ID, **RANDOMISED)
+    a, b = _rollout(env1, 2000, seed=3), _rollout(env2, 2000, seed=3)
+    assert len(a) == 2001
+    _same(a, b)
+    c = _rollout(env1, 50, seed=4)
+    assert c[0][2]["payload_mass"] != a[0][2]["payload_mass"]
+    assert not np.array_equal(c[5][0], a[5][0])
+
+
+def test_pickle_round_trip_continues_bit_identically():
+    env = ScaraTrackEnv(**RANDOMISED)
+    first = _rollout(env, 300, seed=5)
+    clone = pickle.loads(pickle.dumps(env))
+    info_a = info_b = first[-1][2]
+    rest_a, rest_b = [], []
+    for _ in range(700):
+        rest_a.append(env.step(_pd(env, info_a)))
+        rest_b.append(clone.step(_pd(clone, info_b)))
+        info_a, info_b = rest_a[-1][4], rest_b[-1][4]
+    for (o1, r1, t1, u1, i1), (o2, r2, t2, u2, i2) in zip(rest_a, rest_b, strict=True):
+        np.testing.assert_array_equal(o1, o2)
+        assert (r1, t1, u1) == (r2, t2, u2)
+        np.testing.assert_array_equal(i1["q"], i2["q"])
+    # and a fresh env pickled before its first reset replays the same episode
+    fresh = pickle.loads(pickle.dumps(ScaraTrackEnv(**RANDOMISED)))
+    _same(first, _rollout(fresh, 300, seed=5))
+
+
+@pytest.mark.parametrize("mode", ["sync", "async"])
+def test_vector_env_is_deterministic(mode):
+    def run():
+        venv = gym.make_vec(ENV_ID, num_envs=2, vectorization_mode=mode, payload_range=(1.0, 5.0))
+        obs, _ = venv.reset(seed=11)
+        hold = np.tile(_hold_policy(gym.make(ENV_ID)), (2, 1))
+        trace = [obs]
+        for _ in range(100):
+            obs, r, term, trunc, info = venv.step(hold + np.float32(0.01) * obs[:, :4])
+            trace.append(obs)
+        venv.close()
+        return np.array(trace), info
+
+    (a, info), (b, _) = run(), run()
+    np.testing.assert_array_equal(a, b)
+    assert not np.array_equal(a[:, 0], a[:, 1])  # the two sub-envs got different seeds / payloads
+    assert info["payload_mass"].shape == (2,)
+
+
+def test_stable_baselines3_vec_envs():
+    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+
+    for cls, kw in ((DummyVecEnv, {}), (SubprocVecEnv, {"start_method": "forkserver"})):
+        venv = make_vec_env("scara_gym:" + ENV_ID, n_envs=2, seed=0, vec_env_cls=cls, vec_env_kwargs=kw,
+                            env_kwargs={"control_dt": 0.01})
+        obs = venv.reset()
+        assert obs.shape == (2, 41)
+        obs, r, done, infos = venv.step(np.zeros((2, 4), dtype=np.float32))
+        assert r.shape == (2,) and len(infos) == 2
+        venv.close()
+
+
+def test_computed_torque_with_the_exact_model_tracks_the_report_path():
+    """u = B(q)(q̈_d + K_D ė + K_P e) + n(q, q̇) with the true model: env, model and reference agree."""
+    env = gym.make(ENV_ID, payload_mass=3.0)
+    obs, info = env.reset(seed=0)
+    u = env.unwrapped
+    p = u.params.with_payload(3.0)
+    eff = p.effort
+    kp, kd = 400.0, 40.0
+    worst = 0.0
+    while True:
+        ref = info["reference"]
+        q, qd = info["q"], info["qd"]
+        y = ref[20:24] + kd * (ref[16:20] - qd) + kp * (ref[12:16] - q)
+        tau = dynamics.inverse_dynamics(q, qd, y, p)
+        obs, _, term, trunc, info = env.step((tau / eff).astype(np.float32))
+        assert not term, info["termination"]
+        worst = max(worst, info["position_error"])
+        if trunc:
+            break
+    assert info["t"] == pytest.approx(u.task.trajectory.duration + u.hold_time)
+    assert worst <= 1e-4, f"max position error {worst:.3g} m"
+
+
+def test_truncation_at_path_end_plus_hold_for_any_control_period():
+    for control_dt, hold in ((0.01, 0.5), (0.005, 1.0)):
+        env = gym.make(ENV_ID, control_dt=control_dt, hold_time=hold)
+        env.reset(seed=0)
+        n = 0
+        _, info = env.reset(seed=0)
+        while True:
+            _, _, term, trunc, info = env.step(_pd(env, info))
+            n += 1
+            if term or trunc:
+                break
+        assert trunc and not term, info["termination"]
+        assert n == round((40.0 + hold) / control_dt)
+        assert info["t"] == pytest.approx(40.0 + hold)
+        with pytest.raises(RuntimeError, match="reset"):
+            env.step(_hold_policy(env))
+
+
+def test_termination_on_tracking_error():
+    env = gym.make(ENV_ID, max_position_error=0.02)
+    env.reset(seed=0)
+    for _ in range(5000):
+        _, _, term, trunc, info = env.step(np.zeros(4, dtype=np.float32))  # the quill falls under gravity
+        if term:
+            break
+    assert term and info["termination"] == "position_error" and not info["diverged"]
+    assert info["position_error"] > 0.02
+
+
+def test_divergence_terminates_with_a_flag_not_an_exception():
+    env = ScaraTrackEnv()
+    env.reset(seed=0)
+    env.data.qfrc_applied[:] = 1e40  # an impossible force: MuJoCo flags a bad acceleration and resets
+    obs, r, term, trunc, info = env.step(np.zeros(4, dtype=np.float32))
+    assert term and info["diverged"] and info["termination"] == "diverged"
+    assert np.isfinite(obs).all() and env.observation_space.contains(obs)
+    env.data.qfrc_applied[:] = 0.0
+    env.reset(seed=0)
+    _, _, term, _, info = env.step(_hold_policy(env))
+    assert not term and not info["diverged"]
+
+
+def test_inner_controller_runs_at_every_physics_step():
+    calls = []
+
+    class Recorder:
+        def reset(self, task):
+            calls.append(("reset", task.dt))
+
+        def __call__(self, t, q, qd):
+            calls.append(t)
+            return np.array([0.0, 0.0, -60.0, 0.0])
+
+    env = gym.make(ENV_ID, control_dt=0.01, inner_controller=Recorder(), residual_scale=0.2)
+    env.reset(seed=0)
+    assert calls == [("reset", 0.001)]
+    _, _, _, _, info = env.step(np.array([0.5, 0.0, 0.0, 0.0], dtype=np.float32))
+    assert len(calls) == 11
+    np.testing.assert_allclose(calls[1:], 0.001 * np.arange(10), atol=1e-12)
+    np.testing.assert_allclose(info["tau"], [0.5 * 0.2 * 100.0, 0.0, -60.0, 0.0])
+
+
+def test_rgb_array_frames_are_not_blank():
+    env = gym.make(ENV_ID, render_mode="rgb_array", width=320, height=240)
+    env.reset(seed=0)
+    for _ in range(100):
+        env.step(_hold_policy(env))
+    frame = env.render()
+    assert frame.shape == (240, 320, 3) and frame.dtype == np.uint8
+    background = np.median(frame.reshape(-1, 3), axis=0)
+    differs = np.abs(frame.astype(int) - background).sum(axis=2) > 60
+    assert differs.mean() > 0.02  # the robot, the path and the trace cover part of the picture
+    env.close()
+
+
+def test_png_of_a_configuration_and_video_of_an_episode(tmp_path):
+    from scara_gym.manipulability import REPORT_CONFIGURATIONS
+    from scara_gym.rendering import record_episode, render_configuration
+
+    png = tmp_path / "config.png"
+    image = render_configuration(REPORT_CONFIGURATIONS[1], filename=png, width=200, height=150)
+    data = png.read_bytes()
+    assert data[:8] == b"\x89PNG\r\n\x1a\n" and image.shape == (150, 200, 3)
+    import imageio.v3 as iio
+
+    np.testing.assert_array_equal(iio.imread(png), image)
+    other = render_configuration(REPORT_CONFIGURATIONS[2], width=200, height=150)
+    assert np.abs(other.astype(int) - image).sum() > 0  # a different configuration is a different picture
+    env = gym.make(ENV_ID, render_mode="rgb_array", width=160, height=128, control_dt=0.01, hold_time=0.0)
+    for suffix in (".gif", ".mp4"):
+        out = record_episode(env, lambda o, i: _pd(env, i), tmp_path / f"ep{suffix}", fps=25, max_frames=10)
+        frames = iio.imread(out, index=None)
+        assert frames.shape == (10, 128, 160, 3)
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    ({"control_dt": 0.0015}, "control_dt"),
+    ({"control_dt": -0.01}, "control_dt"),
+    ({"hold_time": -1.0}, "hold_time"),
+    ({"payload_mass": float("nan")}, "payload_mass"),
+    ({"payload_range": (5.0, 1.0)}, "payload_range"),
+    ({"reward_weights": {"speed": 1.0}}, "reward_weights"),
+    ({"reward_weights": {"position": -1.0}}, "reward_weights"),
+    ({"max_position_error": 0.0}, "max_position_error"),
+    ({"render_mode": "ascii"}, "render_mode"),
+    ({"camera": "nope"}, "camera"),
+    ({"trajectory": 42}, "trajectory"),
+    ({"trajectory": "no/such/file.toml"}, "cannot be read"),
+    ({"inner_controller": object()}, "inner_controller"),
+])
+def test_bad_kwargs_raise_value_errors_naming_the_argument(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        gym.make(ENV_ID, **kwargs)
+
+
+def test_unreachable_user_path_is_rejected(tmp_path):
+    f = tmp_path / "far.toml"
+    f.write_text("[[points]]\nx = 0.5\ny = 0.0\nz = 0.2\n[[points]]\nx = 1.5\ny = 0.0\nz = 0.2\n")
+    with pytest.raises(ValueError, match="point 2 .*not reachable"):
+        gym.make(ENV_ID, trajectory=str(f))
+
+
+@pytest.mark.parametrize("action, match", [
+    (np.array([np.nan, 0, 0, 0], dtype=np.float32), "finite"),
+    (np.array([0, np.inf, 0, 0], dtype=np.float32), "finite"),
+    (np.zeros(3, dtype=np.float32), "shape"),
+    (np.zeros((4, 1), dtype=np.float32), "shape"),
+    ([0.0, 0.0, "a", 0.0], "action"),
+])
+def test_bad_actions_raise_and_leave_the_env_usable(action, match):
+    env = gym.make(ENV_ID)
+    env.reset(seed=0)
+    env.step(_hold_policy(env))
+    with pytest.raises(ValueError, match=match):
+        env.step(action)
+    _, _, term, _, info = env.step(_hold_policy(env))  # still steps
+    assert not term and info["t"] == pytest.approx(0.002)
+    obs, info = env.reset(seed=0)
+    assert info["t"] == 0.0
+
+
+def test_user_trajectory_object_and_random_paths():
+    traj = Trajectory(np.array([[0.5, 0.0, 0.2, 0.0], [0.6, 0.2, 0.3, 0.5]]), ["stop", "stop"], segment_time=1.0,
+                      blend_time=0.3)
+    env = gym.make(ENV_ID, trajectory=traj, hold_time=0.5, control_dt=0.01)
+    env.reset(seed=0)
+    assert env.unwrapped.task.duration == 1.5
+    env = gym.make(ENV_ID, trajectory="random", control_dt=0.01)
+    _, i1 = env.reset(seed=1)
+    _, i2 = env.reset(seed=2)
+    assert not np.array_equal(i1["x_ref"], i2["x_ref"])
+    _, i3 = env.reset(seed=1)
+    np.testing.assert_array_equal(i1["x_ref"], i3["x_ref"])
+
+
+def test_windows_start_on_the_reference_at_random_times():
+    env = gym.make(ENV_ID, window=2.0, control_dt=0.01)
+    starts = set()
+    for seed in range(5):
+        _, info = env.reset(seed=seed)
+        starts.add(info["t"])
+        assert info["position_error"] < 1e-9
+        n = 0
+        while True:
+            *_, term, trunc, info = env.step(_pd(env, info))
+            n += 1
+            if term or trunc:
+                break
+        assert n <= 200
+    assert len(starts) == 5
+
+
+def test_info_is_never_a_view_of_mujoco_buffers():
+    env = ScaraTrackEnv()
+    _, info = env.reset(seed=0)
+    for key, value in info.items():
+        if isinstance(value, np.ndarray):
+            for buf in (env.data.qpos, env.data.qvel, env.data.ctrl, env.data.site_xpos):
+                assert not np.shares_memory(value, buf), key
+    env.step(_hold_policy(env))
+    q_before = info["q"].copy()
+    env.step(_hold_policy(env))
+    np.testing.assert_array_equal(info["q"], q_before)  # an old info does not change under later steps
+
+
+def test_payload_known_changes_the_nominal_model_only():
+    a, b = ScaraTrackEnv(payload_known=False), ScaraTrackEnv(payload_known=True)
+    a.reset(seed=0)
+    b.reset(seed=0)
+    assert a.task.params.payload_mass == 0.0 and b.task.params.payload_mass == 3.0
+    assert mujoco.mj_getTotalmass(a.model) == mujoco.mj_getTotalmass(b.model)

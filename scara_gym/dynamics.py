@@ -105,21 +105,33 @@ def nonlinear(q: np.ndarray, qd: np.ndarray, params: ScaraParams) -> np.ndarray:
 
 def inverse_dynamics(q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, params: ScaraParams) -> np.ndarray:
     """τ = B(q)q̈ + C(q, q̇)q̇ + F_v q̇ + g(q)."""
-    _, t2, _, _ = floats4(q, "q")
-    w1, w2, w3, w4 = floats4(qd, "qd")
-    u1, u2, u3, u4 = floats4(qdd, "qdd")
+    return np.array(inverse_dynamics_list(floats4(q, "q"), floats4(qd, "qd"), floats4(qdd, "qdd"), params))
+
+
+def inverse_dynamics_list(q, qd, qdd, params: ScaraParams) -> list[float]:
+    """:func:`inverse_dynamics` on sequences of four plain floats, unchecked: the form controllers call at 1 kHz."""
+    t2 = q[1]
+    w1, w2, w3, w4 = qd
+    u1, u2, u3, u4 = qdd
     k = _constants(params)
     c2, s2 = math.cos(t2), math.sin(t2)
     h = k.beta * s2
     b12 = k.delta + k.beta * c2
     acc4 = k.i4 * (u1 + u2 - u4)  # I_l4 times the wrist's angular acceleration
-    return np.array([
+    return [
         (k.alpha + 2.0 * k.beta * c2 + k.arm[0]) * u1 + b12 * u2 - k.i4 * u4 - h * (2.0 * w1 + w2) * w2
         + k.visc[0] * w1,
         b12 * u1 + (k.delta + k.arm[1]) * u2 - k.i4 * u4 + h * w1 * w1 + k.visc[1] * w2,
         (k.m3 + k.arm[2]) * u3 + k.visc[2] * w3 - k.m3 * k.g0,
         -acc4 + k.arm[3] * u4 + k.visc[3] * w4,
-    ])
+    ]
+
+
+def inertia_diagonal_list(q, params: ScaraParams) -> list[float]:
+    """The diagonal of B(q) on plain floats, unchecked (the robust controller's B̂)."""
+    k = _constants(params)
+    c2 = math.cos(q[1])
+    return [k.alpha + 2.0 * k.beta * c2 + k.arm[0], k.delta + k.arm[1], k.m3 + k.arm[2], k.i4 + k.arm[3]]
 
 
 def forward_dynamics(q: np.ndarray, qd: np.ndarray, tau: np.ndarray, params: ScaraParams) -> np.ndarray:
@@ -171,5 +183,5 @@ def regressor(q: np.ndarray, qd: np.ndarray, qd_r: np.ndarray, qdd_r: np.ndarray
 
 __all__ = [
     "N_DYNAMIC_PARAMETERS", "coriolis", "dynamic_parameters", "forward_dynamics", "friction", "gravity",
-    "inertia", "inverse_dynamics", "nonlinear", "regressor",
+    "inertia", "inertia_diagonal_list", "inverse_dynamics", "inverse_dynamics_list", "nonlinear", "regressor",
 ]

@@ -146,3 +146,28 @@ def check_joint_limits(q: np.ndarray, params: ScaraParams, what: str = "q", tol:
     for i, (v, lo, hi) in enumerate(zip(q, params.joint_lower, params.joint_upper, strict=True)):
         if not lo - tol <= v <= hi + tol:
             raise ValueError(f"{what} needs {JOINT_NAMES[i]} = {v:.6g} outside its range [{lo:.6g}, {hi:.6g}]")
+
+
+def solve_jacobian_list(q: Sequence[float], r: Sequence[float], params: ScaraParams) -> list[float]:
+    """v with J_A(q) v = r, in closed form on plain floats (unchecked; singular at sin θ2 = 0).
+
+    J_A's structure makes this cheap: the planar 2×2 block is inverted by hand (det = a1 a2 sin θ2), then
+    ḋ3 = −r3 and θ̇4 = θ̇1 + θ̇2 − r4.
+    """
+    t1, t12 = q[0], q[0] + q[1]
+    a1, a2 = params.a1, params.a2
+    s1, c1, s12, c12 = math.sin(t1), math.cos(t1), math.sin(t12), math.cos(t12)
+    j11, j12, j21, j22 = -a1 * s1 - a2 * s12, -a2 * s12, a1 * c1 + a2 * c12, a2 * c12
+    det = j11 * j22 - j12 * j21
+    v1 = (j22 * r[0] - j12 * r[1]) / det
+    v2 = (j11 * r[1] - j21 * r[0]) / det
+    return [v1, v2, -r[2], v1 + v2 - r[3]]
+
+
+def jacobian_dot_qd_list(q: Sequence[float], qd: Sequence[float], params: ScaraParams) -> list[float]:
+    """J̇_A(q, q̇) q̇ on plain floats (unchecked): the centripetal part of ẍ = J_A q̈ + J̇_A q̇."""
+    t1, t12 = q[0], q[0] + q[1]
+    w1, w12 = qd[0], qd[0] + qd[1]
+    a1, a2 = params.a1, params.a2
+    return [-a1 * math.cos(t1) * w1 * w1 - a2 * math.cos(t12) * w12 * w12,
+            -a1 * math.sin(t1) * w1 * w1 - a2 * math.sin(t12) * w12 * w12, 0.0, 0.0]

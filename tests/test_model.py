@@ -298,3 +298,18 @@ def test_public_functions_reject_bad_arrays(name, bad, why):
 def test_manipulability_rejects_unknown_task():
     with pytest.raises(ValueError, match="task"):
         manip.measure(Q, ScaraParams(), task="xyz")
+
+
+def test_plain_float_jacobian_helpers_match_the_array_forms(params):
+    rng = np.random.default_rng(14)
+    for q, qd, _ in random_states(params, 30, seed=15):
+        r = rng.normal(size=4)
+        np.testing.assert_allclose(kin.jacobian(q, params) @ kin.solve_jacobian_list(q, r, params), r, atol=1e-10)
+        np.testing.assert_allclose(kin.jacobian_dot_qd_list(q, qd, params), kin.jacobian_dot(q, qd, params) @ qd,
+                                   atol=1e-12)
+        np.testing.assert_allclose(kin.forward_list(list(q), params), kin.forward(q, params), atol=0)
+
+
+def test_inertia_diagonal_list_is_the_diagonal(params):
+    for q, _, _ in random_states(params, 10, seed=16):
+        np.testing.assert_allclose(dyn.inertia_diagonal_list(q, params), np.diag(dyn.inertia(q, params)), atol=0)

@@ -1,0 +1,258 @@
+"""Closed-loop inverse kinematics (report Chapter 5): joint references from an operational-space path.
+
+Every algorithm integrates with forward Euler at ``dt`` (the report: 1 ms) from an external initial condition
+(default: the closed-form IK of x_d(0)), and returns the joint reference (q_d, q̇_d, q̈_d) over [0, t_end] and its
+own error history e = x_d − k(q). Purely kinematic: no physics.
+
+- ``inverse``:   q̇ = J_A⁻¹(q)(ẋ_d + K e)                                     K = diag(100, 100, 100, 50)
+- ``transpose``: q̇ = J_Aᵀ(q) K e                                             K = diag(2000, 2000, 1000, 100)
+- ``pinv``:      q̇ = J_r†(ẋ_r + K e_r) + (I − J_r†J_r) q̇0,  q̇0 = k0 (∂w/∂q)ᵀ, w = sin²θ2,
+                 on the relaxed task r = (x, z, φ) (y is left free)              K = diag(100, 100, 50), k0 = 10
+- ``second_order``: q̈ = J_A⁻¹(ẍ_d + K_D ė + K_P e − J̇_A q̇)                   K_P = diag(200, 200, 200, 100),
+                                                                               K_D = diag(40, 40, 40, 40)
+- ``closed_form``: the analytic IK with q̇ = J_A⁻¹ẋ_d, q̈ = J_A⁻¹(ẍ_d − J̇_A q̇) (a reference generator, e ≡ 0).
+
+For the first-order algorithms q̈_d is the backward difference of q̇_d.
+
+**Feed-forward.** With ``feedforward="discrete"`` (default) ẋ_d and ẍ_d in the laws are the forward differences of
+the path sampled at dt — what a sampled-data implementation has, and the feed-forward for which forward Euler adds
+no lag: the error then obeys the discrete error dynamics exactly. ``feedforward="analytic"`` uses the path's exact
+derivatives, the report's literal law; forward Euler then lags by ≈ ẍ_d·dt/(2K) (2.7e-5 rad in φ on the report's
+path for the J⁻¹ algorithm).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from scara_gym import kinematics
+from scara_gym.params import ScaraParams
+from scara_gym.trajectory import Trajectory
+
+DT = 0.001  #: the report's sampling period [s]
+AFTER_PATH = 10.0  #: the report runs its CLIK simulations 10 s past the 40 s path [s]
+
+
+@dataclass(frozen=True)
+class IKResult:
+    """Joint reference and error history of an IK algorithm, on the grid t = k·dt (all arrays (N,) or (N, 4))."""
+
+    name: str
+    t: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
+    qdd: np.ndarray
+    x_d: np.ndarray
+    error: np.ndarray  #: e = x_d − k(q); the φ component is not wrapped (φ is continuous)
+    path_duration: float
+
+    def index(self, t: float) -> int:
+        """Row of the grid point at (or just before) time t [s], clamped to the table."""
+        dt = self.t[1] - self.t[0]
+        return min(len(self.t) - 1, max(0, int(round(t / dt))))
+
+    @property
+    def position_error(self) -> np.ndarray:
+        return np.linalg.norm(self.error[:, :3], axis=1)
+
+
+FEEDFORWARDS = ("discrete", "analytic")
+
+
+def _setup(traj: Trajectory, params: ScaraParams, dt: float, t_end: float | None, q0, feedforward: str = "discrete"):
+    if not (math.isfinite(dt) and dt > 0):
+        raise ValueError(f"dt must be a positive number of seconds, got {dt}")
+    t_end = traj.duration + AFTER_PATH if t_end is None else float(t_end)
+    if not t_end > 0:
+        raise ValueError(f"t_end must be positive, got {t_end}")
+    if feedforward not in FEEDFORWARDS:
+        raise ValueError(f"feedforward must be one of {FEEDFORWARDS}, got {feedforward!r}")
+    t = dt * np.arange(int(round(t_end / dt)) + 1)
+    x, xd, xdd = traj.sample(t)
+    if feedforward == "discrete":
+        # forward differences of the sampled path: what a 1 kHz implementation sees, and the feed-forward for
+        # which forward Euler has no lag of its own (the error obeys the discrete ė + Ke = 0 exactly)
+        x_next, _, _ = traj.sample(t + dt)
+        xd = (x_next - x) / dt
+        x_next2, _, _ = traj.sample(t + 2 * dt)
+        xdd = ((x_next2 - x_next) / dt - xd) / dt
+    q_init = kinematics.inverse(x[0], params, elbow=traj.elbow) if q0 is None else np.asarray(q0, dtype=float)
+    if q_init.shape != (4,) or not np.isfinite(q_init).all():
+        raise ValueError(f"q0 must be 4 finite numbers, got {q0!r}")
+    return t, x, xd, xdd, q_init
+
+
+def _result(name, t, x, q, qd, qdd, params, traj) -> IKResult:
+    q = np.asarray(q)
+    err = x - kinematics.forward(q, params)
+    return IKResult(name, t, q, np.asarray(qd), np.asarray(qdd), x, err, traj.duration)
+
+
+def _backward_difference(qd: np.ndarray, dt: float) -> np.ndarray:
+    qdd = np.zeros_like(qd)
+    qdd[1:] = np.diff(qd, axis=0) / dt
+    return qdd
+
+
+def inverse(traj: Trajectory, params: ScaraParams, gains: Sequence[float] = (100.0, 100.0, 100.0, 50.0),
+            dt: float = DT, t_end: float | None = None, q0=None, feedforward: str = "discrete") -> IKResult:
+    """CLIK with the Jacobian inverse (Sect. 5.1): ė + K e = 0."""
+    t, x, xd, _, q = _setup(traj, params, dt, t_end, q0, feedforward)
+    k = [float(g) for g in gains]
+    X, XD = x.tolist(), xd.tolist()
+    q = q.tolist()
+    qs, qds = [], []
+    for i in range(len(t)):
+        xe = kinematics.forward_list(q, params)
+        r = [XD[i][j] + k[j] * (X[i][j] - xe[j]) for j in range(4)]
+        v = kinematics.solve_jacobian_list(q, r, params)
+        qs.append(q)
+        qds.append(v)
+        q = [q[j] + dt * v[j] for j in range(4)]
+    qd = np.array(qds)
+    return _result("clik_inverse", t, x, qs, qd, _backward_difference(qd, dt), params, traj)
+
+
+def transpose(traj: Trajectory, params: ScaraParams, gains: Sequence[float] = (2000.0, 2000.0, 1000.0, 100.0),
+              dt: float = DT, t_end: float | None = None, q0=None) -> IKResult:
+    """CLIK with the Jacobian transpose (Sect. 5.2): q̇ = J_Aᵀ K e (no feed-forward, no inversion)."""
+    t, x, _, _, q = _setup(traj, params, dt, t_end, q0)
+    k1, k2, k3, k4 = (float(g) for g in gains)
+    a1, a2 = params.a1, params.a2
+    X = x.tolist()
+    q = q.tolist()
+    qs, qds = [], []
+    for i in range(len(t)):
+        xe = kinematics.forward_list(q, params)
+        e1, e2, e3, e4 = (k1 * (X[i][0] - xe[0]), k2 * (X[i][1] - xe[1]), k3 * (X[i][2] - xe[2]),
+                          k4 * (X[i][3] - xe[3]))
+        s1, c1, s12, c12 = math.sin(q[0]), math.cos(q[0]), math.sin(q[0] + q[1]), math.cos(q[0] + q[1])
+        v = [(-a1 * s1 - a2 * s12) * e1 + (a1 * c1 + a2 * c12) * e2 + e4, -a2 * s12 * e1 + a2 * c12 * e2 + e4,
+             -e3, -e4]  # J_Aᵀ (K e), written out
+        qs.append(q)
+        qds.append(v)
+        q = [q[j] + dt * v[j] for j in range(4)]
+    qd = np.array(qds)
+    return _result("clik_transpose", t, x, qs, qd, _backward_difference(qd, dt), params, traj)
+
+
+#: Rows of J_A kept by the relaxed task of Sect. 5.3: x, z and φ (y is free).
+RELAXED_TASK = (0, 2, 3)
+
+
+def pseudo_inverse(traj: Trajectory, params: ScaraParams, gains: Sequence[float] = (100.0, 100.0, 50.0),
+                   k0: float = 10.0, dt: float = DT, t_end: float | None = None, q0=None,
+                   feedforward: str = "discrete") -> IKResult:
+    """CLIK with the pseudo-inverse on the relaxed task (x, z, φ) and the dexterity w = sin²θ2 in the null space.
+
+    Default initial condition: the most dexterous configuration (θ2 = ±π/2 on the path's elbow branch) that meets
+    the relaxed task at t = 0 — y is free, so the arm starts where the null-space term would take it. (From the
+    closed-form IK instead, the fast initial null-space motion costs a 1.6e-5 task-error transient in the first
+    0.5 s on the report's path.)
+    """
+    t, x, xd, _, q = _setup(traj, params, dt, t_end, q0, feedforward)
+    if q0 is None:
+        q = dexterous_start(x[0], params, traj.elbow, q)
+    K = np.asarray(gains, dtype=float)
+    if K.shape != (3,):
+        raise ValueError(f"gains must hold 3 numbers (x, z, φ), got {gains!r}")
+    rows = list(RELAXED_TASK)
+    xr, xdr = x[:, rows], xd[:, rows]
+    qs, qds = np.empty((len(t), 4)), np.empty((len(t), 4))
+    eye = np.eye(4)
+    for i in range(len(t)):
+        J = kinematics.jacobian(q, params)[rows]
+        Jp = J.T @ np.linalg.inv(J @ J.T)
+        e = xr[i] - np.array(kinematics.forward_list(q, params))[rows]
+        grad = np.array([0.0, math.sin(2.0 * q[1]), 0.0, 0.0])  # ∂(sin²θ2)/∂q
+        v = Jp @ (xdr[i] + K * e) + (eye - Jp @ J) @ (k0 * grad)
+        qs[i], qds[i] = q, v
+        q = q + dt * v
+    return _result(f"clik_pinv(k0={k0:g})", t, x, qs, qds, _backward_difference(qds, dt), params, traj)
+
+
+def dexterous_start(x0: np.ndarray, params: ScaraParams, elbow: int, near: np.ndarray) -> np.ndarray:
+    """q with θ2 = elbow·π/2 and the given (x, z, φ) of ``x0``; of the two θ1, the one nearest ``near``."""
+    t2 = elbow * math.pi / 2
+    # a1 cos θ1 + a2 cos(θ1 + θ2) = x  →  R cos(θ1 − α) = x
+    ca, sa = params.a1 + params.a2 * math.cos(t2), -params.a2 * math.sin(t2)
+    R, alpha = math.hypot(ca, sa), math.atan2(sa, ca)
+    if abs(x0[0]) > R:
+        return near
+    cands = [alpha + s * math.acos(x0[0] / R) for s in (1, -1)]
+    t1 = min(cands, key=lambda c: abs(math.remainder(c - near[0], 2 * math.pi)))
+    t1 = math.remainder(t1, 2 * math.pi)
+    return np.array([t1, t2, params.d0 - x0[2], t1 + t2 - x0[3]])
+
+
+def second_order(traj: Trajectory, params: ScaraParams, kp: Sequence[float] = (200.0, 200.0, 200.0, 100.0),
+                 kd: Sequence[float] = (40.0, 40.0, 40.0, 40.0), dt: float = DT, t_end: float | None = None,
+                 q0=None, qd0=None, feedforward: str = "discrete") -> IKResult:
+    """Second-order CLIK (Sect. 5.4): ë + K_D ė + K_P e = 0; gives q_d, q̇_d and q̈_d."""
+    t, x, xd, xdd, q = _setup(traj, params, dt, t_end, q0, feedforward)
+    KP, KD = [float(g) for g in kp], [float(g) for g in kd]
+    X, XD, XDD = x.tolist(), xd.tolist(), xdd.tolist()
+    q = q.tolist()
+    v = kinematics.solve_jacobian_list(q, XD[0], params) if qd0 is None else [float(a) for a in qd0]
+    qs, qds, qdds = [], [], []
+    for i in range(len(t)):
+        xe = kinematics.forward_list(q, params)
+        # ẋ_e = J_A q̇, written from J_A's structure
+        s1, c1, s12, c12 = math.sin(q[0]), math.cos(q[0]), math.sin(q[0] + q[1]), math.cos(q[0] + q[1])
+        a1, a2 = params.a1, params.a2
+        xe_dot = [(-a1 * s1 - a2 * s12) * v[0] - a2 * s12 * v[1], (a1 * c1 + a2 * c12) * v[0] + a2 * c12 * v[1],
+                  -v[2], v[0] + v[1] - v[3]]
+        jdqd = kinematics.jacobian_dot_qd_list(q, v, params)
+        r = [XDD[i][j] + KD[j] * (XD[i][j] - xe_dot[j]) + KP[j] * (X[i][j] - xe[j]) - jdqd[j] for j in range(4)]
+        a = kinematics.solve_jacobian_list(q, r, params)
+        qs.append(q)
+        qds.append(v)
+        qdds.append(a)
+        q = [q[j] + dt * v[j] for j in range(4)]
+        v = [v[j] + dt * a[j] for j in range(4)]
+    return _result("clik_second_order", t, x, qs, qds, qdds, params, traj)
+
+
+def closed_form(traj: Trajectory, params: ScaraParams, dt: float = DT, t_end: float | None = None) -> IKResult:
+    """The analytic IK on the whole grid: a reference generator with no error of its own."""
+    t, x, _, _, _ = _setup(traj, params, dt, t_end, None)
+    q, qd, qdd = traj.sample_joint(t, params)
+    return _result("closed_form", t, x, q, qd, qdd, params, traj)
+
+
+#: The IK algorithms of the report by name (the evals run them all); each maps (traj, params) to an IKResult.
+ALGORITHMS: dict[str, Callable[..., IKResult]] = {
+    "clik_inverse": inverse,
+    "clik_transpose": transpose,
+    "clik_pinv": pseudo_inverse,
+    "clik_pinv_k0": lambda traj, params, **kw: pseudo_inverse(traj, params, k0=0.0, **kw),
+    "clik_second_order": second_order,
+}
+
+
+_CACHE: dict[tuple, tuple[Trajectory, IKResult]] = {}
+
+
+def cached_reference(kind: str, traj: Trajectory, params: ScaraParams, t_end: float) -> IKResult:
+    """A joint reference (``"clik2"`` or ``"closed_form"``) over [0, t_end], computed once per path and kept.
+
+    The controllers of an evaluation share the 2nd-order CLIK reference of a path instead of integrating it again.
+    """
+    key = (kind, id(traj), round(t_end, 9), params.a1, params.a2, params.d0)
+    hit = _CACHE.get(key)
+    if hit is not None and hit[0] is traj:
+        return hit[1]
+    if kind == "clik2":
+        result = second_order(traj, params, t_end=t_end)
+    elif kind == "closed_form":
+        result = closed_form(traj, params, t_end=t_end)
+    else:
+        raise ValueError(f"reference must be 'clik2' or 'closed_form', got {kind!r}")
+    if len(_CACHE) > 16:
+        _CACHE.clear()
+    _CACHE[key] = (traj, result)
+    return result

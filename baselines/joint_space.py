@@ -1,0 +1,165 @@
+"""Joint-space motion control (report Sect. 6.1): PD + gravity, inverse dynamics, robust and adaptive control.
+
+All track the joint reference (q_d, q̇_d, q̈_d) of the 2nd-order CLIK (as in the report) with the *nominal* model
+of the task (``task.params``: by default without the payload). q̃ = q_d − q throughout.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from baselines.controller import Controller, diag4
+from scara_gym import dynamics
+from scara_gym.params import dynamic_parameters
+
+
+@dataclass
+class PDGravity(Controller):
+    """Decentralised PD with gravity compensation: τ = K_P q̃ + K_D q̃̇ + ĝ(q) (not in the report; the usual yardstick).
+
+    Default gains: each joint a critically damped loop of bandwidth ``omega`` on the nominal b̂_ii at the start:
+    K_P,i = b̂_ii ω², K_D,i = 2 b̂_ii ω.
+    """
+
+    name = "pd_gravity"
+    omega: float = 30.0  #: rad/s
+    kp: tuple | None = None
+    kd: tuple | None = None
+
+    def _reset_state(self) -> None:
+        b = dynamics.inertia_diagonal_list(self._q_d[0], self.params)
+        self._kp = diag4(self.kp, "kp") if self.kp is not None else tuple(bi * self.omega**2 for bi in b)
+        self._kd = diag4(self.kd, "kd") if self.kd is not None else tuple(2.0 * bi * self.omega for bi in b)
+        self._g3 = float(dynamics.gravity(np.zeros(4), self.params)[2])
+
+    def torque(self, t, q, qd):
+        k = self._index(t)
+        qr, vr = self._q_d[k], self._qd_d[k]
+        kp, kd = self._kp, self._kd
+        tau = [kp[i] * (qr[i] - q[i]) + kd[i] * (vr[i] - qd[i]) for i in range(4)]
+        tau[2] += self._g3
+        return tau
+
+
+@dataclass
+class InverseDynamics(Controller):
+    """Computed torque (Sect. 6.1.1): u = B̂(q) y + n̂(q, q̇), y = q̈_d + K_D q̃̇ + K_P q̃ (nominal B̂, n̂).
+
+    The report gives no gains of its own for this law; the defaults are those of its robust controller.
+    """
+
+    name = "inverse_dynamics"
+    kp: tuple = (1250.0, 1250.0, 2000.0, 1250.0)
+    kd: tuple = (100.0, 100.0, 250.0, 100.0)
+
+    def _reset_state(self) -> None:
+        self._kp, self._kd = diag4(self.kp, "kp"), diag4(self.kd, "kd")
+
+    def torque(self, t, q, qd):
+        k = self._index(t)
+        qr, vr, ar = self._q_d[k], self._qd_d[k], self._qdd_d[k]
+        kp, kd = self._kp, self._kd
+        y = [ar[i] + kd[i] * (vr[i] - qd[i]) + kp[i] * (qr[i] - q[i]) for i in range(4)]
+        return dynamics.inverse_dynamics_list(q, qd, y, self.params)
+
+
+@dataclass
+class Robust(Controller):
+    """Unit-vector robust control with a boundary layer (Sect. 6.1.2).
+
+    u = B̂ y + n̂ with B̂ = diag B(q) and n̂ = F_v q̇ + g(q) (no C q̇), y = q̈_d + K_D q̃̇ + K_P q̃ + w,
+    z = Dᵀ Q ξ (ξ = [q̃; q̃̇], D = [0; I]), w = ρ z/‖z‖ if ‖z‖ ≥ ε else ρ z/ε.
+    """
+
+    name = "robust"
+    kp: tuple = (1250.0, 1250.0, 2000.0, 1250.0)
+    kd: tuple = (100.0, 100.0, 250.0, 100.0)
+    q_diag: tuple = (100.0, 100.0, 100.0, 100.0, 0.1, 0.1, 0.1, 0.1)  #: diagonal of Q (8×8)
+    rho: float = 10.0
+    eps: float = 0.01
+
+    def _reset_state(self) -> None:
+        self._kp, self._kd = diag4(self.kp, "kp"), diag4(self.kd, "kd")
+        qd = np.asarray(self.q_diag, dtype=float)
+        if qd.shape != (8,) or (qd < 0).any():
+            raise ValueError(f"q_diag must hold the 8 non-negative diagonal entries of Q, got {self.q_diag!r}")
+        if not (self.rho >= 0 and self.eps > 0):
+            raise ValueError(f"rho must be >= 0 and eps > 0, got rho={self.rho}, eps={self.eps}")
+        # with a diagonal Q, z = Dᵀ Q ξ keeps only the velocity block: z = Q₂₂ q̃̇
+        self._qz = tuple(qd[4:].tolist())
+        self._visc = tuple(self.params.viscous.tolist())
+        self._g3 = float(dynamics.gravity(np.zeros(4), self.params)[2])
+
+    def torque(self, t, q, qd):
+        k = self._index(t)
+        qr, vr, ar = self._q_d[k], self._qd_d[k], self._qdd_d[k]
+        kp, kd, qz = self._kp, self._kd, self._qz
+        ev = [vr[i] - qd[i] for i in range(4)]
+        z = [qz[i] * ev[i] for i in range(4)]
+        nz = math.sqrt(z[0] * z[0] + z[1] * z[1] + z[2] * z[2] + z[3] * z[3])
+        gain = self.rho / (nz if nz >= self.eps else self.eps)
+        b = dynamics.inertia_diagonal_list(q, self.params)
+        tau = [b[i] * (ar[i] + kd[i] * ev[i] + kp[i] * (qr[i] - q[i]) + gain * z[i]) + self._visc[i] * qd[i]
+               for i in range(4)]
+        tau[2] += self._g3
+        return tau
+
+
+#: The report's anisotropic K_π (Sect. 6.1.3), in the order of scara_gym.params.DYNAMIC_PARAMETER_NAMES.
+REPORT_K_PI = (1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 0.001, 1.0, 1.0, 0.001, 1.0, 1.0)
+_FROZEN = 1e6
+#: The default K_π: the report's intent (adapt the payload's m_l3 and I_l4, not "the other good parameters") made
+#: stable at 1 kHz: the twelve known parameters get K_π = 1e6 (their regressor columns carry k_r² ≈ 1e5, so the
+#: report's unit gain makes the discrete adaptation loop diverge), m_l3 keeps the report's 0.001, and I_l4 gets 1
+#: (with 0.001 the wrist's tiny b44 makes that loop diverge too).
+DEFAULT_K_PI = (_FROZEN,) * 8 + (0.001, _FROZEN, _FROZEN, 1.0, _FROZEN, _FROZEN)
+
+
+@dataclass
+class Adaptive(Controller):
+    """Slotine–Li adaptive control (Sect. 6.1.3) with the 14-parameter regressor.
+
+    u = Y(q, q̇, q̇_r, q̈_r) π̂ + K_D σ, σ = q̃̇ + Λ q̃, q̇_r = q̇_d + Λ q̃, q̈_r = q̈_d + Λ q̃̇, and
+    π̂̇ = K_π⁻¹ Yᵀ σ (forward Euler at the call period), π̂(0) = π of the nominal model.
+
+    K_π⁻¹ multiplies Yᵀσ, as in the report's law and Lyapunov function ½ π̃ᵀ K_π π̃: the report's small entries
+    (0.001 on m_l3 and I_l4) therefore make the payload parameters adapt 1000× faster than the others — what its
+    text intends ("the two terms that vary due to the payload").
+    K_D,44 departs from the report's 1500: the wrist's b44 ≈ 0.01 kg m², and a discrete 1 kHz loop needs
+    K_D,ii·dt/b_ii < 2 to be stable; 5 N m s/rad gives 0.4–0.5. K_π departs from the report's numbers for the
+    same reason (see :data:`DEFAULT_K_PI`); ``k_pi=REPORT_K_PI`` reproduces the literal choice.
+    """
+
+    name = "adaptive"
+    lam: tuple = (80.0, 50.0, 80.0, 50.0)
+    kd: tuple = (1500.0, 1500.0, 1500.0, 5.0)
+    k_pi: tuple = DEFAULT_K_PI
+    adapt: bool = True
+
+    def _reset_state(self) -> None:
+        self._lam, self._kd = diag4(self.lam, "lam"), diag4(self.kd, "kd")
+        kpi = np.asarray(self.k_pi, dtype=float)
+        if kpi.shape != (14,) or not (kpi > 0).all():
+            raise ValueError(f"k_pi must hold 14 positive numbers, got {self.k_pi!r}")
+        self._gain = self.dt / kpi  # dt K_π⁻¹
+        self.pi_hat = dynamic_parameters(self.params)
+        self.sigma = np.zeros(4)
+
+    def torque(self, t, q, qd):
+        k = self._index(t)
+        qr, vr, ar = self._q_d[k], self._qd_d[k], self._qdd_d[k]
+        lam, kd = self._lam, self._kd
+        e = [qr[i] - q[i] for i in range(4)]
+        ev = [vr[i] - qd[i] for i in range(4)]
+        qd_r = [vr[i] + lam[i] * e[i] for i in range(4)]
+        qdd_r = [ar[i] + lam[i] * ev[i] for i in range(4)]
+        sigma = np.array([ev[i] + lam[i] * e[i] for i in range(4)])
+        self.sigma = sigma
+        Y = dynamics.regressor(q, qd, qd_r, qdd_r, self.params)
+        tau = Y @ self.pi_hat + np.asarray(kd) * sigma
+        if self.adapt:
+            self.pi_hat = self.pi_hat + self._gain * (Y.T @ sigma)
+        return tau.tolist()

@@ -1,0 +1,1 @@
+"""Evaluation: one rollout function, one metrics function, scenarios, reports and plots (``scara-eval``)."""

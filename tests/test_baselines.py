@@ -1,0 +1,192 @@
+"""The report's IK algorithms and controllers on the report's path (Chapters 5 and 6)."""
+
+import numpy as np
+import pytest
+
+import baselines
+from baselines import clik
+from evals.rollout import rollout
+from scara_gym import dynamics, manipulability
+from scara_gym.params import ScaraParams, dynamic_parameters
+from scara_gym.task import Task
+from scara_gym.trajectory import Trajectory, report_trajectory
+
+P = ScaraParams()
+
+
+@pytest.fixture(scope="module")
+def path():
+    return report_trajectory(P)
+
+
+@pytest.fixture(scope="module")
+def ik(path):
+    return {name: fn(path, P) for name, fn in clik.ALGORITHMS.items()}
+
+
+def test_clik_jacobian_inverse(ik):
+    r = ik["clik_inverse"]
+    assert r.t[-1] == pytest.approx(50.0)  # the report runs 50 s
+    assert np.linalg.norm(r.error, axis=1).max() <= 1e-5
+    np.testing.assert_allclose(r.q[0], report_trajectory(P).sample_joint(0.0)[0])  # external initial condition
+
+
+def test_clik_jacobian_transpose(ik, path):
+    r = ik["clik_transpose"]
+    pos = r.position_error
+    assert 1e-4 < pos.max() <= 1e-2  # of order mm during the path
+    assert np.linalg.norm(r.error[r.t >= path.duration + 5.0], axis=1).max() <= 1e-6  # zero at steady state
+
+
+def test_clik_pseudo_inverse_and_dexterity(ik):
+    r10, r0 = ik["clik_pinv"], ik["clik_pinv_k0"]
+    for r in (r10, r0):
+        assert np.linalg.norm(r.error[:, list(clik.RELAXED_TASK)], axis=1).max() <= 1e-5
+    assert np.abs(r10.error[:, 1]).max() > 0.1  # y is free: the relaxed task does not track it
+    w10 = np.array([manipulability.measure(q, P) for q in r10.q[::50]])
+    w0 = np.array([manipulability.measure(q, P) for q in r0.q[::50]])
+    assert w10.mean() >= w0.mean() and w10.min() >= w0.min()
+    assert (w10 >= w0 - 1e-9).mean() > 0.95  # at least that of k0 = 0 along (nearly) the whole path
+
+
+def test_clik_second_order(ik):
+    r = ik["clik_second_order"]
+    assert np.linalg.norm(r.error, axis=1).max() <= 1e-4
+    # it is a consistent (q, q̇, q̈) triple: q̇ and q̈ integrate to q and q̇ (forward Euler)
+    dt = r.t[1] - r.t[0]
+    np.testing.assert_allclose(np.diff(r.q, axis=0), dt * r.qd[:-1], atol=1e-12)
+    np.testing.assert_allclose(np.diff(r.qd, axis=0), dt * r.qdd[:-1], atol=1e-12)
+
+
+def test_literal_analytic_feedforward_lags_as_documented(path):
+    r = clik.inverse(path, P, feedforward="analytic")
+    assert 1e-5 < np.abs(r.error[:, 3]).max() < 5e-5  # the 2.7e-5 rad φ lag of forward Euler
+    with pytest.raises(ValueError, match="feedforward"):
+        clik.inverse(path, P, feedforward="magic")
+
+
+# ---- motion controllers on the MuJoCo env (evals' rollout: the same code as scara-eval) ----
+
+@pytest.fixture(scope="module")
+def runs():
+    out = {}
+    for name in baselines.names():
+        out[name] = rollout(baselines.make(name), seed=0)
+    out["inverse_dynamics_known"] = rollout(baselines.make("inverse_dynamics"), seed=0, payload_known=True)
+    return out
+
+
+def _pos_err(log):
+    return np.linalg.norm(log.error[:, :3], axis=1)
+
+
+def test_inverse_dynamics_with_the_payload_known_tracks_to_0_1_mm(runs):
+    log = runs["inverse_dynamics_known"]
+    assert not log.diverged and log.termination == ""
+    assert _pos_err(log).max() <= 1e-4
+
+
+def test_robust_control_leaves_the_analytic_gravity_offset(runs):
+    """q̃3 → Δm g0 / (b̂33 K_P,33): a PD loop on a mis-estimated gravity (B̂ = diag B of the nominal model)."""
+    nominal = P.with_payload(0.0)
+    b33 = dynamics.inertia(np.zeros(4), nominal)[2, 2]
+    robust = baselines.make("robust")
+    expected = P.payload_mass * P.gravity / (b33 * robust.kp[2])
+    for name in ("robust", "robust_eps0.001"):
+        log = runs[name]
+        hold = log.t > log.path_duration + 3.0
+        z_offset = log.error[hold, 2].mean()  # z_d − z > 0: the tool sags below the reference
+        assert z_offset == pytest.approx(expected, rel=0.10), name
+        assert np.abs(log.error[hold, :2]).max() < 1e-5  # the offset is along z only
+
+
+def test_adaptive_control_converges(runs):
+    log = runs["adaptive"]
+    e = _pos_err(log)
+    assert e[log.t > 1.0].max() <= 1e-3
+    hold = log.t > log.path_duration
+    assert e[hold][-1] <= 1e-5
+    assert e[log.t >= log.t[-1] - 0.5].max() <= 1e-5  # a steady state, not a passing zero
+
+
+def test_operational_space_inverse_dynamics_with_integral_action(runs):
+    log = runs["os_inverse_dynamics"]
+    e = _pos_err(log)
+    assert e[log.t >= log.t[-1] - 0.5].max() <= 1e-5
+    assert e.max() < 5e-3
+
+
+@pytest.mark.parametrize("name", baselines.names())
+def test_no_controller_saturates_on_the_report_path(runs, name):
+    log = runs[name]
+    assert log.saturated.sum() == 0 and not log.diverged and log.termination == ""
+    assert (np.abs(log.tau) < log.effort_limits).all()
+
+
+def test_unknown_payload_costs_inverse_dynamics_its_precision(runs):
+    assert _pos_err(runs["inverse_dynamics"]).max() > 10 * _pos_err(runs["inverse_dynamics_known"]).max()
+
+
+def test_slotine_li_lyapunov_function_is_non_increasing():
+    """V = ½σᵀBσ + q̃ᵀΛK_Dq̃ + ½π̃ᵀK_ππ̃ along a simulated regulation run, adaptation on, payload unknown.
+
+    The model is exact up to π (MuJoCo simulates the same rigid-body model the regressor spans); the reference is at
+    rest, so the only discretisation is the 1 ms sample-and-hold of the torque.
+    """
+    import mujoco
+
+    from scara_gym.mjcf import load_model
+
+    true = P.with_payload(3.0)
+    traj = Trajectory(np.array([[0.5, 0.2, 0.3, 0.0], [0.55, 0.25, 0.35, 0.2]]), ["stop", "stop"],
+                      segment_time=0.5, blend_time=0.2)
+    ctrl = baselines.make("adaptive", reference="closed_form")
+    ctrl.reset(Task(trajectory=traj, params=true.with_payload(0.0), dt=1e-3, physics_dt=1e-3, duration=3.0))
+    model = load_model(true)
+    data = mujoco.MjData(model)
+    q_end = np.array(ctrl._q_d[-1])
+    data.qpos[:] = q_end + 2e-4 * np.array([1.0, -1.0, 0.5, 2.0])
+    data.time = 1.0  # after the path: the reference holds q_end at rest
+    pi = dynamic_parameters(true)
+    lam, kd, kpi = np.array(ctrl.lam), np.array(ctrl.kd), np.array(ctrl.k_pi)
+    V = []
+    for _ in range(2000):
+        q, qd = data.qpos.copy(), data.qvel.copy()
+        e, sigma, pt = q_end - q, -qd + lam * (q_end - q), ctrl.pi_hat - pi
+        V.append(0.5 * sigma @ dynamics.inertia(q, true) @ sigma + e @ (lam * kd * e) + 0.5 * pt @ (kpi * pt))
+        tau = ctrl(data.time, q, qd)
+        assert (np.abs(tau) < true.effort).all()
+        data.ctrl[:] = tau
+        mujoco.mj_step(model, data)
+    V = np.array(V)
+    assert np.diff(V).max() <= 1e-12 * V[0]
+    assert V[-1] < 1e-2 * V[0]
+    # and the payload mass estimate moved from the nominal 3 kg towards the true 6 kg
+    assert ctrl.pi_hat[8] > dynamic_parameters(true.with_payload(0.0))[8]
+
+
+def test_report_k_pi_is_available_and_documented_unstable_here():
+    ctrl = baselines.make("adaptive", k_pi=baselines.joint_space.REPORT_K_PI)
+    log = rollout(ctrl, seed=0, hold_time=0.0, window=2.0)
+    assert log.saturated.sum() > 0  # the literal K_π: the discrete adaptation loop runs away at 1 kHz
+
+
+def test_policy_and_inner_controller_modes_agree():
+    inner = rollout(baselines.make("inverse_dynamics"), seed=0, hold_time=0.0)
+    as_policy = rollout(baselines.make("inverse_dynamics"), seed=0, hold_time=0.0, mode="policy")
+    np.testing.assert_allclose(as_policy.error, inner.error, atol=1e-8)  # float32 actions, same law
+
+
+def test_registry():
+    assert set(baselines.names()) >= {"pd_gravity", "inverse_dynamics", "robust", "adaptive", "os_inverse_dynamics"}
+    assert baselines.make("robust", eps=0.001).eps == 0.001
+    assert baselines.make("inverse_dynamics", kp=(1, 2, 3, 4)).kp == (1, 2, 3, 4)
+    with pytest.raises(ValueError, match="unknown controller 'nope'.*inverse_dynamics"):
+        baselines.make("nope")
+    with pytest.raises(ValueError, match="robust"):
+        baselines.make("robust", gain=3)
+    ctrl = baselines.make("inverse_dynamics", kp=(1, 2, 3))
+    with pytest.raises(ValueError, match="kp"):
+        ctrl.reset(Task(trajectory=report_trajectory(P), params=P, dt=1e-3, physics_dt=1e-3, duration=45.0))
+    with pytest.raises(ValueError, match="task"):
+        baselines.make("robust").reset("not a task")

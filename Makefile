@@ -23,7 +23,7 @@ test: lint
 	$(PY) -m pytest -q
 
 eval: $(STAMP)
-	$(PY) -m scara_gym.manipulability
+	$(VENV)/bin/scara-eval --out results/latest --force
 
 bench: $(STAMP)
 	for b in benchmarks/*.py; do echo "== $$b"; $(PY) $$b || exit 1; done

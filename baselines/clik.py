@@ -49,6 +49,7 @@ class IKResult:
     x_d: np.ndarray
     error: np.ndarray  #: e = x_d − k(q); the φ component is not wrapped (φ is continuous)
     path_duration: float
+    task: tuple[int, ...] = (0, 1, 2, 3)  #: the components of x the algorithm tracks (J†: x, z, φ)
 
     def index(self, t: float) -> int:
         """Row of the grid point at (or just before) time t [s], clamped to the table."""
@@ -86,10 +87,10 @@ def _setup(traj: Trajectory, params: ScaraParams, dt: float, t_end: float | None
     return t, x, xd, xdd, q_init
 
 
-def _result(name, t, x, q, qd, qdd, params, traj) -> IKResult:
+def _result(name, t, x, q, qd, qdd, params, traj, task=(0, 1, 2, 3)) -> IKResult:
     q = np.asarray(q)
     err = x - kinematics.forward(q, params)
-    return IKResult(name, t, q, np.asarray(qd), np.asarray(qdd), x, err, traj.duration)
+    return IKResult(name, t, q, np.asarray(qd), np.asarray(qdd), x, err, traj.duration, tuple(task))
 
 
 def _backward_difference(qd: np.ndarray, dt: float) -> np.ndarray:
@@ -172,7 +173,8 @@ def pseudo_inverse(traj: Trajectory, params: ScaraParams, gains: Sequence[float]
         v = Jp @ (xdr[i] + K * e) + (eye - Jp @ J) @ (k0 * grad)
         qs[i], qds[i] = q, v
         q = q + dt * v
-    return _result(f"clik_pinv(k0={k0:g})", t, x, qs, qds, _backward_difference(qds, dt), params, traj)
+    return _result(f"clik_pinv(k0={k0:g})", t, x, qs, qds, _backward_difference(qds, dt), params, traj,
+                   RELAXED_TASK)
 
 
 def dexterous_start(x0: np.ndarray, params: ScaraParams, elbow: int, near: np.ndarray) -> np.ndarray:
@@ -242,9 +244,9 @@ def cached_reference(kind: str, traj: Trajectory, params: ScaraParams, t_end: fl
 
     The controllers of an evaluation share the 2nd-order CLIK reference of a path instead of integrating it again.
     """
-    key = (kind, id(traj), round(t_end, 9), params.a1, params.a2, params.d0)
+    key = (kind, traj.key, round(t_end, 9), params.a1, params.a2, params.d0)
     hit = _CACHE.get(key)
-    if hit is not None and hit[0] is traj:
+    if hit is not None:
         return hit[1]
     if kind == "clik2":
         result = second_order(traj, params, t_end=t_end)

@@ -41,6 +41,7 @@ class RolloutLog:
     saturated: np.ndarray  #: physics steps of the control step at which a torque hit its limit
     effort_limits: np.ndarray
     path_duration: float
+    knot_times: np.ndarray
     control_dt: float
     physics_dt: float
     payload_mass: float
@@ -143,7 +144,8 @@ def rollout(policy, seed: int = 0, name: str | None = None, env: gym.Env | None 
         name=label, t=stack("t"), q=stack("q_true"), qd=stack("qd_true"), x=stack("x"), x_ref=stack("x_ref"),
         error=stack("error"), tau=tau, compute_time=np.array(times), clipped=stack("clipped"),
         saturated=stack("saturated"), effort_limits=u.params.effort.copy(),
-        path_duration=u.task.trajectory.duration, control_dt=u.control_dt, physics_dt=u.task.physics_dt,
+        path_duration=u.task.trajectory.duration, knot_times=u.task.trajectory.knot_times.copy(),
+        control_dt=u.control_dt, physics_dt=u.task.physics_dt,
         payload_mass=float(info["payload_mass"]), diverged=bool(info["diverged"]),
         termination=str(info["termination"]), reward=np.array(rewards),
     )

@@ -46,6 +46,7 @@ the path (point 21 has φ = 0 like point 1).
 
 from __future__ import annotations
 
+import hashlib
 import math
 import tomllib
 from collections.abc import Sequence
@@ -153,6 +154,9 @@ class Trajectory:
         self.params = params if params is not None else ScaraParams()
         self._segments = self._build_segments()
         self._pack()
+        digest = hashlib.sha1(self.points.tobytes() + "|".join(marks).encode() + self.segment_times.tobytes()
+                              + repr((blend, elbow)).encode())
+        self.key = digest.hexdigest()  #: content hash: equal paths have equal keys (used by caches)
         if check_reachable:
             self.check_reachable(self.params, elbow)
 

@@ -255,3 +255,8 @@ def test_bad_sample_times_and_rng():
         traj.sample(float("nan"))
     with pytest.raises(ValueError, match="Generator"):
         random_path(42)
+
+
+def test_content_key_identifies_equal_paths():
+    assert report_trajectory().key == report_trajectory().key
+    assert random_path(np.random.default_rng(1)).key != report_trajectory().key

@@ -1,0 +1,113 @@
+"""Every figure of a run, computed from the rollout's arrays only (so training logs and evaluations agree).
+
+Units: positions in mm, angles in mrad, torques in the joints' units (N m, N m, N, N m), time in s.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from evals.rollout import RolloutLog
+
+AXES = ("x", "y", "z")
+JOINTS = ("theta1", "theta2", "d3", "theta4")
+BUDGET = 1e-3  #: s: the report's 1 ms sampling period, the compute budget of a control step
+
+#: name → meaning, for the report's legend (per-axis and per-joint variants are suffixed _x.., _theta1..).
+METRIC_DOCS: dict[str, str] = {
+    "pos_rms_mm": "RMS of ‖x_d − x‖ over (x, y, z), whole episode [mm]",
+    "pos_max_mm": "max of ‖x_d − x‖ [mm]",
+    "pos_rms_mm_{axis}": "RMS of the error along one axis [mm]",
+    "pos_max_mm_{axis}": "max |error| along one axis [mm]",
+    "ori_rms_mrad": "RMS of the wrapped orientation error φ_d − φ [mrad]",
+    "ori_max_mrad": "max |φ_d − φ| wrapped [mrad]",
+    "steady_state_mm": "mean ‖e_p‖ over the last second of the hold after the path [mm]",
+    "itae": "∫ t ‖e_p‖ dt over the episode [m s²]",
+    "point_errors_mm": "‖e_p‖ at each knot time of the path (the 21 points) [mm]",
+    "tau_rms_{joint}": "RMS torque/force of a joint",
+    "tau_peak_{joint}": "peak |torque/force| of a joint",
+    "tau_sq_integral": "∫ ‖τ‖² dt, all joints",
+    "energy_j": "mechanical energy ∫ Σ|τ_i q̇_i| dt [J]",
+    "saturation_fraction": "fraction of physics steps at which a joint torque hit its effort limit",
+    "chattering_per_s": "total variation Σ_k Σ_i |τ_i,k − τ_i,k−1| per second of the episode",
+    "compute_mean_us": "mean compute time of the policy/controller per control step [µs]",
+    "compute_p99_us": "99th percentile of the compute time per control step [µs]",
+    "compute_budget_fraction": "compute_p99 / the 1 ms budget",
+    "diverged": "1 if the simulation diverged",
+    "duration_s": "simulated time [s]",
+}
+
+
+def wrap(angle: np.ndarray) -> np.ndarray:
+    """Angles wrapped to [−π, π)."""
+    return (np.asarray(angle) + np.pi) % (2 * np.pi) - np.pi
+
+
+def _rms(a: np.ndarray) -> float:
+    return float(np.sqrt(np.mean(np.square(a)))) if len(a) else math.nan
+
+
+def metrics(log: RolloutLog) -> dict[str, float | list[float] | str]:
+    """All metrics of one run (see :data:`METRIC_DOCS`)."""
+    t = log.t
+    e = np.asarray(log.error, dtype=float)
+    ep = np.linalg.norm(e[:, :3], axis=1)
+    ephi = np.abs(wrap(e[:, 3]))
+    dt = np.diff(t, prepend=t[0])  # weight of each sample (row 0 has none)
+    out: dict[str, float | list[float] | str] = {"name": log.name}
+    out["pos_rms_mm"] = 1e3 * _rms(ep)
+    out["pos_max_mm"] = 1e3 * float(ep.max())
+    for i, axis in enumerate(AXES):
+        out[f"pos_rms_mm_{axis}"] = 1e3 * _rms(e[:, i])
+        out[f"pos_max_mm_{axis}"] = 1e3 * float(np.abs(e[:, i]).max())
+    out["ori_rms_mrad"] = 1e3 * _rms(ephi)
+    out["ori_max_mrad"] = 1e3 * float(ephi.max())
+    hold = t >= max(log.path_duration, t[-1] - 1.0)
+    out["steady_state_mm"] = 1e3 * float(ep[hold].mean()) if hold.any() and t[-1] > log.path_duration else math.nan
+    out["itae"] = float(np.sum(t * ep * dt))
+    knots = np.asarray(log.knot_times)
+    idx = np.clip(np.searchsorted(t, knots - 1e-9), 0, len(t) - 1)
+    out["point_errors_mm"] = [1e3 * float(ep[i]) if abs(t[i] - k) < 1e-6 else math.nan for i, k in zip(idx, knots,
+                                                                                                      strict=True)]
+    tau = np.asarray(log.tau, dtype=float)[1:]  # row 0 is the reset: nothing applied yet
+    qd = np.asarray(log.qd, dtype=float)[:-1]  # the velocity at the start of each step
+    w = np.diff(t)
+    for i, joint in enumerate(JOINTS):
+        out[f"tau_rms_{joint}"] = _rms(tau[:, i])
+        out[f"tau_peak_{joint}"] = float(np.abs(tau[:, i]).max()) if len(tau) else math.nan
+    out["tau_sq_integral"] = float(np.sum(np.sum(tau**2, axis=1) * w))
+    out["energy_j"] = float(np.sum(np.sum(np.abs(tau * qd), axis=1) * w))
+    substeps = max(1, int(round(log.control_dt / log.physics_dt)))
+    out["saturation_fraction"] = float(np.sum(log.saturated[1:]) / max(1, len(tau) * substeps))
+    span = t[-1] - t[0]
+    out["chattering_per_s"] = float(np.abs(np.diff(tau, axis=0)).sum() / span) if span > 0 and len(tau) > 1 else 0.0
+    ct = np.asarray(log.compute_time, dtype=float)[1:]
+    out["compute_mean_us"] = 1e6 * float(ct.mean()) if len(ct) else math.nan
+    out["compute_p99_us"] = 1e6 * float(np.percentile(ct, 99)) if len(ct) else math.nan
+    out["compute_budget_fraction"] = out["compute_p99_us"] * 1e-6 / BUDGET
+    out["diverged"] = float(log.diverged)
+    out["duration_s"] = float(span)
+    return out
+
+
+def ik_metrics(result) -> dict[str, float | str]:
+    """Max and RMS of the IK error e = x_d − k(q), during and after the path (position in mm, φ in mrad).
+
+    Only the components the algorithm tracks count (``result.task``: (x, z, φ) for the relaxed J† task).
+    """
+    e = np.asarray(result.error)
+    pos_axes = [i for i in result.task if i < 3]
+    ep = np.linalg.norm(e[:, pos_axes], axis=1)
+    ephi = np.abs(wrap(e[:, 3])) if 3 in result.task else np.zeros(len(e))
+    during, after = result.t <= result.path_duration, result.t > result.path_duration
+    out: dict[str, float | str] = {"name": result.name}
+    for label, mask in (("during", during), ("after", after)):
+        out[f"pos_max_mm_{label}"] = 1e3 * float(ep[mask].max()) if mask.any() else math.nan
+        out[f"pos_rms_mm_{label}"] = 1e3 * _rms(ep[mask])
+        out[f"ori_max_mrad_{label}"] = 1e3 * float(ephi[mask].max()) if mask.any() else math.nan
+        out[f"ori_rms_mrad_{label}"] = 1e3 * _rms(ephi[mask])
+    out["pos_final_mm"] = 1e3 * float(ep[-1])
+    out["task"] = "".join("xyzφ"[i] for i in result.task)
+    return out

@@ -1,0 +1,157 @@
+"""Runs evaluation jobs (controller × scenario run, IK algorithm, policy file), in parallel worker processes."""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+from collections.abc import Callable, Iterator
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+PLOT_DECIMATION = 10  #: logs returned for plotting keep every 10th row (100 Hz at 1 ms control)
+
+
+@dataclass
+class Job:
+    kind: str  #: "controller", "ik" or "policy"
+    name: str  #: controller / IK algorithm name, or the policy file
+    scenario: str = "report"
+    seed: int = 0
+    env: dict[str, Any] = field(default_factory=dict)
+    mode: str = "inner"
+    payload: float | None = None
+    keep_log: bool = False
+
+    @property
+    def label(self) -> str:
+        return Path(self.name).stem if self.kind == "policy" else self.name
+
+
+def load_policy(path: str):
+    """A policy from a file: a stable-baselines3 model (.zip) or a training run folder (see ``training``)."""
+    p = Path(path)
+    if p.is_dir():
+        from training.run import load_run_policy  # the [train] extra
+
+        return load_run_policy(p)
+    if not p.is_file():
+        raise ValueError(f"policy file {path!r} does not exist")
+    try:
+        from stable_baselines3 import PPO, SAC, TD3
+    except ImportError as exc:  # pragma: no cover - depends on the installed extras
+        raise ValueError("loading a policy file needs stable-baselines3: pip install 'scara-gym[train]'") from exc
+    errors = []
+    for algo in (SAC, TD3, PPO):
+        try:
+            model = algo.load(str(p), device="cpu")
+            return model, {}
+        except Exception as exc:  # noqa: BLE001 - try the next algorithm, report all at the end
+            errors.append(f"{algo.__name__}: {type(exc).__name__}")
+    raise ValueError(f"policy file {path!r} is not a readable stable-baselines3 model ({'; '.join(errors)})")
+
+
+def run_job(job: Job) -> dict[str, Any]:
+    """Run one job in this process; returns {"job", "metrics", "log" (decimated arrays or None)}."""
+    import baselines
+    from baselines import clik
+    from evals.metrics import ik_metrics, metrics
+    from evals.rollout import rollout
+    from scara_gym.params import ScaraParams
+    from scara_gym.trajectory import report_trajectory
+
+    if job.kind == "ik":
+        p = ScaraParams()
+        result = clik.ALGORITHMS[job.name](report_trajectory(p), p)
+        log = None
+        if job.keep_log:
+            log = {"t": result.t[::PLOT_DECIMATION], "error": result.error[::PLOT_DECIMATION],
+                   "q": result.q[::PLOT_DECIMATION]}
+        m = ik_metrics(result)
+        m["name"] = job.name
+        return {"job": job, "metrics": m, "log": log}
+    if job.kind == "controller":
+        policy = baselines.make(job.name)
+        extra = {}
+    elif job.kind == "policy":
+        policy, extra = load_policy(job.name)
+    else:
+        raise ValueError(f"unknown job kind {job.kind!r}")
+    env_kwargs = {**job.env, **extra}
+    log = rollout(policy, seed=job.seed, name=job.label, mode=job.mode if job.kind == "controller" else "inner",
+                  **env_kwargs)
+    m = metrics(log)
+    m.update(scenario=job.scenario, seed=job.seed, payload_mass=log.payload_mass)
+    kept = None
+    if job.keep_log:
+        d = PLOT_DECIMATION
+        kept = {k: getattr(log, k)[::d] for k in ("t", "q", "qd", "x", "x_ref", "error", "tau")}
+        kept["path_duration"] = log.path_duration
+        kept["effort_limits"] = log.effort_limits
+    return {"job": job, "metrics": m, "log": kept}
+
+
+def run_jobs(jobs: list[Job], workers: int = 1, progress: Callable[[int], None] | None = None) -> Iterator[dict]:
+    """Results of ``jobs`` as they finish (``workers`` processes; 1 runs them here)."""
+    if workers <= 1:
+        for job in jobs:
+            yield run_job(job)
+            if progress:
+                progress(1)
+        return
+    ctx = multiprocessing.get_context("forkserver" if os.name == "posix" else "spawn")
+    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
+        # the slowest jobs first, so that the pool does not wait on a long tail
+        order = sorted(range(len(jobs)), key=lambda i: _cost(jobs[i]), reverse=True)
+        futures = {pool.submit(run_job, jobs[i]): i for i in order}
+        try:
+            for fut in as_completed(futures):
+                yield fut.result()
+                if progress:
+                    progress(1)
+        except BaseException:
+            for fut in futures:
+                fut.cancel()
+            raise
+
+
+def _cost(job: Job) -> float:
+    if job.kind == "ik":
+        return 2.0 if job.name.startswith("clik_pinv") else 0.5
+    cost = 2.5 if job.name == "adaptive" else 1.5
+    return cost * (2.0 if job.env.get("trajectory") == "random" else 1.0)
+
+
+def summarise(results: list[dict]) -> dict[str, Any]:
+    """Group results: per scenario a list of metric rows (mean over seeds for multi-seed scenarios kept too)."""
+    by_scenario: dict[str, list[dict]] = {}
+    ik_rows = []
+    for r in results:
+        if r["job"].kind == "ik":
+            ik_rows.append(r["metrics"])
+        else:
+            by_scenario.setdefault(r["job"].scenario, []).append(r["metrics"])
+    for rows in by_scenario.values():
+        rows.sort(key=lambda m: (str(m["name"]), float(m.get("payload_mass", 0.0)), int(m.get("seed", 0))))
+    order = {name: i for i, name in enumerate(["clik_inverse", "clik_transpose", "clik_pinv", "clik_pinv_k0",
+                                               "clik_second_order"])}
+    ik_rows.sort(key=lambda m: order.get(str(m["name"]), 99))
+    return {"scenarios": by_scenario, "ik": ik_rows}
+
+
+def mean_over_seeds(rows: list[dict]) -> list[dict]:
+    """One row per controller: the mean of every numeric metric over its seeds (payload sweeps kept apart)."""
+    groups: dict[tuple, list[dict]] = {}
+    for m in rows:
+        groups.setdefault((m["name"], m.get("payload_mass") if "payload_mass" in m else None), []).append(m)
+    out = []
+    for (name, _), ms in groups.items():
+        row: dict[str, Any] = {"name": name, "runs": len(ms)}
+        for k, v in ms[0].items():
+            if isinstance(v, float | int) and not isinstance(v, bool) and k not in ("seed",):
+                row[k] = float(np.mean([m[k] for m in ms]))
+        out.append(row)
+    return out

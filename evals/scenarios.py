@@ -1,0 +1,43 @@
+"""Scenarios are data: env kwargs, how many seeds, and how the policy is run.
+
+``mode="inner"`` runs a baseline as the env's 1 kHz inner controller (it sees the exact state);
+``mode="policy"`` runs it as a Gymnasium policy on the measured state in ``info`` (needed for measurement noise).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+#: name → {"description", "env" (Scara-Track-v0 kwargs), "seeds", "mode", optional "payloads" (a sweep)}
+SCENARIOS: dict[str, dict[str, Any]] = {
+    "report": {"description": "the report's path, 3 kg payload unknown to the controllers",
+               "env": {"payload_mass": 3.0}, "seeds": 1, "mode": "inner"},
+    "nominal": {"description": "the report's path, 3 kg payload known to the controllers' model",
+                "env": {"payload_mass": 3.0, "payload_known": True}, "seeds": 1, "mode": "inner"},
+    "heavy": {"description": "the report's path, 6 kg payload unknown (twice the report's)",
+              "env": {"payload_mass": 6.0}, "seeds": 1, "mode": "inner"},
+    "noisy": {"description": "the report's path, 3 kg unknown, encoder noise 1e-5 rad/m and velocity noise "
+                             "1e-3 rad/s on what the controllers measure",
+              "env": {"payload_mass": 3.0, "position_noise": 1e-5, "velocity_noise": 1e-3}, "seeds": 1,
+              "mode": "policy"},
+    "random": {"description": "seeded random paths with payloads drawn in [1, 5] kg, unknown",
+               "env": {"trajectory": "random", "payload_range": (1.0, 5.0)}, "seeds": 5, "mode": "inner"},
+    "sweep": {"description": "the report's path with payloads 0..6 kg, unknown (RMS error against payload)",
+              "env": {}, "seeds": 1, "mode": "inner", "payloads": (0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0)},
+}
+
+
+def jobs_for(scenario: str, seeds: int | None = None) -> list[dict[str, Any]]:
+    """The runs of a scenario: one dict of env kwargs, seed and mode per run."""
+    if scenario not in SCENARIOS:
+        raise ValueError(f"unknown scenario {scenario!r}; the scenarios are {', '.join(SCENARIOS)}")
+    spec = SCENARIOS[scenario]
+    n = spec["seeds"] if seeds is None else seeds
+    out = []
+    for payload in spec.get("payloads", (None,)):
+        env = dict(spec["env"])
+        if payload is not None:
+            env["payload_mass"] = payload
+        for seed in range(n):
+            out.append({"scenario": scenario, "seed": seed, "env": env, "mode": spec["mode"], "payload": payload})
+    return out

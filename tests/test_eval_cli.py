@@ -1,0 +1,115 @@
+"""scara-eval: files, figures, agreement with the baselines' rollouts, and bad input."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import baselines
+from evals import cli
+from evals.metrics import metrics
+from evals.rollout import rollout
+
+
+def test_cli_writes_tables_files_and_figures(tmp_path, capsys):
+    out = tmp_path / "ev"
+    code = cli.main(["--controllers", "inverse_dynamics,robust", "--ik", "clik_inverse", "--out", str(out),
+                     "--workers", "1", "--quiet"])
+    assert code == 0
+    printed = capsys.readouterr().out
+    assert "inverse_dynamics" in printed and "clik_inverse" in printed and "RMS ‖e‖ mm" in printed
+    for name in ("metrics.json", "metrics.csv", "report.md", "compare_error.png", "manipulability.png",
+                 "controller_inverse_dynamics.png", "controller_robust.png"):
+        assert (out / name).is_file() and (out / name).stat().st_size > 0, name
+    data = json.loads((out / "metrics.json").read_text())
+    row = next(m for m in data["scenarios"]["report"] if m["name"] == "inverse_dynamics")
+    # the same rollout code as the baselines' tests: the numbers agree exactly
+    direct = metrics(rollout(baselines.make("inverse_dynamics"), seed=0, payload_mass=3.0))
+    assert row["pos_rms_mm"] == direct["pos_rms_mm"] and row["pos_max_mm"] == direct["pos_max_mm"]
+    assert 1.8 < row["steady_state_mm"] < 1.9  # the analytic gravity offset, 1.854 mm
+    ik = data["ik"][0]
+    assert ik["name"] == "clik_inverse" and ik["pos_max_mm_during"] < 1e-2
+    report = (out / "report.md").read_text()
+    assert "| inverse_dynamics |" in report and "![compare_error](compare_error.png)" in report
+    assert not list(tmp_path.glob(".*partial*"))
+
+
+def test_python_module_entry_point_and_own_policy(tmp_path):
+    # three lines of Python evaluate any callable
+    log = rollout(lambda obs, info: np.zeros(4, dtype=np.float32), seed=0, hold_time=0.0, window=0.5)
+    m = metrics(log)
+    assert m["pos_max_mm"] > 100.0 and log.termination == "position_error"  # without torque the quill falls
+    res = subprocess.run([sys.executable, "-m", "evals", "--help"], capture_output=True, text=True)
+    assert res.returncode == 0 and "--scenarios" in res.stdout
+
+
+def test_sb3_policy_file(tmp_path):
+    from stable_baselines3 import PPO
+
+    import scara_gym  # noqa: F401
+
+    model = PPO("MlpPolicy", "Scara-Track-v0", n_steps=64, batch_size=32, seed=0, device="cpu",
+                policy_kwargs={"net_arch": [8]})
+    path = tmp_path / "ppo.zip"
+    model.save(path)
+    out = tmp_path / "ev"
+    code = cli.main(["--controllers", "none", "--ik", "none", "--policy", str(path), "--out", str(out),
+                     "--workers", "1", "--quiet", "--no-figures"])
+    assert code == 0
+    data = json.loads((out / "metrics.json").read_text())
+    assert data["scenarios"]["report"][0]["name"] == "ppo"
+
+
+@pytest.mark.parametrize("argv, match", [
+    (["--controllers", "nope"], "unknown controller 'nope'; valid: pd_gravity"),
+    (["--scenarios", "mars"], "unknown scenario 'mars'; valid: report, nominal"),
+    (["--ik", "clik_magic"], "unknown IK algorithm"),
+    (["--policy", "/no/such/file.zip"], "does not exist"),
+])
+def test_bad_names_list_the_valid_ones(argv, match, tmp_path):
+    with pytest.raises(SystemExit) as exc:
+        cli.main(argv + ["--out", str(tmp_path / "x")])
+    assert match in str(exc.value)
+    assert not (tmp_path / "x").exists()
+
+
+def test_unreadable_policy_file_is_a_one_line_error(tmp_path, capsys):
+    bad = tmp_path / "broken.zip"
+    bad.write_bytes(b"not a model")
+    code = cli.main(["--controllers", "none", "--ik", "none", "--policy", str(bad), "--out", str(tmp_path / "o"),
+                     "--workers", "1", "--quiet", "--no-figures"])
+    err = capsys.readouterr().err.strip()
+    assert code != 0 and "not a readable stable-baselines3 model" in err and len(err.splitlines()) == 1
+    assert not (tmp_path / "o").exists() and not list(tmp_path.glob(".*partial*"))
+
+
+def test_existing_folder_is_a_one_line_error(tmp_path, capsys):
+    (tmp_path / "exists").mkdir()
+    code = cli.main(["--out", str(tmp_path / "exists"), "--quiet"])
+    err = capsys.readouterr().err.strip()
+    assert code != 0 and "exists" in err and len(err.splitlines()) == 1
+
+
+def test_process_exit_code_for_bad_input(tmp_path):
+    res = subprocess.run([sys.executable, "-m", "evals", "--controllers", "nope", "--out", str(tmp_path / "o")],
+                         capture_output=True, text=True)
+    assert res.returncode != 0 and "valid:" in res.stderr
+
+
+def test_interrupted_run_leaves_no_result_files(tmp_path, monkeypatch):
+    real = cli.run_jobs
+
+    def interrupted(jobs, workers, progress=None):
+        gen = real(jobs, workers, progress)
+        yield next(gen)
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(cli, "run_jobs", interrupted)
+    out = tmp_path / "ev"
+    code = cli.main(["--controllers", "pd_gravity,inverse_dynamics", "--ik", "none", "--out", str(out),
+                     "--workers", "1", "--quiet", "--no-figures"])
+    assert code == 130
+    assert not out.exists()
+    assert list(tmp_path.iterdir()) == []

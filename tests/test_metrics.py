@@ -1,0 +1,94 @@
+"""Metrics on synthetic logs with known answers."""
+
+import math
+
+import numpy as np
+import pytest
+
+from baselines.clik import IKResult
+from evals.metrics import ik_metrics, metrics, wrap
+from evals.rollout import RolloutLog
+
+
+def _log(t, error=None, tau=None, qd=None, saturated=None, compute=None, path_duration=None, knots=None):
+    n = len(t)
+    return RolloutLog(
+        name="synthetic", t=t, q=np.zeros((n, 4)), qd=np.zeros((n, 4)) if qd is None else qd, x=np.zeros((n, 4)),
+        x_ref=np.zeros((n, 4)), error=np.zeros((n, 4)) if error is None else error,
+        tau=np.zeros((n, 4)) if tau is None else tau,
+        compute_time=np.full(n, 1e-5) if compute is None else compute,
+        clipped=np.zeros(n, dtype=int), saturated=np.zeros(n, dtype=int) if saturated is None else saturated,
+        effort_limits=np.array([100.0, 50.0, 300.0, 10.0]), path_duration=t[-1] if path_duration is None else
+        path_duration, knot_times=np.array([0.0]) if knots is None else knots, control_dt=t[1] - t[0],
+        physics_dt=0.001, payload_mass=3.0, diverged=False, termination="")
+
+
+T = np.round(np.arange(0, 10.0 + 1e-9, 0.001), 9)
+
+
+def test_constant_offset():
+    e = np.zeros((len(T), 4))
+    e[:, 0], e[:, 1], e[:, 2] = 0.003, -0.004, 0.0  # a 3-4-5 offset of 5 mm
+    m = metrics(_log(T, error=e, path_duration=8.0, knots=np.array([0.0, 2.0, 4.0])))
+    assert m["pos_rms_mm"] == pytest.approx(5.0) and m["pos_max_mm"] == pytest.approx(5.0)
+    assert m["pos_rms_mm_x"] == pytest.approx(3.0) and m["pos_max_mm_y"] == pytest.approx(4.0)
+    assert m["steady_state_mm"] == pytest.approx(5.0)
+    assert m["point_errors_mm"] == pytest.approx([5.0, 5.0, 5.0])
+    # ITAE of a constant: e·T²/2 (left Riemann sum on the grid)
+    assert m["itae"] == pytest.approx(0.005 * 10.0**2 / 2, rel=1e-3)
+
+
+def test_sinusoid_rms_and_max():
+    e = np.zeros((len(T), 4))
+    e[:, 2] = 0.002 * np.sin(2 * np.pi * 1.0 * T)  # whole periods: RMS = A/√2
+    m = metrics(_log(T, error=e))
+    assert m["pos_rms_mm"] == pytest.approx(2.0 / math.sqrt(2), rel=1e-3)
+    assert m["pos_max_mm"] == pytest.approx(2.0, rel=1e-6)
+
+
+def test_orientation_error_is_wrapped():
+    e = np.zeros((len(T), 4))
+    e[:, 3] = 2 * np.pi + 0.01  # a full turn plus 10 mrad is a 10 mrad error
+    m = metrics(_log(T, error=e))
+    assert m["ori_rms_mrad"] == pytest.approx(10.0) and m["ori_max_mrad"] == pytest.approx(10.0)
+    assert wrap(np.array([np.pi - 1e-9, -np.pi, 3 * np.pi / 2])) == pytest.approx([np.pi - 1e-9, -np.pi, -np.pi / 2])
+
+
+def test_torque_step_total_variation_saturation_and_energy():
+    tau = np.zeros((len(T), 4))
+    tau[T >= 5.0, 0] = 20.0  # one step of 20 N m at t = 5 s
+    sat = np.zeros(len(T), dtype=int)
+    sat[T >= 9.0] = 1  # the last second at the limit: 10 % of the physics steps (1 per control step)
+    qd = np.zeros((len(T), 4))
+    qd[:, 0] = 0.5
+    m = metrics(_log(T, tau=tau, saturated=sat, qd=qd))
+    assert m["chattering_per_s"] == pytest.approx(20.0 / 10.0)
+    assert m["saturation_fraction"] == pytest.approx(0.1, abs=1e-3)
+    assert m["tau_peak_theta1"] == 20.0 and m["tau_rms_theta1"] == pytest.approx(20.0 / math.sqrt(2), rel=1e-3)
+    assert m["energy_j"] == pytest.approx(20.0 * 0.5 * 5.0, rel=1e-3)  # |τ q̇| for the last 5 s
+    assert m["tau_sq_integral"] == pytest.approx(400.0 * 5.0, rel=1e-3)
+    # a chattering signal: ±1 N m alternating each ms has TV 2 per step
+    tau2 = np.zeros((len(T), 4))
+    tau2[:, 1] = np.where(np.arange(len(T)) % 2 == 0, 1.0, -1.0)
+    assert metrics(_log(T, tau=tau2))["chattering_per_s"] == pytest.approx(2.0 * (len(T) - 2) / 10.0)
+
+
+def test_compute_time_statistics():
+    ct = np.full(len(T), 1e-4)
+    ct[::100] = 5e-4  # 1 % of the steps are slow
+    m = metrics(_log(T, compute=ct))
+    assert m["compute_mean_us"] == pytest.approx(104.0, rel=1e-2)
+    assert 100.0 <= m["compute_p99_us"] <= 500.0
+    assert m["compute_budget_fraction"] == pytest.approx(m["compute_p99_us"] / 1000.0)
+
+
+def test_ik_metrics_split_during_and_after():
+    t = np.arange(0, 50.001, 0.001)
+    e = np.zeros((len(t), 4))
+    e[t <= 40.0, 0] = 1e-3
+    e[t > 40.0, 0] = 1e-7
+    r = IKResult("x", t, np.zeros((len(t), 4)), np.zeros((len(t), 4)), np.zeros((len(t), 4)), np.zeros((len(t), 4)),
+                 e, 40.0)
+    m = ik_metrics(r)
+    assert m["pos_max_mm_during"] == pytest.approx(1.0) and m["pos_max_mm_after"] == pytest.approx(1e-4)
+    assert m["pos_final_mm"] == pytest.approx(1e-4)

@@ -100,7 +100,7 @@ KWARG_DOCS: Mapping[str, str] = {
     "max_position_error": "termination bound on ‖e_p‖ [m]",
     "max_orientation_error": "termination bound on |e_φ| [rad]",
     "inner_controller": "an `InnerController` run at every physics step; the action becomes a residual",
-    "residual_scale": "ρ: with an inner controller, τ = u + a·ρ·τ_max",
+    "residual_scale": "ρ (one number or one per joint): with an inner controller, τ = u + a·ρ·τ_max",
     "render_mode": "None, 'rgb_array' (headless with MUJOCO_GL=egl) or 'human' (MuJoCo viewer)",
     "width": "rendered image width [px]",
     "height": "rendered image height [px]",
@@ -144,7 +144,7 @@ class ScaraTrackEnv(gym.Env):
         max_position_error: float = 0.1,
         max_orientation_error: float = 1.0,
         inner_controller: InnerController | None = None,
-        residual_scale: float = 0.1,
+        residual_scale: float | tuple[float, float, float, float] = 0.1,
         render_mode: str | None = None,
         width: int = 640,
         height: int = 480,
@@ -183,7 +183,15 @@ class ScaraTrackEnv(gym.Env):
         if inner_controller is not None and not isinstance(inner_controller, InnerController):
             raise ValueError("inner_controller must have reset(task) and __call__(t, q, qd) -> tau")
         self.inner_controller = inner_controller
-        self.residual_scale = positive(residual_scale, "residual_scale")
+        if np.ndim(residual_scale) == 0:
+            self.residual_scale = positive(residual_scale, "residual_scale")
+            self._residual = tuple(self.residual_scale * e for e in self.params.effort_limits)
+        else:
+            scales = tuple(positive(v, "residual_scale") for v in residual_scale)
+            if len(scales) != 4:
+                raise ValueError(f"residual_scale must be one number or four, got {residual_scale!r}")
+            self.residual_scale = scales
+            self._residual = tuple(s * e for s, e in zip(scales, self.params.effort_limits, strict=True))
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be None or one of {self.metadata['render_modes']}, got {render_mode!r}")
         self.render_mode = render_mode
@@ -386,8 +394,8 @@ class ScaraTrackEnv(gym.Env):
 
     def _step_inner(self, a: tuple[float, float, float, float]) -> tuple[list[float], int]:
         """Run the inner controller plus the residual at every physics step; returns (last τ, saturated steps)."""
-        model, data, eff, rs = self.model, self.data, self._effort, self.residual_scale
-        res = [a[i] * rs * eff[i] for i in range(4)]
+        model, data, eff, rs = self.model, self.data, self._effort, self._residual
+        res = [a[i] * rs[i] for i in range(4)]
         base = self._t0 + self._k * self.control_dt
         inner = self.inner_controller
         ctrl = data.ctrl

@@ -1,0 +1,74 @@
+"""Residual RL: the untrained residual env is the inverse-dynamics baseline; the training machinery works.
+
+The result itself (the shipped policy against inverse dynamics) is measured by `make train`, not here.
+"""
+
+import json
+
+import numpy as np
+import pytest
+
+import baselines
+from evals.metrics import metrics
+from evals.rollout import rollout
+from training import run
+from training.residual import N_FEATURES, ResidualPolicy, env_kwargs, make_env, zero_last_layer
+
+TRACKING = ("pos_rms_mm", "pos_max_mm", "pos_rms_mm_x", "pos_rms_mm_y", "pos_rms_mm_z", "ori_rms_mrad",
+            "ori_max_mrad", "steady_state_mm", "itae", "tau_rms_theta1", "tau_peak_d3", "tau_sq_integral",
+            "energy_j", "saturation_fraction", "chattering_per_s")
+
+
+@pytest.mark.parametrize("algo", ["sac", "td3", "ppo"])
+def test_untrained_residual_policy_is_the_inverse_dynamics_baseline(algo):
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    cfg = dict(run.DEFAULTS, algo=algo)
+    model = run.make_model(cfg, DummyVecEnv([lambda: make_env(window=1.0)]), None)
+    residual = rollout(ResidualPolicy(model), seed=0, **env_kwargs(hold_time=0.5))
+    base = rollout(baselines.make("inverse_dynamics"), seed=0, control_dt=0.01, hold_time=0.5)
+    m_res, m_base = metrics(residual), metrics(base)
+    for key in TRACKING:
+        assert m_res[key] == pytest.approx(m_base[key], abs=1e-9, rel=0), key
+    assert np.abs(residual.tau - base.tau).max() == 0.0
+
+
+def test_features_shape_and_zero_layer():
+    env = make_env(window=0.5)
+    obs, _ = env.reset(seed=0)
+    assert obs.shape == (N_FEATURES,) and obs.dtype == np.float32
+    with pytest.raises(ValueError, match="output layer"):
+        zero_last_layer(type("M", (), {"policy": object()})())
+
+
+def test_smoke_train_save_resume_evaluate(tmp_path):
+    out = tmp_path / "run"
+    cfg = dict(run.DEFAULTS, steps=300, learning_starts=100, eval_every=200, checkpoint_every=100, quick_eval=True,
+               n_train_paths=1, window=1.0, buffer_size=2000, batch_size=32, net=[16, 16])
+    summary = run.train(cfg, out, progress=False)
+    assert summary["steps"] >= 300 and not summary["interrupted"]
+    for name in ("config.json", "model.zip", "final.zip", "checkpoints/last.zip", "eval.json", "summary.json"):
+        assert (out / name).is_file(), name
+    assert not list(out.rglob("*.tmp*"))  # every write was atomic
+    history = json.loads((out / "eval.json").read_text())
+    assert history and "mean_pos_rms_mm" in history[0]
+    # resume continues the step count from the last checkpoint
+    cfg2 = json.loads((out / "config.json").read_text())
+    cfg2["steps"] = 200
+    summary2 = run.train(cfg2, out, resume=True, progress=False)
+    assert summary2["steps"] >= 500
+    # the run folder evaluates through the evals
+    policy, kw = run.load_run_policy(out)
+    log = rollout(policy, seed=0, **{**kw, "window": 0.5, "hold_time": 0.0})
+    assert np.isfinite(metrics(log)["pos_rms_mm"])
+
+
+def test_cli_refuses_to_overwrite_and_bad_resume(tmp_path, capsys):
+    (tmp_path / "r").mkdir()
+    (tmp_path / "r" / "config.json").write_text("{}")
+    assert run.main(["--out", str(tmp_path / "r"), "--steps", "10"]) == 1
+    assert run.main(["--out", str(tmp_path / "empty"), "--resume", "--steps", "10"]) == 1
+    err = capsys.readouterr().err
+    assert "already holds a run" in err and "no config.json" in err
+    with pytest.raises(ValueError, match="not a training run folder"):
+        run.load_run_policy(tmp_path / "empty")

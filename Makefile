@@ -8,7 +8,17 @@ TORCH  ?= torch==2.13.0
 
 export MUJOCO_GL ?= egl
 
-.PHONY: test lint eval bench docs clean
+.PHONY: test lint eval bench docs clean train
+
+# The shipped residual policy: a fixed-seed SAC run, copied to policies/residual-id, then measured.
+TRAIN_STEPS ?= 60000
+train: $(STAMP)
+	rm -rf runs/residual-id
+	$(VENV)/bin/scara-train --out runs/residual-id --steps $(TRAIN_STEPS) --seed 0
+	mkdir -p policies/residual-id
+	cp runs/residual-id/config.json runs/residual-id/model.zip runs/residual-id/eval.json \
+	   runs/residual-id/summary.json policies/residual-id/
+	$(PY) -m training.verify policies/residual-id
 
 $(STAMP): pyproject.toml Makefile
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)

@@ -24,6 +24,18 @@ from baselines.clik import ALGORITHMS
 from evals.runner import Job, mean_over_seeds, run_jobs, summarise
 from evals.scenarios import SCENARIOS, jobs_for
 
+#: Trained policies shipped in the repository, listed beside the baselines when present (and SB3 is installed).
+SHIPPED_POLICIES = {"residual-id": Path(__file__).resolve().parents[1] / "policies" / "residual-id"}
+
+
+def shipped_policies() -> dict[str, Path]:
+    try:
+        import stable_baselines3  # noqa: F401
+    except ImportError:  # pragma: no cover - without the [train] extra
+        return {}
+    return {name: p for name, p in SHIPPED_POLICIES.items() if (p / "model.zip").is_file()}
+
+
 CONTROLLER_COLUMNS = (
     ("name", "controller", "{}"), ("pos_rms_mm", "RMS ‖e‖ mm", "{:.4f}"), ("pos_max_mm", "max ‖e‖ mm", "{:.4f}"),
     ("steady_state_mm", "steady mm", "{:.2e}"), ("ori_rms_mrad", "RMS φ mrad", "{:.4f}"),
@@ -63,7 +75,8 @@ def table(rows: list[dict], columns=CONTROLLER_COLUMNS, markdown: bool = True) -
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap = argparse.ArgumentParser(prog="scara-eval", description=__doc__.splitlines()[0])
-    ap.add_argument("--controllers", default="all", help=f"comma list or 'all'/'none' ({', '.join(baselines.names())})")
+    ap.add_argument("--controllers", default="all", help="comma list or 'all'/'none' "
+                    f"({', '.join(baselines.names() + list(SHIPPED_POLICIES))})")
     ap.add_argument("--ik", default="all", help=f"comma list or 'all'/'none' ({', '.join(ALGORITHMS)})")
     ap.add_argument("--scenarios", default="report", help=f"comma list or 'all' ({', '.join(SCENARIOS)})")
     ap.add_argument("--policy", action="append", default=[], help="a trained policy (SB3 .zip or a training run "
@@ -91,7 +104,10 @@ def _select(value: str, valid: list[str], what: str) -> list[str]:
 
 
 def build_jobs(args: argparse.Namespace) -> list[Job]:
-    controllers = _select(args.controllers, baselines.names(), "controller")
+    shipped = shipped_policies()
+    controllers = _select(args.controllers, baselines.names() + list(shipped), "controller")
+    policies = [str(shipped[c]) for c in controllers if c in shipped] + list(args.policy)
+    controllers = [c for c in controllers if c not in shipped]
     iks = _select(args.ik, list(ALGORITHMS), "IK algorithm")
     scenarios = _select(args.scenarios, list(SCENARIOS), "scenario")
     for p in args.policy:
@@ -104,7 +120,7 @@ def build_jobs(args: argparse.Namespace) -> list[Job]:
             for name in controllers:
                 jobs.append(Job("controller", name, scenario, run["seed"], run["env"], run["mode"], run["payload"],
                                 keep_log=keep))
-            for p in args.policy:
+            for p in policies:
                 jobs.append(Job("policy", p, scenario, run["seed"], run["env"], "policy", run["payload"],
                                 keep_log=keep))
     if not jobs:
@@ -201,7 +217,8 @@ def main(argv: list[str] | None = None) -> int:
         if args.figures:
             make_figures(tmp, summary, logs)
         if args.video:
-            make_videos(tmp, _select(args.controllers, baselines.names(), "controller"))
+            make_videos(tmp, [c for c in _select(args.controllers, baselines.names() + list(shipped_policies()),
+                                                 "controller") if c in baselines.names()])
         write_results(tmp, summary, logs, args, elapsed)
         out.parent.mkdir(parents=True, exist_ok=True)
         if out.exists():

@@ -28,7 +28,7 @@ class Job:
 
     @property
     def label(self) -> str:
-        return Path(self.name).stem if self.kind == "policy" else self.name
+        return Path(self.name).name.removesuffix(".zip") if self.kind == "policy" else self.name
 
 
 def load_policy(path: str):

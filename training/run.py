@@ -44,12 +44,14 @@ def _atomic_json(obj, path: Path) -> None:
 
 def train_env_factory(config: dict, rank: int):
     def make():
+        from stable_baselines3.common.monitor import Monitor
+
         from scara_gym.trajectory import random_path
 
         rng = np.random.default_rng(config["train_path_seed"])
         paths = [random_path(rng) for _ in range(config["n_train_paths"])]
         env = make_env(window=config["window"], payload_range=tuple(config["payload_range"]))
-        env = TrainingPaths(env, paths)
+        env = Monitor(TrainingPaths(env, paths))  # episode reward/length for the TensorBoard curve
         env.reset(seed=config["seed"] * 1000 + rank)
         return env
 

@@ -1,0 +1,75 @@
+"""Measure a trained residual policy against inverse dynamics alone (the claims of docs/training.md).
+
+1. the report scenario (3 kg payload unknown): RMS position error and torque saturation, residual vs ID;
+2. no payload (where ID's model is exact): the residual's RMS error;
+3. held-out random paths (a seed no training run uses) with payloads drawn in [1, 5] kg: residual vs ID per path.
+
+Run: .venv/bin/python -m training.verify RUN_FOLDER [--paths 20]   (writes RUN_FOLDER/verify.json)
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+import baselines
+from evals.metrics import metrics
+from evals.rollout import rollout
+from training.residual import CONTROL_DT, env_kwargs
+from training.run import load_run_policy
+
+HELD_OUT_SEED = 9000  #: the random paths and payloads of the verification; training uses 1000 and 5000
+
+
+def compare(policy, payload: float, trajectory=None) -> dict:
+    opts = {"trajectory": trajectory} if trajectory is not None else None
+    res = metrics(rollout(policy, seed=0, reset_options=opts, **env_kwargs(payload_mass=payload)))
+    base = metrics(rollout(baselines.make("inverse_dynamics"), seed=0, reset_options=opts, control_dt=CONTROL_DT,
+                           payload_mass=payload))
+    keys = ("pos_rms_mm", "pos_max_mm", "steady_state_mm", "saturation_fraction")
+    return {"payload_mass": payload, "residual": {k: res[k] for k in keys},
+            "inverse_dynamics": {k: base[k] for k in keys}}
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m training.verify")
+    ap.add_argument("run")
+    ap.add_argument("--paths", type=int, default=20)
+    args = ap.parse_args(argv)
+    from scara_gym.trajectory import random_path
+
+    policy, _ = load_run_policy(Path(args.run))
+    out = {"report": compare(policy, 3.0), "no_payload": compare(policy, 0.0), "held_out": []}
+    rng = np.random.default_rng(HELD_OUT_SEED)
+    for _ in range(args.paths):
+        traj = random_path(rng)
+        out["held_out"].append(compare(policy, float(rng.uniform(1.0, 5.0)), traj))
+    r, b = out["report"]["residual"], out["report"]["inverse_dynamics"]
+    wins = sum(h["residual"]["pos_rms_mm"] < h["inverse_dynamics"]["pos_rms_mm"] for h in out["held_out"])
+    ratios = [h["residual"]["pos_rms_mm"] / h["inverse_dynamics"]["pos_rms_mm"] for h in out["held_out"]]
+    out["summary"] = {
+        "report_rms_ratio": r["pos_rms_mm"] / b["pos_rms_mm"],
+        "report_saturation": [r["saturation_fraction"], b["saturation_fraction"]],
+        "no_payload_rms_mm": out["no_payload"]["residual"]["pos_rms_mm"],
+        "held_out_wins": f"{wins}/{len(out['held_out'])}",
+        "held_out_rms_ratio_worst": max(ratios) if ratios else float("nan"),
+        "held_out_rms_ratio_median": float(np.median(ratios)) if ratios else float("nan"),
+    }
+    (Path(args.run) / "verify.json").write_text(json.dumps(out, indent=1))
+    s = out["summary"]
+    print(f"report (3 kg unknown): RMS {r['pos_rms_mm']:.4f} mm vs inverse dynamics {b['pos_rms_mm']:.4f} mm "
+          f"(ratio {s['report_rms_ratio']:.3f}, target <= 0.2); saturation {r['saturation_fraction']:.2%} vs "
+          f"{b['saturation_fraction']:.2%}")
+    print(f"no payload: RMS {s['no_payload_rms_mm']:.4f} mm (target < 0.1; inverse dynamics "
+          f"{out['no_payload']['inverse_dynamics']['pos_rms_mm']:.4f} mm)")
+    print(f"held-out random paths, payload in [1, 5] kg: residual better on {s['held_out_wins']}; RMS ratio median "
+          f"{s['held_out_rms_ratio_median']:.3f}, worst {s['held_out_rms_ratio_worst']:.3f}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -109,6 +109,26 @@ def _env_reward() -> str:
     ])
 
 
+def _metric_docs() -> str:
+    from evals.metrics import METRIC_DOCS
+
+    return "\n".join(["| metric | meaning |", "| --- | --- |"] + [f"| `{k}` | {v} |" for k, v in METRIC_DOCS.items()])
+
+
+def _scenarios() -> str:
+    from evals.scenarios import SCENARIOS
+
+    rows = ["| scenario | runs | mode | env kwargs | what |", "| --- | --- | --- | --- | --- |"]
+    for name, spec in SCENARIOS.items():
+        runs = spec["seeds"] * len(spec.get("payloads", (None,)))
+        env = dict(spec["env"])
+        if spec.get("payloads"):
+            env["payload_mass"] = list(spec["payloads"])
+        kw = ", ".join(f"{k}={v!r}" for k, v in env.items()) or "(defaults)"
+        rows.append(f"| `{name}` | {runs} | {spec['mode']} | `{kw}` | {spec['description']} |")
+    return "\n".join(rows)
+
+
 GENERATORS: dict[str, Callable[[], str]] = {
     "manipulability-table": _manipulability,
     "via-table": _via_table,
@@ -117,6 +137,8 @@ GENERATORS: dict[str, Callable[[], str]] = {
     "env-info": _env_info,
     "env-kwargs": _env_kwargs,
     "env-reward": _env_reward,
+    "metric-docs": _metric_docs,
+    "scenarios": _scenarios,
 }
 
 

@@ -62,6 +62,15 @@ def controller_figure(name: str, log: dict, path: Path) -> Path:
     return path
 
 
+def _save_log_plot(fig, ax, path: Path) -> Path:
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
+
+
 def error_comparison(logs: dict[str, dict], path: Path) -> Path:
     """‖e_p‖ over time for every controller (log scale)."""
     fig, ax = plt.subplots(figsize=(10, 5))
@@ -69,12 +78,7 @@ def error_comparison(logs: dict[str, dict], path: Path) -> Path:
         ep = np.linalg.norm(log["error"][:, :3], axis=1)
         ax.semilogy(log["t"], np.maximum(ep * 1e3, 1e-9), lw=0.9, label=name)
     ax.set(xlabel="t [s]", ylabel="‖x_d − x‖ [mm]", title="position error, report scenario (3 kg payload unknown)")
-    ax.grid(alpha=0.3, which="both")
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
-    return path
+    return _save_log_plot(fig, ax, path)
 
 
 def payload_sweep(rows: list[dict], path: Path) -> Path:
@@ -85,12 +89,7 @@ def payload_sweep(rows: list[dict], path: Path) -> Path:
         pts = sorted((r["payload_mass"], r["pos_rms_mm"]) for r in rows if r["name"] == name)
         ax.semilogy(*zip(*pts, strict=True), marker="o", label=name)
     ax.set(xlabel="payload [kg] (unknown to the controllers)", ylabel="RMS ‖e_p‖ [mm]", title="payload sweep")
-    ax.grid(alpha=0.3, which="both")
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
-    return path
+    return _save_log_plot(fig, ax, path)
 
 
 def manipulability_ellipsoids(path: Path) -> Path:

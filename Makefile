@@ -11,10 +11,10 @@ export MUJOCO_GL ?= egl
 .PHONY: test lint eval bench docs clean train
 
 # The shipped residual policy: a fixed-seed SAC run, copied to policies/residual-id, then measured.
-TRAIN_STEPS ?= 60000
+TRAIN_STEPS ?= 120000
 train: $(STAMP)
 	rm -rf runs/residual-id
-	$(VENV)/bin/scara-train --out runs/residual-id --steps $(TRAIN_STEPS) --seed 0
+	$(VENV)/bin/scara-train --out runs/residual-id --steps $(TRAIN_STEPS) --seed 0 --no-progress
 	mkdir -p policies/residual-id
 	cp runs/residual-id/config.json runs/residual-id/model.zip runs/residual-id/eval.json \
 	   runs/residual-id/summary.json policies/residual-id/

@@ -98,25 +98,30 @@ def make_env(**overrides: Any) -> gym.Env:
 
 
 class TrainingPaths(gym.Wrapper):
-    """Episodes on windows of a fixed pool of random paths, with payloads drawn per episode (for training).
+    """Episodes on windows of a fixed pool of random paths (and the report's), with payloads drawn per episode.
 
     A pool (not a new path every episode) keeps the 2nd-order CLIK reference of each path cached.
     """
 
-    def __init__(self, env: gym.Env, paths: list, report_weight: float = 0.25) -> None:
+    def __init__(self, env: gym.Env, paths: list, report_weight: float = 0.25, payload_range=(0.0, 6.0),
+                 zero_payload_fraction: float = 0.25) -> None:
         super().__init__(env)
         from scara_gym.trajectory import report_trajectory
 
         self.paths = list(paths)
         self.report = report_trajectory()
         self.report_weight = report_weight
+        self.payload_range = tuple(payload_range)
+        self.zero_payload_fraction = zero_payload_fraction
 
     def reset(self, *, seed=None, options=None):
         if seed is not None:
             self.env.reset(seed=seed)  # seeds the env's RNG, which then picks paths
         rng = self.env.unwrapped.np_random
         traj = self.report if rng.random() < self.report_weight else self.paths[int(rng.integers(len(self.paths)))]
-        return self.env.reset(options={"trajectory": traj, **(options or {})})
+        # a quarter of the episodes carry no payload: where the model is exact, the residual must learn to stay out
+        payload = 0.0 if rng.random() < self.zero_payload_fraction else float(rng.uniform(*self.payload_range))
+        return self.env.reset(options={"trajectory": traj, "payload_mass": payload, **(options or {})})
 
 
 class ResidualPolicy:

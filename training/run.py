@@ -23,8 +23,9 @@ from training.residual import CONTROL_DT, ResidualPolicy, TrainingPaths, env_kwa
 ALGOS = ("sac", "td3", "ppo")
 
 DEFAULTS: dict[str, Any] = {
-    "algo": "sac", "steps": 60_000, "seed": 0, "n_envs": 1, "window": 3.0, "payload_range": [0.0, 6.0],
-    "n_train_paths": 8, "train_path_seed": 1000, "eval_every": 10_000, "eval_paths": 2, "eval_path_seed": 5000,
+    "algo": "sac", "steps": 120_000, "seed": 0, "n_envs": 1, "window": 3.0, "payload_range": [0.0, 6.0],
+    "n_train_paths": 8, "zero_payload_fraction": 0.25,
+    "train_path_seed": 1000, "eval_every": 10_000, "eval_paths": 2, "eval_path_seed": 5000,
     "checkpoint_every": 10_000, "net": [64, 64], "learning_rate": 3e-4, "batch_size": 256, "gamma": 0.95,
     "learning_starts": 2_000, "buffer_size": 200_000, "control_dt": CONTROL_DT,
 }
@@ -50,8 +51,10 @@ def train_env_factory(config: dict, rank: int):
 
         rng = np.random.default_rng(config["train_path_seed"])
         paths = [random_path(rng) for _ in range(config["n_train_paths"])]
-        env = make_env(window=config["window"], payload_range=tuple(config["payload_range"]))
-        env = Monitor(TrainingPaths(env, paths))  # episode reward/length for the TensorBoard curve
+        env = make_env(window=config["window"])
+        # Monitor: episode reward/length for the TensorBoard curve
+        env = Monitor(TrainingPaths(env, paths, payload_range=config["payload_range"],
+                                    zero_payload_fraction=config.get("zero_payload_fraction", 0.0)))
         env.reset(seed=config["seed"] * 1000 + rank)
         return env
 

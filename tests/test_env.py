@@ -317,6 +317,7 @@ def test_png_of_a_configuration_and_video_of_an_episode(tmp_path):
     ({"trajectory": "no/such/file.toml"}, "cannot be read"),
     ({"inner_controller": object()}, "inner_controller"),
 ])
+@pytest.mark.filterwarnings("ignore:.*render_mode.*:UserWarning")  # gymnasium's own warning before our error
 def test_bad_kwargs_raise_value_errors_naming_the_argument(kwargs, match):
     with pytest.raises(ValueError, match=match):
         gym.make(ENV_ID, **kwargs)

@@ -13,7 +13,6 @@ from evals.rollout import RolloutLog
 
 AXES = ("x", "y", "z")
 JOINTS = ("theta1", "theta2", "d3", "theta4")
-BUDGET = 1e-3  #: s: the report's 1 ms sampling period, the compute budget of a control step
 
 #: name → meaning, for the report's legend (per-axis and per-joint variants are suffixed _x.., _theta1..).
 METRIC_DOCS: dict[str, str] = {
@@ -34,7 +33,7 @@ METRIC_DOCS: dict[str, str] = {
     "chattering_per_s": "total variation Σ_k Σ_i |τ_i,k − τ_i,k−1| per second of the episode",
     "compute_mean_us": "mean compute time of the policy/controller per control step [µs]",
     "compute_p99_us": "99th percentile of the compute time per control step [µs]",
-    "compute_budget_fraction": "compute_p99 / the 1 ms budget",
+    "compute_budget_fraction": "compute_p99 / the control period (the budget: 1 ms for the baselines)",
     "diverged": "1 if the simulation diverged",
     "duration_s": "simulated time [s]",
 }
@@ -86,7 +85,7 @@ def metrics(log: RolloutLog) -> dict[str, float | list[float] | str]:
     ct = np.asarray(log.compute_time, dtype=float)[1:]
     out["compute_mean_us"] = 1e6 * float(ct.mean()) if len(ct) else math.nan
     out["compute_p99_us"] = 1e6 * float(np.percentile(ct, 99)) if len(ct) else math.nan
-    out["compute_budget_fraction"] = out["compute_p99_us"] * 1e-6 / BUDGET
+    out["compute_budget_fraction"] = out["compute_p99_us"] * 1e-6 / log.control_dt
     out["diverged"] = float(log.diverged)
     out["duration_s"] = float(span)
     return out

@@ -79,7 +79,7 @@ def test_compute_time_statistics():
     m = metrics(_log(T, compute=ct))
     assert m["compute_mean_us"] == pytest.approx(104.0, rel=1e-2)
     assert 100.0 <= m["compute_p99_us"] <= 500.0
-    assert m["compute_budget_fraction"] == pytest.approx(m["compute_p99_us"] / 1000.0)
+    assert m["compute_budget_fraction"] == pytest.approx(m["compute_p99_us"] / 1000.0)  # 1 ms control period
 
 
 def test_ik_metrics_split_during_and_after():

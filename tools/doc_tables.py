@@ -129,6 +129,29 @@ def _scenarios() -> str:
     return "\n".join(rows)
 
 
+def _residual_results() -> str:
+    import json
+
+    path = ROOT / "policies" / "residual-id" / "verify.json"
+    if not path.is_file():
+        return "(no shipped policy: run `make train`)"
+    v = json.loads(path.read_text())
+    s = v["summary"]
+    rep, nop = v["report"], v["no_payload"]
+    rows = ["| scenario | residual-id RMS mm | inverse dynamics RMS mm | ratio | saturation (residual / ID) |",
+            "| --- | --- | --- | --- | --- |"]
+    for label, r in (("report (3 kg unknown)", rep), ("no payload", nop)):
+        a, b = r["residual"], r["inverse_dynamics"]
+        ratio = a["pos_rms_mm"] / b["pos_rms_mm"]
+        rows.append(f"| {label} | {a['pos_rms_mm']:.4f} | {b['pos_rms_mm']:.4f} | {ratio:.3f} | "
+                    f"{a['saturation_fraction']:.1%} / {b['saturation_fraction']:.1%} |")
+    held = v["held_out"]
+    rows.append(f"| {len(held)} held-out random paths, payload in [1, 5] kg | median ratio "
+                f"{s['held_out_rms_ratio_median']:.3f} | | worst {s['held_out_rms_ratio_worst']:.3f} | "
+                f"residual better on {s['held_out_wins']} |")
+    return "\n".join(rows)
+
+
 GENERATORS: dict[str, Callable[[], str]] = {
     "manipulability-table": _manipulability,
     "via-table": _via_table,
@@ -139,6 +162,7 @@ GENERATORS: dict[str, Callable[[], str]] = {
     "env-reward": _env_reward,
     "metric-docs": _metric_docs,
     "scenarios": _scenarios,
+    "residual-results": _residual_results,
 }
 
 

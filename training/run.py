@@ -24,8 +24,8 @@ ALGOS = ("sac", "td3", "ppo")
 
 DEFAULTS: dict[str, Any] = {
     "algo": "sac", "steps": 120_000, "seed": 0, "n_envs": 1, "window": 3.0, "payload_range": [0.0, 6.0],
-    "n_train_paths": 8, "zero_payload_fraction": 0.25,
-    "train_path_seed": 1000, "eval_every": 10_000, "eval_paths": 2, "eval_path_seed": 5000,
+    "n_train_paths": 32, "zero_payload_fraction": 0.25,
+    "train_path_seed": 1000, "eval_every": 10_000, "eval_paths": 3, "eval_path_seed": 5000,
     "checkpoint_every": 10_000, "net": [64, 64], "learning_rate": 3e-4, "batch_size": 256, "gamma": 0.95,
     "learning_starts": 2_000, "buffer_size": 200_000, "control_dt": CONTROL_DT,
 }

@@ -223,6 +223,7 @@ def main(argv: list[str] | None = None) -> int:
         out.parent.mkdir(parents=True, exist_ok=True)
         if out.exists():
             shutil.rmtree(out)
+        tmp.chmod(0o755)  # mkdtemp makes it private; the results are an ordinary folder
         tmp.replace(out)
     except KeyboardInterrupt:
         shutil.rmtree(tmp, ignore_errors=True)

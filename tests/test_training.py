@@ -72,3 +72,10 @@ def test_cli_refuses_to_overwrite_and_bad_resume(tmp_path, capsys):
     assert "already holds a run" in err and "no config.json" in err
     with pytest.raises(ValueError, match="not a training run folder"):
         run.load_run_policy(tmp_path / "empty")
+
+
+def test_parallel_envs_and_td3(tmp_path):
+    cfg = dict(run.DEFAULTS, algo="td3", steps=120, n_envs=2, learning_starts=40, eval_every=10_000,
+               checkpoint_every=10_000, n_train_paths=1, window=0.5, buffer_size=1000, batch_size=16, net=[8])
+    summary = run.train(cfg, tmp_path / "run", progress=False)
+    assert summary["steps"] >= 120 and (tmp_path / "run" / "model.zip").is_file()

@@ -110,6 +110,8 @@ KWARG_DOCS: Mapping[str, str] = {
 DEFAULT_REWARD_WEIGHTS: Mapping[str, float] = {"position": 1.0, "orientation": 0.3, "effort": 0.05}
 
 _TWO_PI = 2.0 * math.pi
+_PI = math.pi
+_cos, _sin, _exp, _sqrt, _isfinite = math.cos, math.sin, math.exp, math.sqrt, math.isfinite
 _PACK45 = struct.Struct("45d").pack
 _PACK61 = struct.Struct("61d").pack
 
@@ -220,6 +222,10 @@ class ScaraTrackEnv(gym.Env):
         self._model_payload, self._model_friction = self.params.payload_mass, 1.0  # what self.model holds now
         self._effort = self.params.effort_limits
         self._vel_limits = self.params.velocity_limits
+        # the constants the 1 kHz observation reads, in one tuple (one attribute lookup instead of thirteen)
+        self._hot = (self.params.a1, self.params.a2, self.params.d0, self._w_pos, 1.0 / self.position_scale,
+                     self._w_ori, 1.0 / self.orientation_scale, self.max_position_error, self.max_orientation_error,
+                     *self.params.velocity_limits)
 
         self.action_space = spaces.Box(-1.0, 1.0, shape=(4,), dtype=np.float32)
         self.observation_structure = {name: size for name, size, _ in OBSERVATION_PARTS}
@@ -375,8 +381,10 @@ class ScaraTrackEnv(gym.Env):
             tau = [a0 * e0, a1 * e1, a2 * e2, a3 * e3]
             ctrl = data.ctrl
             ctrl[0], ctrl[1], ctrl[2], ctrl[3] = tau
-            for _ in range(self._substeps):
+            if self._substeps == 1:
                 mujoco.mj_step(model, data)
+            else:
+                mujoco.mj_step(model, data, self._substeps)
             saturated = self._substeps if (clipped or 1.0 in (a0, a1, a2, a3, -a0, -a1, -a2, -a3)) else 0
         else:
             tau, saturated = self._step_inner((a0, a1, a2, a3))
@@ -416,36 +424,36 @@ class ScaraTrackEnv(gym.Env):
 
     def _observe(self, clipped: int, saturated: int, effort_term: float, diverged: bool):
         """Build (obs, info, terminated) for the current state."""
-        data, p = self.data, self.params
+        data = self.data
+        a1, a2, d0, w_pos, inv_sp, w_ori, inv_so, max_pos, max_ori, v0, v1, v2, v3 = self._hot
         q_true = data.qpos.tolist()
         qd_true = data.qvel.tolist()
         row = self._ref[self._k]
-        if not math.isfinite(q_true[0] + q_true[1] + q_true[2] + q_true[3] + qd_true[0] + qd_true[1] + qd_true[2]
-                             + qd_true[3]):
+        if not _isfinite(q_true[0] + q_true[1] + q_true[2] + q_true[3] + qd_true[0] + qd_true[1] + qd_true[2]
+                         + qd_true[3]):
             diverged = True
         if diverged:  # MuJoCo resets a diverging state itself; never report non-finite numbers
             q_true = [v if math.isfinite(v) else 0.0 for v in q_true]
             qd_true = [v if math.isfinite(v) else 0.0 for v in qd_true]
         # k(q) inlined (kinematics.forward_list): this runs at 1 kHz
-        t1, t12, a1, a2 = q_true[0], q_true[0] + q_true[1], p.a1, p.a2
-        x = [a1 * math.cos(t1) + a2 * math.cos(t12), a1 * math.sin(t1) + a2 * math.sin(t12), p.d0 - q_true[2],
-             t12 - q_true[3]]
+        t1 = q_true[0]
+        t12 = t1 + q_true[1]
+        x = [a1 * _cos(t1) + a2 * _cos(t12), a1 * _sin(t1) + a2 * _sin(t12), d0 - q_true[2], t12 - q_true[3]]
         ex, ey, ez = row[0] - x[0], row[1] - x[1], row[2] - x[2]
-        ephi = (row[3] - x[3] + math.pi) % _TWO_PI - math.pi
-        pos_err = math.sqrt(ex * ex + ey * ey + ez * ez)
+        ephi = (row[3] - x[3] + _PI) % _TWO_PI - _PI
+        pos_err = _sqrt(ex * ex + ey * ey + ez * ez)
         ori_err = abs(ephi)
-        r_pos = self._w_pos * math.exp(-pos_err / self.position_scale)
-        r_ori = self._w_ori * math.exp(-ori_err / self.orientation_scale)
+        r_pos = w_pos * _exp(-pos_err * inv_sp)
+        r_ori = w_ori * _exp(-ori_err * inv_so)
 
         termination = ""
         if diverged:
             termination = "diverged"
-        elif pos_err > self.max_position_error:
+        elif pos_err > max_pos:
             termination = "position_error"
-        elif ori_err > self.max_orientation_error:
+        elif ori_err > max_ori:
             termination = "orientation_error"
         else:
-            v0, v1, v2, v3 = self._vel_limits
             if abs(qd_true[0]) > v0 or abs(qd_true[1]) > v1 or abs(qd_true[2]) > v2 or abs(qd_true[3]) > v3:
                 termination = "velocity"
         terminated = termination != ""
@@ -458,7 +466,7 @@ class ScaraTrackEnv(gym.Env):
             sq, sv = self.position_noise, self.velocity_noise
             q = [q_true[i] + sq * n[i] for i in range(4)]
             qd = [qd_true[i] + sv * n[4 + i] for i in range(4)]
-            xm = forward_list(q, p)
+            xm = forward_list(q, self.params)
             err_m = [row[0] - xm[0], row[1] - xm[1], row[2] - xm[2], _wrap(row[3] - xm[3])]
             buf = np.frombuffer(_PACK61(*q, *qd, *xm, *row, *err_m, *x, ex, ey, ez, ephi, *self._tau, *q_true,
                                         *qd_true))

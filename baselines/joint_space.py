@@ -146,7 +146,6 @@ class Adaptive(Controller):
             raise ValueError(f"k_pi must hold 14 positive numbers, got {self.k_pi!r}")
         self._gain = self.dt / kpi  # dt K_π⁻¹
         self.pi_hat = dynamic_parameters(self.params)
-        self.sigma = np.zeros(4)
 
     def torque(self, t, q, qd):
         k = self._index(t)
@@ -157,7 +156,6 @@ class Adaptive(Controller):
         qd_r = [vr[i] + lam[i] * e[i] for i in range(4)]
         qdd_r = [ar[i] + lam[i] * ev[i] for i in range(4)]
         sigma = np.array([ev[i] + lam[i] * e[i] for i in range(4)])
-        self.sigma = sigma
         Y = dynamics.regressor(q, qd, qd_r, qdd_r, self.params)
         tau = Y @ self.pi_hat + np.asarray(kd) * sigma
         if self.adapt:

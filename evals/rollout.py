@@ -15,7 +15,6 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -48,10 +47,6 @@ class RolloutLog:
     diverged: bool
     termination: str
     reward: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    extra: dict[str, Any] = field(default_factory=dict)
-
-    def to_dict(self) -> dict[str, Any]:
-        return {k: v for k, v in self.__dict__.items()}
 
 
 class _TimedController:
@@ -119,7 +114,6 @@ def rollout(policy, seed: int = 0, name: str | None = None, env: gym.Env | None 
     rows = [info]
     times = [np.nan]
     rewards = [0.0]
-    first_tau = np.zeros(4)
     while True:
         if act is None:
             timer.elapsed = 0.0
@@ -139,7 +133,7 @@ def rollout(policy, seed: int = 0, name: str | None = None, env: gym.Env | None 
         return np.array([row[key] for row in rows])
 
     tau = stack("tau")
-    tau[0] = first_tau
+    tau[0] = 0.0  # the reset applied nothing
     log = RolloutLog(
         name=label, t=stack("t"), q=stack("q_true"), qd=stack("qd_true"), x=stack("x"), x_ref=stack("x_ref"),
         error=stack("error"), tau=tau, compute_time=np.array(times), clipped=stack("clipped"),

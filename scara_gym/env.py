@@ -236,6 +236,7 @@ class ScaraTrackEnv(gym.Env):
         self._renderer: mujoco.Renderer | None = None
         self._viewer = None
         self._trace: list[list[float]] | None = None
+        self._path_cache: tuple = (None, None)  # (trajectory, its polyline for rendering)
         self.task: Task | None = None
         self._k = 0
         self._n_steps = 0
@@ -515,7 +516,7 @@ class ScaraTrackEnv(gym.Env):
 
     def _path_points(self) -> np.ndarray:
         traj = self._traj
-        if getattr(self, "_path_cache", (None,))[0] is not traj:
+        if self._path_cache[0] is not traj:
             self._path_cache = (traj, traj.sample(np.linspace(0.0, traj.duration, 400))[0][:, :3])
         return self._path_cache[1]
 

@@ -119,7 +119,7 @@ def inverse(x: np.ndarray, params: ScaraParams, elbow: int = -1, check_limits: b
     if check_limits:
         outside = (Q < params.lower) | (Q > params.upper)
         if outside.any():
-            i, j = np.argwhere(outside)[0]
+            i = int(np.argwhere(outside)[0][0])
             check_joint_limits(Q[i], params, what=f"x = {X[i].tolist()}")
     return Q if np.ndim(x) == 2 else Q[0]
 

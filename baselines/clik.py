@@ -203,11 +203,7 @@ def second_order(traj: Trajectory, params: ScaraParams, kp: Sequence[float] = (2
     qs, qds, qdds = [], [], []
     for i in range(len(t)):
         xe = kinematics.forward_list(q, params)
-        # ẋ_e = J_A q̇, written from J_A's structure
-        s1, c1, s12, c12 = math.sin(q[0]), math.cos(q[0]), math.sin(q[0] + q[1]), math.cos(q[0] + q[1])
-        a1, a2 = params.a1, params.a2
-        xe_dot = [(-a1 * s1 - a2 * s12) * v[0] - a2 * s12 * v[1], (a1 * c1 + a2 * c12) * v[0] + a2 * c12 * v[1],
-                  -v[2], v[0] + v[1] - v[3]]
+        xe_dot = kinematics.jacobian_qd_list(q, v, params)
         jdqd = kinematics.jacobian_dot_qd_list(q, v, params)
         r = [XDD[i][j] + KD[j] * (XD[i][j] - xe_dot[j]) + KP[j] * (X[i][j] - xe[j]) - jdqd[j] for j in range(4)]
         a = kinematics.solve_jacobian_list(q, r, params)

@@ -40,9 +40,7 @@ class OperationalSpaceInverseDynamics(Controller):
         xr, vr, ar = self._x_d[k], self._xd_d[k], self._xdd_d[k]
         p = self.params
         x = kinematics.forward_list(q, p)
-        s1, c1, s12, c12 = math.sin(q[0]), math.cos(q[0]), math.sin(q[0] + q[1]), math.cos(q[0] + q[1])
-        xdot = [(-p.a1 * s1 - p.a2 * s12) * qd[0] - p.a2 * s12 * qd[1],
-                (p.a1 * c1 + p.a2 * c12) * qd[0] + p.a2 * c12 * qd[1], -qd[2], qd[0] + qd[1] - qd[3]]  # J_A q̇
+        xdot = kinematics.jacobian_qd_list(q, qd, p)
         e = [xr[0] - x[0], xr[1] - x[1], xr[2] - x[2], math.remainder(xr[3] - x[3], 2.0 * math.pi)]
         integ = self.integral
         for i in range(4):

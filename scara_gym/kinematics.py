@@ -164,6 +164,15 @@ def solve_jacobian_list(q: Sequence[float], r: Sequence[float], params: ScaraPar
     return [v1, v2, -r[2], v1 + v2 - r[3]]
 
 
+def jacobian_qd_list(q: Sequence[float], qd: Sequence[float], params: ScaraParams) -> list[float]:
+    """ẋ = J_A(q) q̇ on plain floats (unchecked)."""
+    t1, t12 = q[0], q[0] + q[1]
+    a1, a2 = params.a1, params.a2
+    s1, c1, s12, c12 = math.sin(t1), math.cos(t1), math.sin(t12), math.cos(t12)
+    return [(-a1 * s1 - a2 * s12) * qd[0] - a2 * s12 * qd[1], (a1 * c1 + a2 * c12) * qd[0] + a2 * c12 * qd[1],
+            -qd[2], qd[0] + qd[1] - qd[3]]
+
+
 def jacobian_dot_qd_list(q: Sequence[float], qd: Sequence[float], params: ScaraParams) -> list[float]:
     """J̇_A(q, q̇) q̇ on plain floats (unchecked): the centripetal part of ẍ = J_A q̈ + J̇_A q̇."""
     t1, t12 = q[0], q[0] + q[1]

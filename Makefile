@@ -20,7 +20,7 @@ train: $(STAMP)
 	   runs/residual-id/summary.json policies/residual-id/
 	$(PY) -m training.verify policies/residual-id
 
-$(STAMP): pyproject.toml Makefile
+$(STAMP): pyproject.toml setup.py scara_gym/_step.c Makefile
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --disable-pip-version-check "$(TORCH)"
 	$(PY) -m pip install --quiet --disable-pip-version-check -e ".[train,dev]"
@@ -42,4 +42,4 @@ docs: $(STAMP)
 	$(PY) tools/doc_tables.py
 
 clean:
-	rm -rf $(VENV) .pytest_cache
+	rm -rf $(VENV) .pytest_cache build scara_gym/_step*.so

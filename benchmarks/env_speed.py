@@ -1,6 +1,9 @@
 """Env steps/s of Scara-Track-v0 (gym.make, control_dt = 1 ms, zero action) against raw mj_step/s of the same
 model in the same run, and the same ratio for Gymnasium's Reacher-v5 (frame_skip=1) as the peer.
 
+The env runs its compiled step (scara_gym/step_kernel.py) when it is built; the "Python step" row is the same env
+with SCARA_GYM_PYTHON_STEP=1, for comparison (both give bit-identical episodes).
+
 Raw stepping replays the same states as the env: it restarts from the env's initial state whenever the env's
 episode ended, so both integrate the same motions (a falling quill reaching its joint limit costs more).
 
@@ -9,6 +12,7 @@ Run: .venv/bin/python benchmarks/env_speed.py [--steps N]
 
 import argparse
 import copy
+import os
 import time
 
 import gymnasium as gym
@@ -16,6 +20,7 @@ import mujoco
 import numpy as np
 
 import scara_gym  # noqa: F401  (registers Scara-Track-v0)
+from scara_gym import step_kernel
 
 
 def env_rate(env, n: int) -> tuple[float, list[int]]:
@@ -49,8 +54,15 @@ def raw_rate(env, lengths: list[int]) -> float:
     return steps / (time.perf_counter() - t0)
 
 
-def measure(env_id: str, n: int, **kwargs) -> tuple[float, float]:
-    env = gym.make(env_id, **kwargs)
+def measure(env_id: str, n: int, python_step: bool = False, **kwargs) -> tuple[float, float]:
+    if python_step:
+        os.environ["SCARA_GYM_PYTHON_STEP"] = "1"
+    try:
+        env = gym.make(env_id, **kwargs)
+    finally:
+        os.environ.pop("SCARA_GYM_PYTHON_STEP", None)
+    if env_id.startswith("Scara"):
+        assert (env.unwrapped._kernel is None) == python_step or not step_kernel.available()
     env_rate(env, n // 10)  # warm-up (reference tables, caches)
     rate, lengths = env_rate(env, n)
     raw = raw_rate(env, lengths)
@@ -62,12 +74,14 @@ def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--steps", type=int, default=30000)
     args = parser.parse_args()
-    rows = [("Scara-Track-v0", *measure("Scara-Track-v0", args.steps)),
+    step = "compiled step" if step_kernel.available() else "Python step: not compiled!"
+    rows = [(f"Scara-Track-v0 ({step})", *measure("Scara-Track-v0", args.steps)),
+            ("Scara-Track-v0 (Python step)", *measure("Scara-Track-v0", args.steps, python_step=True)),
             ("Reacher-v5 (frame_skip=1)", *measure("Reacher-v5", args.steps, frame_skip=1))]
-    print(f"{'env':<28}{'env steps/s':>14}{'raw mj_step/s':>16}{'ratio':>8}")
+    print(f"{'env':<40}{'env steps/s':>14}{'raw mj_step/s':>16}{'ratio':>8}")
     for name, rate, raw in rows:
-        print(f"{name:<28}{rate:>14,.0f}{raw:>16,.0f}{rate / raw:>8.2f}")
-    ratio_scara, ratio_reacher = rows[0][1] / rows[0][2], rows[1][1] / rows[1][2]
+        print(f"{name:<40}{rate:>14,.0f}{raw:>16,.0f}{rate / raw:>8.2f}")
+    ratio_scara, ratio_reacher = rows[0][1] / rows[0][2], rows[2][1] / rows[2][2]
     print(f"\nScara-Track-v0 ratio / Reacher-v5 ratio = {ratio_scara / ratio_reacher:.2f}"
           f"  (target: ratio >= 0.33 and better than Reacher's)")
 

@@ -7,6 +7,9 @@ in ``docs/env.md`` (generated from :data:`OBSERVATION_PARTS`, :data:`INFO_KEYS` 
 Actions are joint torques/forces scaled by the effort limits: τ = a · τ_max, a ∈ [−1, 1]⁴. With an
 ``inner_controller`` the action is a *residual* added to the controller's torque: τ = u(t, q, q̇) + a · ρ · τ_max
 with ρ = ``residual_scale``; the sum is clipped to ±τ_max.
+
+Without an inner controller, measurement noise or rendering, ``step`` runs compiled (:mod:`scara_gym.step_kernel`):
+the same computation as the Python step below, bit for bit, in about a third of the time.
 """
 
 from __future__ import annotations
@@ -22,7 +25,7 @@ import mujoco
 import numpy as np
 from gymnasium import spaces
 
-from scara_gym import mjcf
+from scara_gym import mjcf, step_kernel
 from scara_gym.kinematics import forward_list
 from scara_gym.params import ScaraParams
 from scara_gym.task import InnerController, Task
@@ -233,6 +236,8 @@ class ScaraTrackEnv(gym.Env):
         self.metadata = dict(self.metadata, render_fps=int(round(1.0 / max(self.control_dt, 0.02))))
 
         self._reference_cache: tuple[Any, ...] | None = None
+        # the compiled step (scara_gym/step_kernel.py) where it applies; None runs the Python step below
+        self._kernel = step_kernel.make(self, _action)
         self._renderer: mujoco.Renderer | None = None
         self._viewer = None
         self._trace: list[list[float]] | None = None
@@ -274,11 +279,12 @@ class ScaraTrackEnv(gym.Env):
         return out
 
     # ---- episode set-up ----
-    def _reference(self, traj: Trajectory, t0: float, n: int) -> list[list[float]]:
-        """Rows [x_d, ẋ_d, ẍ_d, q_d, q̇_d, q̈_d, phase] (25 floats) at t0 + k·control_dt, k = 0..n."""
+    def _reference(self, traj: Trajectory, t0: float, n: int) -> tuple[list[list[float]], np.ndarray]:
+        """Rows [x_d, ẋ_d, ẍ_d, q_d, q̇_d, q̈_d, phase] (25 floats) at t0 + k·control_dt, k = 0..n, as lists (for
+        the Python step) and as one (n + 1, 25) array (for the compiled step)."""
         key = (id(traj), t0, n, self.control_dt)
         if self._reference_cache is not None and self._reference_cache[0] == key:
-            return self._reference_cache[1]
+            return self._reference_cache[1], self._reference_cache[2]
         t = t0 + self.control_dt * np.arange(n + 1)
         x, xd, xdd = traj.sample(t)
         q, qd, qdd = traj.sample_joint(t, self.params)
@@ -290,9 +296,11 @@ class ScaraTrackEnv(gym.Env):
             k, j = np.argwhere(bad)[0]
             raise ValueError(f"trajectory: the reference at t = {t[k]:.3f} s leaves the observation bounds "
                              f"(entry {j}: {table[k, j]:.4g}); the path is too fast for this env")
+        table = np.ascontiguousarray(table, dtype=np.float64)
+        table.flags.writeable = False
         rows = table.tolist()
-        self._reference_cache = (key, rows, traj)  # holds traj so its id is not reused while cached
-        return rows
+        self._reference_cache = (key, rows, table, traj)  # holds traj so its id is not reused while cached
+        return rows, table
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
@@ -320,7 +328,7 @@ class ScaraTrackEnv(gym.Env):
             n_steps = int(round(total / self.control_dt))
         if options:
             raise ValueError(f"unknown reset options {sorted(options)}; known: trajectory, payload_mass")
-        self._ref = self._reference(traj, t0, n_steps)
+        self._ref, self._ref_table = self._reference(traj, t0, n_steps)
         self._traj, self._t0, self._n_steps, self._k = traj, t0, n_steps, 0
         self._payload, self._friction = float(payload), float(friction)
 
@@ -352,13 +360,18 @@ class ScaraTrackEnv(gym.Env):
                                              duration=total, start_time=t0))
         self._trace = [] if self.render_mode is not None else None
         self._trace_every = max(1, int(round(0.02 / self.control_dt)))
-        obs, info, _ = self._observe(0, 0, 0.0, False)
+        if self._kernel is not None:
+            obs, info = self._kernel.reset(self._ref_table, t0, n_steps, self._payload, self._friction)
+        else:
+            obs, info, _ = self._observe(0, 0, 0.0, False)
         if self.render_mode == "human":
             self.render()
         return obs, info
 
     # ---- the step ----
     def step(self, action):
+        if self._kernel is not None:
+            return self._kernel.step(action)
         if self._k >= self._n_steps:
             if self.task is None:
                 raise RuntimeError("call reset() before step()")
@@ -541,12 +554,26 @@ class ScaraTrackEnv(gym.Env):
         state["_renderer"] = None  # GL contexts do not travel; rebuilt lazily
         state["_viewer"] = None
         state.pop("_warning", None)  # a view into data.warning: re-taken from the unpickled data
+        kernel = state.pop("_kernel", None)  # holds addresses into this process's MjData: rebuilt
+        state["_kernel_state"] = kernel.get_state() if kernel is not None else None
         return state
 
     def __setstate__(self, state):
+        kernel_state = state.pop("_kernel_state", None)
         self.__dict__.update(state)
         if "_bad_qacc" in state:
             self._warning = self.data.warning[int(mujoco.mjtWarning.mjWARN_BADQACC)]
+        self._kernel = step_kernel.make(self, _action)
+        if self.task is None:
+            return
+        if kernel_state is None:  # pickled from the Python step
+            kernel_state = (self._k, self._n_steps, self._clip_count, self._bad_qacc, *self._tau, 1)
+        if self._kernel is not None:
+            self._kernel.reset(self._ref_table, self._t0, len(self._ref) - 1, self._payload, self._friction)
+            self._kernel.set_state(kernel_state)
+        else:  # pickled from the compiled step, unpickled where only the Python step runs
+            self._k, self._n_steps, self._clip_count, self._bad_qacc = kernel_state[:4]
+            self._tau = list(kernel_state[4:8])
 
 
 def _action(action) -> list[float]:

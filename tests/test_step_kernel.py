@@ -1,0 +1,207 @@
+"""The compiled step (scara_gym/_step.c) against the env's Python step, its oracle: same bits, same errors."""
+
+import os
+import pickle
+import tracemalloc
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+
+from scara_gym import dynamics, step_kernel  # noqa: E402
+from scara_gym.env import INFO_KEYS, ScaraTrackEnv  # noqa: E402
+from scara_gym.kinematics import forward  # noqa: E402
+
+#: what the compiled step covers: everything but an inner controller, measurement noise and rendering
+CASES = {
+    "default": {},
+    "10ms": {"control_dt": 0.01},
+    "randomised": {"trajectory": "random", "payload_range": (1.0, 5.0), "friction_range": (0.8, 1.2),
+                   "init_noise": 1e-3, "window": 2.0, "payload_known": True},
+    "tight": {"max_position_error": 0.002, "reward_weights": {"effort": 0.3}, "position_scale": 0.01},
+}
+
+
+def _pair(monkeypatch, **kwargs):
+    compiled = ScaraTrackEnv(**kwargs)
+    monkeypatch.setenv("SCARA_GYM_PYTHON_STEP", "1")
+    python = ScaraTrackEnv(**kwargs)
+    monkeypatch.delenv("SCARA_GYM_PYTHON_STEP")
+    assert compiled._kernel is not None and python._kernel is None
+    return compiled, python
+
+
+def _actions(seed, n):
+    """Mixed actions: small and out-of-range, float32, float64, lists, a strided view, ±1 exactly."""
+    rng = np.random.default_rng(seed)
+    for k in range(n):
+        a = rng.normal(0.0, 0.4 if k % 7 else 1.5, 4)
+        kind = k % 5
+        if kind == 0:
+            yield a.astype(np.float32)
+        elif kind == 1:
+            yield a
+        elif kind == 2:
+            yield a.tolist()
+        elif kind == 3:
+            yield np.repeat(a, 2)[::2]  # non-contiguous
+        else:
+            yield np.array([1.0, -1.0, a[2], a[3]], dtype=np.float32)
+
+
+def _hold_actions(env, info, seed, n):
+    """Quill gravity compensation plus small noise: keeps an episode alive for n steps."""
+    g3 = -dynamics.gravity(np.zeros(4), env.params.with_payload(info["payload_mass"]))[2]
+    hold = np.array([0.0, 0.0, -g3 / env.params.effort_limits[2], 0.0])
+    rng = np.random.default_rng(seed)
+    return [(hold + rng.normal(0.0, 0.002, 4)).astype(np.float32) for _ in range(n)]
+
+
+def _assert_same_info(i1, i2):
+    assert list(i1) == list(i2) == [k for k, _ in INFO_KEYS]
+    for key in i1:
+        v1, v2 = i1[key], i2[key]
+        assert type(v1) is type(v2), key
+        if isinstance(v1, np.ndarray):
+            assert v1.dtype == v2.dtype and v1.shape == v2.shape and v1.tobytes() == v2.tobytes(), key
+            assert not v1.flags.writeable and not v2.flags.writeable, key
+        else:
+            assert v1 == v2 or (v1 != v1 and v2 != v2), key
+
+
+def _run_both(compiled, python, seed, n):
+    episodes = 0
+    o1, i1 = compiled.reset(seed=seed)
+    o2, i2 = python.reset(seed=seed)
+    for action in _actions(seed, n):
+        assert o1.dtype == o2.dtype == np.float32 and o1.tobytes() == o2.tobytes()
+        _assert_same_info(i1, i2)
+        o1, r1, t1, u1, i1 = compiled.step(action)
+        o2, r2, t2, u2, i2 = python.step(action)
+        assert (r1, t1, u1) == (r2, t2, u2) and type(r1) is type(r2) is float
+        if t1 or u1:
+            episodes += 1
+            seed += 1
+            o1, i1 = compiled.reset(seed=seed)
+            o2, i2 = python.reset(seed=seed)
+    return episodes
+
+
+@pytest.mark.parametrize("case", list(CASES))
+def test_compiled_step_is_bit_identical_to_the_python_step(monkeypatch, case):
+    assert step_kernel.available()  # make test builds it: CI exercises the compiled step
+    compiled, python = _pair(monkeypatch, **CASES[case])
+    episodes = _run_both(compiled, python, seed=11, n=1500)
+    assert episodes >= 1  # the mixed actions end episodes: termination paths compared too
+
+
+def test_info_matches_mujoco_and_the_kinematics_independently():
+    env = ScaraTrackEnv()
+    env.reset(seed=0)
+    for action in _actions(2, 50):
+        _, _, term, _, info = env.step(action)
+        assert not term
+    np.testing.assert_array_equal(info["q"], env.data.qpos)
+    np.testing.assert_array_equal(info["qd"], env.data.qvel)
+    np.testing.assert_array_equal(info["tau"], env.data.ctrl)
+    np.testing.assert_allclose(info["x"], forward(env.data.qpos, env.params), atol=1e-12)
+    assert info["t"] == pytest.approx(env.data.time, abs=1e-12)
+
+
+def test_divergence_and_errors_match(monkeypatch):
+    compiled, python = _pair(monkeypatch)
+    for env in (compiled, python):
+        with pytest.raises(RuntimeError, match="call reset"):
+            env.step(np.zeros(4))
+        env.reset(seed=0)
+        env.data.qfrc_applied[:] = 1e40
+    s1, s2 = compiled.step(np.zeros(4)), python.step(np.zeros(4))
+    assert s1[2] and s1[4]["diverged"] and s1[4]["termination"] == "diverged"
+    assert s1[0].tobytes() == s2[0].tobytes() and s1[1:4] == s2[1:4]
+    _assert_same_info(s1[4], s2[4])
+    for bad, match in [(np.array([np.nan, 0, 0, 0]), "finite"), (np.zeros(3), "shape"), ("abcd", "shape"),
+                       ([0.0, np.inf, 0.0, 0.0], "finite"), (np.zeros((2, 2)), "shape")]:
+        for env in (compiled, python):
+            env.data.qfrc_applied[:] = 0.0
+            env.reset(seed=0)
+            with pytest.raises(ValueError, match=match):
+                env.step(bad)
+    for env in (compiled, python):
+        env.step(np.zeros(4))  # still usable after a bad action
+        env._kernel and env._kernel.set_state((5, 5, 0, 0, 0.0, 0.0, 0.0, 0.0, 1))
+    with pytest.raises(RuntimeError, match="episode is over"):
+        compiled.step(np.zeros(4))
+
+
+@pytest.mark.parametrize("python_after", [False, True])
+def test_pickle_mid_episode_continues_bit_identically(monkeypatch, python_after):
+    """A compiled-step env pickled mid-episode continues the same, also where only the Python step runs."""
+    env = ScaraTrackEnv(payload_range=(1.0, 5.0))
+    _, info = env.reset(seed=4)
+    actions = _hold_actions(env, info, 4, 600)
+    for a in actions[:300]:
+        env.step(a)
+    blob = pickle.dumps(env)
+    if python_after:
+        monkeypatch.setenv("SCARA_GYM_PYTHON_STEP", "1")
+    clone = pickle.loads(blob)
+    assert (clone._kernel is None) == python_after
+    for a in actions[300:]:
+        s1, s2 = env.step(a), clone.step(a)
+        assert s1[0].tobytes() == s2[0].tobytes() and s1[1:4] == s2[1:4]
+        _assert_same_info(s1[4], s2[4])
+        assert not (s1[2] or s1[3])
+
+
+def test_python_step_env_unpickled_where_the_compiled_step_runs(monkeypatch):
+    monkeypatch.setenv("SCARA_GYM_PYTHON_STEP", "1")
+    env = ScaraTrackEnv()
+    _, info = env.reset(seed=1)
+    actions = _hold_actions(env, info, 1, 500)
+    for a in actions[:200]:
+        env.step(a)
+    blob = pickle.dumps(env)
+    monkeypatch.delenv("SCARA_GYM_PYTHON_STEP")
+    clone = pickle.loads(blob)
+    assert env._kernel is None and clone._kernel is not None
+    for a in actions[200:]:
+        s1, s2 = env.step(a), clone.step(a)
+        assert s1[0].tobytes() == s2[0].tobytes() and s1[1:4] == s2[1:4]
+        _assert_same_info(s1[4], s2[4])
+        assert not (s1[2] or s1[3])
+
+
+def test_compiled_step_does_not_leak():
+    env = ScaraTrackEnv()
+    action = np.zeros(4, dtype=np.float32)
+
+    def run(n):
+        env.reset(seed=0)
+        for _ in range(n):
+            _, _, term, trunc, _ = env.step(action)
+            if term or trunc:
+                env.reset(seed=0)
+
+    run(2000)
+    tracemalloc.start()
+    run(1000)
+    before = tracemalloc.get_traced_memory()[0]
+    run(20000)
+    grown = tracemalloc.get_traced_memory()[0] - before
+    tracemalloc.stop()
+    assert grown < 200_000  # one leaked info per step would be tens of MB
+
+
+def test_uses_of_the_python_step():
+    class Inner:
+        def reset(self, task):
+            pass
+
+        def __call__(self, t, q, qd):
+            return np.zeros(4)
+
+    assert ScaraTrackEnv()._kernel is not None
+    for kwargs in ({"inner_controller": Inner()}, {"position_noise": 1e-5}, {"velocity_noise": 1e-4},
+                   {"render_mode": "rgb_array"}):
+        assert ScaraTrackEnv(**kwargs)._kernel is None, kwargs

@@ -276,6 +276,10 @@ static PyObject *Kernel_reset(Kernel *self, PyObject *args) {
     if (!PyArg_ParseTuple(args, "O!dlO!O!", &PyArray_Type, &ref, &t0, &n_steps, &PyFloat_Type, &payload,
                           &PyFloat_Type, &friction))
         return NULL;
+    if (self->owner == NULL) {
+        PyErr_SetString(PyExc_RuntimeError, "Kernel.__init__ was not called");
+        return NULL;
+    }
     PyArrayObject *r = (PyArrayObject *)ref;
     if (PyArray_NDIM(r) != 2 || PyArray_DIM(r, 1) != NREF || PyArray_TYPE(r) != NPY_DOUBLE ||
         !PyArray_IS_C_CONTIGUOUS(r) || PyArray_DIM(r, 0) != n_steps + 1 || n_steps < 0) {
@@ -378,9 +382,24 @@ static PyObject *Kernel_get_state(Kernel *self, PyObject *Py_UNUSED(ignored)) {
 }
 
 static PyObject *Kernel_set_state(Kernel *self, PyObject *state) {
-    if (!PyArg_ParseTuple(state, "llliddddi", &self->k, &self->n_steps, &self->clip_count, &self->bad_qacc,
-                          &self->tau[0], &self->tau[1], &self->tau[2], &self->tau[3], &self->has_reset))
+    long k, n_steps, clip_count;
+    int bad_qacc, has_reset;
+    double tau[4];
+    if (!PyTuple_Check(state)) {
+        PyErr_SetString(PyExc_ValueError, "state must be a tuple from get_state()");
         return NULL;
+    }
+    if (!PyArg_ParseTuple(state, "llliddddi", &k, &n_steps, &clip_count, &bad_qacc, &tau[0], &tau[1], &tau[2],
+                          &tau[3], &has_reset))
+        return NULL;
+    /* k indexes the reference table: never past its last row */
+    npy_intp rows = self->ref == NULL ? 0 : PyArray_DIM(self->ref, 0);
+    if (k < 0 || k > n_steps || n_steps > rows - 1 || clip_count < 0 || !has_reset) {
+        PyErr_SetString(PyExc_ValueError, "state: need 0 <= k <= n_steps < reference rows after a reset");
+        return NULL;
+    }
+    self->k = k, self->n_steps = n_steps, self->clip_count = clip_count, self->bad_qacc = bad_qacc;
+    for (int i = 0; i < 4; i++) self->tau[i] = tau[i];
     Py_RETURN_NONE;
 }
 

@@ -49,6 +49,8 @@ def make(env: Any, action_fn: Any) -> Any | None:
     if not available() or env.inner_controller is not None or env._noisy or env.render_mode is not None:
         return None
     model, data = env.model, env.data
+    if not hasattr(model, "_address") or not hasattr(data, "_address"):  # a mujoco without raw addresses
+        return None
     warning = data.warning.number
     bad_qacc = int(mujoco.mjtWarning.mjWARN_BADQACC)
     addresses = (mj_step_address(), model._address, data._address, data.qpos.ctypes.data, data.qvel.ctypes.data,

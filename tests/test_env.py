@@ -122,8 +122,14 @@ RANDOMISED = {"payload_range": (1.0, 5.0), "friction_range": (0.8, 1.2), "init_n
               "position_noise": 1e-5, "velocity_noise": 1e-4}
 
 
-def test_same_seed_same_bits_over_2000_steps():
-    env1, env2 = gym.make(ENV_ID, **RANDOMISED), gym.make(ENV_ID, **RANDOMISED)
+#: without measurement noise the env runs its compiled step, with it the Python step: both must be deterministic
+RANDOMISED_COMPILED = {k: v for k, v in RANDOMISED.items() if not k.endswith("_noise") or k == "init_noise"}
+
+
+@pytest.mark.parametrize("kwargs", [RANDOMISED, RANDOMISED_COMPILED], ids=["python-step", "compiled-step"])
+def test_same_seed_same_bits_over_2000_steps(kwargs):
+    env1, env2 = gym.make(ENV_ID, **kwargs), gym.make(ENV_ID, **kwargs)
+    assert (env1.unwrapped._kernel is None) == (kwargs is RANDOMISED)
     a, b = _rollout(env1, 2000, seed=3), _rollout(env2, 2000, seed=3)
     assert len(a) == 2001
     _same(a, b)

@@ -127,11 +127,25 @@ def test_divergence_and_errors_match(monkeypatch):
             env.reset(seed=0)
             with pytest.raises(ValueError, match=match):
                 env.step(bad)
-    for env in (compiled, python):
-        env.step(np.zeros(4))  # still usable after a bad action
-        env._kernel and env._kernel.set_state((5, 5, 0, 0, 0.0, 0.0, 0.0, 0.0, 1))
-    with pytest.raises(RuntimeError, match="episode is over"):
-        compiled.step(np.zeros(4))
+    for env in (compiled, python):  # still usable after a bad action: run to the end, then one step too many
+        term = trunc = False
+        while not (term or trunc):
+            _, _, term, trunc, info = env.step(np.zeros(4))  # the quill falls: position error
+        assert info["termination"] == "position_error"
+        with pytest.raises(RuntimeError, match="episode is over"):
+            env.step(np.zeros(4))
+
+
+def test_kernel_state_is_validated():
+    env = ScaraTrackEnv()
+    env.reset(seed=0)
+    state = env._kernel.get_state()
+    n = len(env._ref) - 1
+    for bad in [(n + 1, n + 1, *state[2:]), (-1, *state[1:]), (3, 2, *state[2:]), state[:5], [*state]]:
+        with pytest.raises((ValueError, TypeError)):
+            env._kernel.set_state(tuple(bad) if not isinstance(bad, list) else bad)
+    env._kernel.set_state(state)
+    env.step(np.zeros(4))
 
 
 @pytest.mark.parametrize("python_after", [False, True])

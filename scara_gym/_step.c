@@ -312,7 +312,8 @@ static int read_action(Kernel *self, PyObject *action, double *a) {
     if (Py_IS_TYPE(action, &PyArray_Type)) {
         PyArrayObject *arr = (PyArrayObject *)action;
         int type = PyArray_TYPE(arr);
-        if (PyArray_NDIM(arr) == 1 && PyArray_DIM(arr, 0) == 4 && (type == NPY_FLOAT32 || type == NPY_FLOAT64)) {
+        if (PyArray_NDIM(arr) == 1 && PyArray_DIM(arr, 0) == 4 && (type == NPY_FLOAT32 || type == NPY_FLOAT64) &&
+            PyArray_ISNOTSWAPPED(arr) && PyArray_ISALIGNED(arr)) {
             const char *p = PyArray_BYTES(arr);
             npy_intp s = PyArray_STRIDE(arr, 0);
             for (int i = 0; i < 4; i++)

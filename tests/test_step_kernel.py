@@ -32,12 +32,20 @@ def _pair(monkeypatch, **kwargs):
     return compiled, python
 
 
+def _unaligned(a):
+    out = np.ndarray((4,), np.float64, np.zeros(4 * 8 + 1, dtype=np.uint8), offset=1)
+    out[:] = a
+    assert not out.flags.aligned
+    return out
+
+
 def _actions(seed, n):
-    """Mixed actions: small and out-of-range, float32, float64, lists, a strided view, ±1 exactly."""
+    """Mixed actions: small and out-of-range; float32, float64, big-endian, unaligned, strided, int and bool
+    arrays; lists and tuples; ±1 exactly; finite entries whose sum overflows."""
     rng = np.random.default_rng(seed)
     for k in range(n):
         a = rng.normal(0.0, 0.4 if k % 7 else 1.5, 4)
-        kind = k % 5
+        kind = k % 11
         if kind == 0:
             yield a.astype(np.float32)
         elif kind == 1:
@@ -46,8 +54,20 @@ def _actions(seed, n):
             yield a.tolist()
         elif kind == 3:
             yield np.repeat(a, 2)[::2]  # non-contiguous
-        else:
+        elif kind == 4:
             yield np.array([1.0, -1.0, a[2], a[3]], dtype=np.float32)
+        elif kind == 5:
+            yield a.astype(">f4")
+        elif kind == 6:
+            yield _unaligned(a)
+        elif kind == 7:
+            yield tuple(a)
+        elif kind == 8:
+            yield np.array([0, 1, -2, 0]) if k % 3 else np.array([True, False, False, True])
+        elif kind == 9:
+            yield np.array([1e308, 1e308, -1e308, a[3]])
+        else:
+            yield a.astype(np.float32)
 
 
 def _hold_actions(env, info, seed, n):

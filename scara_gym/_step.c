@@ -8,6 +8,10 @@
  * It needs no MuJoCo header: the env hands over the address of mj_step in the already-loaded libmujoco and
  * the addresses of the mjData buffers it reads and writes (qpos, qvel, ctrl, warning[BADQACC].number), and the
  * kernel keeps the MjModel/MjData Python objects alive.
+ *
+ * mj_step is called directly, outside the Python bindings' error interception: an mju_error inside it would abort
+ * the process instead of raising. This model (no contacts, a fixed arena use) raises none; MuJoCo's warnings (a bad
+ * acceleration) are read from mjData.warning, as in the Python step.
  */
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>

@@ -279,12 +279,16 @@ class ScaraTrackEnv(gym.Env):
         return out
 
     # ---- episode set-up ----
-    def _reference(self, traj: Trajectory, t0: float, n: int) -> tuple[list[list[float]], np.ndarray]:
-        """Rows [x_d, ẋ_d, ẍ_d, q_d, q̇_d, q̈_d, phase] (25 floats) at t0 + k·control_dt, k = 0..n, as lists (for
-        the Python step) and as one (n + 1, 25) array (for the compiled step)."""
+    def _reference(self, traj: Trajectory, t0: float, n: int) -> tuple[list[list[float]] | None, np.ndarray]:
+        """Rows [x_d, ẋ_d, ẍ_d, q_d, q̇_d, q̈_d, phase] (25 floats) at t0 + k·control_dt, k = 0..n: one read-only
+        (n + 1, 25) array for the compiled step, and as lists of floats for the Python step (None when the compiled
+        step runs: a 45 s path at 1 ms is 1.1 M floats)."""
         key = (id(traj), t0, n, self.control_dt)
-        if self._reference_cache is not None and self._reference_cache[0] == key:
-            return self._reference_cache[1], self._reference_cache[2]
+        cache = self._reference_cache
+        if cache is not None and cache[0] == key:
+            if cache[1] is None and self._kernel is None:
+                self._reference_cache = cache = (key, cache[2].tolist(), *cache[2:])
+            return cache[1], cache[2]
         t = t0 + self.control_dt * np.arange(n + 1)
         x, xd, xdd = traj.sample(t)
         q, qd, qdd = traj.sample_joint(t, self.params)
@@ -298,7 +302,7 @@ class ScaraTrackEnv(gym.Env):
                              f"(entry {j}: {table[k, j]:.4g}); the path is too fast for this env")
         table = np.ascontiguousarray(table, dtype=np.float64)
         table.flags.writeable = False
-        rows = table.tolist()
+        rows = table.tolist() if self._kernel is None else None
         self._reference_cache = (key, rows, table, traj)  # holds traj so its id is not reused while cached
         return rows, table
 
@@ -340,8 +344,8 @@ class ScaraTrackEnv(gym.Env):
             self.model.dof_damping[:] = self._viscous * friction
             self._model_friction = friction
         mujoco.mj_resetData(self.model, self.data)
-        row = self._ref[0]
-        q = np.array(row[12:16])
+        row = self._ref_table[0]
+        q = row[12:16].copy()
         if self.init_noise > 0:
             q = q + rng.normal(0.0, self.init_noise, 4)
         self.data.qpos[:] = np.clip(q, self.params.lower, self.params.upper)
@@ -569,11 +573,13 @@ class ScaraTrackEnv(gym.Env):
         if kernel_state is None:  # pickled from the Python step
             kernel_state = (self._k, self._n_steps, self._clip_count, self._bad_qacc, *self._tau, 1)
         if self._kernel is not None:
-            self._kernel.reset(self._ref_table, self._t0, len(self._ref) - 1, self._payload, self._friction)
+            self._kernel.reset(self._ref_table, self._t0, len(self._ref_table) - 1, self._payload, self._friction)
             self._kernel.set_state(kernel_state)
         else:  # pickled from the compiled step, unpickled where only the Python step runs
             self._k, self._n_steps, self._clip_count, self._bad_qacc = kernel_state[:4]
             self._tau = list(kernel_state[4:8])
+            if self._ref is None:
+                self._ref = self._ref_table.tolist()
 
 
 def _action(action) -> list[float]:

@@ -160,7 +160,7 @@ def test_kernel_state_is_validated():
     env = ScaraTrackEnv()
     env.reset(seed=0)
     state = env._kernel.get_state()
-    n = len(env._ref) - 1
+    n = len(env._ref_table) - 1
     for bad in [(n + 1, n + 1, *state[2:]), (-1, *state[1:]), (3, 2, *state[2:]), state[:5], [*state]]:
         with pytest.raises((ValueError, TypeError)):
             env._kernel.set_state(tuple(bad) if not isinstance(bad, list) else bad)

@@ -2,12 +2,14 @@
 mj_step/s of the same model, measured in the same run.
 
 Closed loop: (a) inverse dynamics as the env's inner controller at 1 kHz with the policy at 10 ms (the residual-RL
-set-up), counted in physics steps/s; (b) inverse dynamics as a Gymnasium policy at control_dt = 1 ms.
+set-up), counted in physics steps/s, with the env's compiled step (the default) and its Python step
+(SCARA_GYM_PYTHON_STEP=1); (b) inverse dynamics as a Gymnasium policy at control_dt = 1 ms.
 
 Run: .venv/bin/python benchmarks/controller_speed.py
 """
 
 import copy
+import os
 import time
 import timeit
 
@@ -27,8 +29,13 @@ def per_call_us(ctrl, task, n=5000) -> float:
     return min(timeit.repeat(lambda: ctrl(t, q, qd), number=n, repeat=3)) / n * 1e6
 
 
-def closed_loop_inner(seconds: float = 10.0) -> float:
-    env = gym.make("Scara-Track-v0", inner_controller=baselines.make("inverse_dynamics"), control_dt=0.01)
+def closed_loop_inner(seconds: float = 10.0, python_step: bool = False) -> float:
+    if python_step:
+        os.environ["SCARA_GYM_PYTHON_STEP"] = "1"
+    try:
+        env = gym.make("Scara-Track-v0", inner_controller=baselines.make("inverse_dynamics"), control_dt=0.01)
+    finally:
+        os.environ.pop("SCARA_GYM_PYTHON_STEP", None)
     env.reset(seed=0)
     zero = np.zeros(4, dtype=np.float32)
     n = int(seconds / 0.01)
@@ -76,9 +83,11 @@ def main() -> None:
         print(f"{name:<22}{per_call_us(baselines.make(name), task):>10.1f}")
     raw = raw_rate()
     inner = closed_loop_inner()
+    inner_py = closed_loop_inner(python_step=True)
     pol = closed_loop_policy()
     print(f"\nraw mj_step/s                                   {raw:>10,.0f}")
     print(f"env + inverse dynamics inner (1 kHz), steps/s   {inner:>10,.0f}   ratio {inner / raw:.2f}")
+    print(f"  the same with the Python step, steps/s        {inner_py:>10,.0f}   ratio {inner_py / raw:.2f}")
     print(f"env + inverse dynamics policy (1 kHz), steps/s  {pol:>10,.0f}   ratio {pol / raw:.2f}")
     print("(target: closed-loop >= 1/6 of raw mj_step/s)")
 

@@ -2,8 +2,9 @@
  *
  * It computes exactly what ScaraTrackEnv's Python step computes (same expressions, same order, same libm
  * calls, no FMA contraction), so both give bit-identical episodes; tests/test_step_kernel.py checks that.
- * It serves the common case (no inner controller, no measurement noise, no rendering); the env uses the
- * Python step for everything else and when this module is not built.
+ * It serves every env without measurement noise or rendering, with or without an inner controller (a Python
+ * callable, called at every physics step as in the Python step); the env uses the Python step for the rest and
+ * when this module is not built.
  *
  * It needs no MuJoCo header: the env hands over the address of mj_step in the already-loaded libmujoco and
  * the addresses of the mjData buffers it reads and writes (qpos, qvel, ctrl, warning[BADQACC].number), and the
@@ -17,6 +18,7 @@
 #include <Python.h>
 #include <math.h>
 #include <stdint.h>
+#include <string.h>
 
 #define NPY_NO_DEPRECATED_API NPY_1_7_API_VERSION
 #include <numpy/arrayobject.h>
@@ -31,6 +33,7 @@ typedef struct {
     PyObject_HEAD
     PyObject *owner;      /* (model, data): keeps the buffers below alive */
     PyObject *action_fn;  /* the env's _action(action) -> list of 4 floats, raising ValueError */
+    PyObject *inner;      /* the inner controller u(t, q, qd), or NULL */
     mj_step_fn mj_step;
     const void *m;
     void *d;
@@ -39,7 +42,8 @@ typedef struct {
     int substeps;
     double effort[4];
     double a1, a2, d0, w_pos, inv_sp, w_ori, inv_so, max_pos, max_ori, vlim[4];
-    double w_eff, control_dt;
+    double w_eff, control_dt, physics_dt;
+    double residual[4];   /* ρ·τ_max: the action's scale under an inner controller */
     float obs_low[NOBS], obs_high[NOBS];
     /* episode */
     PyArrayObject *ref;   /* (n + 1, 25) float64, C-contiguous */
@@ -94,21 +98,32 @@ static int read_doubles(PyObject *seq, double *out, Py_ssize_t n, const char *na
 static void Kernel_dealloc(Kernel *self) {
     Py_XDECREF(self->owner);
     Py_XDECREF(self->action_fn);
+    Py_XDECREF(self->inner);
     Py_XDECREF(self->ref);
     Py_XDECREF(self->payload);
     Py_XDECREF(self->friction);
     Py_TYPE(self)->tp_free((PyObject *)self);
 }
 
-/* Kernel(owner, action_fn, addresses, substeps, effort, hot, w_eff, control_dt, obs_low, obs_high)
+/* Kernel(owner, action_fn, addresses, substeps, effort, hot, w_eff, control_dt, obs_low, obs_high,
+ *        inner=None, residual=(0, 0, 0, 0), physics_dt=0.001)
  * addresses = (mj_step, model, data, qpos, qvel, ctrl, warning); hot = the env's _hot tuple (13 floats). */
 static int Kernel_init(Kernel *self, PyObject *args, PyObject *kwds) {
-    PyObject *owner, *action_fn, *addrs, *effort, *hot, *low, *high;
+    static char *kwlist[] = {"owner", "action_fn", "addresses", "substeps", "effort", "hot", "w_eff", "control_dt",
+                             "obs_low", "obs_high", "inner", "residual", "physics_dt", NULL};
+    PyObject *owner, *action_fn, *addrs, *effort, *hot, *low, *high, *inner = Py_None, *residual = NULL;
     int substeps;
-    double w_eff, control_dt;
-    if (!PyArg_ParseTuple(args, "OOOiOOddOO", &owner, &action_fn, &addrs, &substeps, &effort, &hot, &w_eff,
-                          &control_dt, &low, &high))
+    double w_eff, control_dt, physics_dt = 0.001;
+    if (!PyArg_ParseTupleAndKeywords(args, kwds, "OOOiOOddOO|OOd", kwlist, &owner, &action_fn, &addrs, &substeps,
+                                     &effort, &hot, &w_eff, &control_dt, &low, &high, &inner, &residual,
+                                     &physics_dt))
         return -1;
+    if (inner != Py_None && !PyCallable_Check(inner)) {
+        PyErr_SetString(PyExc_ValueError, "inner must be None or callable");
+        return -1;
+    }
+    double res[4] = {0.0, 0.0, 0.0, 0.0};
+    if (residual != NULL && read_doubles(residual, res, 4, "residual") < 0) return -1;
     if (!PyCallable_Check(action_fn)) {
         PyErr_SetString(PyExc_ValueError, "action_fn must be callable");
         return -1;
@@ -144,6 +159,9 @@ static int Kernel_init(Kernel *self, PyObject *args, PyObject *kwds) {
     for (int i = 0; i < 4; i++) self->vlim[i] = h[9 + i];
     self->w_eff = w_eff;
     self->control_dt = control_dt;
+    self->physics_dt = physics_dt;
+    for (int i = 0; i < 4; i++) self->residual[i] = res[i];
+    Py_XSETREF(self->inner, inner == Py_None ? NULL : Py_NewRef(inner));
     for (int i = 0; i < NOBS; i++) self->obs_low[i] = (float)lo[i], self->obs_high[i] = (float)hi[i];
     Py_INCREF(owner);
     Py_XSETREF(self->owner, owner);
@@ -332,8 +350,57 @@ static int read_action(Kernel *self, PyObject *action, double *a) {
     return rc;
 }
 
-/* step(action) -> (obs, reward, terminated, truncated, info); mirrors ScaraTrackEnv.step without an inner
- * controller. */
+/* A fresh float64 (4,) array holding p[0..3]. */
+static PyObject *copy4(const double *p) {
+    npy_intp n = 4;
+    PyObject *arr = PyArray_SimpleNew(1, &n, NPY_DOUBLE);
+    if (arr != NULL) memcpy(PyArray_DATA((PyArrayObject *)arr), p, 4 * sizeof(double));
+    return arr;
+}
+
+/* The physics steps of one control period with the inner controller: τ = u(t, q, q̇) + a·ρ·τ_max, clipped to
+ * ±τ_max, at every physics step; mirrors ScaraTrackEnv._step_inner. Returns the saturated steps, or -1. */
+static long step_inner(Kernel *self, const double *a) {
+    double res[4], tau[4];
+    for (int i = 0; i < 4; i++) res[i] = a[i] * self->residual[i];
+    double base = self->t0 + (double)self->k * self->control_dt;
+    long saturated = 0;
+    for (int sub = 0; sub < self->substeps; sub++) {
+        PyObject *t = PyFloat_FromDouble(base + (double)sub * self->physics_dt);
+        PyObject *q = copy4(self->qpos), *qd = copy4(self->qvel);
+        PyObject *u = (t && q && qd) ? PyObject_CallFunctionObjArgs(self->inner, t, q, qd, NULL) : NULL;
+        Py_XDECREF(t);
+        Py_XDECREF(q);
+        Py_XDECREF(qd);
+        if (u == NULL) return -1;
+        for (int i = 0; i < 4; i++) {  /* float(u[i]) */
+            PyObject *item = PySequence_GetItem(u, i);
+            double v = item == NULL ? -1.0 : PyFloat_AsDouble(item);
+            Py_XDECREF(item);
+            if (v == -1.0 && PyErr_Occurred()) {
+                Py_DECREF(u);
+                return -1;
+            }
+            tau[i] = v + res[i];
+        }
+        Py_DECREF(u);
+        int hit = 0;
+        for (int i = 0; i < 4; i++) {
+            if (tau[i] > self->effort[i]) {
+                tau[i] = self->effort[i], hit = 1;
+            } else if (tau[i] < -self->effort[i]) {
+                tau[i] = -self->effort[i], hit = 1;
+            }
+        }
+        saturated += hit;
+        for (int i = 0; i < 4; i++) self->ctrl[i] = tau[i];
+        self->mj_step(self->m, self->d);
+    }
+    for (int i = 0; i < 4; i++) self->tau[i] = tau[i];
+    return saturated;
+}
+
+/* step(action) -> (obs, reward, terminated, truncated, info); mirrors ScaraTrackEnv.step. */
 static PyObject *Kernel_step(Kernel *self, PyObject *action) {
     if (self->k >= self->n_steps) {
         PyErr_SetString(PyExc_RuntimeError, self->has_reset ? "the episode is over (truncated/terminated): call reset()"
@@ -351,21 +418,26 @@ static PyObject *Kernel_step(Kernel *self, PyObject *action) {
         }
         self->clip_count += clipped;
     }
-    for (int i = 0; i < 4; i++) {
-        self->tau[i] = a[i] * self->effort[i];
-        self->ctrl[i] = self->tau[i];
-    }
-    int substeps = self->substeps;
-    if (substeps == 1) {
-        self->mj_step(self->m, self->d);
+    long saturated;
+    if (self->inner != NULL) {
+        if ((saturated = step_inner(self, a)) < 0) return NULL;
     } else {
-        Py_BEGIN_ALLOW_THREADS
-        for (int i = 0; i < substeps; i++) self->mj_step(self->m, self->d);
-        Py_END_ALLOW_THREADS
+        for (int i = 0; i < 4; i++) {
+            self->tau[i] = a[i] * self->effort[i];
+            self->ctrl[i] = self->tau[i];
+        }
+        int substeps = self->substeps;
+        if (substeps == 1) {
+            self->mj_step(self->m, self->d);
+        } else {
+            Py_BEGIN_ALLOW_THREADS
+            for (int i = 0; i < substeps; i++) self->mj_step(self->m, self->d);
+            Py_END_ALLOW_THREADS
+        }
+        int at_limit = 0;
+        for (int i = 0; i < 4; i++) at_limit |= (a[i] == 1.0 || a[i] == -1.0);
+        saturated = (clipped || at_limit) ? substeps : 0;
     }
-    int at_limit = 0;
-    for (int i = 0; i < 4; i++) at_limit |= (a[i] == 1.0 || a[i] == -1.0);
-    long saturated = (clipped || at_limit) ? substeps : 0;
     self->k += 1;
     double effort_term = -self->w_eff * 0.25 * (a[0] * a[0] + a[1] * a[1] + a[2] * a[2] + a[3] * a[3]);
     int diverged = *self->warning != self->bad_qacc;

@@ -8,8 +8,8 @@ Actions are joint torques/forces scaled by the effort limits: τ = a · τ_max, 
 ``inner_controller`` the action is a *residual* added to the controller's torque: τ = u(t, q, q̇) + a · ρ · τ_max
 with ρ = ``residual_scale``; the sum is clipped to ±τ_max.
 
-Without an inner controller, measurement noise or rendering, ``step`` runs compiled (:mod:`scara_gym.step_kernel`):
-the same computation as the Python step below, bit for bit, in about a third of the time.
+Without measurement noise or rendering, ``step`` runs compiled (:mod:`scara_gym.step_kernel`; an inner controller
+is called from C): the same computation as the Python step below, bit for bit, in a third to a half of the time.
 """
 
 from __future__ import annotations

@@ -2,8 +2,9 @@
 
 The C step computes exactly what the env's Python step computes — bit for bit, checked by
 ``tests/test_step_kernel.py`` — in about a third of the time: at a 1 ms control period the Python around
-``mj_step`` costs more than the physics. It covers the common case: no inner controller, no measurement noise
-and no rendering. Any of those, or an install where the extension did not compile, runs the Python step.
+``mj_step`` costs more than the physics. It covers every env without measurement noise or rendering; an inner
+controller (a Python callable) is called from C at every physics step. Noise, a render mode, or an install where
+the extension did not compile runs the Python step.
 
 ``SCARA_GYM_PYTHON_STEP=1`` in the environment turns it off.
 """
@@ -17,6 +18,8 @@ from functools import cache
 from typing import Any
 
 import mujoco
+
+from scara_gym import mjcf
 
 try:
     from scara_gym import _step
@@ -46,7 +49,7 @@ def available() -> bool:
 
 def make(env: Any, action_fn: Any) -> Any | None:
     """A compiled step bound to ``env``'s MjModel/MjData, or None when the env needs the Python step."""
-    if not available() or env.inner_controller is not None or env._noisy or env.render_mode is not None:
+    if not available() or env._noisy or env.render_mode is not None:
         return None
     model, data = env.model, env.data
     if not hasattr(model, "_address") or not hasattr(data, "_address"):  # a mujoco without raw addresses
@@ -56,4 +59,5 @@ def make(env: Any, action_fn: Any) -> Any | None:
     addresses = (mj_step_address(), model._address, data._address, data.qpos.ctypes.data, data.qvel.ctypes.data,
                  data.ctrl.ctypes.data, warning.ctypes.data + bad_qacc * warning.strides[0])
     return _step.Kernel((model, data), action_fn, addresses, env._substeps, env._effort, env._hot,
-                        env._w_eff, env.control_dt, env._obs_low.tolist(), env._obs_high.tolist())
+                        env._w_eff, env.control_dt, env._obs_low.tolist(), env._obs_high.tolist(),
+                        inner=env.inner_controller, residual=env._residual, physics_dt=mjcf.TIMESTEP)

@@ -9,24 +9,43 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 
+import baselines  # noqa: E402
 from scara_gym import dynamics, step_kernel  # noqa: E402
 from scara_gym.env import INFO_KEYS, ScaraTrackEnv  # noqa: E402
 from scara_gym.kinematics import forward  # noqa: E402
 
-#: what the compiled step covers: everything but an inner controller, measurement noise and rendering
+
+class JointPD:
+    """A stateless inner controller returning a list (not an array): stiff PD on the joint reference."""
+
+    def reset(self, task):
+        self.traj, self.params = task.trajectory, task.params
+
+    def __call__(self, t, q, qd):
+        q_d, qd_d, _ = self.traj.sample_joint(np.array([t]), self.params)
+        return (np.array([400.0, 200.0, 4000.0, 10.0]) * (q_d[0] - q) + 20.0 * (qd_d[0] - qd)).tolist()
+
+
+#: what the compiled step covers: everything but measurement noise and rendering (kwargs factories: an inner
+#: controller is stateful, each env gets its own)
 CASES = {
-    "default": {},
-    "10ms": {"control_dt": 0.01},
-    "randomised": {"trajectory": "random", "payload_range": (1.0, 5.0), "friction_range": (0.8, 1.2),
-                   "init_noise": 1e-3, "window": 2.0, "payload_known": True},
-    "tight": {"max_position_error": 0.002, "reward_weights": {"effort": 0.3}, "position_scale": 0.01},
+    "default": dict,
+    "10ms": lambda: {"control_dt": 0.01},
+    "randomised": lambda: {"trajectory": "random", "payload_range": (1.0, 5.0), "friction_range": (0.8, 1.2),
+                           "init_noise": 1e-3, "window": 2.0, "payload_known": True},
+    "tight": lambda: {"max_position_error": 0.002, "reward_weights": {"effort": 0.3}, "position_scale": 0.01},
+    "inner-id-10ms": lambda: {"inner_controller": baselines.make("inverse_dynamics"), "control_dt": 0.01,
+                              "residual_scale": (0.02, 0.02, 0.2, 0.02), "window": 1.0},
+    "inner-adaptive-1ms": lambda: {"inner_controller": baselines.make("adaptive"), "window": 0.5},
+    "inner-pd-list": lambda: {"inner_controller": JointPD(), "control_dt": 0.002, "residual_scale": 0.5,
+                              "window": 0.5},
 }
 
 
-def _pair(monkeypatch, **kwargs):
-    compiled = ScaraTrackEnv(**kwargs)
+def _pair(monkeypatch, factory=dict, **kwargs):
+    compiled = ScaraTrackEnv(**factory(), **kwargs)
     monkeypatch.setenv("SCARA_GYM_PYTHON_STEP", "1")
-    python = ScaraTrackEnv(**kwargs)
+    python = ScaraTrackEnv(**factory(), **kwargs)
     monkeypatch.delenv("SCARA_GYM_PYTHON_STEP")
     assert compiled._kernel is not None and python._kernel is None
     return compiled, python
@@ -111,8 +130,8 @@ def _run_both(compiled, python, seed, n):
 @pytest.mark.parametrize("case", list(CASES))
 def test_compiled_step_is_bit_identical_to_the_python_step(monkeypatch, case):
     assert step_kernel.available()  # make test builds it: CI exercises the compiled step
-    compiled, python = _pair(monkeypatch, **CASES[case])
-    episodes = _run_both(compiled, python, seed=11, n=1500)
+    compiled, python = _pair(monkeypatch, CASES[case])
+    episodes = _run_both(compiled, python, seed=11, n=1500 if "inner" not in case else 600)
     assert episodes >= 1  # the mixed actions end episodes: termination paths compared too
 
 
@@ -236,6 +255,33 @@ def test_uses_of_the_python_step():
             return np.zeros(4)
 
     assert ScaraTrackEnv()._kernel is not None
-    for kwargs in ({"inner_controller": Inner()}, {"position_noise": 1e-5}, {"velocity_noise": 1e-4},
-                   {"render_mode": "rgb_array"}):
+    assert ScaraTrackEnv(inner_controller=Inner())._kernel is not None
+    for kwargs in ({"position_noise": 1e-5}, {"velocity_noise": 1e-4}, {"render_mode": "rgb_array"}):
         assert ScaraTrackEnv(**kwargs)._kernel is None, kwargs
+
+
+def test_inner_controller_errors_propagate_the_same(monkeypatch):
+    class Failing:
+        def __init__(self):
+            self.calls = 0
+
+        def reset(self, task):
+            pass
+
+        def __call__(self, t, q, qd):
+            self.calls += 1
+            if self.calls == 3:
+                raise ArithmeticError("controller failed")
+            return [0.0, 0.0, 0.0] if self.calls == 2 else np.zeros(4)
+
+    compiled, python = _pair(monkeypatch, lambda: {"inner_controller": Failing(), "control_dt": 0.005})
+    for env in (compiled, python):
+        env.reset(seed=0)
+        with pytest.raises(IndexError):  # the second call returns 3 entries
+            env.step(np.zeros(4))
+        with pytest.raises(ArithmeticError, match="controller failed"):
+            env.step(np.zeros(4))
+        env.inner_controller.calls = 10
+        env.reset(seed=0)
+        _, _, _, _, info = env.step(np.zeros(4))  # usable again
+        assert info["t"] == pytest.approx(0.005)

@@ -236,8 +236,7 @@ class ScaraTrackEnv(gym.Env):
         self.metadata = dict(self.metadata, render_fps=int(round(1.0 / max(self.control_dt, 0.02))))
 
         self._reference_cache: tuple[Any, ...] | None = None
-        # the compiled step (scara_gym/step_kernel.py) where it applies; None runs the Python step below
-        self._kernel = step_kernel.make(self, _action)
+        self._make_kernel()
         self._renderer: mujoco.Renderer | None = None
         self._viewer = None
         self._trace: list[list[float]] | None = None
@@ -246,6 +245,11 @@ class ScaraTrackEnv(gym.Env):
         self._k = 0
         self._n_steps = 0
         self._t0 = 0.0
+
+    def _make_kernel(self) -> None:
+        """The compiled step (scara_gym/step_kernel.py) where it applies; None runs the Python step below."""
+        self._kernel = step_kernel.make(self, _action)
+        self._kernel_inner = self.inner_controller  # the kernel holds this one: rebuilt at reset if it is replaced
 
     # ---- spaces ----
     def _make_observation_space(self) -> spaces.Box:
@@ -365,6 +369,8 @@ class ScaraTrackEnv(gym.Env):
         self._trace = [] if self.render_mode is not None else None
         self._trace_every = max(1, int(round(0.02 / self.control_dt)))
         if self._kernel is not None:
+            if self._kernel_inner is not self.inner_controller:
+                self._make_kernel()
             obs, info = self._kernel.reset(self._ref_table, t0, n_steps, self._payload, self._friction)
         else:
             obs, info, _ = self._observe(0, 0, 0.0, False)
@@ -567,7 +573,7 @@ class ScaraTrackEnv(gym.Env):
         self.__dict__.update(state)
         if "_bad_qacc" in state:
             self._warning = self.data.warning[int(mujoco.mjtWarning.mjWARN_BADQACC)]
-        self._kernel = step_kernel.make(self, _action)
+        self._make_kernel()
         if self.task is None:
             return
         if kernel_state is None:  # pickled from the Python step

@@ -285,3 +285,13 @@ def test_inner_controller_errors_propagate_the_same(monkeypatch):
         env.reset(seed=0)
         _, _, _, _, info = env.step(np.zeros(4))  # usable again
         assert info["t"] == pytest.approx(0.005)
+
+
+def test_a_replaced_inner_controller_takes_effect_at_the_next_reset(monkeypatch):
+    compiled, python = _pair(monkeypatch, lambda: {"control_dt": 0.01, "window": 0.5})
+    for env in (compiled, python):
+        env.reset(seed=0)
+        env.step(np.zeros(4))
+        env.inner_controller = JointPD()
+    _run_both(compiled, python, seed=3, n=120)
+    assert compiled._kernel_inner is compiled.inner_controller

@@ -295,3 +295,23 @@ def test_a_replaced_inner_controller_takes_effect_at_the_next_reset(monkeypatch)
         env.inner_controller = JointPD()
     _run_both(compiled, python, seed=3, n=120)
     assert compiled._kernel_inner is compiled.inner_controller
+
+
+def test_a_deep_copy_steps_its_own_mjdata():
+    """The kernel holds addresses: a copied env must get a kernel on the copy's buffers, not the original's."""
+    import copy
+
+    env = ScaraTrackEnv()
+    env.reset(seed=0)
+    for _ in range(10):
+        env.step(np.zeros(4))
+    clone = copy.deepcopy(env)
+    q = env.data.qpos.copy()
+    for _ in range(100):
+        clone.step(np.zeros(4))
+    np.testing.assert_array_equal(env.data.qpos, q)
+    assert not np.array_equal(clone.data.qpos, q)
+    assert clone._kernel.get_state() != env._kernel.get_state()
+    twin = copy.deepcopy(env)
+    s1, s2 = env.step(np.zeros(4)), twin.step(np.zeros(4))  # and a copy continues the same
+    assert s1[0].tobytes() == s2[0].tobytes() and s1[1:4] == s2[1:4]

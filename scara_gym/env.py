@@ -249,7 +249,8 @@ class ScaraTrackEnv(gym.Env):
     def _make_kernel(self) -> None:
         """The compiled step (scara_gym/step_kernel.py) where it applies; None runs the Python step below."""
         self._kernel = step_kernel.make(self, _action)
-        self._kernel_inner = self.inner_controller  # the kernel holds this one: rebuilt at reset if it is replaced
+        # what the kernel holds (it steps these objects): rebuilt at reset if one of them was replaced
+        self._kernel_for = (self.inner_controller, self.model, self.data)
 
     # ---- spaces ----
     def _make_observation_space(self) -> spaces.Box:
@@ -369,7 +370,8 @@ class ScaraTrackEnv(gym.Env):
         self._trace = [] if self.render_mode is not None else None
         self._trace_every = max(1, int(round(0.02 / self.control_dt)))
         if self._kernel is not None:
-            if self._kernel_inner is not self.inner_controller:
+            held = self._kernel_for
+            if held[0] is not self.inner_controller or held[1] is not self.model or held[2] is not self.data:
                 self._make_kernel()
             obs, info = self._kernel.reset(self._ref_table, t0, n_steps, self._payload, self._friction)
         else:

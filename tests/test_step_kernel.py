@@ -294,7 +294,7 @@ def test_a_replaced_inner_controller_takes_effect_at_the_next_reset(monkeypatch)
         env.step(np.zeros(4))
         env.inner_controller = JointPD()
     _run_both(compiled, python, seed=3, n=120)
-    assert compiled._kernel_inner is compiled.inner_controller
+    assert compiled._kernel_for[0] is compiled.inner_controller
 
 
 def test_a_deep_copy_steps_its_own_mjdata():

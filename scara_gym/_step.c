@@ -95,13 +95,30 @@ static int read_doubles(PyObject *seq, double *out, Py_ssize_t n, const char *na
     return 0;
 }
 
+/* GC support: an inner controller may hold the env, which holds the kernel. */
+static int Kernel_traverse(Kernel *self, visitproc visit, void *arg) {
+    Py_VISIT(self->owner);
+    Py_VISIT(self->action_fn);
+    Py_VISIT(self->inner);
+    Py_VISIT(self->ref);
+    Py_VISIT(self->payload);
+    Py_VISIT(self->friction);
+    return 0;
+}
+
+static int Kernel_clear(Kernel *self) {
+    Py_CLEAR(self->owner);  /* a cleared kernel refuses to step: its addresses are no longer held */
+    Py_CLEAR(self->action_fn);
+    Py_CLEAR(self->inner);
+    Py_CLEAR(self->ref);
+    Py_CLEAR(self->payload);
+    Py_CLEAR(self->friction);
+    return 0;
+}
+
 static void Kernel_dealloc(Kernel *self) {
-    Py_XDECREF(self->owner);
-    Py_XDECREF(self->action_fn);
-    Py_XDECREF(self->inner);
-    Py_XDECREF(self->ref);
-    Py_XDECREF(self->payload);
-    Py_XDECREF(self->friction);
+    PyObject_GC_UnTrack(self);
+    Kernel_clear(self);
     Py_TYPE(self)->tp_free((PyObject *)self);
 }
 
@@ -402,6 +419,11 @@ static long step_inner(Kernel *self, const double *a) {
 
 /* step(action) -> (obs, reward, terminated, truncated, info); mirrors ScaraTrackEnv.step. */
 static PyObject *Kernel_step(Kernel *self, PyObject *action) {
+    if (self->owner == NULL || self->ref == NULL) {
+        PyErr_SetString(PyExc_RuntimeError, self->owner == NULL ? "Kernel.__init__ was not called"
+                                                                : "call reset() before step()");
+        return NULL;
+    }
     if (self->k >= self->n_steps) {
         PyErr_SetString(PyExc_RuntimeError, self->has_reset ? "the episode is over (truncated/terminated): call reset()"
                                                             : "call reset() before step()");
@@ -491,11 +513,13 @@ static PyMethodDef Kernel_methods[] = {
 static PyTypeObject KernelType = {
     PyVarObject_HEAD_INIT(NULL, 0).tp_name = "scara_gym._step.Kernel",
     .tp_basicsize = sizeof(Kernel),
-    .tp_flags = Py_TPFLAGS_DEFAULT,
+    .tp_flags = Py_TPFLAGS_DEFAULT | Py_TPFLAGS_HAVE_GC,
     .tp_doc = "The compiled step of Scara-Track-v0 (see scara_gym/env.py).",
     .tp_new = PyType_GenericNew,
     .tp_init = (initproc)Kernel_init,
     .tp_dealloc = (destructor)Kernel_dealloc,
+    .tp_traverse = (traverseproc)Kernel_traverse,
+    .tp_clear = (inquiry)Kernel_clear,
     .tp_methods = Kernel_methods,
 };
 

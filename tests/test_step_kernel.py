@@ -315,3 +315,25 @@ def test_a_deep_copy_steps_its_own_mjdata():
     twin = copy.deepcopy(env)
     s1, s2 = env.step(np.zeros(4)), twin.step(np.zeros(4))  # and a copy continues the same
     assert s1[0].tobytes() == s2[0].tobytes() and s1[1:4] == s2[1:4]
+
+
+def test_an_env_held_by_its_own_inner_controller_is_collected():
+    import gc
+    import weakref
+
+    class HoldsTheEnv:
+        def reset(self, task):
+            pass
+
+        def __call__(self, t, q, qd):
+            return np.zeros(4)
+
+    ctrl = HoldsTheEnv()
+    env = ScaraTrackEnv(inner_controller=ctrl)
+    ctrl.env = env  # a cycle through the compiled step: env -> kernel -> controller -> env
+    env.reset(seed=0)
+    env.step(np.zeros(4))
+    gone = weakref.ref(env)
+    del env, ctrl
+    gc.collect()
+    assert gone() is None

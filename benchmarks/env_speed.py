@@ -62,7 +62,7 @@ def measure(env_id: str, n: int, python_step: bool = False, **kwargs) -> tuple[f
     finally:
         os.environ.pop("SCARA_GYM_PYTHON_STEP", None)
     if env_id.startswith("Scara"):
-        assert (env.unwrapped._kernel is None) == python_step or not step_kernel.available()
+        assert env.unwrapped.compiled_step != python_step or not step_kernel.available()
     env_rate(env, n // 10)  # warm-up (reference tables, caches)
     rate, lengths = env_rate(env, n)
     raw = raw_rate(env, lengths)

@@ -246,6 +246,11 @@ class ScaraTrackEnv(gym.Env):
         self._n_steps = 0
         self._t0 = 0.0
 
+    @property
+    def compiled_step(self) -> bool:
+        """True when ``step`` runs compiled (:mod:`scara_gym.step_kernel`), False for the Python step."""
+        return self._kernel is not None
+
     def _make_kernel(self) -> None:
         """The compiled step (scara_gym/step_kernel.py) where it applies; None runs the Python step below."""
         self._kernel = step_kernel.make(self, _action)

@@ -129,7 +129,7 @@ RANDOMISED_COMPILED = {k: v for k, v in RANDOMISED.items() if not k.endswith("_n
 @pytest.mark.parametrize("kwargs", [RANDOMISED, RANDOMISED_COMPILED], ids=["python-step", "compiled-step"])
 def test_same_seed_same_bits_over_2000_steps(kwargs):
     env1, env2 = gym.make(ENV_ID, **kwargs), gym.make(ENV_ID, **kwargs)
-    assert (env1.unwrapped._kernel is None) == (kwargs is RANDOMISED)
+    assert env1.unwrapped.compiled_step == (kwargs is RANDOMISED_COMPILED)
     a, b = _rollout(env1, 2000, seed=3), _rollout(env2, 2000, seed=3)
     assert len(a) == 2001
     _same(a, b)

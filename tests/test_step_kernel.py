@@ -47,7 +47,7 @@ def _pair(monkeypatch, factory=dict, **kwargs):
     monkeypatch.setenv("SCARA_GYM_PYTHON_STEP", "1")
     python = ScaraTrackEnv(**factory(), **kwargs)
     monkeypatch.delenv("SCARA_GYM_PYTHON_STEP")
-    assert compiled._kernel is not None and python._kernel is None
+    assert compiled.compiled_step and not python.compiled_step
     return compiled, python
 
 
@@ -199,7 +199,7 @@ def test_pickle_mid_episode_continues_bit_identically(monkeypatch, python_after)
     if python_after:
         monkeypatch.setenv("SCARA_GYM_PYTHON_STEP", "1")
     clone = pickle.loads(blob)
-    assert (clone._kernel is None) == python_after
+    assert clone.compiled_step != python_after
     for a in actions[300:]:
         s1, s2 = env.step(a), clone.step(a)
         assert s1[0].tobytes() == s2[0].tobytes() and s1[1:4] == s2[1:4]
@@ -217,7 +217,7 @@ def test_python_step_env_unpickled_where_the_compiled_step_runs(monkeypatch):
     blob = pickle.dumps(env)
     monkeypatch.delenv("SCARA_GYM_PYTHON_STEP")
     clone = pickle.loads(blob)
-    assert env._kernel is None and clone._kernel is not None
+    assert not env.compiled_step and clone.compiled_step
     for a in actions[200:]:
         s1, s2 = env.step(a), clone.step(a)
         assert s1[0].tobytes() == s2[0].tobytes() and s1[1:4] == s2[1:4]
@@ -254,10 +254,10 @@ def test_uses_of_the_python_step():
         def __call__(self, t, q, qd):
             return np.zeros(4)
 
-    assert ScaraTrackEnv()._kernel is not None
-    assert ScaraTrackEnv(inner_controller=Inner())._kernel is not None
+    assert ScaraTrackEnv().compiled_step
+    assert ScaraTrackEnv(inner_controller=Inner()).compiled_step
     for kwargs in ({"position_noise": 1e-5}, {"velocity_noise": 1e-4}, {"render_mode": "rgb_array"}):
-        assert ScaraTrackEnv(**kwargs)._kernel is None, kwargs
+        assert not ScaraTrackEnv(**kwargs).compiled_step, kwargs
 
 
 def test_inner_controller_errors_propagate_the_same(monkeypatch):

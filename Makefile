@@ -10,14 +10,20 @@ export MUJOCO_GL ?= egl
 
 .PHONY: test lint eval bench docs clean train
 
-# The shipped residual policy: a fixed-seed SAC run, copied to policies/residual-id, then measured.
+# The shipped residual policy: a fixed-seed SAC run (reward scale σ_p = 1 mm), then a fine-tuning run from its best
+# model with a sharper reward (σ_p = 0.2 mm); the fine-tuned best model is copied to policies/residual-id, then measured.
 TRAIN_STEPS ?= 120000
+FINE_STEPS  ?= 40000
 train: $(STAMP)
-	rm -rf runs/residual-id
+	rm -rf runs/residual-id runs/residual-id-fine
 	$(VENV)/bin/scara-train --out runs/residual-id --steps $(TRAIN_STEPS) --seed 0 --no-progress
+	$(VENV)/bin/scara-train --out runs/residual-id-fine --init runs/residual-id --position-scale 0.0002 \
+	   --steps $(FINE_STEPS) --seed 0 --no-progress
 	mkdir -p policies/residual-id
-	cp runs/residual-id/config.json runs/residual-id/model.zip runs/residual-id/eval.json \
-	   runs/residual-id/summary.json policies/residual-id/
+	cp runs/residual-id-fine/config.json runs/residual-id-fine/model.zip runs/residual-id-fine/eval.json \
+	   runs/residual-id-fine/summary.json policies/residual-id/
+	cp runs/residual-id/eval.json policies/residual-id/eval_base.json
+	cp runs/residual-id/summary.json policies/residual-id/summary_base.json
 	$(PY) -m training.verify policies/residual-id
 
 $(STAMP): pyproject.toml setup.py scara_gym/_step.c Makefile

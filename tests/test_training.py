@@ -79,3 +79,30 @@ def test_parallel_envs_and_td3(tmp_path):
                checkpoint_every=10_000, n_train_paths=1, window=0.5, buffer_size=1000, batch_size=16, net=[8])
     summary = run.train(cfg, tmp_path / "run", progress=False)
     assert summary["steps"] >= 120 and (tmp_path / "run" / "model.zip").is_file()
+
+
+def test_fine_tuning_starts_from_the_given_model(tmp_path, capsys):
+    import torch
+
+    small = dict(run.DEFAULTS, steps=150, learning_starts=50, eval_every=10_000, checkpoint_every=10_000,
+                 quick_eval=True, n_train_paths=1, window=0.5, buffer_size=1000, batch_size=16, net=[8])
+    run.train(small, tmp_path / "base", progress=False)
+    base = run.load_model(tmp_path / "base" / "model.zip", "sac")
+
+    def actor(model):
+        return torch.cat([p.detach().flatten() for p in model.policy.actor.parameters()])
+
+    # no update yet (learning_starts > steps): the fine-tuned model is the base model, weight for weight
+    frozen = dict(small, steps=40, learning_starts=1000, init=str(tmp_path / "base"), position_scale=2e-4)
+    run.train(frozen, tmp_path / "frozen", progress=False)
+    assert torch.equal(actor(run.load_model(tmp_path / "frozen" / "final.zip", "sac")), actor(base))
+    # with updates it moves away from it, and the training env uses the new reward scale
+    tuned = dict(frozen, steps=80, learning_starts=0)
+    run.train(tuned, tmp_path / "tuned", progress=False)
+    assert not torch.equal(actor(run.load_model(tmp_path / "tuned" / "final.zip", "sac")), actor(base))
+    assert run.train_env_factory(tuned, 0)().unwrapped.position_scale == 2e-4
+    # the CLI checks what it is given
+    assert run.main(["--out", str(tmp_path / "x"), "--init", str(tmp_path / "nothing")]) == 1
+    assert run.main(["--out", str(tmp_path / "y"), "--position-scale", "0"]) == 1
+    err = capsys.readouterr().err
+    assert "neither a model .zip nor a run folder" in err and "--position-scale must be > 0" in err

@@ -25,6 +25,7 @@ import scara_gym  # noqa: F401  (registers the env)
 from scara_gym.env import OBSERVATION_PARTS
 
 CONTROL_DT = 0.01  #: s, the policy's period
+POSITION_SCALE = 0.001  #: m, σ_p of the training reward's position term w_p·exp(−‖e_p‖/σ_p)
 RESIDUAL_SCALE = (0.02, 0.02, 0.2, 0.02)  #: fraction of each effort limit the residual may add
 INTEGRAL_SCALE = 1e3  #: the error integral is fed in mm·s
 INTEGRAL_CLIP = 20.0
@@ -85,7 +86,7 @@ def env_kwargs(**overrides: Any) -> dict[str, Any]:
     """Scara-Track-v0 kwargs of the residual env (the inner controller is made fresh per env)."""
     kw: dict[str, Any] = {
         "inner_controller": baselines.make("inverse_dynamics"), "control_dt": CONTROL_DT,
-        "residual_scale": RESIDUAL_SCALE, "position_scale": 0.001, "orientation_scale": 0.01,
+        "residual_scale": RESIDUAL_SCALE, "position_scale": POSITION_SCALE, "orientation_scale": 0.01,
         "reward_weights": {"position": 1.0, "orientation": 0.2, "effort": 0.02},
     }
     kw.update(overrides)

@@ -18,7 +18,15 @@ from typing import Any
 
 import numpy as np
 
-from training.residual import CONTROL_DT, ResidualPolicy, TrainingPaths, env_kwargs, make_env, zero_last_layer
+from training.residual import (
+    CONTROL_DT,
+    POSITION_SCALE,
+    ResidualPolicy,
+    TrainingPaths,
+    env_kwargs,
+    make_env,
+    zero_last_layer,
+)
 
 ALGOS = ("sac", "td3", "ppo")
 
@@ -28,6 +36,7 @@ DEFAULTS: dict[str, Any] = {
     "train_path_seed": 1000, "eval_every": 10_000, "eval_paths": 3, "eval_path_seed": 5000,
     "checkpoint_every": 10_000, "net": [64, 64], "learning_rate": 3e-4, "batch_size": 256, "gamma": 0.95,
     "learning_starts": 2_000, "buffer_size": 200_000, "control_dt": CONTROL_DT,
+    "position_scale": POSITION_SCALE, "init": None,
 }
 
 
@@ -51,7 +60,7 @@ def train_env_factory(config: dict, rank: int):
 
         rng = np.random.default_rng(config["train_path_seed"])
         paths = [random_path(rng) for _ in range(config["n_train_paths"])]
-        env = make_env(window=config["window"])
+        env = make_env(window=config["window"], position_scale=config.get("position_scale", POSITION_SCALE))
         # Monitor: episode reward/length for the TensorBoard curve
         env = Monitor(TrainingPaths(env, paths, payload_range=config["payload_range"],
                                     zero_payload_fraction=config.get("zero_payload_fraction", 0.0)))
@@ -113,6 +122,14 @@ def load_model(path: Path, algo: str, env=None):
     return cls.load(str(path), env=env, device="cpu")
 
 
+def _model_file(path: Path) -> Path:
+    """A model .zip, or the model.zip of a run folder; ValueError if there is none."""
+    model = path / "model.zip" if path.is_dir() else path
+    if not model.is_file():
+        raise ValueError(f"init: {path} is neither a model .zip nor a run folder with model.zip")
+    return model
+
+
 def load_run_policy(folder: Path):
     """(policy, env kwargs) of a run folder, for ``scara-eval --policy RUN/``."""
     folder = Path(folder)
@@ -149,11 +166,23 @@ def train(config: dict, out: Path, resume: bool = False, progress: bool = True) 
         buf = ckpt_dir / "replay_buffer.pkl"
         if buf.is_file() and hasattr(model, "load_replay_buffer"):
             model.load_replay_buffer(str(buf))
+    elif config.get("init"):  # fine-tuning: start from a trained model, with a fresh replay buffer
+        model = load_model(_model_file(Path(config["init"])), config["algo"], env=venv)
+        model.set_random_seed(config["seed"])
+        model.learning_starts = config["learning_starts"]
+        model.tensorboard_log = str(out / "tb")
     else:
         model = make_model(config, venv, out / "tb")
     history_path = out / "eval.json"
     history = json.loads(history_path.read_text()) if resume and history_path.is_file() else []
     best = min((h["mean_pos_rms_mm"] for h in history), default=float("inf"))
+    if config.get("init") and not resume:  # fine-tuning keeps the starting model unless it finds a better one
+        res = evaluate(model, config, quick=config.get("quick_eval", False))
+        res["steps"], res["wall_s"] = 0, 0.0
+        history.append(res)
+        _atomic_json(history, history_path)
+        best = res["mean_pos_rms_mm"]
+        _atomic_save(model, out / "model.zip")
 
     class Periodic(BaseCallback):
         def _on_step(self) -> bool:
@@ -204,6 +233,11 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument("--n-envs", type=int, default=DEFAULTS["n_envs"])
     ap.add_argument("--out", required=True, help="run folder")
     ap.add_argument("--resume", action="store_true", help="continue from the folder's last checkpoint")
+    ap.add_argument("--init", help="start from this model .zip or run folder (fine-tuning; fresh replay buffer)")
+    ap.add_argument("--position-scale", type=float, default=DEFAULTS["position_scale"],
+                    help="σ_p of the training reward's position term exp(-‖e_p‖/σ_p) [m]")
+    ap.add_argument("--learning-starts", type=int, default=None,
+                    help=f"steps before the first update (default {DEFAULTS['learning_starts']}, 0 with --init)")
     ap.add_argument("--eval-every", type=int, default=DEFAULTS["eval_every"])
     ap.add_argument("--checkpoint-every", type=int, default=DEFAULTS["checkpoint_every"])
     ap.add_argument("--quick-eval", action="store_true", help="evaluate on a 1 s window only (smoke tests)")
@@ -225,9 +259,21 @@ def main(argv: list[str] | None = None) -> int:
         if (out / "config.json").exists():
             print(f"scara-train: {out} already holds a run (use --resume, or another --out)", file=sys.stderr)
             return 1
+        if args.position_scale <= 0:
+            print("scara-train: --position-scale must be > 0", file=sys.stderr)
+            return 1
+        starts = args.learning_starts if args.learning_starts is not None else \
+            (0 if args.init else DEFAULTS["learning_starts"])
         config = dict(DEFAULTS, algo=args.algo, steps=args.steps, seed=args.seed, n_envs=args.n_envs,
                       eval_every=args.eval_every, checkpoint_every=args.checkpoint_every,
-                      quick_eval=args.quick_eval)
+                      quick_eval=args.quick_eval, position_scale=args.position_scale, learning_starts=starts,
+                      init=str(args.init) if args.init else None)
+        if args.init:
+            try:
+                _model_file(Path(args.init))
+            except ValueError as exc:
+                print(f"scara-train: {exc}", file=sys.stderr)
+                return 1
     try:
         summary = train(config, out, resume=args.resume, progress=args.progress)
     except ValueError as exc:

@@ -1,9 +1,13 @@
 """The learning curve of a training run from its TensorBoard scalars, for docs/training.md.
 
-Run: .venv/bin/python tools/learning_curve.py RUN_FOLDER [docs/img/learning_curve.png]
+Several run folders are drawn one after the other (a run and its fine-tuning runs), each offset by the steps
+before it, with a dashed line where the next one starts.
+
+Run: .venv/bin/python tools/learning_curve.py RUN_FOLDER [RUN_FOLDER ...] [--out docs/img/learning_curve.png]
 """
 
-import sys
+import argparse
+import json
 from pathlib import Path
 
 import matplotlib
@@ -24,21 +28,35 @@ def scalars(run: Path) -> dict[str, list[tuple[int, float]]]:
 
 
 def main() -> None:
-    run = Path(sys.argv[1])
-    target = Path(sys.argv[2]) if len(sys.argv) > 2 else Path("docs/img/learning_curve.png")
-    data = scalars(run)
+    ap = argparse.ArgumentParser()
+    ap.add_argument("runs", nargs="+", type=Path)
+    ap.add_argument("--out", type=Path, default=Path("docs/img/learning_curve.png"))
+    args = ap.parse_args()
     fig, axes = plt.subplots(1, 2, figsize=(11, 4))
-    if "rollout/ep_rew_mean" in data:
-        axes[0].plot(*zip(*data["rollout/ep_rew_mean"], strict=True))
+    offset = 0
+    for i, run in enumerate(args.runs):
+        data = scalars(run)
+        config = json.loads((run / "config.json").read_text())
+        label = f"σ_p = {config.get('position_scale', 0.001) * 1e3:g} mm" + (" (fine-tuning)" if i else "")
+        if "rollout/ep_rew_mean" in data:
+            steps, values = zip(*data["rollout/ep_rew_mean"], strict=True)
+            axes[0].plot([offset + s for s in steps], values, label=label)
+        history = json.loads((run / "eval.json").read_text()) if (run / "eval.json").is_file() else []
+        if history:
+            axes[1].semilogy([offset + h["steps"] for h in history], [h["mean_pos_rms_mm"] for h in history],
+                             marker="o", label=label)
+        if i:
+            for ax in axes:
+                ax.axvline(offset, color="gray", ls="--", lw=0.8)
+        offset += json.loads((run / "summary.json").read_text())["steps"]
     axes[0].set(xlabel="env steps (10 ms)", ylabel="mean episode reward", title="training episodes (3 s windows)")
-    if "eval/mean_pos_rms_mm" in data:
-        axes[1].semilogy(*zip(*data["eval/mean_pos_rms_mm"], strict=True), marker="o")
     axes[1].set(xlabel="env steps (10 ms)", ylabel="RMS ‖e_p‖ [mm]", title="held-out whole paths (mean)")
     for ax in axes:
         ax.grid(alpha=0.3, which="both")
+        ax.legend()
     fig.tight_layout()
-    fig.savefig(target, dpi=100)
-    print(f"wrote {target}")
+    fig.savefig(args.out, dpi=100)
+    print(f"wrote {args.out}")
 
 
 if __name__ == "__main__":

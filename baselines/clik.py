@@ -122,18 +122,13 @@ def transpose(traj: Trajectory, params: ScaraParams, gains: Sequence[float] = (2
               dt: float = DT, t_end: float | None = None, q0=None) -> IKResult:
     """CLIK with the Jacobian transpose (Sect. 5.2): q̇ = J_Aᵀ K e (no feed-forward, no inversion)."""
     t, x, _, _, q = _setup(traj, params, dt, t_end, q0)
-    k1, k2, k3, k4 = (float(g) for g in gains)
-    a1, a2 = params.a1, params.a2
+    k = [float(g) for g in gains]
     X = x.tolist()
     q = q.tolist()
     qs, qds = [], []
     for i in range(len(t)):
         xe = kinematics.forward_list(q, params)
-        e1, e2, e3, e4 = (k1 * (X[i][0] - xe[0]), k2 * (X[i][1] - xe[1]), k3 * (X[i][2] - xe[2]),
-                          k4 * (X[i][3] - xe[3]))
-        s1, c1, s12, c12 = math.sin(q[0]), math.cos(q[0]), math.sin(q[0] + q[1]), math.cos(q[0] + q[1])
-        v = [(-a1 * s1 - a2 * s12) * e1 + (a1 * c1 + a2 * c12) * e2 + e4, -a2 * s12 * e1 + a2 * c12 * e2 + e4,
-             -e3, -e4]  # J_Aᵀ (K e), written out
+        v = kinematics.jacobian_transpose_list(q, [k[j] * (X[i][j] - xe[j]) for j in range(4)], params)
         qs.append(q)
         qds.append(v)
         q = [q[j] + dt * v[j] for j in range(4)]

@@ -154,10 +154,7 @@ def solve_jacobian_list(q: Sequence[float], r: Sequence[float], params: ScaraPar
     J_A's structure makes this cheap: the planar 2×2 block is inverted by hand (det = a1 a2 sin θ2), then
     ḋ3 = −r3 and θ̇4 = θ̇1 + θ̇2 − r4.
     """
-    t1, t12 = q[0], q[0] + q[1]
-    a1, a2 = params.a1, params.a2
-    s1, c1, s12, c12 = math.sin(t1), math.cos(t1), math.sin(t12), math.cos(t12)
-    j11, j12, j21, j22 = -a1 * s1 - a2 * s12, -a2 * s12, a1 * c1 + a2 * c12, a2 * c12
+    _, _, j11, j12, j21, j22 = _planar(q[0], q[1], params.a1, params.a2, math.sin, math.cos)
     det = j11 * j22 - j12 * j21
     v1 = (j22 * r[0] - j12 * r[1]) / det
     v2 = (j11 * r[1] - j21 * r[0]) / det
@@ -166,11 +163,14 @@ def solve_jacobian_list(q: Sequence[float], r: Sequence[float], params: ScaraPar
 
 def jacobian_qd_list(q: Sequence[float], qd: Sequence[float], params: ScaraParams) -> list[float]:
     """ẋ = J_A(q) q̇ on plain floats (unchecked)."""
-    t1, t12 = q[0], q[0] + q[1]
-    a1, a2 = params.a1, params.a2
-    s1, c1, s12, c12 = math.sin(t1), math.cos(t1), math.sin(t12), math.cos(t12)
-    return [(-a1 * s1 - a2 * s12) * qd[0] - a2 * s12 * qd[1], (a1 * c1 + a2 * c12) * qd[0] + a2 * c12 * qd[1],
-            -qd[2], qd[0] + qd[1] - qd[3]]
+    _, _, j11, j12, j21, j22 = _planar(q[0], q[1], params.a1, params.a2, math.sin, math.cos)
+    return [j11 * qd[0] + j12 * qd[1], j21 * qd[0] + j22 * qd[1], -qd[2], qd[0] + qd[1] - qd[3]]
+
+
+def jacobian_transpose_list(q: Sequence[float], r: Sequence[float], params: ScaraParams) -> list[float]:
+    """J_A(q)ᵀ r on plain floats (unchecked)."""
+    _, _, j11, j12, j21, j22 = _planar(q[0], q[1], params.a1, params.a2, math.sin, math.cos)
+    return [j11 * r[0] + j21 * r[1] + r[3], j12 * r[0] + j22 * r[1] + r[3], -r[2], -r[3]]
 
 
 def jacobian_dot_qd_list(q: Sequence[float], qd: Sequence[float], params: ScaraParams) -> list[float]:

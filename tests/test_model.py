@@ -308,6 +308,8 @@ def test_plain_float_jacobian_helpers_match_the_array_forms(params):
         np.testing.assert_allclose(kin.jacobian_dot_qd_list(q, qd, params), kin.jacobian_dot(q, qd, params) @ qd,
                                    atol=1e-12)
         np.testing.assert_allclose(kin.jacobian_qd_list(q, qd, params), kin.jacobian(q, params) @ qd, atol=1e-12)
+        np.testing.assert_allclose(kin.jacobian_transpose_list(q, r, params), kin.jacobian(q, params).T @ r,
+                                   atol=1e-12)
         np.testing.assert_allclose(kin.forward_list(list(q), params), kin.forward(q, params), atol=0)
 
 

@@ -113,14 +113,12 @@ KWARG_DOCS: Mapping[str, str] = {
 DEFAULT_REWARD_WEIGHTS: Mapping[str, float] = {"position": 1.0, "orientation": 0.3, "effort": 0.05}
 
 _TWO_PI = 2.0 * math.pi
-_PI = math.pi
-_cos, _sin, _exp, _sqrt, _isfinite = math.cos, math.sin, math.exp, math.sqrt, math.isfinite
 _PACK45 = struct.Struct("45d").pack
 _PACK61 = struct.Struct("61d").pack
 
 
 def _wrap(angle: float) -> float:
-    """angle wrapped to [−π, π) (the expression is inlined in the step)."""
+    """angle wrapped to [−π, π) (scara_gym/_step.c computes the same, bit for bit)."""
     return (angle + math.pi) % _TWO_PI - math.pi
 
 
@@ -225,7 +223,7 @@ class ScaraTrackEnv(gym.Env):
         self._model_payload, self._model_friction = self.params.payload_mass, 1.0  # what self.model holds now
         self._effort = self.params.effort_limits
         self._vel_limits = self.params.velocity_limits
-        # the constants the 1 kHz observation reads, in one tuple (one attribute lookup instead of thirteen)
+        # the constants of the observation and reward, in one tuple (the compiled step gets the same one)
         self._hot = (self.params.a1, self.params.a2, self.params.d0, self._w_pos, 1.0 / self.position_scale,
                      self._w_ori, 1.0 / self.orientation_scale, self.max_position_error, self.max_orientation_error,
                      *self.params.velocity_limits)
@@ -393,12 +391,7 @@ class ScaraTrackEnv(gym.Env):
             if self.task is None:
                 raise RuntimeError("call reset() before step()")
             raise RuntimeError("the episode is over (truncated/terminated): call reset()")
-        if type(action) is np.ndarray and action.shape == (4,):  # the fast path of _action, inlined
-            a = action.tolist()
-            if not math.isfinite(a[0] + a[1] + a[2] + a[3]):
-                a = _action(action)
-        else:
-            a = _action(action)
+        a = _action(action)
         a0, a1, a2, a3 = a
         clipped = (a0 > 1.0 or a0 < -1.0) + (a1 > 1.0 or a1 < -1.0) + (a2 > 1.0 or a2 < -1.0) + \
             (a3 > 1.0 or a3 < -1.0)
@@ -456,26 +449,23 @@ class ScaraTrackEnv(gym.Env):
     def _observe(self, clipped: int, saturated: int, effort_term: float, diverged: bool):
         """Build (obs, info, terminated) for the current state."""
         data = self.data
-        a1, a2, d0, w_pos, inv_sp, w_ori, inv_so, max_pos, max_ori, v0, v1, v2, v3 = self._hot
+        _, _, _, w_pos, inv_sp, w_ori, inv_so, max_pos, max_ori, v0, v1, v2, v3 = self._hot
         q_true = data.qpos.tolist()
         qd_true = data.qvel.tolist()
         row = self._ref[self._k]
-        if not _isfinite(q_true[0] + q_true[1] + q_true[2] + q_true[3] + qd_true[0] + qd_true[1] + qd_true[2]
+        if not math.isfinite(q_true[0] + q_true[1] + q_true[2] + q_true[3] + qd_true[0] + qd_true[1] + qd_true[2]
                          + qd_true[3]):
             diverged = True
         if diverged:  # MuJoCo resets a diverging state itself; never report non-finite numbers
             q_true = [v if math.isfinite(v) else 0.0 for v in q_true]
             qd_true = [v if math.isfinite(v) else 0.0 for v in qd_true]
-        # k(q) inlined (kinematics.forward_list): this runs at 1 kHz
-        t1 = q_true[0]
-        t12 = t1 + q_true[1]
-        x = [a1 * _cos(t1) + a2 * _cos(t12), a1 * _sin(t1) + a2 * _sin(t12), d0 - q_true[2], t12 - q_true[3]]
+        x = forward_list(q_true, self.params)
         ex, ey, ez = row[0] - x[0], row[1] - x[1], row[2] - x[2]
-        ephi = (row[3] - x[3] + _PI) % _TWO_PI - _PI
-        pos_err = _sqrt(ex * ex + ey * ey + ez * ez)
+        ephi = _wrap(row[3] - x[3])
+        pos_err = math.sqrt(ex * ex + ey * ey + ez * ez)
         ori_err = abs(ephi)
-        r_pos = w_pos * _exp(-pos_err * inv_sp)
-        r_ori = w_ori * _exp(-ori_err * inv_so)
+        r_pos = w_pos * math.exp(-pos_err * inv_sp)
+        r_ori = w_ori * math.exp(-ori_err * inv_so)
 
         termination = ""
         if diverged:

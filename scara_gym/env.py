@@ -222,7 +222,6 @@ class ScaraTrackEnv(gym.Env):
         self._viscous = self.params.viscous.copy()
         self._model_payload, self._model_friction = self.params.payload_mass, 1.0  # what self.model holds now
         self._effort = self.params.effort_limits
-        self._vel_limits = self.params.velocity_limits
         # the constants of the observation and reward, in one tuple (the compiled step gets the same one)
         self._hot = (self.params.a1, self.params.a2, self.params.d0, self._w_pos, 1.0 / self.position_scale,
                      self._w_ori, 1.0 / self.orientation_scale, self.max_position_error, self.max_orientation_error,

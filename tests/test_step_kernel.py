@@ -26,6 +26,16 @@ class JointPD:
         return (np.array([400.0, 200.0, 4000.0, 10.0]) * (q_d[0] - q) + 20.0 * (qd_d[0] - qd)).tolist()
 
 
+class ZeroTorque:
+    """The smallest inner controller: τ = 0."""
+
+    def reset(self, task):
+        pass
+
+    def __call__(self, t, q, qd):
+        return np.zeros(4)
+
+
 #: what the compiled step covers: everything but measurement noise and rendering (kwargs factories: an inner
 #: controller is stateful, each env gets its own)
 CASES = {
@@ -247,15 +257,8 @@ def test_compiled_step_does_not_leak():
 
 
 def test_uses_of_the_python_step():
-    class Inner:
-        def reset(self, task):
-            pass
-
-        def __call__(self, t, q, qd):
-            return np.zeros(4)
-
     assert ScaraTrackEnv().compiled_step
-    assert ScaraTrackEnv(inner_controller=Inner()).compiled_step
+    assert ScaraTrackEnv(inner_controller=ZeroTorque()).compiled_step
     for kwargs in ({"position_noise": 1e-5}, {"velocity_noise": 1e-4}, {"render_mode": "rgb_array"}):
         assert not ScaraTrackEnv(**kwargs).compiled_step, kwargs
 
@@ -321,14 +324,7 @@ def test_an_env_held_by_its_own_inner_controller_is_collected():
     import gc
     import weakref
 
-    class HoldsTheEnv:
-        def reset(self, task):
-            pass
-
-        def __call__(self, t, q, qd):
-            return np.zeros(4)
-
-    ctrl = HoldsTheEnv()
+    ctrl = ZeroTorque()
     env = ScaraTrackEnv(inner_controller=ctrl)
     ctrl.env = env  # a cycle through the compiled step: env -> kernel -> controller -> env
     env.reset(seed=0)

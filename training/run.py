@@ -176,17 +176,24 @@ def train(config: dict, out: Path, resume: bool = False, progress: bool = True) 
     history_path = out / "eval.json"
     history = json.loads(history_path.read_text()) if resume and history_path.is_file() else []
     best = min((h["mean_pos_rms_mm"] for h in history), default=float("inf"))
-    if config.get("init") and not resume:  # fine-tuning keeps the starting model unless it finds a better one
-        res = evaluate(model, config, quick=config.get("quick_eval", False))
-        res["steps"], res["wall_s"] = 0, 0.0
+
+    def record(m, steps: int, wall_s: float) -> float:
+        """Evaluate m, append it to eval.json, keep it as model.zip if it is the best so far; its mean RMS [mm]."""
+        nonlocal best
+        res = evaluate(m, config, quick=config.get("quick_eval", False))
+        res["steps"], res["wall_s"] = steps, wall_s
         history.append(res)
         _atomic_json(history, history_path)
-        best = res["mean_pos_rms_mm"]
-        _atomic_save(model, out / "model.zip")
+        if res["mean_pos_rms_mm"] < best:
+            best = res["mean_pos_rms_mm"]
+            _atomic_save(m, out / "model.zip")
+        return res["mean_pos_rms_mm"]
+
+    if config.get("init") and not resume:  # fine-tuning keeps the starting model unless it finds a better one
+        record(model, 0, 0.0)
 
     class Periodic(BaseCallback):
         def _on_step(self) -> bool:
-            nonlocal best
             n = self.num_timesteps
             if n % config["checkpoint_every"] < venv.num_envs:
                 _atomic_save(self.model, last)
@@ -195,15 +202,7 @@ def train(config: dict, out: Path, resume: bool = False, progress: bool = True) 
                     self.model.save_replay_buffer(str(tmp))
                     os.replace(tmp, ckpt_dir / "replay_buffer.pkl")
             if n % config["eval_every"] < venv.num_envs:
-                res = evaluate(self.model, config, quick=config.get("quick_eval", False))
-                res["steps"] = n
-                res["wall_s"] = time.perf_counter() - t0
-                history.append(res)
-                _atomic_json(history, history_path)
-                self.logger.record("eval/mean_pos_rms_mm", res["mean_pos_rms_mm"])
-                if res["mean_pos_rms_mm"] < best:
-                    best = res["mean_pos_rms_mm"]
-                    _atomic_save(self.model, out / "model.zip")
+                self.logger.record("eval/mean_pos_rms_mm", record(self.model, n, time.perf_counter() - t0))
             return True
 
     t0 = time.perf_counter()

@@ -136,8 +136,9 @@ def summarise(results: list[dict]) -> dict[str, Any]:
             by_scenario.setdefault(r["job"].scenario, []).append(r["metrics"])
     for rows in by_scenario.values():
         rows.sort(key=lambda m: (str(m["name"]), float(m.get("payload_mass", 0.0)), int(m.get("seed", 0))))
-    order = {name: i for i, name in enumerate(["clik_inverse", "clik_transpose", "clik_pinv", "clik_pinv_k0",
-                                               "clik_second_order"])}
+    from baselines.clik import ALGORITHMS
+
+    order = {name: i for i, name in enumerate(ALGORITHMS)}  # the report's order
     ik_rows.sort(key=lambda m: order.get(str(m["name"]), 99))
     return {"scenarios": by_scenario, "ik": ik_rows}
 

@@ -26,7 +26,7 @@ train: $(STAMP)
 	cp runs/residual-id/summary.json policies/residual-id/summary_base.json
 	$(PY) -m training.verify policies/residual-id
 
-$(STAMP): pyproject.toml setup.py scara_gym/_step.c Makefile
+$(STAMP): pyproject.toml Makefile
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --disable-pip-version-check "$(TORCH)"
 	$(PY) -m pip install --quiet --disable-pip-version-check -e ".[train,dev]"
@@ -48,4 +48,4 @@ docs: $(STAMP)
 	$(PY) tools/doc_tables.py
 
 clean:
-	rm -rf $(VENV) .pytest_cache build scara_gym/_step*.so
+	rm -rf $(VENV) .pytest_cache build

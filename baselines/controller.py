@@ -1,78 +1,207 @@
-"""The controller interface shared by every baseline.
+"""The controller interface shared by every baseline: control laws over arrays of arms.
 
-A controller is reset with the task (the reference path, the *nominal* model it may use, the period at which it
-is called) and is then a pure function of its state and of (t, q, q̇):
+A controller is reset with the task of each arm (the reference path, the *nominal* model it may use, the period at
+which it is called) and is then a function of its state and of (t, q, q̇) for N arms at once:
 
-- as the env's inner controller: ``tau = controller(t, q, qd)`` at every physics step
-  (``gym.make("Scara-Track-v0", inner_controller=controller)``; the env calls ``reset``);
-- as a Gymnasium policy: ``action = controller.policy(obs, info)`` with ``controller.reset(env.unwrapped.task)``
-  after each ``env.reset`` (``evals`` does this); the action is τ / τ_max, clipped to [−1, 1].
+- as the env's inner controller: ``tau = controller(t, q, qd)`` at every physics step, t (N,), q and q̇ (N, 4)
+  → τ (N, 4) (``gym.make("Scara-Track-v0", inner_controller=controller)`` passes N = 1; the vector env N);
+  ``controller(t, q, qd)`` with one state (q of shape (4,)) returns τ (4,);
+- as a Gymnasium policy: ``action = controller.policy(obs, info)`` with ``controller.reset(task)`` after each
+  ``env.reset`` (``evals`` does this); the action is τ / τ_max, clipped to [−1, 1].
 
-Controllers with an internal state (integrators, parameter estimates) advance it by ``task.dt`` per call.
+``reset(tasks)`` starts every arm (a list of tasks, one per arm; one Task is one arm); ``reset(tasks, arms=ids)``
+restarts only the arms ``ids`` (the vector env's autoreset). Arms share the robot's geometry; the nominal payload
+may differ per arm. Controllers with an internal state (integrators, parameter estimates) advance it by
+``task.dt`` per call.
 """
 
 from __future__ import annotations
 
+import time
+from collections.abc import Sequence
 from dataclasses import dataclass, fields
 
 import numpy as np
 
 from baselines.clik import DT as CLIK_DT
 from baselines.clik import cached_reference
+from scara_gym import dynamics
 from scara_gym.params import ScaraParams
 from scara_gym.task import Task
 
 
-def diag4(value, name: str) -> tuple[float, float, float, float]:
-    """A gain given as one number or four, as a tuple of four positive floats."""
+def diag4(value, name: str) -> np.ndarray:
+    """A gain given as one number or four, as a (4,) array of non-negative floats."""
     arr = np.broadcast_to(np.asarray(value, dtype=float), (4,)) if np.ndim(value) == 0 else np.asarray(value, float)
     if arr.shape != (4,) or not np.isfinite(arr).all() or (arr < 0).any():
         raise ValueError(f"{name} must be one non-negative number or four, got {value!r}")
-    return tuple(float(v) for v in arr)  # type: ignore[return-value]
+    return arr.copy()
+
+
+class ArmRows:
+    """One table per arm (rows on the grid t = k·dt from 0), gathered row by row for the arms' times."""
+
+    def __init__(self, n: int, dt: float) -> None:
+        self.tables: list[np.ndarray | None] = [None] * n
+        self.last = np.zeros(n, dtype=np.int64)
+        self.dt = dt
+
+    def set(self, arm: int, table: np.ndarray) -> None:
+        self.tables[arm] = table
+        self.last[arm] = len(table) - 1
+
+    def __call__(self, t) -> np.ndarray:
+        """Rows at (or nearest to) the times ``t`` (N,) [s], clamped to each table: (N, width)."""
+        k = np.clip(np.rint(np.asarray(t, dtype=np.float64) / self.dt).astype(np.int64), 0, self.last)
+        first = self.tables[0]
+        if all(tab is first for tab in self.tables):
+            return first[k]
+        return np.stack([tab[i] for tab, i in zip(self.tables, k.tolist(), strict=True)])
+
+
+_JOINT_TABLES: dict[int, tuple[object, np.ndarray]] = {}
+
+
+def joint_reference(kind: str, task: Task) -> np.ndarray:
+    """[q_d, q̇_d, q̈_d] (n, 12) on the 1 ms grid over the task's duration (one table per path, shared)."""
+    result = cached_reference(kind, task.trajectory, task.params, task.duration)
+    hit = _JOINT_TABLES.get(id(result))
+    if hit is None or hit[0] is not result:
+        if len(_JOINT_TABLES) > 16:
+            _JOINT_TABLES.clear()
+        hit = _JOINT_TABLES[id(result)] = (result, np.hstack([result.q, result.qd, result.qdd]))
+    return hit[1]
+
+
+def _tasks(task) -> list[Task]:
+    tasks = [task] if isinstance(task, Task) else list(task) if isinstance(task, Sequence) else None
+    if not tasks or not all(isinstance(t, Task) for t in tasks):
+        raise ValueError(f"task must be a scara_gym.Task or a non-empty list of them, got {task!r}")
+    return tasks
 
 
 @dataclass
 class Controller:
-    """Base class: subclasses set ``name`` and implement :meth:`torque` (and :meth:`_reset_state` if stateful)."""
+    """Base class: subclasses set ``name`` and implement :meth:`torque` over (N, 4) arrays, and
+    :meth:`_allocate` / :meth:`_reset_arms` if they hold a state or per-arm gains."""
 
     name = "controller"
+    batched = True  #: the env calls this controller with (N,) times and (N, 4) states
     #: joint reference of joint-space controllers: the report's "clik2" (2nd-order CLIK) or "closed_form"
     reference: str = "clik2"
 
-    def reset(self, task: Task) -> None:
-        if not isinstance(task, Task):
-            raise ValueError(f"task must be a scara_gym.Task, got {type(task).__name__}")
-        self.task = task
-        self.params: ScaraParams = task.params
-        self.dt = task.dt
-        self._effort = task.params.effort
-        self._ref = cached_reference(self.reference, task.trajectory, task.params, task.duration)
-        self._q_d = self._ref.q.tolist()
-        self._qd_d = self._ref.qd.tolist()
-        self._qdd_d = self._ref.qdd.tolist()
-        self._ref_dt = CLIK_DT
-        self._last = len(self._q_d) - 1
-        self._reset_state()
+    def reset(self, task: Task | Sequence[Task], arms: Sequence[int] | None = None) -> None:
+        tasks = _tasks(task)
+        if arms is None:
+            self.tasks = list(tasks)
+            self.dt = tasks[0].dt
+            self._rows = ArmRows(len(tasks), CLIK_DT)
+            ids = np.arange(len(tasks))
+        else:
+            ids = np.asarray(arms, dtype=np.int64).reshape(-1)
+            if len(ids) != len(tasks) or not ((0 <= ids) & (ids < self.n)).all():
+                raise ValueError(f"arms must give one arm in [0, {self.n}) per task, got {arms!r}")
+            for i, t in zip(ids.tolist(), tasks, strict=True):
+                self.tasks[i] = t
+        if any(t.dt != self.dt for t in tasks):
+            raise ValueError(f"every arm's task must have the same period dt, got {sorted({t.dt for t in tasks})}")
+        for i in ids.tolist():
+            self._rows.set(i, self._reference_table(self.tasks[i]))
+        self.model = dynamics.arm_constants([t.params for t in self.tasks])
+        self._effort = self.tasks[0].params.effort
+        if arms is None:
+            self._allocate(len(tasks))
+        self._reset_arms(ids)
 
-    def _reset_state(self) -> None:
-        """Reset integrators and estimates (stateless controllers have none)."""
+    @property
+    def n(self) -> int:
+        """Number of arms."""
+        return len(self.tasks)
 
-    def _index(self, t: float) -> int:
-        k = int(round(t / self._ref_dt))
-        return 0 if k < 0 else (k if k < self._last else self._last)
+    @property
+    def task(self) -> Task:
+        """The task of arm 0 (the single env's)."""
+        return self.tasks[0]
 
-    def torque(self, t: float, q: list[float], qd: list[float]) -> list[float]:
+    @property
+    def params(self) -> ScaraParams:
+        """The nominal model of arm 0."""
+        return self.tasks[0].params
+
+    def _reference_table(self, task: Task) -> np.ndarray:
+        return joint_reference(self.reference, task)
+
+    def _allocate(self, n: int) -> None:
+        """Create the per-arm state for n arms (stateless controllers have none)."""
+
+    def _reset_arms(self, arms: np.ndarray) -> None:
+        """Reset the integrators, estimates and per-arm gains of ``arms``."""
+
+    def torque(self, t: np.ndarray, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+        """τ (N, 4) for times t (N,) [s] and states q, q̇ (N, 4)."""
         raise NotImplementedError
 
-    def __call__(self, t: float, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
-        """Joint torques/forces τ (4,) at time t [s] for the state (q, q̇) (the env's inner-controller call)."""
-        return np.array(self.torque(t, q.tolist(), qd.tolist()))
+    def __call__(self, t, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+        """Joint torques/forces τ at time(s) t [s] for the state(s) (q, q̇): (N, 4), or (4,) for one state."""
+        q, qd = np.asarray(q, dtype=np.float64), np.asarray(qd, dtype=np.float64)
+        if q.ndim == 1:
+            return self.torque(np.array([t], dtype=np.float64).reshape(1), q[None], qd[None])[0]
+        return self.torque(np.broadcast_to(np.asarray(t, dtype=np.float64), (len(q),)), q, qd)
 
     def policy(self, obs: np.ndarray, info: dict) -> np.ndarray:
-        """The Gymnasium action for this step: τ / τ_max from the measured state in ``info``."""
-        tau = np.array(self.torque(info["t"], info["q"].tolist(), info["qd"].tolist()))
+        """The Gymnasium action for this step: τ / τ_max from the measured state in ``info`` (one arm or N)."""
+        tau = self(info["t"], info["q"], info["qd"])
         return np.clip(tau / self._effort, -1.0, 1.0).astype(np.float32)
 
     def gains(self) -> dict:
         """The controller's gains and options (its dataclass fields)."""
         return {f.name: getattr(self, f.name) for f in fields(self)}
+
+
+class Group:
+    """Several batched controllers side by side over the arms of one vector env: controller j drives the arms
+    ``arms[j]``. Times the calls of each (``elapsed[j]``, seconds), so a rollout can report every controller's own
+    compute time."""
+
+    batched = True
+
+    def __init__(self, controllers: Sequence[Controller], arms: Sequence[Sequence[int]]) -> None:
+        if len(controllers) != len(arms) or not controllers:
+            raise ValueError("a Group needs one list of arms per controller")
+        self.controllers = list(controllers)
+        self.arms = [np.asarray(a, dtype=np.int64) for a in arms]
+        every = np.sort(np.concatenate(self.arms))
+        if not np.array_equal(every, np.arange(len(every))):
+            raise ValueError(f"the arms of a Group must be 0..N-1, each once, got {[a.tolist() for a in self.arms]}")
+        self.n = len(every)
+        self.elapsed = np.zeros(len(self.controllers))
+
+    def reset(self, task, arms: Sequence[int] | None = None) -> None:
+        tasks = _tasks(task)
+        if arms is None:
+            for c, ids in zip(self.controllers, self.arms, strict=True):
+                c.reset([tasks[i] for i in ids.tolist()])
+            return
+        where = dict(zip(np.asarray(arms).tolist(), tasks, strict=True))
+        for c, ids in zip(self.controllers, self.arms, strict=True):
+            local = [j for j, i in enumerate(ids.tolist()) if i in where]
+            if local:
+                c.reset([where[int(ids[j])] for j in local], arms=local)
+
+    def __call__(self, t, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+        out = np.empty((self.n, 4))
+        t = np.broadcast_to(np.asarray(t, dtype=np.float64), (self.n,))
+        for j, (c, ids) in enumerate(zip(self.controllers, self.arms, strict=True)):
+            start = time.perf_counter()
+            out[ids] = c(t[ids], q[ids], qd[ids])
+            self.elapsed[j] += time.perf_counter() - start
+        return out
+
+    def policy(self, obs: np.ndarray, info: dict) -> np.ndarray:
+        """Each controller's actions for its arms, from the batched ``info`` of the vector env."""
+        out = np.empty((self.n, 4), dtype=np.float32)
+        for j, (c, ids) in enumerate(zip(self.controllers, self.arms, strict=True)):
+            start = time.perf_counter()
+            out[ids] = c.policy(obs[ids], {k: info[k][ids] for k in ("t", "q", "qd")})
+            self.elapsed[j] += time.perf_counter() - start
+        return out

@@ -6,7 +6,6 @@ of the task (``task.params``: by default without the payload). q̃ = q_d − q t
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -14,6 +13,18 @@ import numpy as np
 from baselines.controller import Controller, diag4
 from scara_gym import dynamics
 from scara_gym.params import dynamic_parameters
+
+
+def _tracking(ctrl: Controller, t: np.ndarray, q: np.ndarray, qd: np.ndarray):
+    """(q_d, q̇_d, q̈_d, q̃, q̃̇) of the arms at times t: the joint reference and the errors (N, 4) each."""
+    rows = ctrl._rows(t)
+    qr, vr, ar = rows[:, 0:4], rows[:, 4:8], rows[:, 8:12]
+    return qr, vr, ar, qr - q, vr - qd
+
+
+def _gravity3(ctrl: Controller) -> np.ndarray:
+    """ĝ3 = −m̂_l3 g0 of each arm's nominal model (N,)."""
+    return -(ctrl.model.m3 * ctrl.model.g0)
 
 
 @dataclass
@@ -29,18 +40,19 @@ class PDGravity(Controller):
     kp: tuple | None = None
     kd: tuple | None = None
 
-    def _reset_state(self) -> None:
-        b = dynamics.inertia_diagonal_list(self._q_d[0], self.params)
-        self._kp = diag4(self.kp, "kp") if self.kp is not None else tuple(bi * self.omega**2 for bi in b)
-        self._kd = diag4(self.kd, "kd") if self.kd is not None else tuple(2.0 * bi * self.omega for bi in b)
-        self._g3 = float(dynamics.gravity(np.zeros(4), self.params)[2])
+    def _allocate(self, n: int) -> None:
+        self._kp, self._kd = np.zeros((n, 4)), np.zeros((n, 4))
+
+    def _reset_arms(self, arms: np.ndarray) -> None:
+        start = np.stack([self._rows.tables[i][0, :4] for i in arms.tolist()])
+        b = dynamics.inertia_diagonal_rows(start, dynamics.arm_constants([self.tasks[i].params for i in arms]))
+        self._kp[arms] = diag4(self.kp, "kp") if self.kp is not None else b * self.omega**2
+        self._kd[arms] = diag4(self.kd, "kd") if self.kd is not None else 2.0 * b * self.omega
 
     def torque(self, t, q, qd):
-        k = self._index(t)
-        qr, vr = self._q_d[k], self._qd_d[k]
-        kp, kd = self._kp, self._kd
-        tau = [kp[i] * (qr[i] - q[i]) + kd[i] * (vr[i] - qd[i]) for i in range(4)]
-        tau[2] += self._g3
+        _, _, _, e, ev = _tracking(self, t, q, qd)
+        tau = self._kp * e + self._kd * ev
+        tau[:, 2] += _gravity3(self)
         return tau
 
 
@@ -55,15 +67,13 @@ class InverseDynamics(Controller):
     kp: tuple = (1250.0, 1250.0, 2000.0, 1250.0)
     kd: tuple = (100.0, 100.0, 250.0, 100.0)
 
-    def _reset_state(self) -> None:
+    def _allocate(self, n: int) -> None:
         self._kp, self._kd = diag4(self.kp, "kp"), diag4(self.kd, "kd")
 
     def torque(self, t, q, qd):
-        k = self._index(t)
-        qr, vr, ar = self._q_d[k], self._qd_d[k], self._qdd_d[k]
-        kp, kd = self._kp, self._kd
-        y = [ar[i] + kd[i] * (vr[i] - qd[i]) + kp[i] * (qr[i] - q[i]) for i in range(4)]
-        return dynamics.inverse_dynamics_list(q, qd, y, self.params)
+        _, _, ar, e, ev = _tracking(self, t, q, qd)
+        y = ar + self._kd * ev + self._kp * e
+        return dynamics.inverse_dynamics_rows(q, qd, y, self.model)
 
 
 @dataclass
@@ -81,7 +91,7 @@ class Robust(Controller):
     rho: float = 10.0
     eps: float = 0.01
 
-    def _reset_state(self) -> None:
+    def _allocate(self, n: int) -> None:
         self._kp, self._kd = diag4(self.kp, "kp"), diag4(self.kd, "kd")
         qd = np.asarray(self.q_diag, dtype=float)
         if qd.shape != (8,) or (qd < 0).any():
@@ -89,22 +99,17 @@ class Robust(Controller):
         if not (self.rho >= 0 and self.eps > 0):
             raise ValueError(f"rho must be >= 0 and eps > 0, got rho={self.rho}, eps={self.eps}")
         # with a diagonal Q, z = Dᵀ Q ξ keeps only the velocity block: z = Q₂₂ q̃̇
-        self._qz = tuple(qd[4:].tolist())
-        self._visc = tuple(self.params.viscous.tolist())
-        self._g3 = float(dynamics.gravity(np.zeros(4), self.params)[2])
+        self._qz = qd[4:].copy()
+        self._visc = np.stack(self.model.visc, axis=1)
 
     def torque(self, t, q, qd):
-        k = self._index(t)
-        qr, vr, ar = self._q_d[k], self._qd_d[k], self._qdd_d[k]
-        kp, kd, qz = self._kp, self._kd, self._qz
-        ev = [vr[i] - qd[i] for i in range(4)]
-        z = [qz[i] * ev[i] for i in range(4)]
-        nz = math.sqrt(z[0] * z[0] + z[1] * z[1] + z[2] * z[2] + z[3] * z[3])
-        gain = self.rho / (nz if nz >= self.eps else self.eps)
-        b = dynamics.inertia_diagonal_list(q, self.params)
-        tau = [b[i] * (ar[i] + kd[i] * ev[i] + kp[i] * (qr[i] - q[i]) + gain * z[i]) + self._visc[i] * qd[i]
-               for i in range(4)]
-        tau[2] += self._g3
+        _, _, ar, e, ev = _tracking(self, t, q, qd)
+        z = self._qz * ev
+        nz = np.sqrt(z[:, 0] * z[:, 0] + z[:, 1] * z[:, 1] + z[:, 2] * z[:, 2] + z[:, 3] * z[:, 3])
+        gain = self.rho / np.where(nz >= self.eps, nz, self.eps)
+        b = dynamics.inertia_diagonal_rows(q, self.model)
+        tau = b * (ar + self._kd * ev + self._kp * e + gain[:, None] * z) + self._visc * qd
+        tau[:, 2] += _gravity3(self)
         return tau
 
 
@@ -139,25 +144,23 @@ class Adaptive(Controller):
     k_pi: tuple = DEFAULT_K_PI
     adapt: bool = True
 
-    def _reset_state(self) -> None:
+    def _allocate(self, n: int) -> None:
         self._lam, self._kd = diag4(self.lam, "lam"), diag4(self.kd, "kd")
         kpi = np.asarray(self.k_pi, dtype=float)
         if kpi.shape != (14,) or not (kpi > 0).all():
             raise ValueError(f"k_pi must hold 14 positive numbers, got {self.k_pi!r}")
         self._gain = self.dt / kpi  # dt K_π⁻¹
-        self.pi_hat = dynamic_parameters(self.params)
+        self.pi_hat = np.zeros((n, len(kpi)))
+
+    def _reset_arms(self, arms: np.ndarray) -> None:
+        self.pi_hat[arms] = [dynamic_parameters(self.tasks[i].params) for i in arms.tolist()]
 
     def torque(self, t, q, qd):
-        k = self._index(t)
-        qr, vr, ar = self._q_d[k], self._qd_d[k], self._qdd_d[k]
-        lam, kd = self._lam, self._kd
-        e = [qr[i] - q[i] for i in range(4)]
-        ev = [vr[i] - qd[i] for i in range(4)]
-        qd_r = [vr[i] + lam[i] * e[i] for i in range(4)]
-        qdd_r = [ar[i] + lam[i] * ev[i] for i in range(4)]
-        sigma = np.array([ev[i] + lam[i] * e[i] for i in range(4)])
-        Y = dynamics.regressor(q, qd, qd_r, qdd_r, self.params)
-        tau = Y @ self.pi_hat + np.asarray(kd) * sigma
+        _, vr, ar, e, ev = _tracking(self, t, q, qd)
+        lam = self._lam
+        sigma = ev + lam * e
+        Y = dynamics.regressor_rows(q, qd, vr + lam * e, ar + lam * ev, self.params)
+        tau = np.einsum("nij,nj->ni", Y, self.pi_hat) + self._kd * sigma
         if self.adapt:
-            self.pi_hat = self.pi_hat + self._gain * (Y.T @ sigma)
-        return tau.tolist()
+            self.pi_hat += self._gain * np.einsum("nij,ni->nj", Y, sigma)
+        return tau

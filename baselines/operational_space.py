@@ -7,7 +7,6 @@ payload. No joint reference: the controller reads x_d, ẋ_d, ẍ_d of the path 
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -16,6 +15,21 @@ from baselines.clik import DT as REF_DT
 from baselines.controller import Controller, diag4
 from scara_gym import dynamics, kinematics
 from scara_gym.task import Task
+from scara_gym.tracking import error
+
+_PATH_TABLES: dict[tuple, tuple[object, np.ndarray]] = {}
+
+
+def path_table(task: Task) -> np.ndarray:
+    """[x_d, ẋ_d, ẍ_d] (n, 12) of the task's path on the 1 ms grid over its duration (one table per path)."""
+    n = int(round(task.duration / REF_DT)) + 1
+    key = (task.trajectory.key, n)
+    hit = _PATH_TABLES.get(key)
+    if hit is None:
+        if len(_PATH_TABLES) > 16:
+            _PATH_TABLES.clear()
+        hit = _PATH_TABLES[key] = (task.trajectory, np.hstack(task.trajectory.sample(REF_DT * np.arange(n))))
+    return hit[1]
 
 
 @dataclass
@@ -25,28 +39,24 @@ class OperationalSpaceInverseDynamics(Controller):
     ki: tuple = (500.0, 500.0, 1000.0, 100.0)
     kd: tuple = (100.0, 100.0, 300.0, 50.0)
 
-    def reset(self, task: Task) -> None:
-        super().reset(task)  # validation, nominal model, period (the joint reference is not used here)
-        t = REF_DT * np.arange(len(self._q_d))
-        x, xd, xdd = task.trajectory.sample(t)
-        self._x_d, self._xd_d, self._xdd_d = x.tolist(), xd.tolist(), xdd.tolist()
+    def _reference_table(self, task: Task) -> np.ndarray:
+        return path_table(task)
 
-    def _reset_state(self) -> None:
+    def _allocate(self, n: int) -> None:
         self._kp, self._ki, self._kd = diag4(self.kp, "kp"), diag4(self.ki, "ki"), diag4(self.kd, "kd")
-        self.integral = [0.0, 0.0, 0.0, 0.0]
+        self.integral = np.zeros((n, 4))
+
+    def _reset_arms(self, arms: np.ndarray) -> None:
+        self.integral[arms] = 0.0
 
     def torque(self, t, q, qd):
-        k = self._index(t)
-        xr, vr, ar = self._x_d[k], self._xd_d[k], self._xdd_d[k]
+        rows = self._rows(t)
+        vr, ar = rows[:, 4:8], rows[:, 8:12]
         p = self.params
-        x = kinematics.forward_list(q, p)
-        xdot = kinematics.jacobian_qd_list(q, qd, p)
-        e = [xr[0] - x[0], xr[1] - x[1], xr[2] - x[2], math.remainder(xr[3] - x[3], 2.0 * math.pi)]
-        integ = self.integral
-        for i in range(4):
-            integ[i] += e[i] * self.dt
-        jdqd = kinematics.jacobian_dot_qd_list(q, qd, p)
-        kp, ki, kd = self._kp, self._ki, self._kd
-        r = [ar[i] + kd[i] * (vr[i] - xdot[i]) + kp[i] * e[i] + ki[i] * integ[i] - jdqd[i] for i in range(4)]
-        y = kinematics.solve_jacobian_list(q, r, p)
-        return dynamics.inverse_dynamics_list(q, qd, y, p)
+        e = np.stack(error(rows.T, kinematics.forward_rows(q, p).T), axis=1)
+        self.integral += e * self.dt
+        xdot = kinematics.jacobian_qd_rows(q, qd, p)
+        r = ar + self._kd * (vr - xdot) + self._kp * e + self._ki * self.integral - \
+            kinematics.jacobian_dot_qd_rows(q, qd, p)
+        y = kinematics.solve_jacobian_rows(q, r, p)
+        return dynamics.inverse_dynamics_rows(q, qd, y, self.model)

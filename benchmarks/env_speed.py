@@ -1,29 +1,31 @@
-"""Env steps/s of Scara-Track-v0 (gym.make, control_dt = 1 ms, zero action) against raw mj_step/s of the same
-model in the same run, and the same ratio for Gymnasium's Reacher-v5 (frame_skip=1) as the peer.
+"""Cost per arm-step of Scara-Track-v0 — single env (gym.make) and the native vector env (gym.make_vec,
+vector_entry_point) at N arms and MuJoCo thread counts — against a raw ``mj_step`` of the same model, all in one
+run (ratios; never absolute times in tests). Control period 1 ms, the report's path, zero action unless said.
 
-The env runs its compiled step (scara_gym/step_kernel.py) when it is built; the "Python step" row is the same env
-with SCARA_GYM_PYTHON_STEP=1, for comparison (both give bit-identical episodes).
+- raw: ``mujoco.mj_step`` on one MjData from Python, replaying episodes of the env's lengths from its start state;
+- single: ``gym.make("Scara-Track-v0")``; its cost ratio against Reacher-v5's (frame_skip=1) in the same run;
+- vector: N arms, zero action, and the batched inverse dynamics as the 1 kHz inner controller;
+- ``mujoco.rollout`` (one step per call, N arms, the same zero torque) for comparison with ``mujoco.batch``.
 
-Raw stepping replays the same states as the env: it restarts from the env's initial state whenever the env's
-episode ended, so both integrate the same motions (a falling quill reaching its joint limit costs more).
-
-Run: .venv/bin/python benchmarks/env_speed.py [--steps N]
+Run: .venv/bin/python benchmarks/env_speed.py [--steps N] [--quick]
 """
 
 import argparse
 import copy
-import os
 import time
 
 import gymnasium as gym
 import mujoco
+import mujoco.rollout
 import numpy as np
 
+import baselines
 import scara_gym  # noqa: F401  (registers Scara-Track-v0)
-from scara_gym import step_kernel
+from scara_gym.vector_env import ScaraTrackVectorEnv
 
 
-def env_rate(env, n: int) -> tuple[float, list[int]]:
+def single_cost(env, n: int) -> tuple[float, list[int]]:
+    """Seconds per env step of ``env`` with zero action (resets included), and the episode lengths."""
     action = np.zeros(env.action_space.shape, dtype=np.float32)
     env.reset(seed=0)
     lengths, k = [], 0
@@ -37,12 +39,11 @@ def env_rate(env, n: int) -> tuple[float, list[int]]:
             env.reset(seed=0)
     elapsed = time.perf_counter() - t0
     lengths.append(k)
-    return n / elapsed, lengths
+    return elapsed / n, lengths
 
 
-def raw_rate(env, lengths: list[int]) -> float:
-    env.reset(seed=0)
-    model, data = env.unwrapped.model, env.unwrapped.data
+def raw_cost(model, data, lengths: list[int]) -> float:
+    """Seconds per raw mj_step replaying episodes of ``lengths`` from the state in ``data``."""
     start = copy.copy(data)
     steps = 0
     t0 = time.perf_counter()
@@ -51,39 +52,75 @@ def raw_rate(env, lengths: list[int]) -> float:
         for _ in range(length):
             mujoco.mj_step(model, data)
         steps += length
-    return steps / (time.perf_counter() - t0)
+    return (time.perf_counter() - t0) / steps
 
 
-def measure(env_id: str, n: int, python_step: bool = False, **kwargs) -> tuple[float, float]:
-    if python_step:
-        os.environ["SCARA_GYM_PYTHON_STEP"] = "1"
-    try:
-        env = gym.make(env_id, **kwargs)
-    finally:
-        os.environ.pop("SCARA_GYM_PYTHON_STEP", None)
-    if env_id.startswith("Scara"):
-        assert env.unwrapped.compiled_step != python_step or not step_kernel.available()
-    env_rate(env, n // 10)  # warm-up (reference tables, caches)
-    rate, lengths = env_rate(env, n)
-    raw = raw_rate(env, lengths)
-    env.close()
-    return rate, raw
+def vector_cost(n_arms: int, steps: int, nthread: int | None, inner: bool) -> float:
+    """Seconds per arm-step of the vector env (autoreset on, every arm the report's path)."""
+    kwargs = {"inner_controller": baselines.make("inverse_dynamics")} if inner else {}
+    venv = ScaraTrackVectorEnv(n_arms, nthread=nthread, **kwargs)
+    zero = np.zeros((n_arms, 4), dtype=np.float32)
+    venv.reset(seed=0)
+    for _ in range(max(10, steps // 10)):
+        venv.step(zero)
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        venv.step(zero)
+    return (time.perf_counter() - t0) / (steps * n_arms)
+
+
+def rollout_cost(n_arms: int, steps: int, nthread: int) -> float:
+    """Seconds per arm-step of mujoco.rollout called for one step at a time (zero torque, no task around it)."""
+    env = gym.make("Scara-Track-v0").unwrapped
+    env.reset(seed=0)
+    model, data = env.model, env.data
+    size = mujoco.mj_stateSize(model, mujoco.mjtState.mjSTATE_FULLPHYSICS)
+    state = np.empty(size)
+    mujoco.mj_getState(model, data, state, mujoco.mjtState.mjSTATE_FULLPHYSICS)
+    states = np.tile(state, (n_arms, 1))
+    datas = [copy.copy(data) for _ in range(max(1, nthread))]
+    control = np.zeros((n_arms, 1, model.nu))
+    out = np.empty((n_arms, 1, size))
+    with mujoco.rollout.Rollout(nthread=nthread) as pool:
+        t0 = time.perf_counter()
+        for _ in range(steps):
+            pool.rollout(model, datas if nthread else datas[:1], states, control, state=out, nstep=1)
+            states = out[:, 0]
+        return (time.perf_counter() - t0) / (steps * n_arms)
 
 
 def main() -> None:
     parser = argparse.ArgumentParser()
-    parser.add_argument("--steps", type=int, default=30000)
+    parser.add_argument("--steps", type=int, default=20000, help="env steps of the single envs")
+    parser.add_argument("--quick", action="store_true", help="fewer arm counts (N = 1, 64)")
     args = parser.parse_args()
-    step = "compiled step" if step_kernel.available() else "Python step: not compiled!"
-    rows = [(f"Scara-Track-v0 ({step})", *measure("Scara-Track-v0", args.steps)),
-            ("Scara-Track-v0 (Python step)", *measure("Scara-Track-v0", args.steps, python_step=True)),
-            ("Reacher-v5 (frame_skip=1)", *measure("Reacher-v5", args.steps, frame_skip=1))]
-    print(f"{'env':<40}{'env steps/s':>14}{'raw mj_step/s':>16}{'ratio':>8}")
-    for name, rate, raw in rows:
-        print(f"{name:<40}{rate:>14,.0f}{raw:>16,.0f}{rate / raw:>8.2f}")
-    ratio_scara, ratio_reacher = rows[0][1] / rows[0][2], rows[2][1] / rows[2][2]
-    print(f"\nScara-Track-v0 ratio / Reacher-v5 ratio = {ratio_scara / ratio_reacher:.2f}"
-          f"  (target: ratio >= 0.33 and better than Reacher's)")
+    scara = gym.make("Scara-Track-v0")
+    single_cost(scara, args.steps // 10)  # warm-up: reference tables, caches
+    t_single, lengths = single_cost(scara, args.steps)
+    scara.reset(seed=0)
+    t_raw = raw_cost(scara.unwrapped.model, scara.unwrapped.data, lengths)
+    reacher = gym.make("Reacher-v5", frame_skip=1)
+    t_reacher, r_lengths = single_cost(reacher, args.steps)
+    reacher.reset(seed=0)
+    t_reacher_raw = raw_cost(reacher.unwrapped.model, reacher.unwrapped.data, r_lengths)
+    print(f"raw mj_step of the SCARA: {t_raw * 1e6:.2f} µs\n")
+    print(f"{'env':<52}{'µs / arm-step':>14}{'÷ raw':>8}")
+    print(f"{'Scara-Track-v0, gym.make':<52}{t_single * 1e6:>14.2f}{t_single / t_raw:>8.2f}")
+    print(f"{'Reacher-v5 (frame_skip=1) ÷ its own raw mj_step':<52}{t_reacher * 1e6:>14.2f}"
+          f"{t_reacher / t_reacher_raw:>8.2f}")
+    print(f"single env's ratio / Reacher-v5's = {(t_single / t_raw) / (t_reacher / t_reacher_raw):.2f}"
+          "  (target <= 1.25)\n")
+    arms = (1, 64) if args.quick else (1, 8, 64, 256)
+    for n in arms:
+        steps = max(200, 40 * args.steps // (10 * n))
+        for nthread in (1, 2, 0):
+            for inner in (False, True):
+                t = vector_cost(n, steps, nthread, inner)
+                what = "batched inverse dynamics inside" if inner else "zero action"
+                print(f"{f'vector N={n:<4} nthread={nthread} {what}':<52}{t * 1e6:>14.2f}{t / t_raw:>8.2f}")
+        t = rollout_cost(n, max(100, 20 * args.steps // (10 * n)), 2 if n >= 8 else 0)
+        print(f"{f'mujoco.rollout N={n:<4} one step per call':<52}{t * 1e6:>14.2f}{t / t_raw:>8.2f}")
+    print("\ntargets at N = 64, 1 ms, zero action: <= 1.5 x raw; with batched inverse dynamics inside: <= 2 x raw")
 
 
 if __name__ == "__main__":

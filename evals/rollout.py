@@ -5,7 +5,8 @@ clipping, saturation); :mod:`evals.metrics` computes every figure from those arr
 evaluation can never disagree.
 
 - A :class:`baselines.Controller` runs as the env's inner controller at every physics step (exact float64 torques;
-  the action is a zero residual). Its compute time per control step is the sum of its calls in that step.
+  the action is a zero residual), over all runs of a scenario at once (:func:`rollout_batch`, one arm per run of the
+  vector env). Its compute time per control step is the sum of its calls in that step, divided by the arms.
 - Anything with ``predict(obs, deterministic=True)`` (a stable-baselines3 model) or a callable
   ``policy(obs, info) -> action`` runs as the env's policy; its compute time is that of the call.
 """
@@ -20,7 +21,6 @@ import gymnasium as gym
 import numpy as np
 
 import scara_gym  # noqa: F401  (registers the env)
-from scara_gym.task import Task
 
 
 @dataclass
@@ -49,23 +49,6 @@ class RolloutLog:
     reward: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
 
-class _TimedController:
-    """Wraps an inner controller and accumulates the wall time of its calls."""
-
-    def __init__(self, controller) -> None:
-        self.controller = controller
-        self.elapsed = 0.0
-
-    def reset(self, task: Task) -> None:
-        self.controller.reset(task)
-
-    def __call__(self, t, q, qd):
-        t0 = time.perf_counter()
-        u = self.controller(t, q, qd)
-        self.elapsed += time.perf_counter() - t0
-        return u
-
-
 def _as_policy(policy) -> Callable[[np.ndarray, dict], np.ndarray]:
     if hasattr(policy, "predict"):
         return lambda obs, info: policy.predict(obs, deterministic=True)[0]
@@ -76,7 +59,11 @@ def _as_policy(policy) -> Callable[[np.ndarray, dict], np.ndarray]:
 
 
 def is_controller(policy) -> bool:
-    return all(hasattr(policy, a) for a in ("reset", "torque", "policy"))
+    return all(hasattr(policy, a) for a in ("reset", "torque", "policy")) and getattr(policy, "batched", False)
+
+
+#: info keys a log keeps, per row
+_LOGGED = ("t", "q_true", "qd_true", "x", "x_ref", "error", "tau", "clipped", "saturated")
 
 
 def rollout(policy, seed: int = 0, name: str | None = None, env: gym.Env | None = None,
@@ -84,64 +71,107 @@ def rollout(policy, seed: int = 0, name: str | None = None, env: gym.Env | None 
     """Run one whole episode of ``policy`` on ``Scara-Track-v0`` (made with ``env_kwargs``) and log it.
 
     A controller runs as the inner controller (``mode="inner"``) or as the policy at ``control_dt``
-    (``mode="policy"``: reset with the env's task, actions τ/τ_max in float32).
+    (``mode="policy"``: reset with the env's task, actions τ/τ_max in float32) — through :func:`rollout_batch`
+    with one arm.
     """
-    if mode not in ("inner", "policy"):
-        raise ValueError(f"mode must be 'inner' or 'policy', got {mode!r}")
-    timer = None
-    controller_policy = None
-    if is_controller(policy) and mode == "policy":
-        controller_policy = policy
-        label = name or policy.name
-        policy = policy.policy
     if is_controller(policy):
         if env is not None:
             raise ValueError("a Controller runs inside the env it builds: pass env_kwargs, not env")
-        timer = _TimedController(policy)
-        env = gym.make("Scara-Track-v0", inner_controller=timer, **env_kwargs)
-        act = None
-        label = name or getattr(policy, "name", "controller")
-    else:
-        act = _as_policy(policy)
-        env = env if env is not None else gym.make("Scara-Track-v0", **env_kwargs)
-        if controller_policy is None:
-            label = name or getattr(policy, "__name__", type(policy).__name__)
-    u = env.unwrapped
+        return rollout_batch(policy, [seed], name, [reset_options or {}], mode, **env_kwargs)[0]
+    if mode not in ("inner", "policy"):
+        raise ValueError(f"mode must be 'inner' or 'policy', got {mode!r}")
+    act = _as_policy(policy)
+    env = env if env is not None else gym.make("Scara-Track-v0", **env_kwargs)
+    label = name or getattr(policy, "__name__", type(policy).__name__)
     obs, info = env.reset(seed=seed, options=reset_options)
-    if controller_policy is not None:
-        controller_policy.reset(u.task)
-    zero = np.zeros(4, dtype=np.float32)
-    rows = [info]
-    times = [np.nan]
-    rewards = [0.0]
+    rows, times, rewards = [info], [np.nan], [0.0]
     while True:
-        if act is None:
-            timer.elapsed = 0.0
-            obs, r, term, trunc, info = env.step(zero)
-            times.append(timer.elapsed)
-        else:
-            t0 = time.perf_counter()
-            a = act(obs, info)
-            times.append(time.perf_counter() - t0)
-            obs, r, term, trunc, info = env.step(a)
+        t0 = time.perf_counter()
+        a = act(obs, info)
+        times.append(time.perf_counter() - t0)
+        obs, r, term, trunc, info = env.step(a)
         rows.append(info)
         rewards.append(r)
         if term or trunc:
             break
-
-    def stack(key):
-        return np.array([row[key] for row in rows])
-
-    tau = stack("tau")
-    tau[0] = 0.0  # the reset applied nothing
-    log = RolloutLog(
-        name=label, t=stack("t"), q=stack("q_true"), qd=stack("qd_true"), x=stack("x"), x_ref=stack("x_ref"),
-        error=stack("error"), tau=tau, compute_time=np.array(times), clipped=stack("clipped"),
-        saturated=stack("saturated"), effort_limits=u.params.effort.copy(),
-        path_duration=u.task.trajectory.duration, knot_times=u.task.trajectory.knot_times.copy(),
-        control_dt=u.control_dt, physics_dt=u.task.physics_dt,
-        payload_mass=float(info["payload_mass"]), diverged=bool(info["diverged"]),
-        termination=str(info["termination"]), reward=np.array(rewards),
-    )
+    log = _log(label, {k: np.array([row[k] for row in rows]) for k in _LOGGED}, info, env.unwrapped,
+               env.unwrapped.episode, np.array(times), np.array(rewards))
     env.close()
     return log
+
+
+def rollout_batch(controllers, seeds: list[int], names: list[str] | str | None = None,
+                  options: list[dict] | None = None, mode: str = "inner", **env_kwargs) -> list[RolloutLog]:
+    """One whole episode per seed, all arms in one vector env; a log per arm.
+
+    ``controllers`` is one batched controller for every arm, or one per arm (the same object may drive several
+    arms: it is reset with their tasks together). ``options`` holds each arm's reset options (e.g. its payload).
+    The compute time of a step is each controller's time in it divided by its number of arms.
+    """
+    from baselines.controller import Group
+    from scara_gym.vector_env import ScaraTrackVectorEnv
+
+    if mode not in ("inner", "policy"):
+        raise ValueError(f"mode must be 'inner' or 'policy', got {mode!r}")
+    n = len(seeds)
+    per_arm = list(controllers) if isinstance(controllers, list | tuple) else [controllers] * n
+    if len(per_arm) != n:
+        raise ValueError(f"controllers must be one controller or one per seed ({n}), got {len(per_arm)}")
+    distinct = list({id(c): c for c in per_arm}.values())
+    group = Group(distinct, [[i for i, c in enumerate(per_arm) if c is d] for d in distinct])
+    share, owner = np.zeros(n), np.zeros(n, dtype=np.int64)
+    for j, ids in enumerate(group.arms):
+        share[ids], owner[ids] = 1.0 / len(ids), j
+    env = ScaraTrackVectorEnv(n, autoreset_mode="disabled", inner_controller=group if mode == "inner" else None,
+                              **env_kwargs)
+    obs, info = env.reset(seed=list(seeds), options=_per_arm(options, n))
+    if mode == "policy":
+        group.reset([ep.task for ep in env.episodes])
+    history = {k: [info[k]] for k in _LOGGED}
+    times, rewards, last = [np.full(n, np.nan)], [np.zeros(n)], np.full(n, -1)
+    finals: list[dict | None] = [None] * n
+    zero = np.zeros((n, 4), dtype=np.float32)
+    while (last < 0).any():
+        group.elapsed[:] = 0.0
+        action = group.policy(obs, info) if mode == "policy" else zero
+        obs, r, term, trunc, info = env.step(action)
+        for k in _LOGGED:
+            history[k].append(info[k])
+        times.append(group.elapsed[owner] * share)
+        rewards.append(r)
+        for i in np.flatnonzero((term | trunc) & (last < 0)).tolist():
+            last[i] = len(times) - 1
+            finals[i] = {"payload_mass": info["payload_mass"][i], "diverged": info["diverged"][i],
+                         "termination": info["termination"][i]}
+    stacked = {k: np.stack(v, axis=1) for k, v in history.items()}
+    times_a, rewards_a = np.stack(times, axis=1), np.stack(rewards, axis=1)
+    labels = names if isinstance(names, list | tuple) else [names] * n
+    logs = [_log(labels[i] or getattr(per_arm[i], "name", "controller"),
+                 {k: v[i, :last[i] + 1] for k, v in stacked.items()}, finals[i], env.arm, env.episodes[i],
+                 times_a[i, :last[i] + 1], rewards_a[i, :last[i] + 1]) for i in range(n)]
+    env.close()
+    return logs
+
+
+def _per_arm(options: list[dict] | None, n: int) -> dict | None:
+    """Per-arm reset options as the vector env takes them (a list of N values per key)."""
+    if not options:
+        return None
+    if len(options) != n:
+        raise ValueError(f"options must hold one dict per seed ({n}), got {len(options)}")
+    keys = sorted({k for o in options for k in o})
+    return {k: [o.get(k) for o in options] for k in keys} or None
+
+
+def _log(label: str, rows: dict[str, np.ndarray], final: dict, env, ep, times: np.ndarray,
+         rewards: np.ndarray) -> RolloutLog:
+    tau = rows["tau"].copy()
+    tau[0] = 0.0  # the reset applied nothing
+    return RolloutLog(
+        name=label, t=rows["t"], q=rows["q_true"], qd=rows["qd_true"], x=rows["x"], x_ref=rows["x_ref"],
+        error=rows["error"], tau=tau, compute_time=times, clipped=rows["clipped"], saturated=rows["saturated"],
+        effort_limits=env.params.effort.copy(), path_duration=ep.trajectory.duration,
+        knot_times=ep.trajectory.knot_times.copy(), control_dt=env.control_dt, physics_dt=ep.task.physics_dt,
+        payload_mass=float(final["payload_mass"]), diverged=bool(final["diverged"]),
+        termination=str(final["termination"]), reward=rewards,
+    )

@@ -56,33 +56,52 @@ def load_policy(path: str):
 
 def run_job(job: Job) -> dict[str, Any]:
     """Run one job in this process; returns {"job", "metrics", "log" (decimated arrays or None)}."""
+    return run_unit([job])[0]
+
+
+def run_unit(jobs: list[Job]) -> list[dict[str, Any]]:
+    """Run jobs that go together: one IK or policy job, or controller jobs of one scenario and mode — those as one
+    vector rollout (one arm per job; each controller object drives its own arms)."""
     import baselines
+    from evals.rollout import rollout, rollout_batch
+
+    first = jobs[0]
+    if first.kind == "ik":
+        return [_ik_result(first)]
+    if first.kind == "policy":
+        policy, extra = load_policy(first.name)
+        log = rollout(policy, seed=first.seed, name=first.label, mode="inner", **{**first.env, **extra})
+        return [_result(first, log)]
+    if first.kind != "controller":
+        raise ValueError(f"unknown job kind {first.kind!r}")
+    made = {name: baselines.make(name) for name in dict.fromkeys(j.name for j in jobs)}
+    env = {k: v for k, v in first.env.items() if k != "payload_mass"}
+    options = [{"payload_mass": j.env["payload_mass"]} if "payload_mass" in j.env else {} for j in jobs]
+    logs = rollout_batch([made[j.name] for j in jobs], [j.seed for j in jobs], [j.label for j in jobs], options,
+                         mode=first.mode, **env)
+    return [_result(j, log) for j, log in zip(jobs, logs, strict=True)]
+
+
+def _ik_result(job: Job) -> dict[str, Any]:
     from baselines import clik
-    from evals.metrics import ik_metrics, metrics
-    from evals.rollout import rollout
+    from evals.metrics import ik_metrics
     from scara_gym.params import ScaraParams
     from scara_gym.trajectory import report_trajectory
 
-    if job.kind == "ik":
-        p = ScaraParams()
-        result = clik.ALGORITHMS[job.name](report_trajectory(p), p)
-        log = None
-        if job.keep_log:
-            log = {"t": result.t[::PLOT_DECIMATION], "error": result.error[::PLOT_DECIMATION],
-                   "q": result.q[::PLOT_DECIMATION]}
-        m = ik_metrics(result)
-        m["name"] = job.name
-        return {"job": job, "metrics": m, "log": log}
-    if job.kind == "controller":
-        policy = baselines.make(job.name)
-        extra = {}
-    elif job.kind == "policy":
-        policy, extra = load_policy(job.name)
-    else:
-        raise ValueError(f"unknown job kind {job.kind!r}")
-    env_kwargs = {**job.env, **extra}
-    log = rollout(policy, seed=job.seed, name=job.label, mode=job.mode if job.kind == "controller" else "inner",
-                  **env_kwargs)
+    p = ScaraParams()
+    result = clik.ALGORITHMS[job.name](report_trajectory(p), p)
+    log = None
+    if job.keep_log:
+        log = {"t": result.t[::PLOT_DECIMATION], "error": result.error[::PLOT_DECIMATION],
+               "q": result.q[::PLOT_DECIMATION]}
+    m = ik_metrics(result)
+    m["name"] = job.name
+    return {"job": job, "metrics": m, "log": log}
+
+
+def _result(job: Job, log) -> dict[str, Any]:
+    from evals.metrics import metrics
+
     m = metrics(log)
     m.update(scenario=job.scenario, seed=job.seed, payload_mass=log.payload_mass)
     kept = None
@@ -94,24 +113,43 @@ def run_job(job: Job) -> dict[str, Any]:
     return {"job": job, "metrics": m, "log": kept}
 
 
+def plan(jobs: list[Job], workers: int = 1) -> list[list[Job]]:
+    """Jobs in units run together: controller jobs sharing a scenario, mode and env (but for the payload) form
+    one vector rollout — split by controller into ``workers`` parts so that every process has work."""
+    groups: dict[tuple, list[Job]] = {}
+    units: list[list[Job]] = []
+    for job in jobs:
+        if job.kind != "controller":
+            units.append([job])
+            continue
+        env = tuple(sorted((k, repr(v)) for k, v in job.env.items() if k != "payload_mass"))
+        groups.setdefault((job.scenario, job.mode, env), []).append(job)
+    for group in groups.values():
+        names = sorted(dict.fromkeys(j.name for j in group), key=lambda n: -_cost(Job("controller", n)))
+        parts = [names[i::workers] for i in range(min(workers, len(names)))]
+        units += [[j for j in group if j.name in part] for part in parts]
+    return units
+
+
 def run_jobs(jobs: list[Job], workers: int = 1, progress: Callable[[int], None] | None = None) -> Iterator[dict]:
     """Results of ``jobs`` as they finish (``workers`` processes; 1 runs them here)."""
+    units = plan(jobs, workers)
     if workers <= 1:
-        for job in jobs:
-            yield run_job(job)
+        for unit in units:
+            yield from run_unit(unit)
             if progress:
-                progress(1)
+                progress(len(unit))
         return
     ctx = multiprocessing.get_context("forkserver" if os.name == "posix" else "spawn")
     with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
-        # the slowest jobs first, so that the pool does not wait on a long tail
-        order = sorted(range(len(jobs)), key=lambda i: _cost(jobs[i]), reverse=True)
-        futures = {pool.submit(run_job, jobs[i]): i for i in order}
+        # the slowest units first, so that the pool does not wait on a long tail
+        order = sorted(units, key=lambda u: sum(_cost(j) for j in u), reverse=True)
+        futures = {pool.submit(run_unit, unit): unit for unit in order}
         try:
             for fut in as_completed(futures):
-                yield fut.result()
+                yield from fut.result()
                 if progress:
-                    progress(1)
+                    progress(len(futures[fut]))
         except BaseException:
             for fut in futures:
                 fut.cancel()

@@ -16,7 +16,8 @@ ENV_ID = "Scara-Track-v0"
 if ENV_ID not in gym.registry:
     # The env enforces reset-before-step itself and is checked by tests with both env checkers, so gym.make
     # skips the two wrappers that would otherwise cost ~10 % of a 1 kHz step.
-    gym.register(id=ENV_ID, entry_point="scara_gym.env:ScaraTrackEnv", order_enforce=False,
+    gym.register(id=ENV_ID, entry_point="scara_gym.env:ScaraTrackEnv",
+                 vector_entry_point="scara_gym.vector_env:ScaraTrackVectorEnv", order_enforce=False,
                  disable_env_checker=True)
 
 __all__ = [

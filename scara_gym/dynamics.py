@@ -14,13 +14,14 @@ With β = m_l2 a1 l2 + m_l3 a1 a2 the only configuration dependence is through �
 and the Christoffel symbols c_ijk = ½(∂b_ij/∂q_k + ∂b_ik/∂q_j − ∂b_jk/∂q_i) give
 C11 = −β s2 θ̇2, C12 = −β s2 (θ̇1 + θ̇2), C21 = β s2 θ̇1 (all others 0); g = (0, 0, −m_l3 g0, 0).
 
-Everything is written in plain Python floats: these functions run at 1 kHz inside controllers, where a 4×4 numpy
-expression costs several times the arithmetic (``benchmarks/model_speed.py``).
+Each formula is written once over its scalar entries and evaluated on plain Python floats (the ``_list`` forms,
+and the checked single-state functions) or on columns of N arms (the ``_rows`` forms the batched controllers call).
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from typing import NamedTuple
 
 import numpy as np
@@ -108,30 +109,61 @@ def inverse_dynamics(q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, params: Sca
     return np.array(inverse_dynamics_list(floats4(q, "q"), floats4(qd, "qd"), floats4(qdd, "qdd"), params))
 
 
-def inverse_dynamics_list(q, qd, qdd, params: ScaraParams) -> list[float]:
-    """:func:`inverse_dynamics` on sequences of four plain floats, unchecked: the form controllers call at 1 kHz."""
-    t2 = q[1]
+def _inverse_dynamics(t2, qd, qdd, k: _Constants, sin, cos) -> tuple:
+    """τ from θ2, q̇ and q̈ (4 floats, or 4 columns of N arms with constants of N arms): the one formula of τ."""
     w1, w2, w3, w4 = qd
     u1, u2, u3, u4 = qdd
-    k = _constants(params)
-    c2, s2 = math.cos(t2), math.sin(t2)
+    c2, s2 = cos(t2), sin(t2)
     h = k.beta * s2
     b12 = k.delta + k.beta * c2
     acc4 = k.i4 * (u1 + u2 - u4)  # I_l4 times the wrist's angular acceleration
-    return [
+    return (
         (k.alpha + 2.0 * k.beta * c2 + k.arm[0]) * u1 + b12 * u2 - k.i4 * u4 - h * (2.0 * w1 + w2) * w2
         + k.visc[0] * w1,
         b12 * u1 + (k.delta + k.arm[1]) * u2 - k.i4 * u4 + h * w1 * w1 + k.visc[1] * w2,
         (k.m3 + k.arm[2]) * u3 + k.visc[2] * w3 - k.m3 * k.g0,
         -acc4 + k.arm[3] * u4 + k.visc[3] * w4,
-    ]
+    )
+
+
+def _inertia_diagonal(c2, k: _Constants) -> tuple:
+    return k.alpha + 2.0 * k.beta * c2 + k.arm[0], k.delta + k.arm[1], k.m3 + k.arm[2], k.i4 + k.arm[3]
+
+
+def inverse_dynamics_list(q, qd, qdd, params: ScaraParams) -> list[float]:
+    """:func:`inverse_dynamics` on sequences of four plain floats, unchecked."""
+    return list(_inverse_dynamics(q[1], qd, qdd, _constants(params), math.sin, math.cos))
 
 
 def inertia_diagonal_list(q, params: ScaraParams) -> list[float]:
     """The diagonal of B(q) on plain floats, unchecked (the robust controller's B̂)."""
-    k = _constants(params)
-    c2 = math.cos(q[1])
-    return [k.alpha + 2.0 * k.beta * c2 + k.arm[0], k.delta + k.arm[1], k.m3 + k.arm[2], k.i4 + k.arm[3]]
+    return list(_inertia_diagonal(math.cos(q[1]), _constants(params)))
+
+
+def arm_constants(params: Sequence[ScaraParams]) -> _Constants:
+    """The lumped constants of N arms' models as (N,) arrays (``arm`` and ``visc``: four (N,) arrays each), for
+    the ``_rows`` functions."""
+    ks = [_constants(p) for p in params]
+    fields = {f: np.array([getattr(k, f) for k in ks]) for f in ("alpha", "beta", "delta", "i4", "m3", "g0")}
+    arm, visc = (tuple(np.array([getattr(k, f)[j] for k in ks]) for j in range(4)) for f in ("arm", "visc"))
+    return _Constants(**fields, arm=arm, visc=visc)
+
+
+def _rows(columns: tuple, n: int) -> np.ndarray:
+    out = np.empty((n, 4))
+    out[:, 0], out[:, 1], out[:, 2], out[:, 3] = columns
+    return out
+
+
+def inverse_dynamics_rows(q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, k: _Constants) -> np.ndarray:
+    """τ = B(q)q̈ + C(q, q̇)q̇ + F_v q̇ + g(q) for the rows of (N, 4) arrays, arm i with the model of
+    ``k`` = :func:`arm_constants` (unchecked: the form batched controllers call at 1 kHz)."""
+    return _rows(_inverse_dynamics(q[:, 1], qd.T, qdd.T, k, np.sin, np.cos), len(q))
+
+
+def inertia_diagonal_rows(q: np.ndarray, k: _Constants) -> np.ndarray:
+    """The diagonal of B(q) for the rows of q (N, 4)."""
+    return _rows(_inertia_diagonal(np.cos(q[:, 1]), k), len(q))
 
 
 def forward_dynamics(q: np.ndarray, qd: np.ndarray, tau: np.ndarray, params: ScaraParams) -> np.ndarray:
@@ -147,41 +179,49 @@ def regressor(q: np.ndarray, qd: np.ndarray, qd_r: np.ndarray, qdd_r: np.ndarray
     π is :func:`scara_gym.params.dynamic_parameters` (the report's order); the geometry (a1, a2, l1, l2),
     the gear ratios and g0 are known constants that sit in Y.
     """
-    _, t2, _, _ = floats4(q, "q")
-    w1, w2, _, _ = floats4(qd, "qd")
-    v1, v2, v3, v4 = floats4(qd_r, "qd_r")
-    u1, u2, u3, u4 = floats4(qdd_r, "qdd_r")
+    rows = [np.array([floats4(v, name)]) for v, name in ((q, "q"), (qd, "qd"), (qd_r, "qd_r"), (qdd_r, "qdd_r"))]
+    return regressor_rows(*rows, params)[0]
+
+
+def regressor_rows(q: np.ndarray, qd: np.ndarray, qd_r: np.ndarray, qdd_r: np.ndarray,
+                   params: ScaraParams) -> np.ndarray:
+    """Y for the rows of (N, 4) arrays: (N, 4, 14), unchecked (arms share the geometry and gears of ``params``)."""
+    t2 = q[:, 1]
+    w1, w2 = qd[:, 0], qd[:, 1]
+    v1, v2, v3, v4 = qd_r.T
+    u1, u2, u3, u4 = qdd_r.T
     p = params
     a1, a2, l1, l2, g0 = p.a1, p.a2, p.l1, p.l2, p.gravity
     k1, k2, k3, k4 = (k * k for k in p.gear_ratios)
-    c2, s2 = math.cos(t2), math.sin(t2)
+    c2, s2 = np.cos(t2), np.sin(t2)
     cor1 = -s2 * w2 * v1 - s2 * (w1 + w2) * v2  # row 1 of C q̇_r per unit β
     cor2 = s2 * w1 * v1  # row 2
     u12 = u1 + u2
     wrist = u12 - u4
-    y = np.zeros((4, N_DYNAMIC_PARAMETERS))
-    y[0, 0] = l1 * l1 * u1
-    y[0, 1] = u1
-    y[0, 2] = k1 * u1
-    y[0, 3] = k1 * v1
-    y[0, 4] = (a1 * a1 + l2 * l2 + 2.0 * a1 * l2 * c2) * u1 + (l2 * l2 + a1 * l2 * c2) * u2 + a1 * l2 * cor1
-    y[1, 4] = (l2 * l2 + a1 * l2 * c2) * u1 + l2 * l2 * u2 + a1 * l2 * cor2
-    y[0, 5] = y[1, 5] = u12
-    y[1, 6] = k2 * u2
-    y[1, 7] = k2 * v2
-    y[0, 8] = (a1 * a1 + a2 * a2 + 2.0 * a1 * a2 * c2) * u1 + (a2 * a2 + a1 * a2 * c2) * u2 + a1 * a2 * cor1
-    y[1, 8] = (a2 * a2 + a1 * a2 * c2) * u1 + a2 * a2 * u2 + a1 * a2 * cor2
-    y[2, 8] = u3 - g0
-    y[2, 9] = k3 * u3
-    y[2, 10] = k3 * v3
-    y[0, 11] = y[1, 11] = wrist
-    y[3, 11] = -wrist
-    y[3, 12] = k4 * u4
-    y[3, 13] = k4 * v4
+    y = np.zeros((len(q), 4, N_DYNAMIC_PARAMETERS))
+    y[:, 0, 0] = l1 * l1 * u1
+    y[:, 0, 1] = u1
+    y[:, 0, 2] = k1 * u1
+    y[:, 0, 3] = k1 * v1
+    y[:, 0, 4] = (a1 * a1 + l2 * l2 + 2.0 * a1 * l2 * c2) * u1 + (l2 * l2 + a1 * l2 * c2) * u2 + a1 * l2 * cor1
+    y[:, 1, 4] = (l2 * l2 + a1 * l2 * c2) * u1 + l2 * l2 * u2 + a1 * l2 * cor2
+    y[:, 0, 5] = y[:, 1, 5] = u12
+    y[:, 1, 6] = k2 * u2
+    y[:, 1, 7] = k2 * v2
+    y[:, 0, 8] = (a1 * a1 + a2 * a2 + 2.0 * a1 * a2 * c2) * u1 + (a2 * a2 + a1 * a2 * c2) * u2 + a1 * a2 * cor1
+    y[:, 1, 8] = (a2 * a2 + a1 * a2 * c2) * u1 + a2 * a2 * u2 + a1 * a2 * cor2
+    y[:, 2, 8] = u3 - g0
+    y[:, 2, 9] = k3 * u3
+    y[:, 2, 10] = k3 * v3
+    y[:, 0, 11] = y[:, 1, 11] = wrist
+    y[:, 3, 11] = -wrist
+    y[:, 3, 12] = k4 * u4
+    y[:, 3, 13] = k4 * v4
     return y
 
 
 __all__ = [
     "N_DYNAMIC_PARAMETERS", "coriolis", "dynamic_parameters", "forward_dynamics", "friction", "gravity",
-    "inertia", "inertia_diagonal_list", "inverse_dynamics", "inverse_dynamics_list", "nonlinear", "regressor",
+    "arm_constants", "inertia", "inertia_diagonal_list", "inertia_diagonal_rows", "inverse_dynamics",
+    "inverse_dynamics_list", "inverse_dynamics_rows", "nonlinear", "regressor", "regressor_rows",
 ]

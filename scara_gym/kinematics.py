@@ -34,24 +34,27 @@ def _planar_dot(t1, t2, w1, w2, a1: float, a2: float, sin, cos):
     return (-a1 * c1 * w1 - a2 * c12 * w12, -a2 * c12 * w12, -a1 * s1 * w1 - a2 * s12 * w12, -a2 * s12 * w12)
 
 
-def forward_list(q: Sequence[float], params: ScaraParams) -> list[float]:
-    """k(q) on four plain floats, unchecked: the 1 kHz form used inside the env's step.
-
-    (The same formula as :func:`_planar`, inlined: a function call costs as much as the arithmetic here.)
-    """
-    t1 = q[0]
-    t12 = t1 + q[1]
+def _pose(t1, t2, d3, t4, params: ScaraParams, sin, cos) -> tuple:
+    """k(q) = (x, y, z, φ) from the joint values — floats (math) or arrays (numpy): the one formula of k(q)."""
+    t12 = t1 + t2
     a1, a2 = params.a1, params.a2
-    return [a1 * math.cos(t1) + a2 * math.cos(t12), a1 * math.sin(t1) + a2 * math.sin(t12), params.d0 - q[2],
-            t12 - q[3]]
+    return a1 * cos(t1) + a2 * cos(t12), a1 * sin(t1) + a2 * sin(t12), params.d0 - d3, t12 - t4
+
+
+def forward_list(q: Sequence[float], params: ScaraParams) -> list[float]:
+    """k(q) on four plain floats, unchecked (the form of the CLIK loops)."""
+    return list(_pose(q[0], q[1], q[2], q[3], params, math.sin, math.cos))
+
+
+def forward_rows(q: np.ndarray, params: ScaraParams) -> np.ndarray:
+    """k(q) for the rows of a float64 (N, 4) array, unchecked (the form of the envs and batched controllers)."""
+    return _rows(_pose(q[:, 0], q[:, 1], q[:, 2], q[:, 3], params, np.sin, np.cos), len(q))
 
 
 def forward(q: np.ndarray, params: ScaraParams) -> np.ndarray:
     """x_e = k(q) = (x, y, z, φ) [m, m, m, rad]; ``q`` of shape (4,) or (N, 4)."""
     if np.ndim(q) == 2:
-        Q = _batch(q, "q")
-        x, y, *_ = _planar(Q[:, 0], Q[:, 1], params.a1, params.a2, np.sin, np.cos)
-        return np.column_stack([x, y, params.d0 - Q[:, 2], Q[:, 0] + Q[:, 1] - Q[:, 3]])
+        return forward_rows(_batch(q, "q"), params)
     return np.array(forward_list(floats4(q, "q"), params))
 
 
@@ -148,23 +151,55 @@ def check_joint_limits(q: np.ndarray, params: ScaraParams, what: str = "q", tol:
             raise ValueError(f"{what} needs {JOINT_NAMES[i]} = {v:.6g} outside its range [{lo:.6g}, {hi:.6g}]")
 
 
+def _solve_jacobian(q, r, params: ScaraParams, sin, cos) -> tuple:
+    _, _, j11, j12, j21, j22 = _planar(q[0], q[1], params.a1, params.a2, sin, cos)
+    det = j11 * j22 - j12 * j21
+    v1 = (j22 * r[0] - j12 * r[1]) / det
+    v2 = (j11 * r[1] - j21 * r[0]) / det
+    return v1, v2, -r[2], v1 + v2 - r[3]
+
+
+def _jacobian_qd(q, qd, params: ScaraParams, sin, cos) -> tuple:
+    _, _, j11, j12, j21, j22 = _planar(q[0], q[1], params.a1, params.a2, sin, cos)
+    return j11 * qd[0] + j12 * qd[1], j21 * qd[0] + j22 * qd[1], -qd[2], qd[0] + qd[1] - qd[3]
+
+
+def _jacobian_dot_qd(q, qd, params: ScaraParams, sin, cos) -> tuple:
+    t1, t12 = q[0], q[0] + q[1]
+    w1, w12 = qd[0], qd[0] + qd[1]
+    a1, a2 = params.a1, params.a2
+    return (-a1 * cos(t1) * w1 * w1 - a2 * cos(t12) * w12 * w12,
+            -a1 * sin(t1) * w1 * w1 - a2 * sin(t12) * w12 * w12, 0.0, 0.0)
+
+
+def _rows(columns: tuple, n: int) -> np.ndarray:
+    out = np.empty((n, 4))
+    out[:, 0], out[:, 1], out[:, 2], out[:, 3] = columns
+    return out
+
+
 def solve_jacobian_list(q: Sequence[float], r: Sequence[float], params: ScaraParams) -> list[float]:
     """v with J_A(q) v = r, in closed form on plain floats (unchecked; singular at sin θ2 = 0).
 
     J_A's structure makes this cheap: the planar 2×2 block is inverted by hand (det = a1 a2 sin θ2), then
     ḋ3 = −r3 and θ̇4 = θ̇1 + θ̇2 − r4.
     """
-    _, _, j11, j12, j21, j22 = _planar(q[0], q[1], params.a1, params.a2, math.sin, math.cos)
-    det = j11 * j22 - j12 * j21
-    v1 = (j22 * r[0] - j12 * r[1]) / det
-    v2 = (j11 * r[1] - j21 * r[0]) / det
-    return [v1, v2, -r[2], v1 + v2 - r[3]]
+    return list(_solve_jacobian(q, r, params, math.sin, math.cos))
+
+
+def solve_jacobian_rows(q: np.ndarray, r: np.ndarray, params: ScaraParams) -> np.ndarray:
+    """:func:`solve_jacobian_list` for the rows of (N, 4) arrays."""
+    return _rows(_solve_jacobian(q.T, r.T, params, np.sin, np.cos), len(q))
 
 
 def jacobian_qd_list(q: Sequence[float], qd: Sequence[float], params: ScaraParams) -> list[float]:
     """ẋ = J_A(q) q̇ on plain floats (unchecked)."""
-    _, _, j11, j12, j21, j22 = _planar(q[0], q[1], params.a1, params.a2, math.sin, math.cos)
-    return [j11 * qd[0] + j12 * qd[1], j21 * qd[0] + j22 * qd[1], -qd[2], qd[0] + qd[1] - qd[3]]
+    return list(_jacobian_qd(q, qd, params, math.sin, math.cos))
+
+
+def jacobian_qd_rows(q: np.ndarray, qd: np.ndarray, params: ScaraParams) -> np.ndarray:
+    """:func:`jacobian_qd_list` for the rows of (N, 4) arrays."""
+    return _rows(_jacobian_qd(q.T, qd.T, params, np.sin, np.cos), len(q))
 
 
 def jacobian_transpose_list(q: Sequence[float], r: Sequence[float], params: ScaraParams) -> list[float]:
@@ -175,8 +210,9 @@ def jacobian_transpose_list(q: Sequence[float], r: Sequence[float], params: Scar
 
 def jacobian_dot_qd_list(q: Sequence[float], qd: Sequence[float], params: ScaraParams) -> list[float]:
     """J̇_A(q, q̇) q̇ on plain floats (unchecked): the centripetal part of ẍ = J_A q̈ + J̇_A q̇."""
-    t1, t12 = q[0], q[0] + q[1]
-    w1, w12 = qd[0], qd[0] + qd[1]
-    a1, a2 = params.a1, params.a2
-    return [-a1 * math.cos(t1) * w1 * w1 - a2 * math.cos(t12) * w12 * w12,
-            -a1 * math.sin(t1) * w1 * w1 - a2 * math.sin(t12) * w12 * w12, 0.0, 0.0]
+    return list(_jacobian_dot_qd(q, qd, params, math.sin, math.cos))
+
+
+def jacobian_dot_qd_rows(q: np.ndarray, qd: np.ndarray, params: ScaraParams) -> np.ndarray:
+    """:func:`jacobian_dot_qd_list` for the rows of (N, 4) arrays."""
+    return _rows(_jacobian_dot_qd(q.T, qd.T, params, np.sin, np.cos), len(q))

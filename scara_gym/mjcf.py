@@ -126,13 +126,18 @@ def load_model(params: ScaraParams | None = None, integrator: str = "implicitfas
     return mujoco.MjModel.from_xml_string(to_xml(params if params is not None else ScaraParams(), integrator))
 
 
+def payload_fields(model: mujoco.MjModel, params: ScaraParams) -> tuple[int, float, tuple[float, float, float]]:
+    """(payload body id, mass [kg], diagonal inertia [kg m²]) that ``params``' payload writes into a model."""
+    return model.body(PAYLOAD_BODY).id, params.payload_mass, params.payload_inertia
+
+
 def set_payload(model: mujoco.MjModel, params: ScaraParams, data: mujoco.MjData | None = None) -> None:
     """Write ``params``' payload mass and inertia into a compiled ``model`` (no recompilation).
 
     ``mj_setConst`` then refreshes the derived constants (subtree masses, constraint weights); it uses ``data``
     as scratch space, so reset ``data`` afterwards.
     """
-    bid = model.body(PAYLOAD_BODY).id
-    model.body_mass[bid] = params.payload_mass
-    model.body_inertia[bid] = params.payload_inertia
+    bid, mass, inertia = payload_fields(model, params)
+    model.body_mass[bid] = mass
+    model.body_inertia[bid] = inertia
     mujoco.mj_setConst(model, data if data is not None else mujoco.MjData(model))

@@ -5,7 +5,7 @@ import pytest
 
 import baselines
 from baselines import clik
-from evals.rollout import rollout
+from evals.rollout import rollout, rollout_batch
 from scara_gym import dynamics, manipulability
 from scara_gym.params import ScaraParams, dynamic_parameters
 from scara_gym.task import Task
@@ -69,9 +69,10 @@ def test_literal_analytic_feedforward_lags_as_documented(path):
 
 @pytest.fixture(scope="module")
 def runs():
-    out = {}
-    for name in baselines.names():
-        out[name] = rollout(baselines.make(name), seed=0)
+    """Every baseline on the report scenario, one arm each of one vector env (as scara-eval runs them)."""
+    names = baselines.names()
+    logs = rollout_batch([baselines.make(n) for n in names], [0] * len(names), names)
+    out = dict(zip(names, logs, strict=True))
     out["inverse_dynamics_known"] = rollout(baselines.make("inverse_dynamics"), seed=0, payload_known=True)
     return out
 
@@ -144,7 +145,7 @@ def test_slotine_li_lyapunov_function_is_non_increasing():
     ctrl.reset(Task(trajectory=traj, params=true.with_payload(0.0), dt=1e-3, physics_dt=1e-3, duration=3.0))
     model = load_model(true)
     data = mujoco.MjData(model)
-    q_end = np.array(ctrl._q_d[-1])
+    q_end = ctrl._rows.tables[0][-1, :4]
     data.qpos[:] = q_end + 2e-4 * np.array([1.0, -1.0, 0.5, 2.0])
     data.time = 1.0  # after the path: the reference holds q_end at rest
     pi = dynamic_parameters(true)
@@ -152,7 +153,7 @@ def test_slotine_li_lyapunov_function_is_non_increasing():
     V = []
     for _ in range(2000):
         q, qd = data.qpos.copy(), data.qvel.copy()
-        e, sigma, pt = q_end - q, -qd + lam * (q_end - q), ctrl.pi_hat - pi
+        e, sigma, pt = q_end - q, -qd + lam * (q_end - q), ctrl.pi_hat[0] - pi
         V.append(0.5 * sigma @ dynamics.inertia(q, true) @ sigma + e @ (lam * kd * e) + 0.5 * pt @ (kpi * pt))
         tau = ctrl(data.time, q, qd)
         assert (np.abs(tau) < true.effort).all()
@@ -162,7 +163,7 @@ def test_slotine_li_lyapunov_function_is_non_increasing():
     assert np.diff(V).max() <= 1e-12 * V[0]
     assert V[-1] < 1e-2 * V[0]
     # and the payload mass estimate moved from the nominal 3 kg towards the true 6 kg
-    assert ctrl.pi_hat[8] > dynamic_parameters(true.with_payload(0.0))[8]
+    assert ctrl.pi_hat[0, 8] > dynamic_parameters(true.with_payload(0.0))[8]
 
 
 def test_report_k_pi_is_available_and_documented_unstable_here():

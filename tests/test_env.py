@@ -122,14 +122,13 @@ RANDOMISED = {"payload_range": (1.0, 5.0), "friction_range": (0.8, 1.2), "init_n
               "position_noise": 1e-5, "velocity_noise": 1e-4}
 
 
-#: without measurement noise the env runs its compiled step, with it the Python step: both must be deterministic
-RANDOMISED_COMPILED = {k: v for k, v in RANDOMISED.items() if not k.endswith("_noise") or k == "init_noise"}
+#: the same randomisation without measurement noise (the observation then reuses the true pose)
+NOISELESS = {k: v for k, v in RANDOMISED.items() if not k.endswith("_noise") or k == "init_noise"}
 
 
-@pytest.mark.parametrize("kwargs", [RANDOMISED, RANDOMISED_COMPILED], ids=["python-step", "compiled-step"])
+@pytest.mark.parametrize("kwargs", [RANDOMISED, NOISELESS], ids=["noise", "no-noise"])
 def test_same_seed_same_bits_over_2000_steps(kwargs):
     env1, env2 = gym.make(ENV_ID, **kwargs), gym.make(ENV_ID, **kwargs)
-    assert env1.unwrapped.compiled_step == (kwargs is RANDOMISED_COMPILED)
     a, b = _rollout(env1, 2000, seed=3), _rollout(env2, 2000, seed=3)
     assert len(a) == 2001
     _same(a, b)

@@ -100,7 +100,7 @@ def test_fine_tuning_starts_from_the_given_model(tmp_path, capsys):
     tuned = dict(frozen, steps=80, learning_starts=0)
     run.train(tuned, tmp_path / "tuned", progress=False)
     assert not torch.equal(actor(run.load_model(tmp_path / "tuned" / "final.zip", "sac")), actor(base))
-    assert run.train_env_factory(tuned, 0)().unwrapped.position_scale == 2e-4
+    assert run.train_env_factory(tuned, 0)().unwrapped.tracking.position_scale == 2e-4
     # the CLI checks what it is given
     assert run.main(["--out", str(tmp_path / "x"), "--init", str(tmp_path / "nothing")]) == 1
     assert run.main(["--out", str(tmp_path / "y"), "--position-scale", "0"]) == 1

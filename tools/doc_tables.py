@@ -62,19 +62,18 @@ def _effort_table() -> str:
 
 
 def _env_observation() -> str:
-    from scara_gym.env import OBSERVATION_PARTS
+    from scara_gym.tracking import OBSERVATION_PARTS, OBSERVATION_SIZE, OBSERVATION_SLICES
 
     rows = ["| slice | part | size | meaning |", "| --- | --- | --- | --- |"]
-    i = 0
     for name, size, meaning in OBSERVATION_PARTS:
-        rows.append(f"| {i}:{i + size} | `{name}` | {size} | {meaning} |")
-        i += size
-    rows.append(f"\nTotal: {i} entries, float32.")
+        sl = OBSERVATION_SLICES[name]
+        rows.append(f"| {sl.start}:{sl.stop} | `{name}` | {size} | {meaning} |")
+    rows.append(f"\nTotal: {OBSERVATION_SIZE} entries, float32.")
     return "\n".join(rows)
 
 
 def _env_info() -> str:
-    from scara_gym.env import INFO_KEYS
+    from scara_gym.tracking import INFO_KEYS
 
     return "\n".join(["| key | meaning |", "| --- | --- |"] + [f"| `{k}` | {v} |" for k, v in INFO_KEYS])
 
@@ -95,7 +94,8 @@ def _env_kwargs() -> str:
 def _env_reward() -> str:
     import inspect
 
-    from scara_gym.env import DEFAULT_REWARD_WEIGHTS, ScaraTrackEnv
+    from scara_gym.env import ScaraTrackEnv
+    from scara_gym.tracking import DEFAULT_REWARD_WEIGHTS
 
     d = inspect.signature(ScaraTrackEnv.__init__).parameters
     w = DEFAULT_REWARD_WEIGHTS

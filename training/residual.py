@@ -22,7 +22,7 @@ import numpy as np
 
 import baselines
 import scara_gym  # noqa: F401  (registers the env)
-from scara_gym.env import OBSERVATION_PARTS
+from scara_gym.tracking import OBSERVATION_SLICES
 
 CONTROL_DT = 0.01  #: s, the policy's period
 POSITION_SCALE = 0.001  #: m, σ_p of the training reward's position term w_p·exp(−‖e_p‖/σ_p)
@@ -30,18 +30,12 @@ RESIDUAL_SCALE = (0.02, 0.02, 0.2, 0.02)  #: fraction of each effort limit the r
 INTEGRAL_SCALE = 1e3  #: the error integral is fed in mm·s
 INTEGRAL_CLIP = 20.0
 
-_SLICES = {}
-_i = 0
-for _name, _size, _ in OBSERVATION_PARTS:
-    _SLICES[_name] = slice(_i, _i + _size)
-    _i += _size
-N_OBS = _i
 
 #: (part, scale) of the features, in order; then the error integral (4) in mm·s (rad·ms for φ).
 FEATURE_SCALES: tuple[tuple[str, float], ...] = (
     ("q", 1.0), ("qd", 1.0), ("xd_ref", 1.0), ("xdd_ref", 1.0), ("qdd_ref", 0.2), ("phase", 1.0), ("error", 1e3),
 )
-N_FEATURES = sum(_SLICES[n].stop - _SLICES[n].start for n, _ in FEATURE_SCALES) + 8
+N_FEATURES = sum(OBSERVATION_SLICES[n].stop - OBSERVATION_SLICES[n].start for n, _ in FEATURE_SCALES) + 8
 
 
 class Features:
@@ -55,11 +49,11 @@ class Features:
         self.integral = np.zeros(4)
 
     def __call__(self, obs: np.ndarray, step: bool = True) -> np.ndarray:
-        err = obs[_SLICES["error"]].astype(np.float64)
+        err = obs[OBSERVATION_SLICES["error"]].astype(np.float64)
         if step:
             self.integral = self.integral + err * self.control_dt
-        q_err = obs[_SLICES["q_ref"]] - obs[_SLICES["q"]]
-        parts = [obs[_SLICES[n]] * s for n, s in FEATURE_SCALES]
+        q_err = obs[OBSERVATION_SLICES["q_ref"]] - obs[OBSERVATION_SLICES["q"]]
+        parts = [obs[OBSERVATION_SLICES[n]] * s for n, s in FEATURE_SCALES]
         parts.append(1e3 * q_err)
         parts.append(np.clip(INTEGRAL_SCALE * self.integral, -INTEGRAL_CLIP, INTEGRAL_CLIP))
         return np.concatenate(parts).astype(np.float32)

@@ -60,7 +60,8 @@ def train_env_factory(config: dict, rank: int):
 
         rng = np.random.default_rng(config["train_path_seed"])
         paths = [random_path(rng) for _ in range(config["n_train_paths"])]
-        env = make_env(window=config["window"], position_scale=config.get("position_scale", POSITION_SCALE))
+        env = make_env(window=config["window"], position_scale=config.get("position_scale", POSITION_SCALE),
+                       control_dt=config.get("control_dt", CONTROL_DT))
         # Monitor: episode reward/length for the TensorBoard curve
         env = Monitor(TrainingPaths(env, paths, payload_range=config["payload_range"],
                                     zero_payload_fraction=config.get("zero_payload_fraction", 0.0)))

@@ -1,0 +1,67 @@
+"""From the agent's action to the joint torques, for N arms: τ = a·τ_max, or τ = u + a·ρ·τ_max under an inner
+controller u, clipped to the effort limits ±τ_max.
+
+The action a ∈ [−1, 1]⁴ per arm; components outside are clipped and counted. A torque that is not finite (an inner
+controller returning NaN) is never handed to MuJoCo, which would zero it silently: the arm's episode ends.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from scara_gym.tracking import Floats
+
+
+def actions(action: object, n: int | None = None):
+    """``action`` checked: four finite Python floats for one arm (``n=None``), a finite float64 (n, 4) array for n
+    arms; else ``ValueError`` naming the shape or the entry."""
+    if n is None and type(action) is np.ndarray and action.shape == (4,) and action.dtype.kind == "f":
+        a = action.tolist()
+        if math.isfinite(a[0] + a[1] + a[2] + a[3]):  # a NaN or an inf anywhere makes the sum non-finite
+            return a
+    shape = (4,) if n is None else (n, 4)
+    if isinstance(action, str | bytes) or action is None:
+        raise ValueError(f"action must be real numbers of shape {shape}, got {action!r}")
+    try:
+        arr = np.asarray(action, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ValueError(f"action must be real numbers of shape {shape}, got {action!r}") from None
+    if arr.shape != shape:
+        raise ValueError(f"action must have shape {shape}, got {arr.shape}")
+    if not np.isfinite(arr).all():
+        raise ValueError(f"action must be finite, got {arr.tolist()}")
+    return arr.tolist() if n is None else arr
+
+
+def clip(a, xp=Floats) -> tuple[tuple, object]:
+    """(the 4 action columns clipped to [−1, 1], how many components were outside per arm)."""
+    outside = sum(1 * ((v > 1.0) | (v < -1.0)) for v in a)  # 1 * bool: an int (a count) for floats and arrays
+    return tuple(xp.clip(v, -1.0, 1.0) for v in a), outside
+
+
+def at_limit(a) -> object:
+    """Per arm: a (clipped) action component at ±1, i.e. a torque τ = a·τ_max at its effort limit."""
+    return (abs(a[0]) == 1.0) | (abs(a[1]) == 1.0) | (abs(a[2]) == 1.0) | (abs(a[3]) == 1.0)
+
+
+def inner_torque(u: object, residual: np.ndarray, effort: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray,
+                                                                                           np.ndarray]:
+    """(τ = clip(u + residual, ±τ_max), hit the limit (N,) bool, non-finite (N,) bool) for the inner controller's
+    torques ``u`` (N, 4); ``ValueError`` if ``u`` is not N × 4 real numbers. Non-finite rows get τ = 0."""
+    try:
+        arr = np.asarray(u, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ValueError(f"inner controller must return {n} × 4 real torques, got {u!r}") from None
+    if arr.shape != (n, 4):
+        if n == 1 and arr.shape == (4,):
+            arr = arr[None]
+        else:
+            raise ValueError(f"inner controller must return torques of shape ({n}, 4), got {arr.shape}")
+    tau = arr + residual
+    bad = ~np.isfinite(tau).all(axis=1)
+    if bad.any():
+        tau[bad] = 0.0
+    hit = ((tau > effort) | (tau < -effort)).any(axis=1)
+    return np.clip(tau, -effort, effort), hit, bad

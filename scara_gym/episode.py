@@ -1,0 +1,139 @@
+"""What one episode of one arm is — its path, time window, payload, friction and initial state — drawn from the
+arm's ``numpy.random.Generator``. The single env and every arm of the vector env draw through :func:`draw`, in the
+same order, so the same seed gives the same episode in both.
+
+Order of the draws: the path (``trajectory="random"``), the payload (``payload_range``), the friction factor
+(``friction_range``), the window start (``window``), the initial joint noise (``init_noise``).
+"""
+
+from __future__ import annotations
+
+from collections import OrderedDict
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from scara_gym.mjcf import TIMESTEP as PHYSICS_DT
+from scara_gym.params import ScaraParams
+from scara_gym.task import Task
+from scara_gym.tracking import REFERENCE_SLICES, reference_table
+from scara_gym.trajectory import Trajectory, random_path
+from scara_gym.validation import positive
+
+RESET_OPTIONS = ("trajectory", "payload_mass")
+#: An episode's reference table is tabulated whole at reset: this caps its length (a 45 s path at 1 ms: 45 001).
+MAX_EPISODE_STEPS = 2_000_000
+
+
+@dataclass(frozen=True)
+class Settings:
+    """The env kwargs that decide episodes (validated by the env)."""
+
+    params: ScaraParams
+    trajectory: Trajectory | None  #: None: a new random path per episode
+    payload_mass: float
+    payload_range: tuple[float, float] | None
+    friction_range: tuple[float, float] | None
+    hold_time: float
+    window: float | None
+    control_dt: float
+    init_noise: float
+    payload_known: bool
+
+
+@dataclass(frozen=True)
+class Episode:
+    trajectory: Trajectory
+    start_time: float  #: [s]
+    n_steps: int  #: control steps until truncation
+    payload_mass: float  #: simulated [kg]
+    friction_scale: float
+    reference: np.ndarray  #: (n_steps + 1, 25) read-only rows at start_time + k·control_dt
+    q0: np.ndarray
+    qd0: np.ndarray
+    task: Task  #: what a policy is told (dt = control_dt)
+
+    @property
+    def controller_task(self) -> Task:
+        """What an inner controller is told (dt = the physics step)."""
+        t = self.task
+        return Task(trajectory=t.trajectory, params=t.params, dt=PHYSICS_DT, physics_dt=PHYSICS_DT,
+                    duration=t.duration, start_time=t.start_time)
+
+
+class ReferenceCache:
+    """Reference tables by (path, start, steps, period), the last few kept (arms on one path share one table)."""
+
+    def __init__(self, size: int = 8) -> None:
+        self._tables: OrderedDict[tuple, tuple[Trajectory, np.ndarray]] = OrderedDict()
+        self.size = size
+
+    def get(self, traj: Trajectory, params: ScaraParams, t0: float, n: int, dt: float) -> np.ndarray:
+        key = (id(traj), t0, n, dt)
+        hit = self._tables.get(key)
+        if hit is not None:
+            self._tables.move_to_end(key)
+            return hit[1]
+        table = reference_table(traj, params, t0 + dt * np.arange(n + 1))
+        self._tables[key] = (traj, table)  # holds traj so that its id is not reused while cached
+        while len(self._tables) > self.size:
+            self._tables.popitem(last=False)
+        return table
+
+
+def check_options(options: Mapping[str, Any] | None) -> dict[str, Any]:
+    """Reset options validated before anything is drawn or changed."""
+    options = dict(options or {})
+    unknown = sorted(set(options) - set(RESET_OPTIONS))
+    if unknown:
+        raise ValueError(f"unknown reset options {unknown}; known: {', '.join(RESET_OPTIONS)}")
+    traj = options.get("trajectory")
+    if traj is not None and not isinstance(traj, Trajectory):
+        raise ValueError(f"options['trajectory'] must be a Trajectory, got {type(traj).__name__}")
+    if options.get("payload_mass") is not None:
+        options["payload_mass"] = positive(options["payload_mass"], "options['payload_mass']", allow_zero=True)
+    return options
+
+
+def draw(settings: Settings, rng: np.random.Generator, options: Mapping[str, Any], cache: ReferenceCache) -> Episode:
+    """One episode from ``rng`` (options as checked by :func:`check_options`)."""
+    s = settings
+    traj = options.get("trajectory")
+    if traj is None:
+        traj = random_path(rng, params=s.params) if s.trajectory is None else s.trajectory
+    payload = options.get("payload_mass")
+    if payload is None:
+        payload = float(rng.uniform(*s.payload_range)) if s.payload_range else s.payload_mass
+    friction = float(rng.uniform(*s.friction_range)) if s.friction_range else 1.0
+    total = traj.duration + s.hold_time
+    t0, n_steps = _window(total, s, rng)
+    reference = cache.get(traj, s.params, t0, n_steps, s.control_dt)
+    q0 = reference[0, REFERENCE_SLICES["q_ref"]].copy()
+    if s.init_noise > 0:
+        q0 = q0 + rng.normal(0.0, s.init_noise, 4)
+    q0 = np.clip(q0, s.params.lower, s.params.upper)
+    nominal = s.params.with_payload(payload) if s.payload_known else s.params.with_payload(0.0)
+    task = Task(trajectory=traj, params=nominal, dt=s.control_dt, physics_dt=PHYSICS_DT, duration=total,
+                start_time=t0)
+    return Episode(traj, t0, n_steps, float(payload), friction, reference, q0,
+                   reference[0, REFERENCE_SLICES["qd_ref"]].copy(), task)
+
+
+def _window(total: float, s: Settings, rng: np.random.Generator) -> tuple[float, int]:
+    """(start time, control steps) of the episode over a path of ``total`` seconds (path + hold)."""
+    if s.window is None:
+        t0, n_steps = 0.0, int(round(total / s.control_dt))
+    else:
+        steps_span = int(max(0.0, total - s.window) / s.control_dt)
+        start_k = int(rng.integers(0, steps_span + 1)) if steps_span > 0 else 0
+        t0 = start_k * s.control_dt
+        n_steps = int(round(min(s.window, total - t0) / s.control_dt))
+    if n_steps < 1:
+        raise ValueError(f"the episode would have no control step: path + hold_time = {total:g} s, "
+                         f"window = {s.window}, control_dt = {s.control_dt:g} s")
+    if n_steps > MAX_EPISODE_STEPS:
+        raise ValueError(f"the episode would have {n_steps} control steps (> {MAX_EPISODE_STEPS}): shorten "
+                         f"hold_time ({s.hold_time:g} s) or the path, or raise control_dt")
+    return t0, n_steps

@@ -1,0 +1,356 @@
+"""N arms of ``Scara-Track-v0`` in one process: the env's ``vector_entry_point``.
+
+``gym.make_vec("Scara-Track-v0", num_envs=N, vectorization_mode="vector_entry_point", **kwargs)`` takes every
+kwarg of the single env, with the same meaning and checks (it builds one :class:`ScaraTrackEnv` for them, which
+also renders arm 0). The arms are stepped by ``mujoco.batch.Batch`` (MuJoCo's batched simulation: state rows that
+persist between calls, per-simulation model fields for the payload and friction, its own thread pool) — the
+physics loop runs in MuJoCo's compiled code; the task (:mod:`scara_gym.tracking`), the actuation and a batched
+inner controller run over (N, …) arrays in between.
+
+- **Seeds**: ``reset(seed=s)`` seeds arm i with s + i (Gymnasium's ``SyncVectorEnv`` convention), so arm i's
+  episode equals the single env's after ``reset(seed=s + i)``; a list gives each arm its seed.
+- **Per-arm options**: a reset option given as a list of N values sets each arm's (``payload_mass=[…]``,
+  ``trajectory=[…]``); ``reset_mask`` (N,) bool resets only those arms.
+- **Autoreset**: ``autoreset_mode="next_step"`` (Gymnasium's default): the step after an arm's episode ended
+  resets it, ignores its action and returns its first observation with reward 0. ``"disabled"``: an arm that
+  ended stays still until ``reset(options={"reset_mask": …})``.
+- **Info**: every key of :data:`scara_gym.tracking.INFO_KEYS` as an (N, …) array, with Gymnasium's ``_key`` masks.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import mujoco
+import mujoco.batch
+import numpy as np
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+
+from scara_gym import actuation, episode, mjcf
+from scara_gym.env import PHYSICS_DT, ScaraTrackEnv, _batched
+from scara_gym.tracking import INFO_KEYS, TERMINATIONS, Arrays, observation, outcome
+from scara_gym.tracking import info as tracking_info
+
+MAX_ARMS = 65_536
+_NONFINITE_TORQUE = TERMINATIONS.index("nonfinite_torque")
+_AUTORESET = {"next_step": AutoresetMode.NEXT_STEP, "disabled": AutoresetMode.DISABLED}
+
+
+def default_threads(num_envs: int) -> int:
+    """MuJoCo threads for N arms: the caller's alone below 8 arms, else every CPU (0) — what measures fastest
+    here (benchmarks/env_speed.py)."""
+    return 1 if num_envs < 8 else 0
+
+
+class ScaraTrackVectorEnv(VectorEnv):
+    """N SCARA arms tracking paths; see the module docstring and ``docs/env.md``."""
+
+    metadata = {"render_modes": ["rgb_array"], "autoreset_mode": AutoresetMode.NEXT_STEP}
+
+    def __init__(self, num_envs: int, nthread: int | None = None, autoreset_mode: str = "next_step",
+                 **kwargs: Any) -> None:
+        if isinstance(num_envs, bool) or not isinstance(num_envs, int | np.integer) or not 1 <= num_envs <= MAX_ARMS:
+            raise ValueError(f"num_envs must be a whole number in [1, {MAX_ARMS}], got {num_envs!r}")
+        if autoreset_mode not in _AUTORESET and autoreset_mode not in _AUTORESET.values():
+            raise ValueError(f"autoreset_mode must be one of {list(_AUTORESET)}, got {autoreset_mode!r}")
+        if kwargs.get("render_mode") == "human":
+            raise ValueError("render_mode='human' is not supported by the vector env; use 'rgb_array' (arm 0)")
+        if kwargs.get("inner_controller") is not None and not _batched(kwargs["inner_controller"]):
+            raise ValueError("the vector env needs a batched inner controller (batched = True, called with (N,) "
+                             "times and (N, 4) states), e.g. a baselines.Controller")
+        self.arm = ScaraTrackEnv(**kwargs)  # every kwarg checked once; the settings of all arms; renders arm 0
+        self.num_envs = int(num_envs)
+        self.nthread = default_threads(self.num_envs) if nthread is None else _threads(nthread)
+        self.autoreset_mode = _AUTORESET.get(autoreset_mode, autoreset_mode)
+        self.metadata = dict(self.metadata, autoreset_mode=self.autoreset_mode,
+                             render_fps=self.arm.metadata["render_fps"])
+        self.render_mode = self.arm.render_mode
+        self.single_observation_space = self.arm.observation_space
+        self.single_action_space = self.arm.action_space
+        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+        self.action_space = batch_space(self.single_action_space, self.num_envs)
+        self._build_batch()
+        n = self.num_envs
+        self._rngs: list[np.random.Generator | None] = [None] * n
+        self.episodes: list[episode.Episode | None] = [None] * n
+        self._k = np.zeros(n, dtype=np.int64)
+        self._n_steps = np.zeros(n, dtype=np.int64)
+        self._clip_count = np.zeros(n, dtype=np.int64)
+        self._tau = np.zeros((n, 4))
+        self._bad_qacc = np.zeros(n, dtype=np.int64)
+        self._ended = np.ones(n, dtype=bool)
+        self._started = False
+        self._masks = {"_" + k: np.ones(n, dtype=bool) for k, _ in INFO_KEYS}
+        self._references = episode.ReferenceCache(size=max(8, min(n, 64)))
+
+    @property
+    def dt(self) -> float:
+        """Control period [s]."""
+        return self.arm.control_dt
+
+    @property
+    def inner_controller(self):
+        return self.arm.inner_controller
+
+    # ---- MuJoCo's batch ----
+    def _build_batch(self) -> None:
+        model = self.arm.model
+        self.batch = mujoco.batch.Batch(model, self.num_envs, nthread=self.nthread)
+        self._qpos, self._qvel = self.batch.bind("qpos"), self.batch.bind("qvel")
+        self._ctrl, self._time = self.batch.bind("ctrl"), self.batch.bind("time")
+        self._body_mass, self._body_inertia = self.batch.expand("body_mass"), self.batch.expand("body_inertia")
+        self._damping = self.batch.expand("dof_damping")
+        self._warning_number = int(mujoco.mjtWarning.mjWARN_BADQACC)
+
+    def _warnings(self) -> np.ndarray:
+        return self.batch.warning[:, self._warning_number, 1].astype(np.int64)
+
+    def _set_models(self, ids: np.ndarray) -> None:
+        """Each reset arm's payload and friction factor into its own model fields."""
+        params = self.arm.params
+        for i in ids.tolist():
+            ep = self.episodes[i]
+            bid, mass, inertia = mjcf.payload_fields(self.arm.model, params.with_payload(ep.payload_mass))
+            self._body_mass[i, bid] = mass
+            self._body_inertia[i, bid] = inertia
+            self._damping[i] = params.viscous * ep.friction_scale
+        self.batch.set_const(ids)
+
+    # ---- reset ----
+    def reset(self, *, seed: int | list[int] | None = None, options: dict[str, Any] | None = None):
+        options = dict(options or {})
+        mask = options.pop("reset_mask", None)
+        ids = np.arange(self.num_envs) if mask is None else np.flatnonzero(_mask(mask, self.num_envs))
+        per_arm = self._arm_options(options)
+        seeds = _seeds(seed, self.num_envs)
+        for i in ids.tolist():
+            if seeds[i] is not None or self._rngs[i] is None:
+                self._rngs[i], _ = gym.utils.seeding.np_random(seeds[i])
+        self._reset_arms(ids, per_arm)
+        self._started = True
+        self._fresh = np.zeros(self.num_envs, bool)
+        self._fresh[ids] = True
+        return self._observe(None, np.zeros(self.num_envs, np.int64), np.zeros(self.num_envs, np.int64),
+                             np.zeros(self.num_envs, np.int64))
+
+    def _arm_options(self, options: dict[str, Any]) -> list[dict[str, Any]]:
+        """Reset options per arm (a list of N values is one per arm), each checked before anything changes."""
+        n = self.num_envs
+        out = [{} for _ in range(n)]
+        for key, value in options.items():
+            if isinstance(value, list | tuple) and key in episode.RESET_OPTIONS:
+                if len(value) != n:
+                    raise ValueError(f"options[{key!r}] must hold one value per arm ({n}), got {len(value)}")
+                for i in range(n):
+                    out[i][key] = value[i]
+            else:
+                for i in range(n):
+                    out[i][key] = value
+        return [episode.check_options(o) for o in out]
+
+    def _reset_arms(self, ids: np.ndarray, options: list[dict[str, Any]]) -> None:
+        if len(ids) == 0:
+            return
+        self._ended[ids] = True  # a reset that fails leaves these arms needing a reset
+        for i in ids.tolist():
+            self.episodes[i] = episode.draw(self.arm.settings, self._rngs[i], options[i], self._references)
+        self._set_models(ids)
+        self.batch.reset(ids, stage=mujoco.mjtStage.mjSTAGE_NONE)
+        for i in ids.tolist():
+            ep = self.episodes[i]
+            self._qpos[i], self._qvel[i], self._time[i] = ep.q0, ep.qd0, ep.start_time
+        self.batch.forward(ids)
+        inner = self.inner_controller
+        if inner is not None:
+            tasks = [self.episodes[i].controller_task for i in ids.tolist()]
+            full = not self._started or len(ids) == self.num_envs
+            inner.reset(tasks, arms=None if full else ids)
+        self._bad_qacc[ids] = self._warnings()[ids]
+        self._k[ids] = 0
+        self._clip_count[ids] = 0
+        self._tau[ids] = 0.0
+        self._n_steps[ids] = [self.episodes[i].n_steps for i in ids.tolist()]
+        self._per_arm = self._episode_arrays()
+        self._ended[ids] = False
+        if 0 in ids:
+            self.arm.episode, self.arm.task = self.episodes[0], self.episodes[0].task
+            self.arm._trace = [] if self.render_mode is not None else None
+
+    def _episode_arrays(self) -> dict[str, Any]:
+        """What the episodes give every step: start times, payloads, friction factors, one shared reference."""
+        eps = self.episodes
+        tables = [ep.reference for ep in eps]
+        return {"start": np.array([ep.start_time for ep in eps]), "payload": np.array([ep.payload_mass for ep in eps]),
+                "friction": np.array([ep.friction_scale for ep in eps]), "tables": tables,
+                "shared": tables[0] if all(t is tables[0] for t in tables) else None}
+
+    def _reference_rows(self) -> np.ndarray:
+        shared = self._per_arm["shared"]
+        if shared is not None:
+            return shared[self._k]
+        return np.stack([tab[k] for tab, k in zip(self._per_arm["tables"], self._k.tolist(), strict=True)])
+
+    # ---- step ----
+    def step(self, actions):
+        if not self._started:
+            raise RuntimeError("call reset() before step()")
+        columns, clipped = actuation.clip(actuation.actions(actions, self.num_envs).T, Arrays)
+        a = np.stack(columns, axis=1)
+        resetting = self._ended.copy() if self.autoreset_mode == AutoresetMode.NEXT_STEP else np.zeros_like(
+            self._ended)
+        active = ~self._ended
+        a[~active] = 0.0
+        clipped[~active] = 0
+        self._clip_count += clipped
+        failed = np.zeros(self.num_envs, np.int64)
+        if self.inner_controller is None:
+            saturated = self._step_open(a, active)
+        else:
+            saturated = self._step_inner(a, active, failed)
+        self._k[active] += 1
+        self._fresh = resetting
+        if resetting.any():
+            self._reset_arms(np.flatnonzero(resetting), [{} for _ in range(self.num_envs)])
+        obs, reward, terminated, truncated, info = self._outcome(a, clipped, saturated, failed, active)
+        self._ended |= terminated | truncated
+        return obs, reward, terminated, truncated, info
+
+    def _step_open(self, a: np.ndarray, active: np.ndarray) -> np.ndarray:
+        tau = a * self.arm.params.effort
+        self._tau[active] = tau[active]
+        self._ctrl[active] = tau[active]
+        self._simulate(active, self.arm.substeps)
+        substeps = self.arm.substeps
+        return np.where(active & actuation.at_limit(a.T), substeps, 0)
+
+    def _step_inner(self, a: np.ndarray, active: np.ndarray, failed: np.ndarray) -> np.ndarray:
+        residual, effort = a * self.arm.residual, self.arm.params.effort
+        t0 = self._per_arm["start"] + self._k * self.dt
+        saturated = np.zeros(self.num_envs, np.int64)
+        running = active.copy()
+        for sub in range(self.arm.substeps):
+            u = self.inner_controller(t0 + sub * PHYSICS_DT, self._qpos.copy(), self._qvel.copy())
+            tau, hit, bad = actuation.inner_torque(u, residual, effort, self.num_envs)
+            newly = running & bad
+            failed[newly] = _NONFINITE_TORQUE
+            self._tau[running] = tau[running]
+            running &= ~bad
+            saturated += running & hit
+            self._ctrl[running] = tau[running]
+            self._simulate(running, 1)
+        return saturated
+
+    def _simulate(self, arms: np.ndarray, nstep: int) -> None:
+        ids = np.flatnonzero(arms)
+        if len(ids) == 0:
+            return
+        try:
+            self.batch.step(ids if len(ids) < self.num_envs else None, nstep=nstep)
+        except mujoco.batch.SimulationError as exc:  # MuJoCo raised in some arms: they diverged
+            self._bad_qacc[exc.ids] = -1
+
+    # ---- observe ----
+    def _observe(self, a, clipped, saturated, failed):
+        """(obs, info) of every arm at its current state."""
+        obs, _, _, _, info = self._outcome(a, clipped, saturated, failed, np.zeros(self.num_envs, bool))
+        return obs, info
+
+    def _outcome(self, a, clipped, saturated, failed, stepped: np.ndarray):
+        q_true, qd_true = self._qpos.copy(), self._qvel.copy()
+        broken = (self._warnings() != self._bad_qacc) | ~np.isfinite(q_true).all(axis=1) | \
+            ~np.isfinite(qd_true).all(axis=1)
+        broken &= stepped
+        failed = np.where(broken & (failed == 0), 1, failed)
+        if broken.any():
+            q_true, qd_true = np.nan_to_num(q_true, nan=0.0), np.nan_to_num(qd_true, nan=0.0)
+        fresh = self._fresh
+        (q, qd), q_true, qd_true = self._measure(q_true, qd_true, stepped | fresh), q_true.T, qd_true.T
+        if q is None:  # no measurement noise: the same objects, so that the task reuses the true pose
+            q, qd = q_true, qd_true
+        ref = self._reference_rows().T
+        out = outcome(self.arm.tracking, q_true, qd_true, q, ref, None if a is None else a.T, failed, Arrays)
+        fresh = ~stepped
+        out.reward_effort = np.where(fresh, 0.0, out.reward_effort)
+        arm = self._per_arm
+        tau = np.where(fresh[:, None], 0.0, self._tau).T
+        info = tracking_info(out, arm["start"] + self._k * self.dt, q, qd, q_true, qd_true, ref, tau,
+                             np.where(fresh, 0, clipped), self._clip_count.copy(), np.where(fresh, 0, saturated),
+                             arm["payload"].copy(), arm["friction"].copy(), Arrays)
+        terminated = (out.termination != 0) & stepped
+        truncated = ~terminated & stepped & (self._k >= self._n_steps)
+        reward = np.where(stepped, out.reward_position + out.reward_orientation + out.reward_effort, 0.0)
+        self._trace_arm0(info["x"])
+        return observation(q, qd, ref, out, self.arm.obs_bounds, Arrays), reward, terminated, truncated, \
+            {**info, **self._masks}
+
+    def _measure(self, q_true: np.ndarray, qd_true: np.ndarray, draw: np.ndarray) -> tuple:
+        """Columns of what the arms measure (None, None without noise): the true state plus a noise draw of each
+        arm that moved or was reset (as the single env draws it; an arm standing still after its end draws
+        nothing)."""
+        arm = self.arm
+        if not arm.noisy:
+            return None, None
+        noise = np.zeros((self.num_envs, 8))
+        for i in np.flatnonzero(draw).tolist():
+            noise[i] = self._rngs[i].normal(0.0, 1.0, 8)
+        return (q_true + arm.position_noise * noise[:, :4]).T, (qd_true + arm.velocity_noise * noise[:, 4:]).T
+
+    # ---- rendering ----
+    def _trace_arm0(self, x: np.ndarray) -> None:
+        arm = self.arm
+        if arm._trace is not None and self._k[0] % arm._trace_every == 0:
+            arm._trace.append(x[0, :3].copy())
+
+    def render(self) -> np.ndarray | None:
+        """An RGB image of arm 0 (``render_mode="rgb_array"``), its path and its trace."""
+        if self.render_mode is None:
+            gym.logger.warn("render() called with render_mode=None")
+            return None
+        self.batch.get_data(0, self.arm.data)
+        mujoco.mj_forward(self.arm.model, self.arm.data)
+        return self.arm._render_rgb()
+
+    def close(self, **kwargs: Any) -> None:
+        self.arm.close()
+
+    # ---- pickling: MuJoCo's batch is rebuilt from its state rows and per-arm model fields ----
+    def __getstate__(self):
+        state = {k: v for k, v in self.__dict__.items() if not k.startswith(("batch", "_qpos", "_qvel", "_ctrl",
+                                                                             "_time", "_body", "_damping"))}
+        state["_rows"] = (self.batch.state.copy(), self._body_mass.copy(), self._body_inertia.copy(),
+                          self._damping.copy())
+        return state
+
+    def __setstate__(self, state):
+        rows, mass, inertia, damping = state.pop("_rows")
+        self.__dict__.update(state)
+        self._build_batch()
+        self._body_mass[:], self._body_inertia[:], self._damping[:] = mass, inertia, damping
+        self.batch.set_const()
+        self.batch.state[:] = rows
+
+
+def _threads(value) -> int:
+    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 0:
+        raise ValueError(f"nthread must be a whole number >= 0 (0: every CPU), got {value!r}")
+    return int(value)
+
+
+def _seeds(seed, n: int) -> list[int | None]:
+    if seed is None:
+        return [None] * n
+    if isinstance(seed, int | np.integer) and not isinstance(seed, bool):
+        return [int(seed) + i for i in range(n)]
+    seeds = list(seed)
+    if len(seeds) != n:
+        raise ValueError(f"seed must be None, an int or one seed per arm ({n}), got {len(seeds)}")
+    return seeds
+
+
+def _mask(mask, n: int) -> np.ndarray:
+    arr = np.asarray(mask)
+    if arr.shape != (n,) or arr.dtype != bool:
+        raise ValueError(f"options['reset_mask'] must be a bool array of shape ({n},), got {mask!r}")
+    return arr

@@ -1,0 +1,244 @@
+"""The native vector env (vector_entry_point): identity with the single env arm by arm, determinism, autoreset,
+seeding, spaces, per-arm options, rendering, pickling and bad input."""
+
+import os
+import pickle
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import gymnasium as gym  # noqa: E402
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+
+import baselines  # noqa: E402
+import scara_gym  # noqa: E402, F401
+from scara_gym.env import ScaraTrackEnv  # noqa: E402
+from scara_gym.tracking import INFO_KEYS, OBSERVATION_SLICES  # noqa: E402
+from scara_gym.vector_env import ScaraTrackVectorEnv  # noqa: E402
+
+ENV_ID = "Scara-Track-v0"
+S = OBSERVATION_SLICES
+
+
+def _pd_actions(obs: np.ndarray, payload: float = 3.0) -> np.ndarray:
+    """A stiff joint PD on the observed joint reference, with quill gravity compensation (N, 4) or (4,)."""
+    obs = np.atleast_2d(obs).astype(np.float64)
+    kp, kd = np.array([2000.0, 1000.0, 20000.0, 50.0]), np.array([200.0, 60.0, 2000.0, 2.0])
+    tau = kp * (obs[:, S["q_ref"]] - obs[:, S["q"]]) + kd * (obs[:, S["qd_ref"]] - obs[:, S["qd"]])
+    tau[:, 2] -= (3.0 + payload) * 9.81
+    return (tau / np.array([100.0, 50.0, 300.0, 10.0])).astype(np.float32)
+
+
+def _single_run(kwargs: dict, seed: int, steps: int, options=None):
+    env = ScaraTrackEnv(**kwargs)
+    obs, info = env.reset(seed=seed, options=options)
+    out = [(obs, 0.0, False, False, info)]
+    for _ in range(steps):
+        obs, r, term, trunc, info = env.step(_pd_actions(obs)[0])
+        out.append((obs, r, term, trunc, info))
+        if term or trunc:
+            break
+    return out
+
+
+def _vector_run(kwargs: dict, n: int, seed: int, steps: int, options=None, **vec):
+    venv = ScaraTrackVectorEnv(n, **vec, **kwargs)
+    obs, info = venv.reset(seed=seed, options=options)
+    out = [(obs, np.zeros(n), np.zeros(n, bool), np.zeros(n, bool), info)]
+    for _ in range(steps):
+        obs, r, term, trunc, info = venv.step(_pd_actions(obs))
+        out.append((obs, r, term, trunc, info))
+    return out
+
+
+def _assert_arm_equals(single, vector, arm: int, rtol: float = 0.0):
+    """Arm ``arm`` of the vector run equals the single run: obs and info bitwise, the reward (an exp of the
+    error, which numpy's SIMD loop may round 1 ulp apart from libm's) within ``rtol``."""
+    for k, ((o1, r1, t1, u1, i1), (o2, r2, t2, u2, i2)) in enumerate(zip(single, vector, strict=False)):
+        np.testing.assert_array_equal(o1, o2[arm], err_msg=f"obs at step {k}")
+        assert (t1, u1) == (bool(t2[arm]), bool(u2[arm])), k
+        assert r1 == pytest.approx(float(r2[arm]), rel=rtol, abs=0.0), k
+        for key, _ in INFO_KEYS:
+            a, b = i1[key], i2[key][arm]
+            if key.startswith("reward"):
+                assert a == pytest.approx(float(b), rel=rtol, abs=1e-300), (k, key)
+            elif isinstance(a, np.ndarray):
+                np.testing.assert_array_equal(a, b, err_msg=f"{key} at step {k}")
+            else:
+                assert a == b, (k, key, a, b)
+
+
+CASES = {
+    "report": {},
+    "random-paths-payload-friction": {"trajectory": "random", "payload_range": (0.0, 5.0),
+                                      "friction_range": (0.8, 1.2), "init_noise": 1e-3},
+    "noise-window-10ms": {"position_noise": 1e-5, "velocity_noise": 1e-4, "window": 2.0, "control_dt": 0.01},
+}
+
+
+@pytest.mark.parametrize("case", CASES)
+def test_each_arm_is_the_single_env_with_its_seed(case):
+    kwargs, n, seed, steps = CASES[case], 3, 40, 300
+    vector = _vector_run(kwargs, n, seed, steps)
+    for arm in range(n):
+        single = _single_run(kwargs, seed + arm, steps)
+        _assert_arm_equals(single, vector[:len(single)], arm, rtol=1e-12)
+
+
+def test_each_arm_equals_the_single_env_with_a_batched_inner_controller():
+    kwargs = {"control_dt": 0.005, "residual_scale": 0.02, "payload_range": (1.0, 5.0)}
+    n, seed, steps = 3, 7, 200
+    venv = ScaraTrackVectorEnv(n, inner_controller=baselines.make("adaptive"), **kwargs)
+    obs, _ = venv.reset(seed=seed)
+    rng = np.random.default_rng(0)
+    actions = rng.uniform(-1, 1, (steps, n, 4)).astype(np.float32)
+    vec = [venv.step(a) for a in actions]
+    for arm in range(n):
+        env = ScaraTrackEnv(inner_controller=baselines.make("adaptive"), **kwargs)
+        env.reset(seed=seed + arm)
+        for k in range(steps):
+            o1, r1, *_, i1 = env.step(actions[k, arm])
+            o2, r2, *_, i2 = vec[k]
+            np.testing.assert_allclose(o1, o2[arm], rtol=1e-12, atol=0, err_msg=f"arm {arm} step {k}")
+            np.testing.assert_allclose(i1["tau"], i2["tau"][arm], rtol=1e-12, atol=1e-12)
+            assert r1 == pytest.approx(r2[arm], rel=1e-12)
+
+
+def test_per_arm_reset_options_equal_the_single_env_with_those_options():
+    payloads = [0.0, 2.5, 6.0]
+    vector = _vector_run({}, 3, 0, 100, options={"payload_mass": payloads})
+    for arm, payload in enumerate(payloads):
+        assert vector[0][4]["payload_mass"][arm] == payload
+        _assert_arm_equals(_single_run({}, arm, 100, {"payload_mass": payload}), vector, arm, rtol=1e-12)
+
+
+def test_same_seed_same_bits_and_after_pickle():
+    kwargs = {"trajectory": "random", "payload_range": (1.0, 5.0), "position_noise": 1e-5, "velocity_noise": 1e-4}
+    a, b = _vector_run(kwargs, 4, 3, 150), _vector_run(kwargs, 4, 3, 150)
+    for (o1, r1, *_), (o2, r2, *_) in zip(a, b, strict=True):
+        np.testing.assert_array_equal(o1, o2)
+        np.testing.assert_array_equal(r1, r2)
+    assert not np.array_equal(a[-1][0][0], a[-1][0][1])  # the arms got different seeds
+    venv = ScaraTrackVectorEnv(2, **kwargs)
+    obs, _ = venv.reset(seed=9)
+    for _ in range(50):
+        obs, *_ = venv.step(_pd_actions(obs))
+    clone = pickle.loads(pickle.dumps(venv))
+    o1, o2 = obs, obs.copy()
+    for _ in range(100):
+        o1, r1, *_ = venv.step(_pd_actions(o1))
+        o2, r2, *_ = clone.step(_pd_actions(o2))
+        np.testing.assert_array_equal(o1, o2)
+        np.testing.assert_array_equal(r1, r2)
+
+
+def test_make_vec_uses_the_vector_entry_point_and_passes_every_kwarg():
+    venv = gym.make_vec(ENV_ID, num_envs=2, vectorization_mode="vector_entry_point", control_dt=0.01,
+                        payload_range=(1.0, 2.0), position_scale=0.002)
+    assert isinstance(venv.unwrapped, ScaraTrackVectorEnv)
+    assert venv.unwrapped.dt == 0.01 and venv.metadata["render_fps"] == 100
+    assert venv.unwrapped.arm.tracking.position_scale == 0.002
+    obs, info = venv.reset(seed=0)
+    assert obs.shape == (2, 41) and obs.dtype == np.float32 and venv.observation_space.contains(obs)
+    assert venv.single_observation_space == ScaraTrackEnv().observation_space
+    assert venv.action_space.shape == (2, 4) and venv.single_action_space.shape == (4,)
+    assert set(k for k in info if not k.startswith("_")) == {k for k, _ in INFO_KEYS}
+    assert all(info["_" + k].all() for k, _ in INFO_KEYS)
+    assert 1.0 <= info["payload_mass"].min() and info["payload_mass"].max() <= 2.0
+
+
+def test_next_step_autoreset_returns_the_first_observation_with_zero_reward():
+    venv = ScaraTrackVectorEnv(2, max_position_error=2e-4, payload_mass=6.0)
+    obs, info0 = venv.reset(seed=1)
+    zero = np.zeros((2, 4), np.float32)
+    ended_at = None
+    for k in range(200):
+        obs, r, term, trunc, info = venv.step(zero)
+        if term.any():
+            ended_at = k
+            assert info["termination"][term][0] == "position_error"
+            break
+    assert ended_at is not None
+    arm = int(np.flatnonzero(term)[0])
+    obs2, r2, term2, trunc2, info2 = venv.step(np.ones((2, 4), np.float32))  # the ended arm's action is ignored
+    assert r2[arm] == 0.0 and not term2[arm] and not trunc2[arm]
+    assert info2["t"][arm] == 0.0 and info2["clip_count"][arm] == 0
+    fresh = ScaraTrackVectorEnv(2, max_position_error=2e-4, payload_mass=6.0).reset(seed=1)[0]
+    np.testing.assert_array_equal(obs2[arm], fresh[arm])  # the path and payload are fixed: the same start
+
+
+def test_disabled_autoreset_holds_ended_arms_until_a_masked_reset():
+    venv = ScaraTrackVectorEnv(2, autoreset_mode="disabled", max_position_error=2e-4, payload_mass=6.0)
+    assert venv.metadata["autoreset_mode"] == gym.vector.AutoresetMode.DISABLED
+    venv.reset(seed=1)
+    zero = np.zeros((2, 4), np.float32)
+    while True:
+        obs, r, term, trunc, info = venv.step(zero)
+        if term.any():
+            break
+    arm = int(np.flatnonzero(term)[0])
+    t_end = info["t"][arm]
+    obs2, r2, term2, _, info2 = venv.step(zero)
+    assert info2["t"][arm] == t_end and r2[arm] == 0.0 and not term2[arm]  # stands still
+    mask = np.zeros(2, bool)
+    mask[arm] = True
+    other = 1 - arm
+    t_other = info2["t"][other]
+    obs3, info3 = venv.reset(options={"reset_mask": mask})
+    assert info3["t"][arm] == 0.0 and info3["t"][other] == t_other
+
+
+def test_reset_seeding_conventions():
+    venv = ScaraTrackVectorEnv(3, trajectory="random")
+    a, _ = venv.reset(seed=5)
+    b, _ = venv.reset(seed=[5, 6, 7])
+    np.testing.assert_array_equal(a, b)
+    c, _ = venv.reset(seed=[7, 6, 5])
+    np.testing.assert_array_equal(c[0], a[2])
+    d, _ = venv.reset()  # unseeded: each arm's generator goes on
+    assert not np.array_equal(d, a)
+    with pytest.raises(ValueError, match="one seed per arm"):
+        venv.reset(seed=[1, 2])
+
+
+def test_rgb_array_renders_arm_0():
+    venv = ScaraTrackVectorEnv(2, render_mode="rgb_array", width=96, height=72)
+    obs, _ = venv.reset(seed=0)
+    for _ in range(20):
+        obs, *_ = venv.step(_pd_actions(obs))
+    frame = venv.render()
+    assert frame.shape == (72, 96, 3) and frame.std() > 1.0
+    venv.close()
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    ({"control_dt": 0.0015}, "control_dt"), ({"payload_range": (3.0, 1.0)}, "payload_range"),
+    ({"reward_weights": {"speed": 1.0}}, "reward_weights"), ({"render_mode": "human"}, "human"),
+    ({"inner_controller": type("PerArm", (), {"reset": lambda s, t: None, "__call__": lambda s, t, q, qd: q})()},
+     "batched inner controller"),
+])
+def test_bad_kwargs_are_refused_like_the_single_env(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        ScaraTrackVectorEnv(2, **kwargs)
+
+
+@pytest.mark.parametrize("num_envs", [0, -1, 2.5, True, "4"])
+def test_bad_num_envs(num_envs):
+    with pytest.raises(ValueError, match="num_envs"):
+        ScaraTrackVectorEnv(num_envs)
+
+
+def test_bad_actions_and_options_raise_before_anything_changes():
+    venv = ScaraTrackVectorEnv(2)
+    with pytest.raises(RuntimeError, match="reset"):
+        venv.step(np.zeros((2, 4)))
+    obs, info = venv.reset(seed=0)
+    for bad in (np.zeros(4), np.zeros((3, 4)), np.full((2, 4), np.nan), "go"):
+        with pytest.raises(ValueError, match="action"):
+            venv.step(bad)
+    with pytest.raises(ValueError, match="one value per arm"):
+        venv.reset(options={"payload_mass": [1.0, 2.0, 3.0]})
+    with pytest.raises(ValueError, match="unknown reset options"):
+        venv.reset(options={"payload": 1.0})
+    obs2, *_ = venv.step(_pd_actions(obs))  # still usable
+    assert np.isfinite(obs2).all()

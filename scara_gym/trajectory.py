@@ -57,6 +57,7 @@ import numpy as np
 
 from scara_gym import dynamics, kinematics
 from scara_gym.params import ScaraParams
+from scara_gym.validation import real, reals
 
 MARKS = ("stop", "via", "circle")
 
@@ -75,6 +76,11 @@ REPORT_BLEND_TIME = 0.7  #: s, the report's Δt'
 REPORT_ELBOW = -1  #: the IK branch (sign of θ2) on which the report's path stays inside the joint ranges
 
 REACHABILITY_RATE = 100.0  #: Hz at which a path is sampled to check that every segment is reachable
+MAX_SEGMENT_TIME = 60.0  #: s, longest segment (the report's: 2 s)
+MAX_DURATION = 600.0  #: s, longest path: its 1 kHz reference table (25 floats a row) is then 120 MB
+TIMING_RTOL = 1e-9  #: relative round-off allowed on the timing rule W_j >= 2·blend_time
+SINGULAR_SIN = 1e-6  #: |sin θ2| below which J_A (det = a1·a2·sin θ2) is singular: the edge of the reach
+MAX_PATH_FILE_BYTES = 1 << 20  #: largest TOML path file read (1 MiB: some 10 000 points)
 
 
 @dataclass(frozen=True)
@@ -105,44 +111,18 @@ class Trajectory:
     def __init__(self, points: np.ndarray, marks: Sequence[str], segment_time: float | Sequence[float] = 2.0,
                  blend_time: float = REPORT_BLEND_TIME, params: ScaraParams | None = None,
                  elbow: int = REPORT_ELBOW, check_reachable: bool = True) -> None:
-        pts = np.asarray(points, dtype=np.float64)
-        if pts.ndim != 2 or pts.shape[1] not in (3, 4):
-            raise ValueError(f"points must have shape (N, 3) or (N, 4) (x, y, z[, phi]), got {pts.shape}")
-        if len(pts) < 2:
-            raise ValueError(f"points must hold at least 2 points, got {len(pts)}")
-        for i, p in enumerate(pts):
-            if not np.isfinite(p).all():
-                raise ValueError(f"point {i + 1} is not finite: {p.tolist()}")
-        if pts.shape[1] == 3:
-            pts = np.column_stack([pts, np.zeros(len(pts))])
-        marks = tuple(marks)
-        if len(marks) != len(pts):
-            raise ValueError(f"marks must have one entry per point ({len(pts)}), got {len(marks)}")
-        for i, m in enumerate(marks):
-            if m not in MARKS:
-                raise ValueError(f"point {i + 1}: mark must be one of {MARKS}, got {m!r}")
-        if marks[0] != "stop" or marks[-1] != "stop":
-            raise ValueError("the first and last points must be 'stop' points (the path starts and ends at rest)")
-        for i in range(1, len(pts) - 1):
-            if marks[i] == "circle" and "circle" in (marks[i - 1], marks[i + 1]):
-                raise ValueError(f"points {i} and {i + 1} are both 'circle': a segment can belong to one arc only")
-        for i in range(len(pts) - 1):
-            if np.linalg.norm(pts[i + 1, :3] - pts[i, :3]) < 1e-9:
-                raise ValueError(f"points {i + 1} and {i + 2} are duplicates: consecutive points must differ")
-        n_seg = len(pts) - 1
-        times = np.broadcast_to(np.asarray(segment_time, dtype=np.float64), (n_seg,)) if np.ndim(segment_time) == 0 \
-            else np.asarray(segment_time, dtype=np.float64)
-        if times.shape != (n_seg,):
-            raise ValueError(f"segment_time must be a number or one per segment ({n_seg}), got shape {times.shape}")
-        if not (np.isfinite(times).all() and (times > 0).all()):
-            raise ValueError(f"segment_time must be finite and positive, got {times.tolist()}")
-        blend = float(blend_time)
-        if not (math.isfinite(blend) and blend > 0):
-            raise ValueError(f"blend_time must be a finite positive number, got {blend_time!r}")
-        if blend > times.min():
-            raise ValueError(f"blend_time ({blend} s) must not exceed the shortest segment_time ({times.min()} s): "
-                             "a segment accelerates and decelerates for blend_time each")
-
+        pts = _check_points(points)
+        marks = _check_marks(marks, len(pts))
+        with np.errstate(over="ignore", invalid="ignore"):  # an overflow is refused by _check_finite below
+            _check_geometry(pts, marks)
+        times = _check_segment_times(segment_time, len(pts) - 1)
+        blend = _check_blend_time(blend_time)
+        if params is not None and not isinstance(params, ScaraParams):
+            raise ValueError(f"params must be a ScaraParams or None, got {type(params).__name__}")
+        if isinstance(elbow, bool | np.bool_) or elbow not in (1, -1):
+            raise ValueError(f"elbow must be +1 or -1, got {elbow!r}")
+        if not isinstance(check_reachable, bool | np.bool_):
+            raise ValueError(f"check_reachable must be a bool, got {check_reachable!r}")
         self.points = pts
         self.points.setflags(write=False)
         self.marks = marks
@@ -150,19 +130,23 @@ class Trajectory:
         self.blend_time = blend
         self.knot_times = np.concatenate([[0.0], np.cumsum(times)])
         self.duration = float(self.knot_times[-1])
-        self.elbow = elbow
+        self.elbow = int(elbow)
         self.params = params if params is not None else ScaraParams()
-        self._segments = self._build_segments()
+        self._window_t0, self._window_len = _windows(marks, self.knot_times, blend)
+        _check_timing(marks, times, self._window_len, self.knot_times, blend)
+        with np.errstate(over="ignore", invalid="ignore"):
+            self._segments = self._build_segments()
+        _check_finite(self._segments)
         self._pack()
         digest = hashlib.sha1(self.points.tobytes() + "|".join(marks).encode() + self.segment_times.tobytes()
-                              + repr((blend, elbow)).encode())
+                              + repr((blend, self.elbow)).encode())
         self.key = digest.hexdigest()  #: content hash: equal paths have equal keys (used by caches)
         if check_reachable:
-            self.check_reachable(self.params, elbow)
+            self.check_reachable(self.params, self.elbow)
 
     # ---- construction ----
     def _build_segments(self) -> list[_Segment]:
-        pts, marks, tk, dt = self.points, self.marks, self.knot_times, self.blend_time
+        pts, marks, dt = self.points, self.marks, self.blend_time
         arcs: dict[int, tuple[np.ndarray, float, np.ndarray]] = {}
         for k in range(1, len(pts) - 1):
             if marks[k] == "circle":
@@ -171,9 +155,7 @@ class Trajectory:
         segments = []
         for j in range(len(pts) - 1):
             a, b = pts[j, :3], pts[j + 1, :3]
-            h0 = dt / 2 if marks[j] == "via" else 0.0
-            h1 = dt / 2 if marks[j + 1] == "via" else 0.0
-            t0, window = tk[j] - h0, tk[j + 1] + h1 - (tk[j] - h0)
+            t0, window = float(self._window_t0[j]), float(self._window_len[j])
             geom: dict = {}
             if j in arcs:
                 centre, radius, normal = arcs[j]
@@ -303,14 +285,19 @@ class Trajectory:
         return float(np.max(self.acceleration_bound(mids)))
 
     def check_reachable(self, params: ScaraParams | None = None, elbow: int | None = None) -> None:
-        """Raise ``ValueError`` naming the point or the segment the arm cannot reach within its joint ranges."""
+        """Raise ``ValueError`` naming the point or the segment the arm cannot reach within its joint ranges, or
+        that touches the edge of the reach (θ2 = 0 or ±π, where J_A is singular and q̇_d = J_A⁻¹ẋ_d is undefined)."""
         p = params if params is not None else self.params
         e = self.elbow if elbow is None else elbow
         for i, pt in enumerate(self.points):
             try:
-                kinematics.inverse(pt, p, elbow=e)
+                q = kinematics.inverse(pt, p, elbow=e)
             except ValueError as exc:
                 raise ValueError(f"point {i + 1} {pt.tolist()} is not reachable: {exc}") from None
+            if _singular(q[None, :]).size:
+                raise ValueError(f"point {i + 1} {pt.tolist()} is not reachable: it is at the edge of the reach "
+                                 f"(planar radius {math.hypot(pt[0], pt[1]):.12g} m; the reach is |a1 - a2| = "
+                                 f"{abs(p.a1 - p.a2):g} m < r < a1 + a2 = {p.a1 + p.a2:g} m), {_SINGULAR_WHY}")
         for j, seg in enumerate(self._segments):
             n = max(8, int(math.ceil(seg.window * REACHABILITY_RATE)))
             t = np.linspace(seg.t0, seg.t0 + seg.window, n + 1)
@@ -322,10 +309,132 @@ class Trajectory:
                                  f"workspace: {exc}") from None
             if (np.abs(np.diff(q[:, 0])) > math.pi).any():
                 raise ValueError(f"segment {j + 1}->{j + 2} crosses theta1 = ±pi, outside the joint range")
+            if (k := _singular(q)).size:
+                raise ValueError(f"segment {j + 1}->{j + 2} touches the edge of the reach at t = {t[k[0]]:.6g} s, "
+                                 f"{_SINGULAR_WHY}")
 
     def __repr__(self) -> str:
         return (f"Trajectory({len(self.points)} points, {len(self.via_indices)} via, "
                 f"{self.marks.count('circle')} circle, duration={self.duration:g} s, blend_time={self.blend_time:g} s)")
+
+
+_SINGULAR_WHY = (f"where J_A is singular (|sin theta2| < {SINGULAR_SIN:g}: the arm stretched out or folded) and the "
+                 "joint reference q_dot = J_A^-1 x_dot is undefined; keep the path strictly inside the reach")
+
+
+def _singular(q: np.ndarray) -> np.ndarray:
+    """Indices of the rows of q (N, 4) where J_A is singular to working precision: det J_A = a1·a2·sin θ2 ≈ 0."""
+    return np.flatnonzero(np.abs(np.sin(q[:, 1])) < SINGULAR_SIN)
+
+
+def _check_points(points: object) -> np.ndarray:
+    """``points`` as a finite (N, 4) float array (φ = 0 appended to (N, 3)), N ≥ 2; ``ValueError`` otherwise."""
+    pts = reals(points, "points")
+    if pts.ndim != 2 or pts.shape[1] not in (3, 4):
+        raise ValueError(f"points must have shape (N, 3) or (N, 4) (x, y, z[, phi]), got {pts.shape}")
+    if len(pts) < 2:
+        raise ValueError(f"points must hold at least 2 points, got {len(pts)}")
+    for i, p in enumerate(pts):
+        if not np.isfinite(p).all():
+            raise ValueError(f"point {i + 1} is not finite: {p.tolist()}")
+    return np.column_stack([pts, np.zeros(len(pts))]) if pts.shape[1] == 3 else pts
+
+
+def _check_marks(marks: object, n: int) -> tuple[str, ...]:
+    """``marks`` as a tuple of ``n`` strings from ``MARKS``, starting and ending with ``"stop"``."""
+    try:
+        if isinstance(marks, str | bytes):
+            raise TypeError("a string")
+        marks = tuple(marks)  # type: ignore[arg-type]
+    except TypeError:
+        raise ValueError(f"marks must be a sequence of one mark per point, got {marks!r}") from None
+    if len(marks) != n:
+        raise ValueError(f"marks must have one entry per point ({n}), got {len(marks)}")
+    for i, m in enumerate(marks):
+        if not isinstance(m, str) or m not in MARKS:
+            raise ValueError(f"point {i + 1}: mark must be one of {MARKS}, got {m!r}")
+    if marks[0] != "stop" or marks[-1] != "stop":
+        raise ValueError("the first and last points must be 'stop' points (the path starts and ends at rest)")
+    return tuple(str(m) for m in marks)
+
+
+def _check_geometry(pts: np.ndarray, marks: tuple[str, ...]) -> None:
+    """No two adjacent ``circle`` points, no two consecutive points at the same position."""
+    for i in range(1, len(pts) - 1):
+        if marks[i] == "circle" and "circle" in (marks[i - 1], marks[i + 1]):
+            raise ValueError(f"points {i} and {i + 1} are both 'circle': a segment can belong to one arc only")
+    for i in range(len(pts) - 1):
+        if np.linalg.norm(pts[i + 1, :3] - pts[i, :3]) < 1e-9:
+            raise ValueError(f"points {i + 1} and {i + 2} are duplicates (the same x, y, z within 1 nm): "
+                             "consecutive points must differ, a turn of phi in place cannot be timed along the path")
+
+
+def _check_segment_times(segment_time: object, n_seg: int) -> np.ndarray:
+    """The (n_seg,) segment times [s]: finite, in (0, MAX_SEGMENT_TIME], summing to at most MAX_DURATION."""
+    times = reals(segment_time, "segment_time")
+    if times.ndim == 0:
+        times = np.full(n_seg, float(times))
+    if times.shape != (n_seg,):
+        raise ValueError(f"segment_time must be a number or one per segment ({n_seg}), got shape {times.shape}")
+    if not (np.isfinite(times).all() and (times > 0).all()):
+        raise ValueError(f"segment_time must be finite and positive, got {times.tolist()}")
+    if times.max() > MAX_SEGMENT_TIME:
+        j = int(np.argmax(times))
+        raise ValueError(f"segment_time must be at most MAX_SEGMENT_TIME = {MAX_SEGMENT_TIME:g} s, got "
+                         f"{times[j]:.6g} s for segment {j + 1}->{j + 2}")
+    if times.sum() > MAX_DURATION:
+        raise ValueError(f"the path's duration (sum of segment_time) must be at most MAX_DURATION = "
+                         f"{MAX_DURATION:g} s, got {times.sum():.6g} s: its reference tables are sampled at 1 kHz")
+    return times
+
+
+def _check_blend_time(blend_time: object) -> float:
+    """The blend (acceleration) time Δt' [s], finite and positive."""
+    blend = real(blend_time, "blend_time")
+    if not (math.isfinite(blend) and blend > 0):
+        raise ValueError(f"blend_time must be a finite positive number, got {blend_time!r}")
+    return blend
+
+
+def _windows(marks: tuple[str, ...], knot_times: np.ndarray, blend: float) -> tuple[np.ndarray, np.ndarray]:
+    """(start, length) [s] of each segment's window [t_j − h_j, t_{j+1} + h_{j+1}], h = Δt'/2 at a via point."""
+    h = np.where(np.array(marks) == "via", blend / 2, 0.0)
+    t0 = knot_times[:-1] - h[:-1]
+    return t0, knot_times[1:] + h[1:] - t0
+
+
+def timing_bound(mark_from: str, mark_to: str, blend_time: float) -> float:
+    """Shortest time [s] of a segment between points marked ``mark_from`` and ``mark_to``.
+
+    Its window T + (Δt'/2 per via end) must hold the acceleration and the deceleration ramps, Δt' each:
+    T ≥ 2Δt' between two non-via points, 1.5Δt' with one via end, Δt' between two via points.
+    """
+    return (2.0 - 0.5 * ((mark_from == "via") + (mark_to == "via"))) * blend_time
+
+
+def _check_timing(marks: tuple[str, ...], times: np.ndarray, windows: np.ndarray, knot_times: np.ndarray,
+                  blend: float) -> None:
+    """Refuse the first segment whose window cannot hold its two ramps: W_j ≥ 2Δt' (to round-off)."""
+    tol = TIMING_RTOL * 2.0 * blend + 4.0 * np.spacing(knot_times[1:])
+    bad = np.flatnonzero(windows < 2.0 * blend - tol)
+    if bad.size:
+        j = int(bad[0])
+        need = timing_bound(marks[j], marks[j + 1], blend)
+        raise ValueError(
+            f"segment {j + 1}->{j + 2} (points {j + 1} {marks[j]!r} and {j + 2} {marks[j + 1]!r}) cannot be timed: "
+            f"segment_time {times[j]:.10g} s < {need:.10g} s = {need / blend:g}·blend_time (blend_time = "
+            f"{blend:.10g} s). Rule: the trapezoid accelerates and decelerates for blend_time each, so its window "
+            "T + blend_time/2 per via end must last 2·blend_time: T >= 2·blend_time between non-via points, "
+            "1.5·blend_time with one via end, blend_time between two via points")
+
+
+def _check_finite(segments: list[_Segment]) -> None:
+    """Refuse a path whose lengths, speeds or accelerations overflow (points far apart, tiny times)."""
+    for j, g in enumerate(segments):
+        values = [g.length, g.cruise, g.accel, g.dphi / g.length, g.radius if g.centre is not None else 0.0]
+        if not np.isfinite(values).all() or (g.centre is not None and not np.isfinite(g.centre).all()):
+            raise ValueError(f"segment {j + 1}->{j + 2}: its length ({g.length:.6g} m), cruise speed "
+                             f"({g.cruise:.6g} m/s) or acceleration ({g.accel:.6g} m/s²) is not finite")
 
 
 def _circle(a: np.ndarray, b: np.ndarray, c: np.ndarray, k: int) -> tuple[np.ndarray, float, np.ndarray]:

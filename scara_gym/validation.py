@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import numbers
 
 import numpy as np
 
@@ -42,3 +43,43 @@ def positive(value: object, name: str, allow_zero: bool = False) -> float:
     if not math.isfinite(x) or x < 0.0 or (x == 0.0 and not allow_zero):
         raise ValueError(f"{name} must be a finite {'non-negative' if allow_zero else 'positive'} number, got {x}")
     return x
+
+
+def _only_reals(value: object) -> bool:
+    """True if ``value`` is a real number or nested lists/tuples/arrays of them (no bool, str, None, complex)."""
+    stack = [value]
+    while stack:
+        v = stack.pop()
+        if isinstance(v, np.ndarray):
+            if v.dtype.kind == "O":
+                stack.extend(v.ravel().tolist())
+            elif v.dtype.kind not in "iuf":
+                return False
+        elif isinstance(v, list | tuple):
+            stack.extend(v)
+        elif isinstance(v, bool | np.bool_) or not isinstance(v, numbers.Real):
+            return False
+    return True
+
+
+def reals(value: object, name: str) -> np.ndarray:
+    """``value`` (a number, or a regular nest of sequences/arrays of numbers) as a float64 array.
+
+    Booleans, strings, ``None`` and complex numbers are refused (``True`` is not 1 s, ``"2"`` is not 2 m), as are
+    ragged nests and ints too large for a float; NaN and inf pass (check finiteness apart). ``ValueError`` names
+    ``name``.
+    """
+    if not _only_reals(value):
+        raise ValueError(f"{name} must hold numbers only (no booleans, strings or None), got {value!r}")
+    try:
+        return np.array(value, dtype=np.float64)
+    except (TypeError, ValueError, OverflowError) as exc:
+        raise ValueError(f"{name} must be a number or a regular array of numbers, got {value!r}") from exc
+
+
+def real(value: object, name: str) -> float:
+    """``value`` as one Python float, refusing what :func:`reals` refuses and anything that is not a scalar."""
+    arr = reals(value, name)
+    if arr.ndim != 0:
+        raise ValueError(f"{name} must be one number, got shape {arr.shape}")
+    return float(arr)

@@ -68,12 +68,17 @@ def test_via_points_are_missed_by_a_bounded_positive_distance(report, fine):
         assert np.linalg.norm(xdk[:3]) > 0.01
 
 
+def _is_continuous(x, xd, xdd, grid=GRID):
+    """Mean-value test on a grid: a continuous signal with bounded derivative moves at most max|derivative|·grid
+    between grid points (a jump in x or ẋ breaks it)."""
+    vmax, amax = np.abs(xd).max(), np.abs(xdd).max()
+    return bool(np.abs(np.diff(x, axis=0)).max() <= vmax * grid * (1 + 1e-6)
+                and np.abs(np.diff(xd, axis=0)).max() <= amax * grid * (1 + 1e-6))
+
+
 def test_position_and_velocity_are_continuous(report, fine):
     t, x, xd, xdd = fine
-    vmax, amax = np.abs(xd).max(), np.abs(xdd).max()
-    # a continuous signal with bounded derivative moves at most max|derivative|·Δt between grid points
-    assert np.abs(np.diff(x, axis=0)).max() <= vmax * GRID * (1 + 1e-6)
-    assert np.abs(np.diff(xd, axis=0)).max() <= amax * GRID * (1 + 1e-6)
+    assert _is_continuous(x, xd, xdd)
     # and the same holds straight across every knot and blend end
     eps = 1e-9
     for ts in _switch_times(report):
@@ -137,6 +142,76 @@ def test_batched_and_scalar_sampling_agree(report):
         np.testing.assert_array_equal(x, xb[i])
         np.testing.assert_array_equal(v, vb[i])
         np.testing.assert_array_equal(a, ab[i])
+
+
+# Timing rule, derived from the windows: segment j's window is T_j + Δt'/2 per via end and must hold two ramps of
+# Δt' each, so T ≥ 2Δt' between non-via points, 1.5Δt' with one via end, Δt' between two via points.
+# (marks, segment times with None for the segment under test, bound factor, the bound as the message prints it)
+TIMING_CASES = [
+    (["stop", "stop"], [None], 2.0, "1.4"),
+    (["stop", "via", "stop"], [None, 3.0], 1.5, "1.05"),
+    (["stop", "via", "stop"], [3.0, None], 1.5, "1.05"),
+    (["stop", "via", "via", "stop"], [3.0, None, 3.0], 1.0, "0.7"),
+    (["stop", "circle", "stop"], [None, 3.0], 2.0, "1.4"),  # a circle point is not a via point
+    (["stop", "via", "circle", "stop"], [3.0, None, 3.0], 1.5, "1.05"),
+]
+TIMING_POINTS = [[0.5, 0.0, 0.2, 0.0], [0.6, 0.3, 0.3, 0.5], [0.4, 0.45, 0.25, 0.0], [0.3, 0.6, 0.3, 0.3]]
+
+
+def _timed(marks, times, t_seg, blend=0.7):
+    pts = TIMING_POINTS[:len(marks)]
+    return Trajectory(pts, marks, [t_seg if t is None else t for t in times], blend_time=blend)
+
+
+@pytest.mark.parametrize("marks, times, factor, printed", TIMING_CASES)
+def test_segment_just_below_the_timing_rule_is_refused_naming_it(marks, times, factor, printed):
+    j = times.index(None)
+    named = rf"segment {j + 1}->{j + 2} \(points {j + 1} '{marks[j]}' and {j + 2} '{marks[j + 1]}'\)"
+    with pytest.raises(ValueError, match=rf"{named} cannot be timed.* < {printed} s = {factor:g}·blend_time"):
+        _timed(marks, times, factor * 0.7 * (1 - 1e-6))
+
+
+@pytest.mark.parametrize("marks, times, factor, printed", TIMING_CASES)
+@pytest.mark.parametrize("scale", [1.0, "printed", 1 + 1e-6])
+def test_segment_at_or_above_the_timing_rule_is_continuous_and_stops(marks, times, factor, printed, scale):
+    t_seg = float(printed) if scale == "printed" else factor * 0.7 * scale
+    traj = _timed(marks, times, t_seg)
+    t = np.arange(-0.1, traj.duration + 0.1, GRID)
+    assert _is_continuous(*traj.sample(t))
+    for k in traj.stop_indices:
+        x, xd, _ = traj.sample(traj.knot_times[k])
+        assert np.abs(x - traj.points[k]).max() <= 1e-12 and np.abs(xd).max() <= 1e-12
+
+
+def test_stop_to_stop_segment_at_the_bound_does_not_overshoot():
+    a, b = np.array(TIMING_POINTS[0][:3]), np.array(TIMING_POINTS[1][:3])
+    traj = _timed(["stop", "stop"], [None], 1.4)
+    x, _, _ = traj.sample(np.arange(0.0, 1.4 + GRID, GRID))
+    u = (x[:, :3] - a) @ (b - a) / np.dot(b - a, b - a)  # position along the segment, 0 at a, 1 at b
+    assert u.min() >= -1e-12 and u.max() <= 1 + 1e-12
+    np.testing.assert_allclose(x[:, :3], a + u[:, None] * (b - a), atol=1e-12)  # on the line
+
+
+def test_timing_rule_allows_round_off_of_a_printed_bound():
+    # 1.5 · 0.2 = 0.30000000000000004 in floating point: a hand-written 0.3 s is at the bound, not below it
+    traj = _timed(["stop", "via", "stop"], [None, 3.0], 0.3, blend=0.2)
+    assert _is_continuous(*traj.sample(np.arange(0.0, traj.duration, GRID)))
+
+
+def test_the_issue_path_is_refused():
+    with pytest.raises(ValueError, match=r"segment 1->2 .*cannot be timed.*< 1.4 s"):
+        Trajectory([[0.5, 0, 0.2, 0], [0.6, 0.3, 0.3, 0]], ["stop", "stop"], segment_time=1.0)
+
+
+def test_continuity_criterion_catches_an_untimed_segment(monkeypatch):
+    """The criterion of the tests above fails on the path the rule refuses (built with the rule switched off)."""
+    import scara_gym.trajectory as trajectory
+
+    monkeypatch.setattr(trajectory, "_check_timing", lambda *args: None)
+    traj = Trajectory([[0.5, 0, 0.2, 0], [0.6, 0.3, 0.3, 0]], ["stop", "stop"], segment_time=1.0)
+    assert not _is_continuous(*traj.sample(np.arange(-0.1, 1.1, GRID)))
+    traj = _timed(["stop", "stop"], [None], 1.4 * 0.99)  # 1 % short
+    assert not _is_continuous(*traj.sample(np.arange(-0.1, 1.5, GRID)))
 
 
 def test_path_without_via_points_stops_at_every_point():
@@ -234,10 +309,51 @@ def test_toml_file_by_hand(tmp_path):
     ([[0.5, 0.3, 0.2], [0.6, 0, 0.2]], ["stop"], {}, "one entry per point"),
     # the straight segment from (0.5, 0.3) to (-0.5, -0.3) passes the base axis, inside the arm's inner radius
     ([[0.5, 0.3, 0.2], [-0.5, -0.28, 0.2]], ["stop", "stop"], {}, "segment 1->2"),
+    # the edge of the reach, r = a1 + a2 = 1 m (θ2 = 0: J_A singular), straight out and at 53.13°
+    ([[0.5, 0, 0.2], [1.0, 0, 0.2]], ["stop", "stop"], {}, r"point 2 .*edge of the reach.*planar radius 1 m"),
+    ([[0.5, 0, 0.2], [0.6, 0.8, 0.2]], ["stop", "stop"], {}, r"point 2 .*edge of the reach"),
+    ([[0.5, 0, 0.2], [1.0 + 1e-13, 0, 0.2]], ["stop", "stop"], {}, r"point 2 .*edge of the reach"),
+    # times: too long for the reference tables, booleans and strings are not numbers
+    ([[0.5, 0, 0.2], [0.6, 0, 0.2]], ["stop", "stop"], {"segment_time": 1e6}, r"segment_time .*at most.* 60 s"),
+    ([[0.5, 0, 0.2], [0.6, 0, 0.2]], ["stop", "stop"], {"segment_time": 60.001}, r"MAX_SEGMENT_TIME = 60 s"),
+    ([[0.3 + 0.05 * k, 0, 0.2] for k in range(12)], ["stop"] * 12, {"segment_time": 55.0}, r"MAX_DURATION = 600 s"),
+    ([[0.5, 0, 0.2], [0.6, 0, 0.2]], ["stop", "stop"], {"segment_time": True}, r"segment_time must hold numbers"),
+    ([[0.5, 0, 0.2], [0.6, 0, 0.2]], ["stop", "stop"], {"segment_time": "2.0"}, r"segment_time must hold numbers"),
+    ([[0.5, 0, 0.2], [0.6, 0, 0.2]], ["stop", "stop"], {"segment_time": [2.0, 2.0]}, r"segment_time .*one per"),
+    ([[0.5, 0, 0.2], [0.6, 0, 0.2]], ["stop", "stop"], {"segment_time": float("inf")}, r"segment_time .*finite"),
+    ([[0.5, 0, 0.2], [0.6, 0, 0.2]], ["stop", "stop"], {"blend_time": True}, r"blend_time must hold numbers"),
+    ([[0.5, 0, 0.2], [0.6, 0, 0.2]], ["stop", "stop"], {"blend_time": None}, r"blend_time must hold numbers"),
+    ([[0.5, 0, 0.2], [0.6, 0, 0.2]], ["stop", "stop"], {"blend_time": [0.7]}, r"blend_time must be one number"),
+    ([[0.5, 0, 0.2], [0.6, 0, 0.2]], ["stop", "stop"], {"blend_time": float("nan")}, r"blend_time .*finite"),
+    # points: not numbers, ragged, empty, overflowing
+    ([[0.5, 0, 0.2], [0.6, True, 0.2]], ["stop", "stop"], {}, r"points must hold numbers"),
+    ([[0.5, 0, 0.2], ["0.6", 0, 0.2]], ["stop", "stop"], {}, r"points must hold numbers"),
+    ([[0.5, 0, 0.2], [0.6, 0]], ["stop", "stop"], {}, r"points must be a number or a regular array"),
+    ([], [], {}, r"points must have shape \(N, 3\)"),
+    ([[0.5, 0, 0.2]], ["stop"], {}, r"at least 2 points"),
+    ([[1e308, 0, 0.2], [-1e308, 0, 0.2]], ["stop", "stop"], {"check_reachable": False}, r"segment 1->2.*not finite"),
+    ([[0.5, 0, 0.2, 1e308], [0.6, 0, 0.2, -1e308]], ["stop", "stop"], {"check_reachable": False}, r"not finite"),
+    ([[0.5, 0, 0.2], [0.5, 0, 0.2, 1.0][:3]], ["stop", "stop"], {}, "are duplicates"),
+    # marks and the other arguments
+    ([[0.5, 0, 0.2], [0.6, 0, 0.2]], "stopstop", {}, r"marks must be a sequence"),
+    ([[0.5, 0, 0.2], [0.6, 0, 0.2]], None, {}, r"marks must be a sequence"),
+    ([[0.5, 0, 0.2], [0.6, 0, 0.2]], ["stop", None], {}, r"point 2: mark must be one of"),
+    ([[0.5, 0, 0.2], [0.6, 0, 0.2]], ["stop", "stop"], {"elbow": 0}, r"elbow must be \+1 or -1"),
+    ([[0.5, 0, 0.2], [0.6, 0, 0.2]], ["stop", "stop"], {"elbow": True}, r"elbow must be \+1 or -1"),
+    ([[0.5, 0, 0.2], [0.6, 0, 0.2]], ["stop", "stop"], {"params": "default"}, r"params must be a ScaraParams"),
+    ([[0.5, 0, 0.2], [0.6, 0, 0.2]], ["stop", "stop"], {"check_reachable": "no"}, r"check_reachable must be a bool"),
 ])
 def test_bad_user_paths_are_rejected(points, marks, kwargs, match):
     with pytest.raises(ValueError, match=match):
-        Trajectory(np.array(points, dtype=float), marks, **kwargs)
+        Trajectory(points, marks, **kwargs)
+
+
+def test_a_point_just_inside_the_reach_is_accepted_with_a_finite_joint_reference():
+    traj = Trajectory([[0.5, 0, 0.2], [1.0 - 1e-9, 0, 0.2]], ["stop", "stop"])
+    q, qd, qdd = traj.sample_joint(np.linspace(0.0, traj.duration, 2001))
+    assert np.isfinite(q).all() and np.isfinite(qd).all() and np.isfinite(qdd).all()
+    x, _, _ = traj.sample(traj.duration)
+    np.testing.assert_allclose(kinematics.forward(q[-1], ScaraParams()), x, atol=1e-9)
 
 
 def test_bad_path_files_are_rejected(tmp_path):

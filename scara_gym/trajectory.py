@@ -48,6 +48,7 @@ from __future__ import annotations
 
 import hashlib
 import math
+import numbers
 import tomllib
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -528,13 +529,12 @@ def random_path(rng: np.random.Generator, n_points: int = 21, segment_time: floa
 
     Points are drawn uniformly in planar radius, polar angle and height (``RANDOM_*``); one interior point is
     a ``circle`` point; each other interior point is a via point with probability ``via_fraction``. A draw the arm
-    cannot follow (an unreachable segment, a degenerate circle) is rejected and drawn again.
+    cannot follow (an unreachable segment, a degenerate circle) is rejected and drawn again. With
+    ``segment_time`` < 2·``blend_time`` a segment needs a via end (the timing rule): stop points next to a non-via
+    point become via points, and a circle point next to an end point is drawn again.
     """
-    if not isinstance(rng, np.random.Generator):
-        raise ValueError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
-    if int(n_points) != n_points or n_points < 4:
-        raise ValueError(f"n_points must be an integer >= 4, got {n_points!r}")
-    n_points = int(n_points)
+    n_points, segment_time, blend_time, needs_via = _check_random_args(rng, n_points, segment_time, blend_time,
+                                                                       params, via_fraction, max_tries)
     for _ in range(max_tries):
         r = rng.uniform(*RANDOM_RADIUS, n_points)
         ang = rng.uniform(*RANDOM_ANGLE, n_points)
@@ -544,9 +544,8 @@ def random_path(rng: np.random.Generator, n_points: int = 21, segment_time: floa
         marks[0] = marks[-1] = "stop"
         k = int(rng.integers(1, n_points - 1))
         marks[k] = "circle"
-        for j in (k - 1, k + 1):
-            if marks[j] == "circle":
-                marks[j] = "stop"
+        if needs_via and (marks := _timeable_marks(marks, k)) is None:
+            continue
         try:
             traj = Trajectory(pts, marks, segment_time, blend_time, params=params)
         except ValueError:
@@ -554,3 +553,46 @@ def random_path(rng: np.random.Generator, n_points: int = 21, segment_time: floa
         if _feasible(traj):
             return traj
     raise ValueError(f"no reachable random path found in {max_tries} draws")  # pragma: no cover
+
+
+def _check_random_args(rng: object, n_points: object, segment_time: object, blend_time: object, params: object,
+                       via_fraction: object, max_tries: object) -> tuple[int, float, float, bool]:
+    """random_path's arguments checked before any draw: (n_points, segment_time, blend_time, needs_via)."""
+    if not isinstance(rng, np.random.Generator):
+        raise ValueError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
+    n = real(n_points, "n_points")
+    if not (math.isfinite(n) and n == int(n) and n >= 4):
+        raise ValueError(f"n_points must be an integer >= 4, got {n_points!r}")
+    seg = float(_check_segment_times(real(segment_time, "segment_time"), int(n) - 1)[0])
+    blend = _check_blend_time(blend_time)
+    if params is not None and not isinstance(params, ScaraParams):
+        raise ValueError(f"params must be a ScaraParams or None, got {type(params).__name__}")
+    frac = real(via_fraction, "via_fraction")
+    if not 0.0 <= frac <= 1.0:
+        raise ValueError(f"via_fraction must be in [0, 1], got {via_fraction!r}")
+    if isinstance(max_tries, bool) or not isinstance(max_tries, numbers.Integral) or max_tries < 1:
+        raise ValueError(f"max_tries must be a positive integer, got {max_tries!r}")
+    low = 1.0 - TIMING_RTOL
+    if seg < timing_bound("stop", "via", blend) * low:
+        raise ValueError(f"segment_time ({seg:g} s) must be at least 1.5·blend_time = {1.5 * blend:g} s for a random "
+                         "path: its first segment leaves a stop point (the timing rule)")
+    needs_via = seg < timing_bound("stop", "stop", blend) * low
+    if needs_via and n < 5:
+        raise ValueError(f"n_points must be >= 5 when segment_time ({seg:g} s) < 2·blend_time: the circle point then "
+                         "needs two interior via neighbours")
+    return int(n), seg, blend, needs_via
+
+
+def _timeable_marks(marks: list[str], k: int) -> list[str] | None:
+    """``marks`` with stop points made via points until every segment has a via end (for T < 2Δt'), or ``None``
+    when the circle point ``k`` (a non-via point) is next to an end point, which no such change can time."""
+    n = len(marks)
+    if k in (1, n - 2):
+        return None
+    out = list(marks)
+    out[k - 1] = out[k + 1] = "via"
+    for i in range(1, n - 1):
+        if out[i] == "stop" and out[i - 1] != "via":
+            out[i] = "via"
+    out[n - 2] = "via"  # the last segment ends at a stop point
+    return out

@@ -262,9 +262,70 @@ def test_random_paths_are_reachable_and_of_the_same_kind():
         traj = random_path(rng)
         assert len(traj.points) == 21 and traj.duration == 40.0
         assert "circle" in traj.marks and "via" in traj.marks
+        assert _obeys_timing_rule(traj)
         t = np.arange(0, traj.duration, 0.02)
         x, _, _ = traj.sample(t)
         kinematics.inverse(x, p, elbow=traj.elbow)
+
+
+def _obeys_timing_rule(traj):
+    """Every segment time at least (2 − 0.5 · number of via ends) · Δt' (the rule derived above)."""
+    vias = [(a == "via") + (b == "via") for a, b in zip(traj.marks[:-1], traj.marks[1:], strict=True)]
+    return bool((traj.segment_times >= (2.0 - 0.5 * np.array(vias)) * traj.blend_time).all())
+
+
+@pytest.mark.parametrize("via_fraction", [0.45, 0.0])  # 0: every draw is all stops until made timeable
+def test_random_paths_with_short_segments_give_every_segment_a_via_end(via_fraction):
+    rng = np.random.default_rng(11)
+    for _ in range(3):
+        # 1.05 s <= 1.35 s < 1.4 s: a stop-stop segment is untimeable, one with a via end is not
+        traj = random_path(rng, n_points=6, segment_time=1.35, via_fraction=via_fraction, max_tries=1000)
+        assert all("via" in pair for pair in zip(traj.marks[:-1], traj.marks[1:], strict=True))
+        assert _obeys_timing_rule(traj) and "circle" in traj.marks
+        assert _is_continuous(*traj.sample(np.arange(-0.1, traj.duration + 0.1, GRID)))
+
+
+@pytest.mark.parametrize("n", [5, 6, 7])
+def test_timeable_marks_only_turn_stops_into_vias_until_every_segment_has_one(n):
+    from itertools import product
+
+    from scara_gym.trajectory import _timeable_marks
+
+    for k in range(1, n - 1):
+        for inner in product(("stop", "via"), repeat=n - 2):
+            marks = ["stop", *inner, "stop"]
+            marks[k] = "circle"
+            out = _timeable_marks(marks, k)
+            if k in (1, n - 2):  # a circle (non-via) point next to an end point: no marks can time it
+                assert out is None
+                continue
+            assert all("via" in pair for pair in zip(out[:-1], out[1:], strict=True))
+            assert all(a == b or (a, b) == ("stop", "via") for a, b in zip(marks, out, strict=True))
+            assert out[0] == out[-1] == "stop" and out[k] == "circle"
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    ({"segment_time": 1.0}, r"segment_time .*at least 1.5·blend_time = 1.05 s"),
+    ({"segment_time": 1.2, "n_points": 4}, r"n_points must be >= 5"),
+    ({"segment_time": 1e6}, r"MAX_SEGMENT_TIME"),
+    ({"segment_time": True}, r"segment_time must hold numbers"),
+    ({"n_points": 400}, r"MAX_DURATION"),
+    ({"n_points": True}, r"n_points must hold numbers"),
+    ({"n_points": float("nan")}, r"n_points must be an integer"),
+    ({"n_points": 5.5}, r"n_points must be an integer"),
+    ({"blend_time": "0.7"}, r"blend_time must hold numbers"),
+    ({"via_fraction": 1.5}, r"via_fraction must be in \[0, 1\]"),
+    ({"via_fraction": float("nan")}, r"via_fraction must be in"),
+    ({"max_tries": 0}, r"max_tries must be a positive integer"),
+    ({"max_tries": 2.5}, r"max_tries must be a positive integer"),
+    ({"params": {}}, r"params must be a ScaraParams"),
+])
+def test_bad_random_path_arguments_are_refused_before_any_draw(kwargs, match):
+    rng = np.random.default_rng(0)
+    state = rng.bit_generator.state
+    with pytest.raises(ValueError, match=match):
+        random_path(rng, **kwargs)
+    assert rng.bit_generator.state == state  # nothing drawn
 
 
 def test_random_paths_are_deterministic():

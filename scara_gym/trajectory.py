@@ -49,6 +49,8 @@ from __future__ import annotations
 import hashlib
 import math
 import numbers
+import os
+import sys
 import tomllib
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -462,28 +464,89 @@ def report_trajectory(params: ScaraParams | None = None) -> Trajectory:
                       params=params, elbow=REPORT_ELBOW)
 
 
+PATH_FILE_KEYS = ("segment_time", "blend_time", "points")  #: top-level keys of a TOML path file
+POINT_KEYS = ("x", "y", "z", "phi", "mark")  #: keys of one [[points]] table
+
+
 def load_path(path: str | Path, params: ScaraParams | None = None, elbow: int = REPORT_ELBOW) -> Trajectory:
-    """A :class:`Trajectory` from a TOML path file (format in the module docstring)."""
-    path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text())
-    except (OSError, tomllib.TOMLDecodeError) as exc:
-        raise ValueError(f"path file {str(path)!r} cannot be read: {exc}") from None
+    """A :class:`Trajectory` from a TOML path file (format in the module docstring).
+
+    Every error is a ``ValueError`` naming the file: unreadable, larger than ``MAX_PATH_FILE_BYTES``, not UTF-8,
+    not TOML, an unknown key, a value of the wrong type (booleans and strings are not numbers), or a path the
+    :class:`Trajectory` refuses.
+    """
+    if not isinstance(path, str | os.PathLike):
+        raise ValueError(f"path must be a str or a path-like object, got {type(path).__name__}")
+    where = f"path file {str(path)!r}"
+    data = _read_toml(Path(path), where)
+    _check_keys(data, PATH_FILE_KEYS, where)
     rows = data.get("points")
     if not isinstance(rows, list) or not rows:
-        raise ValueError(f"path file {str(path)!r} needs a [[points]] array of tables")
-    pts, marks = [], []
-    for i, row in enumerate(rows):
-        missing = [k for k in ("x", "y", "z") if k not in row]
-        if missing:
-            raise ValueError(f"path file {str(path)!r}: point {i + 1} lacks {missing}")
-        try:
-            pts.append([float(row["x"]), float(row["y"]), float(row["z"]), float(row.get("phi", 0.0))])
-        except (TypeError, ValueError):
-            raise ValueError(f"path file {str(path)!r}: point {i + 1} has a non-numeric coordinate") from None
-        marks.append(row.get("mark", "stop"))
-    return Trajectory(np.array(pts), marks, data.get("segment_time", REPORT_SEGMENT_TIME),
-                      data.get("blend_time", REPORT_BLEND_TIME), params=params, elbow=elbow)
+        raise ValueError(f"{where} needs a [[points]] array of tables")
+    pts, marks = zip(*(_point_row(row, f"{where}: point {i + 1}") for i, row in enumerate(rows)), strict=True)
+    segment_time = data.get("segment_time", REPORT_SEGMENT_TIME)
+    if not _is_toml_number(segment_time) and not (isinstance(segment_time, list)
+                                                  and all(_is_toml_number(v) for v in segment_time)):
+        raise ValueError(f"{where}: segment_time must be a number or a list of numbers, got {segment_time!r}")
+    blend_time = data.get("blend_time", REPORT_BLEND_TIME)
+    if not _is_toml_number(blend_time):
+        raise ValueError(f"{where}: blend_time must be a number, got {blend_time!r}")
+    try:
+        return Trajectory(np.array(pts), marks, segment_time, blend_time, params=params, elbow=elbow)
+    except ValueError as exc:
+        raise ValueError(f"{where}: {exc}") from None
+
+
+def _read_toml(path: Path, where: str) -> dict:
+    """The parsed TOML document of ``path`` (UTF-8, at most ``MAX_PATH_FILE_BYTES``)."""
+    try:
+        with path.open("rb") as f:
+            raw = f.read(MAX_PATH_FILE_BYTES + 1)  # bounded: a huge or endless file is not read whole
+    except (OSError, ValueError) as exc:  # ValueError: an embedded NUL in the name
+        raise ValueError(f"{where} cannot be read: {exc}") from None
+    if len(raw) > MAX_PATH_FILE_BYTES:
+        raise ValueError(f"{where} is larger than MAX_PATH_FILE_BYTES = {MAX_PATH_FILE_BYTES} bytes")
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ValueError(f"{where} is not UTF-8 text (TOML must be): {exc}") from None
+    try:
+        return tomllib.loads(text)
+    except (tomllib.TOMLDecodeError, RecursionError) as exc:
+        raise ValueError(f"{where} cannot be read: {exc}") from None
+
+
+def _check_keys(table: dict, known: tuple[str, ...], where: str) -> None:
+    """Refuse keys outside ``known`` (a typo would otherwise be ignored silently)."""
+    unknown = [k for k in table if k not in known]
+    if unknown:
+        raise ValueError(f"{where}: unknown key(s) {unknown}; the known keys are {list(known)}")
+
+
+def _is_toml_number(value: object) -> bool:
+    """A TOML float (NaN and inf are refused later as not finite) or an integer that fits a float; a TOML boolean
+    is not a number."""
+    if isinstance(value, bool):
+        return False
+    return isinstance(value, float) or (isinstance(value, int) and abs(value) <= sys.float_info.max)
+
+
+def _point_row(row: object, where: str) -> tuple[list[float], str]:
+    """(x, y, z, φ) and the mark of one [[points]] table."""
+    if not isinstance(row, dict):
+        raise ValueError(f"{where} must be a table with keys {list(POINT_KEYS)}, got {row!r}")
+    _check_keys(row, POINT_KEYS, where)
+    missing = [k for k in ("x", "y", "z") if k not in row]
+    if missing:
+        raise ValueError(f"{where} lacks {missing}")
+    values = [row["x"], row["y"], row["z"], row.get("phi", 0.0)]
+    for key, v in zip(("x", "y", "z", "phi"), values, strict=True):
+        if not _is_toml_number(v):
+            raise ValueError(f"{where}: {key} must be a number, got {v!r}")
+    mark = row.get("mark", "stop")
+    if not isinstance(mark, str):
+        raise ValueError(f"{where}: mark must be a string, one of {MARKS}, got {mark!r}")
+    return [float(v) for v in values], mark
 
 
 def save_path(trajectory: Trajectory, path: str | Path) -> None:

@@ -1,6 +1,7 @@
 """The trajectory planner: exact stops, bounded via misses, continuity, derivatives, arcs, reachability."""
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -424,6 +425,73 @@ def test_bad_path_files_are_rejected(tmp_path):
     f.write_text("[[points]]\nx = 0.5\ny = 0.1\n")
     with pytest.raises(ValueError, match="lacks"):
         load_path(f)
+
+
+POINT_A, POINT_B = "[[points]]\nx = 0.5\ny = 0.0\nz = 0.2\n", "[[points]]\nx = 0.6\ny = 0.3\nz = 0.3\n"
+
+
+@pytest.mark.parametrize("text, match", [
+    ("segment_time = true\n" + POINT_A + POINT_B, r"segment_time must be a number or a list of numbers, got True"),
+    ("segment_time = [2.0, false]\n" + POINT_A + POINT_B, r"segment_time must be a number"),
+    ('segment_time = "2.0"\n' + POINT_A + POINT_B, r"segment_time must be a number"),
+    ("blend_time = true\n" + POINT_A + POINT_B, r"blend_time must be a number, got True"),
+    ("blend_time = [0.7]\n" + POINT_A + POINT_B, r"blend_time must be a number"),
+    ("segment_time = 1e6\n" + POINT_A + POINT_B, r"MAX_SEGMENT_TIME = 60 s"),
+    ("segment_time = 1.0\n" + POINT_A + POINT_B, r"segment 1->2 .*cannot be timed.*< 1.4 s"),
+    (POINT_A + POINT_B.replace("y = 0.3", "y = 0.3\nMark = 'via'"),
+     r"point 2: unknown key\(s\) \['Mark'\]; the known keys are \['x', 'y', 'z', 'phi', 'mark'\]"),
+    ("segment_tim = 1.5\n" + POINT_A + POINT_B, r"unknown key\(s\) \['segment_tim'\]; the known keys are"),
+    (POINT_A + POINT_B.replace("x = 0.6", "x = true"), r"point 2: x must be a number, got True"),
+    (POINT_A + POINT_B.replace("x = 0.6", 'x = "0.6"'), r"point 2: x must be a number, got '0.6'"),
+    (POINT_A + POINT_B.replace("x = 0.6", "x = 1" + "0" * 400), r"point 2: x must be a number"),
+    (POINT_A + POINT_B.replace("x = 0.6", "x = 0.6\nphi = 1979-05-27"), r"point 2: phi must be a number"),
+    (POINT_A + POINT_B.replace("x = 0.6", "x = nan"), r"point 2 is not finite"),
+    (POINT_A + POINT_B.replace("x = 0.6", "x = 1e400"), r"point 2 is not finite"),  # TOML reads it as inf
+    (POINT_A + POINT_B.replace("y = 0.3", "y = 0.3\nmark = 3"), r"point 2: mark must be a string"),
+    (POINT_A + POINT_B.replace("y = 0.3", 'y = 0.3\nmark = "Via"'), r"point 2: mark must be one of"),
+    (POINT_A + POINT_B.replace("x = 0.6\ny = 0.3", "x = 1.0\ny = 0.0"), r"point 2 .*edge of the reach"),
+    (POINT_A + POINT_A, r"points 1 and 2 are duplicates"),
+    (POINT_A, r"at least 2 points"),
+    ("points = []\n", r"needs a \[\[points\]\] array of tables"),
+    ("points = [1, 2]\n", r"point 1 must be a table"),
+    ("[points]\nx = 0.5\n", r"needs a \[\[points\]\] array of tables"),
+    ("", r"needs a \[\[points\]\]"),
+    ("a = " + "[" * 5000 + "]" * 5000 + "\n", r"cannot be read"),  # nesting deeper than the parser's recursion
+    ("x = = 1\n", r"cannot be read"),
+])
+def test_bad_path_file_contents_are_refused_naming_the_file(tmp_path, text, match):
+    f = tmp_path / "bad.toml"
+    f.write_text(text, encoding="utf-8")
+    with pytest.raises(ValueError, match=rf"^path file {re.escape(repr(str(f)))}.*{match}"):
+        load_path(f)
+
+
+def test_binary_and_oversized_path_files_are_refused_naming_the_file(tmp_path):
+    f = tmp_path / "binary.toml"
+    f.write_bytes(b"segment_time = 2.0\n\xff\xfe\x00\x81 = 1\n")
+    with pytest.raises(ValueError, match=rf"path file {re.escape(repr(str(f)))} is not UTF-8"):
+        load_path(f)
+    f = tmp_path / "big.toml"
+    f.write_text(POINT_A + POINT_B + "#" * (1 << 20))  # valid TOML, past the 1 MiB bound
+    with pytest.raises(ValueError, match=r"big.toml' is larger than MAX_PATH_FILE_BYTES = 1048576"):
+        load_path(f)
+    f.write_text(POINT_A + POINT_B + "#" * ((1 << 20) - len(POINT_A + POINT_B) - 1) + "\n")  # exactly 1 MiB: read
+    assert load_path(f).marks == ("stop", "stop")
+
+
+@pytest.mark.parametrize("path, match", [
+    (None, r"path must be a str or a path-like object, got NoneType"),
+    (42, r"path must be a str or a path-like object, got int"),
+    ("bad\0name.toml", r"path file .*cannot be read"),
+])
+def test_bad_path_arguments_are_refused(path, match):
+    with pytest.raises(ValueError, match=match):
+        load_path(path)
+
+
+def test_a_directory_is_not_a_path_file(tmp_path):
+    with pytest.raises(ValueError, match=rf"path file {re.escape(repr(str(tmp_path)))} cannot be read"):
+        load_path(tmp_path)
 
 
 def test_bad_sample_times_and_rng():

@@ -83,6 +83,7 @@ MAX_SEGMENT_TIME = 60.0  #: s, longest segment (the report's: 2 s)
 MAX_DURATION = 600.0  #: s, longest path: its 1 kHz reference table (25 floats a row) is then 120 MB
 TIMING_RTOL = 1e-9  #: relative round-off allowed on the timing rule W_j >= 2·blend_time
 SINGULAR_SIN = 1e-6  #: |sin θ2| below which J_A (det = a1·a2·sin θ2) is singular: the edge of the reach
+MAX_COORDINATE = 1e6  #: m and rad: bound on |x|, |y|, |z|, |φ| of a point (keeps every sum of the sampler finite)
 MAX_PATH_FILE_BYTES = 1 << 20  #: largest TOML path file read (1 MiB: some 10 000 points)
 
 
@@ -340,6 +341,9 @@ def _check_points(points: object) -> np.ndarray:
     for i, p in enumerate(pts):
         if not np.isfinite(p).all():
             raise ValueError(f"point {i + 1} is not finite: {p.tolist()}")
+        if np.abs(p).max() > MAX_COORDINATE:
+            raise ValueError(f"point {i + 1} {p.tolist()}: |x|, |y|, |z| and |phi| must be at most MAX_COORDINATE = "
+                             f"{MAX_COORDINATE:g} (m, rad)")
     return np.column_stack([pts, np.zeros(len(pts))]) if pts.shape[1] == 3 else pts
 
 
@@ -432,12 +436,15 @@ def _check_timing(marks: tuple[str, ...], times: np.ndarray, windows: np.ndarray
 
 
 def _check_finite(segments: list[_Segment]) -> None:
-    """Refuse a path whose lengths, speeds or accelerations overflow (points far apart, tiny times)."""
+    """Refuse a path the sampler would overflow on: each term of x, ẋ, ẍ must stay finite (tiny times or lengths
+    against a large turn of φ, an arc through nearly coincident points)."""
     for j, g in enumerate(segments):
-        values = [g.length, g.cruise, g.accel, g.dphi / g.length, g.radius if g.centre is not None else 0.0]
-        if not np.isfinite(values).all() or (g.centre is not None and not np.isfinite(g.centre).all()):
+        kphi = g.dphi / g.length
+        terms = (g.length, g.cruise, g.accel * g.window * g.window, g.cruise * g.cruise / g.radius, kphi * g.cruise,
+                 kphi * g.accel)
+        if not all(math.isfinite(v) for v in terms) or (g.centre is not None and not np.isfinite(g.centre).all()):
             raise ValueError(f"segment {j + 1}->{j + 2}: its length ({g.length:.6g} m), cruise speed "
-                             f"({g.cruise:.6g} m/s) or acceleration ({g.accel:.6g} m/s²) is not finite")
+                             f"({g.cruise:.6g} m/s) or acceleration ({g.accel:.6g} m/s²) overflows: not finite")
 
 
 def _circle(a: np.ndarray, b: np.ndarray, c: np.ndarray, k: int) -> tuple[np.ndarray, float, np.ndarray]:

@@ -393,8 +393,11 @@ def test_toml_file_by_hand(tmp_path):
     ([[0.5, 0, 0.2], [0.6, 0]], ["stop", "stop"], {}, r"points must be a number or a regular array"),
     ([], [], {}, r"points must have shape \(N, 3\)"),
     ([[0.5, 0, 0.2]], ["stop"], {}, r"at least 2 points"),
-    ([[1e308, 0, 0.2], [-1e308, 0, 0.2]], ["stop", "stop"], {"check_reachable": False}, r"segment 1->2.*not finite"),
-    ([[0.5, 0, 0.2, 1e308], [0.6, 0, 0.2, -1e308]], ["stop", "stop"], {"check_reachable": False}, r"not finite"),
+    ([[1e308, 0, 0.2], [-1e308, 0, 0.2]], ["stop", "stop"], {"check_reachable": False}, r"point 1 .*MAX_COORDINATE"),
+    ([[0.5, 0, 0.2, 0], [0.6, 0, 0.2, -1e6 - 1]], ["stop", "stop"], {"check_reachable": False}, "point 2 .*1e\\+06"),
+    # timeable (T = 2Δt') but a = L / (Δt' (T − Δt')) = 1e-4 / 1e-320 overflows
+    ([[0.5, 0, 0.2], [0.5001, 0, 0.2]], ["stop", "stop"], {"segment_time": 2e-160, "blend_time": 1e-160},
+     r"segment 1->2: .*overflows"),
     ([[0.5, 0, 0.2], [0.5, 0, 0.2, 1.0][:3]], ["stop", "stop"], {}, "are duplicates"),
     # marks and the other arguments
     ([[0.5, 0, 0.2], [0.6, 0, 0.2]], "stopstop", {}, r"marks must be a sequence"),

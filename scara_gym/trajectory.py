@@ -83,7 +83,8 @@ MAX_SEGMENT_TIME = 60.0  #: s, longest segment (the report's: 2 s)
 MAX_DURATION = 600.0  #: s, longest path: its 1 kHz reference table (25 floats a row) is then 120 MB
 TIMING_RTOL = 1e-9  #: relative round-off allowed on the timing rule W_j >= 2·blend_time
 SINGULAR_SIN = 1e-6  #: |sin θ2| below which J_A (det = a1·a2·sin θ2) is singular: the edge of the reach
-MAX_COORDINATE = 1e6  #: m and rad: bound on |x|, |y|, |z|, |φ| of a point (keeps every sum of the sampler finite)
+MIN_BLEND_TIME = 1e-3  #: s, shortest blend time Δt' (the 1 ms physics step)
+MAX_COORDINATE = 1e6  #: m and rad, bound on |x|, |y|, |z|, |φ| of a point
 MAX_PATH_FILE_BYTES = 1 << 20  #: largest TOML path file read (1 MiB: some 10 000 points)
 
 
@@ -117,8 +118,7 @@ class Trajectory:
                  elbow: int = REPORT_ELBOW, check_reachable: bool = True) -> None:
         pts = _check_points(points)
         marks = _check_marks(marks, len(pts))
-        with np.errstate(over="ignore", invalid="ignore"):  # an overflow is refused by _check_finite below
-            _check_geometry(pts, marks)
+        _check_geometry(pts, marks)
         times = _check_segment_times(segment_time, len(pts) - 1)
         blend = _check_blend_time(blend_time)
         if params is not None and not isinstance(params, ScaraParams):
@@ -138,9 +138,7 @@ class Trajectory:
         self.params = params if params is not None else ScaraParams()
         self._window_t0, self._window_len = _windows(marks, self.knot_times, blend)
         _check_timing(marks, times, self._window_len, self.knot_times, blend)
-        with np.errstate(over="ignore", invalid="ignore"):
-            self._segments = self._build_segments()
-        _check_finite(self._segments)
+        self._segments = self._build_segments()
         self._pack()
         digest = hashlib.sha1(self.points.tobytes() + "|".join(marks).encode() + self.segment_times.tobytes()
                               + repr((blend, self.elbow)).encode())
@@ -396,10 +394,13 @@ def _check_segment_times(segment_time: object, n_seg: int) -> np.ndarray:
 
 
 def _check_blend_time(blend_time: object) -> float:
-    """The blend (acceleration) time Δt' [s], finite and positive."""
+    """The blend (acceleration) time Δt' [s]: finite, at least ``MIN_BLEND_TIME``."""
     blend = real(blend_time, "blend_time")
     if not (math.isfinite(blend) and blend > 0):
         raise ValueError(f"blend_time must be a finite positive number, got {blend_time!r}")
+    if blend < MIN_BLEND_TIME:
+        raise ValueError(f"blend_time must be at least MIN_BLEND_TIME = {MIN_BLEND_TIME:g} s (one physics step: a "
+                         f"shorter ramp is a velocity jump between two samples of the reference), got {blend:g} s")
     return blend
 
 
@@ -433,18 +434,6 @@ def _check_timing(marks: tuple[str, ...], times: np.ndarray, windows: np.ndarray
             f"{blend:.10g} s). Rule: the trapezoid accelerates and decelerates for blend_time each, so its window "
             "T + blend_time/2 per via end must last 2·blend_time: T >= 2·blend_time between non-via points, "
             "1.5·blend_time with one via end, blend_time between two via points")
-
-
-def _check_finite(segments: list[_Segment]) -> None:
-    """Refuse a path the sampler would overflow on: each term of x, ẋ, ẍ must stay finite (tiny times or lengths
-    against a large turn of φ, an arc through nearly coincident points)."""
-    for j, g in enumerate(segments):
-        kphi = g.dphi / g.length
-        terms = (g.length, g.cruise, g.accel * g.window * g.window, g.cruise * g.cruise / g.radius, kphi * g.cruise,
-                 kphi * g.accel)
-        if not all(math.isfinite(v) for v in terms) or (g.centre is not None and not np.isfinite(g.centre).all()):
-            raise ValueError(f"segment {j + 1}->{j + 2}: its length ({g.length:.6g} m), cruise speed "
-                             f"({g.cruise:.6g} m/s) or acceleration ({g.accel:.6g} m/s²) overflows: not finite")
 
 
 def _circle(a: np.ndarray, b: np.ndarray, c: np.ndarray, k: int) -> tuple[np.ndarray, float, np.ndarray]:

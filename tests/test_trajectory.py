@@ -395,9 +395,10 @@ def test_toml_file_by_hand(tmp_path):
     ([[0.5, 0, 0.2]], ["stop"], {}, r"at least 2 points"),
     ([[1e308, 0, 0.2], [-1e308, 0, 0.2]], ["stop", "stop"], {"check_reachable": False}, r"point 1 .*MAX_COORDINATE"),
     ([[0.5, 0, 0.2, 0], [0.6, 0, 0.2, -1e6 - 1]], ["stop", "stop"], {"check_reachable": False}, "point 2 .*1e\\+06"),
-    # timeable (T = 2Δt') but a = L / (Δt' (T − Δt')) = 1e-4 / 1e-320 overflows
+    # timeable (T = 2Δt') but shorter than a physics step (Δt' = 1e-160 s made a = 1e319 m/s², NaN samples)
     ([[0.5, 0, 0.2], [0.5001, 0, 0.2]], ["stop", "stop"], {"segment_time": 2e-160, "blend_time": 1e-160},
-     r"segment 1->2: .*overflows"),
+     r"blend_time must be at least MIN_BLEND_TIME = 0.001 s"),
+    ([[0.5, 0, 0.2], [0.6, 0, 0.2]], ["stop", "stop"], {"blend_time": 0.999e-3}, r"MIN_BLEND_TIME"),
     ([[0.5, 0, 0.2], [0.5, 0, 0.2, 1.0][:3]], ["stop", "stop"], {}, "are duplicates"),
     # marks and the other arguments
     ([[0.5, 0, 0.2], [0.6, 0, 0.2]], "stopstop", {}, r"marks must be a sequence"),
@@ -411,6 +412,15 @@ def test_toml_file_by_hand(tmp_path):
 def test_bad_user_paths_are_rejected(points, marks, kwargs, match):
     with pytest.raises(ValueError, match=match):
         Trajectory(points, marks, **kwargs)
+
+
+def test_the_shortest_blend_time_and_the_extreme_coordinates_are_accepted():
+    traj = Trajectory([[0.5, 0, 0.2], [0.6, 0, 0.2], [0.6, 0.1, 0.2]], ["stop", "via", "stop"], 1.5e-3, 1e-3)
+    t = np.arange(0.0, traj.duration, 1e-6)
+    assert _is_continuous(*traj.sample(t), grid=1e-6)
+    far = Trajectory([[1e6, -1e6, 1e6, -1e6], [-1e6, 1e6, -1e6, 1e6]], ["stop", "stop"], check_reachable=False)
+    x, xd, xdd = far.sample(np.linspace(0.0, 2.0, 2001))
+    assert np.isfinite(x).all() and np.abs(x).max() == 1e6
 
 
 def test_a_point_just_inside_the_reach_is_accepted_with_a_finite_joint_reference():

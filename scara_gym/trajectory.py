@@ -12,6 +12,8 @@ points take 40 s). Segment j moves from point j to point j+1 along its arc lengt
 velocity profile over its window [t_j − h_j, t_{j+1} + h_{j+1}], where h = Δt'/2 at a via point and 0 elsewhere.
 *Cruise-velocity rule:* every segment accelerates and decelerates for exactly the blend time Δt' (the report's
 0.7 s), so over a window of length W its cruise speed is v_c = L/(W − Δt') and its acceleration v_c/Δt'.
+*Timing rule:* the window must hold both ramps, W ≥ 2Δt', i.e. T ≥ 2Δt' between two non-via points, 1.5Δt' with
+one via end, Δt' between two via points (:func:`timing_bound`); a path breaking it is refused.
 The position is the superposition of the segments' displacements (Siciliano et al., Sect. 4.4.3):
 
     x(t) = x_0 + Σ_j [Γ_j(s_j(t)) − Γ_j(0)]

@@ -1,15 +1,14 @@
-"""Cost of each baseline controller per call (µs), and the closed-loop rate of env + inverse dynamics against raw
-mj_step/s of the same model, measured in the same run.
+"""Cost of each baseline controller per call and per arm (µs, for 1 and 64 arms in one call), and the closed-loop
+rate of env + inverse dynamics against raw mj_step/s of the same model, measured in the same run.
 
-Closed loop: (a) inverse dynamics as the env's inner controller at 1 kHz with the policy at 10 ms (the residual-RL
-set-up), counted in physics steps/s, with the env's compiled step (the default) and its Python step
-(SCARA_GYM_PYTHON_STEP=1); (b) inverse dynamics as a Gymnasium policy at control_dt = 1 ms.
+Closed loop: (a) inverse dynamics as the single env's inner controller at 1 kHz with the policy at 10 ms (the
+residual-RL set-up), counted in physics steps/s; (b) inverse dynamics as a Gymnasium policy at control_dt = 1 ms.
+The vector env's closed loop (N arms, batched inverse dynamics inside) is in benchmarks/env_speed.py.
 
 Run: .venv/bin/python benchmarks/controller_speed.py
 """
 
 import copy
-import os
 import time
 import timeit
 
@@ -22,20 +21,16 @@ import scara_gym  # noqa: F401
 from baselines import clik
 
 
-def per_call_us(ctrl, task, n=5000) -> float:
-    ctrl.reset(task)
-    q, qd = np.array(ctrl._q_d[1000]), np.array(ctrl._qd_d[1000])
-    t = 1.0
-    return min(timeit.repeat(lambda: ctrl(t, q, qd), number=n, repeat=3)) / n * 1e6
+def per_arm_us(ctrl, task, arms: int, n=2000) -> float:
+    """µs per arm of one call for ``arms`` arms on the same task (states 1 s into the reference)."""
+    ctrl.reset([task] * arms)
+    row = ctrl._rows.tables[0][1000]
+    q, qd, t = np.tile(row[0:4], (arms, 1)), np.tile(row[4:8], (arms, 1)), np.full(arms, 1.0)
+    return min(timeit.repeat(lambda: ctrl(t, q, qd), number=n, repeat=3)) / n / arms * 1e6
 
 
-def closed_loop_inner(seconds: float = 10.0, python_step: bool = False) -> float:
-    if python_step:
-        os.environ["SCARA_GYM_PYTHON_STEP"] = "1"
-    try:
-        env = gym.make("Scara-Track-v0", inner_controller=baselines.make("inverse_dynamics"), control_dt=0.01)
-    finally:
-        os.environ.pop("SCARA_GYM_PYTHON_STEP", None)
+def closed_loop_inner(seconds: float = 10.0) -> float:
+    env = gym.make("Scara-Track-v0", inner_controller=baselines.make("inverse_dynamics"), control_dt=0.01)
     env.reset(seed=0)
     zero = np.zeros(4, dtype=np.float32)
     n = int(seconds / 0.01)
@@ -78,16 +73,15 @@ def main() -> None:
     env.reset(seed=0)
     task = env.unwrapped.task
     clik.cached_reference("clik2", task.trajectory, task.params, task.duration)  # not part of a call
-    print(f"{'controller':<22}{'µs/call':>10}")
+    print(f"{'controller':<22}{'µs/call, 1 arm':>16}{'µs/arm, 64 arms':>17}")
     for name in baselines.names():
-        print(f"{name:<22}{per_call_us(baselines.make(name), task):>10.1f}")
+        one, many = per_arm_us(baselines.make(name), task, 1), per_arm_us(baselines.make(name), task, 64)
+        print(f"{name:<22}{one:>16.1f}{many:>17.2f}")
     raw = raw_rate()
     inner = closed_loop_inner()
-    inner_py = closed_loop_inner(python_step=True)
     pol = closed_loop_policy()
     print(f"\nraw mj_step/s                                   {raw:>10,.0f}")
     print(f"env + inverse dynamics inner (1 kHz), steps/s   {inner:>10,.0f}   ratio {inner / raw:.2f}")
-    print(f"  the same with the Python step, steps/s        {inner_py:>10,.0f}   ratio {inner_py / raw:.2f}")
     print(f"env + inverse dynamics policy (1 kHz), steps/s  {pol:>10,.0f}   ratio {pol / raw:.2f}")
     print("(target: closed-loop >= 1/6 of raw mj_step/s)")
 

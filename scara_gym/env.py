@@ -190,9 +190,9 @@ class ScaraTrackEnv(gym.Env):
         return {name: obs[..., sl].copy() for name, sl in OBSERVATION_SLICES.items()}
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
-        options = episode.check_options(options)
         self._n_steps = self._k = 0  # a reset that fails leaves the env needing a reset
         self.task = None
+        options = episode.check_options(options)
         super().reset(seed=seed)
         ep = episode.draw(self.settings, self.np_random, options, self._references)
         self._set_model(ep.payload_mass, ep.friction_scale)

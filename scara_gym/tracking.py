@@ -189,10 +189,12 @@ class Floats:
                 return v
         return default
 
+    any = bool
+
     @staticmethod
-    def row(columns) -> np.ndarray:
-        """The columns as one float64 vector."""
-        return np.array(columns, dtype=np.float64)
+    def row(columns, dtype=np.float64) -> np.ndarray:
+        """The columns as one vector."""
+        return np.array(columns, dtype=dtype)
 
     @staticmethod
     def names(code: int) -> str:
@@ -215,10 +217,12 @@ class Arrays:
             out = np.where(c, v, out)
         return out
 
+    any = staticmethod(np.any)
+
     @staticmethod
-    def row(columns) -> np.ndarray:
-        """The columns side by side: (N, len(columns)) float64."""
-        return np.ascontiguousarray(np.array(columns, dtype=np.float64).T)
+    def row(columns, dtype=np.float64) -> np.ndarray:
+        """The columns side by side: (N, len(columns))."""
+        return np.ascontiguousarray(np.array(columns, dtype=dtype).T)
 
     @staticmethod
     def names(code: np.ndarray) -> np.ndarray:
@@ -281,9 +285,9 @@ assert [n for n, _, _ in OBSERVATION_PARTS] == ["q", "qd", "x", *REFERENCE_NAMES
 def observation(q, qd, reference, out: Outcome, bounds: tuple[np.ndarray, np.ndarray], xp=Floats) -> np.ndarray:
     """The float32 observation, parts in the order of :data:`OBSERVATION_PARTS` ((41,) or (N, 41)); clipped to
     ``bounds`` where the episode terminated (the last observation of a diverged arm stays inside the box)."""
-    obs = xp.row([*q, *qd, *out.measured[:4], *reference, *out.measured[4:]]).astype(np.float32)
-    ended = np.asarray(out.termination) != 0
-    if ended.any():
+    obs = xp.row([*q, *qd, *out.measured[:4], *reference, *out.measured[4:]], np.float32)
+    ended = out.termination != 0
+    if xp.any(ended):
         if obs.ndim == 1:
             np.clip(obs, bounds[0], bounds[1], out=obs)
         else:

@@ -404,3 +404,75 @@ def test_payload_known_changes_the_nominal_model_only():
     b.reset(seed=0)
     assert a.task.params.payload_mass == 0.0 and b.task.params.payload_mass == 3.0
     assert mujoco.mj_getTotalmass(a.model) == mujoco.mj_getTotalmass(b.model)
+
+
+def test_dt_and_render_fps_follow_the_control_period():
+    for dt in (0.001, 0.01, 0.04):
+        env = gym.make(ENV_ID, control_dt=dt)
+        assert env.unwrapped.dt == dt and env.metadata["render_fps"] == round(1 / dt)
+
+
+def test_the_payload_lives_in_one_place():
+    from scara_gym.params import ScaraParams
+
+    env = ScaraTrackEnv(params=ScaraParams(payload_mass=5.0))
+    _, info = env.reset(seed=0)
+    assert info["payload_mass"] == 5.0
+    assert env.model.body_mass[env.model.body("payload").id] == 5.0  # the simulated one, not a kwarg default
+    assert ScaraTrackEnv(payload_mass=1.5).reset(seed=0)[1]["payload_mass"] == 1.5
+    assert ScaraTrackEnv(params=ScaraParams(payload_mass=5.0), payload_mass=5.0).payload_mass == 5.0
+    with pytest.raises(ValueError, match="payload_mass.*one place"):
+        ScaraTrackEnv(params=ScaraParams(payload_mass=5.0), payload_mass=3.0)
+
+
+class _Returns:
+    """A per-arm inner controller that returns a fixed value (a test helper)."""
+
+    def __init__(self, value):
+        self.value = value
+
+    def reset(self, task):
+        pass
+
+    def __call__(self, t, q, qd):
+        return self.value
+
+
+def test_a_non_finite_inner_torque_ends_the_episode_as_diverged():
+    for bad in ([np.nan, 0.0, 0.0, 0.0], [0.0, 0.0, np.inf, 0.0]):
+        env = ScaraTrackEnv(inner_controller=_Returns(np.array(bad)))
+        env.reset(seed=0)
+        obs, _, terminated, truncated, info = env.step(np.zeros(4, np.float32))
+        assert terminated and not truncated and info["diverged"] and info["termination"] == "nonfinite_torque"
+        assert np.isfinite(info["tau"]).all() and np.isfinite(obs).all()
+        assert env.data.time == 0.0  # MuJoCo was never handed the torque
+        with pytest.raises(RuntimeError, match="reset"):
+            env.step(np.zeros(4, np.float32))
+
+
+@pytest.mark.parametrize("value", [[1.0, 2.0, 3.0], [1.0] * 5, ["a", "b", "c", "d"], None, [[1.0] * 4] * 2])
+def test_an_inner_torque_that_is_not_four_reals_is_a_value_error(value):
+    env = ScaraTrackEnv(inner_controller=_Returns(value))
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="inner controller"):
+        env.step(np.zeros(4, np.float32))
+
+
+def test_a_failed_reset_leaves_the_env_needing_a_reset():
+    env = ScaraTrackEnv()
+    env.reset(seed=0)
+    env.step(np.zeros(4, np.float32))
+    with pytest.raises(ValueError, match="trajectory"):
+        env.reset(options={"trajectory": "not a path"})
+    with pytest.raises(RuntimeError, match="reset"):
+        env.step(np.zeros(4, np.float32))
+
+    class Broken(_Returns):
+        def reset(self, task):
+            raise RuntimeError("controller failed")
+
+    env = ScaraTrackEnv(inner_controller=Broken(np.zeros(4)))
+    with pytest.raises(RuntimeError, match="controller failed"):
+        env.reset(seed=0)
+    with pytest.raises(RuntimeError, match="reset"):
+        env.step(np.zeros(4, np.float32))

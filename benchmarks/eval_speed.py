@@ -1,0 +1,71 @@
+"""Wall time of ``scara-eval`` runs (the default evaluation and the payload sweep, one worker) with this checkout
+and, side by side in the same run, with an earlier commit (``--against REV``: checked out into a temporary git
+worktree that this script creates, builds in place if it has a C extension, and removes again).
+
+Run: .venv/bin/python benchmarks/eval_speed.py [--against 6ac0478] [--runs default,sweep]
+"""
+
+import argparse
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+RUNS = {
+    "default": [],  # every baseline and IK algorithm (and the shipped policy) on the report scenario
+    "sweep": ["--scenarios", "sweep", "--ik", "none", "--controllers", "pd_gravity,inverse_dynamics,robust,"
+              "robust_eps0.001,adaptive,os_inverse_dynamics"],
+}
+
+
+def wall(source: Path, args: list[str], workers: int) -> float:
+    """Seconds for ``python -m evals`` of the code in ``source`` (a fresh process, as a user runs it)."""
+    with tempfile.TemporaryDirectory() as tmp:
+        env = dict(os.environ, PYTHONPATH=str(source))
+        cmd = [sys.executable, "-m", "evals", *args, "--no-figures", "--quiet", "--workers", str(workers),
+               "--out", f"{tmp}/out"]
+        t0 = time.perf_counter()
+        subprocess.run(cmd, check=True, cwd=source, env=env, stdout=subprocess.DEVNULL)
+        return time.perf_counter() - t0
+
+
+def checkout(rev: str, where: Path) -> Path:
+    """A worktree of ``rev`` under ``where``, with its optional C extension built in place."""
+    path = where / f"scara-gym-{rev}"
+    subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", "-q", str(path), rev], check=True)
+    if (path / "setup.py").is_file():
+        subprocess.run([sys.executable, "setup.py", "-q", "build_ext", "--inplace"], cwd=path, check=True,
+                       stdout=subprocess.DEVNULL)
+    return path
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--against", help="an earlier commit to time side by side")
+    ap.add_argument("--runs", default="default,sweep")
+    ap.add_argument("--workers", type=int, default=1)
+    args = ap.parse_args()
+    where = Path(tempfile.mkdtemp(prefix="scara-eval-speed-"))
+    old = None
+    try:
+        old = checkout(args.against, where) if args.against else None
+        print(f"{'run':<10}{'this checkout s':>16}" + (f"{args.against + ' s':>16}{'speed-up':>10}" if old else ""))
+        for name in args.runs.split(","):
+            new_s = wall(ROOT, RUNS[name], args.workers)
+            line = f"{name:<10}{new_s:>16.1f}"
+            if old is not None:
+                old_s = wall(old, RUNS[name], args.workers)
+                line += f"{old_s:>16.1f}{old_s / new_s:>10.2f}"
+            print(line, flush=True)
+    finally:
+        if old is not None:
+            subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", str(old)], check=False)
+        shutil.rmtree(where, ignore_errors=True)
+
+
+if __name__ == "__main__":
+    main()

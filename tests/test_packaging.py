@@ -1,0 +1,30 @@
+"""The install is pure Python: the wheel needs no C compiler, and nothing in the project reaches MuJoCo's memory
+around its bindings."""
+
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_the_wheel_is_pure_python_and_builds_without_a_c_compiler(tmp_path):
+    env = {"PATH": "/nonexistent", "CC": "/bin/false", "CXX": "/bin/false", "HOME": str(tmp_path)}
+    subprocess.run([sys.executable, "-m", "pip", "wheel", str(ROOT), "--no-deps", "--no-build-isolation", "-q",
+                    "-w", str(tmp_path)], check=True, env=env, cwd=tmp_path, capture_output=True)
+    (wheel,) = tmp_path.glob("*.whl")
+    assert wheel.name.endswith("-py3-none-any.whl")
+    names = zipfile.ZipFile(wheel).namelist()
+    assert not [n for n in names if n.endswith((".so", ".pyd", ".c", ".dylib"))]
+    assert "scara_gym/vector_env.py" in names
+
+
+def test_no_raw_addresses_or_ctypes_in_the_project():
+    hits = []
+    for path in ROOT.rglob("*.py"):
+        if ".venv" in path.parts or path.name == Path(__file__).name:
+            continue
+        text = path.read_text()
+        hits += [f"{path.relative_to(ROOT)}: {w}" for w in ("_address", "ctypes") if w in text]
+    assert not hits

@@ -60,7 +60,7 @@ class ScaraParams:
 
     # Drives: gear ratio k_r, rotor inertia I_m [kg m²], motor viscous friction F_m [N m s/rad]
     gear_ratios: Vec4 = (50.0, 30.0, 2.0 * math.pi / 0.02, 20.0)  #: joint 3: a 20 mm-lead ball screw [rad/m]
-    rotor_inertias: Vec4 = (2e-4, 1e-4, 5e-5, 2e-5)
+    rotor_inertias: Vec4 = (2e-4, 1e-4, 2.18e-4, 2e-5)  #: joint 3: see docs/model.md (the robust offset)
     motor_viscous: Vec4 = (1e-3, 8e-4, 1e-4, 5e-4)
 
     # Limits: joint ranges [rad, rad, m, rad] and actuator effort limits [N m, N m, N, N m]

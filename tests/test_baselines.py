@@ -98,6 +98,7 @@ def test_robust_control_leaves_the_analytic_gravity_offset(runs):
         hold = log.t > log.path_duration + 3.0
         z_offset = log.error[hold, 2].mean()  # z_d − z > 0: the tool sags below the reference
         assert z_offset == pytest.approx(expected, rel=0.10), name
+        assert z_offset == pytest.approx(0.6e-3, rel=0.05), name  # the report's Figs. 6.10/6.15: ≈ 0.6 mm
         assert np.abs(log.error[hold, :2]).max() < 1e-5  # the offset is along z only
 
 

@@ -12,7 +12,7 @@ which it is called) and is then a function of its state and of (t, q, q̇) for N
 ``reset(tasks)`` starts every arm (a list of tasks, one per arm; one Task is one arm); ``reset(tasks, arms=ids)``
 restarts only the arms ``ids`` (the vector env's autoreset). Arms share the robot's geometry; the nominal payload
 may differ per arm. Controllers with an internal state (integrators, parameter estimates) advance it by
-``task.dt`` per call.
+``task.dt`` per call, and may expose it to the rollout's log through ``log_state()`` (name → (N, k) arrays).
 """
 
 from __future__ import annotations
@@ -152,6 +152,11 @@ class Controller:
         """The Gymnasium action for this step: τ / τ_max from the measured state in ``info`` (one arm or N)."""
         tau = self(info["t"], info["q"], info["qd"])
         return np.clip(tau / self._effort, -1.0, 1.0).astype(np.float32)
+
+    def log_state(self) -> dict[str, np.ndarray]:
+        """Internal state to log, once per control step: name → (N, k) array, row i of arm i (e.g. the adaptive
+        π̂). The arrays may be the live state: a caller that keeps them copies them. Default: nothing."""
+        return {}
 
     def gains(self) -> dict:
         """The controller's gains and options (its dataclass fields)."""

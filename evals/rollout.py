@@ -1,8 +1,8 @@
 """One rollout function for every policy: a baseline controller, a trained model, or any callable.
 
 The rollout logs arrays (time, joint state, tool pose, reference, error, torque, compute time per control step,
-clipping, saturation); :mod:`evals.metrics` computes every figure from those arrays only, so training logs and the
-evaluation can never disagree.
+clipping, saturation, and the internal state a controller exposes through ``log_state()``); :mod:`evals.metrics`
+computes every figure from those arrays only, so training logs and the evaluation can never disagree.
 
 - A :class:`baselines.Controller` runs as the env's inner controller at every physics step (exact float64 torques;
   the action is a zero residual), over all runs of a scenario at once (:func:`rollout_batch`, one arm per run of the
@@ -47,6 +47,8 @@ class RolloutLog:
     diverged: bool
     termination: str
     reward: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    #: the controller's ``log_state()`` per row, name → (T, k) (row 0: after reset); empty if it exposes nothing
+    internal: dict[str, np.ndarray] = field(default_factory=dict)
 
 
 def _as_policy(policy) -> Callable[[np.ndarray, dict], np.ndarray]:
@@ -128,6 +130,7 @@ def rollout_batch(controllers, seeds: list[int], names: list[str] | str | None =
     if mode == "policy":
         group.reset([ep.task for ep in env.episodes])
     history = {k: [info[k]] for k in _LOGGED}
+    internal = _Internal(group)
     times, rewards, last = [np.full(n, np.nan)], [np.zeros(n)], np.full(n, -1)
     finals: list[dict | None] = [None] * n
     zero = np.zeros((n, 4), dtype=np.float32)
@@ -137,6 +140,7 @@ def rollout_batch(controllers, seeds: list[int], names: list[str] | str | None =
         obs, r, term, trunc, info = env.step(action)
         for k in _LOGGED:
             history[k].append(info[k])
+        internal.sample()
         times.append(group.elapsed[owner] * share)
         rewards.append(r)
         for i in np.flatnonzero((term | trunc) & (last < 0)).tolist():
@@ -146,11 +150,41 @@ def rollout_batch(controllers, seeds: list[int], names: list[str] | str | None =
     stacked = {k: np.stack(v, axis=1) for k, v in history.items()}
     times_a, rewards_a = np.stack(times, axis=1), np.stack(rewards, axis=1)
     labels = names if isinstance(names, list | tuple) else [names] * n
+    states = internal.per_arm(n)
     logs = [_log(labels[i] or getattr(per_arm[i], "name", "controller"),
                  {k: v[i, :last[i] + 1] for k, v in stacked.items()}, finals[i], env.arm, env.episodes[i],
-                 times_a[i, :last[i] + 1], rewards_a[i, :last[i] + 1]) for i in range(n)]
+                 times_a[i, :last[i] + 1], rewards_a[i, :last[i] + 1],
+                 {k: v[:last[i] + 1] for k, v in states[i].items()}) for i in range(n)]
     env.close()
     return logs
+
+
+class _Internal:
+    """The ``log_state()`` of a Group's controllers, sampled once per control step; only the controllers that
+    expose something (asked once, after reset) are sampled, so the others cost nothing."""
+
+    def __init__(self, group) -> None:
+        self.sources = [(c, group.arms[j]) for j, c in enumerate(group.controllers) if _log_state(c)]
+        self.rows: list[list[dict[str, np.ndarray]]] = [[] for _ in self.sources]
+        self.sample()
+
+    def sample(self) -> None:
+        for (c, _), rows in zip(self.sources, self.rows, strict=True):
+            rows.append({k: np.array(v) for k, v in _log_state(c).items()})  # a copy: v may be the live state
+
+    def per_arm(self, n: int) -> list[dict[str, np.ndarray]]:
+        """Arm i's (T, k) arrays, one per name its controller exposes."""
+        out: list[dict[str, np.ndarray]] = [{} for _ in range(n)]
+        for (_, arms), rows in zip(self.sources, self.rows, strict=True):
+            stacked = {k: np.stack([row[k] for row in rows], axis=1) for k in rows[0]}  # (arms, T, k)
+            for local, i in enumerate(arms.tolist()):
+                out[i] = {k: v[local] for k, v in stacked.items()}
+        return out
+
+
+def _log_state(controller) -> dict[str, np.ndarray]:
+    log_state = getattr(controller, "log_state", None)
+    return log_state() if log_state is not None else {}
 
 
 def _per_arm(options: list[dict] | None, n: int) -> dict | None:
@@ -164,7 +198,7 @@ def _per_arm(options: list[dict] | None, n: int) -> dict | None:
 
 
 def _log(label: str, rows: dict[str, np.ndarray], final: dict, env, ep, times: np.ndarray,
-         rewards: np.ndarray) -> RolloutLog:
+         rewards: np.ndarray, internal: dict[str, np.ndarray] | None = None) -> RolloutLog:
     tau = rows["tau"].copy()
     tau[0] = 0.0  # the reset applied nothing
     return RolloutLog(
@@ -173,5 +207,5 @@ def _log(label: str, rows: dict[str, np.ndarray], final: dict, env, ep, times: n
         effort_limits=env.params.effort.copy(), path_duration=ep.trajectory.duration,
         knot_times=ep.trajectory.knot_times.copy(), control_dt=env.control_dt, physics_dt=ep.task.physics_dt,
         payload_mass=float(final["payload_mass"]), diverged=bool(final["diverged"]),
-        termination=str(final["termination"]), reward=rewards,
+        termination=str(final["termination"]), reward=rewards, internal=internal or {},
     )

@@ -6,13 +6,14 @@ of the task (``task.params``: by default without the payload). q̃ = q_d − q t
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
 from baselines.controller import Controller, diag4
 from scara_gym import dynamics
-from scara_gym.params import dynamic_parameters
+from scara_gym.params import DYNAMIC_PARAMETER_NAMES, dynamic_parameters
 
 
 def _tracking(ctrl: Controller, t: np.ndarray, q: np.ndarray, qd: np.ndarray):
@@ -115,41 +116,62 @@ class Robust(Controller):
 
 #: The report's anisotropic K_π (Sect. 6.1.3), in the order of scara_gym.params.DYNAMIC_PARAMETER_NAMES.
 REPORT_K_PI = (1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 0.001, 1.0, 1.0, 0.001, 1.0, 1.0)
-_FROZEN = 1e6
-#: The default K_π: the report's intent (adapt the payload's m_l3 and I_l4, not "the other good parameters") made
-#: stable at 1 kHz: the twelve known parameters get K_π = 1e6 (their regressor columns carry k_r² ≈ 1e5, so the
-#: report's unit gain makes the discrete adaptation loop diverge), m_l3 keeps the report's 0.001, and I_l4 gets 1
-#: (with 0.001 the wrist's tiny b44 makes that loop diverge too).
-DEFAULT_K_PI = (_FROZEN,) * 8 + (0.001, _FROZEN, _FROZEN, 1.0, _FROZEN, _FROZEN)
+#: The default K_π: the report's, except I_l4 = 1 (with 0.001 the wrist's tiny b44 makes the discrete 1 kHz
+#: adaptation loop diverge). Only the entries of the adapted parameters act.
+DEFAULT_K_PI = REPORT_K_PI[:11] + (1.0,) + REPORT_K_PI[12:]
+#: The parameters the report adapts: those the payload changes (m_l3, I_l4); the other twelve are "good".
+PAYLOAD_PARAMETERS: tuple[str, ...] = ("m_l3", "I_l4")
+
+
+def adapted_indices(adapted: tuple[str, ...] | str) -> np.ndarray:
+    """Sorted indices into π of the names ``adapted`` ("all": the 14; one name; or a sequence of names).
+
+    ValueError naming the unknown names and listing the valid ones.
+    """
+    if isinstance(adapted, str):
+        names = DYNAMIC_PARAMETER_NAMES if adapted == "all" else (adapted,)
+    else:
+        names = tuple(adapted) if isinstance(adapted, Sequence) else (adapted,)
+    unknown = [n for n in names if n not in DYNAMIC_PARAMETER_NAMES]
+    if unknown:
+        raise ValueError(f"adapted: unknown parameter name(s) {', '.join(map(repr, unknown))}; give \"all\" or "
+                         f"names among {', '.join(DYNAMIC_PARAMETER_NAMES)}")
+    return np.array(sorted({DYNAMIC_PARAMETER_NAMES.index(n) for n in names}), dtype=np.int64)
 
 
 @dataclass
 class Adaptive(Controller):
-    """Slotine–Li adaptive control (Sect. 6.1.3) with the 14-parameter regressor.
+    """Slotine–Li adaptive control (Sect. 6.1.3) with the 14-parameter regressor Y.
 
-    u = Y(q, q̇, q̇_r, q̈_r) π̂ + K_D σ, σ = q̃̇ + Λ q̃, q̇_r = q̇_d + Λ q̃, q̈_r = q̈_d + Λ q̃̇, and
-    π̂̇ = K_π⁻¹ Yᵀ σ (forward Euler at the call period), π̂(0) = π of the nominal model.
+    u = Y(q, q̇, q̇_r, q̈_r) π̂ + K_D σ, σ = q̃̇ + Λ q̃, q̇_r = q̇_d + Λ q̃, q̈_r = q̈_d + Λ q̃̇, π̂(0) = π of the nominal
+    model. Only the parameters s named in ``adapted`` (default the payload's m_l3 and I_l4) adapt,
+    π̂̇_s = K_π,s⁻¹ Y_sᵀ σ (forward Euler at the call period); the other entries of π̂ keep their nominal value, bit
+    for bit.
 
-    K_π⁻¹ multiplies Yᵀσ, as in the report's law and Lyapunov function ½ π̃ᵀ K_π π̃: the report's small entries
-    (0.001 on m_l3 and I_l4) therefore make the payload parameters adapt 1000× faster than the others — what its
-    text intends ("the two terms that vary due to the payload").
+    The selection is the report's intent ("it doesn't make sense to adapt all the other good parameters") stated
+    exactly rather than through K_π: the report's small entries (0.001 on m_l3 and I_l4) make the payload adapt
+    1000× faster, but no finite K_π holds the twelve others still, and its unit entries make them diverge at 1 kHz
+    (their columns of Y carry k_r², up to 9.9e4). ``adapted="all", k_pi=REPORT_K_PI`` is the literal law.
     K_D,44 departs from the report's 1500: the wrist's b44 ≈ 0.01 kg m², and a discrete 1 kHz loop needs
-    K_D,ii·dt/b_ii < 2 to be stable; 5 N m s/rad gives 0.4–0.5. K_π departs from the report's numbers for the
-    same reason (see :data:`DEFAULT_K_PI`); ``k_pi=REPORT_K_PI`` reproduces the literal choice.
+    K_D,ii·dt/b_ii < 2 to be stable; 5 N m s/rad gives 0.4–0.5.
     """
 
     name = "adaptive"
     lam: tuple = (80.0, 50.0, 80.0, 50.0)
     kd: tuple = (1500.0, 1500.0, 1500.0, 5.0)
     k_pi: tuple = DEFAULT_K_PI
-    adapt: bool = True
+    adapted: tuple[str, ...] | str = PAYLOAD_PARAMETERS
+
+    def __post_init__(self) -> None:
+        adapted_indices(self.adapted)  # an unknown name fails at construction
 
     def _allocate(self, n: int) -> None:
         self._lam, self._kd = diag4(self.lam, "lam"), diag4(self.kd, "kd")
         kpi = np.asarray(self.k_pi, dtype=float)
         if kpi.shape != (14,) or not (kpi > 0).all():
             raise ValueError(f"k_pi must hold 14 positive numbers, got {self.k_pi!r}")
-        self._gain = self.dt / kpi  # dt K_π⁻¹
+        self._adapted = adapted_indices(self.adapted)
+        self._gain = self.dt / kpi[self._adapted]  # dt K_π,s⁻¹
         self.pi_hat = np.zeros((n, len(kpi)))
 
     def _reset_arms(self, arms: np.ndarray) -> None:
@@ -161,6 +183,11 @@ class Adaptive(Controller):
         sigma = ev + lam * e
         Y = dynamics.regressor_rows(q, qd, vr + lam * e, ar + lam * ev, self.params)
         tau = np.einsum("nij,nj->ni", Y, self.pi_hat) + self._kd * sigma
-        if self.adapt:
-            self.pi_hat += self._gain * np.einsum("nij,ni->nj", Y, sigma)
+        s = self._adapted
+        if len(s):
+            self.pi_hat[:, s] += self._gain * np.einsum("nij,ni->nj", Y[:, :, s], sigma)
         return tau
+
+    def log_state(self) -> dict[str, np.ndarray]:
+        """π̂ of every arm (N, 14), in DYNAMIC_PARAMETER_NAMES order (the live array: copy to keep)."""
+        return {"pi_hat": self.pi_hat}

@@ -5,6 +5,7 @@ import pytest
 
 import baselines
 from baselines import clik
+from baselines.joint_space import REPORT_K_PI, Adaptive, adapted_indices
 from evals.rollout import rollout, rollout_batch
 from scara_gym import dynamics, manipulability
 from scara_gym.params import ScaraParams, dynamic_parameters
@@ -166,10 +167,82 @@ def test_slotine_li_lyapunov_function_is_non_increasing():
     assert ctrl.pi_hat[0, 8] > dynamic_parameters(true.with_payload(0.0))[8]
 
 
-def test_report_k_pi_is_available_and_documented_unstable_here():
-    ctrl = baselines.make("adaptive", k_pi=baselines.joint_space.REPORT_K_PI)
-    log = rollout(ctrl, seed=0, hold_time=0.0, window=2.0)
-    assert log.saturated.sum() > 0  # the literal K_π: the discrete adaptation loop runs away at 1 kHz
+def test_report_literal_k_pi_is_available_and_unstable_here_because_it_adapts_all_fourteen():
+    """The literal law (all 14 adapted, the report's K_π) runs away at 1 kHz; the twelve "good" parameters at unit
+    K_π are the cause: adapting them alone with the default K_π does too, the payload's selection does not."""
+    cases = {"literal": {"adapted": "all", "k_pi": REPORT_K_PI}, "all_default_k_pi": {"adapted": "all"},
+             "selection": {}}
+    logs = rollout_batch([baselines.make("adaptive", **kw) for kw in cases.values()], [0] * len(cases), list(cases),
+                         hold_time=0.0, window=2.0)
+    saturated = {log.name: int(log.saturated.sum()) for log in logs}
+    assert saturated["literal"] > 0 and saturated["all_default_k_pi"] > 0, saturated
+    assert saturated["selection"] == 0, saturated
+
+
+# ---- adaptive control: what it adapts (the payload's m_l3 and I_l4) and where the estimates go ----
+
+PAYLOADS = (1.5, 3.0, 5.0)
+#: positions of m_l3 and I_l4 in the report's π (Sect. 6.1.3)
+M_L3, I_L4 = 8, 11
+
+
+@pytest.fixture(scope="module")
+def payload_runs():
+    """One adaptive controller (nominal: no payload) over three arms carrying 1.5, 3 and 5 kg, report path + 1 s."""
+    logs = rollout_batch(baselines.make("adaptive"), [0, 0, 0], options=[{"payload_mass": m} for m in PAYLOADS],
+                         hold_time=1.0)
+    return dict(zip(PAYLOADS, logs, strict=True))
+
+
+@pytest.mark.parametrize("mass", PAYLOADS)
+def test_adaptive_control_moves_only_the_payload_parameters(payload_runs, mass):
+    log = payload_runs[mass]
+    assert log.payload_mass == mass and not log.diverged
+    pi = log.internal["pi_hat"]
+    nominal = dynamic_parameters(P.with_payload(0.0))
+    assert pi.shape == (len(log.t), 14)
+    others = [i for i in range(14) if i not in (M_L3, I_L4)]
+    assert (pi[:, others] == nominal[others]).all()  # bitwise, at every control step
+    np.testing.assert_array_equal(pi[0], nominal)
+    assert (pi[-1, [M_L3, I_L4]] != nominal[[M_L3, I_L4]]).all()  # the payload's two do move
+
+
+@pytest.mark.parametrize("mass", PAYLOADS)
+def test_adaptive_mass_estimate_converges_to_the_true_tip_mass(payload_runs, mass):
+    """m̂_l3 → quill + wrist + payload: within 1 % along the path from 1 s on (measured ≤ 0.61 %), to 1e-6 over the
+    last 0.5 s of the hold (measured ≤ 7e-13); it starts 33–62 % low (the nominal model has no payload)."""
+    log = payload_runs[mass]
+    true = P.quill_mass + P.wrist_mass + mass
+    rel = np.abs(log.internal["pi_hat"][:, M_L3] - true) / true
+    assert rel[0] > 0.3
+    assert rel[(log.t > 1.0) & (log.t <= log.path_duration)].max() <= 1e-2
+    assert rel[log.t >= log.t[-1] - 0.5].max() <= 1e-6
+
+
+@pytest.mark.parametrize("mass", PAYLOADS)
+def test_adaptive_inertia_estimate_closes_most_of_its_error_but_need_not_converge(payload_runs, mass):
+    """Î_l4 ends 0.2–0.3 g m² short of the true I_l4 (87–94 % of the initial error closed): the path does not excite
+    the wrist enough, and the law only guarantees Y(π̂ − π) → 0 (the report's caveat)."""
+    true = P.wrist_inertia[2] + P.with_payload(mass).payload_inertia[2]
+    est = payload_runs[mass].internal["pi_hat"][:, I_L4]
+    assert abs(est[-1] - true) <= 0.2 * abs(est[0] - true)
+
+
+def test_adapted_parameter_names_are_validated():
+    with pytest.raises(ValueError, match=r"'m_l5', 'mass'.*m_l1, I_l1, .*F_m4"):
+        baselines.make("adaptive", adapted=("m_l3", "m_l5", "mass"))
+    with pytest.raises(ValueError, match="'payload'"):
+        Adaptive(adapted="payload")
+    np.testing.assert_array_equal(adapted_indices(("I_l4", "m_l3")), [M_L3, I_L4])
+    np.testing.assert_array_equal(adapted_indices("all"), np.arange(14))
+    assert len(adapted_indices(())) == 0
+
+
+def test_the_log_holds_what_a_controller_exposes_and_nothing_otherwise(runs):
+    assert runs["inverse_dynamics"].internal == {} and runs["pd_gravity"].internal == {}
+    log = runs["adaptive"]
+    assert set(log.internal) == {"pi_hat"} and log.internal["pi_hat"].shape == (len(log.t), 14)
+    assert log.internal["pi_hat"][-1, M_L3] == pytest.approx(P.tip_mass, rel=1e-6)  # 6 kg: the 3 kg payload found
 
 
 def test_policy_and_inner_controller_modes_agree():

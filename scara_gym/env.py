@@ -115,14 +115,14 @@ class ScaraTrackEnv(gym.Env):
         self.substeps = substeps(self.control_dt)
         self.position_noise = positive(position_noise, "position_noise", allow_zero=True)
         self.velocity_noise = positive(velocity_noise, "velocity_noise", allow_zero=True)
-        self.settings = episode.Settings(
+        self.settings = episode.check_settings(episode.Settings(
             params=self.params, trajectory=_trajectory(trajectory, self.params),
             payload_mass=self.payload_mass, payload_range=_range(payload_range, "payload_range", allow_zero=True),
             friction_range=_range(friction_range, "friction_range"),
             hold_time=positive(hold_time, "hold_time", allow_zero=True),
             window=None if window is None else positive(window, "window"), control_dt=self.control_dt,
             init_noise=positive(init_noise, "init_noise", allow_zero=True),
-            payload_known=_flag(payload_known, "payload_known"))
+            payload_known=_flag(payload_known, "payload_known")))
         self.tracking = Tracking.make(self.params, reward_weights, position_scale, orientation_scale,
                                       max_position_error, max_orientation_error)
         self.inner_controller = _inner(inner_controller)

@@ -83,6 +83,22 @@ class ReferenceCache:
         return table
 
 
+def check_settings(s: Settings) -> Settings:
+    """``ValueError`` at construction for settings whose every episode would be empty or too long to tabulate."""
+    if s.window is not None and int(round(s.window / s.control_dt)) < 1:
+        raise ValueError(f"window must hold at least one control period ({s.control_dt:g} s), got {s.window:g} s")
+    if s.hold_time / s.control_dt > MAX_EPISODE_STEPS:
+        raise ValueError(f"hold_time must be at most {MAX_EPISODE_STEPS} control periods "
+                         f"({MAX_EPISODE_STEPS * s.control_dt:g} s), got {s.hold_time:g} s")
+    if s.trajectory is not None:
+        total = s.trajectory.duration + s.hold_time
+        steps = int(round((total if s.window is None else min(s.window, total)) / s.control_dt))
+        if not 1 <= steps <= MAX_EPISODE_STEPS:
+            raise ValueError(f"control_dt = {s.control_dt:g} s gives {steps} control steps per episode of "
+                             f"{total:g} s (path + hold_time); it must give 1 to {MAX_EPISODE_STEPS}")
+    return s
+
+
 def check_options(options: Mapping[str, Any] | None) -> dict[str, Any]:
     """Reset options validated before anything is drawn or changed."""
     options = dict(options or {})

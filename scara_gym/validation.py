@@ -35,7 +35,9 @@ def floats4(value: object, name: str) -> tuple[float, float, float, float]:
 
 
 def positive(value: object, name: str, allow_zero: bool = False) -> float:
-    """``value`` as a finite positive (or non-negative) float."""
+    """``value`` as a finite positive (or non-negative) float (a real number: not a string or a bool)."""
+    if isinstance(value, str | bytes | bool | np.bool_):
+        raise ValueError(f"{name} must be a number, got {value!r}")
     try:
         x = float(value)  # type: ignore[arg-type]
     except (TypeError, ValueError) as exc:

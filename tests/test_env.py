@@ -321,6 +321,16 @@ def test_png_of_a_configuration_and_video_of_an_episode(tmp_path):
     ({"trajectory": 42}, "trajectory"),
     ({"trajectory": "no/such/file.toml"}, "cannot be read"),
     ({"inner_controller": object()}, "inner_controller"),
+    ({"control_dt": 1000.0}, "control_dt"),  # not one control step in an episode
+    ({"window": 0.0005}, "window"),
+    ({"hold_time": 1e6}, "hold_time"),  # a reference table that would exhaust memory
+    ({"payload_known": "no"}, "payload_known"),
+    ({"payload_range": "12"}, "payload_range"),
+    ({"reward_weights": {"position": 1e308}}, "reward_weights"),
+    ({"width": 0.5}, "width"),
+    ({"height": 5000}, "height"),
+    ({"residual_scale": (0.1, 0.1)}, "residual_scale"),
+    ({"residual_scale": "0.1"}, "residual_scale"),
 ])
 @pytest.mark.filterwarnings("ignore:.*render_mode.*:UserWarning")  # gymnasium's own warning before our error
 def test_bad_kwargs_raise_value_errors_naming_the_argument(kwargs, match):

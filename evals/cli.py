@@ -1,27 +1,33 @@
 """``scara-eval`` (and ``python -m evals``): run baselines, IK algorithms and policies over scenarios.
 
 With no arguments: every baseline and every IK algorithm on the ``report`` scenario; prints the tables, writes
-``metrics.json``, ``metrics.csv``, ``report.md`` and figures to a new folder. The folder is assembled under a
-temporary name and renamed at the end, so an interrupted run leaves no half-written results.
+``metrics.json``, ``metrics.csv``, ``report.md`` and figures to a new folder. Every argument is checked before any
+job runs; the folder is claimed from the start, assembled beside its final name and renamed at the end, so an
+interrupted run (Ctrl-C: exit code 130, SIGTERM: 143) leaves nothing (see docs/reliability.md).
 """
 
 from __future__ import annotations
 
 import argparse
 import csv
+import importlib.util
 import json
 import math
+import multiprocessing
 import os
-import shutil
+import re
+import socket
 import sys
-import tempfile
 import time
+from collections import Counter
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import baselines
 from baselines.clik import ALGORITHMS
-from evals.runner import Job, mean_over_seeds, run_jobs, summarise
+from evals.output import InputError, Interrupted, ResultFolder, StopSignals
+from evals.runner import Job, load_policy, mean_over_seeds, run_jobs, summarise
 from evals.scenarios import SCENARIOS, jobs_for
 
 #: Trained policies shipped in the repository, listed beside the baselines when present (and SB3 is installed).
@@ -29,9 +35,8 @@ SHIPPED_POLICIES = {"residual-id": Path(__file__).resolve().parents[1] / "polici
 
 
 def shipped_policies() -> dict[str, Path]:
-    try:
-        import stable_baselines3  # noqa: F401
-    except ImportError:  # pragma: no cover - without the [train] extra
+    """The shipped policies that are present, if stable-baselines3 is installed (checked without importing it)."""
+    if importlib.util.find_spec("stable_baselines3") is None:  # pragma: no cover - without the [train] extra
         return {}
     return {name: p for name, p in SHIPPED_POLICIES.items() if (p / "model.zip").is_file()}
 
@@ -73,6 +78,16 @@ def table(rows: list[dict], columns=CONTROLLER_COLUMNS, markdown: bool = True) -
     return "\n".join(lines)
 
 
+def _at_least_one(text: str) -> int:
+    value = int(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
+    return value
+
+
+_at_least_one.__name__ = "int"  # argparse: "invalid int value: 'x'"
+
+
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap = argparse.ArgumentParser(prog="scara-eval", description=__doc__.splitlines()[0])
     ap.add_argument("--controllers", default="all", help="comma list or 'all'/'none' "
@@ -81,17 +96,21 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument("--scenarios", default="report", help=f"comma list or 'all' ({', '.join(SCENARIOS)})")
     ap.add_argument("--policy", action="append", default=[], help="a trained policy (SB3 .zip or a training run "
                     "folder); repeatable")
-    ap.add_argument("--seeds", type=int, default=None, help="seeds per multi-seed scenario (default: the scenario's)")
+    ap.add_argument("--seeds", type=_at_least_one, default=None,
+                    help="seeds per multi-seed scenario, >= 1 (default: the scenario's)")
     ap.add_argument("--out", default=None, help="output folder (default: results/eval-<time>); must not exist")
-    ap.add_argument("--force", action="store_true", help="overwrite an existing output folder")
-    ap.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1), help="parallel worker processes")
+    ap.add_argument("--force", action="store_true",
+                    help="replace an existing output folder, if scara-eval created it (it holds the marker file "
+                    ".scara-eval-result)")
+    ap.add_argument("--workers", type=_at_least_one, default=min(2, os.cpu_count() or 1),
+                    help="parallel worker processes, >= 1")
     ap.add_argument("--no-figures", dest="figures", action="store_false", help="skip the PNG figures")
     ap.add_argument("--video", action="store_true", help="also record an MP4 of each controller on the report path")
     ap.add_argument("--quiet", action="store_true", help="no progress bar")
     return ap.parse_args(argv)
 
 
-def _select(value: str, valid: list[str], what: str) -> list[str]:
+def _select(value: str, valid: list[str], what: str, option: str) -> list[str]:
     if value == "all":
         return list(valid)
     if value in ("none", ""):
@@ -99,23 +118,84 @@ def _select(value: str, valid: list[str], what: str) -> list[str]:
     names = [v.strip() for v in value.split(",") if v.strip()]
     bad = [n for n in names if n not in valid]
     if bad:
-        raise SystemExit(f"scara-eval: unknown {what} {', '.join(map(repr, bad))}; valid: {', '.join(valid)}")
+        raise InputError(f"{option}: unknown {what} {', '.join(map(repr, bad))}; valid: {', '.join(valid)}")
     return names
 
 
-def build_jobs(args: argparse.Namespace) -> list[Job]:
-    shipped = shipped_policies()
-    controllers = _select(args.controllers, baselines.names() + list(shipped), "controller")
-    policies = [str(shipped[c]) for c in controllers if c in shipped] + list(args.policy)
-    controllers = [c for c in controllers if c not in shipped]
-    iks = _select(args.ik, list(ALGORITHMS), "IK algorithm")
-    scenarios = _select(args.scenarios, list(SCENARIOS), "scenario")
-    for p in args.policy:
-        if not Path(p).exists():
-            raise SystemExit(f"scara-eval: policy file {p!r} does not exist")
+def _run_folder_of(model: Path) -> Path | None:
+    """The training run folder (config.json + model.zip) whose model file ``model`` is, or in whose checkpoints/."""
+    m = model.resolve()
+    candidates = [m.parent] + ([m.parents[2]] if m.parent.parent.name == "checkpoints" else [])
+    return next((f for f in candidates if (f / "config.json").is_file() and (f / "model.zip").is_file()), None)
+
+
+def check_policy(path: str) -> None:
+    """InputError unless ``path`` is a loadable policy: an SB3 .zip, or a training run folder (not a model in it)."""
+    p = Path(path)
+    if not p.exists():
+        raise InputError(f"--policy {path!r} does not exist")
+    run = _run_folder_of(p) if p.is_file() else None
+    if run is not None:
+        raise InputError(f"--policy {path} is a model inside the training run folder {run}: pass the folder "
+                         f"(--policy {run}), whose config.json sets the env the model was trained in")
+    try:
+        load_policy(path)
+    except ValueError as exc:
+        raise InputError(f"--policy {path}: {exc}") from None
+
+
+def policy_labels(paths: list[str], taken: set[str]) -> dict[str, str]:
+    """A distinct row label per policy: its file or folder name, with as many parent folders as tell it apart."""
+    parts = {p: Path(p).resolve().parts[1:] for p in paths}
+    depth = dict.fromkeys(paths, 1)
+
+    def label(p: str) -> str:
+        tail = list(parts[p][-depth[p]:])
+        tail[-1] = tail[-1].removesuffix(".zip")
+        return "/".join(tail)
+
+    while True:
+        labels = {p: label(p) for p in paths}
+        count = Counter(labels.values())
+        clash = [p for p in paths if (count[labels[p]] > 1 or labels[p] in taken) and depth[p] < len(parts[p])]
+        if not clash:
+            break
+        for p in clash:
+            depth[p] += 1
+    seen: Counter[str] = Counter()
+    for p in paths:  # the same name at every depth (a.zip beside a folder a), or a controller's name: number it
+        seen[labels[p]] += 1
+        k = seen[labels[p]] + (labels[p] in taken)
+        if k > 1:
+            labels[p] = f"{labels[p]} ({k})"
+    return labels
+
+
+def _once_each(paths: list[str]) -> list[str]:
+    """The paths in order, each file or folder once (however it is spelled)."""
+    seen, out = set(), []
+    for p in paths:
+        if Path(p).resolve() not in seen:
+            seen.add(Path(p).resolve())
+            out.append(p)
+    return out
+
+
+@dataclass
+class Plan:
+    """What a run does, every part checked: the jobs, the policies' row labels, the output folder."""
+
+    jobs: list[Job]
+    labels: dict[str, str]
+    folder: ResultFolder
+    video: list[str] = field(default_factory=list)
+
+
+def build_jobs(controllers: list[str], iks: list[str], scenarios: list[str], policies: list[str],
+               seeds: int | None) -> list[Job]:
     jobs = [Job("ik", name, keep_log=True) for name in iks]
     for scenario in scenarios:
-        for run in jobs_for(scenario, args.seeds):
+        for run in jobs_for(scenario, seeds):
             keep = scenario == "report"
             for name in controllers:
                 jobs.append(Job("controller", name, scenario, run["seed"], run["env"], run["mode"], run["payload"],
@@ -123,9 +203,27 @@ def build_jobs(args: argparse.Namespace) -> list[Job]:
             for p in policies:
                 jobs.append(Job("policy", p, scenario, run["seed"], run["env"], "policy", run["payload"],
                                 keep_log=keep))
-    if not jobs:
-        raise SystemExit("scara-eval: nothing to run (no controller, IK algorithm or policy selected)")
     return jobs
+
+
+def prepare(args: argparse.Namespace) -> Plan:
+    """Check every argument (names, output folder, policies: loaded once here) before any job runs."""
+    out = Path(args.out) if args.out else Path("results") / time.strftime("eval-%Y%m%d-%H%M%S")
+    folder = ResultFolder(out, force=args.force, fresh=args.out is None)
+    shipped = shipped_policies()
+    controllers = _select(args.controllers, baselines.names() + list(shipped), "controller", "--controllers")
+    iks = _select(args.ik, list(ALGORITHMS), "IK algorithm", "--ik")
+    scenarios = _select(args.scenarios, list(SCENARIOS), "scenario", "--scenarios")
+    folder.check()
+    policies = _once_each([str(shipped[c]) for c in controllers if c in shipped] + list(args.policy))
+    for p in policies:
+        check_policy(p)
+    controllers = [c for c in controllers if c not in shipped]
+    jobs = build_jobs(controllers, iks, scenarios, policies, args.seeds)
+    if not jobs:
+        raise InputError("nothing to run (no controller, IK algorithm or policy selected)")
+    labels = policy_labels(policies, set(baselines.names()))
+    return Plan(jobs, labels, folder, [c for c in controllers if c in baselines.names()] if args.video else [])
 
 
 def write_results(folder: Path, summary: dict, logs: dict, args: argparse.Namespace, elapsed: float) -> None:
@@ -155,12 +253,17 @@ def write_results(folder: Path, summary: dict, logs: dict, args: argparse.Namesp
     (folder / "report.md").write_text("\n".join(md) + "\n")
 
 
+def _file_name(label: str) -> str:
+    """A row label as part of a file name (a policy's label may hold "/" or spaces)."""
+    return re.sub(r"[^\w.-]+", "_", label)
+
+
 def make_figures(folder: Path, summary: dict, logs: dict) -> None:
     from evals import plots
 
     report_logs = {name: log for (scenario, name), log in logs.items() if scenario == "report" and "tau" in log}
     for name, log in report_logs.items():
-        plots.controller_figure(name, log, folder / f"controller_{name}.png")
+        plots.controller_figure(name, log, folder / f"controller_{_file_name(name)}.png")
     if report_logs:
         plots.error_comparison(report_logs, folder / "compare_error.png")
     if "sweep" in summary["scenarios"]:
@@ -185,69 +288,108 @@ def make_videos(folder: Path, controllers: list[str]) -> None:
         env.close()
 
 
-def main(argv: list[str] | None = None) -> int:
-    args = parse_args(argv)
-    if args.workers < 1:
-        raise SystemExit("scara-eval: --workers must be >= 1")
-    out = Path(args.out) if args.out else Path("results") / time.strftime("eval-%Y%m%d-%H%M%S")
-    if out.exists() and not args.force:
-        print(f"scara-eval: output folder {out} exists (use --force to overwrite, or --out another)", file=sys.stderr)
-        return 1
-    jobs = build_jobs(args)
-    t0 = time.perf_counter()
-    results, logs = [], {}
-    bar = None
-    if not args.quiet:
-        try:
-            from tqdm import tqdm
-
-            bar = tqdm(total=len(jobs), desc="scara-eval", unit="run", file=sys.stderr)
-        except ImportError:  # pragma: no cover
-            bar = None
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.partial-", dir=out.parent if out.parent.exists() else None))
+def _progress_bar(total: int, quiet: bool):
+    if quiet:
+        return None
     try:
-        for r in run_jobs(jobs, args.workers, progress=bar.update if bar else None):
+        from tqdm import tqdm
+    except ImportError:  # pragma: no cover
+        return None
+    return tqdm(total=total, desc="scara-eval", unit="run", file=sys.stderr)
+
+
+def collect(plan: Plan, workers: int, quiet: bool) -> tuple[list[dict], dict]:
+    """Run the jobs; their results (policies under their row labels) and the logs kept for the figures."""
+    results, logs = [], {}
+    bar = _progress_bar(len(plan.jobs), quiet)
+    try:
+        for r in run_jobs(plan.jobs, workers, progress=bar.update if bar else None):
+            label = plan.labels[r["job"].name] if r["job"].kind == "policy" else r["job"].label
+            if r["job"].kind == "policy":
+                r["metrics"]["name"] = label
             results.append(r)
             if r["log"] is not None:
-                logs[(r["job"].scenario, r["job"].label)] = r["log"]
+                logs[(r["job"].scenario, label)] = r["log"]
+    finally:
         if bar:
             bar.close()
-        summary = summarise(results)
-        elapsed = time.perf_counter() - t0
-        if args.figures:
-            make_figures(tmp, summary, logs)
-        if args.video:
-            make_videos(tmp, [c for c in _select(args.controllers, baselines.names() + list(shipped_policies()),
-                                                 "controller") if c in baselines.names()])
-        write_results(tmp, summary, logs, args, elapsed)
-        out.parent.mkdir(parents=True, exist_ok=True)
-        if out.exists():
-            shutil.rmtree(out)
-        tmp.chmod(0o755)  # mkdtemp makes it private; the results are an ordinary folder
-        tmp.replace(out)
-    except KeyboardInterrupt:
-        shutil.rmtree(tmp, ignore_errors=True)
-        print("scara-eval: interrupted; no results written", file=sys.stderr)
-        return 130
-    except ValueError as exc:
-        shutil.rmtree(tmp, ignore_errors=True)
-        print(f"scara-eval: {exc}", file=sys.stderr)
-        return 1
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
+    return results, logs
+
+
+def end_workers(wait: float = 0.0) -> None:
+    """Terminate this process's worker processes; with ``wait``, give them that long, then kill what is left."""
+    children = multiprocessing.active_children()
+    for p in children:
+        p.terminate()
+    for p in children if wait else []:
+        p.join(wait)
+        if p.is_alive():
+            p.kill()
+            p.join(1.0)
+
+
+def execute(plan: Plan, args: argparse.Namespace, stop: StopSignals) -> tuple[dict, float]:
+    """Claim the output folder, run the jobs, write the results aside and commit them; (summary, wall time)."""
+    t0 = time.perf_counter()
+    plan.folder.claim()
+    results, logs = collect(plan, args.workers, args.quiet)
+    summary = summarise(results)
+    elapsed = time.perf_counter() - t0
+    tmp = plan.folder.tmp
+    if args.figures:
+        make_figures(tmp, summary, logs)
+    if plan.video:
+        make_videos(tmp, plan.video)
+    write_results(tmp, summary, logs, args, elapsed)
+    stop.set_mode("hold")  # from here a signal waits: the rename below is the last step
+    plan.folder.commit({"tool": "scara-eval", "pid": os.getpid(), "host": socket.gethostname(),
+                        "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "elapsed_s": elapsed, "argv": sys.argv,
+                        "args": vars(args)})
+    return summary, elapsed
+
+
+def print_tables(summary: dict) -> None:
     for scenario, ms in summary["scenarios"].items():
         print(f"\n== {scenario}: {SCENARIOS[scenario]['description']}")
-        rows = mean_over_seeds(ms) if SCENARIOS[scenario]["seeds"] > 1 and not SCENARIOS[scenario].get("payloads") \
-            else ms
-        cols = CONTROLLER_COLUMNS if not SCENARIOS[scenario].get("payloads") else \
-            (("payload_mass", "payload kg", "{:g}"),) + CONTROLLER_COLUMNS
+        sweep = SCENARIOS[scenario].get("payloads")
+        rows = mean_over_seeds(ms) if SCENARIOS[scenario]["seeds"] > 1 and not sweep else ms
+        cols = (("payload_mass", "payload kg", "{:g}"),) + CONTROLLER_COLUMNS if sweep else CONTROLLER_COLUMNS
         print(table(rows, cols, markdown=False))
     if summary["ik"]:
         print("\n== IK algorithms on the report's path (50 s)")
         print(table(summary["ik"], IK_COLUMNS, markdown=False))
-    print(f"\nresults in {out}/ ({elapsed:.1f} s)")
-    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Exit codes: 0 done; 1 bad input, a refused output folder or a failed run; 2 a malformed option (argparse);
+    130 interrupted by Ctrl-C (SIGINT), 143 by SIGTERM, 129 by SIGHUP -- each time with nothing left behind."""
+    args = parse_args(argv)
+    try:
+        plan = prepare(args)
+    except InputError as exc:
+        print(f"scara-eval: {exc}", file=sys.stderr)
+        return 1
+    with StopSignals(on_raise=end_workers) as stop:
+        try:
+            summary, elapsed = execute(plan, args, stop)
+        except KeyboardInterrupt as exc:
+            stop.set_mode("hold")
+            plan.folder.discard()
+            end_workers(wait=3.0)
+            print(f"scara-eval: interrupted ({exc or 'SIGINT'}); no results written", file=sys.stderr)
+            return exc.exit_code if isinstance(exc, Interrupted) else 130
+        except (ValueError, OSError) as exc:  # InputError too: a refused claim, or a policy that fails in a job
+            plan.folder.discard()
+            print(f"scara-eval: {exc}", file=sys.stderr)
+            return 1
+        except BaseException:
+            plan.folder.discard()
+            raise
+    print_tables(summary)
+    print(f"\nresults in {plan.folder.out}/ ({elapsed:.1f} s)")
+    if stop.signum:
+        print(f"scara-eval: interrupted (signal {stop.signum}) after the results were written", file=sys.stderr)
+    return stop.exit_code
 
 
 if __name__ == "__main__":

@@ -13,6 +13,17 @@ from evals.metrics import metrics
 from evals.rollout import rollout
 
 
+def _tiny_sb3_model(path):
+    from stable_baselines3 import PPO
+
+    import scara_gym  # noqa: F401
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    PPO("MlpPolicy", "Scara-Track-v0", n_steps=64, batch_size=32, seed=0, device="cpu",
+        policy_kwargs={"net_arch": [8]}).save(path)
+    return path
+
+
 def test_cli_writes_tables_files_and_figures(tmp_path, capsys):
     out = tmp_path / "ev"
     code = cli.main(["--controllers", "inverse_dynamics,robust", "--ik", "clik_inverse", "--out", str(out),
@@ -46,14 +57,7 @@ def test_python_module_entry_point_and_own_policy(tmp_path):
 
 
 def test_sb3_policy_file(tmp_path):
-    from stable_baselines3 import PPO
-
-    import scara_gym  # noqa: F401
-
-    model = PPO("MlpPolicy", "Scara-Track-v0", n_steps=64, batch_size=32, seed=0, device="cpu",
-                policy_kwargs={"net_arch": [8]})
-    path = tmp_path / "ppo.zip"
-    model.save(path)
+    path = _tiny_sb3_model(tmp_path / "ppo.zip")
     out = tmp_path / "ev"
     code = cli.main(["--controllers", "none", "--ik", "none", "--policy", str(path), "--out", str(out),
                      "--workers", "1", "--quiet", "--no-figures"])
@@ -63,26 +67,65 @@ def test_sb3_policy_file(tmp_path):
 
 
 @pytest.mark.parametrize("argv, match", [
-    (["--controllers", "nope"], "unknown controller 'nope'; valid: pd_gravity"),
-    (["--scenarios", "mars"], "unknown scenario 'mars'; valid: report, nominal"),
-    (["--ik", "clik_magic"], "unknown IK algorithm"),
-    (["--policy", "/no/such/file.zip"], "does not exist"),
+    (["--controllers", "nope"], "--controllers: unknown controller 'nope'; valid: pd_gravity"),
+    (["--scenarios", "mars"], "--scenarios: unknown scenario 'mars'; valid: report, nominal"),
+    (["--ik", "clik_magic"], "--ik: unknown IK algorithm"),
+    (["--policy", "/no/such/file.zip"], "--policy '/no/such/file.zip' does not exist"),
 ])
-def test_bad_names_list_the_valid_ones(argv, match, tmp_path):
-    with pytest.raises(SystemExit) as exc:
-        cli.main(argv + ["--out", str(tmp_path / "x")])
-    assert match in str(exc.value)
-    assert not (tmp_path / "x").exists()
-
-
-def test_unreadable_policy_file_is_a_one_line_error(tmp_path, capsys):
-    bad = tmp_path / "broken.zip"
-    bad.write_bytes(b"not a model")
-    code = cli.main(["--controllers", "none", "--ik", "none", "--policy", str(bad), "--out", str(tmp_path / "o"),
-                     "--workers", "1", "--quiet", "--no-figures"])
+def test_bad_names_list_the_valid_ones(argv, match, tmp_path, capsys):
+    assert cli.main(argv + ["--out", str(tmp_path / "x")]) == 1
     err = capsys.readouterr().err.strip()
-    assert code != 0 and "not a readable stable-baselines3 model" in err and len(err.splitlines()) == 1
-    assert not (tmp_path / "o").exists() and not list(tmp_path.glob(".*partial*"))
+    assert match in err and len(err.splitlines()) == 1
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("option, value", [("--workers", "0"), ("--workers", "-1"), ("--seeds", "0"),
+                                           ("--seeds", "-2")])
+def test_numeric_options_name_their_bound_before_any_work(option, value, tmp_path, capsys, monkeypatch):
+    monkeypatch.setattr(cli, "run_jobs", lambda *a, **k: pytest.fail("a job ran"))
+    with pytest.raises(SystemExit) as exc:
+        cli.main(["--controllers", "pd_gravity", "--ik", "none", option, value, "--out", str(tmp_path / "x")])
+    assert exc.value.code == 2
+    assert f"argument {option}: must be >= 1, got {value}" in capsys.readouterr().err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_bad_policy_is_reported_before_any_baseline_runs(tmp_path, capsys, monkeypatch):
+    ran = []
+    monkeypatch.setattr(cli, "run_jobs", lambda jobs, *a, **k: ran.append(jobs) or iter(()))
+    good = _tiny_sb3_model(tmp_path / "good.zip")
+    (tmp_path / "broken.zip").write_bytes(b"not a model")
+    code = cli.main(["--controllers", "pd_gravity,adaptive", "--policy", str(good), "--policy",
+                     str(tmp_path / "broken.zip"), "--out", str(tmp_path / "o"), "--workers", "1", "--quiet"])
+    err = capsys.readouterr().err.strip()
+    assert code == 1 and ran == []
+    assert err.startswith(f"scara-eval: --policy {tmp_path / 'broken.zip'}: ") and len(err.splitlines()) == 1
+    assert "not a readable stable-baselines3 model" in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["broken.zip", "good.zip"]
+
+
+def test_a_model_inside_a_training_run_folder_asks_for_the_folder(tmp_path, capsys):
+    run = tmp_path / "runs" / "mine"
+    for name in ("checkpoints/step-000000100/model.zip", "model.zip", "final.zip"):
+        (run / name).parent.mkdir(parents=True, exist_ok=True)
+        (run / name).write_bytes(b"whatever")
+    (run / "config.json").write_text("{}")
+    for name in ("model.zip", "final.zip", "checkpoints/step-000000100/model.zip"):
+        code = cli.main(["--controllers", "none", "--ik", "none", "--policy", str(run / name), "--out",
+                         str(tmp_path / "o")])
+        err = capsys.readouterr().err
+        assert code == 1 and f"pass the folder (--policy {run})" in err, err
+
+
+def test_policies_with_the_same_file_name_get_distinct_rows_and_figures(tmp_path):
+    a, b = _tiny_sb3_model(tmp_path / "a" / "ppo.zip"), _tiny_sb3_model(tmp_path / "b" / "ppo.zip")
+    out = tmp_path / "ev"
+    code = cli.main(["--controllers", "none", "--ik", "none", "--policy", str(a), "--policy", str(b), "--policy",
+                     str(a), "--out", str(out), "--workers", "1", "--quiet"])
+    assert code == 0
+    rows = json.loads((out / "metrics.json").read_text())["scenarios"]["report"]
+    assert sorted(r["name"] for r in rows) == ["a/ppo", "b/ppo"]  # the same file given twice runs once
+    assert (out / "controller_a_ppo.png").is_file() and (out / "controller_b_ppo.png").is_file()
 
 
 def test_existing_folder_is_a_one_line_error(tmp_path, capsys):

@@ -1,0 +1,224 @@
+"""Data safety of scara-eval and scara-train, run as real processes with real signals (docs/reliability.md).
+
+Each test starts ``python -m evals`` / ``python -m training`` in a temporary folder and checks what is left on disk,
+the exit code and the processes afterwards.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+#: one short baseline run (~4 s) and nothing else: enough for a run to be in progress when a test acts on it
+ONE_JOB = ["--controllers", "pd_gravity", "--ik", "none", "--no-figures", "--quiet", "--workers", "1"]
+
+
+def _env(**extra: str) -> dict[str, str]:
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")]))
+    env.update(extra)
+    return env
+
+
+def run_cli(module: str, *args: str, cwd: Path, timeout: float = 120, **env: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", module, *args], cwd=cwd, env=_env(**env), capture_output=True,
+                          text=True, timeout=timeout)
+
+
+_STARTED: list[subprocess.Popen] = []
+
+
+@pytest.fixture(autouse=True)
+def _end_what_a_test_started():
+    """A failed test does not leave its CLI running: its process group is killed at teardown."""
+    yield
+    while _STARTED:
+        proc = _STARTED.pop()
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.communicate()
+
+
+def start_cli(module: str, *args: str, cwd: Path, argv: list[str] | None = None, **env: str) -> subprocess.Popen:
+    """The CLI in its own session (so that a signal to its process group reaches it and its workers only)."""
+    cmd = argv or [sys.executable, "-m", module, *args]
+    proc = subprocess.Popen(cmd, cwd=cwd, env=_env(**env), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True, start_new_session=True)
+    _STARTED.append(proc)
+    return proc
+
+
+def wait_for(condition: Callable[[], object], timeout: float, what: str, proc: subprocess.Popen | None = None):
+    t_end = time.monotonic() + timeout
+    while time.monotonic() < t_end:
+        value = condition()
+        if value:
+            return value
+        if proc is not None and proc.poll() is not None:
+            out, err = proc.communicate()
+            raise AssertionError(f"the process ended (code {proc.returncode}) before {what}:\n{err[-3000:]}")
+        time.sleep(0.05)
+    raise AssertionError(f"timed out after {timeout} s waiting for {what}")
+
+
+def _children() -> dict[int, list[int]]:
+    tree: dict[int, list[int]] = {}
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                stat = (entry / "stat").read_text()
+            except OSError:
+                continue
+            fields = stat.rsplit(")", 1)[1].split()
+            if fields[0] != "Z":  # a zombie has ended
+                tree.setdefault(int(fields[1]), []).append(int(entry.name))
+    return tree
+
+
+def descendants(pid: int) -> set[int]:
+    """The live processes below ``pid`` (workers, the forkserver, the resource tracker)."""
+    tree, out, todo = _children(), set(), [pid]
+    while todo:
+        for child in tree.get(todo.pop(), []):
+            out.add(child)
+            todo.append(child)
+    return out
+
+
+def alive(pids: set[int]) -> set[int]:
+    tree = _children()
+    live = {p for kids in tree.values() for p in kids}
+    return pids & live
+
+
+def listing(folder: Path) -> list[str]:
+    return sorted(str(p.relative_to(folder)) for p in folder.rglob("*"))
+
+
+# ---------------------------------------------------------------------------------------------------- scara-eval
+
+
+@pytest.fixture()
+def places(tmp_path: Path) -> dict[str, Path]:
+    """A home folder, a working directory two levels down elsewhere, a plain folder: each with a file to keep."""
+    home = tmp_path / "home"
+    work = tmp_path / "projects" / "work"
+    home.mkdir()
+    work.mkdir(parents=True)
+    (home / "keep-home.txt").write_text("mine")
+    (work / "keep-work.txt").write_text("mine")
+    plain = tmp_path / "plain"
+    plain.mkdir()
+    (plain / "keep-plain.txt").write_text("mine")
+    return {"home": home, "work": work, "plain": plain}
+
+
+@pytest.mark.parametrize("target, reason", [
+    (".", "current directory"), ("..", "current directory"), ("HOME", "home folder"),
+    ("PLAIN", "no .scara-eval-result marker"),
+])
+def test_force_never_removes_the_working_directory_its_parents_home_or_a_folder_it_did_not_create(
+        places, target, reason):
+    out = {"HOME": str(places["home"]), "PLAIN": str(places["plain"])}.get(target, target)
+    res = run_cli("evals", *ONE_JOB, "--out", out, "--force", cwd=places["work"], HOME=str(places["home"]))
+    assert res.returncode == 1, res.stderr
+    assert reason in res.stderr and len(res.stderr.strip().splitlines()) == 1, res.stderr
+    for name, folder in places.items():
+        assert (folder / f"keep-{name}.txt").read_text() == "mine"
+
+
+def test_force_replaces_a_previous_result_and_every_result_carries_its_marker(tmp_path):
+    first = run_cli("evals", *ONE_JOB, "--out", "ev", cwd=tmp_path)
+    assert first.returncode == 0, first.stderr
+    marker = json.loads((tmp_path / "ev" / ".scara-eval-result").read_text())
+    assert marker["tool"] == "scara-eval"
+    second = run_cli("evals", *ONE_JOB, "--out", "ev", "--force", cwd=tmp_path)
+    assert second.returncode == 0, second.stderr
+    again = json.loads((tmp_path / "ev" / ".scara-eval-result").read_text())
+    assert again["pid"] != marker["pid"] and (tmp_path / "ev" / "metrics.json").is_file()
+    assert listing(tmp_path) == sorted(["ev", *(f"ev/{n}" for n in ("metrics.json", "metrics.csv", "report.md",
+                                                                     ".scara-eval-result"))])
+
+
+def _other_filesystem(than: Path) -> Path:
+    for candidate in (Path("/dev/shm"), Path("/run/user") / str(os.getuid())):
+        if candidate.is_dir() and os.access(candidate, os.W_OK) and \
+                candidate.stat().st_dev != than.stat().st_dev:
+            return candidate
+    pytest.skip("no writable folder on another filesystem than the test's temporary folder")
+
+
+def test_tmpdir_on_another_filesystem_and_missing_parents(tmp_path):
+    tmpdir = _other_filesystem(tmp_path) / f"scara-eval-test-{os.getpid()}"
+    tmpdir.mkdir()
+    try:
+        res = run_cli("evals", *ONE_JOB, "--out", "new/sub/dir", cwd=tmp_path, TMPDIR=str(tmpdir))
+        assert res.returncode == 0, res.stderr
+        assert (tmp_path / "new/sub/dir/metrics.json").is_file()
+        assert listing(tmpdir) == [] and listing(tmp_path / "new/sub") == sorted(
+            ["dir", *(f"dir/{n}" for n in ("metrics.json", "metrics.csv", "report.md", ".scara-eval-result"))])
+    finally:
+        for p in sorted(tmpdir.rglob("*"), reverse=True):
+            p.rmdir() if p.is_dir() else p.unlink()
+        tmpdir.rmdir()
+
+
+def test_a_second_run_into_the_same_out_refuses_and_the_first_keeps_its_results(tmp_path):
+    first = start_cli("evals", *ONE_JOB, "--out", "ev", cwd=tmp_path)
+    # the first run has claimed "ev" once something of it appears beside the name
+    wait_for(lambda: [p for p in tmp_path.iterdir() if p.name.startswith(".ev")], 30, "the first run's claim", first)
+    for extra in ([], ["--force"]):
+        second = run_cli("evals", *ONE_JOB, "--out", "ev", *extra, cwd=tmp_path)
+        assert second.returncode == 1 and "another scara-eval run" in second.stderr, second.stderr
+    out, err = first.communicate(timeout=120)
+    assert first.returncode == 0, err
+    assert json.loads((tmp_path / "ev" / ".scara-eval-result").read_text())["pid"] == first.pid
+    late = run_cli("evals", *ONE_JOB, "--out", "ev", cwd=tmp_path)
+    assert late.returncode == 1 and "exists" in late.stderr
+    assert [p.name for p in tmp_path.iterdir()] == ["ev"]
+
+
+def test_two_default_runs_started_in_the_same_second_get_two_folders(tmp_path):
+    # both runs see the same clock: the default name is the same for both
+    code = ("import sys, time; real = time.strftime; "
+            "time.strftime = lambda f, *a: 'eval-20000101-000000' if f.startswith('eval-') else real(f, *a); "
+            "from evals.cli import main; sys.exit(main(sys.argv[1:]))")
+    procs = [start_cli("", cwd=tmp_path, argv=[sys.executable, "-c", code, *ONE_JOB]) for _ in range(2)]
+    for p in procs:
+        out, err = p.communicate(timeout=120)
+        assert p.returncode == 0, err
+    folders = sorted(p.name for p in (tmp_path / "results").iterdir())
+    assert folders == ["eval-20000101-000000", "eval-20000101-000000-2"]
+    pids = {json.loads((tmp_path / "results" / f / ".scara-eval-result").read_text())["pid"] for f in folders}
+    assert pids == {p.pid for p in procs}
+
+
+@pytest.mark.parametrize("sig, to_group, code", [(signal.SIGTERM, False, 143), (signal.SIGINT, True, 130)],
+                         ids=["SIGTERM-to-the-process", "Ctrl-C-to-the-group"])
+def test_a_signal_ends_the_workers_and_leaves_nothing(tmp_path, sig, to_group, code):
+    args = ["--controllers", "pd_gravity,inverse_dynamics", "--ik", "none", "--scenarios", "sweep", "--workers", "2",
+            "--no-figures", "--quiet", "--out", "ev"]
+    proc = start_cli("evals", *args, cwd=tmp_path)
+    # its forkserver, resource tracker and two workers are up; let the workers get into their first jobs
+    workers = wait_for(lambda: d if len(d := descendants(proc.pid)) >= 4 else None, 60, "the workers", proc)
+    time.sleep(1.5)
+    workers = descendants(proc.pid) | workers
+    t0 = time.monotonic()
+    os.killpg(proc.pid, sig) if to_group else proc.send_signal(sig)
+    out, err = proc.communicate(timeout=60)
+    t_exit = time.monotonic() - t0
+    wait_for(lambda: not alive(workers), 10, "the workers to end")
+    t_workers = time.monotonic() - t0
+    print(f"\n{sig.name}: main exited after {t_exit:.2f} s, every worker ended after {t_workers:.2f} s")
+    assert proc.returncode == code, err
+    assert "interrupted" in err and "Traceback" not in err, err
+    assert listing(tmp_path) == []
+    assert t_exit < 10

@@ -76,6 +76,8 @@ def atomic_write_text(path: Path, text: str) -> None:
 
 def link_or_copy(src: Path, dst: Path) -> None:
     """``dst`` becomes ``src``'s content atomically (a hard link when the filesystem allows one)."""
+    if os.path.exists(dst) and os.path.samefile(src, dst):
+        return  # (renaming a second link of the same file over it would do nothing and leave the link)
     tmp = dst.with_name(f".{dst.name}.{os.getpid()}.partial")
     with suppress(FileNotFoundError):
         os.unlink(tmp)
@@ -85,10 +87,9 @@ def link_or_copy(src: Path, dst: Path) -> None:
         except OSError:
             shutil.copyfile(src, tmp)
         os.replace(tmp, dst)
-    except BaseException:
+    finally:
         with suppress(FileNotFoundError):
             os.unlink(tmp)
-        raise
 
 
 def make_parents(path: Path) -> list[Path]:

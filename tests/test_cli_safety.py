@@ -20,6 +20,9 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 #: one short baseline run (~4 s) and nothing else: enough for a run to be in progress when a test acts on it
 ONE_JOB = ["--controllers", "pd_gravity", "--ik", "none", "--no-figures", "--quiet", "--workers", "1"]
+#: a tiny training run that never evaluates on its own
+TINY_TRAIN = ["--eval-every", "100000", "--checkpoint-every", "100000", "--learning-starts", "100", "--no-progress",
+              "--quick-eval"]
 
 
 def _env(**extra: str) -> dict[str, str]:
@@ -222,3 +225,85 @@ def test_a_signal_ends_the_workers_and_leaves_nothing(tmp_path, sig, to_group, c
     assert "interrupted" in err and "Traceback" not in err, err
     assert listing(tmp_path) == []
     assert t_exit < 10
+
+
+# --------------------------------------------------------------------------------------------------- scara-train
+
+
+def _read(run: Path) -> dict:
+    """state.json, and the step of every part of the checkpoint it names."""
+    from stable_baselines3 import SAC
+    from stable_baselines3.common.save_util import load_from_pkl
+
+    state = json.loads((run / "state.json").read_text())
+    ckpt = run / state["checkpoint"]
+    steps = {"model": SAC.load(ckpt / "model.zip", device="cpu").num_timesteps,
+             "final.zip": SAC.load(run / "final.zip", device="cpu").num_timesteps}
+    if (ckpt / "replay_buffer.pkl").is_file():
+        buf = load_from_pkl(ckpt / "replay_buffer.pkl")
+        steps["buffer"] = (buf.buffer_size if buf.full else buf.pos) * buf.n_envs
+    history = json.loads((ckpt / "eval.json").read_text())
+    assert history == json.loads((run / "eval.json").read_text())
+    assert all(h["steps"] <= state["step"] for h in history)
+    return {"state": state, "steps": steps, "history": history}
+
+
+def _past_step(run: Path, step: int, proc: subprocess.Popen) -> None:
+    """Wait until the run has committed a checkpoint at ``step`` or later, then a little more (mid-training)."""
+
+    def committed() -> int:
+        try:
+            return json.loads((run / "state.json").read_text())["step"]
+        except (OSError, ValueError):
+            return -1
+
+    wait_for(lambda: committed() >= step, 120, f"a checkpoint at step {step}", proc)
+    time.sleep(0.5)
+
+
+def test_ctrl_c_with_two_envs_keeps_model_buffer_and_history_at_one_step(tmp_path):
+    run = tmp_path / "run"
+    proc = start_cli("training", "--out", "run", "--steps", "100000", "--n-envs", "2", *TINY_TRAIN,
+                     "--eval-every", "120", cwd=tmp_path)  # (the last --eval-every counts)
+    _past_step(run, 120, proc)
+    workers = descendants(proc.pid)
+    os.killpg(proc.pid, signal.SIGINT)  # what a terminal's Ctrl-C does: the workers get it too
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err and "BrokenPipeError" not in err, err
+    summary = json.loads(out[out.index("{"):])
+    assert summary["interrupted"] and summary["signal"] == "SIGINT"
+    wait_for(lambda: not alive(workers), 10, "the env workers to end")
+    got = _read(run)
+    step = got["state"]["step"]
+    assert step > 120 and summary["steps"] == step and got["history"][0]["steps"] == 120
+    assert got["steps"] == {"model": step, "final.zip": step, "buffer": step}
+    assert not [p for p in listing(run) if "partial" in p or ".tmp" in p]
+
+
+def test_sigterm_during_set_up_leaves_nothing_and_during_training_a_resumable_run(tmp_path):
+    run = tmp_path / "run"
+    args = ("--out", "run", "--steps", "100000", *TINY_TRAIN)
+    proc = start_cli("training", *args, cwd=tmp_path)
+    wait_for(lambda: list(tmp_path.iterdir()), 60, "the run to start writing", proc)
+    proc.send_signal(signal.SIGTERM)
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 143, err
+    assert listing(tmp_path) == [], "an interrupted set-up leaves nothing: the next run starts clean"
+    # the same --out again: a new run, stopped by SIGTERM while it trains
+    proc = start_cli("training", *args, "--checkpoint-every", "100", cwd=tmp_path)
+    _past_step(run, 100, proc)
+    proc.send_signal(signal.SIGTERM)
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 143, err
+    got = _read(run)
+    step = got["state"]["step"]
+    assert got["steps"] == {"model": step, "final.zip": step, "buffer": step} and step > 0
+    config, state = (run / "config.json").read_bytes(), (run / "state.json").read_bytes()
+    # a resume that cannot run changes nothing
+    res = run_cli("training", "--out", "run", "--resume", "--steps", str(step), "--no-progress", cwd=tmp_path)
+    assert res.returncode == 1 and f"must be > {step}" in res.stderr, res.stderr
+    assert (run / "config.json").read_bytes() == config and (run / "state.json").read_bytes() == state
+    res = run_cli("training", "--out", "run", "--resume", "--steps", str(step + 30), "--no-progress", cwd=tmp_path)
+    assert res.returncode == 0, res.stderr
+    assert _read(run)["state"]["step"] == step + 30 and (run / "config.json").read_bytes() == config

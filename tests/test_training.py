@@ -4,6 +4,9 @@ The result itself (the shipped policy against inverse dynamics) is measured by `
 """
 
 import json
+import os
+import signal
+import time
 
 import numpy as np
 import pytest
@@ -41,22 +44,31 @@ def test_features_shape_and_zero_layer():
         zero_last_layer(type("M", (), {"policy": object()})())
 
 
+SMOKE = dict(run.DEFAULTS, steps=300, learning_starts=100, eval_every=200, checkpoint_every=100, quick_eval=True,
+             n_train_paths=1, window=1.0, buffer_size=2000, batch_size=32, net=[16, 16])
+
+
 def test_smoke_train_save_resume_evaluate(tmp_path):
     out = tmp_path / "run"
-    cfg = dict(run.DEFAULTS, steps=300, learning_starts=100, eval_every=200, checkpoint_every=100, quick_eval=True,
-               n_train_paths=1, window=1.0, buffer_size=2000, batch_size=32, net=[16, 16])
-    summary = run.train(cfg, out, progress=False)
-    assert summary["steps"] >= 300 and not summary["interrupted"]
-    for name in ("config.json", "model.zip", "final.zip", "checkpoints/last.zip", "eval.json", "summary.json"):
-        assert (out / name).is_file(), name
-    assert not list(out.rglob("*.tmp*"))  # every write was atomic
+    summary = run.train(SMOKE, out, progress=False)
+    assert summary["steps"] == 300 and summary["complete"] and not summary["interrupted"]
+    state = json.loads((out / "state.json").read_text())
+    assert state["step"] == 300 and state["checkpoint"] == "checkpoints/step-000000300"
+    for name in ("config.json", "model.zip", "final.zip", "eval.json", "summary.json", "tb",
+                 *(f"{state['checkpoint']}/{n}" for n in ("model.zip", "replay_buffer.pkl", "eval.json", "best.zip"))):
+        assert (out / name).exists(), name
+    assert [p.name for p in (out / "checkpoints").iterdir()] == ["step-000000300"]  # older ones dropped
+    assert not [p for p in out.rglob("*") if "partial" in p.name or ".tmp" in p.name]  # every write was atomic
     history = json.loads((out / "eval.json").read_text())
-    assert history and "mean_pos_rms_mm" in history[0]
-    # resume continues the step count from the last checkpoint
+    assert [h["steps"] for h in history] == [200] and "mean_pos_rms_mm" in history[0]
+    assert state["best_step"] == 200 and (out / "model.zip").read_bytes() == \
+        (out / "checkpoints/step-000000300/best.zip").read_bytes()
+    # resume continues from the checkpoint up to --steps, the total
     cfg2 = json.loads((out / "config.json").read_text())
-    cfg2["steps"] = 200
+    cfg2["steps"] = 500
     summary2 = run.train(cfg2, out, resume=True, progress=False)
-    assert summary2["steps"] >= 500
+    assert summary2["steps"] == 500 and run.load_model(out / "final.zip", "sac").num_timesteps == 500
+    assert [h["steps"] for h in json.loads((out / "eval.json").read_text())] == [200, 400]
     # the run folder evaluates through the evals
     policy, kw = run.load_run_policy(out)
     log = rollout(policy, seed=0, **{**kw, "window": 0.5, "hold_time": 0.0})
@@ -67,11 +79,72 @@ def test_cli_refuses_to_overwrite_and_bad_resume(tmp_path, capsys):
     (tmp_path / "r").mkdir()
     (tmp_path / "r" / "config.json").write_text("{}")
     assert run.main(["--out", str(tmp_path / "r"), "--steps", "10"]) == 1
+    assert run.main(["--out", str(tmp_path / "r"), "--resume", "--steps", "10"]) == 1
     assert run.main(["--out", str(tmp_path / "empty"), "--resume", "--steps", "10"]) == 1
     err = capsys.readouterr().err
-    assert "already holds a run" in err and "no config.json" in err
+    assert "exists and is not empty (it has a config.json but no state.json: nothing to resume)" in err
+    assert "is not a resumable run folder: no state.json (it has a config.json" in err
+    assert f"{tmp_path / 'empty'} is not a resumable run folder: no state.json" in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["r"] and listing(tmp_path / "r") == ["config.json"]
     with pytest.raises(ValueError, match="not a training run folder"):
         run.load_run_policy(tmp_path / "empty")
+
+
+def listing(folder):
+    return sorted(str(p.relative_to(folder)) for p in folder.rglob("*"))
+
+
+@pytest.mark.parametrize("option, value, bound", [
+    ("--steps", "0", ">= 1"), ("--steps", "-5", ">= 1"), ("--checkpoint-every", "0", ">= 1"),
+    ("--eval-every", "0", ">= 1"), ("--n-envs", "0", "in [1, 64]"), ("--n-envs", "65", "in [1, 64]"),
+    ("--seed", "-1", "in [0, 2**32 - 1]"), ("--learning-starts", "-1", ">= 0"),
+    ("--position-scale", "0", "> 0 and finite"), ("--position-scale", "nan", "> 0 and finite"),
+    ("--position-scale", "inf", "> 0 and finite"), ("--position-scale", "-0.001", "> 0 and finite"),
+])
+def test_every_numeric_option_names_its_bound_before_anything_is_created(option, value, bound, tmp_path, capsys):
+    argv = ["--out", str(tmp_path / "r"), option, value] + (["--steps", "50"] if option != "--steps" else [])
+    with pytest.raises(SystemExit) as exc:
+        run.main(argv + ["--no-progress"])
+    assert exc.value.code == 2
+    assert f"argument {option}: must be {bound}, got {value}" in capsys.readouterr().err
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("key, value, match", [
+    ("checkpoint_every", 0, r"checkpoint_every \(--checkpoint-every\) must be >= 1, got 0"),
+    ("steps", -5, r"steps \(--steps\) must be >= 1, got -5"), ("batch_size", 0, "batch_size must be >= 1"),
+    ("gamma", 1.5, r"gamma must be in \[0, 1\]"), ("n_envs", 2.0, "n_envs .* must be in"),
+    ("net", [], "net must be a non-empty list"), ("algo", "dqn", "algo .* must be one of sac, td3, ppo"),
+])
+def test_train_checks_its_config_before_anything_is_created(key, value, match, tmp_path):
+    with pytest.raises(ValueError, match=match):
+        run.train(dict(SMOKE, **{key: value}), tmp_path / "r", progress=False)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_resume_keeps_the_run_settings_and_a_full_disk_keeps_the_last_checkpoint(tmp_path, capsys, monkeypatch):
+    out = tmp_path / "run"
+    assert run.main(["--out", str(out), "--resume", "--steps", "400", "--seed", "3", "--eval-every", "5"]) == 1
+    assert "--seed, --eval-every cannot be given with it" in capsys.readouterr().err
+    # the disk fills up while the second checkpoint is written: the first one stands, nothing half-written
+    real, calls = run.Run._write_checkpoint, []
+
+    def full_disk(self, folder, step):
+        calls.append(step)
+        if len(calls) == 2:
+            (folder / "model.zip").write_bytes(b"half a mod")
+            raise OSError(28, "No space left on device")
+        real(self, folder, step)
+
+    monkeypatch.setattr(run.Run, "_write_checkpoint", full_disk)
+    with pytest.raises(OSError, match="No space left"):
+        run.train(SMOKE, out, progress=False)
+    state = json.loads((out / "state.json").read_text())
+    assert state["step"] == 0 and listing(out / "checkpoints") == ["step-000000000", *(
+        f"step-000000000/{n}" for n in ("best.zip", "eval.json", "model.zip"))]
+    monkeypatch.setattr(run.Run, "_write_checkpoint", real)
+    assert run.main(["--out", str(out), "--resume", "--no-progress"]) == 0  # to the run's own total, 300
+    assert json.loads((out / "state.json").read_text())["step"] == 300
 
 
 def test_parallel_envs_and_td3(tmp_path):
@@ -103,6 +176,33 @@ def test_fine_tuning_starts_from_the_given_model(tmp_path, capsys):
     assert run.train_env_factory(tuned, 0)().unwrapped.position_scale == 2e-4
     # the CLI checks what it is given
     assert run.main(["--out", str(tmp_path / "x"), "--init", str(tmp_path / "nothing")]) == 1
-    assert run.main(["--out", str(tmp_path / "y"), "--position-scale", "0"]) == 1
-    err = capsys.readouterr().err
-    assert "neither a model .zip nor a run folder" in err and "--position-scale must be > 0" in err
+    assert "--init " + str(tmp_path / "nothing") + " is neither a model .zip nor a run folder" in \
+        capsys.readouterr().err
+    assert not (tmp_path / "x").exists()
+
+
+def test_a_signal_during_an_evaluation_drops_it_and_a_second_signal_keeps_the_last_checkpoint(tmp_path, monkeypatch):
+    def interrupted_evaluation(model, config, quick=False):
+        os.kill(os.getpid(), signal.SIGINT)  # a real Ctrl-C, in the middle of the evaluation
+        time.sleep(5)
+        pytest.fail("the evaluation went on after the signal")
+
+    monkeypatch.setattr(run, "evaluate", interrupted_evaluation)
+    summary = run.train(dict(SMOKE, steps=10_000), tmp_path / "a", progress=False)
+    assert summary["interrupted"] and summary["signal"] == "SIGINT" and summary["steps"] == 200
+    assert json.loads((tmp_path / "a" / "eval.json").read_text()) == []  # the dropped evaluation is not there
+    # two signals: the steps since the last checkpoint (100) are dropped, that checkpoint stands
+    real = run.Run.periodic
+
+    def two_signals(self, step, logger):
+        real(self, step, logger)
+        if step == 150:
+            os.kill(os.getpid(), signal.SIGTERM)
+            os.kill(os.getpid(), signal.SIGTERM)
+
+    monkeypatch.setattr(run.Run, "periodic", two_signals)
+    summary = run.train(dict(SMOKE, steps=10_000, eval_every=10_000), tmp_path / "b", progress=False)
+    assert summary["signal"] == "SIGTERM" and summary["steps"] == 100 and summary["abandoned_steps"] == 50
+    assert json.loads((tmp_path / "b" / "state.json").read_text())["step"] == 100
+    assert run.load_model(tmp_path / "b" / "final.zip", "sac").num_timesteps == 100
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # the handlers are put back

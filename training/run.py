@@ -1,23 +1,49 @@
 """``scara-train`` (and ``python -m training``): train a residual policy on top of inverse dynamics.
 
-A run folder holds ``config.json`` (everything needed to rebuild the env and reproduce the numbers),
-``model.zip`` (the best model by the evals' metrics on held-out paths), ``final.zip``, ``checkpoints/``
-(written atomically), ``tb/`` (TensorBoard) and ``eval.json`` (the held-out metrics of every evaluation).
-``scara-eval --policy RUN/`` evaluates it.
+A run folder (what it guarantees after each kind of interruption: ``docs/reliability.md``):
+
+- ``config.json``: everything needed to rebuild the env and reproduce the numbers, written once at creation;
+- ``checkpoints/step-N/``: ``model.zip``, ``replay_buffer.pkl`` (SAC, TD3), ``eval.json`` and ``best.zip``, all of
+  step N;
+- ``state.json``: the manifest, written atomically last at every checkpoint: the step, the checkpoint folder, the
+  target step count (``--steps`` is always the total), the best evaluation;
+- ``model.zip`` (the best model by the evals' metrics on held-out paths), ``eval.json`` (every evaluation) and
+  ``final.zip`` (the latest model): copies of the checkpoint ``state.json`` names;
+- ``summary.json`` (how the last session ended), ``tb/`` (TensorBoard).
+
+The folder appears only once its step-0 checkpoint is written (it is built beside its name and renamed), so it can
+always be resumed, and an interrupted set-up leaves nothing. Ctrl-C or SIGTERM stops at the next step with a last
+checkpoint (exit code 130 / 143); a second one drops the steps since the previous checkpoint.
+``scara-eval --policy RUN/`` evaluates a run.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
+import shutil
+import signal
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from evals.output import (
+    FileLock,
+    Interrupted,
+    StopSignals,
+    atomic_write_text,
+    fsync_tree,
+    link_or_copy,
+    make_parents,
+    partial_dir,
+    remove_if_empty,
+)
 from training.residual import (
     CONTROL_DT,
     POSITION_SCALE,
@@ -39,25 +65,91 @@ DEFAULTS: dict[str, Any] = {
     "position_scale": POSITION_SCALE, "init": None,
 }
 
+#: Every numeric setting: (type, test, the bound in words). Checked for the options and for train()'s config.
+BOUNDS: dict[str, tuple[type, Callable[[Any], bool], str]] = {
+    "steps": (int, lambda v: v >= 1, ">= 1"),
+    "seed": (int, lambda v: 0 <= v < 2**32, "in [0, 2**32 - 1]"),
+    "n_envs": (int, lambda v: 1 <= v <= 64, "in [1, 64]"),
+    "position_scale": (float, lambda v: 0 < v < math.inf, "> 0 and finite"),
+    "learning_starts": (int, lambda v: v >= 0, ">= 0"),
+    "eval_every": (int, lambda v: v >= 1, ">= 1"),
+    "checkpoint_every": (int, lambda v: v >= 1, ">= 1"),
+    "window": (float, lambda v: 0 < v < math.inf, "> 0 and finite"),
+    "n_train_paths": (int, lambda v: v >= 1, ">= 1"),
+    "zero_payload_fraction": (float, lambda v: 0 <= v <= 1, "in [0, 1]"),
+    "train_path_seed": (int, lambda v: v >= 0, ">= 0"),
+    "eval_paths": (int, lambda v: v >= 0, ">= 0"),
+    "eval_path_seed": (int, lambda v: v >= 0, ">= 0"),
+    "learning_rate": (float, lambda v: 0 < v < math.inf, "> 0 and finite"),
+    "batch_size": (int, lambda v: v >= 1, ">= 1"),
+    "gamma": (float, lambda v: 0 <= v <= 1, "in [0, 1]"),
+    "buffer_size": (int, lambda v: v >= 1, ">= 1"),
+    "control_dt": (float, lambda v: 0 < v < math.inf, "> 0 and finite"),
+}
+#: The settings with a command-line option (named --<key with dashes>); on --resume none of them may be given.
+OPTIONS = ("algo", "seed", "n_envs", "init", "position_scale", "learning_starts", "eval_every", "checkpoint_every",
+           "quick_eval")
 
-def _atomic_save(model, path: Path) -> None:
-    tmp = path.with_name(path.stem + ".tmp.zip")
-    model.save(tmp)
-    os.replace(tmp, path)
+STATE, CHECKPOINTS, LOCK = "state.json", "checkpoints", ".scara-train.lock"
+#: (file of the checkpoint, its published copy in the run folder)
+PUBLISHED = (("best.zip", "model.zip"), ("eval.json", "eval.json"), ("model.zip", "final.zip"))
 
 
-def _atomic_json(obj, path: Path) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps(obj, indent=1, default=float))
-    os.replace(tmp, path)
+def _option(key: str) -> str:
+    return "--" + key.replace("_", "-")
 
 
-def train_env_factory(config: dict, rank: int):
+def _bounded(key: str) -> Callable[[str], Any]:
+    """An argparse type for the setting ``key``: its type, then its bound (the message names both)."""
+    kind, ok, bound = BOUNDS[key]
+
+    def parse(text: str) -> Any:
+        value = kind(text)
+        if not ok(value):
+            raise argparse.ArgumentTypeError(f"must be {bound}, got {text}")
+        return value
+
+    parse.__name__ = kind.__name__  # argparse: "invalid int value: 'x'"
+    return parse
+
+
+def validate_config(config: dict) -> None:
+    """ValueError naming the first bad setting of ``config`` (and its option) and the bound it breaks."""
+    for key, (kind, ok, bound) in BOUNDS.items():
+        if key not in config:
+            continue
+        value = config[key]
+        numeric = isinstance(value, int | float) and not isinstance(value, bool)
+        if not numeric or (kind is int and not isinstance(value, int)) or not ok(value):
+            name = f"{key} ({_option(key)})" if key in OPTIONS or key == "steps" else key
+            raise ValueError(f"{name} must be {bound}, got {value!r}")
+    if config.get("algo") not in ALGOS:
+        raise ValueError(f"algo (--algo) must be one of {', '.join(ALGOS)}, got {config.get('algo')!r}")
+    net = config.get("net")
+    if not isinstance(net, list | tuple) or not net or not all(isinstance(n, int) and n >= 1 for n in net):
+        raise ValueError(f"net must be a non-empty list of layer sizes >= 1, got {net!r}")
+    lo, hi = config.get("payload_range", (0.0, 0.0))
+    if not 0 <= lo <= hi < math.inf:
+        raise ValueError(f"payload_range must be [lo, hi] with 0 <= lo <= hi, got {config.get('payload_range')!r}")
+
+
+def _json(obj: Any) -> str:
+    return json.dumps(obj, indent=1, default=float)
+
+
+def train_env_factory(config: dict, rank: int, in_worker: bool = False):
+    """A thunk that builds training env ``rank``; ``in_worker``: it runs in a SubprocVecEnv worker process, which
+    then ignores stop signals (the main process stops it: a terminal's Ctrl-C reaches the whole process group)."""
+
     def make():
         from stable_baselines3.common.monitor import Monitor
 
         from scara_gym.trajectory import random_path
 
+        if in_worker:
+            for sig in (signal.SIGINT, signal.SIGTERM, getattr(signal, "SIGHUP", None)):
+                if sig is not None:
+                    signal.signal(sig, signal.SIG_IGN)
         rng = np.random.default_rng(config["train_path_seed"])
         paths = [random_path(rng) for _ in range(config["n_train_paths"])]
         env = make_env(window=config["window"], position_scale=config.get("position_scale", POSITION_SCALE))
@@ -68,6 +160,17 @@ def train_env_factory(config: dict, rank: int):
         return env
 
     return make
+
+
+def make_venv(config: dict):
+    """The training envs: in this process for one, in worker processes (forkserver) for more."""
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+
+    n = config["n_envs"]
+    if n == 1:
+        return DummyVecEnv([train_env_factory(config, 0)])
+    return SubprocVecEnv([train_env_factory(config, i, in_worker=True) for i in range(n)],
+                         start_method="forkserver")
 
 
 def evaluate(model, config: dict, quick: bool = False) -> dict[str, Any]:
@@ -126,7 +229,7 @@ def _model_file(path: Path) -> Path:
     """A model .zip, or the model.zip of a run folder; ValueError if there is none."""
     model = path / "model.zip" if path.is_dir() else path
     if not model.is_file():
-        raise ValueError(f"init: {path} is neither a model .zip nor a run folder with model.zip")
+        raise ValueError(f"--init {path} is neither a model .zip nor a run folder with model.zip")
     return model
 
 
@@ -147,139 +250,378 @@ def load_run_policy(folder: Path):
     return policy, {k: v for k, v in kw.items()}
 
 
-def train(config: dict, out: Path, resume: bool = False, progress: bool = True) -> dict:
-    """Train (or resume) a run in ``out``; returns the final held-out metrics."""
-    from stable_baselines3.common.callbacks import BaseCallback, CallbackList
-    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+def read_state(out: Path) -> dict:
+    """The run folder's state.json, checked against the checkpoint it names; ValueError if it is not a run."""
+    path = Path(out) / STATE
+    if not path.is_file():
+        hint = " (it has a config.json: a run of an older scara-train, or one that never got to its first " \
+               "checkpoint; it cannot be resumed)" if (Path(out) / "config.json").is_file() else ""
+        raise ValueError(f"{out} is not a resumable run folder: no {STATE}{hint}")
+    try:
+        state = json.loads(path.read_text())
+        ckpt = Path(out) / state["checkpoint"]
+        missing = [n for n in ("model.zip", "eval.json", "best.zip") if not (ckpt / n).is_file()]
+        if missing or not isinstance(state["step"], int):
+            raise ValueError(f"{ckpt} lacks {', '.join(missing)}")
+    except (ValueError, KeyError, TypeError) as exc:
+        raise ValueError(f"{path} is damaged ({type(exc).__name__}: {exc})") from None
+    return state
 
-    out.mkdir(parents=True, exist_ok=True)
-    ckpt_dir = out / "checkpoints"
-    ckpt_dir.mkdir(exist_ok=True)
-    _atomic_json(config, out / "config.json")
-    fns = [train_env_factory(config, i) for i in range(config["n_envs"])]
-    venv = DummyVecEnv(fns) if config["n_envs"] == 1 else SubprocVecEnv(fns, start_method="forkserver")
-    last = ckpt_dir / "last.zip"
-    if resume:
-        if not last.is_file():
-            raise ValueError(f"--resume: no checkpoint in {ckpt_dir}")
-        model = load_model(last, config["algo"], env=venv)
-        buf = ckpt_dir / "replay_buffer.pkl"
-        if buf.is_file() and hasattr(model, "load_replay_buffer"):
-            model.load_replay_buffer(str(buf))
-    elif config.get("init"):  # fine-tuning: start from a trained model, with a fresh replay buffer
-        model = load_model(_model_file(Path(config["init"])), config["algo"], env=venv)
-        model.set_random_seed(config["seed"])
-        model.learning_starts = config["learning_starts"]
-        model.tensorboard_log = str(out / "tb")
-    else:
-        model = make_model(config, venv, out / "tb")
-    history_path = out / "eval.json"
-    history = json.loads(history_path.read_text()) if resume and history_path.is_file() else []
-    best = min((h["mean_pos_rms_mm"] for h in history), default=float("inf"))
 
-    def record(m, steps: int, wall_s: float) -> float:
-        """Evaluate m, append it to eval.json, keep it as model.zip if it is the best so far; its mean RMS [mm]."""
-        nonlocal best
-        res = evaluate(m, config, quick=config.get("quick_eval", False))
-        res["steps"], res["wall_s"] = steps, wall_s
-        history.append(res)
-        _atomic_json(history, history_path)
-        if res["mean_pos_rms_mm"] < best:
-            best = res["mean_pos_rms_mm"]
-            _atomic_save(m, out / "model.zip")
+def _check_new_out(out: Path) -> None:
+    """ValueError unless ``out`` is free for a new run (missing, or an empty folder)."""
+    if not os.path.lexists(out):
+        return
+    if not out.is_dir():
+        raise ValueError(f"--out {out} exists and is not a folder")
+    if (out / STATE).is_file():
+        raise ValueError(f"{out} already holds a run (use --resume to continue it, or another --out)")
+    if any(out.iterdir()):
+        hint = " (it has a config.json but no state.json: nothing to resume)" if (out / "config.json").exists() else ""
+        raise ValueError(f"--out {out} exists and is not empty{hint}; a new run needs a new or empty folder")
+
+
+class Run:
+    """A run folder being trained: its envs, model, evaluation history and the state last committed to disk."""
+
+    def __init__(self, out: Path, config: dict, lock: FileLock, stop: StopSignals, state: dict | None = None):
+        self.out, self.config, self.lock, self.stop, self.state = out, config, lock, stop, state
+        self.venv, self.model = None, None
+        self.history: list[dict] = []
+        best = (state or {}).get("best_mean_pos_rms_mm")
+        self.best = float("inf") if best is None else float(best)
+        self.best_step: int | None = (state or {}).get("best_step")
+        self.t0, self.resumed = time.perf_counter(), False
+        self.last_periodic = (state or {}).get("step", 0)  #: the step of the last periodic check
+        self.venv = make_venv(config)
+
+    @classmethod
+    def create(cls, out: Path, config: dict, stop: StopSignals) -> Run:
+        """Build a new run beside ``out`` (model, a first evaluation with --init, the step-0 checkpoint), then rename
+        it to ``out``; anything that fails or is interrupted before leaves nothing behind."""
+        _check_new_out(out)
+        parents = make_parents(out)
+        tmp, run = partial_dir(out), None
+        lock = FileLock(tmp / LOCK, persistent=True)
+        try:
+            lock.acquire()
+            atomic_write_text(tmp / "config.json", _json(config))
+            run = cls(tmp, config, lock, stop)
+            run.model = run._new_model(tb=out / "tb")
+            if config.get("init"):  # fine-tuning keeps the starting model unless it finds a better one
+                run.record(0)
+            run.checkpoint()
+            stop.set_mode("hold")  # from the rename on, the run exists: a signal only asks it to stop
+            try:
+                os.rename(tmp, out)  # fails if out is not empty (another run got there first)
+            except OSError as exc:
+                raise ValueError(f"--out {out} was taken while this run was set up ({exc.strerror})") from None
+            run.out = out
+            return run
+        except BaseException:
+            if run is not None:
+                run.close()
+            lock.release()
+            shutil.rmtree(tmp, ignore_errors=True)
+            remove_if_empty(parents)
+            raise
+
+    @classmethod
+    def open(cls, out: Path, config: dict, stop: StopSignals) -> Run:
+        """Lock the run folder ``out`` and load the checkpoint its state.json names, to train on to config["steps"]."""
+        _check_resume(out, config, read_state(out))
+        lock = FileLock(out / LOCK, persistent=True)
+        if not lock.acquire():
+            raise ValueError(f"--resume: another scara-train (pid {lock.holder()}) is training in {out}")
+        run = None
+        try:
+            state = read_state(out)  # again, under the lock
+            _check_resume(out, config, state)
+            run = cls(out, config, lock, stop, state)
+            run.resumed = True
+            run._load_checkpoint()
+            run._publish()  # in case the last session stopped between its commit and its copies
+            run._prune()
+            stop.set_mode("hold")
+            return run
+        except BaseException:
+            if run is not None:
+                run.close()
+            lock.release()
+            raise
+
+    def _new_model(self, tb: Path):
+        init = self.config.get("init")
+        if not init:
+            return make_model(self.config, self.venv, tb)
+        model = load_model(_model_file(Path(init)), self.config["algo"], env=self.venv)
+        model.set_random_seed(self.config["seed"])
+        model.learning_starts = self.config["learning_starts"]
+        model.tensorboard_log = str(tb)
+        model.num_timesteps, model._last_obs = 0, None  # a new run: step 0, and the env is reset
+        return model
+
+    def _load_checkpoint(self) -> None:
+        ckpt = self.out / self.state["checkpoint"]
+        self.model = load_model(ckpt / "model.zip", self.config["algo"], env=self.venv)
+        if (ckpt / "replay_buffer.pkl").is_file():
+            self.model.load_replay_buffer(str(ckpt / "replay_buffer.pkl"))
+        if self.model.num_timesteps != self.state["step"]:
+            raise ValueError(f"{ckpt}/model.zip is at step {self.model.num_timesteps}, state.json says "
+                             f"{self.state['step']}")
+        self.model._last_obs = None  # the envs are new: SB3 resets them instead of stepping on from a saved obs
+        self.model.tensorboard_log = str(self.out / "tb")
+        self.history = json.loads((ckpt / "eval.json").read_text())
+
+    def record(self, step: int) -> float:
+        """Evaluate the model (this may be interrupted: nothing changes then) and add it to the history."""
+        res = evaluate(self.model, self.config, quick=self.config.get("quick_eval", False))
+        res["steps"], res["wall_s"] = step, time.perf_counter() - self.t0
+        with self.stop.mode_as("hold"):
+            self.history.append(res)
+            if res["mean_pos_rms_mm"] < self.best:
+                self.best, self.best_step = res["mean_pos_rms_mm"], step
         return res["mean_pos_rms_mm"]
 
-    if config.get("init") and not resume:  # fine-tuning keeps the starting model unless it finds a better one
-        record(model, 0, 0.0)
+    def checkpoint(self) -> None:
+        """Write the model, replay buffer, history and best model of this step to a new checkpoint folder, then
+        state.json (the commit), then the published copies; drop the older checkpoints."""
+        step = int(self.model.num_timesteps)
+        if self.state and (self.state["step"], self.state["evals"]) == (step, len(self.history)):
+            return  # nothing new since the last commit
+        name = f"step-{step:09d}"
+        if self.state and self.state["checkpoint"] == f"{CHECKPOINTS}/{name}":
+            name += f".{len(self.history)}"
+        final = self.out / CHECKPOINTS / name
+        tmp = final.with_name(f".{name}.partial")
+        for leftover in (tmp, final):  # of a crashed session: never the committed checkpoint (named apart)
+            shutil.rmtree(leftover, ignore_errors=True)
+        tmp.mkdir(parents=True)
+        try:
+            self._write_checkpoint(tmp, step)
+            os.rename(tmp, final)
+        except BaseException:
+            shutil.rmtree(tmp, ignore_errors=True)
+            raise
+        state = {"version": 1, "step": step, "target_steps": self.config["steps"],
+                 "complete": step >= self.config["steps"], "checkpoint": f"{CHECKPOINTS}/{name}",
+                 "evals": len(self.history), "best_step": self.best_step,
+                 "best_mean_pos_rms_mm": self.best if math.isfinite(self.best) else None,
+                 "written": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
+        atomic_write_text(self.out / STATE, _json(state))
+        self.state = state
+        self._publish()
+        self._prune()
+
+    def _write_checkpoint(self, folder: Path, step: int) -> None:
+        self.model.save(folder / "model.zip")
+        buffer = getattr(self.model, "replay_buffer", None)
+        if buffer is not None and buffer.size() > 0:
+            self.model.save_replay_buffer(folder / "replay_buffer.pkl")
+        (folder / "eval.json").write_text(_json(self.history))
+        if self.best_step is None or self.best_step == step:  # not evaluated yet, or this model is the best
+            best = folder / "model.zip"
+        else:
+            best = self.out / self.state["checkpoint"] / "best.zip"
+        link_or_copy(best, folder / "best.zip")
+        fsync_tree(folder)
+
+    def _publish(self) -> None:
+        ckpt = self.out / self.state["checkpoint"]
+        for src, dst in PUBLISHED:
+            link_or_copy(ckpt / src, self.out / dst)
+
+    def _prune(self) -> None:
+        """Remove the checkpoints other than the committed one (and partial ones): all are this tool's own."""
+        keep = (self.out / self.state["checkpoint"]).name
+        for entry in (self.out / CHECKPOINTS).iterdir():
+            if entry.name != keep and (entry.name.startswith("step-") or entry.name.startswith(".step-")):
+                shutil.rmtree(entry, ignore_errors=True)
+
+    def learn(self, progress: bool) -> bool:
+        """Train up to config["steps"] in total; False if a second stop signal abandoned the steps since the last
+        checkpoint (which then stands), True if it ended or stopped at a step (ready for a last checkpoint)."""
+        try:
+            with self.stop.mode_as("flag"):
+                self.model.learn(total_timesteps=self.config["steps"] - self.model.num_timesteps,
+                                 callback=_periodic(self), progress_bar=progress,
+                                 reset_num_timesteps=not self.resumed, tb_log_name="run")
+        except Interrupted:
+            return False
+        return True
+
+    def periodic(self, step: int, logger) -> None:
+        """Evaluate and checkpoint when due (an interrupted evaluation is dropped: the stop is then pending)."""
+        cfg, last = self.config, self.last_periodic
+        self.last_periodic = step
+        due_eval = step // cfg["eval_every"] > last // cfg["eval_every"]
+        if due_eval and self.stop.signum is None:
+            try:
+                with self.stop.mode_as("raise"):  # an evaluation may be dropped at once
+                    logger.record("eval/mean_pos_rms_mm", self.record(step))
+            except Interrupted:
+                return
+        if due_eval or step // cfg["checkpoint_every"] > last // cfg["checkpoint_every"]:
+            with self.stop.mode_as("hold"):
+                self.checkpoint()
+
+    def close(self) -> None:
+        """Close the envs (their workers end) and release the folder."""
+        if self.venv is not None:
+            try:
+                self.venv.close()
+            except (OSError, EOFError) as exc:  # a worker that is gone already
+                print(f"scara-train: closing the env workers: {type(exc).__name__}: {exc}", file=sys.stderr)
+            self.venv = None
+        self.lock.release()
+
+    def summary(self, abandoned: bool) -> dict:
+        """How this session ended, from what is committed; written to summary.json."""
+        s = self.state
+        out = {"steps": s["step"], "target_steps": s["target_steps"], "complete": s["complete"],
+               "wall_s": time.perf_counter() - self.t0, "interrupted": self.stop.signum is not None,
+               "signal": signal.Signals(self.stop.signum).name if self.stop.signum else None,
+               "abandoned_steps": int(self.model.num_timesteps) - s["step"] if abandoned else 0,
+               "best_mean_pos_rms_mm": s["best_mean_pos_rms_mm"], "best_step": s["best_step"]}
+        atomic_write_text(self.out / "summary.json", _json(out))
+        return out
+
+
+def _check_resume(out: Path, config: dict, state: dict) -> None:
+    """ValueError unless ``config`` is the run's config.json (but for steps) and its steps exceed the run's."""
+    saved = json.loads((Path(out) / "config.json").read_text())
+    given = json.loads(_json(config))
+    differ = sorted(k for k in set(saved) | set(given) if k != "steps" and saved.get(k) != given.get(k))
+    if differ:
+        raise ValueError(f"--resume: the settings differ from {out}/config.json in {', '.join(differ)}; a run keeps "
+                         "the settings it was created with")
+    if config["steps"] <= state["step"]:
+        raise ValueError(f"--steps {config['steps']} must be > {state['step']}, the steps the run has done "
+                         "(--steps is the total)")
+
+
+def _periodic(run: Run):
+    """The SB3 callback of a run. SB3 calls on_step after an env step but before it stores the transition, and
+    on_rollout_end after storing it: an off-policy run evaluates and checkpoints there, so that the model's step
+    count and its replay buffer agree; on a stop, the step whose transition is not stored is not counted."""
+    from stable_baselines3.common.base_class import BaseAlgorithm
+    from stable_baselines3.common.callbacks import BaseCallback
+    from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 
     class Periodic(BaseCallback):
+        model: BaseAlgorithm
+
         def _on_step(self) -> bool:
-            n = self.num_timesteps
-            if n % config["checkpoint_every"] < venv.num_envs:
-                _atomic_save(self.model, last)
-                if hasattr(self.model, "save_replay_buffer"):
-                    tmp = ckpt_dir / "replay_buffer.tmp.pkl"
-                    self.model.save_replay_buffer(str(tmp))
-                    os.replace(tmp, ckpt_dir / "replay_buffer.pkl")
-            if n % config["eval_every"] < venv.num_envs:
-                self.logger.record("eval/mean_pos_rms_mm", record(self.model, n, time.perf_counter() - t0))
+            if not isinstance(self.model, OffPolicyAlgorithm):
+                run.periodic(self.model.num_timesteps, self.logger)
+            if run.stop.signum is not None:
+                self.model.num_timesteps -= self.training_env.num_envs  # this step is not stored (nor learnt)
+                return False
             return True
 
-    t0 = time.perf_counter()
-    interrupted = False
-    try:
-        model.learn(total_timesteps=config["steps"], callback=CallbackList([Periodic()]), progress_bar=progress,
-                    reset_num_timesteps=not resume, tb_log_name="run")
-    except KeyboardInterrupt:
-        interrupted = True
-    finally:
-        _atomic_save(model, last)
-        _atomic_save(model, out / "final.zip")
-        if not (out / "model.zip").is_file():
-            _atomic_save(model, out / "model.zip")
-        venv.close()
-    summary = {"steps": int(model.num_timesteps), "wall_s": time.perf_counter() - t0, "interrupted": interrupted,
-               "best_mean_pos_rms_mm": best}
-    _atomic_json(summary, out / "summary.json")
-    return summary
+        def _on_rollout_end(self) -> None:
+            if isinstance(self.model, OffPolicyAlgorithm):
+                run.periodic(self.model.num_timesteps, self.logger)
+
+    return Periodic()
+
+
+def train(config: dict, out: Path, resume: bool = False, progress: bool = True) -> dict:
+    """Train a new run in ``out`` (or resume it) up to ``config["steps"]`` env steps in total; the summary.
+
+    SIGINT/SIGTERM/SIGHUP: a stop at the next step and a last checkpoint (summary "interrupted"); a second signal
+    drops the steps since the last checkpoint. Interrupted during set-up: raises Interrupted, the folder unchanged.
+    """
+    validate_config(config)
+    out = Path(out)
+    with StopSignals(mode="raise") as stop:
+        run = Run.open(out, config, stop) if resume else Run.create(out, config, stop)  # now in "hold" mode
+        try:
+            at_a_step = run.learn(progress)
+            if at_a_step:
+                run.checkpoint()
+            return run.summary(abandoned=not at_a_step)
+        finally:
+            run.close()
 
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap = argparse.ArgumentParser(prog="scara-train", description=__doc__.splitlines()[0])
-    ap.add_argument("--algo", choices=ALGOS, default=DEFAULTS["algo"])
-    ap.add_argument("--steps", type=int, default=DEFAULTS["steps"], help="total env steps (10 ms each)")
-    ap.add_argument("--seed", type=int, default=DEFAULTS["seed"])
-    ap.add_argument("--n-envs", type=int, default=DEFAULTS["n_envs"])
-    ap.add_argument("--out", required=True, help="run folder")
-    ap.add_argument("--resume", action="store_true", help="continue from the folder's last checkpoint")
+    ap.add_argument("--out", required=True, help="run folder (new, or with --resume an existing run)")
+    ap.add_argument("--steps", type=_bounded("steps"), default=None,
+                    help=f"total env steps of the run (10 ms each; default {DEFAULTS['steps']}, or the run's "
+                         "target with --resume)")
+    ap.add_argument("--resume", action="store_true", help="continue the run in --out from its last checkpoint")
+    ap.add_argument("--algo", choices=ALGOS, default=None, help=f"default {DEFAULTS['algo']}")
+    ap.add_argument("--seed", type=_bounded("seed"), default=None, help=f"default {DEFAULTS['seed']}")
+    ap.add_argument("--n-envs", type=_bounded("n_envs"), default=None, help="parallel envs (worker processes)")
     ap.add_argument("--init", help="start from this model .zip or run folder (fine-tuning; fresh replay buffer)")
-    ap.add_argument("--position-scale", type=float, default=DEFAULTS["position_scale"],
-                    help="σ_p of the training reward's position term exp(-‖e_p‖/σ_p) [m]")
-    ap.add_argument("--learning-starts", type=int, default=None,
+    ap.add_argument("--position-scale", type=_bounded("position_scale"), default=None,
+                    help=f"σ_p of the training reward's position term exp(-‖e_p‖/σ_p) [m] (default {POSITION_SCALE})")
+    ap.add_argument("--learning-starts", type=_bounded("learning_starts"), default=None,
                     help=f"steps before the first update (default {DEFAULTS['learning_starts']}, 0 with --init)")
-    ap.add_argument("--eval-every", type=int, default=DEFAULTS["eval_every"])
-    ap.add_argument("--checkpoint-every", type=int, default=DEFAULTS["checkpoint_every"])
-    ap.add_argument("--quick-eval", action="store_true", help="evaluate on a 1 s window only (smoke tests)")
+    ap.add_argument("--eval-every", type=_bounded("eval_every"), default=None,
+                    help=f"default {DEFAULTS['eval_every']}")
+    ap.add_argument("--checkpoint-every", type=_bounded("checkpoint_every"), default=None,
+                    help=f"default {DEFAULTS['checkpoint_every']}")
+    ap.add_argument("--quick-eval", action="store_true", default=None,
+                    help="evaluate on a 1 s window only (smoke tests)")
     ap.add_argument("--no-progress", dest="progress", action="store_false")
     return ap.parse_args(argv)
 
 
-def main(argv: list[str] | None = None) -> int:
-    args = parse_args(argv)
+def new_config(args: argparse.Namespace) -> dict:
+    """The settings of a new run: the options given, DEFAULTS for the rest; ValueError for a bad --init."""
+    given = {k: getattr(args, k) for k in OPTIONS + ("steps",) if getattr(args, k) is not None}
+    config = {**DEFAULTS, "quick_eval": False, **given}
+    if args.learning_starts is None:
+        config["learning_starts"] = 0 if args.init else DEFAULTS["learning_starts"]
+    if args.init:
+        _model_file(Path(args.init))
+        config["init"] = str(args.init)
+    validate_config(config)
+    return config
+
+
+def resume_config(args: argparse.Namespace) -> dict:
+    """The run's own settings with the new total --steps; ValueError for options that would change them."""
+    given = [_option(k) for k in OPTIONS if getattr(args, k) is not None]
+    if given:
+        raise ValueError(f"--resume continues a run with the settings of its config.json: {', '.join(given)} cannot "
+                         "be given with it (only --steps, the new total)")
     out = Path(args.out)
-    if args.resume:
-        cfg = out / "config.json"
-        if not cfg.is_file():
-            print(f"scara-train: --resume: {out} has no config.json", file=sys.stderr)
-            return 1
-        config = json.loads(cfg.read_text())
-        config["steps"] = args.steps
-    else:
-        if (out / "config.json").exists():
-            print(f"scara-train: {out} already holds a run (use --resume, or another --out)", file=sys.stderr)
-            return 1
-        if args.position_scale <= 0:
-            print("scara-train: --position-scale must be > 0", file=sys.stderr)
-            return 1
-        starts = args.learning_starts if args.learning_starts is not None else \
-            (0 if args.init else DEFAULTS["learning_starts"])
-        config = dict(DEFAULTS, algo=args.algo, steps=args.steps, seed=args.seed, n_envs=args.n_envs,
-                      eval_every=args.eval_every, checkpoint_every=args.checkpoint_every,
-                      quick_eval=args.quick_eval, position_scale=args.position_scale, learning_starts=starts,
-                      init=str(args.init) if args.init else None)
-        if args.init:
-            try:
-                _model_file(Path(args.init))
-            except ValueError as exc:
-                print(f"scara-train: {exc}", file=sys.stderr)
-                return 1
+    state = read_state(out)
+    config = json.loads((out / "config.json").read_text())
+    config["steps"] = args.steps if args.steps is not None else state["target_steps"]
+    if args.steps is None and state["complete"]:
+        raise ValueError(f"the run in {out} is complete ({state['step']} steps); pass a larger --steps (the total)")
+    return config  # train() checks that --steps exceeds the steps done
+
+
+def _where_it_stands(out: Path) -> str:
+    """After a failure: the checkpoint the run folder holds, if it is one."""
     try:
-        summary = train(config, out, resume=args.resume, progress=args.progress)
-    except ValueError as exc:
-        print(f"scara-train: {exc}", file=sys.stderr)
+        return f" ({out} holds its checkpoint of step {read_state(out)['step']}; --resume continues it)"
+    except (ValueError, OSError):
+        return ""
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Exit codes: 0 done; 1 bad input or a failed run; 2 a malformed option (argparse); 130 stopped by Ctrl-C
+    (SIGINT), 143 by SIGTERM, 129 by SIGHUP (the run folder then holds a checkpoint to resume)."""
+    args = parse_args(argv)
+    try:
+        config = resume_config(args) if args.resume else new_config(args)
+        summary = train(config, Path(args.out), resume=args.resume, progress=args.progress)
+    except Interrupted as exc:
+        where = "the run folder is as it was" if args.resume else "nothing was written"
+        print(f"scara-train: interrupted ({exc}) during set-up; {where}", file=sys.stderr)
+        return exc.exit_code
+    except (ValueError, OSError) as exc:
+        print(f"scara-train: {exc}{_where_it_stands(Path(args.out))}", file=sys.stderr)
         return 1
     print(json.dumps(summary, indent=1))
-    return 0
+    return 128 + signal.Signals[summary["signal"]] if summary["signal"] else 0
 
 
 if __name__ == "__main__":

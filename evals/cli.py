@@ -332,6 +332,9 @@ def execute(plan: Plan, args: argparse.Namespace, stop: StopSignals) -> tuple[di
     """Claim the output folder, run the jobs, write the results aside and commit them; (summary, wall time)."""
     t0 = time.perf_counter()
     plan.folder.claim()
+    for p in plan.folder.stale:
+        print(f"scara-eval: note: {p} was left by a run that was killed (SIGKILL, power loss); no run uses it, "
+              "remove it", file=sys.stderr)
     results, logs = collect(plan, args.workers, args.quiet)
     summary = summarise(results)
     elapsed = time.perf_counter() - t0

@@ -13,6 +13,7 @@ What each tool guarantees after an interruption is in ``docs/reliability.md``.
 
 from __future__ import annotations
 
+import glob
 import json
 import os
 import secrets
@@ -216,6 +217,7 @@ class ResultFolder:
         self.tmp: Path | None = None
         self.lock: FileLock | None = None
         self.created: list[Path] = []
+        self.stale: list[Path] = []  #: partial folders of this name left by runs that were killed
         self.keep_tmp = False
 
     def check(self) -> None:
@@ -251,6 +253,8 @@ class ResultFolder:
             raise InputError(f"no free name {base}-N for the results")
         try:
             self.check()
+            # under the lock no live run writes this name: these were left by a killed one
+            self.stale = sorted(self.out.parent.glob(f".{glob.escape(self.out.name)}.partial-*"))
             self.tmp = partial_dir(self.out)
         except BaseException:
             self.discard()

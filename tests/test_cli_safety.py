@@ -189,6 +189,17 @@ def test_a_second_run_into_the_same_out_refuses_and_the_first_keeps_its_results(
     assert [p.name for p in tmp_path.iterdir()] == ["ev"]
 
 
+def test_after_sigkill_the_next_run_into_the_same_out_works_and_names_the_leftover(tmp_path):
+    killed = start_cli("evals", *ONE_JOB, "--out", "ev", cwd=tmp_path)
+    partial = wait_for(lambda: list(tmp_path.glob(".ev.partial-*")), 30, "the partial folder", killed)
+    killed.kill()  # nothing can run on SIGKILL: the partial folder stays, the lock dies with the process
+    killed.communicate()
+    res = run_cli("evals", *ONE_JOB, "--out", "ev", cwd=tmp_path)
+    assert res.returncode == 0 and f"note: {partial[0]} was left by a run that was killed" in res.stderr
+    assert (tmp_path / "ev" / "metrics.json").is_file() and partial[0].is_dir()  # not removed: not this run's
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(["ev", partial[0].name])
+
+
 def test_two_default_runs_started_in_the_same_second_get_two_folders(tmp_path):
     # both runs see the same clock: the default name is the same for both
     code = ("import sys, time; real = time.strftime; "

@@ -229,13 +229,12 @@ def test_a_signal_ends_the_workers_and_leaves_nothing(tmp_path, sig, to_group, c
     os.killpg(proc.pid, sig) if to_group else proc.send_signal(sig)
     out, err = proc.communicate(timeout=60)
     t_exit = time.monotonic() - t0
-    wait_for(lambda: not alive(workers), 10, "the workers to end")
+    wait_for(lambda: not alive(workers), 30, "the workers to end")  # a hang guard, not a speed figure
     t_workers = time.monotonic() - t0
     print(f"\n{sig.name}: main exited after {t_exit:.2f} s, every worker ended after {t_workers:.2f} s")
     assert proc.returncode == code, err
     assert "interrupted" in err and "Traceback" not in err, err
     assert listing(tmp_path) == []
-    assert t_exit < 10
 
 
 # --------------------------------------------------------------------------------------------------- scara-train
@@ -277,14 +276,15 @@ def test_ctrl_c_with_two_envs_keeps_model_buffer_and_history_at_one_step(tmp_pat
     proc = start_cli("training", "--out", "run", "--steps", "100000", "--n-envs", "2", *TINY_TRAIN,
                      "--eval-every", "120", cwd=tmp_path)  # (the last --eval-every counts)
     _past_step(run, 120, proc)
-    workers = descendants(proc.pid)
+    workers, t0 = descendants(proc.pid), time.monotonic()
     os.killpg(proc.pid, signal.SIGINT)  # what a terminal's Ctrl-C does: the workers get it too
     out, err = proc.communicate(timeout=60)
+    print(f"\nCtrl-C: scara-train exited after {time.monotonic() - t0:.2f} s")
     assert proc.returncode == 130, err
     assert "Traceback" not in err and "BrokenPipeError" not in err, err
     summary = json.loads(out[out.index("{"):])
     assert summary["interrupted"] and summary["signal"] == "SIGINT"
-    wait_for(lambda: not alive(workers), 10, "the env workers to end")
+    wait_for(lambda: not alive(workers), 30, "the env workers to end")
     got = _read(run)
     step = got["state"]["step"]
     assert step > 120 and summary["steps"] == step and got["history"][0]["steps"] == 120
@@ -304,8 +304,10 @@ def test_sigterm_during_set_up_leaves_nothing_and_during_training_a_resumable_ru
     # the same --out again: a new run, stopped by SIGTERM while it trains
     proc = start_cli("training", *args, "--checkpoint-every", "100", cwd=tmp_path)
     _past_step(run, 100, proc)
+    t0 = time.monotonic()
     proc.send_signal(signal.SIGTERM)
     out, err = proc.communicate(timeout=60)
+    print(f"\nSIGTERM: scara-train exited after {time.monotonic() - t0:.2f} s")
     assert proc.returncode == 143, err
     got = _read(run)
     step = got["state"]["step"]

@@ -139,6 +139,7 @@ def test_resume_keeps_the_run_settings_and_a_full_disk_keeps_the_last_checkpoint
     monkeypatch.setattr(run.Run, "_write_checkpoint", full_disk)
     with pytest.raises(OSError, match="No space left"):
         run.train(SMOKE, out, progress=False)
+    assert "holds its checkpoint of step 0; --resume continues it" in run._where_it_stands(out)
     state = json.loads((out / "state.json").read_text())
     assert state["step"] == 0 and listing(out / "checkpoints") == ["step-000000000", *(
         f"step-000000000/{n}" for n in ("best.zip", "eval.json", "model.zip"))]

@@ -617,7 +617,10 @@ def main(argv: list[str] | None = None) -> int:
         where = "the run folder is as it was" if args.resume else "nothing was written"
         print(f"scara-train: interrupted ({exc}) during set-up; {where}", file=sys.stderr)
         return exc.exit_code
-    except (ValueError, OSError) as exc:
+    except ValueError as exc:
+        print(f"scara-train: {exc}", file=sys.stderr)
+        return 1
+    except OSError as exc:  # a full disk, a write error: the run folder keeps its last checkpoint
         print(f"scara-train: {exc}{_where_it_stands(Path(args.out))}", file=sys.stderr)
         return 1
     print(json.dumps(summary, indent=1))

@@ -316,16 +316,22 @@ def collect(plan: Plan, workers: int, quiet: bool) -> tuple[list[dict], dict]:
     return results, logs
 
 
-def end_workers(wait: float = 0.0) -> None:
-    """Terminate this process's worker processes; with ``wait``, give them that long, then kill what is left."""
-    children = multiprocessing.active_children()
-    for p in children:
-        p.terminate()
-    for p in children if wait else []:
-        p.join(wait)
-        if p.is_alive():
-            p.kill()
-            p.join(1.0)
+class Workers:
+    """The worker processes started after this object (the pool's), not those of a program that calls main()."""
+
+    def __init__(self) -> None:
+        self.before = set(multiprocessing.active_children())
+
+    def end(self, wait: float = 0.0) -> None:
+        """Terminate them; with ``wait``, give them that long, then kill what is left."""
+        children = [p for p in multiprocessing.active_children() if p not in self.before]
+        for p in children:
+            p.terminate()
+        for p in children if wait else []:
+            p.join(wait)
+            if p.is_alive():
+                p.kill()
+                p.join(1.0)
 
 
 def execute(plan: Plan, args: argparse.Namespace, stop: StopSignals) -> tuple[dict, float]:
@@ -363,30 +369,32 @@ def print_tables(summary: dict) -> None:
         print(table(summary["ik"], IK_COLUMNS, markdown=False))
 
 
+def _discard(plan: Plan | None) -> None:
+    if plan is not None:
+        plan.folder.discard()
+
+
 def main(argv: list[str] | None = None) -> int:
     """Exit codes: 0 done; 1 bad input, a refused output folder or a failed run; 2 a malformed option (argparse);
     130 interrupted by Ctrl-C (SIGINT), 143 by SIGTERM, 129 by SIGHUP -- each time with nothing left behind."""
     args = parse_args(argv)
-    try:
-        plan = prepare(args)
-    except InputError as exc:
-        print(f"scara-eval: {exc}", file=sys.stderr)
-        return 1
-    with StopSignals(on_raise=end_workers) as stop:
+    plan, workers = None, Workers()
+    with StopSignals(on_raise=workers.end) as stop:
         try:
+            plan = prepare(args)
             summary, elapsed = execute(plan, args, stop)
         except KeyboardInterrupt as exc:
             stop.set_mode("hold")
-            plan.folder.discard()
-            end_workers(wait=3.0)
+            _discard(plan)
+            workers.end(wait=3.0)
             print(f"scara-eval: interrupted ({exc or 'SIGINT'}); no results written", file=sys.stderr)
             return exc.exit_code if isinstance(exc, Interrupted) else 130
-        except (ValueError, OSError) as exc:  # InputError too: a refused claim, or a policy that fails in a job
-            plan.folder.discard()
+        except (ValueError, OSError) as exc:  # InputError: bad input or a refused folder; or a job that failed
+            _discard(plan)
             print(f"scara-eval: {exc}", file=sys.stderr)
             return 1
         except BaseException:
-            plan.folder.discard()
+            _discard(plan)
             raise
     print_tables(summary)
     print(f"\nresults in {plan.folder.out}/ ({elapsed:.1f} s)")

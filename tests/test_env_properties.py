@@ -82,8 +82,8 @@ def test_any_reset_options_reset_or_raise_and_leave_the_env_usable(options):
     try:
         obs, info = env.reset(seed=1, options=options)
         assert env.observation_space.contains(obs)
-        assert info["payload_mass"] == float(options["payload_mass"]) if options and "payload_mass" in options \
-            else True
+        if options and options.get("payload_mass") is not None:
+            assert info["payload_mass"] == float(options["payload_mass"])
     except ValueError:
         pass
     _usable(env)

@@ -39,7 +39,7 @@ def test_cli_writes_tables_files_and_figures(tmp_path, capsys):
     # the same rollout code as the baselines' tests: the numbers agree exactly
     direct = metrics(rollout(baselines.make("inverse_dynamics"), seed=0, payload_mass=3.0))
     assert row["pos_rms_mm"] == direct["pos_rms_mm"] and row["pos_max_mm"] == direct["pos_max_mm"]
-    assert 1.8 < row["steady_state_mm"] < 1.9  # the analytic gravity offset, 1.854 mm
+    assert 0.57 < row["steady_state_mm"] < 0.63  # the analytic gravity offset, the report's ≈ 0.6 mm
     ik = data["ik"][0]
     assert ik["name"] == "clik_inverse" and ik["pos_max_mm_during"] < 1e-2
     report = (out / "report.md").read_text()

@@ -35,15 +35,15 @@ def actions(action: object, n: int | None = None):
     return arr.tolist() if n is None else arr
 
 
-def clip(a, xp=Floats) -> tuple[tuple, object]:
-    """(the 4 action columns clipped to [−1, 1], how many components were outside per arm)."""
-    outside = sum(1 * ((v > 1.0) | (v < -1.0)) for v in a)  # 1 * bool: an int (a count) for floats and arrays
-    return tuple(xp.clip(v, -1.0, 1.0) for v in a), outside
+def clip(a, xp=Floats) -> tuple[object, object]:
+    """(the action clipped to [−1, 1], how many components were outside per arm): 4 floats for one arm, or an
+    (N, 4) array for N arms (``xp=Arrays``)."""
+    return xp.clip_unit(a)
 
 
-def at_limit(a) -> object:
-    """Per arm: a (clipped) action component at ±1, i.e. a torque τ = a·τ_max at its effort limit."""
-    return (abs(a[0]) == 1.0) | (abs(a[1]) == 1.0) | (abs(a[2]) == 1.0) | (abs(a[3]) == 1.0)
+def at_limit(a, xp=Floats) -> object:
+    """Per arm: a clipped action component at ±1, i.e. a torque τ = a·τ_max at its effort limit."""
+    return xp.at_unit(a)
 
 
 def inner_torque(u: object, residual: np.ndarray, effort: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray,

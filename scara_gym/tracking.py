@@ -179,8 +179,15 @@ class Floats:
     sqrt, exp, sin, cos = math.sqrt, math.exp, math.sin, math.cos
 
     @staticmethod
-    def clip(v: float, lo: float, hi: float) -> float:
-        return lo if v < lo else hi if v > hi else v
+    def clip_unit(a) -> tuple[list[float], int]:
+        """(the 4 components clipped to [−1, 1], how many were outside)."""
+        outside = sum(v > 1.0 or v < -1.0 for v in a)
+        return ([-1.0 if v < -1.0 else 1.0 if v > 1.0 else v for v in a] if outside else list(a)), outside
+
+    @staticmethod
+    def at_unit(a) -> bool:
+        """Is a component at ±1?"""
+        return 1.0 in a or -1.0 in a
 
     @staticmethod
     def select(conditions, choices, default):
@@ -190,6 +197,16 @@ class Floats:
         return default
 
     any = bool
+
+    @staticmethod
+    def sum_squares(v) -> float:
+        """v0² + v1² + v2² + v3², left to right."""
+        return v[0] * v[0] + v[1] * v[1] + v[2] * v[2] + v[3] * v[3]
+
+    @staticmethod
+    def any_beyond(v, limits) -> bool:
+        """Is a component past its limit in magnitude?"""
+        return abs(v[0]) > limits[0] or abs(v[1]) > limits[1] or abs(v[2]) > limits[2] or abs(v[3]) > limits[3]
 
     @staticmethod
     def row(columns, dtype=np.float64) -> np.ndarray:
@@ -207,8 +224,16 @@ class Arrays:
     sqrt, exp, sin, cos = np.sqrt, np.exp, np.sin, np.cos
 
     @staticmethod
-    def clip(v: np.ndarray, lo: float, hi: float) -> np.ndarray:
-        return np.minimum(np.maximum(v, lo), hi)  # np.clip's Python dispatch costs more than the arithmetic
+    def clip_unit(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(the rows of (N, 4) clipped to [−1, 1], how many components of each were outside)."""
+        outside = (np.abs(a) > 1.0).sum(axis=1)
+        # np.clip's Python dispatch costs more than the arithmetic
+        return (np.minimum(np.maximum(a, -1.0), 1.0) if outside.any() else a.copy()), outside
+
+    @staticmethod
+    def at_unit(a: np.ndarray) -> np.ndarray:
+        """Per row of (N, 4): is a component at ±1?"""
+        return (np.abs(a) == 1.0).any(axis=1)
 
     @staticmethod
     def select(conditions, choices, default):
@@ -218,6 +243,15 @@ class Arrays:
         return out
 
     any = staticmethod(np.any)
+
+    @staticmethod
+    def sum_squares(v: np.ndarray) -> np.ndarray:
+        """Σ_i v_i² of the components (rows of a (4, N) array) per arm, added in order as :class:`Floats` adds."""
+        return (v * v).sum(axis=0)
+
+    @staticmethod
+    def any_beyond(v: np.ndarray, limits) -> np.ndarray:
+        return (np.abs(v) > np.asarray(limits)[:, None]).any(axis=0)
 
     @staticmethod
     def row(columns, dtype=np.float64) -> np.ndarray:
@@ -252,8 +286,8 @@ class Outcome:
 def outcome(task: Tracking, q_true, qd_true, q, reference, action, failed, xp=Floats) -> Outcome:
     """Reward terms and termination of arms at their true states, the pose and error of their measured q, against
     their reference rows, after ``action`` (clipped to [−1, 1]; None at reset: no effort term). Every argument is
-    a sequence of columns — q_true, qd_true, q and action 4, reference ≥ 4 — of floats (``xp=Floats``) or of (N,)
-    arrays (``xp=Arrays``); ``failed`` holds the codes of failures the simulation found itself (0: none). The one
+    a sequence of columns — q_true, qd_true, q and action 4, reference ≥ 4 — of floats (``xp=Floats``) or the rows
+    of a (k, N) array (``xp=Arrays``: the transposed (N, k) arrays of N arms); ``failed`` holds the codes of failures the simulation found itself (0: none). The one
     definition of the task's reward and termination."""
     params = task.params
     x = _pose(q_true[0], q_true[1], q_true[2], q_true[3], params, xp.sin, xp.cos)
@@ -262,12 +296,8 @@ def outcome(task: Tracking, q_true, qd_true, q, reference, action, failed, xp=Fl
     ori = abs(e[3])
     r_pos = task.w_position * xp.exp(-pos * (1.0 / task.position_scale))
     r_ori = task.w_orientation * xp.exp(-ori * (1.0 / task.orientation_scale))
-    r_eff = 0.0 * pos if action is None else \
-        -task.w_effort * 0.25 * (action[0] * action[0] + action[1] * action[1] + action[2] * action[2]
-                                 + action[3] * action[3])
-    v = params.velocity_limits
-    speeding = (abs(qd_true[0]) > v[0]) | (abs(qd_true[1]) > v[1]) | (abs(qd_true[2]) > v[2]) | \
-        (abs(qd_true[3]) > v[3])
+    r_eff = 0.0 * pos if action is None else -task.w_effort * 0.25 * xp.sum_squares(action)
+    speeding = xp.any_beyond(qd_true, params.velocity_limits)
     code = xp.select([failed != 0, pos > task.max_position_error, ori > task.max_orientation_error, speeding],
                      [failed, 2, 3, 4], 0)
     if q is q_true:  # no measurement noise: the measured pose and error are the true ones

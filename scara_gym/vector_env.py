@@ -196,22 +196,23 @@ class ScaraTrackVectorEnv(VectorEnv):
     def step(self, actions):
         if not self._started:
             raise RuntimeError("call reset() before step()")
-        columns, clipped = actuation.clip(actuation.actions(actions, self.num_envs).T, Arrays)
-        a = np.stack(columns, axis=1)
-        resetting = self._ended.copy() if self.autoreset_mode == AutoresetMode.NEXT_STEP else np.zeros_like(
-            self._ended)
+        a, clipped = actuation.clip(actuation.actions(actions, self.num_envs), Arrays)
+        ended = self._ended.any()
+        resetting = self._ended.copy() if ended and self.autoreset_mode == AutoresetMode.NEXT_STEP else \
+            np.zeros_like(self._ended)
         active = ~self._ended
-        a[~active] = 0.0
-        clipped[~active] = 0
+        if ended:
+            a[~active] = 0.0
+            clipped[~active] = 0
         self._clip_count += clipped
         failed = np.zeros(self.num_envs, np.int64)
         if self.inner_controller is None:
             saturated = self._step_open(a, active)
         else:
             saturated = self._step_inner(a, active, failed)
-        self._k[active] += 1
+        self._k += active
         self._fresh = resetting
-        if resetting.any():
+        if ended and resetting.any():
             self._reset_arms(np.flatnonzero(resetting), [{} for _ in range(self.num_envs)])
         obs, reward, terminated, truncated, info = self._outcome(a, clipped, saturated, failed, active)
         self._ended |= terminated | truncated
@@ -220,10 +221,9 @@ class ScaraTrackVectorEnv(VectorEnv):
     def _step_open(self, a: np.ndarray, active: np.ndarray) -> np.ndarray:
         tau = a * self.arm.params.effort
         self._tau[active] = tau[active]
-        self._ctrl[active] = tau[active]
+        self._ctrl[:] = np.where(active[:, None], tau, self._ctrl)
         self._simulate(active, self.arm.substeps)
-        substeps = self.arm.substeps
-        return np.where(active & actuation.at_limit(a.T), substeps, 0)
+        return self.arm.substeps * (active & actuation.at_limit(a, Arrays))
 
     def _step_inner(self, a: np.ndarray, active: np.ndarray, failed: np.ndarray) -> np.ndarray:
         residual, effort = a * self.arm.residual, self.arm.params.effort
@@ -243,11 +243,11 @@ class ScaraTrackVectorEnv(VectorEnv):
         return saturated
 
     def _simulate(self, arms: np.ndarray, nstep: int) -> None:
-        ids = np.flatnonzero(arms)
-        if len(ids) == 0:
+        ids = None if arms.all() else np.flatnonzero(arms)
+        if ids is not None and len(ids) == 0:
             return
         try:
-            self.batch.step(ids if len(ids) < self.num_envs else None, nstep=nstep)
+            self.batch.step(ids, nstep=nstep)
         except mujoco.batch.SimulationError as exc:  # MuJoCo raised in some arms: they diverged
             self._bad_qacc[exc.ids] = -1
 
@@ -259,11 +259,10 @@ class ScaraTrackVectorEnv(VectorEnv):
 
     def _outcome(self, a, clipped, saturated, failed, stepped: np.ndarray):
         q_true, qd_true = self._qpos.copy(), self._qvel.copy()
-        broken = (self._warnings() != self._bad_qacc) | ~np.isfinite(q_true).all(axis=1) | \
-            ~np.isfinite(qd_true).all(axis=1)
-        broken &= stepped
-        failed = np.where(broken & (failed == 0), 1, failed)
-        if broken.any():
+        warned = self._warnings() != self._bad_qacc
+        if warned.any() or not np.isfinite(q_true.sum() + qd_true.sum()):  # sums: one check for the common case
+            broken = (warned | ~np.isfinite(q_true).all(axis=1) | ~np.isfinite(qd_true).all(axis=1)) & stepped
+            failed = np.where(broken & (failed == 0), 1, failed)
             q_true, qd_true = np.nan_to_num(q_true, nan=0.0), np.nan_to_num(qd_true, nan=0.0)
         fresh = self._fresh
         (q, qd), q_true, qd_true = self._measure(q_true, qd_true, stepped | fresh), q_true.T, qd_true.T
@@ -271,16 +270,20 @@ class ScaraTrackVectorEnv(VectorEnv):
             q, qd = q_true, qd_true
         ref = self._reference_rows().T
         out = outcome(self.arm.tracking, q_true, qd_true, q, ref, None if a is None else a.T, failed, Arrays)
-        fresh = ~stepped
-        out.reward_effort = np.where(fresh, 0.0, out.reward_effort)
         arm = self._per_arm
-        tau = np.where(fresh[:, None], 0.0, self._tau).T
-        info = tracking_info(out, arm["start"] + self._k * self.dt, q, qd, q_true, qd_true, ref, tau,
-                             np.where(fresh, 0, clipped), self._clip_count.copy(), np.where(fresh, 0, saturated),
-                             arm["payload"].copy(), arm["friction"].copy(), Arrays)
+        tau = self._tau.T
+        reward = out.reward_position + out.reward_orientation + out.reward_effort
+        if not stepped.all():  # arms that were reset or stand still: nothing applied, nothing earned
+            fresh = ~stepped
+            out.reward_effort = np.where(fresh, 0.0, out.reward_effort)
+            tau = np.where(fresh[:, None], 0.0, self._tau).T
+            clipped, saturated = np.where(fresh, 0, clipped), np.where(fresh, 0, saturated)
+            reward = np.where(stepped, reward, 0.0)
+        info = tracking_info(out, arm["start"] + self._k * self.dt, q, qd, q_true, qd_true, ref, tau, clipped,
+                             self._clip_count.copy(), saturated, arm["payload"].copy(), arm["friction"].copy(),
+                             Arrays)
         terminated = (out.termination != 0) & stepped
         truncated = ~terminated & stepped & (self._k >= self._n_steps)
-        reward = np.where(stepped, out.reward_position + out.reward_orientation + out.reward_effort, 0.0)
         self._trace_arm0(info["x"])
         return observation(q, qd, ref, out, self.arm.obs_bounds, Arrays), reward, terminated, truncated, \
             {**info, **self._masks}

@@ -259,16 +259,36 @@ def _file_name(label: str) -> str:
 
 
 def make_figures(folder: Path, summary: dict, logs: dict) -> None:
+    """Every figure the kept logs allow, into ``folder`` (the list: docs/evals.md)."""
     from evals import plots
 
-    report_logs = {name: log for (scenario, name), log in logs.items() if scenario == "report" and "tau" in log}
+    report_logs = {name: log for (scenario, name), log in logs.items() if scenario == "report"}
     for name, log in report_logs.items():
-        plots.controller_figure(name, log, folder / f"controller_{_file_name(name)}.png")
+        stem = _file_name(name)
+        plots.controller_figure(name, log, folder / f"controller_{stem}.png")
+        if "phase_plane" in log:
+            plots.phase_plane(name, log["phase_plane"], folder / f"robust_phase_{stem}.png")
+        if "pi_hat" in log["internal"]:
+            plots.parameter_estimates(name, log, folder / f"pi_hat_{stem}.png")
     if report_logs:
         plots.error_comparison(report_logs, folder / "compare_error.png")
     if "sweep" in summary["scenarios"]:
         plots.payload_sweep(summary["scenarios"]["sweep"], folder / "compare_payload_sweep.png")
     plots.manipulability_ellipsoids(folder / "manipulability.png")
+    ik_figures(folder, {name: log for (kind, name), log in logs.items() if kind == "ik"})
+
+
+def ik_figures(folder: Path, ik_logs: dict[str, dict]) -> None:
+    """One figure per IK algorithm; the J† paths and the manipulability along the path, if those ran."""
+    from evals import plots
+
+    for name, log in ik_logs.items():
+        plots.ik_figure(name, log, folder / f"ik_{name}.png")
+    pinvs = {name: ik_logs[name] for name in ("clik_pinv", "clik_pinv_k0") if name in ik_logs}
+    if pinvs:
+        plots.pinv_path_planes(pinvs, folder / "ik_pinv_path.png")
+    if pinvs and "clik_inverse" in ik_logs:
+        plots.manipulability_along_path(ik_logs["clik_inverse"], pinvs, folder / "ik_manipulability.png")
 
 
 def make_videos(folder: Path, controllers: list[str]) -> None:
@@ -308,8 +328,8 @@ def collect(plan: Plan, workers: int, quiet: bool) -> tuple[list[dict], dict]:
             if r["job"].kind == "policy":
                 r["metrics"]["name"] = label
             results.append(r)
-            if r["log"] is not None:
-                logs[(r["job"].scenario, label)] = r["log"]
+            if r["log"] is not None:  # IK logs apart: a policy's label may be an IK algorithm's name
+                logs[("ik" if r["job"].kind == "ik" else r["job"].scenario, label)] = r["log"]
     finally:
         if bar:
             bar.close()

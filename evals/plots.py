@@ -1,7 +1,13 @@
-"""Report-style figures (matplotlib, headless): per controller and comparisons."""
+"""Report-style figures (matplotlib, headless): per controller, per IK algorithm, and comparisons.
+
+The logs come from :mod:`evals.runner`, decimated to a min and a max per bin (:func:`evals.runner.envelope`).
+Units on every axis; the angles θ1, θ2, θ4 [rad] and the stroke d3 [m] never share an axis, nor the torques
+τ1, τ2, τ4 [N m] and the quill force f3 [N].
+"""
 
 from __future__ import annotations
 
+import io
 from pathlib import Path
 
 import matplotlib
@@ -10,73 +16,223 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from scara_gym.params import JOINT_NAMES  # noqa: E402
+from scara_gym.params import DYNAMIC_PARAMETER_NAMES, ScaraParams, dynamic_parameters  # noqa: E402
 
-UNITS = ("N m", "N m", "N", "N m")
+JOINT_LABELS = ("θ1", "θ2", "d3", "θ4")
+ANGLES = (0, 1, 3)  #: indices of the revolute joints (index 2, d3, is the prismatic quill)
+EFFORT_LABELS = ("τ1", "τ2", "f3", "τ4")
+EFFORT_UNITS = ("N m", "N m", "N", "N m")
+ADAPTED = ("m_l3", "I_l4")  #: the parameters the payload changes (what the adaptive controller adapts)
+ADAPTED_UNITS = {"m_l3": "kg", "I_l4": "kg m²"}
+
+
+def _save(fig, path: Path, dpi: int = 90) -> Path:
+    """Write ``fig`` as a 256-colour PNG (a third of the size of a true-colour one for line plots) and close it."""
+    from PIL import Image
+
+    for a in fig.axes:
+        a.tick_params(labelsize=7)
+    fig.tight_layout()
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png", dpi=dpi)
+    plt.close(fig)
+    with Image.open(buffer) as image:
+        image.convert("RGB").quantize(256, method=Image.Quantize.FASTOCTREE).save(path, format="png", optimize=True)
+    return path
+
+
+def _joint_panels(axes, t: np.ndarray, q: np.ndarray, what: str, units: tuple[str, str]) -> None:
+    """θ1, θ2, θ4 on ``axes[0]`` [units[0]], d3 on ``axes[1]`` [units[1]]."""
+    for i in ANGLES:
+        axes[0].plot(t, q[:, i], lw=0.9, color=f"C{i}", label=JOINT_LABELS[i])
+    axes[0].set(title=f"{what}: θ1, θ2, θ4", xlabel="t [s]", ylabel=f"[{units[0]}]")
+    axes[0].legend(fontsize=7)
+    axes[1].plot(t, q[:, 2], lw=0.9, color="C2")
+    axes[1].set(title=f"{what}: d3", xlabel="t [s]", ylabel=f"[{units[1]}]")
+
+
+def _operational_panels(ax_pos, ax_phi, t: np.ndarray, x: np.ndarray, ref: np.ndarray) -> None:
+    """x, y, z [m] and φ [rad] against the reference (dashed)."""
+    for i, n in enumerate(("x", "y", "z")):
+        line, = ax_pos.plot(t, x[:, i], lw=0.9, label=n)
+        ax_pos.plot(t, ref[:, i], lw=0.8, ls="--", color=line.get_color())
+    ax_pos.set(title="position (dashed: reference)", xlabel="t [s]", ylabel="[m]")
+    ax_pos.legend(fontsize=7)
+    ax_phi.plot(t, x[:, 3], lw=0.9, color="tab:red", label="φ")
+    ax_phi.plot(t, ref[:, 3], lw=0.8, ls="--", color="k", label="reference")
+    ax_phi.set(title="orientation φ", xlabel="t [s]", ylabel="φ [rad]")
+    ax_phi.legend(fontsize=7)
+
+
+def _path_3d(ax, x: np.ndarray, ref: np.ndarray) -> None:
+    ax.plot(*ref[:, :3].T, lw=1.0, ls="--", color="k", label="reference")
+    ax.plot(*x[:, :3].T, lw=1.0, color="tab:red", label="tool")
+    ax.set(title="3D path", xlabel="x [m]", ylabel="y [m]", zlabel="z [m]")
+    ax.legend(fontsize=7)
 
 
 def controller_figure(name: str, log: dict, path: Path) -> Path:
-    """One figure per controller: joint positions and velocities, operational variables against the reference,
-    the 3D path against the reference, position and orientation error, and the four torques (report Figs. 6.x)."""
-    t, q, qd, x, xr, e, tau = (log[k] for k in ("t", "q", "qd", "x", "x_ref", "error", "tau"))
-    fig = plt.figure(figsize=(15, 10))
-    gs = fig.add_gridspec(3, 4)
-    ax = fig.add_subplot(gs[0, 0])
-    for i, n in enumerate(JOINT_NAMES):
-        ax.plot(t, q[:, i], lw=0.9, label=n)
-    ax.set(title="joint positions", xlabel="t [s]")
-    ax.legend(fontsize=7)
-    ax = fig.add_subplot(gs[0, 1])
-    for i, n in enumerate(JOINT_NAMES):
-        ax.plot(t, qd[:, i], lw=0.9, label=n)
-    ax.set(title="joint velocities", xlabel="t [s]")
-    ax = fig.add_subplot(gs[0, 2])
-    for i, n in enumerate(("x", "y", "z", "φ")):
-        line, = ax.plot(t, x[:, i], lw=0.9, label=n)
-        ax.plot(t, xr[:, i], lw=0.8, ls="--", color=line.get_color())
-    ax.set(title="operational variables (dashed: reference)", xlabel="t [s]")
-    ax.legend(fontsize=7)
-    ax = fig.add_subplot(gs[0, 3], projection="3d")
-    ax.plot(*xr[:, :3].T, lw=1.0, ls="--", color="k", label="reference")
-    ax.plot(*x[:, :3].T, lw=1.0, color="tab:red", label="tool")
-    ax.set(title="3D path", xlabel="x", ylabel="y", zlabel="z")
-    ax.legend(fontsize=7)
-    ax = fig.add_subplot(gs[1, 0:2])
+    """One figure per controller (report Figs. 6.6–6.19): joint positions and velocities, operational variables
+    against the reference, the 3D path, position [mm] and orientation [mrad] error, τ1, τ2, f3, τ4."""
+    t, x, e = log["t"], log["x"], log["error"]
+    fig = plt.figure(figsize=(16, 13))
+    gs = fig.add_gridspec(4, 4)
+    row = [fig.add_subplot(gs[0, i]) for i in range(4)]
+    _joint_panels(row[:2], t, log["q"], "joint positions", ("rad", "m"))
+    _joint_panels(row[2:], t, log["qd"], "joint velocities", ("rad/s", "m/s"))
+    _operational_panels(fig.add_subplot(gs[1, 0]), fig.add_subplot(gs[1, 1]), t, x, log["x_ref"])
+    _path_3d(fig.add_subplot(gs[1, 2:4], projection="3d"), x, log["x_ref"])
+    ax = fig.add_subplot(gs[2, 0:2])
     for i, n in enumerate(("x", "y", "z")):
         ax.plot(t, 1e3 * e[:, i], lw=0.9, label=f"e_{n}")
-    ax.set(title="position error [mm]", xlabel="t [s]")
+    ax.set(title="position error x_d − x", xlabel="t [s]", ylabel="[mm]")
     ax.legend(fontsize=7)
-    ax = fig.add_subplot(gs[1, 2:4])
+    ax = fig.add_subplot(gs[2, 2:4])
     ax.plot(t, 1e3 * e[:, 3], lw=0.9, color="tab:purple")
-    ax.set(title="orientation error [mrad]", xlabel="t [s]")
+    ax.set(title="orientation error φ_d − φ", xlabel="t [s]", ylabel="[mrad]")
     for i in range(4):
-        ax = fig.add_subplot(gs[2, i])
-        ax.plot(t[1:], tau[1:, i], lw=0.8)
-        ax.set(title=f"τ{i + 1} [{UNITS[i]}]", xlabel="t [s]")
-    for a in fig.axes:
-        a.tick_params(labelsize=7)
-    fig.suptitle(name)
-    fig.tight_layout()
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
-    return path
+        ax = fig.add_subplot(gs[3, i])
+        ax.plot(log["t_tau"], log["tau"][:, i], lw=0.7)
+        ax.set(title=EFFORT_LABELS[i], xlabel="t [s]", ylabel=f"{EFFORT_LABELS[i]} [{EFFORT_UNITS[i]}]")
+    fig.suptitle(f"{name} (min/max per 10 ms)")
+    return _save(fig, path)
+
+
+def _error_panel(ax, t: np.ndarray, value: np.ndarray, title: str, unit: str, path_end: float) -> None:
+    """A non-negative error on a log axis (zeros are left out), the end of the path dotted."""
+    ax.semilogy(t, np.where(value > 0, value, np.nan), lw=0.8)
+    ax.axvline(path_end, ls=":", color="0.5")
+    ax.set(title=title, xlabel="t [s]", ylabel=f"[{unit}]")
+    ax.grid(alpha=0.3, which="both")
+
+
+def _tracked_position(task: tuple[int, ...]) -> str:
+    return ", ".join("xyz"[i] for i in task if i < 3)
+
+
+def ik_figure(name: str, log: dict, path: Path) -> Path:
+    """One figure per IK algorithm (report Figs. 5.2–5.5, 5.7–5.10, 5.13–5.16, 5.21–5.26): q_d and q̇_d, the
+    operational variables k(q_d) against x_d, the 3D path, the manipulability w(q_d) [m²], and the norms of the
+    position error [m] and velocity error [m/s] (over the components the algorithm tracks) and of φ's."""
+    t, x, xd = log["t"], log["x"], log["x_d"]
+    end, tracked = log["path_duration"], _tracked_position(log["task"])
+    fig = plt.figure(figsize=(16, 10))
+    gs = fig.add_gridspec(3, 4)
+    row = [fig.add_subplot(gs[0, i]) for i in range(4)]
+    _joint_panels(row[:2], t, log["q"], "joint positions", ("rad", "m"))
+    _joint_panels(row[2:], t, log["qd"], "joint velocities", ("rad/s", "m/s"))
+    _operational_panels(fig.add_subplot(gs[1, 0]), fig.add_subplot(gs[1, 1]), t, x, xd)
+    _path_3d(fig.add_subplot(gs[1, 2], projection="3d"), x, xd)
+    ax = fig.add_subplot(gs[1, 3])
+    ax.plot(t, log["manipulability"], lw=0.9, color="tab:brown")
+    ax.set(title="manipulability w = a1 a2 |sin θ2|", xlabel="t [s]", ylabel="w [m²]")
+    panels = ((log["pos_error"], f"‖e_p‖ over ({tracked})", "m"), (np.abs(log["error"][:, 3]), "|e_φ|", "rad"),
+              (log["pos_error_dot"], f"‖ė_p‖ over ({tracked})", "m/s"),
+              (np.abs(log["error_dot"][:, 3]), "|ė_φ|", "rad/s"))
+    for i, (value, title, unit) in enumerate(panels):
+        _error_panel(fig.add_subplot(gs[2, i]), t, value, title, unit, end)
+    fig.suptitle(f"{log.get('algorithm', name)}: e = x_d − k(q_d), ė = ẋ_d − J_A q̇_d (dotted: end of the path; "
+                 "min/max per 10 ms)")
+    return _save(fig, path)
+
+
+def pinv_path_planes(logs: dict[str, dict], path: Path) -> Path:
+    """The J† paths in the xz plane, which the relaxed task (x, z, φ) tracks (report Fig. 5.17), and in the xy
+    plane, where y is left free; positions in m."""
+    fig, axes = plt.subplots(1, 2, figsize=(10, 6), gridspec_kw={"width_ratios": (1.6, 1.0)})
+    ref = next(iter(logs.values()))["x_d"]
+    for ax, (i, j) in zip(axes, ((0, 2), (0, 1)), strict=True):
+        for (name, log), style in zip(logs.items(), ("-", ":"), strict=False):
+            ax.plot(log["x"][:, i], log["x"][:, j], lw=1.6, ls=style, label=log.get("algorithm", name))
+        ax.plot(ref[:, i], ref[:, j], lw=0.9, ls="--", color="k", label="reference x_d")
+        ax.set(xlabel=f"{'xyz'[i]} [m]", ylabel=f"{'xyz'[j]} [m]", aspect="equal")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
+    axes[0].set_title("xz plane (tracked)")
+    axes[1].set_title("xy plane (y free)")
+    fig.suptitle("CLIK with the Jacobian pseudo-inverse, relaxed task (x, z, φ)")
+    return _save(fig, path)
+
+
+def manipulability_along_path(inverse: dict, pinvs: dict[str, dict], path: Path) -> Path:
+    """w(q(t)) [m²] of each J† run against the J⁻¹ run's, one panel per J† run (report Figs. 5.18–5.19); the
+    dashed line is the maximum a1 a2 (θ2 = ±π/2)."""
+    p = ScaraParams()
+    fig, axes = plt.subplots(1, len(pinvs), figsize=(6.5 * len(pinvs), 4.5), squeeze=False)
+    for ax, (name, log) in zip(axes[0], pinvs.items(), strict=True):
+        ax.plot(inverse["t"], inverse["manipulability"], lw=1.0, label="J⁻¹")
+        ax.plot(log["t"], log["manipulability"], lw=1.0, label=log.get("algorithm", name).replace("clik_pinv", "J†"))
+        ax.axhline(p.a1 * p.a2, ls="--", color="0.4", lw=0.8, label="a1 a2")
+        ax.axvline(log["path_duration"], ls=":", color="0.5")
+        ax.set(title=f"manipulability: {log.get('algorithm', name)} vs clik_inverse", xlabel="t [s]",
+               ylabel="w = a1 a2 |sin θ2| [m²]")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
+    return _save(fig, path)
+
+
+def phase_plane(name: str, phase: dict, path: Path) -> Path:
+    """The robust controller's boundary layer (report Fig. 6.4): per joint the error trajectory (q̃, q̃̇) at every
+    control step with the band |q̃̇_i| < ε / Q₂₂,ii that ‖z‖ < ε implies (z = Q₂₂ q̃̇ for the diagonal Q), and
+    ‖z‖(t) against ε."""
+    q_err, qd_err, eps, q_z = phase["q_err"], phase["qd_err"], phase["eps"], phase["q_z"]
+    z = np.linalg.norm(q_z * qd_err, axis=1)
+    fig = plt.figure(figsize=(16, 8))
+    gs = fig.add_gridspec(2, 4)
+    for k, i in enumerate((0, 1, 2, 3)):
+        ax = fig.add_subplot(gs[0, k])
+        u = ("rad", "rad/s") if i in ANGLES else ("m", "m/s")
+        ax.axhspan(-eps / q_z[i], eps / q_z[i], color="tab:green", alpha=0.15, label="|z_i| < ε")
+        ax.plot(q_err[:, i], qd_err[:, i], lw=0.4, color="tab:blue")
+        ax.plot(q_err[0, i], qd_err[0, i], "o", ms=4, color="k", label="t = 0")
+        ax.set(title=f"joint {JOINT_LABELS[i]}", xlabel=f"q̃ [{u[0]}]", ylabel=f"q̃̇ [{u[1]}]")
+        ax.ticklabel_format(style="sci", scilimits=(-2, 2))
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
+    ax = fig.add_subplot(gs[1, :])
+    ax.semilogy(phase["t"], np.where(z > 0, z, np.nan), lw=0.4, label="‖z‖")
+    ax.axhline(eps, color="tab:red", ls="--", label=f"ε = {eps:g}")
+    ax.set(title=f"‖z‖ = ‖Q₂₂ q̃̇‖ (Q₂₂ = diag{tuple(float(v) for v in q_z)}): inside the layer "
+                 f"{np.mean(z < eps):.1%} of the control steps", xlabel="t [s]", ylabel="‖z‖ [Q₂₂ · (rad/s, m/s)]")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=7)
+    fig.suptitle(f"{name}: error trajectory and boundary layer (every 1 ms step)")
+    return _save(fig, path)
+
+
+def true_parameters(payload_mass: float) -> dict[str, float]:
+    """The adapted parameters' true values [kg, kg m²] from ScaraParams with that payload: m_l3 = quill + wrist +
+    payload, I_l4 = wrist + payload."""
+    pi = dynamic_parameters(ScaraParams().with_payload(payload_mass))
+    return {n: float(pi[DYNAMIC_PARAMETER_NAMES.index(n)]) for n in ADAPTED}
+
+
+def parameter_estimates(name: str, log: dict, path: Path) -> Path:
+    """π̂(t) of an adaptive controller: m̂_l3 [kg] and Î_l4 [kg m²] against their true values (dashed)."""
+    pi_hat, true = log["internal"]["pi_hat"], true_parameters(log["payload_mass"])
+    fig, axes = plt.subplots(1, len(ADAPTED), figsize=(13, 4.5))
+    for ax, n in zip(axes, ADAPTED, strict=True):
+        ax.plot(log["t"], pi_hat[:, DYNAMIC_PARAMETER_NAMES.index(n)], lw=1.0, label="estimate (π̂)")
+        ax.axhline(true[n], ls="--", color="k", lw=0.9, label=f"true {true[n]:.4g} {ADAPTED_UNITS[n]}")
+        ax.set(title=f"{n}: estimate and true value", xlabel="t [s]", ylabel=f"{n} [{ADAPTED_UNITS[n]}]")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
+    fig.suptitle(f"{name}: adapted parameters (true: ScaraParams with the {log['payload_mass']:g} kg payload; the "
+                 "other 12 stay nominal)")
+    return _save(fig, path)
 
 
 def _save_log_plot(fig, ax, path: Path) -> Path:
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
-    return path
+    return _save(fig, path, dpi=100)
 
 
 def error_comparison(logs: dict[str, dict], path: Path) -> Path:
-    """‖e_p‖ over time for every controller (log scale)."""
+    """‖e_p‖ [mm] over time for every controller (log scale)."""
     fig, ax = plt.subplots(figsize=(10, 5))
     for name, log in logs.items():
-        ep = np.linalg.norm(log["error"][:, :3], axis=1)
-        ax.semilogy(log["t"], np.maximum(ep * 1e3, 1e-9), lw=0.9, label=name)
+        ax.semilogy(log["t"], np.maximum(log["pos_error"] * 1e3, 1e-9), lw=0.9, label=name)
     ax.set(xlabel="t [s]", ylabel="‖x_d − x‖ [mm]", title="position error, report scenario (3 kg payload unknown)")
     return _save_log_plot(fig, ax, path)
 
@@ -110,14 +266,11 @@ def manipulability_ellipsoids(path: Path) -> Path:
                                          (force_ellipsoid(q, p), "tab:red", 0.05, "force")):
             pts = ell.axes @ (np.minimum(ell.semi_axes, 50.0)[:, None] * circle) * scale
             ax.plot(tip[0] + pts[0], tip[1] + pts[1], color=color, label=f"{label} (×{scale})")
-        ax.set_aspect("equal")
+        ax.set(aspect="equal", xlabel="x [m]", ylabel="y [m]")
         ax.set_title(f"q{k + 1} = ({q[0]:.2f}, {q[1]:.2f}, {q[2]:.1f}, {q[3]:.0f}),  w{k + 1} = {measure(q, p):.4f}",
                      fontsize=9)
         ax.grid(alpha=0.3)
         if k == 0:
             ax.legend(fontsize=7)
     fig.suptitle("manipulability ellipses of the report's configurations (planar task)")
-    fig.tight_layout()
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
-    return path
+    return _save(fig, path)

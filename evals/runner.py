@@ -12,7 +12,40 @@ from typing import Any
 
 import numpy as np
 
-PLOT_DECIMATION = 10  #: logs returned for plotting keep every 10th row (100 Hz at 1 ms control)
+PLOT_DECIMATION = 10  #: logs returned for plotting keep a min and a max per 10 rows (see :func:`envelope`)
+
+
+def envelope(t: np.ndarray, y: np.ndarray, n: int = PLOT_DECIMATION) -> tuple[np.ndarray, np.ndarray]:
+    """Min/max decimation of a signal y (T,) or (T, k) sampled at times t (T,) [s], in bins of ``n`` rows.
+
+    Each bin gives two rows, at the times of its first and last samples; each column holds the bin's minimum and
+    maximum in the order they occur. The curve keeps the signal's envelope — a chattering torque keeps its full
+    amplitude, where ``y[::n]`` shows whatever phase the stride happens to hit — and a signal monotone over a bin
+    comes out as exactly its first and last samples. Returns (t (2B,), y (2B,) or (2B, k)), B = ⌈T/n⌉.
+    """
+    if n < 1:
+        raise ValueError(f"n must be >= 1, got {n}")
+    t, y = np.asarray(t, dtype=float), np.asarray(y, dtype=float)
+    if len(t) != len(y) or len(t) == 0:
+        raise ValueError(f"t and y must have the same non-zero length, got {len(t)} and {len(y)}")
+    rows = y.reshape(len(y), -1)
+    bins = -(-len(rows) // n)
+    padded = np.concatenate([rows, np.repeat(rows[-1:], bins * n - len(rows), axis=0)])  # repeats: no new extreme
+    blocks = padded.reshape(bins, n, rows.shape[1])
+    i_lo, i_hi = blocks.argmin(axis=1), blocks.argmax(axis=1)
+    lo, hi = blocks.min(axis=1), blocks.max(axis=1)
+    low_first = i_lo <= i_hi
+    values = np.stack([np.where(low_first, lo, hi), np.where(low_first, hi, lo)], axis=1).reshape(2 * bins, -1)
+    starts = np.arange(bins) * n
+    times = np.stack([t[starts], t[np.minimum(starts + n, len(t)) - 1]], axis=1).reshape(-1)
+    return times, values.reshape(2 * bins, *y.shape[1:])
+
+
+def _enveloped(t: np.ndarray, signals: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """{"t": the envelope's times, name: the envelope of each signal} (all (T,) or (T, k) on the grid t)."""
+    kept = {name: envelope(t, v)[1] for name, v in signals.items()}
+    kept["t"] = envelope(t, t)[0]
+    return kept
 
 
 @dataclass
@@ -63,6 +96,7 @@ def run_unit(jobs: list[Job]) -> list[dict[str, Any]]:
     """Run jobs that go together: one IK or policy job, or controller jobs of one scenario and mode — those as one
     vector rollout (one arm per job; each controller object drives its own arms)."""
     import baselines
+    from baselines.joint_space import Robust
     from evals.rollout import rollout, rollout_batch
 
     first = jobs[0]
@@ -79,7 +113,12 @@ def run_unit(jobs: list[Job]) -> list[dict[str, Any]]:
     options = [{"payload_mass": j.env["payload_mass"]} if "payload_mass" in j.env else {} for j in jobs]
     logs = rollout_batch([made[j.name] for j in jobs], [j.seed for j in jobs], [j.label for j in jobs], options,
                          mode=first.mode, **env)
-    return [_result(j, log) for j, log in zip(jobs, logs, strict=True)]
+    results = [_result(j, log) for j, log in zip(jobs, logs, strict=True)]
+    for i, (j, log, r) in enumerate(zip(jobs, logs, results, strict=True)):
+        if j.keep_log and isinstance(made[j.name], Robust):
+            arm = sum(other.name == j.name for other in jobs[:i])  # the controller's arms are its jobs, in order
+            r["log"]["phase_plane"] = robust_phase_plane(made[j.name], arm, log)
+    return results
 
 
 def _ik_result(job: Job) -> dict[str, Any]:
@@ -89,14 +128,32 @@ def _ik_result(job: Job) -> dict[str, Any]:
     from scara_gym.trajectory import report_trajectory
 
     p = ScaraParams()
-    result = clik.ALGORITHMS[job.name](report_trajectory(p), p)
-    log = None
-    if job.keep_log:
-        log = {"t": result.t[::PLOT_DECIMATION], "error": result.error[::PLOT_DECIMATION],
-               "q": result.q[::PLOT_DECIMATION]}
+    traj = report_trajectory(p)
+    result = clik.ALGORITHMS[job.name](traj, p)
     m = ik_metrics(result)
     m["name"] = job.name
-    return {"job": job, "metrics": m, "log": log}
+    return {"job": job, "metrics": m, "log": ik_log(result, traj, p) if job.keep_log else None}
+
+
+def ik_log(result, traj, params) -> dict[str, Any]:
+    """What the figures of an IK algorithm need, enveloped: q_d [rad, m], q̇_d [rad/s, m/s], x_d and x = k(q_d)
+    [m, rad], e = x_d − x, ė = ẋ_d − J_A q̇_d (ẋ_d: the path's exact derivative), the norms of their tracked
+    position components [m, m/s] and the manipulability w(q_d) = √det(J Jᵀ) of the planar task [m²]."""
+    from scara_gym.kinematics import forward_rows, jacobian_qd_rows
+    from scara_gym.manipulability import measure
+
+    _, xd_dot, _ = traj.sample(result.t)
+    error_dot = xd_dot - jacobian_qd_rows(result.q, result.qd, params)
+    tracked = [i for i in result.task if i < 3]
+    kept = _enveloped(result.t, {
+        "q": result.q, "qd": result.qd, "x_d": result.x_d, "x": forward_rows(result.q, params),
+        "error": result.error, "error_dot": error_dot,
+        "pos_error": np.linalg.norm(result.error[:, tracked], axis=1),
+        "pos_error_dot": np.linalg.norm(error_dot[:, tracked], axis=1),
+        "manipulability": np.array([measure(q, params) for q in result.q]),
+    })
+    kept.update(algorithm=result.name, task=result.task, path_duration=result.path_duration)
+    return kept
 
 
 def _result(job: Job, log) -> dict[str, Any]:
@@ -104,13 +161,33 @@ def _result(job: Job, log) -> dict[str, Any]:
 
     m = metrics(log)
     m.update(scenario=job.scenario, seed=job.seed, payload_mass=log.payload_mass)
-    kept = None
-    if job.keep_log:
-        d = PLOT_DECIMATION
-        kept = {k: getattr(log, k)[::d] for k in ("t", "q", "qd", "x", "x_ref", "error", "tau")}
-        kept["path_duration"] = log.path_duration
-        kept["effort_limits"] = log.effort_limits
-    return {"job": job, "metrics": m, "log": kept}
+    return {"job": job, "metrics": m, "log": controller_log(log) if job.keep_log else None}
+
+
+def controller_log(log) -> dict[str, Any]:
+    """What the figures of a controller need, enveloped (see :func:`envelope`): t [s], q, q̇, x, x_ref, e, the
+    position error norm ‖e_p‖ [m], τ [N m, N m, N, N m] (from row 1, the first step that applied one; times
+    ``t_tau``) and, under ``internal``, the controller's logged state (the adaptive controller's ``pi_hat``)."""
+    kept = _enveloped(log.t, {"q": log.q, "qd": log.qd, "x": log.x, "x_ref": log.x_ref, "error": log.error,
+                              "pos_error": np.linalg.norm(log.error[:, :3], axis=1)})
+    kept["t_tau"], kept["tau"] = envelope(log.t[1:], log.tau[1:])
+    kept["internal"] = {name: envelope(log.t, v)[1] for name, v in log.internal.items()}
+    kept.update(path_duration=log.path_duration, effort_limits=log.effort_limits, payload_mass=log.payload_mass)
+    return kept
+
+
+def robust_phase_plane(controller, arm: int, log) -> dict[str, Any]:
+    """The boundary-layer data of a robust controller's arm, at every control step t [s] (not decimated: a
+    phase-plane curve pairs q̃ with q̃̇): q̃ = q_d − q [rad, m], q̃̇ [rad/s, m/s], and the controller's ε and
+    diag Q₂₂ (z = Q₂₂ q̃̇). q_d is the joint reference the controller tracks."""
+    from baselines.clik import DT
+    from baselines.controller import joint_reference
+
+    table = joint_reference(controller.reference, controller.tasks[arm])
+    rows = table[np.clip(np.rint(log.t / DT).astype(np.int64), 0, len(table) - 1)]
+    q_err, qd_err = rows[:, 0:4] - log.q, rows[:, 4:8] - log.qd
+    return {"t": log.t, "q_err": q_err, "qd_err": qd_err, "eps": float(controller.eps),
+            "q_z": np.asarray(controller.q_diag[4:], dtype=float)}
 
 
 def plan(jobs: list[Job], workers: int = 1) -> list[list[Job]]:

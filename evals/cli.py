@@ -262,7 +262,8 @@ def make_figures(folder: Path, summary: dict, logs: dict) -> None:
     """Every figure the kept logs allow, into ``folder`` (the list: docs/evals.md)."""
     from evals import plots
 
-    report_logs = {name: log for (scenario, name), log in logs.items() if scenario == "report"}
+    keys = sorted(logs)  # by name: the same colours and order in every run
+    report_logs = {name: logs[(scenario, name)] for scenario, name in keys if scenario == "report"}
     for name, log in report_logs.items():
         stem = _file_name(name)
         plots.controller_figure(name, log, folder / f"controller_{stem}.png")
@@ -275,7 +276,7 @@ def make_figures(folder: Path, summary: dict, logs: dict) -> None:
     if "sweep" in summary["scenarios"]:
         plots.payload_sweep(summary["scenarios"]["sweep"], folder / "compare_payload_sweep.png")
     plots.manipulability_ellipsoids(folder / "manipulability.png")
-    ik_figures(folder, {name: log for (kind, name), log in logs.items() if kind == "ik"})
+    ik_figures(folder, {name: logs[(kind, name)] for kind, name in keys if kind == "ik"})
 
 
 def ik_figures(folder: Path, ik_logs: dict[str, dict]) -> None:

@@ -193,7 +193,8 @@ def phase_plane(name: str, phase: dict, path: Path) -> Path:
     ax.semilogy(phase["t"], np.where(z > 0, z, np.nan), lw=0.4, label="‖z‖")
     ax.axhline(eps, color="tab:red", ls="--", label=f"ε = {eps:g}")
     ax.set(title=f"‖z‖ = ‖Q₂₂ q̃̇‖ (Q₂₂ = diag{tuple(float(v) for v in q_z)}): inside the layer "
-                 f"{np.mean(z < eps):.1%} of the control steps", xlabel="t [s]", ylabel="‖z‖ [Q₂₂ · (rad/s, m/s)]")
+                 f"{np.mean(z < eps):.1%} of the control steps, max ‖z‖ = {z.max():.2g}", xlabel="t [s]",
+           ylabel="‖z‖ [Q₂₂ · (rad/s, m/s)]")
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=7)
     fig.suptitle(f"{name}: error trajectory and boundary layer (every 1 ms step)")

@@ -8,7 +8,7 @@ TORCH  ?= torch==2.13.0
 
 export MUJOCO_GL ?= egl
 
-.PHONY: test lint eval bench docs clean train
+.PHONY: test lint eval figures bench docs clean train
 
 # The shipped residual policy: a fixed-seed SAC run (reward scale σ_p = 1 mm), then a fine-tuning run from its best
 # model with a sharper reward (σ_p = 0.2 mm); the fine-tuned best model is copied to policies/residual-id, then measured.
@@ -40,6 +40,15 @@ test: lint
 
 eval: $(STAMP)
 	$(VENV)/bin/scara-eval --out results/latest --force
+
+# Every figure of the report scenario into results/figures/ (docs/evals.md lists them); those docs/ shows are copied
+# to docs/img/ (docs/baselines.md#figures).
+DOC_FIGURES := compare_error manipulability ik_clik_second_order ik_pinv_path ik_manipulability \
+               robust_phase_robust_eps0.001 pi_hat_adaptive
+figures: $(STAMP)
+	$(VENV)/bin/scara-eval --out results/figures --force --quiet
+	for f in $(DOC_FIGURES); do cp results/figures/$$f.png docs/img/eval_$$f.png || exit 1; done
+	cp results/figures/controller_robust_eps0.001.png docs/img/eval_controller_robust.png
 
 bench: $(STAMP)
 	for b in benchmarks/*.py; do echo "== $$b"; $(PY) $$b || exit 1; done

@@ -56,8 +56,11 @@ class ArmRows:
 
     def __call__(self, t) -> np.ndarray:
         """Rows at (or nearest to) the times ``t`` (N,) [s], clamped to each table: (N, width)."""
-        k = np.clip(np.rint(np.asarray(t, dtype=np.float64) / self.dt).astype(np.int64), 0, self.last)
         first = self.tables[0]
+        if len(self.tables) == 1:  # one arm: plain Python (round() is round-half-even, as np.rint)
+            k = min(max(int(round(float(t[0]) / self.dt)), 0), int(self.last[0]))
+            return first[k:k + 1]
+        k = np.clip(np.rint(np.asarray(t, dtype=np.float64) / self.dt).astype(np.int64), 0, self.last)
         if all(tab is first for tab in self.tables):
             return first[k]
         return np.stack([tab[i] for tab, i in zip(self.tables, k.tolist(), strict=True)])
@@ -173,7 +176,8 @@ class Controller:
         q, qd = np.asarray(q, dtype=np.float64), np.asarray(qd, dtype=np.float64)
         if q.ndim == 1:
             return self.torque(np.array([t], dtype=np.float64).reshape(1), q[None], qd[None])[0]
-        return self.torque(np.broadcast_to(np.asarray(t, dtype=np.float64), (len(q),)), q, qd)
+        t = np.full(len(q), t, dtype=np.float64) if np.ndim(t) == 0 else np.asarray(t, dtype=np.float64)
+        return self.torque(t, q, qd)
 
     def policy(self, obs: np.ndarray, info: dict) -> np.ndarray:
         """The Gymnasium action for this step: τ / τ_max from the measured state in ``info`` (one arm or N)."""

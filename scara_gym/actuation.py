@@ -46,22 +46,15 @@ def at_limit(a, xp=Floats) -> object:
     return xp.at_unit(a)
 
 
-def inner_torque(u: object, residual: np.ndarray, effort: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray,
-                                                                                           np.ndarray]:
-    """(τ = clip(u + residual, ±τ_max), hit the limit (N,) bool, non-finite (N,) bool) for the inner controller's
-    torques ``u`` (N, 4); ``ValueError`` if ``u`` is not N × 4 real numbers. Non-finite rows get τ = 0."""
+def inner_torque(u: object, residual, effort, n: int | None = None, xp=Floats) -> tuple:
+    """(τ = clip(u + residual, ±τ_max), hit a limit, not finite) for the inner controller's torques ``u``: one
+    arm (``n=None``: 4 floats, a bool, a bool) or N arms (``xp=Arrays``: (N, 4), (N,) bool, (N,) bool).
+    ``ValueError`` if ``u`` is not 4 (N × 4) real numbers; a non-finite arm gets τ = 0."""
+    shape = (4,) if n is None else (n, 4)
     try:
         arr = np.asarray(u, dtype=np.float64)
     except (TypeError, ValueError):
-        raise ValueError(f"inner controller must return {n} × 4 real torques, got {u!r}") from None
-    if arr.shape != (n, 4):
-        if n == 1 and arr.shape == (4,):
-            arr = arr[None]
-        else:
-            raise ValueError(f"inner controller must return torques of shape ({n}, 4), got {arr.shape}")
-    tau = arr + residual
-    bad = ~np.isfinite(tau).all(axis=1)
-    if bad.any():
-        tau[bad] = 0.0
-    hit = ((tau > effort) | (tau < -effort)).any(axis=1)
-    return np.clip(tau, -effort, effort), hit, bad
+        raise ValueError(f"inner controller must return real torques of shape {shape}, got {u!r}") from None
+    if arr.shape != shape and not (n is None and arr.shape == (1, 4)):
+        raise ValueError(f"inner controller must return torques of shape {shape}, got {arr.shape}")
+    return xp.saturate(arr.reshape(shape).tolist() if n is None else arr, residual, effort)

@@ -127,6 +127,7 @@ class ScaraTrackEnv(gym.Env):
                                       max_position_error, max_orientation_error)
         self.inner_controller = _inner(inner_controller)
         self.residual_scale, self.residual = _residual(residual_scale, self.params)
+        self._residual, self._effort = self.residual.tolist(), self.params.effort.tolist()  # the float forms
         self.render_mode = _render_mode(render_mode, self.metadata["render_modes"])
         self.width, self.height = _image_size(width, "width"), _image_size(height, "height")
         self.model = mjcf.load_model(self.params)
@@ -257,9 +258,9 @@ class ScaraTrackEnv(gym.Env):
         mujoco.mj_step(self.model, self.data, self.substeps)
         return 0, self.substeps if actuation.at_limit(a) else 0
 
-    def _step_inner(self, a: tuple) -> tuple[int, int]:
+    def _step_inner(self, a: list) -> tuple[int, int]:
         """The inner controller plus the residual at every physics step."""
-        residual, effort = np.array(a) * self.residual, self.params.effort
+        residual = [a[i] * self._residual[i] for i in range(4)]
         batched = _batched(self.inner_controller)
         t0 = self.episode.start_time + self._k * self.control_dt
         saturated = 0
@@ -267,12 +268,12 @@ class ScaraTrackEnv(gym.Env):
             t, q, qd = t0 + sub * PHYSICS_DT, self.data.qpos.copy(), self.data.qvel.copy()
             u = self.inner_controller(np.array([t]), q[None], qd[None]) if batched else \
                 self.inner_controller(t, q, qd)
-            tau, hit, bad = actuation.inner_torque(u, residual, effort, 1)
-            self._tau = tau[0].tolist()
-            if bad[0]:
+            tau, hit, bad = actuation.inner_torque(u, residual, self._effort)
+            self._tau = tau
+            if bad:
                 return _NONFINITE_TORQUE, saturated
-            saturated += int(hit[0])
-            self.data.ctrl[:] = tau[0]
+            saturated += hit
+            self.data.ctrl[:] = tau
             mujoco.mj_step(self.model, self.data)
         return 0, saturated
 

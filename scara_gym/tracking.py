@@ -190,6 +190,17 @@ class Floats:
         return 1.0 in a or -1.0 in a
 
     @staticmethod
+    def saturate(u, residual, effort) -> tuple[list[float], bool, bool]:
+        """(clip(u + residual, ±effort), a limit hit, not finite: τ = 0) for 4 floats."""
+        tau = [u[i] + residual[i] for i in range(4)]
+        if not math.isfinite(tau[0] + tau[1] + tau[2] + tau[3]) and not all(math.isfinite(v) for v in tau):
+            return [0.0, 0.0, 0.0, 0.0], False, True
+        hit = any(tau[i] > effort[i] or tau[i] < -effort[i] for i in range(4))
+        if hit:
+            tau = [min(effort[i], max(-effort[i], tau[i])) for i in range(4)]
+        return tau, hit, False
+
+    @staticmethod
     def select(conditions, choices, default):
         for c, v in zip(conditions, choices, strict=True):
             if c:
@@ -238,6 +249,16 @@ class Arrays:
     def at_unit(a: np.ndarray) -> np.ndarray:
         """Per row of (N, 4): is a component at ±1?"""
         return (np.abs(a) == 1.0).any(axis=1)
+
+    @staticmethod
+    def saturate(u: np.ndarray, residual: np.ndarray, effort) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Per row of (N, 4): (clip(u + residual, ±effort), a limit hit, not finite: τ = 0)."""
+        tau = u + residual
+        bad = ~np.isfinite(tau).all(axis=1)
+        if bad.any():
+            tau[bad] = 0.0
+        hit = ((tau > effort) | (tau < -effort)).any(axis=1)
+        return np.minimum(np.maximum(tau, -effort), effort), hit, bad
 
     @staticmethod
     def select(conditions, choices, default):

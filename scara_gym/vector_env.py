@@ -232,7 +232,7 @@ class ScaraTrackVectorEnv(VectorEnv):
         running = active.copy()
         for sub in range(self.arm.substeps):
             u = self.inner_controller(t0 + sub * PHYSICS_DT, self._qpos.copy(), self._qvel.copy())
-            tau, hit, bad = actuation.inner_torque(u, residual, effort, self.num_envs)
+            tau, hit, bad = actuation.inner_torque(u, residual, effort, self.num_envs, Arrays)
             newly = running & bad
             failed[newly] = _NONFINITE_TORQUE
             self._tau[running] = tau[running]

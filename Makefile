@@ -8,7 +8,7 @@ TORCH  ?= torch==2.13.0
 
 export MUJOCO_GL ?= egl
 
-.PHONY: test lint eval bench docs clean train
+.PHONY: test lint eval bench docs clean train results
 
 # The shipped residual policy: a fixed-seed SAC run (reward scale σ_p = 1 mm), then a fine-tuning run from its best
 # model with a sharper reward (σ_p = 0.2 mm); the fine-tuned best model is copied to policies/residual-id, then measured.
@@ -45,6 +45,13 @@ bench: $(STAMP)
 	for b in benchmarks/*.py; do echo "== $$b"; $(PY) $$b || exit 1; done
 
 docs: $(STAMP)
+	$(PY) tools/doc_tables.py
+
+# The numbers README and docs show: a fresh evaluation of the report scenario, its metrics kept in docs/results/.
+results: $(STAMP)
+	$(VENV)/bin/scara-eval --out results/docs --force --no-figures --quiet
+	mkdir -p docs/results
+	cp results/docs/metrics.json docs/results/metrics.json
 	$(PY) tools/doc_tables.py
 
 clean:

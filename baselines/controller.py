@@ -28,6 +28,10 @@ from baselines.clik import cached_reference
 from scara_gym import dynamics
 from scara_gym.params import ScaraParams
 from scara_gym.task import Task
+from scara_gym.tracking import Arrays, Floats
+
+#: Up to this many arms a law runs per arm on Python floats, above it on numpy columns (measured crossover here).
+SMALL_BATCH = 4
 
 
 def diag4(value, name: str) -> np.ndarray:
@@ -108,6 +112,7 @@ class Controller:
         for i in ids.tolist():
             self._rows.set(i, self._reference_table(self.tasks[i]))
         self.model = dynamics.arm_constants([t.params for t in self.tasks])
+        self._constants = [dynamics.constants(t.params) for t in self.tasks]
         self._effort = self.tasks[0].params.effort
         if arms is None:
             self._allocate(len(tasks))
@@ -138,8 +143,30 @@ class Controller:
         """Reset the integrators, estimates and per-arm gains of ``arms``."""
 
     def torque(self, t: np.ndarray, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
-        """τ (N, 4) for times t (N,) [s] and states q, q̇ (N, 4)."""
+        """τ (N, 4) for times t (N,) [s] and states q, q̇ (N, 4): :meth:`law` on each arm's Python floats below
+        :data:`SMALL_BATCH` arms (numpy's per-call cost exceeds the arithmetic there), on (N,) columns above."""
+        rows = self._rows(t)
+        n = len(q)
+        if n <= SMALL_BATCH:
+            out = np.empty((n, 4))
+            for i, (qi, vi, ri) in enumerate(zip(q.tolist(), qd.tolist(), rows.tolist(), strict=True)):
+                out[i] = self.law(i, qi, vi, ri, Floats)
+            return out
+        return np.array(self.law(slice(None), q.T, qd.T, rows.T, Arrays)).T
+
+    def law(self, arm, q, qd, ref, xp) -> tuple | list:
+        """The control law, written once: τ as 4 columns from q, q̇ (4 columns) and the reference row ``ref`` of
+        the arm(s) ``arm`` (an index with Python floats and ``xp=Floats``, or ``slice(None)`` with (N,) columns
+        and ``xp=Arrays``)."""
         raise NotImplementedError
+
+    def _per_arm(self, values: np.ndarray, arm):
+        """Per-arm (N, k) ``values`` as columns for ``arm``: k floats of one arm, or k (N,) columns of all."""
+        return values[arm].tolist() if isinstance(arm, int) else values.T
+
+    def _model(self, arm):
+        """The nominal model's lumped constants of ``arm`` (floats) or of every arm ((N,) arrays)."""
+        return self._constants[arm] if isinstance(arm, int) else self.model
 
     def __call__(self, t, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
         """Joint torques/forces τ at time(s) t [s] for the state(s) (q, q̇): (N, 4), or (4,) for one state."""

@@ -23,9 +23,9 @@ def _tracking(ctrl: Controller, t: np.ndarray, q: np.ndarray, qd: np.ndarray):
     return qr, vr, ar, qr - q, vr - qd
 
 
-def _gravity3(ctrl: Controller) -> np.ndarray:
-    """ĝ3 = −m̂_l3 g0 of each arm's nominal model (N,)."""
-    return -(ctrl.model.m3 * ctrl.model.g0)
+def _floats(value, name: str) -> tuple[float, float, float, float]:
+    """A gain of one number or four as four Python floats (so that the per-arm law stays in plain floats)."""
+    return tuple(diag4(value, name).tolist())  # type: ignore[return-value]
 
 
 @dataclass
@@ -50,10 +50,10 @@ class PDGravity(Controller):
         self._kp[arms] = diag4(self.kp, "kp") if self.kp is not None else b * self.omega**2
         self._kd[arms] = diag4(self.kd, "kd") if self.kd is not None else 2.0 * b * self.omega
 
-    def torque(self, t, q, qd):
-        _, _, _, e, ev = _tracking(self, t, q, qd)
-        tau = self._kp * e + self._kd * ev
-        tau[:, 2] += _gravity3(self)
+    def law(self, arm, q, qd, ref, xp):
+        kp, kd, k = self._per_arm(self._kp, arm), self._per_arm(self._kd, arm), self._model(arm)
+        tau = [kp[j] * (ref[j] - q[j]) + kd[j] * (ref[4 + j] - qd[j]) for j in range(4)]
+        tau[2] = tau[2] + -(k.m3 * k.g0)  # ĝ3 = −m̂_l3 g0
         return tau
 
 
@@ -69,12 +69,12 @@ class InverseDynamics(Controller):
     kd: tuple = (100.0, 100.0, 250.0, 100.0)
 
     def _allocate(self, n: int) -> None:
-        self._kp, self._kd = diag4(self.kp, "kp"), diag4(self.kd, "kd")
+        self._kp, self._kd = _floats(self.kp, "kp"), _floats(self.kd, "kd")
 
-    def torque(self, t, q, qd):
-        _, _, ar, e, ev = _tracking(self, t, q, qd)
-        y = ar + self._kd * ev + self._kp * e
-        return dynamics.inverse_dynamics_rows(q, qd, y, self.model)
+    def law(self, arm, q, qd, ref, xp):
+        kp, kd = self._kp, self._kd
+        y = [ref[8 + j] + kd[j] * (ref[4 + j] - qd[j]) + kp[j] * (ref[j] - q[j]) for j in range(4)]
+        return dynamics.inverse_dynamics_terms(q[1], qd, y, self._model(arm), xp.sin, xp.cos)
 
 
 @dataclass
@@ -93,24 +93,25 @@ class Robust(Controller):
     eps: float = 0.01
 
     def _allocate(self, n: int) -> None:
-        self._kp, self._kd = diag4(self.kp, "kp"), diag4(self.kd, "kd")
+        self._kp, self._kd = _floats(self.kp, "kp"), _floats(self.kd, "kd")
         qd = np.asarray(self.q_diag, dtype=float)
         if qd.shape != (8,) or (qd < 0).any():
             raise ValueError(f"q_diag must hold the 8 non-negative diagonal entries of Q, got {self.q_diag!r}")
         if not (self.rho >= 0 and self.eps > 0):
             raise ValueError(f"rho must be >= 0 and eps > 0, got rho={self.rho}, eps={self.eps}")
         # with a diagonal Q, z = Dᵀ Q ξ keeps only the velocity block: z = Q₂₂ q̃̇
-        self._qz = qd[4:].copy()
-        self._visc = np.stack(self.model.visc, axis=1)
+        self._qz = tuple(qd[4:].tolist())
 
-    def torque(self, t, q, qd):
-        _, _, ar, e, ev = _tracking(self, t, q, qd)
-        z = self._qz * ev
-        nz = np.sqrt(z[:, 0] * z[:, 0] + z[:, 1] * z[:, 1] + z[:, 2] * z[:, 2] + z[:, 3] * z[:, 3])
-        gain = self.rho / np.where(nz >= self.eps, nz, self.eps)
-        b = dynamics.inertia_diagonal_rows(q, self.model)
-        tau = b * (ar + self._kd * ev + self._kp * e + gain[:, None] * z) + self._visc * qd
-        tau[:, 2] += _gravity3(self)
+    def law(self, arm, q, qd, ref, xp):
+        kp, kd, qz, k = self._kp, self._kd, self._qz, self._model(arm)
+        ev = [ref[4 + j] - qd[j] for j in range(4)]
+        z = [qz[j] * ev[j] for j in range(4)]
+        nz = xp.sqrt(z[0] * z[0] + z[1] * z[1] + z[2] * z[2] + z[3] * z[3])
+        gain = self.rho / xp.where(nz >= self.eps, nz, self.eps)
+        b = dynamics.inertia_diagonal_terms(xp.cos(q[1]), k)
+        tau = [b[j] * (ref[8 + j] + kd[j] * ev[j] + kp[j] * (ref[j] - q[j]) + gain * z[j]) + k.visc[j] * qd[j]
+               for j in range(4)]
+        tau[2] = tau[2] + -(k.m3 * k.g0)
         return tau
 
 

@@ -43,20 +43,32 @@ class OperationalSpaceInverseDynamics(Controller):
         return path_table(task)
 
     def _allocate(self, n: int) -> None:
-        self._kp, self._ki, self._kd = diag4(self.kp, "kp"), diag4(self.ki, "ki"), diag4(self.kd, "kd")
+        self._kp, self._ki, self._kd = (tuple(diag4(g, name).tolist()) for g, name in
+                                        ((self.kp, "kp"), (self.ki, "ki"), (self.kd, "kd")))
         self.integral = np.zeros((n, 4))
 
     def _reset_arms(self, arms: np.ndarray) -> None:
         self.integral[arms] = 0.0
 
-    def torque(self, t, q, qd):
-        rows = self._rows(t)
-        vr, ar = rows[:, 4:8], rows[:, 8:12]
-        p = self.params
-        e = np.stack(error(rows.T, kinematics.forward_rows(q, p).T), axis=1)
-        self.integral += e * self.dt
-        xdot = kinematics.jacobian_qd_rows(q, qd, p)
-        r = ar + self._kd * (vr - xdot) + self._kp * e + self._ki * self.integral - \
-            kinematics.jacobian_dot_qd_rows(q, qd, p)
-        y = kinematics.solve_jacobian_rows(q, r, p)
-        return dynamics.inverse_dynamics_rows(q, qd, y, self.model)
+    def law(self, arm, q, qd, ref, xp):
+        p, k = self.params, self._model(arm)
+        e = error(ref, kinematics.pose_terms(q, p, xp.sin, xp.cos))
+        integ = self._integrate(arm, e)
+        xdot = kinematics.jacobian_qd_terms(q, qd, p, xp.sin, xp.cos)
+        jdqd = kinematics.jacobian_dot_qd_terms(q, qd, p, xp.sin, xp.cos)
+        kp, ki, kd = self._kp, self._ki, self._kd
+        r = [ref[8 + j] + kd[j] * (ref[4 + j] - xdot[j]) + kp[j] * e[j] + ki[j] * integ[j] - jdqd[j]
+             for j in range(4)]
+        y = kinematics.solve_jacobian_terms(q, r, p, xp.sin, xp.cos)
+        return dynamics.inverse_dynamics_terms(q[1], qd, y, k, xp.sin, xp.cos)
+
+    def _integrate(self, arm, e) -> list:
+        """∫x̃ dt of ``arm`` after this call's x̃ (forward Euler at the call period), as 4 columns."""
+        if isinstance(arm, int):
+            row = self.integral[arm].tolist()
+            row = [row[j] + e[j] * self.dt for j in range(4)]
+            self.integral[arm] = row
+            return row
+        for j in range(4):
+            self.integral[:, j] += e[j] * self.dt
+        return list(self.integral.T)

@@ -43,6 +43,12 @@ class _Constants(NamedTuple):
     visc: tuple[float, float, float, float]
 
 
+def constants(params: ScaraParams) -> _Constants:
+    """The lumped constants (α, β, δ, I_l4, m_l3, g0, k_r²I_m, k_r²F_m) of ``params`` as floats (for the laws that
+    evaluate a formula on one arm's floats)."""
+    return _constants(params)
+
+
 def _constants(params: ScaraParams) -> _Constants:
     """The lumped constants of ``params``, computed once per instance (params are frozen)."""
     cached = params.__dict__.get("_dynamics_constants")
@@ -109,7 +115,7 @@ def inverse_dynamics(q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, params: Sca
     return np.array(inverse_dynamics_list(floats4(q, "q"), floats4(qd, "qd"), floats4(qdd, "qdd"), params))
 
 
-def _inverse_dynamics(t2, qd, qdd, k: _Constants, sin, cos) -> tuple:
+def inverse_dynamics_terms(t2, qd, qdd, k: _Constants, sin, cos) -> tuple:
     """τ from θ2, q̇ and q̈ (4 floats, or 4 columns of N arms with constants of N arms): the one formula of τ."""
     w1, w2, w3, w4 = qd
     u1, u2, u3, u4 = qdd
@@ -126,18 +132,19 @@ def _inverse_dynamics(t2, qd, qdd, k: _Constants, sin, cos) -> tuple:
     )
 
 
-def _inertia_diagonal(c2, k: _Constants) -> tuple:
+def inertia_diagonal_terms(c2, k: _Constants) -> tuple:
+    """diag B(q) from c2 = cos θ2 (a float, or (N,) columns with constants of N arms)."""
     return k.alpha + 2.0 * k.beta * c2 + k.arm[0], k.delta + k.arm[1], k.m3 + k.arm[2], k.i4 + k.arm[3]
 
 
 def inverse_dynamics_list(q, qd, qdd, params: ScaraParams) -> list[float]:
     """:func:`inverse_dynamics` on sequences of four plain floats, unchecked."""
-    return list(_inverse_dynamics(q[1], qd, qdd, _constants(params), math.sin, math.cos))
+    return list(inverse_dynamics_terms(q[1], qd, qdd, _constants(params), math.sin, math.cos))
 
 
 def inertia_diagonal_list(q, params: ScaraParams) -> list[float]:
     """The diagonal of B(q) on plain floats, unchecked (the robust controller's B̂)."""
-    return list(_inertia_diagonal(math.cos(q[1]), _constants(params)))
+    return list(inertia_diagonal_terms(math.cos(q[1]), _constants(params)))
 
 
 def arm_constants(params: Sequence[ScaraParams]) -> _Constants:
@@ -158,12 +165,12 @@ def _rows(columns: tuple, n: int) -> np.ndarray:
 def inverse_dynamics_rows(q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, k: _Constants) -> np.ndarray:
     """τ = B(q)q̈ + C(q, q̇)q̇ + F_v q̇ + g(q) for the rows of (N, 4) arrays, arm i with the model of
     ``k`` = :func:`arm_constants` (unchecked: the form batched controllers call at 1 kHz)."""
-    return _rows(_inverse_dynamics(q[:, 1], qd.T, qdd.T, k, np.sin, np.cos), len(q))
+    return _rows(inverse_dynamics_terms(q[:, 1], qd.T, qdd.T, k, np.sin, np.cos), len(q))
 
 
 def inertia_diagonal_rows(q: np.ndarray, k: _Constants) -> np.ndarray:
     """The diagonal of B(q) for the rows of q (N, 4)."""
-    return _rows(_inertia_diagonal(np.cos(q[:, 1]), k), len(q))
+    return _rows(inertia_diagonal_terms(np.cos(q[:, 1]), k), len(q))
 
 
 def forward_dynamics(q: np.ndarray, qd: np.ndarray, tau: np.ndarray, params: ScaraParams) -> np.ndarray:

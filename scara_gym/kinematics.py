@@ -216,3 +216,14 @@ def jacobian_dot_qd_list(q: Sequence[float], qd: Sequence[float], params: ScaraP
 def jacobian_dot_qd_rows(q: np.ndarray, qd: np.ndarray, params: ScaraParams) -> np.ndarray:
     """:func:`jacobian_dot_qd_list` for the rows of (N, 4) arrays."""
     return _rows(_jacobian_dot_qd(q.T, qd.T, params, np.sin, np.cos), len(q))
+
+
+def pose_terms(q, params: ScaraParams, sin, cos) -> tuple:
+    """k(q) as 4 columns from q's 4 columns (floats with math, or (N,) arrays with numpy)."""
+    return _pose(q[0], q[1], q[2], q[3], params, sin, cos)
+
+
+#: The generic forms (4 columns of floats or of (N,) arrays, with the matching sin/cos) for laws written once.
+solve_jacobian_terms = _solve_jacobian
+jacobian_qd_terms = _jacobian_qd
+jacobian_dot_qd_terms = _jacobian_dot_qd

@@ -199,6 +199,10 @@ class Floats:
     any = bool
 
     @staticmethod
+    def where(c: bool, a, b):
+        return a if c else b
+
+    @staticmethod
     def sum_squares(v) -> float:
         """v0² + v1² + v2² + v3², left to right."""
         return v[0] * v[0] + v[1] * v[1] + v[2] * v[2] + v[3] * v[3]
@@ -243,6 +247,7 @@ class Arrays:
         return out
 
     any = staticmethod(np.any)
+    where = staticmethod(np.where)
 
     @staticmethod
     def sum_squares(v: np.ndarray) -> np.ndarray:
@@ -287,8 +292,8 @@ def outcome(task: Tracking, q_true, qd_true, q, reference, action, failed, xp=Fl
     """Reward terms and termination of arms at their true states, the pose and error of their measured q, against
     their reference rows, after ``action`` (clipped to [−1, 1]; None at reset: no effort term). Every argument is
     a sequence of columns — q_true, qd_true, q and action 4, reference ≥ 4 — of floats (``xp=Floats``) or the rows
-    of a (k, N) array (``xp=Arrays``: the transposed (N, k) arrays of N arms); ``failed`` holds the codes of failures the simulation found itself (0: none). The one
-    definition of the task's reward and termination."""
+    of a (k, N) array (``xp=Arrays``: the transposed (N, k) arrays of N arms); ``failed`` holds the codes of
+    failures the simulation found itself (0: none). The one definition of the task's reward and termination."""
     params = task.params
     x = _pose(q_true[0], q_true[1], q_true[2], q_true[3], params, xp.sin, xp.cos)
     e = error(reference, x)

@@ -152,7 +152,33 @@ def _residual_results() -> str:
     return "\n".join(rows)
 
 
+#: The report scenario's metrics that README and docs show (written by `make results` from a fresh scara-eval).
+RESULTS = ROOT / "docs" / "results" / "metrics.json"
+_LABELS = {"robust": "robust (ε = 0.01)", "robust_eps0.001": "robust (ε = 0.001)",
+           "residual-id": "**residual-id** (SAC residual on inverse dynamics, 10 ms)"}
+_ORDER = ("pd_gravity", "inverse_dynamics", "robust", "robust_eps0.001", "os_inverse_dynamics", "adaptive",
+          "residual-id")
+
+
+def _report_results() -> str:
+    import json
+
+    if not RESULTS.is_file():
+        return "(no results: run `make results`)"
+    rows = {m["name"]: m for m in json.loads(RESULTS.read_text())["scenarios"]["report"]}
+    out = ["| controller | RMS ‖e‖ mm | max ‖e‖ mm | steady mm | RMS φ mrad | peak τ1 N m | peak f3 N | sat % | "
+           "TV τ /s | µs/step |", "|---|---|---|---|---|---|---|---|---|---|"]
+    for name in [n for n in _ORDER if n in rows] + sorted(set(rows) - set(_ORDER)):
+        m = rows[name]
+        steady = f"{m['steady_state_mm']:.2f}" if m["steady_state_mm"] >= 0.01 else f"{m['steady_state_mm']:.1e}"
+        out.append(f"| {_LABELS.get(name, name)} | {m['pos_rms_mm']:.4f} | {m['pos_max_mm']:.4f} | {steady} | "
+                   f"{m['ori_rms_mrad']:.3f} | {m['tau_peak_theta1']:.1f} | {m['tau_peak_d3']:.1f} | "
+                   f"{m['saturation_fraction']:.1%} | {m['chattering_per_s']:.0f} | {m['compute_mean_us']:.1f} |")
+    return "\n".join(out)
+
+
 GENERATORS: dict[str, Callable[[], str]] = {
+    "report-results": _report_results,
     "manipulability-table": _manipulability,
     "via-table": _via_table,
     "effort-table": _effort_table,

@@ -11,7 +11,8 @@ export MUJOCO_GL ?= egl
 .PHONY: test lint eval bench docs clean train results
 
 # The shipped residual policy: a fixed-seed SAC run (reward scale σ_p = 1 mm), then a fine-tuning run from its best
-# model with a sharper reward (σ_p = 0.2 mm); the fine-tuned best model is copied to policies/residual-id, then measured.
+# model with a sharper reward (σ_p = 0.2 mm); the fine-tuned best model is copied to policies/residual-id, exported to
+# the safe format scara-eval loads (policy.json + policy.safetensors), then measured.
 TRAIN_STEPS ?= 120000
 FINE_STEPS  ?= 40000
 train: $(STAMP)
@@ -24,6 +25,7 @@ train: $(STAMP)
 	   runs/residual-id-fine/summary.json policies/residual-id/
 	cp runs/residual-id/eval.json policies/residual-id/eval_base.json
 	cp runs/residual-id/summary.json policies/residual-id/summary_base.json
+	$(PY) -m training.export policies/residual-id
 	$(PY) -m training.verify policies/residual-id
 
 $(STAMP): pyproject.toml Makefile

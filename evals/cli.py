@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import argparse
 import csv
-import importlib.util
 import json
 import math
 import multiprocessing
@@ -25,20 +24,16 @@ from pathlib import Path
 from typing import Any
 
 import baselines
+import policies
 from baselines.clik import ALGORITHMS
 from evals.output import InputError, Interrupted, ResultFolder, StopSignals
-from evals.runner import Job, load_policy, mean_over_seeds, run_jobs, summarise
+from evals.runner import Job, load_policy, mean_over_seeds, needs_pickle, run_jobs, summarise
 from evals.scenarios import SCENARIOS, jobs_for
-
-#: Trained policies shipped in the repository, listed beside the baselines when present (and SB3 is installed).
-SHIPPED_POLICIES = {"residual-id": Path(__file__).resolve().parents[1] / "policies" / "residual-id"}
 
 
 def shipped_policies() -> dict[str, Path]:
-    """The shipped policies that are present, if stable-baselines3 is installed (checked without importing it)."""
-    if importlib.util.find_spec("stable_baselines3") is None:  # pragma: no cover - without the [train] extra
-        return {}
-    return {name: p for name, p in SHIPPED_POLICIES.items() if (p / "model.zip").is_file()}
+    """The shipped policies present in the safe format (they need neither stable-baselines3 nor torch)."""
+    return policies.shipped()
 
 
 CONTROLLER_COLUMNS = (
@@ -91,11 +86,14 @@ _at_least_one.__name__ = "int"  # argparse: "invalid int value: 'x'"
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap = argparse.ArgumentParser(prog="scara-eval", description=__doc__.splitlines()[0])
     ap.add_argument("--controllers", default="all", help="comma list or 'all'/'none' "
-                    f"({', '.join(baselines.names() + list(SHIPPED_POLICIES))})")
+                    f"({', '.join(baselines.names() + list(policies.SHIPPED))})")
     ap.add_argument("--ik", default="all", help=f"comma list or 'all'/'none' ({', '.join(ALGORITHMS)})")
     ap.add_argument("--scenarios", default="report", help=f"comma list or 'all' ({', '.join(SCENARIOS)})")
-    ap.add_argument("--policy", action="append", default=[], help="a trained policy (SB3 .zip or a training run "
-                    "folder); repeatable")
+    ap.add_argument("--policy", action="append", default=[], help="a trained policy: a folder with policy.json "
+                    "(a training run folder, a shipped policy); an SB3 .zip only with --trust-pickle; repeatable")
+    ap.add_argument("--trust-pickle", action="store_true",
+                    help="also load --policy files that are pickles (SB3 .zip, a run folder without policy.json): "
+                    "a pickle can run any code when it is loaded, so only files you trust")
     ap.add_argument("--seeds", type=_at_least_one, default=None,
                     help="seeds per multi-seed scenario, >= 1 (default: the scenario's)")
     ap.add_argument("--out", default=None, help="output folder (default: results/eval-<time>); must not exist")
@@ -129,8 +127,10 @@ def _run_folder_of(model: Path) -> Path | None:
     return next((f for f in candidates if (f / "config.json").is_file() and (f / "model.zip").is_file()), None)
 
 
-def check_policy(path: str) -> None:
-    """InputError unless ``path`` is a loadable policy: an SB3 .zip, or a training run folder (not a model in it)."""
+def check_policy(path: str, trust_pickle: bool = False) -> None:
+    """InputError unless ``path`` is a loadable policy: a policy folder (policy.json), or with ``trust_pickle`` an
+    SB3 .zip or a training run folder (not a model in it); a pickle is refused unread without it, and loaded with
+    a warning with it."""
     p = Path(path)
     if not p.exists():
         raise InputError(f"--policy {path!r} does not exist")
@@ -138,10 +138,26 @@ def check_policy(path: str) -> None:
     if run is not None:
         raise InputError(f"--policy {path} is a model inside the training run folder {run}: pass the folder "
                          f"(--policy {run}), whose config.json sets the env the model was trained in")
+    if needs_pickle(p):
+        _check_pickle(p, trust_pickle)
     try:
-        load_policy(path)
+        load_policy(path, trust_pickle)
     except ValueError as exc:
         raise InputError(f"--policy {path}: {exc}") from None
+
+
+def _check_pickle(p: Path, trust_pickle: bool) -> None:
+    """InputError for a policy that is a pickle (not a policy folder) unless ``trust_pickle``; with it, a warning."""
+    if p.is_dir() and not (p / "model.zip").is_file():
+        raise InputError(f"--policy {p} is neither a policy folder (policy.json + policy.safetensors) nor a "
+                         "training run folder (model.zip)")
+    if not trust_pickle:
+        what = "its model.zip" if p.is_dir() else "it"
+        raise InputError(f"--policy {p}: {what} is a pickle (a stable-baselines3 zip), which can run any code "
+                         "when it is loaded; pass --trust-pickle to load it anyway (only a file you trust), or give a "
+                         "policy folder with policy.json (python -m training.export)")
+    print(f"scara-eval: warning: --trust-pickle: loading {p}, a pickle that can run any code; do this only for "
+          "files you trust", file=sys.stderr)
 
 
 def policy_labels(paths: list[str], taken: set[str]) -> dict[str, str]:
@@ -191,8 +207,8 @@ class Plan:
     video: list[str] = field(default_factory=list)
 
 
-def build_jobs(controllers: list[str], iks: list[str], scenarios: list[str], policies: list[str],
-               seeds: int | None) -> list[Job]:
+def build_jobs(controllers: list[str], iks: list[str], scenarios: list[str], paths: list[str],
+               seeds: int | None, trust_pickle: bool = False) -> list[Job]:
     jobs = [Job("ik", name, keep_log=True) for name in iks]
     for scenario in scenarios:
         for run in jobs_for(scenario, seeds):
@@ -200,9 +216,9 @@ def build_jobs(controllers: list[str], iks: list[str], scenarios: list[str], pol
             for name in controllers:
                 jobs.append(Job("controller", name, scenario, run["seed"], run["env"], run["mode"], run["payload"],
                                 keep_log=keep))
-            for p in policies:
+            for p in paths:
                 jobs.append(Job("policy", p, scenario, run["seed"], run["env"], "policy", run["payload"],
-                                keep_log=keep))
+                                keep_log=keep, trust_pickle=trust_pickle))
     return jobs
 
 
@@ -215,14 +231,14 @@ def prepare(args: argparse.Namespace) -> Plan:
     iks = _select(args.ik, list(ALGORITHMS), "IK algorithm", "--ik")
     scenarios = _select(args.scenarios, list(SCENARIOS), "scenario", "--scenarios")
     folder.check()
-    policies = _once_each([str(shipped[c]) for c in controllers if c in shipped] + list(args.policy))
-    for p in policies:
-        check_policy(p)
+    paths = _once_each([str(shipped[c]) for c in controllers if c in shipped] + list(args.policy))
+    for p in paths:
+        check_policy(p, args.trust_pickle)
     controllers = [c for c in controllers if c not in shipped]
-    jobs = build_jobs(controllers, iks, scenarios, policies, args.seeds)
+    jobs = build_jobs(controllers, iks, scenarios, paths, args.seeds, args.trust_pickle)
     if not jobs:
         raise InputError("nothing to run (no controller, IK algorithm or policy selected)")
-    labels = policy_labels(policies, set(baselines.names()))
+    labels = policy_labels(paths, set(baselines.names()))
     return Plan(jobs, labels, folder, [c for c in controllers if c in baselines.names()] if args.video else [])
 
 

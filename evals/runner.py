@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import multiprocessing
 import os
 from collections.abc import Callable, Iterator
@@ -11,6 +12,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+import policies
 
 PLOT_DECIMATION = 10  #: logs returned for plotting keep every 10th row (100 Hz at 1 ms control)
 
@@ -25,33 +28,73 @@ class Job:
     mode: str = "inner"
     payload: float | None = None
     keep_log: bool = False
+    trust_pickle: bool = False  #: a policy job may unpickle its file (--trust-pickle)
 
     @property
     def label(self) -> str:
         return Path(self.name).name.removesuffix(".zip") if self.kind == "policy" else self.name
 
 
-def load_policy(path: str):
-    """A policy from a file: a stable-baselines3 model (.zip) or a training run folder (see ``training``)."""
-    p = Path(path)
-    if p.is_dir():
-        from training.run import load_run_policy  # the [train] extra
+#: The refusal of a pickle without --trust-pickle (one line; ``{what}`` names the file).
+PICKLE_REFUSED = ("{what} is a pickle (a stable-baselines3 zip), which can run any code when it is loaded; pass "
+                  "--trust-pickle to load it anyway (only a file you trust), or give a policy folder with "
+                  "policy.json (python -m training.export)")
 
-        return load_run_policy(p)
-    if not p.is_file():
-        raise ValueError(f"policy file {path!r} does not exist")
+
+def needs_pickle(path: str | Path) -> bool:
+    """Whether loading ``path`` unpickles it: anything but a policy folder in the safe format."""
+    return not policies.is_policy_folder(path)
+
+
+def load_policy(path: str | Path, trust_pickle: bool = False) -> tuple[Any, dict[str, Any]]:
+    """(policy, the env kwargs it runs in) of ``path``: a policy folder (``policy.json`` + ``policy.safetensors``)
+    read without pickle; an SB3 ``.zip`` or a training run folder without them only with ``trust_pickle``."""
+    p = Path(path)
+    if not p.exists():
+        raise ValueError(f"policy {str(path)!r} does not exist")
+    if policies.is_policy_folder(p):
+        policy = policies.load(p)
+        return policy, policy.env_kwargs()
+    if not trust_pickle:
+        what = f"{p}/model.zip" if p.is_dir() else str(p)
+        raise ValueError(PICKLE_REFUSED.format(what=what))
+    return load_sb3_run(p) if p.is_dir() else (load_sb3_zip(p), {})
+
+
+def load_sb3_zip(path: Path):
+    """An SB3 model file, by whichever of SAC, TD3, PPO reads it (a pickle load: trusted files only)."""
     try:
         from stable_baselines3 import PPO, SAC, TD3
     except ImportError as exc:  # pragma: no cover - depends on the installed extras
-        raise ValueError("loading a policy file needs stable-baselines3: pip install 'scara-gym[train]'") from exc
+        raise ValueError("loading an SB3 .zip needs stable-baselines3: pip install 'scara-gym[train]'") from exc
     errors = []
     for algo in (SAC, TD3, PPO):
         try:
-            model = algo.load(str(p), device="cpu")
-            return model, {}
+            return algo.load(str(path), device="cpu")
         except Exception as exc:  # noqa: BLE001 - try the next algorithm, report all at the end
             errors.append(f"{algo.__name__}: {type(exc).__name__}")
-    raise ValueError(f"policy file {path!r} is not a readable stable-baselines3 model ({'; '.join(errors)})")
+    raise ValueError(f"policy file {str(path)!r} is not a readable stable-baselines3 model ({'; '.join(errors)})")
+
+
+def load_sb3_run(folder: Path) -> tuple[policies.ResidualPolicy, dict[str, Any]]:
+    """(policy, env kwargs) of a training run folder's SB3 ``model.zip`` (a pickle load: trusted folders only)."""
+    folder = Path(folder)
+    cfg_path, model_path = folder / "config.json", folder / "model.zip"
+    if not cfg_path.is_file() or not model_path.is_file():
+        raise ValueError(f"{folder} is not a training run folder (needs config.json and model.zip)")
+    try:
+        from stable_baselines3 import PPO, SAC, TD3
+
+        config = json.loads(cfg_path.read_text())
+        model = {"sac": SAC, "td3": TD3, "ppo": PPO}[config["algo"]].load(str(model_path), device="cpu")
+    except Exception as exc:  # noqa: BLE001 - any unreadable file is reported the same way
+        raise ValueError(f"run folder {folder} cannot be loaded: {type(exc).__name__}: {exc}") from None
+    control_dt = config.get("control_dt", policies.CONTROL_DT)
+    env = policies.residual_env(control_dt, **({"position_scale": config["position_scale"]}
+                                              if "position_scale" in config else {}))
+    policy = policies.ResidualPolicy(policies.predict_actor(model), policies.Features(control_dt), env,
+                                     name=config.get("name", "residual-id"))
+    return policy, policy.env_kwargs()
 
 
 def run_job(job: Job) -> dict[str, Any]:
@@ -69,7 +112,7 @@ def run_unit(jobs: list[Job]) -> list[dict[str, Any]]:
     if first.kind == "ik":
         return [_ik_result(first)]
     if first.kind == "policy":
-        policy, extra = load_policy(first.name)
+        policy, extra = load_policy(first.name, first.trust_pickle)
         log = rollout(policy, seed=first.seed, name=first.label, mode="inner", **{**first.env, **extra})
         return [_result(first, log)]
     if first.kind != "controller":

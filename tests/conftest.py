@@ -21,3 +21,44 @@ def random_states(params: ScaraParams, n: int, seed: int = 0, margin: float = 0.
 @pytest.fixture(params=[0.0, 3.0], ids=["no-payload", "payload-3kg"])
 def params(request) -> ScaraParams:
     return ScaraParams().with_payload(request.param)
+
+
+class Malicious:
+    """Pickles that write ``marker`` when they are unpickled (what a crafted model.zip or replay buffer does)."""
+
+    def __init__(self, marker) -> None:
+        self.marker = marker
+
+    def __reduce__(self):
+        import pathlib
+
+        return pathlib.Path.write_text, (pathlib.Path(self.marker), "this pickle ran code")
+
+    def pickle(self) -> bytes:
+        import pickle
+
+        return pickle.dumps(self)
+
+    def sb3_zip(self, source, dest):
+        """A copy of the real SB3 model file ``source`` whose ``data`` carries this pickle as one more serialized
+        attribute: SB3's load (``json_to_data``: cloudpickle of every ":serialized:" entry) runs it, then loads the
+        model as usual."""
+        import base64
+        import json
+        import zipfile
+
+        with zipfile.ZipFile(source) as zin, zipfile.ZipFile(dest, "w") as zout:
+            for item in zin.infolist():
+                content = zin.read(item.filename)
+                if item.filename == "data":
+                    data = json.loads(content)
+                    data["scara_marker"] = {":serialized:": base64.b64encode(self.pickle()).decode()}
+                    content = json.dumps(data).encode()
+                zout.writestr(item, content)
+        return dest
+
+
+@pytest.fixture
+def malicious(tmp_path) -> Malicious:
+    """A pickle payload whose marker file (``.marker``) exists only if something unpickled it."""
+    return Malicious(tmp_path / "MARKER-pickle-ran")

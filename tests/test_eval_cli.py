@@ -1,6 +1,7 @@
 """scara-eval: files, figures, agreement with the baselines' rollouts, and bad input."""
 
 import json
+import shutil
 import subprocess
 import sys
 
@@ -8,6 +9,7 @@ import numpy as np
 import pytest
 
 import baselines
+import policies
 from evals import cli
 from evals.metrics import metrics
 from evals.rollout import rollout
@@ -56,14 +58,56 @@ def test_python_module_entry_point_and_own_policy(tmp_path):
     assert res.returncode == 0 and "--scenarios" in res.stdout
 
 
-def test_sb3_policy_file(tmp_path):
+def test_sb3_policy_file_with_trust_pickle(tmp_path, capsys):
     path = _tiny_sb3_model(tmp_path / "ppo.zip")
     out = tmp_path / "ev"
     code = cli.main(["--controllers", "none", "--ik", "none", "--policy", str(path), "--out", str(out),
-                     "--workers", "1", "--quiet", "--no-figures"])
+                     "--workers", "1", "--quiet", "--no-figures", "--trust-pickle"])
     assert code == 0
     data = json.loads((out / "metrics.json").read_text())
     assert data["scenarios"]["report"][0]["name"] == "ppo"
+    assert f"warning: --trust-pickle: loading {path}, a pickle that can run any code" in capsys.readouterr().err
+
+
+def _no_jobs(monkeypatch) -> list:
+    """Replace the job runner: the policies are checked (and loaded) in prepare(), nothing is run."""
+    ran: list = []
+    monkeypatch.setattr(cli, "run_jobs", lambda jobs, *a, **k: ran.append(jobs) or iter(()))
+    return ran
+
+
+def test_a_crafted_sb3_zip_is_refused_unread_and_runs_only_with_trust_pickle(tmp_path, capsys, monkeypatch,
+                                                                              malicious):
+    ran = _no_jobs(monkeypatch)
+    evil = malicious.sb3_zip(_tiny_sb3_model(tmp_path / "ppo.zip"), tmp_path / "evil.zip")
+    run = tmp_path / "run"  # a run folder without policy.json: its model.zip is the pickle
+    run.mkdir()
+    (run / "config.json").write_text('{"algo": "ppo"}')
+    (run / "model.zip").write_bytes(evil.read_bytes())
+    base = ["--controllers", "none", "--ik", "none", "--workers", "1", "--quiet", "--no-figures"]
+    for policy, what in ((evil, "it"), (run, "its model.zip")):
+        assert cli.main([*base, "--policy", str(policy), "--out", str(tmp_path / "o")]) == 1
+        err = capsys.readouterr().err.strip()
+        assert err == f"scara-eval: --policy {policy}: {what} is a pickle (a stable-baselines3 zip), which can run " \
+            "any code when it is loaded; pass --trust-pickle to load it anyway (only a file you trust), or give a " \
+            "policy folder with policy.json (python -m training.export)"
+        assert not malicious.marker.exists() and not (tmp_path / "o").exists() and ran == []
+    # with the flag SB3 loads it (the payload runs: this is the code path the flag opens) after a warning
+    assert cli.main([*base, "--policy", str(evil), "--out", str(tmp_path / "o"), "--trust-pickle"]) == 0
+    assert malicious.marker.read_text() == "this pickle ran code"
+    assert "warning: --trust-pickle: loading" in capsys.readouterr().err and len(ran) == 1
+
+
+def test_a_policy_folder_is_read_without_its_pickles(tmp_path, capsys, monkeypatch, malicious):
+    ran = _no_jobs(monkeypatch)
+    folder = tmp_path / "residual-id"
+    shutil.copytree(policies.SHIPPED["residual-id"], folder)
+    malicious.sb3_zip(folder / "model.zip", tmp_path / "evil.zip")
+    (tmp_path / "evil.zip").replace(folder / "model.zip")  # a crafted zip beside the safe files is never read
+    assert cli.main(["--controllers", "none", "--ik", "none", "--policy", str(folder), "--out", str(tmp_path / "o"),
+                     "--quiet"]) == 0
+    assert not malicious.marker.exists() and [j.name for j in ran[0]] == [str(folder)]
+    assert "warning" not in capsys.readouterr().err
 
 
 @pytest.mark.parametrize("argv, match", [
@@ -91,17 +135,30 @@ def test_numeric_options_name_their_bound_before_any_work(option, value, tmp_pat
 
 
 def test_a_bad_policy_is_reported_before_any_baseline_runs(tmp_path, capsys, monkeypatch):
-    ran = []
-    monkeypatch.setattr(cli, "run_jobs", lambda jobs, *a, **k: ran.append(jobs) or iter(()))
+    ran = _no_jobs(monkeypatch)
     good = _tiny_sb3_model(tmp_path / "good.zip")
     (tmp_path / "broken.zip").write_bytes(b"not a model")
     code = cli.main(["--controllers", "pd_gravity,adaptive", "--policy", str(good), "--policy",
-                     str(tmp_path / "broken.zip"), "--out", str(tmp_path / "o"), "--workers", "1", "--quiet"])
-    err = capsys.readouterr().err.strip()
+                     str(tmp_path / "broken.zip"), "--out", str(tmp_path / "o"), "--workers", "1", "--quiet",
+                     "--trust-pickle"])
+    err = [line for line in capsys.readouterr().err.splitlines() if "warning: --trust-pickle" not in line]
     assert code == 1 and ran == []
-    assert err.startswith(f"scara-eval: --policy {tmp_path / 'broken.zip'}: ") and len(err.splitlines()) == 1
-    assert "not a readable stable-baselines3 model" in err
+    assert err[0].startswith(f"scara-eval: --policy {tmp_path / 'broken.zip'}: ") and len(err) == 1
+    assert "not a readable stable-baselines3 model" in err[0]
     assert sorted(p.name for p in tmp_path.iterdir()) == ["broken.zip", "good.zip"]
+
+
+@pytest.mark.parametrize("make, match", [
+    (lambda d: d.mkdir(), "is neither a policy folder (policy.json + policy.safetensors) nor a training run folder"),
+    (lambda d: (d.mkdir(), (d / "policy.json").write_text("{}")), "is not a policy folder: it has no "
+                                                                   "policy.safetensors"),
+])
+def test_a_folder_that_is_no_policy_is_a_one_line_error(make, match, tmp_path, capsys):
+    make(tmp_path / "p")
+    assert cli.main(["--controllers", "none", "--ik", "none", "--policy", str(tmp_path / "p"), "--out",
+                     str(tmp_path / "o")]) == 1
+    err = capsys.readouterr().err.strip()
+    assert match in err and len(err.splitlines()) == 1
 
 
 def test_a_model_inside_a_training_run_folder_asks_for_the_folder(tmp_path, capsys):
@@ -121,7 +178,7 @@ def test_policies_with_the_same_file_name_get_distinct_rows_and_figures(tmp_path
     a, b = _tiny_sb3_model(tmp_path / "a" / "ppo.zip"), _tiny_sb3_model(tmp_path / "b" / "ppo.zip")
     out = tmp_path / "ev"
     code = cli.main(["--controllers", "none", "--ik", "none", "--policy", str(a), "--policy", str(b), "--policy",
-                     str(a), "--out", str(out), "--workers", "1", "--quiet"])
+                     str(a), "--out", str(out), "--workers", "1", "--quiet", "--trust-pickle"])
     assert code == 0
     rows = json.loads((out / "metrics.json").read_text())["scenarios"]["report"]
     assert sorted(r["name"] for r in rows) == ["a/ppo", "b/ppo"]  # the same file given twice runs once

@@ -18,6 +18,9 @@ def test_the_wheel_is_pure_python_and_builds_without_a_c_compiler(tmp_path):
     names = zipfile.ZipFile(wheel).namelist()
     assert not [n for n in names if n.endswith((".so", ".pyd", ".c", ".dylib"))]
     assert "scara_gym/vector_env.py" in names
+    # the shipped policy travels with the package, in the format that loads without pickle
+    assert {"policies/__init__.py", "policies/residual-id/policy.json", "policies/residual-id/policy.safetensors"} \
+        <= set(names)
 
 
 def test_no_raw_addresses_or_ctypes_in_the_project():

@@ -6,9 +6,9 @@ features.
 - **Policy rate**: ``control_dt`` = 10 ms; the action a ∈ [−1, 1]⁴ adds the residual a · ρ · τ_max with
   ρ = :data:`RESIDUAL_SCALE` = (0.02, 0.02, 0.2, 0.02): ±2 N m, ±1 N m, ±60 N, ±0.2 N m — room for the quill to
   carry a 6 kg payload the model does not know, little room to disturb the rest.
-- **Features** (:class:`Features`): the env observation re-scaled so that millimetre errors are O(1), plus the
-  integral of the operational-space error over the episode, so that a memoryless network can express integral
-  action. The integral is part of the policy (reset with the episode), not of the env.
+- **Features** (:class:`policies.features.Features`): the env observation re-scaled so that millimetre errors are
+  O(1), plus the integral of the operational-space error over the episode, so that a memoryless network can express
+  integral action. The integral is part of the policy (reset with the episode), not of the env.
 - **Zero start**: the actor's last layer is zero-initialised, so the untrained deterministic policy outputs a = 0
   and the residual env *is* the inverse-dynamics controller.
 """
@@ -20,43 +20,16 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-import baselines
+import policies
 import scara_gym  # noqa: F401  (registers the env)
-from scara_gym.tracking import OBSERVATION_SLICES
+from policies.features import CONTROL_DT, FEATURE_SCALES, INTEGRAL_CLIP, INTEGRAL_SCALE, N_FEATURES, Features
+from policies.policy import RESIDUAL_SCALE, make_env_kwargs
 
-CONTROL_DT = 0.01  #: s, the policy's period
+__all__ = ["CONTROL_DT", "FEATURE_SCALES", "INTEGRAL_CLIP", "INTEGRAL_SCALE", "N_FEATURES", "POSITION_SCALE",
+           "RESIDUAL_SCALE", "Features", "ResidualFeatures", "ResidualPolicy", "REWARD", "TrainingPaths",
+           "env_kwargs", "env_spec", "make_env", "zero_last_layer"]
+
 POSITION_SCALE = 0.001  #: m, σ_p of the training reward's position term w_p·exp(−‖e_p‖/σ_p)
-RESIDUAL_SCALE = (0.02, 0.02, 0.2, 0.02)  #: fraction of each effort limit the residual may add
-INTEGRAL_SCALE = 1e3  #: the error integral is fed in mm·s
-INTEGRAL_CLIP = 20.0
-
-
-#: (part, scale) of the features, in order; then the error integral (4) in mm·s (rad·ms for φ).
-FEATURE_SCALES: tuple[tuple[str, float], ...] = (
-    ("q", 1.0), ("qd", 1.0), ("xd_ref", 1.0), ("xdd_ref", 1.0), ("qdd_ref", 0.2), ("phase", 1.0), ("error", 1e3),
-)
-N_FEATURES = sum(OBSERVATION_SLICES[n].stop - OBSERVATION_SLICES[n].start for n, _ in FEATURE_SCALES) + 8
-
-
-class Features:
-    """obs → policy features (float32); stateful: the error integral, reset at each episode start."""
-
-    def __init__(self, control_dt: float = CONTROL_DT) -> None:
-        self.control_dt = control_dt
-        self.reset()
-
-    def reset(self) -> None:
-        self.integral = np.zeros(4)
-
-    def __call__(self, obs: np.ndarray, step: bool = True) -> np.ndarray:
-        err = obs[OBSERVATION_SLICES["error"]].astype(np.float64)
-        if step:
-            self.integral = self.integral + err * self.control_dt
-        q_err = obs[OBSERVATION_SLICES["q_ref"]] - obs[OBSERVATION_SLICES["q"]]
-        parts = [obs[OBSERVATION_SLICES[n]] * s for n, s in FEATURE_SCALES]
-        parts.append(1e3 * q_err)
-        parts.append(np.clip(INTEGRAL_SCALE * self.integral, -INTEGRAL_CLIP, INTEGRAL_CLIP))
-        return np.concatenate(parts).astype(np.float32)
 
 
 class ResidualFeatures(gym.ObservationWrapper):
@@ -76,15 +49,18 @@ class ResidualFeatures(gym.ObservationWrapper):
         return self.features(observation)
 
 
+REWARD = {"position_scale": POSITION_SCALE, "orientation_scale": 0.01,
+          "reward_weights": {"position": 1.0, "orientation": 0.2, "effort": 0.02}}  #: the training reward's settings
+
+
+def env_spec(**overrides: Any) -> dict[str, Any]:
+    """The residual env as JSON data (the inner controller by name): what a policy file records."""
+    return {**policies.residual_env(CONTROL_DT, **REWARD), **overrides}
+
+
 def env_kwargs(**overrides: Any) -> dict[str, Any]:
     """Scara-Track-v0 kwargs of the residual env (the inner controller is made fresh per env)."""
-    kw: dict[str, Any] = {
-        "inner_controller": baselines.make("inverse_dynamics"), "control_dt": CONTROL_DT,
-        "residual_scale": RESIDUAL_SCALE, "position_scale": POSITION_SCALE, "orientation_scale": 0.01,
-        "reward_weights": {"position": 1.0, "orientation": 0.2, "effort": 0.02},
-    }
-    kw.update(overrides)
-    return kw
+    return make_env_kwargs(env_spec(**overrides))
 
 
 def make_env(**overrides: Any) -> gym.Env:
@@ -119,24 +95,12 @@ class TrainingPaths(gym.Wrapper):
         return self.env.reset(options={"trajectory": traj, "payload_mass": payload, **(options or {})})
 
 
-class ResidualPolicy:
+class ResidualPolicy(policies.ResidualPolicy):
     """A trained SB3 model as a ``policy(obs, info)`` on the residual env's *base* observation (for ``evals``)."""
 
     def __init__(self, model, control_dt: float = CONTROL_DT, name: str = "residual-id") -> None:
+        super().__init__(policies.predict_actor(model), Features(control_dt), name=name)
         self.model = model
-        self.features = Features(control_dt)
-        self.__name__ = name
-        self._last_t = None
-
-    def __call__(self, obs: np.ndarray, info: dict) -> np.ndarray:
-        t = info["t"]
-        new_episode = self._last_t is None or t <= self._last_t
-        if new_episode:
-            self.features.reset()
-        self._last_t = t
-        feats = self.features(obs, step=not new_episode)
-        action, _ = self.model.predict(feats, deterministic=True)
-        return action
 
 
 def zero_last_layer(model) -> None:

@@ -1,0 +1,40 @@
+"""Trained policies as data, and their loader: ``policies.load(folder)`` reads a folder's ``policy.json`` and
+``policy.safetensors`` (no pickle, no torch) into a numpy ``policy(obs, info) -> action`` with its own features and
+the env it was trained in (``policy.env_kwargs()``). The shipped policies are data folders beside this file.
+
+Imports numpy, safetensors, scara_gym and baselines (the inner controller a residual policy runs on); never torch,
+stable-baselines3 or training: evaluating a shipped policy needs the core install only.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from policies.features import CONTROL_DT, N_FEATURES, Features
+from policies.policy import (
+    JSON_FILE,
+    MLP,
+    RESIDUAL_SCALE,
+    WEIGHTS_FILE,
+    ResidualPolicy,
+    load,
+    predict_actor,
+    residual_env,
+)
+
+#: The policies shipped with the package: name → folder.
+SHIPPED: dict[str, Path] = {"residual-id": Path(__file__).resolve().parent / "residual-id"}
+
+
+def is_policy_folder(path: str | Path) -> bool:
+    """Whether ``path`` is a folder with a policy file in the safe format (``policy.json``)."""
+    return (Path(path) / JSON_FILE).is_file()
+
+
+def shipped() -> dict[str, Path]:
+    """The shipped policies whose safe files are present."""
+    return {name: p for name, p in SHIPPED.items() if is_policy_folder(p)}
+
+
+__all__ = ["CONTROL_DT", "JSON_FILE", "MLP", "N_FEATURES", "RESIDUAL_SCALE", "SHIPPED", "WEIGHTS_FILE", "Features",
+           "ResidualPolicy", "is_policy_folder", "load", "predict_actor", "residual_env", "shipped"]

@@ -1,0 +1,96 @@
+"""The residual policy's features: the env observation re-scaled so that millimetre errors are O(1), plus the
+integral of the operational-space error over the episode (the policy's own state, reset with the episode), so that a
+memoryless network can express integral action.
+
+Shared by the training wrapper (``training.residual.ResidualFeatures``) and every loaded policy; a policy file
+records its :meth:`Features.spec`, and :meth:`Features.from_spec` rebuilds the same features from it.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from scara_gym.tracking import OBSERVATION_SLICES
+
+CONTROL_DT = 0.01  #: s, the policy's period
+KIND = "residual-v1"  #: the feature layout below (parts, joint error, error integral), as a policy file names it
+INTEGRAL_SCALE = 1e3  #: the error integral is fed in mm·s
+INTEGRAL_CLIP = 20.0
+JOINT_ERROR_SCALE = 1e3  #: q_d − q in mrad / mm
+
+#: (part, scale) of the features, in order; then q_d − q (4) and the error integral (4) in mm·s (rad·ms for φ).
+FEATURE_SCALES: tuple[tuple[str, float], ...] = (
+    ("q", 1.0), ("qd", 1.0), ("xd_ref", 1.0), ("xdd_ref", 1.0), ("qdd_ref", 0.2), ("phase", 1.0), ("error", 1e3),
+)
+
+
+def n_features(scales: tuple[tuple[str, float], ...] = FEATURE_SCALES) -> int:
+    """The length of the feature vector of ``scales``: their observation parts, q_d − q and the integral."""
+    return sum(OBSERVATION_SLICES[n].stop - OBSERVATION_SLICES[n].start for n, _ in scales) + 8
+
+
+N_FEATURES = n_features()
+
+
+class Features:
+    """obs → policy features (float32); stateful: the error integral, reset at each episode start."""
+
+    def __init__(self, control_dt: float = CONTROL_DT, scales: tuple[tuple[str, float], ...] = FEATURE_SCALES,
+                 joint_error_scale: float = JOINT_ERROR_SCALE, integral_scale: float = INTEGRAL_SCALE,
+                 integral_clip: float = INTEGRAL_CLIP) -> None:
+        self.control_dt = control_dt
+        self.scales = tuple((str(n), float(s)) for n, s in scales)
+        self.joint_error_scale = joint_error_scale
+        self.integral_scale = integral_scale
+        self.integral_clip = integral_clip
+        self.size = n_features(self.scales)
+        self.reset()
+
+    def reset(self) -> None:
+        """A new episode: the error integral starts at zero."""
+        self.integral = np.zeros(4)
+
+    def __call__(self, obs: np.ndarray, step: bool = True) -> np.ndarray:
+        """The features of ``obs``; ``step``: one control period has passed (the integral advances)."""
+        err = obs[OBSERVATION_SLICES["error"]].astype(np.float64)
+        if step:
+            self.integral = self.integral + err * self.control_dt
+        q_err = obs[OBSERVATION_SLICES["q_ref"]] - obs[OBSERVATION_SLICES["q"]]
+        parts = [obs[OBSERVATION_SLICES[n]] * s for n, s in self.scales]
+        parts.append(self.joint_error_scale * q_err)
+        parts.append(np.clip(self.integral_scale * self.integral, -self.integral_clip, self.integral_clip))
+        return np.concatenate(parts).astype(np.float32)
+
+    def spec(self) -> dict[str, Any]:
+        """These features as JSON data (what a policy file records)."""
+        return {"kind": KIND, "control_dt": self.control_dt, "scales": [list(p) for p in self.scales],
+                "joint_error_scale": self.joint_error_scale, "integral_scale": self.integral_scale,
+                "integral_clip": self.integral_clip}
+
+    @classmethod
+    def from_spec(cls, spec: Any) -> Features:
+        """The features a :meth:`spec` describes; ValueError naming the first field that is wrong."""
+        if not isinstance(spec, dict) or spec.get("kind") != KIND:
+            got = spec.get("kind") if isinstance(spec, dict) else type(spec).__name__
+            raise ValueError(f"features.kind must be {KIND!r}, got {got!r}")
+        numbers = ("control_dt", "joint_error_scale", "integral_scale", "integral_clip")
+        for key in numbers:
+            value = spec.get(key)
+            if not _finite_number(value) or value <= 0:
+                raise ValueError(f"features.{key} must be a positive number, got {value!r}")
+        scales = spec.get("scales")
+        if not isinstance(scales, list) or not scales or not all(_is_part(p) for p in scales):
+            raise ValueError("features.scales must be a list of [observation part, finite number] with parts of "
+                             f"{', '.join(OBSERVATION_SLICES)}; got {scales!r}")
+        return cls(spec["control_dt"], tuple((n, s) for n, s in scales),
+                   **{k: spec[k] for k in numbers if k != "control_dt"})
+
+
+def _finite_number(value: Any) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool) and bool(np.isfinite(value))
+
+
+def _is_part(pair: Any) -> bool:
+    return isinstance(pair, list) and len(pair) == 2 and pair[0] in OBSERVATION_SLICES and _finite_number(pair[1])

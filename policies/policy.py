@@ -1,0 +1,211 @@
+"""A residual policy as data: ``policy.json`` (format, architecture, features, env) + ``policy.safetensors`` (the
+actor's weights), loaded into a numpy forward pass. Neither file can run code when it is read: JSON and safetensors
+(a JSON header and raw little-endian numbers) hold no objects, unlike the pickles inside a stable-baselines3 zip.
+
+``policy.json``::
+
+    {"format": "scara-gym-policy", "version": 1, "name": "residual-id", "algo": "sac",
+     "architecture": {"layers": [35, 64, 64, 4], "activation": "relu", "output": "tanh",
+                      "action_low": [-1, -1, -1, -1], "action_high": [1, 1, 1, 1]},
+     "features": {"kind": "residual-v1", "control_dt": 0.01, ...},          (policies.features.Features.spec)
+     "env": {"inner_controller": "inverse_dynamics", "control_dt": 0.01, "residual_scale": [...], ...},
+     "trained": {...}}                                                       (provenance only; not read)
+
+``policy.safetensors`` holds float32 tensors ``layers.{i}.weight`` (out × in) and ``layers.{i}.bias`` of each
+layer ``i``. The action is ``output(W_n h_{n−1} + b_n)`` with ``h_i = activation(W_i h_{i−1} + b_i)``, then mapped
+to [action_low, action_high]: for ``"tanh"`` (SAC, TD3: the deterministic action) by the affine map SB3's
+``unscale_action`` applies, for ``"clip"`` (PPO: the Gaussian's mean) by clipping.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from safetensors import SafetensorError
+from safetensors.numpy import load_file
+
+import baselines
+from policies.features import CONTROL_DT, Features
+
+FORMAT, VERSION = "scara-gym-policy", 1
+JSON_FILE, WEIGHTS_FILE = "policy.json", "policy.safetensors"
+RESIDUAL_SCALE = (0.02, 0.02, 0.2, 0.02)  #: fraction of each effort limit the residual may add
+BASE_CONTROLLER = "inverse_dynamics"  #: the inner controller the residual is added to
+ACTIVATIONS: dict[str, Callable[[np.ndarray], np.ndarray]] = {"relu": lambda h: np.maximum(h, 0), "tanh": np.tanh}
+OUTPUTS = ("tanh", "clip")
+#: env kwargs a policy file may set (the rest of the env is the scenario's)
+ENV_KEYS = ("inner_controller", "control_dt", "residual_scale", "position_scale", "orientation_scale",
+            "reward_weights")
+
+
+class MLP:
+    """The actor's deterministic forward pass in float32 (numpy): features (n,) → action (m,)."""
+
+    def __init__(self, weights: list[np.ndarray], biases: list[np.ndarray], activation: str, output: str,
+                 low: np.ndarray, high: np.ndarray) -> None:
+        self.weights = [np.ascontiguousarray(w.T, dtype=np.float32) for w in weights]  # x @ Wᵀ, as torch does
+        self.biases = [np.asarray(b, dtype=np.float32) for b in biases]
+        self.activation, self.output = ACTIVATIONS[activation], output
+        self.low, self.high = np.asarray(low, dtype=np.float32), np.asarray(high, dtype=np.float32)
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        h = np.asarray(x, dtype=np.float32)
+        for w, b in zip(self.weights[:-1], self.biases[:-1], strict=True):
+            h = self.activation(h @ w + b)
+        a = h @ self.weights[-1] + self.biases[-1]
+        if self.output == "tanh":  # SB3's unscale_action of the squashed action
+            return self.low + (0.5 * (np.tanh(a) + 1.0) * (self.high - self.low))
+        return np.clip(a, self.low, self.high)
+
+
+class ResidualPolicy:
+    """``policy(obs, info) -> action`` on the residual env's base observation: the features (with their episode
+    state, reset when ``info["t"]`` does not advance) fed to ``actor``; :meth:`env_kwargs` is the env to run it in."""
+
+    def __init__(self, actor: Callable[[np.ndarray], np.ndarray], features: Features | None = None,
+                 env: dict[str, Any] | None = None, name: str = "residual-id") -> None:
+        self.actor = actor
+        self.features = features if features is not None else Features()
+        self.env = dict(env) if env is not None else residual_env(self.features.control_dt)
+        self.__name__ = name
+        self._last_t: float | None = None
+
+    def reset(self) -> None:
+        """Forget the episode: the next call starts a new one."""
+        self._last_t = None
+        self.features.reset()
+
+    def __call__(self, obs: np.ndarray, info: dict) -> np.ndarray:
+        t = info["t"]
+        new_episode = self._last_t is None or t <= self._last_t
+        if new_episode:
+            self.features.reset()
+        self._last_t = t
+        return self.actor(self.features(obs, step=not new_episode))
+
+    def env_kwargs(self) -> dict[str, Any]:
+        """``Scara-Track-v0`` kwargs of the env the policy was trained in (a fresh inner controller each call)."""
+        return make_env_kwargs(self.env)
+
+
+def predict_actor(model) -> Callable[[np.ndarray], np.ndarray]:
+    """features → the deterministic action of a model with SB3's ``predict`` (imports nothing of SB3)."""
+    return lambda feats: model.predict(feats, deterministic=True)[0]
+
+
+def residual_env(control_dt: float = CONTROL_DT, **more: Any) -> dict[str, Any]:
+    """The residual env as JSON data: the base controller by name, the policy period, ρ (and reward settings)."""
+    return {"inner_controller": BASE_CONTROLLER, "control_dt": control_dt, "residual_scale": list(RESIDUAL_SCALE),
+            **more}
+
+
+def make_env_kwargs(env: dict[str, Any]) -> dict[str, Any]:
+    """The env kwargs of :func:`residual_env` data, with the inner controller built by name."""
+    kw = {k: v for k, v in env.items() if k != "residual_scale"}
+    kw["inner_controller"] = baselines.make(env["inner_controller"])
+    kw["residual_scale"] = tuple(env["residual_scale"])
+    return kw
+
+
+def load(folder: str | Path) -> ResidualPolicy:
+    """The policy of a folder with ``policy.json`` and ``policy.safetensors``, as a numpy forward pass.
+
+    Reads JSON and safetensors only (no pickle, no torch); ValueError naming the file and the field that is wrong.
+    """
+    folder = Path(folder)
+    meta_path, weights_path = folder / JSON_FILE, folder / WEIGHTS_FILE
+    for path in (meta_path, weights_path):
+        if not path.is_file():
+            raise ValueError(f"{folder} is not a policy folder: it has no {path.name}")
+    try:
+        meta = json.loads(meta_path.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise ValueError(f"{meta_path} is not readable JSON ({type(exc).__name__}: {exc})") from None
+    try:
+        tensors = load_file(weights_path)
+    except (OSError, SafetensorError, ValueError, TypeError) as exc:
+        raise ValueError(f"{weights_path} is not a readable safetensors file ({exc})") from None
+    try:
+        return from_data(meta, tensors)
+    except ValueError as exc:
+        raise ValueError(f"{meta_path}: {exc}") from None
+
+
+def from_data(meta: Any, tensors: dict[str, np.ndarray]) -> ResidualPolicy:
+    """The policy of a parsed ``policy.json`` and its tensors; ValueError naming what does not fit."""
+    if not isinstance(meta, dict) or meta.get("format") != FORMAT:
+        raise ValueError(f"format must be {FORMAT!r}")
+    if meta.get("version") != VERSION:
+        raise ValueError(f"version {meta.get('version')!r} is not one this scara-gym reads ({VERSION})")
+    features = Features.from_spec(meta.get("features"))
+    mlp = _mlp(meta.get("architecture"), tensors, features.size)
+    env = _env(meta.get("env"), features.control_dt)
+    name = meta.get("name", "policy")
+    return ResidualPolicy(mlp, features, env, name=str(name))
+
+
+def _mlp(arch: Any, tensors: dict[str, np.ndarray], n_in: int) -> MLP:
+    """The MLP of the ``architecture`` entry, its tensors checked against it."""
+    if not isinstance(arch, dict):
+        raise ValueError("architecture must be an object")
+    layers = arch.get("layers")
+    if not isinstance(layers, list) or len(layers) < 2 or not all(
+            isinstance(n, int) and not isinstance(n, bool) and n >= 1 for n in layers):
+        raise ValueError(f"architecture.layers must be a list of two or more sizes >= 1, got {layers!r}")
+    if layers[0] != n_in or layers[-1] != 4:
+        raise ValueError(f"architecture.layers must run from the {n_in} features to the 4 actions, got {layers}")
+    if arch.get("activation") not in ACTIVATIONS:
+        raise ValueError(f"architecture.activation must be one of {', '.join(ACTIVATIONS)}, "
+                         f"got {arch.get('activation')!r}")
+    if arch.get("output") not in OUTPUTS:
+        raise ValueError(f"architecture.output must be one of {', '.join(OUTPUTS)}, got {arch.get('output')!r}")
+    low, high = _bounds(arch.get("action_low"), arch.get("action_high"))
+    expected = {}
+    for i, (n_from, n_to) in enumerate(zip(layers[:-1], layers[1:], strict=True)):
+        expected[f"layers.{i}.weight"], expected[f"layers.{i}.bias"] = (n_to, n_from), (n_to,)
+    if sorted(tensors) != sorted(expected):
+        raise ValueError(f"{WEIGHTS_FILE} must hold exactly {', '.join(expected)}; it holds {', '.join(tensors)}")
+    for key, shape in expected.items():
+        t = tensors[key]
+        if t.shape != shape or t.dtype != np.float32 or not np.isfinite(t).all():
+            raise ValueError(f"{WEIGHTS_FILE}: {key} must be finite float32 of shape {shape}, got {t.dtype} "
+                             f"{t.shape}")
+    n = len(layers) - 1
+    return MLP([tensors[f"layers.{i}.weight"] for i in range(n)], [tensors[f"layers.{i}.bias"] for i in range(n)],
+               arch["activation"], arch["output"], low, high)
+
+
+def _bounds(low: Any, high: Any) -> tuple[np.ndarray, np.ndarray]:
+    """The action bounds: four finite numbers each, low < high."""
+    try:
+        lo, hi = np.array(low, dtype=np.float64), np.array(high, dtype=np.float64)
+    except (TypeError, ValueError):
+        lo = hi = np.zeros(0)
+    ok = lo.shape == hi.shape == (4,) and np.isfinite(lo).all() and np.isfinite(hi).all() and (lo < hi).all()
+    if not ok:
+        raise ValueError(f"architecture.action_low/action_high must be four finite numbers each with low < high, got "
+                         f"{low!r}, {high!r}")
+    return lo.astype(np.float32), hi.astype(np.float32)
+
+
+def _env(env: Any, control_dt: float) -> dict[str, Any]:
+    """The ``env`` entry, checked: known keys, a registered base controller, the features' control period."""
+    if not isinstance(env, dict):
+        raise ValueError("env must be an object")
+    unknown = sorted(set(env) - set(ENV_KEYS))
+    if unknown:
+        raise ValueError(f"env: unknown keys {', '.join(unknown)} (known: {', '.join(ENV_KEYS)})")
+    if env.get("inner_controller") not in baselines.names():
+        raise ValueError(f"env.inner_controller must be one of {', '.join(baselines.names())}, "
+                         f"got {env.get('inner_controller')!r}")
+    if env.get("control_dt") != control_dt:
+        raise ValueError(f"env.control_dt ({env.get('control_dt')!r}) must equal features.control_dt ({control_dt})")
+    rho = env.get("residual_scale")
+    if not isinstance(rho, list) or len(rho) != 4 or not all(
+            isinstance(v, int | float) and not isinstance(v, bool) and 0 < v < float("inf") for v in rho):
+        raise ValueError(f"env.residual_scale must be four positive numbers, got {rho!r}")
+    return env

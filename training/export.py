@@ -1,0 +1,148 @@
+"""Write a trained SB3 model as a policy folder's safe files (``policy.json`` + ``policy.safetensors``), which
+``policies.load`` reads without pickle or torch (the format: :mod:`policies.policy`).
+
+Run: ``python -m training.export FOLDER`` reads ``FOLDER/model.zip`` and ``FOLDER/config.json`` (a run folder or
+``policies/residual-id``) and writes the two files beside them. It loads the zip — a pickle that can run code: run
+it on models you trust (your own runs, the shipped one).
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import os
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from evals.output import atomic_write_text
+from policies.features import CONTROL_DT, Features
+from policies.policy import FORMAT, JSON_FILE, VERSION, WEIGHTS_FILE
+from training.residual import POSITION_SCALE, env_spec
+
+#: torch activation class name → the policy file's name for it
+ACTIVATIONS = {"ReLU": "relu", "Tanh": "tanh"}
+#: config.json keys recorded as the policy's provenance
+PROVENANCE = ("algo", "steps", "seed", "net", "position_scale", "init", "learning_rate", "gamma", "batch_size")
+
+
+def actor_layers(model) -> tuple[list, str, str]:
+    """(the actor's Linear layers in order, their activation, the output squashing) of an SB3 SAC, TD3 or PPO
+    MLP policy; ValueError for anything else (gSDE, another extractor, mixed activations)."""
+    import torch
+
+    policy = model.policy
+    actor = getattr(policy, "actor", policy)
+    extractor = getattr(actor, "features_extractor", None) or getattr(policy, "pi_features_extractor", None)
+    if type(extractor).__name__ != "FlattenExtractor":
+        raise ValueError(f"only a flat MLP policy can be exported, not {type(policy).__name__} with "
+                         f"{type(extractor).__name__}")
+    if getattr(policy, "use_sde", False) or getattr(actor, "use_sde", False):
+        raise ValueError("a policy with gSDE cannot be exported (its deterministic action is not tanh of a mean)")
+    if hasattr(actor, "latent_pi"):  # SAC: tanh of the mean
+        modules, output = [*actor.latent_pi, actor.mu], "tanh"
+    elif isinstance(getattr(actor, "mu", None), torch.nn.Sequential):  # TD3: an MLP ending in tanh
+        modules, output = list(actor.mu), "tanh"
+        if not isinstance(modules[-1], torch.nn.Tanh):
+            raise ValueError("a TD3 actor must end in Tanh")
+        modules = modules[:-1]
+    elif hasattr(policy, "mlp_extractor") and hasattr(policy, "action_net"):  # PPO: the mean, clipped
+        modules, output = [*policy.mlp_extractor.policy_net, policy.action_net], "clip"
+    else:
+        raise ValueError(f"cannot find the actor of {type(policy).__name__}")
+    linears = [m for m in modules if isinstance(m, torch.nn.Linear)]
+    acts = {type(m).__name__ for m in modules if not isinstance(m, torch.nn.Linear)}
+    if len(acts) > 1 or not acts <= set(ACTIVATIONS) or len(modules) != 2 * len(linears) - 1:
+        raise ValueError(f"the actor must alternate Linear layers and one activation ({', '.join(ACTIVATIONS)}); "
+                         f"it has {', '.join(type(m).__name__ for m in modules)}")
+    return linears, ACTIVATIONS[acts.pop()] if acts else "relu", output
+
+
+def policy_files(model, config: dict[str, Any], name: str) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+    """(policy.json data, the float32 tensors) of an SB3 model trained with ``config`` (a run's config.json)."""
+    linears, activation, output = actor_layers(model)
+    space = model.action_space
+    features = Features(config.get("control_dt", CONTROL_DT))
+    tensors: dict[str, np.ndarray] = {}
+    for i, layer in enumerate(linears):
+        tensors[f"layers.{i}.weight"] = layer.weight.detach().cpu().numpy().astype(np.float32)
+        tensors[f"layers.{i}.bias"] = layer.bias.detach().cpu().numpy().astype(np.float32)
+    sizes = [linears[0].in_features] + [layer.out_features for layer in linears]
+    if sizes[0] != features.size:
+        raise ValueError(f"the model takes {sizes[0]} inputs, the residual features are {features.size}")
+    meta = {
+        "format": FORMAT, "version": VERSION, "name": name, "algo": config.get("algo", type(model).__name__.lower()),
+        "architecture": {"layers": sizes, "activation": activation, "output": output,
+                         "action_low": space.low.tolist(), "action_high": space.high.tolist()},
+        "features": features.spec(),
+        "env": env_spec(control_dt=features.control_dt, position_scale=config.get("position_scale", POSITION_SCALE)),
+        "trained": {k: config[k] for k in PROVENANCE if k in config},
+    }
+    return meta, tensors
+
+
+def export(model, config: dict[str, Any], folder: str | Path, name: str | None = None,
+           source: Path | None = None) -> Path:
+    """Write ``policy.json`` and ``policy.safetensors`` of ``model`` into ``folder`` (each atomically: the weights
+    first, so that a ``policy.json`` never names weights that are not there); the folder.
+
+    ``source``: the model file, whose SHA-256 is recorded as provenance.
+    """
+    from safetensors.numpy import save
+
+    folder = Path(folder)
+    meta, tensors = policy_files(model, config, name or folder.name)
+    if source is not None:
+        meta["trained"]["source"] = {"file": source.name, "sha256": hashlib.sha256(source.read_bytes()).hexdigest()}
+    atomic_write_bytes(folder / WEIGHTS_FILE, save(tensors))
+    atomic_write_text(folder / JSON_FILE, json.dumps(meta, indent=1))
+    return folder
+
+
+def atomic_write_bytes(path: Path, data: bytes) -> None:
+    """Write ``data`` to ``path``: a reader sees the old file or the whole new one."""
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.partial")
+    try:
+        with open(tmp, "wb") as f:
+            f.write(data)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
+
+
+def export_folder(folder: str | Path) -> Path:
+    """Export ``folder/model.zip`` trained with ``folder/config.json`` beside them (loads the zip: a pickle)."""
+    from training.run import load_model
+
+    folder = Path(folder)
+    model_path, config_path = folder / "model.zip", folder / "config.json"
+    missing = [p.name for p in (model_path, config_path) if not p.is_file()]
+    if missing:
+        raise ValueError(f"{folder} has no {' or '.join(missing)} (python -m training.export needs both)")
+    config = json.loads(config_path.read_text())
+    if not isinstance(config, dict) or config.get("algo") not in ("sac", "td3", "ppo"):
+        raise ValueError(f"{config_path} names no algo (sac, td3 or ppo)")
+    return export(load_model(model_path, config["algo"]), config, folder, source=model_path)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m training.export FOLDER``: exit code 0, or 1 with a one-line message."""
+    ap = argparse.ArgumentParser(prog="python -m training.export", description=__doc__.splitlines()[0])
+    ap.add_argument("folder", help="a folder with model.zip and config.json (a run folder, policies/residual-id)")
+    args = ap.parse_args(argv)
+    try:
+        export_folder(args.folder)
+    except (ValueError, OSError) as exc:
+        print(f"python -m training.export: {exc}", file=sys.stderr)
+        return 1
+    print(f"wrote {Path(args.folder) / JSON_FILE} and {Path(args.folder) / WEIGHTS_FILE}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -3,8 +3,11 @@
 The result itself (the shipped policy against inverse dynamics) is measured by `make train`, not here.
 """
 
+import hashlib
 import json
 import os
+import re
+import shutil
 import signal
 import time
 
@@ -12,6 +15,7 @@ import numpy as np
 import pytest
 
 import baselines
+import policies
 from evals.metrics import metrics
 from evals.rollout import rollout
 from training import run
@@ -63,12 +67,18 @@ def test_smoke_train_save_resume_evaluate(tmp_path):
     assert [h["steps"] for h in history] == [200] and "mean_pos_rms_mm" in history[0]
     assert state["best_step"] == 200 and (out / "model.zip").read_bytes() == \
         (out / "checkpoints/step-000000300/best.zip").read_bytes()
+    # the SHA-256 of each pickle the run wrote; the safe files are the best model's (step 200), not the last one's
+    assert state["sha256"] == {n: hashlib.sha256((out / state["checkpoint"] / n).read_bytes()).hexdigest()
+                               for n in ("model.zip", "best.zip", "replay_buffer.pkl")}
+    assert acts_as(policies.load(out), run.load_model(out / "model.zip", "sac"))
+    assert not acts_as(policies.load(out), run.load_model(out / "final.zip", "sac"))
     # resume continues from the checkpoint up to --steps, the total
     cfg2 = json.loads((out / "config.json").read_text())
     cfg2["steps"] = 500
     summary2 = run.train(cfg2, out, resume=True, progress=False)
     assert summary2["steps"] == 500 and run.load_model(out / "final.zip", "sac").num_timesteps == 500
     assert [h["steps"] for h in json.loads((out / "eval.json").read_text())] == [200, 400]
+    assert acts_as(policies.load(out), run.load_model(out / "model.zip", "sac"))
     # the run folder evaluates through the evals
     policy, kw = run.load_run_policy(out)
     log = rollout(policy, seed=0, **{**kw, "window": 0.5, "hold_time": 0.0})
@@ -88,6 +98,12 @@ def test_cli_refuses_to_overwrite_and_bad_resume(tmp_path, capsys):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["r"] and listing(tmp_path / "r") == ["config.json"]
     with pytest.raises(ValueError, match="not a training run folder"):
         run.load_run_policy(tmp_path / "empty")
+
+
+def acts_as(policy, model) -> bool:
+    """Whether the loaded policy's forward pass gives SB3's deterministic actions on random features."""
+    feats = np.random.default_rng(0).normal(size=(64, N_FEATURES)).astype(np.float32)
+    return bool(np.abs(policy.actor(feats) - model.predict(feats, deterministic=True)[0]).max() <= 1e-5)
 
 
 def listing(folder):
@@ -142,7 +158,7 @@ def test_resume_keeps_the_run_settings_and_a_full_disk_keeps_the_last_checkpoint
     assert "holds its checkpoint of step 0; --resume continues it" in run._where_it_stands(out)
     state = json.loads((out / "state.json").read_text())
     assert state["step"] == 0 and listing(out / "checkpoints") == ["step-000000000", *(
-        f"step-000000000/{n}" for n in ("best.zip", "eval.json", "model.zip"))]
+        f"step-000000000/{n}" for n in ("best.zip", "eval.json", "model.zip", "policy.json", "policy.safetensors"))]
     monkeypatch.setattr(run.Run, "_write_checkpoint", real)
     assert run.main(["--out", str(out), "--resume", "--no-progress"]) == 0  # to the run's own total, 300
     assert json.loads((out / "state.json").read_text())["step"] == 300
@@ -180,6 +196,98 @@ def test_fine_tuning_starts_from_the_given_model(tmp_path, capsys):
     assert "--init " + str(tmp_path / "nothing") + " is neither a model .zip nor a run folder" in \
         capsys.readouterr().err
     assert not (tmp_path / "x").exists()
+
+
+TINY = dict(run.DEFAULTS, steps=120, learning_starts=50, eval_every=10_000, checkpoint_every=10_000, quick_eval=True,
+            n_train_paths=1, window=0.5, buffer_size=1000, batch_size=16, net=[8])
+
+
+@pytest.fixture(scope="module")
+def tiny_run(tmp_path_factory):
+    """A complete tiny SAC run folder (model, replay buffer, best model, their SHA-256 in state.json)."""
+    out = tmp_path_factory.mktemp("tiny") / "run"
+    run.train(TINY, out, progress=False)
+    return out
+
+
+def _resume(out, *more):
+    return run.main(["--out", str(out), "--resume", "--steps", "160", "--no-progress", *more])
+
+
+def _damaged(tiny_run, tmp_path, damage):
+    out = shutil.copytree(tiny_run, tmp_path / "run")
+    ckpt = out / json.loads((out / "state.json").read_text())["checkpoint"]
+    damage(out, ckpt)
+    return out
+
+
+def _outside_checkpoint(out, ckpt):
+    elsewhere = shutil.copytree(ckpt, out.parent / "elsewhere" / ckpt.name)
+    state = json.loads((out / "state.json").read_text())
+    (out / "state.json").write_text(json.dumps(dict(state, checkpoint=f"../elsewhere/{elsewhere.name}")))
+
+
+def _linked_buffer(out, ckpt):
+    outside = out.parent / "buffer.pkl"
+    (ckpt / "replay_buffer.pkl").replace(outside)  # the very file the run wrote (same SHA-256), but outside
+    (ckpt / "replay_buffer.pkl").symlink_to(outside)
+
+
+@pytest.mark.parametrize("damage, match", [
+    (lambda out, ckpt, m: (ckpt / "replay_buffer.pkl").write_bytes(m.pickle()),
+     r"replay_buffer.pkl is not the file this run wrote \(its SHA-256 differs from the one in state.json\)"),
+    (lambda out, ckpt, m: m.sb3_zip(ckpt / "best.zip", ckpt / "model.zip"), "model.zip is not the file this run wrote"),
+    (lambda out, ckpt, m: _outside_checkpoint(out, ckpt), "state.json names a checkpoint outside"),
+    (lambda out, ckpt, m: _linked_buffer(out, ckpt), "replay_buffer.pkl of .* lead outside the run folder"),
+], ids=["crafted-buffer", "crafted-model", "checkpoint-outside", "buffer-linked-from-outside"])
+def test_resume_loads_only_the_pickles_its_run_wrote_inside_its_folder(damage, match, tiny_run, tmp_path, capsys,
+                                                                      malicious):
+    out = _damaged(tiny_run, tmp_path, lambda o, c: damage(o, c, malicious))
+    state = (out / "state.json").read_bytes()
+    assert _resume(out) == 1
+    err = capsys.readouterr().err
+    assert err.startswith("scara-train: --resume: ") and len(err.splitlines()) == 1
+    assert re.search(match, err), err
+    assert not malicious.marker.exists() and (out / "state.json").read_bytes() == state
+
+
+def test_a_run_of_an_older_scara_train_resumes_only_with_trust_pickle(tiny_run, tmp_path, capsys):
+    def older(out, ckpt):
+        state = json.loads((out / "state.json").read_text())
+        del state["sha256"]  # and its best model is the checkpoint's (as if evaluated there)
+        (out / "state.json").write_text(json.dumps(dict(state, version=1, best_step=120, best_mean_pos_rms_mm=1.0)))
+        for name in ("policy.json", "policy.safetensors"):  # it wrote no safe files either
+            (ckpt / name).unlink()
+            (out / name).unlink()
+
+    out = _damaged(tiny_run, tmp_path, older)
+    assert _resume(out) == 1
+    assert "model.zip has no SHA-256 in its run's state.json" in capsys.readouterr().err
+    assert _resume(out, "--trust-pickle") == 0
+    state = json.loads((out / "state.json").read_text())
+    assert state["version"] == 2 and state["step"] == 160 and set(state["sha256"]) == {
+        "model.zip", "best.zip", "replay_buffer.pkl"}
+    # the safe files: exported from the older checkpoint's best.zip (step 120), not from the model at 160
+    assert acts_as(policies.load(out), run.load_model(out / "model.zip", "sac"))
+    assert not acts_as(policies.load(out), run.load_model(out / "final.zip", "sac"))
+
+
+def test_init_from_a_zip_needs_trust_pickle_and_from_a_run_its_own_best_model(tiny_run, tmp_path, capsys,
+                                                                             malicious):
+    evil = malicious.sb3_zip(tiny_run / "model.zip", tmp_path / "evil.zip")
+    tampered = _damaged(tiny_run, tmp_path, lambda out, ckpt: shutil.copyfile(evil, ckpt / "best.zip"))
+    small = ["--steps", "20", "--learning-starts", "1000", "--eval-every", "10000", "--checkpoint-every", "10000",
+             "--quick-eval", "--no-progress"]
+    assert run.main(["--out", str(tmp_path / "a"), "--init", str(evil), *small]) == 1
+    err = capsys.readouterr().err
+    assert f"--init {evil} is an SB3 .zip: its model is a pickle" in err and "pass --trust-pickle" in err
+    assert run.main(["--out", str(tmp_path / "b"), "--init", str(tampered), *small]) == 1
+    assert "best.zip is not the file this run wrote" in capsys.readouterr().err
+    assert not malicious.marker.exists() and not (tmp_path / "a").exists() and not (tmp_path / "b").exists()
+    # with the flag the zip is loaded by SB3 (its payload runs: the code path the flag opens)
+    with_flag = dict(TINY, steps=20, learning_starts=1000, init=str(evil))
+    assert run.train(with_flag, tmp_path / "c", progress=False, trust_pickle=True)["steps"] == 20
+    assert malicious.marker.exists() and policies.load(tmp_path / "c")
 
 
 def test_a_signal_during_an_evaluation_drops_it_and_a_second_signal_keeps_the_last_checkpoint(tmp_path, monkeypatch):

@@ -20,6 +20,8 @@ checkpoint (exit code 130 / 143); a second one drops the steps since the previou
 from __future__ import annotations
 
 import argparse
+import hashlib
+import io
 import json
 import math
 import os
@@ -44,6 +46,8 @@ from evals.output import (
     partial_dir,
     remove_if_empty,
 )
+from policies.policy import JSON_FILE, WEIGHTS_FILE
+from training.export import export
 from training.residual import (
     CONTROL_DT,
     POSITION_SCALE,
@@ -91,8 +95,12 @@ OPTIONS = ("algo", "seed", "n_envs", "init", "position_scale", "learning_starts"
            "quick_eval")
 
 STATE, CHECKPOINTS, LOCK = "state.json", "checkpoints", ".scara-train.lock"
-#: (file of the checkpoint, its published copy in the run folder)
-PUBLISHED = (("best.zip", "model.zip"), ("eval.json", "eval.json"), ("model.zip", "final.zip"))
+STATE_VERSION = 2  #: 2: state.json records the SHA-256 of the checkpoint's pickles (1: none)
+#: (file of the checkpoint, its published copy in the run folder); policy.*: the best model in the safe format
+PUBLISHED = (("best.zip", "model.zip"), ("eval.json", "eval.json"), ("model.zip", "final.zip"),
+             (JSON_FILE, JSON_FILE), (WEIGHTS_FILE, WEIGHTS_FILE))
+#: the checkpoint's files that are pickles: loaded only when state.json holds their SHA-256 (or with --trust-pickle)
+PICKLES = ("model.zip", "best.zip", "replay_buffer.pkl")
 
 
 def _option(key: str) -> str:
@@ -219,40 +227,79 @@ def make_model(config: dict, env, tb: Path | None):
     return model
 
 
-def load_model(path: Path, algo: str, env=None):
+def load_model(source: Path | io.BytesIO, algo: str, env=None):
+    """The SB3 model of a file or of its bytes (a pickle load: only files this run wrote, or trusted ones)."""
     from stable_baselines3 import PPO, SAC, TD3
 
     cls = {"sac": SAC, "td3": TD3, "ppo": PPO}[algo]
-    return cls.load(str(path), env=env, device="cpu")
+    return cls.load(source if isinstance(source, io.BytesIO) else str(source), env=env, device="cpu")
 
 
-def _model_file(path: Path) -> Path:
-    """A model .zip, or the model.zip of a run folder; ValueError if there is none."""
+def sha256_file(path: Path) -> str:
+    """The SHA-256 of a file, in hex."""
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def verified_bytes(path: Path, expected: str | None, trust_pickle: bool, option: str) -> bytes:
+    """The bytes of the pickle ``path`` if their SHA-256 is ``expected`` (what state.json recorded when this
+    project wrote it); with ``trust_pickle`` any bytes. ValueError otherwise, before anything is unpickled."""
+    data = path.read_bytes()
+    if trust_pickle:
+        return data
+    if expected is None:
+        raise ValueError(f"{option}: {path} has no SHA-256 in its run's {STATE} (a file this scara-train did not "
+                         "write, or a run of an older one): it is a pickle, which can run any code when loaded; pass "
+                         "--trust-pickle to load it anyway (only a file you trust)")
+    if hashlib.sha256(data).hexdigest() != expected:
+        raise ValueError(f"{option}: {path} is not the file this run wrote (its SHA-256 differs from the one in "
+                         f"{STATE}); it is a pickle and is not loaded (--trust-pickle loads it anyway)")
+    return data
+
+
+def init_source(init: str | Path, trust_pickle: bool = False) -> tuple[Path, str | None]:
+    """(the model file to start from, its SHA-256 as recorded by this project or None) for ``--init``: a run folder
+    written by scara-train (its best model, checked against its state.json), or with ``trust_pickle`` any SB3
+    .zip or a folder with model.zip. ValueError naming --init otherwise (nothing is read but state.json)."""
+    path = Path(init)
+    if path.is_dir() and (path / STATE).is_file():
+        state = read_state(path, "--init")
+        ckpt = path / state["checkpoint"]
+        expected = state.get("sha256", {}).get("best.zip")
+        if expected is None and not trust_pickle:
+            raise ValueError(f"--init {init}: its {STATE} records no SHA-256 (a run of an older scara-train); its "
+                             "model is a pickle, which can run any code when loaded: pass --trust-pickle to start "
+                             "from it anyway (only a run you trust)")
+        return ckpt / "best.zip", expected
     model = path / "model.zip" if path.is_dir() else path
     if not model.is_file():
-        raise ValueError(f"--init {path} is neither a model .zip nor a run folder with model.zip")
-    return model
+        raise ValueError(f"--init {init} is neither a model .zip nor a run folder with model.zip")
+    if not trust_pickle:
+        what = "a folder that is not a scara-train run (no state.json)" if path.is_dir() else "an SB3 .zip"
+        raise ValueError(f"--init {init} is {what}: its model is a pickle, which can run any code when loaded; pass "
+                         "--trust-pickle to start from it anyway (only a file you trust), or --init a run folder "
+                         "scara-train wrote")
+    return model, None
 
 
 def load_run_policy(folder: Path):
-    """(policy, env kwargs) of a run folder, for ``scara-eval --policy RUN/``."""
-    folder = Path(folder)
-    cfg_path = folder / "config.json"
-    model_path = folder / "model.zip"
-    if not cfg_path.is_file() or not model_path.is_file():
-        raise ValueError(f"{folder} is not a training run folder (needs config.json and model.zip)")
-    try:
-        config = json.loads(cfg_path.read_text())
-        model = load_model(model_path, config["algo"])
-    except Exception as exc:  # noqa: BLE001 - any unreadable file is reported the same way
-        raise ValueError(f"run folder {folder} cannot be loaded: {type(exc).__name__}: {exc}") from None
-    policy = ResidualPolicy(model, config.get("control_dt", CONTROL_DT), name=config.get("name", "residual-id"))
-    kw = env_kwargs()
-    return policy, {k: v for k, v in kw.items()}
+    """(policy, env kwargs) of a run folder's SB3 model.zip, for this project's own runs (a pickle load)."""
+    from evals.runner import load_sb3_run
+
+    return load_sb3_run(Path(folder))
 
 
-def read_state(out: Path) -> dict:
-    """The run folder's state.json, checked against the checkpoint it names; ValueError if it is not a run."""
+def _inside(path: Path, folder: Path) -> bool:
+    """Whether ``path`` (its links followed) lies inside ``folder``."""
+    return path.resolve().is_relative_to(folder.resolve())
+
+
+def read_state(out: Path, option: str = "--resume") -> dict:
+    """The run folder's state.json, checked against the checkpoint it names (inside the folder's checkpoints/,
+    with every file it records); ValueError if it is not a run."""
     path = Path(out) / STATE
     if not path.is_file():
         hint = " (it has a config.json: a run of an older scara-train, or one that never got to its first " \
@@ -261,12 +308,41 @@ def read_state(out: Path) -> dict:
     try:
         state = json.loads(path.read_text())
         ckpt = Path(out) / state["checkpoint"]
-        missing = [n for n in ("model.zip", "eval.json", "best.zip") if not (ckpt / n).is_file()]
-        if missing or not isinstance(state["step"], int):
-            raise ValueError(f"{ckpt} lacks {', '.join(missing)}")
-    except (ValueError, KeyError, TypeError) as exc:
+        sums = state.setdefault("sha256", {})
+        if not isinstance(sums, dict) or not set(sums) <= set(PICKLES) or \
+                not all(isinstance(v, str) for v in sums.values()):
+            raise ValueError(f"sha256 must map some of {', '.join(PICKLES)} to hex digests, got {sums!r}")
+        if not isinstance(state["step"], int):
+            raise ValueError(f"step must be an integer, got {state['step']!r}")
+    except (ValueError, KeyError, TypeError, AttributeError) as exc:
         raise ValueError(f"{path} is damaged ({type(exc).__name__}: {exc})") from None
+    _check_checkpoint_files(out, ckpt, state, option)
     return state
+
+
+def _check_checkpoint_files(out: Path, ckpt: Path, state: dict, option: str) -> None:
+    """ValueError unless ``ckpt`` is a folder of ``out/checkpoints`` holding every file it needs, none of them a
+    link leading out of it."""
+    if ckpt.resolve().parent != (Path(out) / CHECKPOINTS).resolve():
+        raise ValueError(f"{option}: {Path(out) / STATE} names a checkpoint outside {Path(out) / CHECKPOINTS} "
+                         f"({state['checkpoint']!r}); nothing is loaded from it")
+    needed = list(dict.fromkeys(("model.zip", "eval.json", "best.zip", *state["sha256"])))
+    missing = [n for n in needed if not (ckpt / n).is_file()]
+    if missing:
+        raise ValueError(f"{Path(out) / STATE} is damaged (ValueError: {ckpt} lacks {', '.join(missing)})")
+    outside = [n for n in needed + ["replay_buffer.pkl"] if (ckpt / n).exists() and not _inside(ckpt / n, ckpt)]
+    if outside:
+        raise ValueError(f"{option}: {', '.join(outside)} of {ckpt} lead outside the run folder; nothing is loaded "
+                         "from it")
+
+
+def check_checkpoint(out: Path, state: dict, trust_pickle: bool = False) -> None:
+    """ValueError unless the checkpoint's model and replay buffer are the files this run wrote (their SHA-256 in
+    state.json), or ``trust_pickle``; a replay buffer is never read from outside the run folder."""
+    ckpt = Path(out) / state["checkpoint"]
+    for name in ("model.zip", "replay_buffer.pkl"):
+        if (ckpt / name).is_file():
+            verified_bytes(ckpt / name, state["sha256"].get(name), trust_pickle, "--resume")
 
 
 def _check_new_out(out: Path) -> None:
@@ -285,8 +361,11 @@ def _check_new_out(out: Path) -> None:
 class Run:
     """A run folder being trained: its envs, model, evaluation history and the state last committed to disk."""
 
-    def __init__(self, out: Path, config: dict, lock: FileLock, stop: StopSignals, state: dict | None = None):
+    def __init__(self, out: Path, config: dict, lock: FileLock, stop: StopSignals, state: dict | None = None,
+                 trust_pickle: bool = False, name: str | None = None):
         self.out, self.config, self.lock, self.stop, self.state = out, config, lock, stop, state
+        self.trust_pickle = trust_pickle  #: load pickles without their SHA-256 check (--trust-pickle)
+        self.name = name or Path(out).name  #: the run's name, as its exported policy carries it
         self.venv, self.model = None, None
         self.history: list[dict] = []
         best = (state or {}).get("best_mean_pos_rms_mm")
@@ -297,7 +376,7 @@ class Run:
         self.venv = make_venv(config)
 
     @classmethod
-    def create(cls, out: Path, config: dict, stop: StopSignals) -> Run:
+    def create(cls, out: Path, config: dict, stop: StopSignals, trust_pickle: bool = False) -> Run:
         """Build a new run beside ``out`` (model, a first evaluation with --init, the step-0 checkpoint), then rename
         it to ``out``; anything that fails or is interrupted before leaves nothing behind."""
         _check_new_out(out)
@@ -307,7 +386,7 @@ class Run:
         try:
             lock.acquire()
             atomic_write_text(tmp / "config.json", _json(config))
-            run = cls(tmp, config, lock, stop)
+            run = cls(tmp, config, lock, stop, trust_pickle=trust_pickle, name=out.name)
             run.model = run._new_model(tb=out / "tb")
             if config.get("init"):  # fine-tuning keeps the starting model unless it finds a better one
                 run.record(0)
@@ -328,9 +407,12 @@ class Run:
             raise
 
     @classmethod
-    def open(cls, out: Path, config: dict, stop: StopSignals) -> Run:
-        """Lock the run folder ``out`` and load the checkpoint its state.json names, to train on to config["steps"]."""
-        _check_resume(out, config, read_state(out))
+    def open(cls, out: Path, config: dict, stop: StopSignals, trust_pickle: bool = False) -> Run:
+        """Lock the run folder ``out`` and load the checkpoint its state.json names, to train on to config["steps"]
+        (its pickles only if they are the files this run wrote, or with ``trust_pickle``)."""
+        state = read_state(out)
+        _check_resume(out, config, state)
+        check_checkpoint(out, state, trust_pickle)  # before any work: the pickles are this run's own
         lock = FileLock(out / LOCK, persistent=True)
         if not lock.acquire():
             raise ValueError(f"--resume: another scara-train (pid {lock.holder()}) is training in {out}")
@@ -338,7 +420,7 @@ class Run:
         try:
             state = read_state(out)  # again, under the lock
             _check_resume(out, config, state)
-            run = cls(out, config, lock, stop, state)
+            run = cls(out, config, lock, stop, state, trust_pickle=trust_pickle)
             run.resumed = True
             run._load_checkpoint()
             run._publish()  # in case the last session stopped between its commit and its copies
@@ -355,7 +437,9 @@ class Run:
         init = self.config.get("init")
         if not init:
             return make_model(self.config, self.venv, tb)
-        model = load_model(_model_file(Path(init)), self.config["algo"], env=self.venv)
+        path, expected = init_source(init, self.trust_pickle)
+        data = verified_bytes(path, expected, self.trust_pickle, "--init")
+        model = load_model(io.BytesIO(data), self.config["algo"], env=self.venv)
         model.set_random_seed(self.config["seed"])
         model.learning_starts = self.config["learning_starts"]
         model.tensorboard_log = str(tb)
@@ -363,10 +447,13 @@ class Run:
         return model
 
     def _load_checkpoint(self) -> None:
-        ckpt = self.out / self.state["checkpoint"]
-        self.model = load_model(ckpt / "model.zip", self.config["algo"], env=self.venv)
+        ckpt, sums = self.out / self.state["checkpoint"], self.state["sha256"]
+        data = verified_bytes(ckpt / "model.zip", sums.get("model.zip"), self.trust_pickle, "--resume")
+        self.model = load_model(io.BytesIO(data), self.config["algo"], env=self.venv)
         if (ckpt / "replay_buffer.pkl").is_file():
-            self.model.load_replay_buffer(str(ckpt / "replay_buffer.pkl"))
+            data = verified_bytes(ckpt / "replay_buffer.pkl", sums.get("replay_buffer.pkl"), self.trust_pickle,
+                                  "--resume")
+            self.model.load_replay_buffer(io.BytesIO(data))
         if self.model.num_timesteps != self.state["step"]:
             raise ValueError(f"{ckpt}/model.zip is at step {self.model.num_timesteps}, state.json says "
                              f"{self.state['step']}")
@@ -404,10 +491,11 @@ class Run:
         except BaseException:
             shutil.rmtree(tmp, ignore_errors=True)
             raise
-        state = {"version": 1, "step": step, "target_steps": self.config["steps"],
+        state = {"version": STATE_VERSION, "step": step, "target_steps": self.config["steps"],
                  "complete": step >= self.config["steps"], "checkpoint": f"{CHECKPOINTS}/{name}",
                  "evals": len(self.history), "best_step": self.best_step,
                  "best_mean_pos_rms_mm": self.best if math.isfinite(self.best) else None,
+                 "sha256": {n: sha256_file(final / n) for n in PICKLES if (final / n).is_file()},
                  "written": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
         atomic_write_text(self.out / STATE, _json(state))
         self.state = state
@@ -421,16 +509,29 @@ class Run:
             self.model.save_replay_buffer(folder / "replay_buffer.pkl")
         (folder / "eval.json").write_text(_json(self.history))
         if self.best_step is None or self.best_step == step:  # not evaluated yet, or this model is the best
-            best = folder / "model.zip"
+            link_or_copy(folder / "model.zip", folder / "best.zip")
+            export(self.model, self.config, folder, name=self.name)
         else:
-            best = self.out / self.state["checkpoint"] / "best.zip"
-        link_or_copy(best, folder / "best.zip")
+            self._keep_best(self.out / self.state["checkpoint"], folder)
         fsync_tree(folder)
+
+    def _keep_best(self, previous: Path, folder: Path) -> None:
+        """The best model of the ``previous`` checkpoint into ``folder``: its zip and its safe files (made from its
+        zip if that checkpoint is of an older scara-train, which wrote none)."""
+        link_or_copy(previous / "best.zip", folder / "best.zip")
+        if all((previous / n).is_file() for n in (JSON_FILE, WEIGHTS_FILE)):
+            for n in (JSON_FILE, WEIGHTS_FILE):
+                link_or_copy(previous / n, folder / n)
+            return
+        data = verified_bytes(previous / "best.zip", self.state["sha256"].get("best.zip"), self.trust_pickle,
+                              "--resume")
+        export(load_model(io.BytesIO(data), self.config["algo"]), self.config, folder, name=self.name)
 
     def _publish(self) -> None:
         ckpt = self.out / self.state["checkpoint"]
         for src, dst in PUBLISHED:
-            link_or_copy(ckpt / src, self.out / dst)
+            if (ckpt / src).is_file():  # (a checkpoint of an older scara-train has no policy files)
+                link_or_copy(ckpt / src, self.out / dst)
 
     def _prune(self) -> None:
         """Remove the checkpoints other than the committed one (and partial ones): all are this tool's own."""
@@ -527,16 +628,20 @@ def _periodic(run: Run):
     return Periodic()
 
 
-def train(config: dict, out: Path, resume: bool = False, progress: bool = True) -> dict:
+def train(config: dict, out: Path, resume: bool = False, progress: bool = True, trust_pickle: bool = False) -> dict:
     """Train a new run in ``out`` (or resume it) up to ``config["steps"]`` env steps in total; the summary.
 
+    Pickles (the model and replay buffer of a checkpoint, an ``init`` model) are loaded only if they are files this
+    project wrote (their SHA-256 in the run's state.json), or with ``trust_pickle``.
     SIGINT/SIGTERM/SIGHUP: a stop at the next step and a last checkpoint (summary "interrupted"); a second signal
     drops the steps since the last checkpoint. Interrupted during set-up: raises Interrupted, the folder unchanged.
     """
     validate_config(config)
     out = Path(out)
+    if config.get("init") and not resume:
+        init_source(config["init"], trust_pickle)
     with StopSignals(mode="raise") as stop:
-        run = Run.open(out, config, stop) if resume else Run.create(out, config, stop)  # now in "hold" mode
+        run = Run.open(out, config, stop, trust_pickle) if resume else Run.create(out, config, stop, trust_pickle)
         try:
             at_a_step = run.learn(progress)
             if at_a_step:
@@ -556,7 +661,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument("--algo", choices=ALGOS, default=None, help=f"default {DEFAULTS['algo']}")
     ap.add_argument("--seed", type=_bounded("seed"), default=None, help=f"default {DEFAULTS['seed']}")
     ap.add_argument("--n-envs", type=_bounded("n_envs"), default=None, help="parallel envs (worker processes)")
-    ap.add_argument("--init", help="start from this model .zip or run folder (fine-tuning; fresh replay buffer)")
+    ap.add_argument("--init", help="start from this run folder's best model (fine-tuning; fresh replay buffer), "
+                    "or an SB3 .zip with --trust-pickle")
     ap.add_argument("--position-scale", type=_bounded("position_scale"), default=None,
                     help=f"σ_p of the training reward's position term exp(-‖e_p‖/σ_p) [m] (default {POSITION_SCALE})")
     ap.add_argument("--learning-starts", type=_bounded("learning_starts"), default=None,
@@ -567,6 +673,9 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
                     help=f"default {DEFAULTS['checkpoint_every']}")
     ap.add_argument("--quick-eval", action="store_true", default=None,
                     help="evaluate on a 1 s window only (smoke tests)")
+    ap.add_argument("--trust-pickle", action="store_true",
+                    help="load pickles this project cannot vouch for (an --init .zip, a checkpoint without or with "
+                    "another SHA-256 than its state.json records): a pickle can run any code, so only files you trust")
     ap.add_argument("--no-progress", dest="progress", action="store_false")
     return ap.parse_args(argv)
 
@@ -578,7 +687,7 @@ def new_config(args: argparse.Namespace) -> dict:
     if args.learning_starts is None:
         config["learning_starts"] = 0 if args.init else DEFAULTS["learning_starts"]
     if args.init:
-        _model_file(Path(args.init))
+        init_source(args.init, args.trust_pickle)
         config["init"] = str(args.init)
     validate_config(config)
     return config
@@ -613,7 +722,8 @@ def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     try:
         config = resume_config(args) if args.resume else new_config(args)
-        summary = train(config, Path(args.out), resume=args.resume, progress=args.progress)
+        summary = train(config, Path(args.out), resume=args.resume, progress=args.progress,
+                        trust_pickle=args.trust_pickle)
     except Interrupted as exc:
         where = "the run folder is as it was" if args.resume else "nothing was written"
         print(f"scara-train: interrupted ({exc}) during set-up; {where}", file=sys.stderr)

@@ -3,18 +3,19 @@
 A run folder (what it guarantees after each kind of interruption: ``docs/reliability.md``):
 
 - ``config.json``: everything needed to rebuild the env and reproduce the numbers, written once at creation;
-- ``checkpoints/step-N/``: ``model.zip``, ``replay_buffer.pkl`` (SAC, TD3), ``eval.json`` and ``best.zip``, all of
-  step N;
+- ``checkpoints/step-N/``: ``model.zip``, ``replay_buffer.pkl`` (SAC, TD3), ``eval.json``, ``best.zip`` and the best
+  model's safe files ``policy.json`` + ``policy.safetensors`` (:mod:`training.export`), all of step N;
 - ``state.json``: the manifest, written atomically last at every checkpoint: the step, the checkpoint folder, the
-  target step count (``--steps`` is always the total), the best evaluation;
-- ``model.zip`` (the best model by the evals' metrics on held-out paths), ``eval.json`` (every evaluation) and
-  ``final.zip`` (the latest model): copies of the checkpoint ``state.json`` names;
+  target step count (``--steps`` is always the total), the best evaluation, the SHA-256 of the checkpoint's pickles
+  (``--resume`` and ``--init RUN`` load only those files; anything else needs ``--trust-pickle``);
+- ``model.zip`` (the best model by the evals' metrics on held-out paths), ``eval.json`` (every evaluation),
+  ``final.zip`` (the latest model) and ``policy.*``: copies of the checkpoint ``state.json`` names;
 - ``summary.json`` (how the last session ended), ``tb/`` (TensorBoard).
 
 The folder appears only once its step-0 checkpoint is written (it is built beside its name and renamed), so it can
 always be resumed, and an interrupted set-up leaves nothing. Ctrl-C or SIGTERM stops at the next step with a last
 checkpoint (exit code 130 / 143); a second one drops the steps since the previous checkpoint.
-``scara-eval --policy RUN/`` evaluates a run.
+``scara-eval --policy RUN/`` evaluates a run (its ``policy.*``, no pickle).
 """
 
 from __future__ import annotations

@@ -45,6 +45,7 @@ PHYSICS_DT = mjcf.TIMESTEP
 MAX_IMAGE_SIZE = 4096  #: px, per side of a rendered image
 _NONFINITE_TORQUE = TERMINATIONS.index("nonfinite_torque")
 _BADQACC = int(mujoco.mjtWarning.mjWARN_BADQACC)
+_BADCTRL = int(mujoco.mjtWarning.mjWARN_BADCTRL)
 
 __all__ = ["INFO_KEYS", "KWARG_DOCS", "OBSERVATION_PARTS", "REFERENCE_PARTS", "ScaraTrackEnv"]
 
@@ -248,7 +249,9 @@ class ScaraTrackEnv(gym.Env):
             self._model_friction = friction
 
     def _warnings(self) -> int:
-        return int(self.data.warning[_BADQACC].number)
+        """MuJoCo's count of the warnings that mean the simulation is no longer the robot's (bad qacc, bad ctrl)."""
+        w = self.data.warning
+        return int(w[_BADQACC].number) + int(w[_BADCTRL].number)
 
     def _step_open(self, a: tuple) -> tuple[int, int]:
         """τ = a·τ_max held for the control period; returns (failure code, saturated physics steps)."""

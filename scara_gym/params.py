@@ -30,6 +30,9 @@ JOINT_NAMES: tuple[str, ...] = ("theta1", "theta2", "d3", "theta4")
 PAYLOAD_GYRATION_SQ: Vec3 = (1e-3, 1e-3, 1e-3)
 
 
+#: Upper bound on an effort limit [N m or N]: MuJoCo silently zeroes controls beyond ~1e10 (mjWARN_BADCTRL).
+MAX_EFFORT = 1e6
+
 @dataclass(frozen=True)
 class ScaraParams:
     """Geometry, inertia, drive and limit parameters of the SCARA (defaults: DESIGN.md's table).
@@ -88,7 +91,8 @@ class ScaraParams:
         _require(all(k > 0 for k in self.gear_ratios), "gear_ratios", "must be positive")
         _require(all(i >= 0 for i in self.rotor_inertias), "rotor_inertias", "must be non-negative")
         _require(all(f >= 0 for f in self.motor_viscous), "motor_viscous", "must be non-negative")
-        _require(all(t > 0 for t in self.effort_limits), "effort_limits", "must be positive")
+        _require(all(0 < t <= MAX_EFFORT for t in self.effort_limits), "effort_limits",
+                 f"must be positive and at most {MAX_EFFORT:g} (MuJoCo zeroes a control it deems huge)")
         _require(all(v > 0 for v in self.velocity_limits), "velocity_limits", "must be positive")
         for i, (lo, hi) in enumerate(zip(self.joint_lower, self.joint_upper, strict=True)):
             _require(lo < hi, "joint_lower", f"joint {JOINT_NAMES[i]} has an empty range [{lo}, {hi}]")

@@ -102,10 +102,10 @@ class ScaraTrackVectorEnv(VectorEnv):
         self._ctrl, self._time = self.batch.bind("ctrl"), self.batch.bind("time")
         self._body_mass, self._body_inertia = self.batch.expand("body_mass"), self.batch.expand("body_inertia")
         self._damping = self.batch.expand("dof_damping")
-        self._warning_number = int(mujoco.mjtWarning.mjWARN_BADQACC)
+        self._warning_numbers = [int(mujoco.mjtWarning.mjWARN_BADQACC), int(mujoco.mjtWarning.mjWARN_BADCTRL)]
 
     def _warnings(self) -> np.ndarray:
-        return self.batch.warning[:, self._warning_number, 1].astype(np.int64)
+        return self.batch.warning[:, self._warning_numbers, 1].sum(axis=1).astype(np.int64)
 
     def _set_models(self, ids: np.ndarray) -> None:
         """Each reset arm's payload and friction factor into its own model fields."""

@@ -486,3 +486,12 @@ def test_a_failed_reset_leaves_the_env_needing_a_reset():
         env.reset(seed=0)
     with pytest.raises(RuntimeError, match="reset"):
         env.step(np.zeros(4, np.float32))
+
+
+def test_effort_limits_that_mujoco_would_zero_are_refused():
+    """A huge effort limit lets τ = a·τ_max reach values MuJoCo zeroes silently (the arm would fall, not diverge)."""
+    from scara_gym.params import MAX_EFFORT, ScaraParams
+
+    with pytest.raises(ValueError, match="effort_limits.*at most"):
+        ScaraParams(effort_limits=(1e300, 50.0, 300.0, 10.0))
+    ScaraParams(effort_limits=(MAX_EFFORT, 50.0, 300.0, 10.0))  # the bound itself is a robot

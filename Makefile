@@ -58,11 +58,10 @@ bench: $(STAMP)
 docs: $(STAMP)
 	$(PY) tools/doc_tables.py
 
-# The numbers README and docs show: a fresh evaluation of the report scenario, its metrics kept in docs/results/.
+# The numbers README and docs show: a fresh evaluation of the report scenario, its metrics kept in docs/.
 results: $(STAMP)
 	$(VENV)/bin/scara-eval --out results/docs --force --no-figures --quiet
-	mkdir -p docs/results
-	cp results/docs/metrics.json docs/results/metrics.json
+	cp results/docs/metrics.json docs/report_metrics.json
 	$(PY) tools/doc_tables.py
 
 clean:

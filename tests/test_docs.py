@@ -26,3 +26,14 @@ def test_every_env_kwarg_is_documented():
 
     names = [n for n in inspect.signature(ScaraTrackEnv.__init__).parameters if n != "self"]
     assert sorted(names) == sorted(KWARG_DOCS)
+
+
+def test_the_results_readme_shows_are_in_the_repository():
+    """The README's results table is generated from a committed file (not from an ignored results/ folder)."""
+    import subprocess
+
+    rel = doc_tables.RESULTS.relative_to(doc_tables.ROOT)
+    tracked = subprocess.run(["git", "ls-files", "--error-unmatch", str(rel)], cwd=doc_tables.ROOT,
+                             capture_output=True).returncode == 0
+    ignored = subprocess.run(["git", "check-ignore", "-q", str(rel)], cwd=doc_tables.ROOT).returncode == 0
+    assert doc_tables.RESULTS.is_file() and not ignored and (tracked or not (doc_tables.ROOT / ".git").exists())

@@ -153,7 +153,7 @@ def _residual_results() -> str:
 
 
 #: The report scenario's metrics that README and docs show (written by `make results` from a fresh scara-eval).
-RESULTS = ROOT / "docs" / "results" / "metrics.json"
+RESULTS = ROOT / "docs" / "report_metrics.json"
 _LABELS = {"robust": "robust (ε = 0.01)", "robust_eps0.001": "robust (ε = 0.001)",
            "residual-id": "**residual-id** (SAC residual on inverse dynamics, 10 ms)"}
 _ORDER = ("pd_gravity", "inverse_dynamics", "robust", "robust_eps0.001", "os_inverse_dynamics", "adaptive",

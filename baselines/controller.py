@@ -99,19 +99,14 @@ class Controller:
 
     def reset(self, task: Task | Sequence[Task], arms: Sequence[int] | None = None) -> None:
         tasks = _tasks(task)
+        ids = self._check_reset(tasks, arms)
         if arms is None:
             self.tasks = list(tasks)
             self.dt = tasks[0].dt
             self._rows = ArmRows(len(tasks), CLIK_DT)
-            ids = np.arange(len(tasks))
         else:
-            ids = np.asarray(arms, dtype=np.int64).reshape(-1)
-            if len(ids) != len(tasks) or not ((0 <= ids) & (ids < self.n)).all():
-                raise ValueError(f"arms must give one arm in [0, {self.n}) per task, got {arms!r}")
             for i, t in zip(ids.tolist(), tasks, strict=True):
                 self.tasks[i] = t
-        if any(t.dt != self.dt for t in tasks):
-            raise ValueError(f"every arm's task must have the same period dt, got {sorted({t.dt for t in tasks})}")
         for i in ids.tolist():
             self._rows.set(i, self._reference_table(self.tasks[i]))
         self.model = dynamics.arm_constants([t.params for t in self.tasks])
@@ -120,6 +115,24 @@ class Controller:
         if arms is None:
             self._allocate(len(tasks))
         self._reset_arms(ids)
+
+    def _check_reset(self, tasks: list[Task], arms) -> np.ndarray:
+        """The arms a reset restarts, after every check (nothing is changed by a reset that fails)."""
+        if arms is None:
+            ids, dt, first = np.arange(len(tasks)), tasks[0].dt, tasks[0].params
+        else:
+            if not hasattr(self, "tasks"):
+                raise ValueError("reset(tasks) every arm before reset(tasks, arms=...)")
+            ids = np.asarray(arms, dtype=np.int64).reshape(-1)
+            if len(ids) != len(tasks) or not ((0 <= ids) & (ids < self.n)).all():
+                raise ValueError(f"arms must give one arm in [0, {self.n}) per task, got {arms!r}")
+            dt, first = self.dt, self.tasks[0].params
+        if any(t.dt != dt for t in tasks):
+            raise ValueError(f"every arm's task must have the period dt = {dt}, got {sorted({t.dt for t in tasks})}")
+        robot = first.with_payload(0.0)
+        if any(t.params.with_payload(0.0) != robot for t in tasks):
+            raise ValueError("the arms' nominal models may differ in their payload only (one robot geometry)")
+        return ids
 
     @property
     def n(self) -> int:
@@ -215,6 +228,8 @@ class Group:
     def reset(self, task, arms: Sequence[int] | None = None) -> None:
         tasks = _tasks(task)
         if arms is None:
+            if len(tasks) != self.n:
+                raise ValueError(f"a Group of {self.n} arms needs {self.n} tasks, got {len(tasks)}")
             for c, ids in zip(self.controllers, self.arms, strict=True):
                 c.reset([tasks[i] for i in ids.tolist()])
             return

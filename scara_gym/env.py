@@ -44,8 +44,9 @@ from scara_gym.validation import positive
 PHYSICS_DT = mjcf.TIMESTEP
 MAX_IMAGE_SIZE = 4096  #: px, per side of a rendered image
 _NONFINITE_TORQUE = TERMINATIONS.index("nonfinite_torque")
-_BADQACC = int(mujoco.mjtWarning.mjWARN_BADQACC)
-_BADCTRL = int(mujoco.mjtWarning.mjWARN_BADCTRL)
+#: MuJoCo's warnings that mean it reset or zeroed something of the simulation: the episode has diverged.
+DIVERGENCE_WARNINGS = (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL,
+                       mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADCTRL)
 
 __all__ = ["INFO_KEYS", "KWARG_DOCS", "OBSERVATION_PARTS", "REFERENCE_PARTS", "ScaraTrackEnv"]
 
@@ -249,9 +250,10 @@ class ScaraTrackEnv(gym.Env):
             self._model_friction = friction
 
     def _warnings(self) -> int:
-        """MuJoCo's count of the warnings that mean the simulation is no longer the robot's (bad qacc, bad ctrl)."""
+        """MuJoCo's count of the warnings after which the simulation is no longer the robot's (it resets a bad
+        state itself): :data:`DIVERGENCE_WARNINGS`."""
         w = self.data.warning
-        return int(w[_BADQACC].number) + int(w[_BADCTRL].number)
+        return sum(int(w[int(k)].number) for k in DIVERGENCE_WARNINGS)
 
     def _step_open(self, a: tuple) -> tuple[int, int]:
         """τ = a·τ_max held for the control period; returns (failure code, saturated physics steps)."""

@@ -71,13 +71,13 @@ class ReferenceCache:
         self.size = size
 
     def get(self, traj: Trajectory, params: ScaraParams, t0: float, n: int, dt: float) -> np.ndarray:
-        key = (id(traj), t0, n, dt)
+        key = (traj.key, t0, n, dt)  # the path's content hash: never an address that a new path could reuse
         hit = self._tables.get(key)
         if hit is not None:
             self._tables.move_to_end(key)
             return hit[1]
         table = reference_table(traj, params, t0 + dt * np.arange(n + 1))
-        self._tables[key] = (traj, table)  # holds traj so that its id is not reused while cached
+        self._tables[key] = (traj, table)
         while len(self._tables) > self.size:
             self._tables.popitem(last=False)
         return table

@@ -29,7 +29,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from scara_gym import actuation, episode, mjcf
-from scara_gym.env import PHYSICS_DT, ScaraTrackEnv, _batched
+from scara_gym.env import DIVERGENCE_WARNINGS, PHYSICS_DT, ScaraTrackEnv, _batched
 from scara_gym.tracking import INFO_KEYS, TERMINATIONS, Arrays, observation, outcome
 from scara_gym.tracking import info as tracking_info
 
@@ -81,6 +81,8 @@ class ScaraTrackVectorEnv(VectorEnv):
         self._tau = np.zeros((n, 4))
         self._bad_qacc = np.zeros(n, dtype=np.int64)
         self._ended = np.ones(n, dtype=bool)
+        self._last_code = np.zeros(n, dtype=np.int64)  # each arm's last termination code
+        self._measured = np.zeros((n, 8))  # each arm's last measured (q, q̇), with measurement noise
         self._started = False
         self._masks = {"_" + k: np.ones(n, dtype=bool) for k, _ in INFO_KEYS}
         self._references = episode.ReferenceCache(size=max(8, min(n, 64)))
@@ -102,7 +104,7 @@ class ScaraTrackVectorEnv(VectorEnv):
         self._ctrl, self._time = self.batch.bind("ctrl"), self.batch.bind("time")
         self._body_mass, self._body_inertia = self.batch.expand("body_mass"), self.batch.expand("body_inertia")
         self._damping = self.batch.expand("dof_damping")
-        self._warning_numbers = [int(mujoco.mjtWarning.mjWARN_BADQACC), int(mujoco.mjtWarning.mjWARN_BADCTRL)]
+        self._warning_numbers = [int(w) for w in DIVERGENCE_WARNINGS]
 
     def _warnings(self) -> np.ndarray:
         return self.batch.warning[:, self._warning_numbers, 1].sum(axis=1).astype(np.int64)
@@ -123,6 +125,8 @@ class ScaraTrackVectorEnv(VectorEnv):
         options = dict(options or {})
         mask = options.pop("reset_mask", None)
         ids = np.arange(self.num_envs) if mask is None else np.flatnonzero(_mask(mask, self.num_envs))
+        if not self._started and len(ids) < self.num_envs:
+            raise ValueError("the first reset must reset every arm: options['reset_mask'] only after it")
         per_arm = self._arm_options(options)
         seeds = _seeds(seed, self.num_envs)
         for i in ids.tolist():
@@ -263,7 +267,8 @@ class ScaraTrackVectorEnv(VectorEnv):
         if warned.any() or not np.isfinite(q_true.sum() + qd_true.sum()):  # sums: one check for the common case
             broken = (warned | ~np.isfinite(q_true).all(axis=1) | ~np.isfinite(qd_true).all(axis=1)) & stepped
             failed = np.where(broken & (failed == 0), 1, failed)
-            q_true, qd_true = np.nan_to_num(q_true, nan=0.0), np.nan_to_num(qd_true, nan=0.0)
+            q_true = np.nan_to_num(q_true, nan=0.0, posinf=0.0, neginf=0.0)  # as the single env: 0 for non-finite
+            qd_true = np.nan_to_num(qd_true, nan=0.0, posinf=0.0, neginf=0.0)
         fresh = self._fresh
         (q, qd), q_true, qd_true = self._measure(q_true, qd_true, stepped | fresh), q_true.T, qd_true.T
         if q is None:  # no measurement noise: the same objects, so that the task reuses the true pose
@@ -274,11 +279,14 @@ class ScaraTrackVectorEnv(VectorEnv):
         tau = self._tau.T
         reward = out.reward_position + out.reward_orientation + out.reward_effort
         if not stepped.all():  # arms that were reset or stand still: nothing applied, nothing earned
-            fresh = ~stepped
-            out.reward_effort = np.where(fresh, 0.0, out.reward_effort)
-            tau = np.where(fresh[:, None], 0.0, self._tau).T
-            clipped, saturated = np.where(fresh, 0, clipped), np.where(fresh, 0, saturated)
+            still = ~stepped & ~fresh  # ended and not reset ("disabled" autoreset): they keep their last outcome
+            out.termination = np.where(still, self._last_code, out.termination)
+            for term in ("reward_position", "reward_orientation", "reward_effort"):
+                setattr(out, term, np.where(stepped | (fresh & (term != "reward_effort")), getattr(out, term), 0.0))
+            tau = np.where(stepped[:, None], self._tau, 0.0).T
+            clipped, saturated = np.where(stepped, clipped, 0), np.where(stepped, saturated, 0)
             reward = np.where(stepped, reward, 0.0)
+        self._last_code = out.termination
         info = tracking_info(out, arm["start"] + self._k * self.dt, q, qd, q_true, qd_true, ref, tau, clipped,
                              self._clip_count.copy(), saturated, arm["payload"].copy(), arm["friction"].copy(),
                              Arrays)
@@ -295,10 +303,11 @@ class ScaraTrackVectorEnv(VectorEnv):
         arm = self.arm
         if not arm.noisy:
             return None, None
-        noise = np.zeros((self.num_envs, 8))
-        for i in np.flatnonzero(draw).tolist():
-            noise[i] = self._rngs[i].normal(0.0, 1.0, 8)
-        return (q_true + arm.position_noise * noise[:, :4]).T, (qd_true + arm.velocity_noise * noise[:, 4:]).T
+        for i in np.flatnonzero(draw).tolist():  # an arm standing still keeps its last measurement
+            n = self._rngs[i].normal(0.0, 1.0, 8)
+            self._measured[i, :4] = q_true[i] + arm.position_noise * n[:4]
+            self._measured[i, 4:] = qd_true[i] + arm.velocity_noise * n[4:]
+        return self._measured[:, :4].T.copy(), self._measured[:, 4:].T.copy()
 
     # ---- rendering ----
     def _trace_arm0(self, x: np.ndarray) -> None:
@@ -341,15 +350,22 @@ def _threads(value) -> int:
     return int(value)
 
 
+def _seed(value) -> bool:
+    return isinstance(value, int | np.integer) and not isinstance(value, bool) and value >= 0
+
+
 def _seeds(seed, n: int) -> list[int | None]:
+    """Per-arm seeds: None, s (arm i gets s + i) or one non-negative int (or None) per arm; checked up front."""
     if seed is None:
         return [None] * n
-    if isinstance(seed, int | np.integer) and not isinstance(seed, bool):
+    if _seed(seed):
         return [int(seed) + i for i in range(n)]
+    if isinstance(seed, str | bytes) or not hasattr(seed, "__len__"):
+        raise ValueError(f"seed must be None, a non-negative int or one per arm ({n}), got {seed!r}")
     seeds = list(seed)
-    if len(seeds) != n:
-        raise ValueError(f"seed must be None, an int or one seed per arm ({n}), got {len(seeds)}")
-    return seeds
+    if len(seeds) != n or not all(s is None or _seed(s) for s in seeds):
+        raise ValueError(f"seed must be None, a non-negative int or one seed per arm ({n}), got {seed!r}")
+    return [None if s is None else int(s) for s in seeds]
 
 
 def _mask(mask, n: int) -> np.ndarray:

@@ -265,3 +265,17 @@ def test_registry():
         ctrl.reset(Task(trajectory=report_trajectory(P), params=P, dt=1e-3, physics_dt=1e-3, duration=45.0))
     with pytest.raises(ValueError, match="task"):
         baselines.make("robust").reset("not a task")
+
+
+def test_a_refused_controller_reset_changes_nothing():
+    ctrl = baselines.make("inverse_dynamics")
+    task = Task(trajectory=report_trajectory(P), params=P.with_payload(0.0), dt=1e-3, physics_dt=1e-3, duration=45.0)
+    ctrl.reset([task, task])
+    before = (list(ctrl.tasks), ctrl._rows.tables[0])
+    slow = Task(trajectory=task.trajectory, params=task.params, dt=1e-2, physics_dt=1e-3, duration=45.0)
+    with pytest.raises(ValueError, match="period dt"):
+        ctrl.reset([slow], arms=[0])
+    other = Task(trajectory=task.trajectory, params=P.replace(a1=0.45), dt=1e-3, physics_dt=1e-3, duration=45.0)
+    with pytest.raises(ValueError, match="payload only"):
+        ctrl.reset([task, other])
+    assert ctrl.tasks == before[0] and ctrl._rows.tables[0] is before[1]

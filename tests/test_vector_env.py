@@ -160,7 +160,7 @@ def test_next_step_autoreset_returns_the_first_observation_with_zero_reward():
             break
     assert ended_at is not None
     arm = int(np.flatnonzero(term)[0])
-    obs2, r2, term2, trunc2, info2 = venv.step(np.ones((2, 4), np.float32))  # the ended arm's action is ignored
+    obs2, r2, term2, trunc2, info2 = venv.step(np.full((2, 4), 2.0, np.float32))  # the ended arm's is ignored
     assert r2[arm] == 0.0 and not term2[arm] and not trunc2[arm]
     assert info2["t"][arm] == 0.0 and info2["clip_count"][arm] == 0
     fresh = ScaraTrackVectorEnv(2, max_position_error=2e-4, payload_mass=6.0).reset(seed=1)[0]
@@ -242,3 +242,57 @@ def test_bad_actions_and_options_raise_before_anything_changes():
         venv.reset(options={"payload": 1.0})
     obs2, *_ = venv.step(_pd_actions(obs))  # still usable
     assert np.isfinite(obs2).all()
+
+
+def test_laws_on_numpy_columns_equal_the_per_arm_float_form():
+    """Above 4 arms a law runs on (N,) columns, below on each arm's floats: the same formula, the same bits."""
+    kwargs = {"control_dt": 0.005, "payload_range": (1.0, 5.0)}
+    n, seed, steps = 6, 3, 60
+    for name in ("pd_gravity", "inverse_dynamics", "robust", "os_inverse_dynamics"):
+        venv = ScaraTrackVectorEnv(n, inner_controller=baselines.make(name), **kwargs)
+        venv.reset(seed=seed)
+        vec = [venv.step(np.zeros((n, 4), np.float32)) for _ in range(steps)]
+        for arm in (0, n - 1):
+            env = ScaraTrackEnv(inner_controller=baselines.make(name), **kwargs)
+            env.reset(seed=seed + arm)
+            for k in range(steps):
+                o1, *_, i1 = env.step(np.zeros(4, np.float32))
+                np.testing.assert_array_equal(i1["tau"], vec[k][4]["tau"][arm], err_msg=f"{name} arm {arm} step {k}")
+                np.testing.assert_array_equal(o1, vec[k][0][arm])
+
+
+def test_the_first_reset_resets_every_arm():
+    venv = ScaraTrackVectorEnv(2)
+    with pytest.raises(ValueError, match="first reset"):
+        venv.reset(seed=0, options={"reset_mask": np.array([True, False])})
+    venv.reset(seed=0)  # still usable
+
+
+@pytest.mark.parametrize("seed", [1.5, [0, "a"], [0, -1], "7", [True, 1]])
+def test_bad_seeds_are_refused_before_any_arm_changes(seed):
+    venv = ScaraTrackVectorEnv(2, trajectory="random")
+    first, _ = venv.reset(seed=4)
+    with pytest.raises(ValueError, match="seed"):
+        venv.reset(seed=seed)
+    again, _ = venv.reset()  # no arm was re-seeded by the refused call: the generators go on as after seed=4
+    expected = ScaraTrackVectorEnv(2, trajectory="random")
+    expected.reset(seed=4)
+    np.testing.assert_array_equal(again, expected.reset()[0])
+
+
+def test_an_arm_standing_still_keeps_its_last_outcome():
+    """Disabled autoreset: an ended arm earns nothing, keeps its termination and its last noisy measurement."""
+    venv = ScaraTrackVectorEnv(2, autoreset_mode="disabled", max_position_error=2e-4, payload_mass=6.0,
+                               position_noise=1e-3, velocity_noise=1e-3)
+    venv.reset(seed=1)
+    zero = np.zeros((2, 4), np.float32)
+    while True:
+        obs, r, term, trunc, info = venv.step(zero)
+        if term.any():
+            break
+    arm = int(np.flatnonzero(term)[0])
+    obs2, r2, _, _, info2 = venv.step(zero)
+    np.testing.assert_array_equal(obs2[arm], obs[arm])  # the same (noisy) observation, not the true state
+    assert not np.array_equal(obs2[arm][S["q"]], info2["q_true"][arm].astype(np.float32))
+    assert info2["termination"][arm] == "position_error"
+    assert r2[arm] == 0.0 and info2["reward_position"][arm] == 0.0 and info2["reward_orientation"][arm] == 0.0

@@ -51,6 +51,15 @@ def _vector_run(kwargs: dict, n: int, seed: int, steps: int, options=None, **vec
     return out
 
 
+def _until_an_arm_ends(venv, action):
+    """Step ``venv`` with ``action`` until an arm terminates; that step's (obs, reward, term, trunc, info)."""
+    for _ in range(10_000):
+        out = venv.step(action)
+        if out[2].any():
+            return out
+    raise AssertionError("no arm terminated")
+
+
 def _assert_arm_equals(single, vector, arm: int, rtol: float = 0.0):
     """Arm ``arm`` of the vector run equals the single run: obs and info bitwise, the reward (an exp of the
     error, which numpy's SIMD loop may round 1 ulp apart from libm's) within ``rtol``."""
@@ -172,10 +181,7 @@ def test_disabled_autoreset_holds_ended_arms_until_a_masked_reset():
     assert venv.metadata["autoreset_mode"] == gym.vector.AutoresetMode.DISABLED
     venv.reset(seed=1)
     zero = np.zeros((2, 4), np.float32)
-    while True:
-        obs, r, term, trunc, info = venv.step(zero)
-        if term.any():
-            break
+    obs, r, term, trunc, info = _until_an_arm_ends(venv, zero)
     arm = int(np.flatnonzero(term)[0])
     t_end = info["t"][arm]
     obs2, r2, term2, _, info2 = venv.step(zero)
@@ -286,10 +292,7 @@ def test_an_arm_standing_still_keeps_its_last_outcome():
                                position_noise=1e-3, velocity_noise=1e-3)
     venv.reset(seed=1)
     zero = np.zeros((2, 4), np.float32)
-    while True:
-        obs, r, term, trunc, info = venv.step(zero)
-        if term.any():
-            break
+    obs, r, term, trunc, info = _until_an_arm_ends(venv, zero)
     arm = int(np.flatnonzero(term)[0])
     obs2, r2, _, _, info2 = venv.step(zero)
     np.testing.assert_array_equal(obs2[arm], obs[arm])  # the same (noisy) observation, not the true state

@@ -11,14 +11,13 @@ from __future__ import annotations
 import argparse
 import hashlib
 import json
-import os
 import sys
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from evals.output import atomic_write_text
+from evals.output import atomic_write_bytes, atomic_write_text
 from policies.features import CONTROL_DT, Features
 from policies.policy import FORMAT, JSON_FILE, VERSION, WEIGHTS_FILE
 from training.residual import POSITION_SCALE, env_spec
@@ -101,18 +100,6 @@ def export(model, config: dict[str, Any], folder: str | Path, name: str | None =
     atomic_write_text(folder / JSON_FILE, json.dumps(meta, indent=1))
     return folder
 
-
-def atomic_write_bytes(path: Path, data: bytes) -> None:
-    """Write ``data`` to ``path``: a reader sees the old file or the whole new one."""
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.partial")
-    try:
-        with open(tmp, "wb") as f:
-            f.write(data)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
 
 
 def export_folder(folder: str | Path) -> Path:

@@ -5,7 +5,7 @@ run (ratios; never absolute times in tests). Control period 1 ms, the report's p
 - raw: ``mujoco.mj_step`` on one MjData from Python, replaying episodes of the env's lengths from its start state;
 - single: ``gym.make("Scara-Track-v0")``; its cost ratio against Reacher-v5's (frame_skip=1) in the same run;
 - vector: N arms, zero action, and the batched inverse dynamics as the 1 kHz inner controller;
-- ``mujoco.rollout`` (one step per call, N arms, the same zero torque) for comparison with ``mujoco.batch``.
+- ``mujoco.rollout`` and ``mujoco.batch`` stepped one step per call (N arms, zero torque, no task): the choice.
 
 Run: .venv/bin/python benchmarks/env_speed.py [--steps N] [--quick]
 """
@@ -16,6 +16,7 @@ import time
 
 import gymnasium as gym
 import mujoco
+import mujoco.batch
 import mujoco.rollout
 import numpy as np
 
@@ -89,6 +90,19 @@ def rollout_cost(n_arms: int, steps: int, nthread: int) -> float:
         return (time.perf_counter() - t0) / (steps * n_arms)
 
 
+def batch_cost(n_arms: int, steps: int, nthread: int) -> float:
+    """Seconds per arm-step of mujoco.batch.Batch stepped one step per call (zero torque, no task around it)."""
+    env = gym.make("Scara-Track-v0").unwrapped
+    env.reset(seed=0)
+    batch = mujoco.batch.Batch(env.model, n_arms, nthread=nthread)
+    batch.bind("qpos")[:] = env.data.qpos
+    batch.bind("qvel")[:] = env.data.qvel
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        batch.step()
+    return (time.perf_counter() - t0) / (steps * n_arms)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--steps", type=int, default=20000, help="env steps of the single envs")
@@ -120,6 +134,8 @@ def main() -> None:
                 print(f"{f'vector N={n:<4} nthread={nthread} {what}':<52}{t * 1e6:>14.2f}{t / t_raw:>8.2f}")
         t = rollout_cost(n, max(100, 20 * args.steps // (10 * n)), 2 if n >= 8 else 0)
         print(f"{f'mujoco.rollout N={n:<4} one step per call':<52}{t * 1e6:>14.2f}{t / t_raw:>8.2f}")
+        t = batch_cost(n, max(100, 20 * args.steps // (10 * n)), 2 if n >= 8 else 1)
+        print(f"{f'mujoco.batch N={n:<4} one step per call':<52}{t * 1e6:>14.2f}{t / t_raw:>8.2f}")
     print("\ntargets at N = 64, 1 ms, zero action: <= 1.5 x raw; with batched inverse dynamics inside: <= 2 x raw")
 
 

@@ -1,6 +1,7 @@
 """The install is pure Python: the wheel needs no C compiler, and nothing in the project reaches MuJoCo's memory
 around its bindings."""
 
+import shutil
 import subprocess
 import sys
 import zipfile
@@ -9,9 +10,23 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 
 
+def _source_copy(dest: Path) -> Path:
+    """The project's files (git's list, or the tree without build outputs) copied to ``dest``: the build writes
+    its build/ and egg-info there, never into the checkout."""
+    listed = subprocess.run(["git", "ls-files"], cwd=ROOT, capture_output=True, text=True)
+    names = listed.stdout.split() if listed.returncode == 0 else [
+        str(p.relative_to(ROOT)) for p in ROOT.rglob("*") if p.is_file()
+        and not {".venv", ".git", "build", "results", "runs"} & set(p.relative_to(ROOT).parts)]
+    for name in names:
+        (dest / name).parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy2(ROOT / name, dest / name)
+    return dest
+
+
 def test_the_wheel_is_pure_python_and_builds_without_a_c_compiler(tmp_path):
+    src = _source_copy(tmp_path / "src")
     env = {"PATH": "/nonexistent", "CC": "/bin/false", "CXX": "/bin/false", "HOME": str(tmp_path)}
-    subprocess.run([sys.executable, "-m", "pip", "wheel", str(ROOT), "--no-deps", "--no-build-isolation", "-q",
+    subprocess.run([sys.executable, "-m", "pip", "wheel", str(src), "--no-deps", "--no-build-isolation", "-q",
                     "-w", str(tmp_path)], check=True, env=env, cwd=tmp_path, capture_output=True)
     (wheel,) = tmp_path.glob("*.whl")
     assert wheel.name.endswith("-py3-none-any.whl")

@@ -10,6 +10,7 @@ import math
 import numpy as np
 
 from evals.rollout import RolloutLog
+from scara_gym.tracking import wrap  # the one angle wrapping, [−π, π)
 
 AXES = ("x", "y", "z")
 JOINTS = ("theta1", "theta2", "d3", "theta4")
@@ -37,11 +38,6 @@ METRIC_DOCS: dict[str, str] = {
     "diverged": "1 if the simulation diverged",
     "duration_s": "simulated time [s]",
 }
-
-
-def wrap(angle: np.ndarray) -> np.ndarray:
-    """Angles wrapped to [−π, π)."""
-    return (np.asarray(angle) + np.pi) % (2 * np.pi) - np.pi
 
 
 def _rms(a: np.ndarray) -> float:

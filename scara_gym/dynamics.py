@@ -162,12 +162,6 @@ def _rows(columns: tuple, n: int) -> np.ndarray:
     return out
 
 
-def inverse_dynamics_rows(q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, k: _Constants) -> np.ndarray:
-    """τ = B(q)q̈ + C(q, q̇)q̇ + F_v q̇ + g(q) for the rows of (N, 4) arrays, arm i with the model of
-    ``k`` = :func:`arm_constants` (unchecked: the form batched controllers call at 1 kHz)."""
-    return _rows(inverse_dynamics_terms(q[:, 1], qd.T, qdd.T, k, np.sin, np.cos), len(q))
-
-
 def inertia_diagonal_rows(q: np.ndarray, k: _Constants) -> np.ndarray:
     """The diagonal of B(q) for the rows of q (N, 4)."""
     return _rows(inertia_diagonal_terms(np.cos(q[:, 1]), k), len(q))
@@ -230,5 +224,5 @@ def regressor_rows(q: np.ndarray, qd: np.ndarray, qd_r: np.ndarray, qdd_r: np.nd
 __all__ = [
     "N_DYNAMIC_PARAMETERS", "coriolis", "dynamic_parameters", "forward_dynamics", "friction", "gravity",
     "arm_constants", "inertia", "inertia_diagonal_list", "inertia_diagonal_rows", "inverse_dynamics",
-    "inverse_dynamics_list", "inverse_dynamics_rows", "nonlinear", "regressor", "regressor_rows",
+    "inverse_dynamics_list", "inverse_dynamics_terms", "nonlinear", "regressor", "regressor_rows",
 ]

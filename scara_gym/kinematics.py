@@ -187,11 +187,6 @@ def solve_jacobian_list(q: Sequence[float], r: Sequence[float], params: ScaraPar
     return list(_solve_jacobian(q, r, params, math.sin, math.cos))
 
 
-def solve_jacobian_rows(q: np.ndarray, r: np.ndarray, params: ScaraParams) -> np.ndarray:
-    """:func:`solve_jacobian_list` for the rows of (N, 4) arrays."""
-    return _rows(_solve_jacobian(q.T, r.T, params, np.sin, np.cos), len(q))
-
-
 def jacobian_qd_list(q: Sequence[float], qd: Sequence[float], params: ScaraParams) -> list[float]:
     """ẋ = J_A(q) q̇ on plain floats (unchecked)."""
     return list(_jacobian_qd(q, qd, params, math.sin, math.cos))
@@ -211,11 +206,6 @@ def jacobian_transpose_list(q: Sequence[float], r: Sequence[float], params: Scar
 def jacobian_dot_qd_list(q: Sequence[float], qd: Sequence[float], params: ScaraParams) -> list[float]:
     """J̇_A(q, q̇) q̇ on plain floats (unchecked): the centripetal part of ẍ = J_A q̈ + J̇_A q̇."""
     return list(_jacobian_dot_qd(q, qd, params, math.sin, math.cos))
-
-
-def jacobian_dot_qd_rows(q: np.ndarray, qd: np.ndarray, params: ScaraParams) -> np.ndarray:
-    """:func:`jacobian_dot_qd_list` for the rows of (N, 4) arrays."""
-    return _rows(_jacobian_dot_qd(q.T, qd.T, params, np.sin, np.cos), len(q))
 
 
 def pose_terms(q, params: ScaraParams, sin, cos) -> tuple:

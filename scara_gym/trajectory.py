@@ -80,7 +80,7 @@ REPORT_SEGMENT_TIME = 2.0  #: s
 REPORT_BLEND_TIME = 0.7  #: s, the report's Δt'
 REPORT_ELBOW = -1  #: the IK branch (sign of θ2) on which the report's path stays inside the joint ranges
 
-REACHABILITY_RATE = 100.0  #: Hz at which a path is sampled to check that every segment is reachable
+REACHABILITY_RATE = 1000.0  #: Hz (the reference rate) at which every segment is sampled to check it is reachable
 MAX_SEGMENT_TIME = 60.0  #: s, longest segment (the report's: 2 s)
 MAX_DURATION = 600.0  #: s, longest path: its 1 kHz reference table (25 floats a row) is then 120 MB
 TIMING_RTOL = 1e-9  #: relative round-off allowed on the timing rule W_j >= 2·blend_time
@@ -316,10 +316,25 @@ class Trajectory:
             if (k := _singular(q)).size:
                 raise ValueError(f"segment {j + 1}->{j + 2} touches the edge of the reach at t = {t[k[0]]:.6g} s, "
                                  f"{_SINGULAR_WHY}")
+            if (k := _between_samples_outside(q, p)).size:
+                raise ValueError(f"segment {j + 1}->{j + 2} leaves the joint ranges between the check's samples near "
+                                 f"t = {t[k[0]]:.6g} s (it passes within one sample's motion of a joint limit)")
 
     def __repr__(self) -> str:
         return (f"Trajectory({len(self.points)} points, {len(self.via_indices)} via, "
                 f"{self.marks.count('circle')} circle, duration={self.duration:g} s, blend_time={self.blend_time:g} s)")
+
+
+def _between_samples_outside(q: np.ndarray, params: ScaraParams) -> np.ndarray:
+    """Rows of the sampled joint path q (n, 4) that lie closer to a joint limit than the path moves around them
+    (the larger neighbouring step plus the second difference): between such samples the continuous path may leave
+    the range that every sample respects."""
+    step = np.abs(np.diff(q, axis=0))
+    local = np.maximum(np.vstack([step, step[-1:]]), np.vstack([step[:1], step]))
+    bend = np.abs(np.diff(q, 2, axis=0))
+    margin = local + np.vstack([bend[:1], bend, bend[-1:]]) if len(q) > 2 else local
+    inside = (q >= np.asarray(params.joint_lower) + margin) & (q <= np.asarray(params.joint_upper) - margin)
+    return np.flatnonzero(~inside.all(axis=1))
 
 
 _SINGULAR_WHY = (f"where J_A is singular (|sin theta2| < {SINGULAR_SIN:g}: the arm stretched out or folded) and the "

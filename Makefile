@@ -11,7 +11,7 @@ export MUJOCO_GL ?= egl
 .PHONY: test lint eval figures bench docs clean train results
 
 # The shipped residual policy: a fixed-seed SAC run (reward scale σ_p = 1 mm), then a fine-tuning run from its best
-# model with a sharper reward (σ_p = 0.2 mm); the fine-tuned best model is copied to policies/residual-id, exported to
+# model with a sharper reward (σ_p = 0.2 mm); the fine-tuned best model is copied to scara_policies/residual-id, exported to
 # the safe format scara-eval loads (policy.json + policy.safetensors), then measured.
 TRAIN_STEPS ?= 120000
 FINE_STEPS  ?= 40000
@@ -20,13 +20,13 @@ train: $(STAMP)
 	$(VENV)/bin/scara-train --out runs/residual-id --steps $(TRAIN_STEPS) --seed 0 --no-progress
 	$(VENV)/bin/scara-train --out runs/residual-id-fine --init runs/residual-id --position-scale 0.0002 \
 	   --steps $(FINE_STEPS) --seed 0 --no-progress
-	mkdir -p policies/residual-id
+	mkdir -p scara_policies/residual-id
 	cp runs/residual-id-fine/config.json runs/residual-id-fine/model.zip runs/residual-id-fine/eval.json \
-	   runs/residual-id-fine/summary.json policies/residual-id/
-	cp runs/residual-id/eval.json policies/residual-id/eval_base.json
-	cp runs/residual-id/summary.json policies/residual-id/summary_base.json
-	$(PY) -m training.export policies/residual-id
-	$(PY) -m training.verify policies/residual-id
+	   runs/residual-id-fine/summary.json scara_policies/residual-id/
+	cp runs/residual-id/eval.json scara_policies/residual-id/eval_base.json
+	cp runs/residual-id/summary.json scara_policies/residual-id/summary_base.json
+	$(PY) -m scara_training.export scara_policies/residual-id
+	$(PY) -m scara_training.verify scara_policies/residual-id
 
 $(STAMP): pyproject.toml Makefile
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)

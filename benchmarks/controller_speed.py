@@ -16,9 +16,9 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 
-import baselines
+import scara_baselines
 import scara_gym  # noqa: F401
-from baselines import clik
+from scara_baselines import clik
 
 
 def per_arm_us(ctrl, task, arms: int, n=2000) -> float:
@@ -30,7 +30,7 @@ def per_arm_us(ctrl, task, arms: int, n=2000) -> float:
 
 
 def closed_loop_inner(seconds: float = 10.0) -> float:
-    env = gym.make("Scara-Track-v0", inner_controller=baselines.make("inverse_dynamics"), control_dt=0.01)
+    env = gym.make("Scara-Track-v0", inner_controller=scara_baselines.make("inverse_dynamics"), control_dt=0.01)
     env.reset(seed=0)
     zero = np.zeros(4, dtype=np.float32)
     n = int(seconds / 0.01)
@@ -42,7 +42,7 @@ def closed_loop_inner(seconds: float = 10.0) -> float:
 
 def closed_loop_policy(seconds: float = 10.0) -> float:
     env = gym.make("Scara-Track-v0")
-    ctrl = baselines.make("inverse_dynamics")
+    ctrl = scara_baselines.make("inverse_dynamics")
     obs, info = env.reset(seed=0)
     ctrl.reset(env.unwrapped.task)
     n = int(seconds / 0.001)
@@ -53,7 +53,7 @@ def closed_loop_policy(seconds: float = 10.0) -> float:
 
 
 def raw_rate(seconds: float = 10.0) -> float:
-    env = gym.make("Scara-Track-v0", inner_controller=baselines.make("inverse_dynamics"), control_dt=0.01)
+    env = gym.make("Scara-Track-v0", inner_controller=scara_baselines.make("inverse_dynamics"), control_dt=0.01)
     env.reset(seed=0)
     for _ in range(int(seconds / 0.01)):  # record a realistic trajectory of states, then replay it raw
         env.step(np.zeros(4, dtype=np.float32))
@@ -74,8 +74,8 @@ def main() -> None:
     task = env.unwrapped.task
     clik.cached_reference("clik2", task.trajectory, task.params, task.duration)  # not part of a call
     print(f"{'controller':<22}{'µs/call, 1 arm':>16}{'µs/arm, 64 arms':>17}")
-    for name in baselines.names():
-        one, many = per_arm_us(baselines.make(name), task, 1), per_arm_us(baselines.make(name), task, 64)
+    for name in scara_baselines.names():
+        one, many = per_arm_us(scara_baselines.make(name), task, 1), per_arm_us(scara_baselines.make(name), task, 64)
         print(f"{name:<22}{one:>16.1f}{many:>17.2f}")
     raw = raw_rate()
     inner = closed_loop_inner()

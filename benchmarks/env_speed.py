@@ -20,7 +20,7 @@ import mujoco.batch
 import mujoco.rollout
 import numpy as np
 
-import baselines
+import scara_baselines
 import scara_gym  # noqa: F401  (registers Scara-Track-v0)
 from scara_gym.vector_env import ScaraTrackVectorEnv
 
@@ -58,7 +58,7 @@ def raw_cost(model, data, lengths: list[int]) -> float:
 
 def vector_cost(n_arms: int, steps: int, nthread: int | None, inner: bool) -> float:
     """Seconds per arm-step of the vector env (autoreset on, every arm the report's path)."""
-    kwargs = {"inner_controller": baselines.make("inverse_dynamics")} if inner else {}
+    kwargs = {"inner_controller": scara_baselines.make("inverse_dynamics")} if inner else {}
     venv = ScaraTrackVectorEnv(n_arms, nthread=nthread, **kwargs)
     zero = np.zeros((n_arms, 4), dtype=np.float32)
     venv.reset(seed=0)

@@ -23,10 +23,10 @@ RUNS = {
 
 
 def wall(source: Path, args: list[str], workers: int) -> float:
-    """Seconds for ``python -m evals`` of the code in ``source`` (a fresh process, as a user runs it)."""
+    """Seconds for ``python -m scara_evals`` of the code in ``source`` (a fresh process, as a user runs it)."""
     with tempfile.TemporaryDirectory() as tmp:
         env = dict(os.environ, PYTHONPATH=str(source))
-        cmd = [sys.executable, "-m", "evals", *args, "--no-figures", "--quiet", "--workers", str(workers),
+        cmd = [sys.executable, "-m", "scara_evals", *args, "--no-figures", "--quiet", "--workers", str(workers),
                "--out", f"{tmp}/out"]
         t0 = time.perf_counter()
         subprocess.run(cmd, check=True, cwd=source, env=env, stdout=subprocess.DEVNULL)

@@ -59,7 +59,7 @@ class ScaraTrackVectorEnv(VectorEnv):
             raise ValueError("render_mode='human' is not supported by the vector env; use 'rgb_array' (arm 0)")
         if kwargs.get("inner_controller") is not None and not _batched(kwargs["inner_controller"]):
             raise ValueError("the vector env needs a batched inner controller (batched = True, called with (N,) "
-                             "times and (N, 4) states), e.g. a baselines.Controller")
+                             "times and (N, 4) states), e.g. a scara_baselines.Controller")
         self.arm = ScaraTrackEnv(**kwargs)  # every kwarg checked once; the settings of all arms; renders arm 0
         self.num_envs = int(num_envs)
         self.nthread = default_threads(self.num_envs) if nthread is None else _threads(nthread)

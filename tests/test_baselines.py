@@ -3,10 +3,10 @@
 import numpy as np
 import pytest
 
-import baselines
-from baselines import clik
-from baselines.joint_space import REPORT_K_PI, Adaptive, adapted_indices
-from evals.rollout import rollout, rollout_batch
+import scara_baselines
+from scara_baselines import clik
+from scara_baselines.joint_space import REPORT_K_PI, Adaptive, adapted_indices
+from scara_evals.rollout import rollout, rollout_batch
 from scara_gym import dynamics, manipulability
 from scara_gym.params import ScaraParams, dynamic_parameters
 from scara_gym.task import Task
@@ -71,10 +71,10 @@ def test_literal_analytic_feedforward_lags_as_documented(path):
 @pytest.fixture(scope="module")
 def runs():
     """Every baseline on the report scenario, one arm each of one vector env (as scara-eval runs them)."""
-    names = baselines.names()
-    logs = rollout_batch([baselines.make(n) for n in names], [0] * len(names), names)
+    names = scara_baselines.names()
+    logs = rollout_batch([scara_baselines.make(n) for n in names], [0] * len(names), names)
     out = dict(zip(names, logs, strict=True))
-    out["inverse_dynamics_known"] = rollout(baselines.make("inverse_dynamics"), seed=0, payload_known=True)
+    out["inverse_dynamics_known"] = rollout(scara_baselines.make("inverse_dynamics"), seed=0, payload_known=True)
     return out
 
 
@@ -92,7 +92,7 @@ def test_robust_control_leaves_the_analytic_gravity_offset(runs):
     """q̃3 → Δm g0 / (b̂33 K_P,33): a PD loop on a mis-estimated gravity (B̂ = diag B of the nominal model)."""
     nominal = P.with_payload(0.0)
     b33 = dynamics.inertia(np.zeros(4), nominal)[2, 2]
-    robust = baselines.make("robust")
+    robust = scara_baselines.make("robust")
     expected = P.payload_mass * P.gravity / (b33 * robust.kp[2])
     for name in ("robust", "robust_eps0.001"):
         log = runs[name]
@@ -119,7 +119,7 @@ def test_operational_space_inverse_dynamics_with_integral_action(runs):
     assert e.max() < 5e-3
 
 
-@pytest.mark.parametrize("name", baselines.names())
+@pytest.mark.parametrize("name", scara_baselines.names())
 def test_no_controller_saturates_on_the_report_path(runs, name):
     log = runs[name]
     assert log.saturated.sum() == 0 and not log.diverged and log.termination == ""
@@ -143,7 +143,7 @@ def test_slotine_li_lyapunov_function_is_non_increasing():
     true = P.with_payload(3.0)
     traj = Trajectory(np.array([[0.5, 0.2, 0.3, 0.0], [0.55, 0.25, 0.35, 0.2]]), ["stop", "stop"],
                       segment_time=0.5, blend_time=0.2)
-    ctrl = baselines.make("adaptive", reference="closed_form")
+    ctrl = scara_baselines.make("adaptive", reference="closed_form")
     ctrl.reset(Task(trajectory=traj, params=true.with_payload(0.0), dt=1e-3, physics_dt=1e-3, duration=3.0))
     model = load_model(true)
     data = mujoco.MjData(model)
@@ -173,8 +173,8 @@ def test_report_literal_k_pi_is_available_and_unstable_here_because_it_adapts_al
     K_π are the cause: adapting them alone with the default K_π does too, the payload's selection does not."""
     cases = {"literal": {"adapted": "all", "k_pi": REPORT_K_PI}, "all_default_k_pi": {"adapted": "all"},
              "selection": {}}
-    logs = rollout_batch([baselines.make("adaptive", **kw) for kw in cases.values()], [0] * len(cases), list(cases),
-                         hold_time=0.0, window=2.0)
+    controllers = [scara_baselines.make("adaptive", **kw) for kw in cases.values()]
+    logs = rollout_batch(controllers, [0] * len(cases), list(cases), hold_time=0.0, window=2.0)
     saturated = {log.name: int(log.saturated.sum()) for log in logs}
     assert saturated["literal"] > 0 and saturated["all_default_k_pi"] > 0, saturated
     assert saturated["selection"] == 0, saturated
@@ -190,7 +190,7 @@ M_L3, I_L4 = 8, 11
 @pytest.fixture(scope="module")
 def payload_runs():
     """One adaptive controller (nominal: no payload) over three arms carrying 1.5, 3 and 5 kg, report path + 1 s."""
-    logs = rollout_batch(baselines.make("adaptive"), [0, 0, 0], options=[{"payload_mass": m} for m in PAYLOADS],
+    logs = rollout_batch(scara_baselines.make("adaptive"), [0, 0, 0], options=[{"payload_mass": m} for m in PAYLOADS],
                          hold_time=1.0)
     return dict(zip(PAYLOADS, logs, strict=True))
 
@@ -231,7 +231,7 @@ def test_adaptive_inertia_estimate_closes_most_of_its_error_but_need_not_converg
 
 def test_adapted_parameter_names_are_validated():
     with pytest.raises(ValueError, match=r"'m_l5', 'mass'.*m_l1, I_l1, .*F_m4"):
-        baselines.make("adaptive", adapted=("m_l3", "m_l5", "mass"))
+        scara_baselines.make("adaptive", adapted=("m_l3", "m_l5", "mass"))
     with pytest.raises(ValueError, match="'payload'"):
         Adaptive(adapted="payload")
     np.testing.assert_array_equal(adapted_indices(("I_l4", "m_l3")), [M_L3, I_L4])
@@ -247,28 +247,29 @@ def test_the_log_holds_what_a_controller_exposes_and_nothing_otherwise(runs):
 
 
 def test_policy_and_inner_controller_modes_agree():
-    inner = rollout(baselines.make("inverse_dynamics"), seed=0, hold_time=0.0)
-    as_policy = rollout(baselines.make("inverse_dynamics"), seed=0, hold_time=0.0, mode="policy")
+    inner = rollout(scara_baselines.make("inverse_dynamics"), seed=0, hold_time=0.0)
+    as_policy = rollout(scara_baselines.make("inverse_dynamics"), seed=0, hold_time=0.0, mode="policy")
     np.testing.assert_allclose(as_policy.error, inner.error, atol=1e-8)  # float32 actions, same law
 
 
 def test_registry():
-    assert set(baselines.names()) >= {"pd_gravity", "inverse_dynamics", "robust", "adaptive", "os_inverse_dynamics"}
-    assert baselines.make("robust", eps=0.001).eps == 0.001
-    assert baselines.make("inverse_dynamics", kp=(1, 2, 3, 4)).kp == (1, 2, 3, 4)
+    expected = {"pd_gravity", "inverse_dynamics", "robust", "adaptive", "os_inverse_dynamics"}
+    assert set(scara_baselines.names()) >= expected
+    assert scara_baselines.make("robust", eps=0.001).eps == 0.001
+    assert scara_baselines.make("inverse_dynamics", kp=(1, 2, 3, 4)).kp == (1, 2, 3, 4)
     with pytest.raises(ValueError, match="unknown controller 'nope'.*inverse_dynamics"):
-        baselines.make("nope")
+        scara_baselines.make("nope")
     with pytest.raises(ValueError, match="robust"):
-        baselines.make("robust", gain=3)
-    ctrl = baselines.make("inverse_dynamics", kp=(1, 2, 3))
+        scara_baselines.make("robust", gain=3)
+    ctrl = scara_baselines.make("inverse_dynamics", kp=(1, 2, 3))
     with pytest.raises(ValueError, match="kp"):
         ctrl.reset(Task(trajectory=report_trajectory(P), params=P, dt=1e-3, physics_dt=1e-3, duration=45.0))
     with pytest.raises(ValueError, match="task"):
-        baselines.make("robust").reset("not a task")
+        scara_baselines.make("robust").reset("not a task")
 
 
 def test_a_refused_controller_reset_changes_nothing():
-    ctrl = baselines.make("inverse_dynamics")
+    ctrl = scara_baselines.make("inverse_dynamics")
     task = Task(trajectory=report_trajectory(P), params=P.with_payload(0.0), dt=1e-3, physics_dt=1e-3, duration=45.0)
     ctrl.reset([task, task])
     before = (list(ctrl.tasks), ctrl._rows.tables[0])

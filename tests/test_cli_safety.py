@@ -1,7 +1,7 @@
 """Data safety of scara-eval and scara-train, run as real processes with real signals (docs/reliability.md).
 
-Each test starts ``python -m evals`` / ``python -m training`` in a temporary folder and checks what is left on disk,
-the exit code and the processes afterwards.
+Each test starts ``python -m scara_evals`` / ``python -m scara_training`` in a temporary folder and checks what is left
+on disk, the exit code and the processes afterwards.
 """
 
 from __future__ import annotations
@@ -131,7 +131,7 @@ def places(tmp_path: Path) -> dict[str, Path]:
 def test_force_never_removes_the_working_directory_its_parents_home_or_a_folder_it_did_not_create(
         places, target, reason):
     out = {"HOME": str(places["home"]), "PLAIN": str(places["plain"])}.get(target, target)
-    res = run_cli("evals", *ONE_JOB, "--out", out, "--force", cwd=places["work"], HOME=str(places["home"]))
+    res = run_cli("scara_evals", *ONE_JOB, "--out", out, "--force", cwd=places["work"], HOME=str(places["home"]))
     assert res.returncode == 1, res.stderr
     assert reason in res.stderr and len(res.stderr.strip().splitlines()) == 1, res.stderr
     for name, folder in places.items():
@@ -139,11 +139,11 @@ def test_force_never_removes_the_working_directory_its_parents_home_or_a_folder_
 
 
 def test_force_replaces_a_previous_result_and_every_result_carries_its_marker(tmp_path):
-    first = run_cli("evals", *ONE_JOB, "--out", "ev", cwd=tmp_path)
+    first = run_cli("scara_evals", *ONE_JOB, "--out", "ev", cwd=tmp_path)
     assert first.returncode == 0, first.stderr
     marker = json.loads((tmp_path / "ev" / ".scara-eval-result").read_text())
     assert marker["tool"] == "scara-eval"
-    second = run_cli("evals", *ONE_JOB, "--out", "ev", "--force", cwd=tmp_path)
+    second = run_cli("scara_evals", *ONE_JOB, "--out", "ev", "--force", cwd=tmp_path)
     assert second.returncode == 0, second.stderr
     again = json.loads((tmp_path / "ev" / ".scara-eval-result").read_text())
     assert again["pid"] != marker["pid"] and (tmp_path / "ev" / "metrics.json").is_file()
@@ -163,7 +163,7 @@ def test_tmpdir_on_another_filesystem_and_missing_parents(tmp_path):
     tmpdir = _other_filesystem(tmp_path) / f"scara-eval-test-{os.getpid()}"
     tmpdir.mkdir()
     try:
-        res = run_cli("evals", *ONE_JOB, "--out", "new/sub/dir", cwd=tmp_path, TMPDIR=str(tmpdir))
+        res = run_cli("scara_evals", *ONE_JOB, "--out", "new/sub/dir", cwd=tmp_path, TMPDIR=str(tmpdir))
         assert res.returncode == 0, res.stderr
         assert (tmp_path / "new/sub/dir/metrics.json").is_file()
         assert listing(tmpdir) == [] and listing(tmp_path / "new/sub") == sorted(
@@ -175,26 +175,26 @@ def test_tmpdir_on_another_filesystem_and_missing_parents(tmp_path):
 
 
 def test_a_second_run_into_the_same_out_refuses_and_the_first_keeps_its_results(tmp_path):
-    first = start_cli("evals", *ONE_JOB, "--out", "ev", cwd=tmp_path)
+    first = start_cli("scara_evals", *ONE_JOB, "--out", "ev", cwd=tmp_path)
     # the first run has claimed "ev" once something of it appears beside the name
     wait_for(lambda: [p for p in tmp_path.iterdir() if p.name.startswith(".ev")], 30, "the first run's claim", first)
     for extra in ([], ["--force"]):
-        second = run_cli("evals", *ONE_JOB, "--out", "ev", *extra, cwd=tmp_path)
+        second = run_cli("scara_evals", *ONE_JOB, "--out", "ev", *extra, cwd=tmp_path)
         assert second.returncode == 1 and "another scara-eval run" in second.stderr, second.stderr
     out, err = first.communicate(timeout=120)
     assert first.returncode == 0, err
     assert json.loads((tmp_path / "ev" / ".scara-eval-result").read_text())["pid"] == first.pid
-    late = run_cli("evals", *ONE_JOB, "--out", "ev", cwd=tmp_path)
+    late = run_cli("scara_evals", *ONE_JOB, "--out", "ev", cwd=tmp_path)
     assert late.returncode == 1 and "exists" in late.stderr
     assert [p.name for p in tmp_path.iterdir()] == ["ev"]
 
 
 def test_after_sigkill_the_next_run_into_the_same_out_works_and_names_the_leftover(tmp_path):
-    killed = start_cli("evals", *ONE_JOB, "--out", "ev", cwd=tmp_path)
+    killed = start_cli("scara_evals", *ONE_JOB, "--out", "ev", cwd=tmp_path)
     partial = wait_for(lambda: list(tmp_path.glob(".ev.partial-*")), 30, "the partial folder", killed)
     killed.kill()  # nothing can run on SIGKILL: the partial folder stays, the lock dies with the process
     killed.communicate()
-    res = run_cli("evals", *ONE_JOB, "--out", "ev", cwd=tmp_path)
+    res = run_cli("scara_evals", *ONE_JOB, "--out", "ev", cwd=tmp_path)
     assert res.returncode == 0 and f"note: {partial[0]} was left by a run that was killed" in res.stderr
     assert (tmp_path / "ev" / "metrics.json").is_file() and partial[0].is_dir()  # not removed: not this run's
     assert sorted(p.name for p in tmp_path.iterdir()) == sorted(["ev", partial[0].name])
@@ -204,7 +204,7 @@ def test_two_default_runs_started_in_the_same_second_get_two_folders(tmp_path):
     # both runs see the same clock: the default name is the same for both
     code = ("import sys, time; real = time.strftime; "
             "time.strftime = lambda f, *a: 'eval-20000101-000000' if f.startswith('eval-') else real(f, *a); "
-            "from evals.cli import main; sys.exit(main(sys.argv[1:]))")
+            "from scara_evals.cli import main; sys.exit(main(sys.argv[1:]))")
     procs = [start_cli("", cwd=tmp_path, argv=[sys.executable, "-c", code, *ONE_JOB]) for _ in range(2)]
     for p in procs:
         out, err = p.communicate(timeout=120)
@@ -220,7 +220,7 @@ def test_two_default_runs_started_in_the_same_second_get_two_folders(tmp_path):
 def test_a_signal_ends_the_workers_and_leaves_nothing(tmp_path, sig, to_group, code):
     args = ["--controllers", "pd_gravity,inverse_dynamics", "--ik", "none", "--scenarios", "sweep", "--workers", "2",
             "--no-figures", "--quiet", "--out", "ev"]
-    proc = start_cli("evals", *args, cwd=tmp_path)
+    proc = start_cli("scara_evals", *args, cwd=tmp_path)
     # its forkserver, resource tracker and two workers are up; let the workers get into their first jobs
     workers = wait_for(lambda: d if len(d := descendants(proc.pid)) >= 4 else None, 60, "the workers", proc)
     time.sleep(1.5)
@@ -273,7 +273,7 @@ def _past_step(run: Path, step: int, proc: subprocess.Popen) -> None:
 
 def test_ctrl_c_with_two_envs_keeps_model_buffer_and_history_at_one_step(tmp_path):
     run = tmp_path / "run"
-    proc = start_cli("training", "--out", "run", "--steps", "100000", "--n-envs", "2", *TINY_TRAIN,
+    proc = start_cli("scara_training", "--out", "run", "--steps", "100000", "--n-envs", "2", *TINY_TRAIN,
                      "--eval-every", "120", cwd=tmp_path)  # (the last --eval-every counts)
     _past_step(run, 120, proc)
     workers, t0 = descendants(proc.pid), time.monotonic()
@@ -295,14 +295,14 @@ def test_ctrl_c_with_two_envs_keeps_model_buffer_and_history_at_one_step(tmp_pat
 def test_sigterm_during_set_up_leaves_nothing_and_during_training_a_resumable_run(tmp_path):
     run = tmp_path / "run"
     args = ("--out", "run", "--steps", "100000", *TINY_TRAIN)
-    proc = start_cli("training", *args, cwd=tmp_path)
+    proc = start_cli("scara_training", *args, cwd=tmp_path)
     wait_for(lambda: list(tmp_path.iterdir()), 60, "the run to start writing", proc)
     proc.send_signal(signal.SIGTERM)
     out, err = proc.communicate(timeout=60)
     assert proc.returncode == 143, err
     assert listing(tmp_path) == [], "an interrupted set-up leaves nothing: the next run starts clean"
     # the same --out again: a new run, stopped by SIGTERM while it trains
-    proc = start_cli("training", *args, "--checkpoint-every", "100", cwd=tmp_path)
+    proc = start_cli("scara_training", *args, "--checkpoint-every", "100", cwd=tmp_path)
     _past_step(run, 100, proc)
     t0 = time.monotonic()
     proc.send_signal(signal.SIGTERM)
@@ -314,9 +314,10 @@ def test_sigterm_during_set_up_leaves_nothing_and_during_training_a_resumable_ru
     assert got["steps"] == {"model": step, "final.zip": step, "buffer": step} and step > 0
     config, state = (run / "config.json").read_bytes(), (run / "state.json").read_bytes()
     # a resume that cannot run changes nothing
-    res = run_cli("training", "--out", "run", "--resume", "--steps", str(step), "--no-progress", cwd=tmp_path)
+    res = run_cli("scara_training", "--out", "run", "--resume", "--steps", str(step), "--no-progress", cwd=tmp_path)
     assert res.returncode == 1 and f"must be > {step}" in res.stderr, res.stderr
     assert (run / "config.json").read_bytes() == config and (run / "state.json").read_bytes() == state
-    res = run_cli("training", "--out", "run", "--resume", "--steps", str(step + 30), "--no-progress", cwd=tmp_path)
+    res = run_cli("scara_training", "--out", "run", "--resume", "--steps", str(step + 30), "--no-progress",
+                  cwd=tmp_path)
     assert res.returncode == 0, res.stderr
     assert _read(run)["state"]["step"] == step + 30 and (run / "config.json").read_bytes() == config

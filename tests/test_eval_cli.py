@@ -8,11 +8,11 @@ import sys
 import numpy as np
 import pytest
 
-import baselines
-import policies
-from evals import cli
-from evals.metrics import metrics
-from evals.rollout import rollout
+import scara_baselines
+import scara_policies
+from scara_evals import cli
+from scara_evals.metrics import metrics
+from scara_evals.rollout import rollout
 
 
 def _tiny_sb3_model(path):
@@ -39,7 +39,7 @@ def test_cli_writes_tables_files_and_figures(tmp_path, capsys):
     data = json.loads((out / "metrics.json").read_text())
     row = next(m for m in data["scenarios"]["report"] if m["name"] == "inverse_dynamics")
     # the same rollout code as the baselines' tests: the numbers agree exactly
-    direct = metrics(rollout(baselines.make("inverse_dynamics"), seed=0, payload_mass=3.0))
+    direct = metrics(rollout(scara_baselines.make("inverse_dynamics"), seed=0, payload_mass=3.0))
     assert row["pos_rms_mm"] == direct["pos_rms_mm"] and row["pos_max_mm"] == direct["pos_max_mm"]
     assert 0.57 < row["steady_state_mm"] < 0.63  # the analytic gravity offset, the report's ≈ 0.6 mm
     ik = data["ik"][0]
@@ -54,7 +54,7 @@ def test_python_module_entry_point_and_own_policy(tmp_path):
     log = rollout(lambda obs, info: np.zeros(4, dtype=np.float32), seed=0, hold_time=0.0, window=0.5)
     m = metrics(log)
     assert m["pos_max_mm"] > 100.0 and log.termination == "position_error"  # without torque the quill falls
-    res = subprocess.run([sys.executable, "-m", "evals", "--help"], capture_output=True, text=True)
+    res = subprocess.run([sys.executable, "-m", "scara_evals", "--help"], capture_output=True, text=True)
     assert res.returncode == 0 and "--scenarios" in res.stdout
 
 
@@ -90,7 +90,7 @@ def test_a_crafted_sb3_zip_is_refused_unread_and_runs_only_with_trust_pickle(tmp
         err = capsys.readouterr().err.strip()
         assert err == f"scara-eval: --policy {policy}: {what} is a pickle (a stable-baselines3 zip), which can run " \
             "any code when it is loaded; pass --trust-pickle to load it anyway (only a file you trust), or give a " \
-            "policy folder with policy.json (python -m training.export)"
+            "policy folder with policy.json (python -m scara_training.export)"
         assert not malicious.marker.exists() and not (tmp_path / "o").exists() and ran == []
     # with the flag SB3 loads it (the payload runs: this is the code path the flag opens) after a warning
     assert cli.main([*base, "--policy", str(evil), "--out", str(tmp_path / "o"), "--trust-pickle"]) == 0
@@ -101,7 +101,7 @@ def test_a_crafted_sb3_zip_is_refused_unread_and_runs_only_with_trust_pickle(tmp
 def test_a_policy_folder_is_read_without_its_pickles(tmp_path, capsys, monkeypatch, malicious):
     ran = _no_jobs(monkeypatch)
     folder = tmp_path / "residual-id"
-    shutil.copytree(policies.SHIPPED["residual-id"], folder)
+    shutil.copytree(scara_policies.SHIPPED["residual-id"], folder)
     malicious.sb3_zip(folder / "model.zip", tmp_path / "evil.zip")
     (tmp_path / "evil.zip").replace(folder / "model.zip")  # a crafted zip beside the safe files is never read
     assert cli.main(["--controllers", "none", "--ik", "none", "--policy", str(folder), "--out", str(tmp_path / "o"),
@@ -193,7 +193,7 @@ def test_existing_folder_is_a_one_line_error(tmp_path, capsys):
 
 
 def test_process_exit_code_for_bad_input(tmp_path):
-    res = subprocess.run([sys.executable, "-m", "evals", "--controllers", "nope", "--out", str(tmp_path / "o")],
+    res = subprocess.run([sys.executable, "-m", "scara_evals", "--controllers", "nope", "--out", str(tmp_path / "o")],
                          capture_output=True, text=True)
     assert res.returncode != 0 and "valid:" in res.stderr
 

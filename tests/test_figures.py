@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from baselines import clik
-from evals import cli, plots
-from evals.runner import envelope, ik_log
+from scara_baselines import clik
+from scara_evals import cli, plots
+from scara_evals.runner import envelope, ik_log
 from scara_gym.params import ScaraParams
 from scara_gym.trajectory import report_trajectory
 

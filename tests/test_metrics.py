@@ -5,9 +5,9 @@ import math
 import numpy as np
 import pytest
 
-from baselines.clik import IKResult
-from evals.metrics import ik_metrics, metrics, wrap
-from evals.rollout import RolloutLog
+from scara_baselines.clik import IKResult
+from scara_evals.metrics import ik_metrics, metrics, wrap
+from scara_evals.rollout import RolloutLog
 
 
 def _log(t, error=None, tau=None, qd=None, saturated=None, compute=None, path_duration=None, knots=None):

@@ -34,8 +34,9 @@ def test_the_wheel_is_pure_python_and_builds_without_a_c_compiler(tmp_path):
     assert not [n for n in names if n.endswith((".so", ".pyd", ".c", ".dylib"))]
     assert "scara_gym/vector_env.py" in names
     # the shipped policy travels with the package, in the format that loads without pickle
-    assert {"policies/__init__.py", "policies/residual-id/policy.json", "policies/residual-id/policy.safetensors"} \
-        <= set(names)
+    shipped = {"scara_policies/__init__.py", "scara_policies/residual-id/policy.json",
+               "scara_policies/residual-id/policy.safetensors"}
+    assert shipped <= set(names)
 
 
 def test_no_raw_addresses_or_ctypes_in_the_project():

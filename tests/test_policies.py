@@ -13,10 +13,10 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-import policies
-from policies.features import Features
-from training.export import export
-from training.residual import env_kwargs, make_env
+import scara_policies
+from scara_policies.features import Features
+from scara_training.export import export
+from scara_training.residual import env_kwargs, make_env
 
 ROOT = Path(__file__).resolve().parents[1]
 TOLERANCE = 1e-5  #: |Δaction| allowed between the numpy forward pass and SB3 (both float32)
@@ -68,7 +68,7 @@ def _fresh(algo: str):
 def test_the_exported_policy_acts_as_sb3_predict(algo, tmp_path):
     model = _fresh(algo)
     export(model, {"algo": algo}, tmp_path, name="fresh")
-    policy = policies.load(tmp_path)
+    policy = scara_policies.load(tmp_path)
     worst, actions = against_sb3(model, policy)
     print(f"\n{algo}: max |Δaction| = {worst:.2e} over {len(actions)} observations")
     assert len(actions) >= 300 and worst <= TOLERANCE
@@ -78,14 +78,14 @@ def test_the_exported_policy_acts_as_sb3_predict(algo, tmp_path):
 
 
 def test_the_shipped_residual_id_is_its_model_zip():
-    from training.run import load_model
+    from scara_training.run import load_model
 
-    folder = policies.SHIPPED["residual-id"]
+    folder = scara_policies.SHIPPED["residual-id"]
     meta = json.loads((folder / "policy.json").read_text())
     assert meta["trained"]["source"]["sha256"] == hashlib.sha256((folder / "model.zip").read_bytes()).hexdigest(), \
-        "policy.* are not the export of model.zip: run `python -m training.export policies/residual-id`"
+        "policy.* are not the export of model.zip: run `python -m scara_training.export scara_policies/residual-id`"
     model = load_model(folder / "model.zip", "sac")
-    policy = policies.load(folder)
+    policy = scara_policies.load(folder)
     worst, actions = against_sb3(model, policy)
     print(f"\nresidual-id: max |Δaction| = {worst:.2e} over {len(actions)} observations")
     assert worst <= TOLERANCE and np.ptp(actions, axis=0).min() > 0.05
@@ -95,7 +95,7 @@ def test_the_shipped_residual_id_is_its_model_zip():
 
 
 def test_a_new_episode_resets_the_error_integral():
-    policy = policies.load(policies.SHIPPED["residual-id"])
+    policy = scara_policies.load(scara_policies.SHIPPED["residual-id"])
     env = gym.make("Scara-Track-v0", **policy.env_kwargs(), window=0.5, payload_mass=6.0)
     obs, info = env.reset(seed=0)
     first = policy(obs, info)
@@ -127,9 +127,9 @@ def _broken(folder: Path, change) -> Path:
     (lambda m: m["features"]["scales"].append(["secret", 1.0]), "features.scales must be a list of"),
 ])
 def test_a_damaged_policy_json_is_refused_naming_the_field(change, match, tmp_path):
-    folder = shutil.copytree(policies.SHIPPED["residual-id"], tmp_path / "p")
+    folder = shutil.copytree(scara_policies.SHIPPED["residual-id"], tmp_path / "p")
     with pytest.raises(ValueError, match=match) as exc:
-        policies.load(_broken(folder, change))
+        scara_policies.load(_broken(folder, change))
     assert str(exc.value).startswith(f"{folder / 'policy.json'}: ")
 
 
@@ -138,18 +138,18 @@ def test_a_damaged_policy_json_is_refused_naming_the_field(change, match, tmp_pa
     (lambda f: f.unlink(), "is not a policy folder: it has no policy.safetensors"),
 ])
 def test_damaged_weights_are_refused(damage, match, tmp_path):
-    folder = shutil.copytree(policies.SHIPPED["residual-id"], tmp_path / "p")
+    folder = shutil.copytree(scara_policies.SHIPPED["residual-id"], tmp_path / "p")
     damage(folder / "policy.safetensors")
     with pytest.raises(ValueError, match=match):
-        policies.load(folder)
+        scara_policies.load(folder)
 
 
 def test_a_core_install_evaluates_the_shipped_policy_without_torch_or_sb3(tmp_path):
     code = f"""
 import sys
-for name in ("torch", "stable_baselines3", "training"):
+for name in ("torch", "stable_baselines3", "scara_training"):
     sys.modules[name] = None  # any import of them fails: what a core install (no [train] extra) has
-from evals import cli
+from scara_evals import cli
 assert list(cli.shipped_policies()) == ["residual-id"]
 assert cli.main(["--controllers", "residual-id", "--ik", "none", "--no-figures", "--quiet", "--workers", "1",
                  "--out", {str(tmp_path / "ev")!r}]) == 0

@@ -14,12 +14,12 @@ import time
 import numpy as np
 import pytest
 
-import baselines
-import policies
-from evals.metrics import metrics
-from evals.rollout import rollout
-from training import run
-from training.residual import N_FEATURES, ResidualPolicy, env_kwargs, make_env, zero_last_layer
+import scara_baselines
+import scara_policies
+from scara_evals.metrics import metrics
+from scara_evals.rollout import rollout
+from scara_training import run
+from scara_training.residual import N_FEATURES, ResidualPolicy, env_kwargs, make_env, zero_last_layer
 
 TRACKING = ("pos_rms_mm", "pos_max_mm", "pos_rms_mm_x", "pos_rms_mm_y", "pos_rms_mm_z", "ori_rms_mrad",
             "ori_max_mrad", "steady_state_mm", "itae", "tau_rms_theta1", "tau_peak_d3", "tau_sq_integral",
@@ -33,7 +33,7 @@ def test_untrained_residual_policy_is_the_inverse_dynamics_baseline(algo):
     cfg = dict(run.DEFAULTS, algo=algo)
     model = run.make_model(cfg, DummyVecEnv([lambda: make_env(window=1.0)]), None)
     residual = rollout(ResidualPolicy(model), seed=0, **env_kwargs(hold_time=0.5))
-    base = rollout(baselines.make("inverse_dynamics"), seed=0, control_dt=0.01, hold_time=0.5)
+    base = rollout(scara_baselines.make("inverse_dynamics"), seed=0, control_dt=0.01, hold_time=0.5)
     m_res, m_base = metrics(residual), metrics(base)
     for key in TRACKING:
         assert m_res[key] == pytest.approx(m_base[key], abs=1e-9, rel=0), key
@@ -70,15 +70,15 @@ def test_smoke_train_save_resume_evaluate(tmp_path):
     # the SHA-256 of each pickle the run wrote; the safe files are the best model's (step 200), not the last one's
     assert state["sha256"] == {n: hashlib.sha256((out / state["checkpoint"] / n).read_bytes()).hexdigest()
                                for n in ("model.zip", "best.zip", "replay_buffer.pkl")}
-    assert acts_as(policies.load(out), run.load_model(out / "model.zip", "sac"))
-    assert not acts_as(policies.load(out), run.load_model(out / "final.zip", "sac"))
+    assert acts_as(scara_policies.load(out), run.load_model(out / "model.zip", "sac"))
+    assert not acts_as(scara_policies.load(out), run.load_model(out / "final.zip", "sac"))
     # resume continues from the checkpoint up to --steps, the total
     cfg2 = json.loads((out / "config.json").read_text())
     cfg2["steps"] = 500
     summary2 = run.train(cfg2, out, resume=True, progress=False)
     assert summary2["steps"] == 500 and run.load_model(out / "final.zip", "sac").num_timesteps == 500
     assert [h["steps"] for h in json.loads((out / "eval.json").read_text())] == [200, 400]
-    assert acts_as(policies.load(out), run.load_model(out / "model.zip", "sac"))
+    assert acts_as(scara_policies.load(out), run.load_model(out / "model.zip", "sac"))
     # the run folder evaluates through the evals
     policy, kw = run.load_run_policy(out)
     log = rollout(policy, seed=0, **{**kw, "window": 0.5, "hold_time": 0.0})
@@ -268,8 +268,8 @@ def test_a_run_of_an_older_scara_train_resumes_only_with_trust_pickle(tiny_run, 
     assert state["version"] == 2 and state["step"] == 160 and set(state["sha256"]) == {
         "model.zip", "best.zip", "replay_buffer.pkl"}
     # the safe files: exported from the older checkpoint's best.zip (step 120), not from the model at 160
-    assert acts_as(policies.load(out), run.load_model(out / "model.zip", "sac"))
-    assert not acts_as(policies.load(out), run.load_model(out / "final.zip", "sac"))
+    assert acts_as(scara_policies.load(out), run.load_model(out / "model.zip", "sac"))
+    assert not acts_as(scara_policies.load(out), run.load_model(out / "final.zip", "sac"))
 
 
 def test_init_from_a_zip_needs_trust_pickle_and_from_a_run_its_own_best_model(tiny_run, tmp_path, capsys,
@@ -287,7 +287,7 @@ def test_init_from_a_zip_needs_trust_pickle_and_from_a_run_its_own_best_model(ti
     # with the flag the zip is loaded by SB3 (its payload runs: the code path the flag opens)
     with_flag = dict(TINY, steps=20, learning_starts=1000, init=str(evil))
     assert run.train(with_flag, tmp_path / "c", progress=False, trust_pickle=True)["steps"] == 20
-    assert malicious.marker.exists() and policies.load(tmp_path / "c")
+    assert malicious.marker.exists() and scara_policies.load(tmp_path / "c")
 
 
 def test_a_signal_during_an_evaluation_drops_it_and_a_second_signal_keeps_the_last_checkpoint(tmp_path, monkeypatch):

@@ -10,7 +10,7 @@ import gymnasium as gym  # noqa: E402
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 
-import baselines  # noqa: E402
+import scara_baselines  # noqa: E402
 import scara_gym  # noqa: E402, F401
 from scara_gym.env import ScaraTrackEnv  # noqa: E402
 from scara_gym.tracking import INFO_KEYS, OBSERVATION_SLICES  # noqa: E402
@@ -97,13 +97,13 @@ def test_each_arm_is_the_single_env_with_its_seed(case):
 def test_each_arm_equals_the_single_env_with_a_batched_inner_controller():
     kwargs = {"control_dt": 0.005, "residual_scale": 0.02, "payload_range": (1.0, 5.0)}
     n, seed, steps = 3, 7, 200
-    venv = ScaraTrackVectorEnv(n, inner_controller=baselines.make("adaptive"), **kwargs)
+    venv = ScaraTrackVectorEnv(n, inner_controller=scara_baselines.make("adaptive"), **kwargs)
     obs, _ = venv.reset(seed=seed)
     rng = np.random.default_rng(0)
     actions = rng.uniform(-1, 1, (steps, n, 4)).astype(np.float32)
     vec = [venv.step(a) for a in actions]
     for arm in range(n):
-        env = ScaraTrackEnv(inner_controller=baselines.make("adaptive"), **kwargs)
+        env = ScaraTrackEnv(inner_controller=scara_baselines.make("adaptive"), **kwargs)
         env.reset(seed=seed + arm)
         for k in range(steps):
             o1, r1, *_, i1 = env.step(actions[k, arm])
@@ -255,11 +255,11 @@ def test_laws_on_numpy_columns_equal_the_per_arm_float_form():
     kwargs = {"control_dt": 0.005, "payload_range": (1.0, 5.0)}
     n, seed, steps = 6, 3, 60
     for name in ("pd_gravity", "inverse_dynamics", "robust", "os_inverse_dynamics"):
-        venv = ScaraTrackVectorEnv(n, inner_controller=baselines.make(name), **kwargs)
+        venv = ScaraTrackVectorEnv(n, inner_controller=scara_baselines.make(name), **kwargs)
         venv.reset(seed=seed)
         vec = [venv.step(np.zeros((n, 4), np.float32)) for _ in range(steps)]
         for arm in (0, n - 1):
-            env = ScaraTrackEnv(inner_controller=baselines.make(name), **kwargs)
+            env = ScaraTrackEnv(inner_controller=scara_baselines.make(name), **kwargs)
             env.reset(seed=seed + arm)
             for k in range(steps):
                 o1, *_, i1 = env.step(np.zeros(4, np.float32))

@@ -110,13 +110,13 @@ def _env_reward() -> str:
 
 
 def _metric_docs() -> str:
-    from evals.metrics import METRIC_DOCS
+    from scara_evals.metrics import METRIC_DOCS
 
     return "\n".join(["| metric | meaning |", "| --- | --- |"] + [f"| `{k}` | {v} |" for k, v in METRIC_DOCS.items()])
 
 
 def _scenarios() -> str:
-    from evals.scenarios import SCENARIOS
+    from scara_evals.scenarios import SCENARIOS
 
     rows = ["| scenario | runs | mode | env kwargs | what |", "| --- | --- | --- | --- | --- |"]
     for name, spec in SCENARIOS.items():
@@ -132,7 +132,7 @@ def _scenarios() -> str:
 def _residual_results() -> str:
     import json
 
-    path = ROOT / "policies" / "residual-id" / "verify.json"
+    path = ROOT / "scara_policies" / "residual-id" / "verify.json"
     if not path.is_file():
         return "(no shipped policy: run `make train`)"
     v = json.loads(path.read_text())

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from baselines.controller import Controller, diag4
+from scara_baselines.controller import Controller, diag4
 from scara_gym import dynamics
 from scara_gym.params import DYNAMIC_PARAMETER_NAMES, dynamic_parameters
 

@@ -1,12 +1,12 @@
 """The residual-RL formulation: ``Scara-Track-v0`` with the inverse-dynamics baseline inside, and the policy's
 features.
 
-- **Inner controller**: ``baselines.make("inverse_dynamics")`` with the nominal model (no payload knowledge), at
+- **Inner controller**: ``scara_baselines.make("inverse_dynamics")`` with the nominal model (no payload knowledge), at
   every 1 ms physics step.
 - **Policy rate**: ``control_dt`` = 10 ms; the action a ∈ [−1, 1]⁴ adds the residual a · ρ · τ_max with
   ρ = :data:`RESIDUAL_SCALE` = (0.02, 0.02, 0.2, 0.02): ±2 N m, ±1 N m, ±60 N, ±0.2 N m — room for the quill to
   carry a 6 kg payload the model does not know, little room to disturb the rest.
-- **Features** (:class:`policies.features.Features`): the env observation re-scaled so that millimetre errors are
+- **Features** (:class:`scara_policies.features.Features`): the env observation re-scaled so that millimetre errors are
   O(1), plus the integral of the operational-space error over the episode, so that a memoryless network can express
   integral action. The integral is part of the policy (reset with the episode), not of the env.
 - **Zero start**: the actor's last layer is zero-initialised, so the untrained deterministic policy outputs a = 0
@@ -20,10 +20,10 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-import policies
 import scara_gym  # noqa: F401  (registers the env)
-from policies.features import CONTROL_DT, FEATURE_SCALES, INTEGRAL_CLIP, INTEGRAL_SCALE, N_FEATURES, Features
-from policies.policy import RESIDUAL_SCALE, make_env_kwargs
+import scara_policies
+from scara_policies.features import CONTROL_DT, FEATURE_SCALES, INTEGRAL_CLIP, INTEGRAL_SCALE, N_FEATURES, Features
+from scara_policies.policy import RESIDUAL_SCALE, make_env_kwargs
 
 __all__ = ["CONTROL_DT", "FEATURE_SCALES", "INTEGRAL_CLIP", "INTEGRAL_SCALE", "N_FEATURES", "POSITION_SCALE",
            "RESIDUAL_SCALE", "Features", "ResidualFeatures", "ResidualPolicy", "REWARD", "TrainingPaths",
@@ -55,7 +55,7 @@ REWARD = {"position_scale": POSITION_SCALE, "orientation_scale": 0.01,
 
 def env_spec(**overrides: Any) -> dict[str, Any]:
     """The residual env as JSON data (the inner controller by name): what a policy file records."""
-    return {**policies.residual_env(CONTROL_DT, **REWARD), **overrides}
+    return {**scara_policies.residual_env(CONTROL_DT, **REWARD), **overrides}
 
 
 def env_kwargs(**overrides: Any) -> dict[str, Any]:
@@ -64,7 +64,7 @@ def env_kwargs(**overrides: Any) -> dict[str, Any]:
 
 
 def make_env(**overrides: Any) -> gym.Env:
-    """The residual training/evaluation env (features included)."""
+    """The residual scara_training/evaluation env (features included)."""
     return ResidualFeatures(gym.make("Scara-Track-v0", **env_kwargs(**overrides)))
 
 
@@ -95,11 +95,11 @@ class TrainingPaths(gym.Wrapper):
         return self.env.reset(options={"trajectory": traj, "payload_mass": payload, **(options or {})})
 
 
-class ResidualPolicy(policies.ResidualPolicy):
-    """A trained SB3 model as a ``policy(obs, info)`` on the residual env's *base* observation (for ``evals``)."""
+class ResidualPolicy(scara_policies.ResidualPolicy):
+    """A trained SB3 model as a ``policy(obs, info)`` on the residual env's *base* observation (for ``scara_evals``)."""
 
     def __init__(self, model, control_dt: float = CONTROL_DT, name: str = "residual-id") -> None:
-        super().__init__(policies.predict_actor(model), Features(control_dt), name=name)
+        super().__init__(scara_policies.predict_actor(model), Features(control_dt), name=name)
         self.model = model
 
 

@@ -2,7 +2,7 @@
 integral of the operational-space error over the episode (the policy's own state, reset with the episode), so that a
 memoryless network can express integral action.
 
-Shared by the training wrapper (``training.residual.ResidualFeatures``) and every loaded policy; a policy file
+Shared by the training wrapper (``scara_training.residual.ResidualFeatures``) and every loaded policy; a policy file
 records its :meth:`Features.spec`, and :meth:`Features.from_spec` rebuilds the same features from it.
 """
 

@@ -1,10 +1,10 @@
-"""``scara-train`` (and ``python -m training``): train a residual policy on top of inverse dynamics.
+"""``scara-train`` (and ``python -m scara_training``): train a residual policy on top of inverse dynamics.
 
 A run folder (what it guarantees after each kind of interruption: ``docs/reliability.md``):
 
 - ``config.json``: everything needed to rebuild the env and reproduce the numbers, written once at creation;
 - ``checkpoints/step-N/``: ``model.zip``, ``replay_buffer.pkl`` (SAC, TD3), ``eval.json``, ``best.zip`` and the best
-  model's safe files ``policy.json`` + ``policy.safetensors`` (:mod:`training.export`), all of step N;
+  model's safe files ``policy.json`` + ``policy.safetensors`` (:mod:`scara_training.export`), all of step N;
 - ``state.json``: the manifest, written atomically last at every checkpoint: the step, the checkpoint folder, the
   target step count (``--steps`` is always the total), the best evaluation, the SHA-256 of the checkpoint's pickles
   (``--resume`` and ``--init RUN`` load only those files; anything else needs ``--trust-pickle``);
@@ -36,7 +36,7 @@ from typing import Any
 
 import numpy as np
 
-from evals.output import (
+from scara_evals.output import (
     FileLock,
     Interrupted,
     StopSignals,
@@ -47,9 +47,9 @@ from evals.output import (
     partial_dir,
     remove_if_empty,
 )
-from policies.policy import JSON_FILE, WEIGHTS_FILE
-from training.export import export
-from training.residual import (
+from scara_policies.policy import JSON_FILE, WEIGHTS_FILE
+from scara_training.export import export
+from scara_training.residual import (
     CONTROL_DT,
     POSITION_SCALE,
     ResidualPolicy,
@@ -185,8 +185,8 @@ def make_venv(config: dict):
 
 def evaluate(model, config: dict, quick: bool = False) -> dict[str, Any]:
     """The evals' metrics of the policy on held-out whole paths (and the report scenario)."""
-    from evals.metrics import metrics
-    from evals.rollout import rollout
+    from scara_evals.metrics import metrics
+    from scara_evals.rollout import rollout
     from scara_gym.trajectory import random_path
 
     rng = np.random.default_rng(config["eval_path_seed"])
@@ -288,7 +288,7 @@ def init_source(init: str | Path, trust_pickle: bool = False) -> tuple[Path, str
 
 def load_run_policy(folder: Path):
     """(policy, env kwargs) of a run folder's SB3 model.zip, for this project's own runs (a pickle load)."""
-    from evals.runner import load_sb3_run
+    from scara_evals.runner import load_sb3_run
 
     return load_sb3_run(Path(folder))
 

@@ -1,4 +1,4 @@
-"""Trained policies as data, and their loader: ``policies.load(folder)`` reads a folder's ``policy.json`` and
+"""Trained policies as data, and their loader: ``scara_policies.load(folder)`` reads a folder's ``policy.json`` and
 ``policy.safetensors`` (no pickle, no torch) into a numpy ``policy(obs, info) -> action`` with its own features and
 the env it was trained in (``policy.env_kwargs()``). The shipped policies are data folders beside this file.
 
@@ -10,8 +10,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from policies.features import CONTROL_DT, N_FEATURES, Features
-from policies.policy import (
+from scara_policies.features import CONTROL_DT, N_FEATURES, Features
+from scara_policies.policy import (
     JSON_FILE,
     MLP,
     RESIDUAL_SCALE,

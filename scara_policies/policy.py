@@ -7,7 +7,7 @@ actor's weights), loaded into a numpy forward pass. Neither file can run code wh
     {"format": "scara-gym-policy", "version": 1, "name": "residual-id", "algo": "sac",
      "architecture": {"layers": [35, 64, 64, 4], "activation": "relu", "output": "tanh",
                       "action_low": [-1, -1, -1, -1], "action_high": [1, 1, 1, 1]},
-     "features": {"kind": "residual-v1", "control_dt": 0.01, ...},          (policies.features.Features.spec)
+     "features": {"kind": "residual-v1", "control_dt": 0.01, ...},          (scara_policies.features.Features.spec)
      "env": {"inner_controller": "inverse_dynamics", "control_dt": 0.01, "residual_scale": [...], ...},
      "trained": {...}}                                                       (provenance only; not read)
 
@@ -28,8 +28,8 @@ import numpy as np
 from safetensors import SafetensorError
 from safetensors.numpy import load_file
 
-import baselines
-from policies.features import CONTROL_DT, Features
+import scara_baselines
+from scara_policies.features import CONTROL_DT, Features
 
 FORMAT, VERSION = "scara-gym-policy", 1
 JSON_FILE, WEIGHTS_FILE = "policy.json", "policy.safetensors"
@@ -106,7 +106,7 @@ def residual_env(control_dt: float = CONTROL_DT, **more: Any) -> dict[str, Any]:
 def make_env_kwargs(env: dict[str, Any]) -> dict[str, Any]:
     """The env kwargs of :func:`residual_env` data, with the inner controller built by name."""
     kw = {k: v for k, v in env.items() if k != "residual_scale"}
-    kw["inner_controller"] = baselines.make(env["inner_controller"])
+    kw["inner_controller"] = scara_baselines.make(env["inner_controller"])
     kw["residual_scale"] = tuple(env["residual_scale"])
     return kw
 
@@ -199,8 +199,8 @@ def _env(env: Any, control_dt: float) -> dict[str, Any]:
     unknown = sorted(set(env) - set(ENV_KEYS))
     if unknown:
         raise ValueError(f"env: unknown keys {', '.join(unknown)} (known: {', '.join(ENV_KEYS)})")
-    if env.get("inner_controller") not in baselines.names():
-        raise ValueError(f"env.inner_controller must be one of {', '.join(baselines.names())}, "
+    if env.get("inner_controller") not in scara_baselines.names():
+        raise ValueError(f"env.inner_controller must be one of {', '.join(scara_baselines.names())}, "
                          f"got {env.get('inner_controller')!r}")
     if env.get("control_dt") != control_dt:
         raise ValueError(f"env.control_dt ({env.get('control_dt')!r}) must equal features.control_dt ({control_dt})")

@@ -1,8 +1,8 @@
 """Write a trained SB3 model as a policy folder's safe files (``policy.json`` + ``policy.safetensors``), which
-``policies.load`` reads without pickle or torch (the format: :mod:`policies.policy`).
+``scara_policies.load`` reads without pickle or torch (the format: :mod:`scara_policies.policy`).
 
-Run: ``python -m training.export FOLDER`` reads ``FOLDER/model.zip`` and ``FOLDER/config.json`` (a run folder or
-``policies/residual-id``) and writes the two files beside them. It loads the zip — a pickle that can run code: run
+Run: ``python -m scara_training.export FOLDER`` reads ``FOLDER/model.zip`` and ``FOLDER/config.json`` (a run folder or
+``scara_policies/residual-id``) and writes the two files beside them. It loads the zip — a pickle that can run code: run
 it on models you trust (your own runs, the shipped one).
 """
 
@@ -17,10 +17,10 @@ from typing import Any
 
 import numpy as np
 
-from evals.output import atomic_write_bytes, atomic_write_text
-from policies.features import CONTROL_DT, Features
-from policies.policy import FORMAT, JSON_FILE, VERSION, WEIGHTS_FILE
-from training.residual import POSITION_SCALE, env_spec
+from scara_evals.output import atomic_write_bytes, atomic_write_text
+from scara_policies.features import CONTROL_DT, Features
+from scara_policies.policy import FORMAT, JSON_FILE, VERSION, WEIGHTS_FILE
+from scara_training.residual import POSITION_SCALE, env_spec
 
 #: torch activation class name → the policy file's name for it
 ACTIVATIONS = {"ReLU": "relu", "Tanh": "tanh"}
@@ -104,13 +104,13 @@ def export(model, config: dict[str, Any], folder: str | Path, name: str | None =
 
 def export_folder(folder: str | Path) -> Path:
     """Export ``folder/model.zip`` trained with ``folder/config.json`` beside them (loads the zip: a pickle)."""
-    from training.run import load_model
+    from scara_training.run import load_model
 
     folder = Path(folder)
     model_path, config_path = folder / "model.zip", folder / "config.json"
     missing = [p.name for p in (model_path, config_path) if not p.is_file()]
     if missing:
-        raise ValueError(f"{folder} has no {' or '.join(missing)} (python -m training.export needs both)")
+        raise ValueError(f"{folder} has no {' or '.join(missing)} (python -m scara_training.export needs both)")
     config = json.loads(config_path.read_text())
     if not isinstance(config, dict) or config.get("algo") not in ("sac", "td3", "ppo"):
         raise ValueError(f"{config_path} names no algo (sac, td3 or ppo)")
@@ -118,14 +118,14 @@ def export_folder(folder: str | Path) -> Path:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m training.export FOLDER``: exit code 0, or 1 with a one-line message."""
-    ap = argparse.ArgumentParser(prog="python -m training.export", description=__doc__.splitlines()[0])
-    ap.add_argument("folder", help="a folder with model.zip and config.json (a run folder, policies/residual-id)")
+    """``python -m scara_training.export FOLDER``: exit code 0, or 1 with a one-line message."""
+    ap = argparse.ArgumentParser(prog="python -m scara_training.export", description=__doc__.splitlines()[0])
+    ap.add_argument("folder", help="a folder with model.zip and config.json (a run folder, scara_policies/residual-id)")
     args = ap.parse_args(argv)
     try:
         export_folder(args.folder)
     except (ValueError, OSError) as exc:
-        print(f"python -m training.export: {exc}", file=sys.stderr)
+        print(f"python -m scara_training.export: {exc}", file=sys.stderr)
         return 1
     print(f"wrote {Path(args.folder) / JSON_FILE} and {Path(args.folder) / WEIGHTS_FILE}")
     return 0

@@ -1,6 +1,7 @@
 """Report-style figures (matplotlib, headless): per controller, per IK algorithm, and comparisons.
 
-The logs come from :mod:`evals.runner`, decimated to a min and a max per bin (:func:`evals.runner.envelope`).
+The logs come from :mod:`scara_evals.runner`, decimated to a min and a max per bin
+(:func:`scara_evals.runner.envelope`).
 Units on every axis; the angles θ1, θ2, θ4 [rad] and the stroke d3 [m] never share an axis, nor the torques
 τ1, τ2, τ4 [N m] and the quill force f3 [N].
 """

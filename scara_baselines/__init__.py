@@ -1,16 +1,16 @@
 """The report's controllers as baseline policies, and its IK algorithms.
 
-``baselines.make("robust", eps=0.001)`` builds a controller by name with the report's gains as defaults; any gain
-can be overridden by keyword. ``baselines.clik.ALGORITHMS`` holds the IK algorithms.
+``scara_baselines.make("robust", eps=0.001)`` builds a controller by name with the report's gains as defaults; any gain
+can be overridden by keyword. ``scara_baselines.clik.ALGORITHMS`` holds the IK algorithms.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
 
-from baselines.controller import Controller
-from baselines.joint_space import Adaptive, InverseDynamics, PDGravity, Robust
-from baselines.operational_space import OperationalSpaceInverseDynamics
+from scara_baselines.controller import Controller
+from scara_baselines.joint_space import Adaptive, InverseDynamics, PDGravity, Robust
+from scara_baselines.operational_space import OperationalSpaceInverseDynamics
 
 #: name → factory; the report's gains are the defaults.
 REGISTRY: dict[str, Callable[..., Controller]] = {

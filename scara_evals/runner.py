@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-import policies
+import scara_policies
 
 PLOT_DECIMATION = 10  #: logs returned for plotting keep a min and a max per 10 rows (see :func:`envelope`)
 
@@ -71,12 +71,12 @@ class Job:
 #: The refusal of a pickle without --trust-pickle (one line; ``{what}`` names the file).
 PICKLE_REFUSED = ("{what} is a pickle (a stable-baselines3 zip), which can run any code when it is loaded; pass "
                   "--trust-pickle to load it anyway (only a file you trust), or give a policy folder with "
-                  "policy.json (python -m training.export)")
+                  "policy.json (python -m scara_training.export)")
 
 
 def needs_pickle(path: str | Path) -> bool:
     """Whether loading ``path`` unpickles it: anything but a policy folder in the safe format."""
-    return not policies.is_policy_folder(path)
+    return not scara_policies.is_policy_folder(path)
 
 
 def load_policy(path: str | Path, trust_pickle: bool = False) -> tuple[Any, dict[str, Any]]:
@@ -85,8 +85,8 @@ def load_policy(path: str | Path, trust_pickle: bool = False) -> tuple[Any, dict
     p = Path(path)
     if not p.exists():
         raise ValueError(f"policy {str(path)!r} does not exist")
-    if policies.is_policy_folder(p):
-        policy = policies.load(p)
+    if scara_policies.is_policy_folder(p):
+        policy = scara_policies.load(p)
         return policy, policy.env_kwargs()
     if not trust_pickle:
         what = f"{p}/model.zip" if p.is_dir() else str(p)
@@ -109,7 +109,7 @@ def load_sb3_zip(path: Path):
     raise ValueError(f"policy file {str(path)!r} is not a readable stable-baselines3 model ({'; '.join(errors)})")
 
 
-def load_sb3_run(folder: Path) -> tuple[policies.ResidualPolicy, dict[str, Any]]:
+def load_sb3_run(folder: Path) -> tuple[scara_policies.ResidualPolicy, dict[str, Any]]:
     """(policy, env kwargs) of a training run folder's SB3 ``model.zip`` (a pickle load: trusted folders only)."""
     folder = Path(folder)
     cfg_path, model_path = folder / "config.json", folder / "model.zip"
@@ -122,11 +122,11 @@ def load_sb3_run(folder: Path) -> tuple[policies.ResidualPolicy, dict[str, Any]]
         model = {"sac": SAC, "td3": TD3, "ppo": PPO}[config["algo"]].load(str(model_path), device="cpu")
     except Exception as exc:  # noqa: BLE001 - any unreadable file is reported the same way
         raise ValueError(f"run folder {folder} cannot be loaded: {type(exc).__name__}: {exc}") from None
-    control_dt = config.get("control_dt", policies.CONTROL_DT)
-    env = policies.residual_env(control_dt, **({"position_scale": config["position_scale"]}
+    control_dt = config.get("control_dt", scara_policies.CONTROL_DT)
+    env = scara_policies.residual_env(control_dt, **({"position_scale": config["position_scale"]}
                                               if "position_scale" in config else {}))
-    policy = policies.ResidualPolicy(policies.predict_actor(model), policies.Features(control_dt), env,
-                                     name=config.get("name", "residual-id"))
+    policy = scara_policies.ResidualPolicy(scara_policies.predict_actor(model), scara_policies.Features(control_dt),
+                                           env, name=config.get("name", "residual-id"))
     return policy, policy.env_kwargs()
 
 
@@ -138,9 +138,9 @@ def run_job(job: Job) -> dict[str, Any]:
 def run_unit(jobs: list[Job]) -> list[dict[str, Any]]:
     """Run jobs that go together: one IK or policy job, or controller jobs of one scenario and mode — those as one
     vector rollout (one arm per job; each controller object drives its own arms)."""
-    import baselines
-    from baselines.joint_space import Robust
-    from evals.rollout import rollout, rollout_batch
+    import scara_baselines
+    from scara_baselines.joint_space import Robust
+    from scara_evals.rollout import rollout, rollout_batch
 
     first = jobs[0]
     if first.kind == "ik":
@@ -151,7 +151,7 @@ def run_unit(jobs: list[Job]) -> list[dict[str, Any]]:
         return [_result(first, log)]
     if first.kind != "controller":
         raise ValueError(f"unknown job kind {first.kind!r}")
-    made = {name: baselines.make(name) for name in dict.fromkeys(j.name for j in jobs)}
+    made = {name: scara_baselines.make(name) for name in dict.fromkeys(j.name for j in jobs)}
     env = {k: v for k, v in first.env.items() if k != "payload_mass"}
     options = [{"payload_mass": j.env["payload_mass"]} if "payload_mass" in j.env else {} for j in jobs]
     logs = rollout_batch([made[j.name] for j in jobs], [j.seed for j in jobs], [j.label for j in jobs], options,
@@ -165,8 +165,8 @@ def run_unit(jobs: list[Job]) -> list[dict[str, Any]]:
 
 
 def _ik_result(job: Job) -> dict[str, Any]:
-    from baselines import clik
-    from evals.metrics import ik_metrics
+    from scara_baselines import clik
+    from scara_evals.metrics import ik_metrics
     from scara_gym.params import ScaraParams
     from scara_gym.trajectory import report_trajectory
 
@@ -200,7 +200,7 @@ def ik_log(result, traj, params) -> dict[str, Any]:
 
 
 def _result(job: Job, log) -> dict[str, Any]:
-    from evals.metrics import metrics
+    from scara_evals.metrics import metrics
 
     m = metrics(log)
     m.update(scenario=job.scenario, seed=job.seed, payload_mass=log.payload_mass)
@@ -223,8 +223,8 @@ def robust_phase_plane(controller, arm: int, log) -> dict[str, Any]:
     """The boundary-layer data of a robust controller's arm, at every control step t [s] (not decimated: a
     phase-plane curve pairs q̃ with q̃̇): q̃ = q_d − q [rad, m], q̃̇ [rad/s, m/s], and the controller's ε and
     diag Q₂₂ (z = Q₂₂ q̃̇). q_d is the joint reference the controller tracks."""
-    from baselines.clik import DT
-    from baselines.controller import joint_reference
+    from scara_baselines.clik import DT
+    from scara_baselines.controller import joint_reference
 
     table = joint_reference(controller.reference, controller.tasks[arm])
     rows = table[np.clip(np.rint(log.t / DT).astype(np.int64), 0, len(table) - 1)]
@@ -294,7 +294,7 @@ def summarise(results: list[dict]) -> dict[str, Any]:
             by_scenario.setdefault(r["job"].scenario, []).append(r["metrics"])
     for rows in by_scenario.values():
         rows.sort(key=lambda m: (str(m["name"]), float(m.get("payload_mass", 0.0)), int(m.get("seed", 0))))
-    from baselines.clik import ALGORITHMS
+    from scara_baselines.clik import ALGORITHMS
 
     order = {name: i for i, name in enumerate(ALGORITHMS)}  # the report's order
     ik_rows.sort(key=lambda m: order.get(str(m["name"]), 99))

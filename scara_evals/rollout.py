@@ -1,10 +1,10 @@
 """One rollout function for every policy: a baseline controller, a trained model, or any callable.
 
 The rollout logs arrays (time, joint state, tool pose, reference, error, torque, compute time per control step,
-clipping, saturation, and the internal state a controller exposes through ``log_state()``); :mod:`evals.metrics`
+clipping, saturation, and the internal state a controller exposes through ``log_state()``); :mod:`scara_evals.metrics`
 computes every figure from those arrays only, so training logs and the evaluation can never disagree.
 
-- A :class:`baselines.Controller` runs as the env's inner controller at every physics step (exact float64 torques;
+- A :class:`scara_baselines.Controller` runs as the env's inner controller at every physics step (exact float64 torques;
   the action is a zero residual), over all runs of a scenario at once (:func:`rollout_batch`, one arm per run of the
   vector env). Its compute time per control step is the sum of its calls in that step, divided by the arms.
 - Anything with ``predict(obs, deterministic=True)`` (a stable-baselines3 model) or a callable
@@ -56,7 +56,7 @@ def _as_policy(policy) -> Callable[[np.ndarray, dict], np.ndarray]:
         return lambda obs, info: policy.predict(obs, deterministic=True)[0]
     if callable(policy):
         return policy
-    raise ValueError(f"policy must be a baselines.Controller, an object with predict(), or a callable "
+    raise ValueError(f"policy must be a scara_baselines.Controller, an object with predict(), or a callable "
                      f"policy(obs, info) -> action; got {type(policy).__name__}")
 
 
@@ -110,7 +110,7 @@ def rollout_batch(controllers, seeds: list[int], names: list[str] | str | None =
     arms: it is reset with their tasks together). ``options`` holds each arm's reset options (e.g. its payload).
     The compute time of a step is each controller's time in it divided by its number of arms.
     """
-    from baselines.controller import Group
+    from scara_baselines.controller import Group
     from scara_gym.vector_env import ScaraTrackVectorEnv
 
     if mode not in ("inner", "policy"):

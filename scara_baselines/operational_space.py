@@ -11,8 +11,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from baselines.clik import DT as REF_DT
-from baselines.controller import Controller, diag4
+from scara_baselines.clik import DT as REF_DT
+from scara_baselines.controller import Controller, diag4
 from scara_gym import dynamics, kinematics
 from scara_gym.task import Task
 from scara_gym.tracking import error

@@ -1,4 +1,4 @@
-"""``scara-eval`` (and ``python -m evals``): run baselines, IK algorithms and policies over scenarios.
+"""``scara-eval`` (and ``python -m scara_evals``): run baselines, IK algorithms and policies over scenarios.
 
 With no arguments: every baseline and every IK algorithm on the ``report`` scenario; prints the tables, writes
 ``metrics.json``, ``metrics.csv``, ``report.md`` and figures to a new folder. Every argument is checked before any
@@ -23,17 +23,17 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import baselines
-import policies
-from baselines.clik import ALGORITHMS
-from evals.output import InputError, Interrupted, ResultFolder, StopSignals
-from evals.runner import Job, load_policy, mean_over_seeds, needs_pickle, run_jobs, summarise
-from evals.scenarios import SCENARIOS, jobs_for
+import scara_baselines
+import scara_policies
+from scara_baselines.clik import ALGORITHMS
+from scara_evals.output import InputError, Interrupted, ResultFolder, StopSignals
+from scara_evals.runner import Job, load_policy, mean_over_seeds, needs_pickle, run_jobs, summarise
+from scara_evals.scenarios import SCENARIOS, jobs_for
 
 
 def shipped_policies() -> dict[str, Path]:
     """The shipped policies present in the safe format (they need neither stable-baselines3 nor torch)."""
-    return policies.shipped()
+    return scara_policies.shipped()
 
 
 CONTROLLER_COLUMNS = (
@@ -86,7 +86,7 @@ _at_least_one.__name__ = "int"  # argparse: "invalid int value: 'x'"
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap = argparse.ArgumentParser(prog="scara-eval", description=__doc__.splitlines()[0])
     ap.add_argument("--controllers", default="all", help="comma list or 'all'/'none' "
-                    f"({', '.join(baselines.names() + list(policies.SHIPPED))})")
+                    f"({', '.join(scara_baselines.names() + list(scara_policies.SHIPPED))})")
     ap.add_argument("--ik", default="all", help=f"comma list or 'all'/'none' ({', '.join(ALGORITHMS)})")
     ap.add_argument("--scenarios", default="report", help=f"comma list or 'all' ({', '.join(SCENARIOS)})")
     ap.add_argument("--policy", action="append", default=[], help="a trained policy: a folder with policy.json "
@@ -155,7 +155,7 @@ def _check_pickle(p: Path, trust_pickle: bool) -> None:
         what = "its model.zip" if p.is_dir() else "it"
         raise InputError(f"--policy {p}: {what} is a pickle (a stable-baselines3 zip), which can run any code "
                          "when it is loaded; pass --trust-pickle to load it anyway (only a file you trust), or give a "
-                         "policy folder with policy.json (python -m training.export)")
+                         "policy folder with policy.json (python -m scara_training.export)")
     print(f"scara-eval: warning: --trust-pickle: loading {p}, a pickle that can run any code; do this only for "
           "files you trust", file=sys.stderr)
 
@@ -227,7 +227,7 @@ def prepare(args: argparse.Namespace) -> Plan:
     out = Path(args.out) if args.out else Path("results") / time.strftime("eval-%Y%m%d-%H%M%S")
     folder = ResultFolder(out, force=args.force, fresh=args.out is None)
     shipped = shipped_policies()
-    controllers = _select(args.controllers, baselines.names() + list(shipped), "controller", "--controllers")
+    controllers = _select(args.controllers, scara_baselines.names() + list(shipped), "controller", "--controllers")
     iks = _select(args.ik, list(ALGORITHMS), "IK algorithm", "--ik")
     scenarios = _select(args.scenarios, list(SCENARIOS), "scenario", "--scenarios")
     folder.check()
@@ -238,8 +238,8 @@ def prepare(args: argparse.Namespace) -> Plan:
     jobs = build_jobs(controllers, iks, scenarios, paths, args.seeds, args.trust_pickle)
     if not jobs:
         raise InputError("nothing to run (no controller, IK algorithm or policy selected)")
-    labels = policy_labels(paths, set(baselines.names()))
-    return Plan(jobs, labels, folder, [c for c in controllers if c in baselines.names()] if args.video else [])
+    labels = policy_labels(paths, set(scara_baselines.names()))
+    return Plan(jobs, labels, folder, [c for c in controllers if c in scara_baselines.names()] if args.video else [])
 
 
 def write_results(folder: Path, summary: dict, logs: dict, args: argparse.Namespace, elapsed: float) -> None:
@@ -276,7 +276,7 @@ def _file_name(label: str) -> str:
 
 def make_figures(folder: Path, summary: dict, logs: dict) -> None:
     """Every figure the kept logs allow, into ``folder`` (the list: docs/evals.md)."""
-    from evals import plots
+    from scara_evals import plots
 
     keys = sorted(logs)  # by name: the same colours and order in every run
     report_logs = {name: logs[(scenario, name)] for scenario, name in keys if scenario == "report"}
@@ -297,7 +297,7 @@ def make_figures(folder: Path, summary: dict, logs: dict) -> None:
 
 def ik_figures(folder: Path, ik_logs: dict[str, dict]) -> None:
     """One figure per IK algorithm; the J† paths and the manipulability along the path, if those ran."""
-    from evals import plots
+    from scara_evals import plots
 
     for name, log in ik_logs.items():
         plots.ik_figure(name, log, folder / f"ik_{name}.png")
@@ -318,7 +318,7 @@ def make_videos(folder: Path, controllers: list[str]) -> None:
     zero = np.zeros(4, dtype=np.float32)
 
     for name in controllers:
-        ctrl = baselines.make(name)
+        ctrl = scara_baselines.make(name)
         env = gym.make("Scara-Track-v0", inner_controller=ctrl, control_dt=0.04, render_mode="rgb_array",
                        width=640, height=480)
         record_episode(env, lambda obs, info: zero, folder / f"video_{name}.mp4", fps=25, max_frames=2000)

@@ -4,10 +4,10 @@
 2. no payload (where ID's model is exact): the residual's RMS error;
 3. held-out random paths (a seed no training run uses) with payloads drawn in [1, 5] kg: residual vs ID per path.
 
-Run: .venv/bin/python -m training.verify FOLDER [--paths 20]   (writes FOLDER/verify.json)
+Run: .venv/bin/python -m scara_training.verify FOLDER [--paths 20]   (writes FOLDER/verify.json)
 
-FOLDER is a policy folder (``policy.json`` + ``policy.safetensors``: a run folder, ``policies/residual-id``); the
-policy is the numpy forward pass ``policies.load`` reads, the one ``scara-eval`` runs.
+FOLDER is a policy folder (``policy.json`` + ``policy.safetensors``: a run folder, ``scara_policies/residual-id``); the
+policy is the numpy forward pass ``scara_policies.load`` reads, the one ``scara-eval`` runs.
 """
 
 from __future__ import annotations
@@ -19,20 +19,20 @@ from pathlib import Path
 
 import numpy as np
 
-import baselines
-import policies
-from evals.metrics import metrics
-from evals.rollout import rollout
+import scara_baselines
+import scara_policies
+from scara_evals.metrics import metrics
+from scara_evals.rollout import rollout
 
 HELD_OUT_SEED = 9000  #: the random paths and payloads of the verification; training uses 1000 and 5000
 
 
-def compare(policy: policies.ResidualPolicy, payload: float, trajectory=None) -> dict:
+def compare(policy: scara_policies.ResidualPolicy, payload: float, trajectory=None) -> dict:
     """The residual policy and its base controller alone on one path and payload: their tracking metrics."""
     opts = {"trajectory": trajectory} if trajectory is not None else None
     kw = policy.env_kwargs()
     res = metrics(rollout(policy, seed=0, reset_options=opts, **kw, payload_mass=payload))
-    base = metrics(rollout(baselines.make(policy.env["inner_controller"]), seed=0, reset_options=opts,
+    base = metrics(rollout(scara_baselines.make(policy.env["inner_controller"]), seed=0, reset_options=opts,
                            control_dt=kw["control_dt"], payload_mass=payload))
     keys = ("pos_rms_mm", "pos_max_mm", "steady_state_mm", "saturation_fraction")
     return {"payload_mass": payload, "residual": {k: res[k] for k in keys},
@@ -40,16 +40,16 @@ def compare(policy: policies.ResidualPolicy, payload: float, trajectory=None) ->
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m training.verify")
+    ap = argparse.ArgumentParser(prog="python -m scara_training.verify")
     ap.add_argument("run", help="a policy folder (policy.json + policy.safetensors)")
     ap.add_argument("--paths", type=int, default=20)
     args = ap.parse_args(argv)
     from scara_gym.trajectory import random_path
 
     try:
-        policy = policies.load(args.run)
+        policy = scara_policies.load(args.run)
     except ValueError as exc:
-        print(f"python -m training.verify: {exc}", file=sys.stderr)
+        print(f"python -m scara_training.verify: {exc}", file=sys.stderr)
         return 1
     out = {"report": compare(policy, 3.0), "no_payload": compare(policy, 0.0), "held_out": []}
     rng = np.random.default_rng(HELD_OUT_SEED)

@@ -7,7 +7,7 @@ which it is called) and is then a function of its state and of (t, q, q̇) for N
   → τ (N, 4) (``gym.make("Scara-Track-v0", inner_controller=controller)`` passes N = 1; the vector env N);
   ``controller(t, q, qd)`` with one state (q of shape (4,)) returns τ (4,);
 - as a Gymnasium policy: ``action = controller.policy(obs, info)`` with ``controller.reset(task)`` after each
-  ``env.reset`` (``evals`` does this); the action is τ / τ_max, clipped to [−1, 1].
+  ``env.reset`` (``scara_evals`` does this); the action is τ / τ_max, clipped to [−1, 1].
 
 ``reset(tasks)`` starts every arm (a list of tasks, one per arm; one Task is one arm); ``reset(tasks, arms=ids)``
 restarts only the arms ``ids`` (the vector env's autoreset). Arms share the robot's geometry; the nominal payload
@@ -23,8 +23,8 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from baselines.clik import DT as CLIK_DT
-from baselines.clik import cached_reference
+from scara_baselines.clik import DT as CLIK_DT
+from scara_baselines.clik import cached_reference
 from scara_gym import dynamics
 from scara_gym.params import ScaraParams
 from scara_gym.task import Task

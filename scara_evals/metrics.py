@@ -9,7 +9,7 @@ import math
 
 import numpy as np
 
-from evals.rollout import RolloutLog
+from scara_evals.rollout import RolloutLog
 from scara_gym.tracking import wrap  # the one angle wrapping, [−π, π)
 
 AXES = ("x", "y", "z")

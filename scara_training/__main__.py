@@ -1,0 +1,5 @@
+import sys
+
+from scara_training.run import main
+
+sys.exit(main())

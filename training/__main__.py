@@ -1,5 +1,0 @@
-import sys
-
-from training.run import main
-
-sys.exit(main())

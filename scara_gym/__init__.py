@@ -1,6 +1,8 @@
 """scara-gym: a Gymnasium environment of a MuJoCo SCARA robot tracking a 3D path.
 
-Importing the package registers ``Scara-Track-v0`` (``gym.make("Scara-Track-v0")``).
+Importing the package registers ``Scara-Track-v0`` (``gym.make("Scara-Track-v0")``) and ``Scara-Residual-v0``, the
+residual-RL task on a baseline controller (built by :mod:`scara_policies.residual_env`; registering imports nothing
+of it).
 """
 
 import gymnasium as gym
@@ -12,6 +14,7 @@ from scara_gym.trajectory import Trajectory, load_path, random_path, report_traj
 __version__ = "0.1.0"
 
 ENV_ID = "Scara-Track-v0"
+RESIDUAL_ENV_ID = "Scara-Residual-v0"
 
 if ENV_ID not in gym.registry:
     # The env enforces reset-before-step itself and is checked by tests with both env checkers, so gym.make
@@ -19,8 +22,11 @@ if ENV_ID not in gym.registry:
     gym.register(id=ENV_ID, entry_point="scara_gym.env:ScaraTrackEnv",
                  vector_entry_point="scara_gym.vector_env:ScaraTrackVectorEnv", order_enforce=False,
                  disable_env_checker=True)
+if RESIDUAL_ENV_ID not in gym.registry:
+    gym.register(id=RESIDUAL_ENV_ID, entry_point="scara_policies.residual_env:make", order_enforce=False,
+                 disable_env_checker=True)
 
 __all__ = [
-    "ENV_ID", "InnerController", "ScaraParams", "Task", "Trajectory", "dynamic_parameters", "load_path",
-    "random_path", "report_trajectory",
+    "ENV_ID", "RESIDUAL_ENV_ID", "InnerController", "ScaraParams", "Task", "Trajectory", "dynamic_parameters",
+    "load_path", "random_path", "report_trajectory",
 ]

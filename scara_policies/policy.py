@@ -30,11 +30,10 @@ from safetensors.numpy import load_file
 
 import scara_baselines
 from scara_policies.features import CONTROL_DT, Features
+from scara_policies.residual_env import BASE_CONTROLLER, RESIDUAL_SCALE
 
 FORMAT, VERSION = "scara-gym-policy", 1
 JSON_FILE, WEIGHTS_FILE = "policy.json", "policy.safetensors"
-RESIDUAL_SCALE = (0.02, 0.02, 0.2, 0.02)  #: fraction of each effort limit the residual may add
-BASE_CONTROLLER = "inverse_dynamics"  #: the inner controller the residual is added to
 ACTIVATIONS: dict[str, Callable[[np.ndarray], np.ndarray]] = {"relu": lambda h: np.maximum(h, 0), "tanh": np.tanh}
 OUTPUTS = ("tanh", "clip")
 #: env kwargs a policy file may set (the rest of the env is the scenario's)

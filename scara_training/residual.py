@@ -1,14 +1,14 @@
-"""The residual-RL formulation: ``Scara-Track-v0`` with the inverse-dynamics baseline inside, and the policy's
-features.
+"""The residual-RL training set-up on ``Scara-Residual-v0`` (:mod:`scara_policies.residual_env`: the env, its
+features, reward and period).
 
 - **Inner controller**: ``scara_baselines.make("inverse_dynamics")`` with the nominal model (no payload knowledge), at
   every 1 ms physics step.
 - **Policy rate**: ``control_dt`` = 10 ms; the action a ∈ [−1, 1]⁴ adds the residual a · ρ · τ_max with
   ρ = :data:`RESIDUAL_SCALE` = (0.02, 0.02, 0.2, 0.02): ±2 N m, ±1 N m, ±60 N, ±0.2 N m — room for the quill to
   carry a 6 kg payload the model does not know, little room to disturb the rest.
-- **Features** (:class:`scara_policies.features.Features`): the env observation re-scaled so that millimetre errors are
-  O(1), plus the integral of the operational-space error over the episode, so that a memoryless network can express
-  integral action. The integral is part of the policy (reset with the episode), not of the env.
+- **Features** (:class:`scara_policies.features.Features`): the env observation re-scaled so that millimetre errors
+  are O(1), plus the integral of the operational-space error over the episode, so that a memoryless network can
+  express integral action. The integral is part of the policy (reset with the episode), not of the env.
 - **Zero start**: the actor's last layer is zero-initialised, so the untrained deterministic policy outputs a = 0
   and the residual env *is* the inverse-dynamics controller.
 """
@@ -18,39 +18,19 @@ from __future__ import annotations
 from typing import Any
 
 import gymnasium as gym
-import numpy as np
 
-import scara_gym  # noqa: F401  (registers the env)
+import scara_gym
 import scara_policies
 from scara_policies.features import CONTROL_DT, FEATURE_SCALES, INTEGRAL_CLIP, INTEGRAL_SCALE, N_FEATURES, Features
-from scara_policies.policy import RESIDUAL_SCALE, make_env_kwargs
+from scara_policies.policy import make_env_kwargs
+from scara_policies.residual_env import POSITION_SCALE, RESIDUAL_SCALE, TASK_DEFAULTS, ResidualFeatures
 
 __all__ = ["CONTROL_DT", "FEATURE_SCALES", "INTEGRAL_CLIP", "INTEGRAL_SCALE", "N_FEATURES", "POSITION_SCALE",
-           "RESIDUAL_SCALE", "Features", "ResidualFeatures", "ResidualPolicy", "REWARD", "TrainingPaths",
+           "RESIDUAL_SCALE", "Features", "PathPool", "ResidualFeatures", "ResidualPolicy", "REWARD", "TrainingPaths",
            "env_kwargs", "env_spec", "make_env", "zero_last_layer"]
 
-POSITION_SCALE = 0.001  #: m, σ_p of the training reward's position term w_p·exp(−‖e_p‖/σ_p)
-
-
-class ResidualFeatures(gym.ObservationWrapper):
-    """The training env's observation: :class:`Features` of the base observation."""
-
-    def __init__(self, env: gym.Env) -> None:
-        super().__init__(env)
-        self.features = Features(env.unwrapped.control_dt)
-        self.observation_space = gym.spaces.Box(-np.inf, np.inf, (N_FEATURES,), np.float32)
-
-    def reset(self, **kwargs):
-        self.features.reset()
-        obs, info = self.env.reset(**kwargs)
-        return self.features(obs, step=False), info
-
-    def observation(self, observation):
-        return self.features(observation)
-
-
-REWARD = {"position_scale": POSITION_SCALE, "orientation_scale": 0.01,
-          "reward_weights": {"position": 1.0, "orientation": 0.2, "effort": 0.02}}  #: the training reward's settings
+#: the training reward's settings
+REWARD = {k: TASK_DEFAULTS[k] for k in ("position_scale", "orientation_scale", "reward_weights")}
 
 
 def env_spec(**overrides: Any) -> dict[str, Any]:
@@ -64,8 +44,8 @@ def env_kwargs(**overrides: Any) -> dict[str, Any]:
 
 
 def make_env(**overrides: Any) -> gym.Env:
-    """The residual scara_training/evaluation env (features included)."""
-    return ResidualFeatures(gym.make("Scara-Track-v0", **env_kwargs(**overrides)))
+    """The residual training/evaluation env: ``Scara-Residual-v0`` with ``overrides`` (features included)."""
+    return gym.make(scara_gym.RESIDUAL_ENV_ID, **overrides)
 
 
 class TrainingPaths(gym.Wrapper):
@@ -124,3 +104,18 @@ def zero_last_layer(model) -> None:
         for layer in layers:
             layer.weight.zero_()
             layer.bias.zero_()
+
+
+class PathPool(TrainingPaths):
+    """:class:`TrainingPaths` on ``n_paths`` random paths drawn with ``path_seed`` (scara-train's training set, as a
+    wrapper an RL Zoo hyper-parameter file names: ``env_wrapper: [scara_training.residual.PathPool: {...}]``)."""
+
+    def __init__(self, env: gym.Env, n_paths: int = 32, path_seed: int = 1000, **kwargs: Any) -> None:
+        import numpy as np
+
+        from scara_gym.trajectory import random_path
+
+        if not isinstance(n_paths, int) or n_paths < 1:
+            raise ValueError(f"n_paths must be an integer >= 1, got {n_paths!r}")
+        rng = np.random.default_rng(path_seed)
+        super().__init__(env, [random_path(rng) for _ in range(n_paths)], **kwargs)

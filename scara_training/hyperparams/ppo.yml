@@ -1,0 +1,22 @@
+# RL Zoo hyper-parameters (rl_zoo3 format) for PPO on scara-gym's ids (see sac.yml for the command).
+Scara-Residual-v0: &residual
+  n_timesteps: 120000
+  policy: 'MlpPolicy'
+  n_envs: 1
+  n_steps: 1024
+  batch_size: 64
+  learning_rate: 0.0003
+  gamma: 0.95
+  policy_kwargs: "dict(net_arch=[64, 64])"
+  env_kwargs:
+    window: 3.0
+  env_wrapper:
+    - scara_training.residual.PathPool:
+        n_paths: 32
+        path_seed: 1000
+
+Scara-Track-v0:
+  <<: *residual
+  env_kwargs:
+    window: 3.0
+    control_dt: 0.01

@@ -1,0 +1,27 @@
+# RL Zoo hyper-parameters (rl_zoo3 format) for SAC on scara-gym's ids:
+#   python -m rl_zoo3.train --algo sac --env Scara-Residual-v0 --gym-packages scara_gym \
+#       --conf-file scara_training/hyperparams/sac.yml
+# The settings of scara-train's defaults (scara_training.config); training paths and payloads through the same
+# wrapper scara-train uses (scara_training.residual.PathPool: a pool of random paths, payloads per episode).
+Scara-Residual-v0: &residual
+  n_timesteps: 120000
+  policy: 'MlpPolicy'
+  learning_rate: 0.0003
+  buffer_size: 200000
+  batch_size: 256
+  gamma: 0.95
+  learning_starts: 2000
+  policy_kwargs: "dict(net_arch=[64, 64])"
+  env_kwargs:
+    window: 3.0
+  env_wrapper:
+    - scara_training.residual.PathPool:
+        n_paths: 32
+        path_seed: 1000
+
+# RL from scratch: torques directly (a = τ/τ_max) at the residual's period
+Scara-Track-v0:
+  <<: *residual
+  env_kwargs:
+    window: 3.0
+    control_dt: 0.01

@@ -1,0 +1,24 @@
+# RL Zoo hyper-parameters (rl_zoo3 format) for TD3 on scara-gym's ids (see sac.yml for the command).
+Scara-Residual-v0: &residual
+  n_timesteps: 120000
+  policy: 'MlpPolicy'
+  learning_rate: 0.0003
+  buffer_size: 200000
+  batch_size: 256
+  gamma: 0.95
+  learning_starts: 2000
+  noise_type: 'normal'
+  noise_std: 0.1
+  policy_kwargs: "dict(net_arch=[64, 64])"
+  env_kwargs:
+    window: 3.0
+  env_wrapper:
+    - scara_training.residual.PathPool:
+        n_paths: 32
+        path_seed: 1000
+
+Scara-Track-v0:
+  <<: *residual
+  env_kwargs:
+    window: 3.0
+    control_dt: 0.01

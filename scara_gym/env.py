@@ -40,6 +40,7 @@ from scara_gym.tracking import (
 from scara_gym.tracking import info as tracking_info
 from scara_gym.trajectory import Trajectory, load_path, report_trajectory
 from scara_gym.validation import positive
+from scara_gym.viewer import HumanViewer
 
 PHYSICS_DT = mjcf.TIMESTEP
 MAX_IMAGE_SIZE = 4096  #: px, per side of a rendered image
@@ -143,7 +144,8 @@ class ScaraTrackEnv(gym.Env):
         self.metadata = dict(self.metadata, render_fps=int(round(1.0 / self.control_dt)))
         self._references = episode.ReferenceCache()
         self._renderer: mujoco.Renderer | None = None
-        self._viewer = None
+        #: ``render_mode="human"``: the passive viewer, paced to real time (its clock and sleep are injectable)
+        self.viewer = HumanViewer(self.model, self.data) if self.render_mode == "human" else None
         self._trace: list[np.ndarray] | None = None
         self._trace_every = max(1, int(round(0.02 / self.control_dt)))  # the drawn trace: one point per 20 ms
         self._path_cache: tuple = (None, None)  # (trajectory, its polyline for rendering)
@@ -214,7 +216,8 @@ class ScaraTrackEnv(gym.Env):
         self._trace = [] if self.render_mode is not None else None
         self._n_steps = ep.n_steps
         obs, info = self._observe(None, 0, 0, 0)
-        if self.render_mode == "human":
+        if self.viewer is not None:
+            self.viewer.start()
             self.render()
         return obs, info
 
@@ -330,26 +333,22 @@ class ScaraTrackEnv(gym.Env):
             self._path_cache = (traj, traj.sample(np.linspace(0.0, traj.duration, 400))[0][:, :3])
         return self._path_cache[1]
 
-    def _render_human(self):
-        if self._viewer is None:
-            import mujoco.viewer
-
-            self._viewer = mujoco.viewer.launch_passive(self.model, self.data)
-        self._viewer.sync()
-        return None
+    def _render_human(self) -> None:
+        """Show the state in the viewer at its real time, k·dt [s] after the episode start (a ``RuntimeError``
+        naming MUJOCO_GL and DISPLAY if no window can open)."""
+        self.viewer.show(self._k * self.control_dt)
 
     def close(self) -> None:
+        """Free the renderer and close the viewer (waiting for its thread); safe twice or before any render."""
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
-        if self._viewer is not None:
-            self._viewer.close()
-            self._viewer = None
+        if self.viewer is not None:
+            self.viewer.close()
 
     def __getstate__(self):
         state = self.__dict__.copy()
-        state["_renderer"] = None  # GL contexts do not travel; rebuilt lazily
-        state["_viewer"] = None
+        state["_renderer"] = None  # GL contexts do not travel; rebuilt lazily (the viewer drops its window itself)
         return state
 
 

@@ -74,7 +74,8 @@ KWARG_DOCS: Mapping[str, str] = {
     "max_orientation_error": "termination bound on |e_φ| [rad]",
     "inner_controller": "an `InnerController` run at every physics step; the action becomes a residual",
     "residual_scale": "ρ (one number or one per joint): with an inner controller, τ = u + a·ρ·τ_max",
-    "render_mode": "None, 'rgb_array' (headless with MUJOCO_GL=egl) or 'human' (MuJoCo viewer)",
+    "render_mode": "None, 'rgb_array' (headless with MUJOCO_GL=egl) or 'human' (MuJoCo's viewer in real time; "
+                   "needs a display)",
     "width": "rendered image width [px]",
     "height": "rendered image height [px]",
     "camera": "camera of the scene: 'overview' or 'top'",

@@ -179,8 +179,8 @@ def test_check_display_passes_with_a_display_or_off_linux(environ, platform):
 HUMAN_SCRIPT = """
 import time, gymnasium as gym, numpy as np, scara_gym
 env = gym.make("Scara-Track-v0", render_mode="human", control_dt={dt})
+env.reset(seed=0)  # opens the window (seconds under Xvfb): the schedule starts at its first frame
 t0, sim = time.perf_counter(), 0.0
-env.reset(seed=0)
 for _ in range({steps}):
     _, _, terminated, truncated, _ = env.step(np.zeros(4, dtype=np.float32))
     sim += env.unwrapped.dt

@@ -52,8 +52,8 @@ def check_display(environ: Mapping[str, str] | None = None, platform: str = sys.
 
 
 def _check_glfw() -> None:
-    """Raise ``RuntimeError`` if GLFW cannot start (a DISPLAY naming no server); leaves GLFW initialised if it
-    can (the viewer initialises it anyway, and terminates it at exit)."""
+    """Raise ``RuntimeError`` if GLFW cannot start (a DISPLAY naming no server: MuJoCo's viewer would end the
+    process); leaves GLFW initialised if it can (the viewer initialises it anyway, and terminates it at exit)."""
     import glfw
 
     with warnings.catch_warnings(record=True) as caught:
@@ -78,7 +78,8 @@ def launch_passive(model: mujoco.MjModel, data: mujoco.MjData):
     """MuJoCo's passive viewer of ``model``/``data`` after the display checks (a Python error instead of a native
     exit when no window can open)."""
     check_display()
-    _check_glfw()
+    if sys.platform.startswith("linux"):  # on macOS GLFW belongs to mjpython's main thread: not probed from here
+        _check_glfw()
     import mujoco.viewer
 
     return mujoco.viewer.launch_passive(model, data)

@@ -1,0 +1,96 @@
+"""The MJCF: the model built from ScaraParams is, to the last bit, the model the f-string generator of c631572 built."""
+
+import math
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pytest
+
+from scara_gym.mjcf import load_model
+from scara_gym.params import ScaraParams
+
+#: The f-string generator's XML (scara_gym/mjcf.py ``to_xml`` at c631572), one file per case: an independent oracle.
+OLD_XML = Path(__file__).parent / "data" / "mjcf_c631572"
+
+#: case name -> (params, integrator) whose old XML is OLD_XML/<name>.xml.
+CASES: dict[str, tuple[ScaraParams, str]] = {
+    "default": (ScaraParams(), "implicitfast"),
+    "payload_0kg": (ScaraParams().with_payload(0.0), "implicitfast"),
+    "payload_5kg": (ScaraParams().with_payload(5.0), "implicitfast"),
+    "rk4": (ScaraParams(), "RK4"),
+    "euler_changed_robot": (ScaraParams().replace(
+        a1=0.45, a2=0.55, l1=0.2, l2=0.3, d0=1.2, link1_mass=11.0, link2_mass=6.5, quill_mass=2.5, wrist_mass=0.8,
+        link1_inertia=(0.012, 0.25, 0.26), wrist_inertia=(2e-3, 2e-3, 3e-3), payload_mass=1.5,
+        payload_inertia=(1e-3, 2e-3, 2.5e-3), gear_ratios=(60.0, 40.0, 2.0 * math.pi / 0.01, 25.0),
+        rotor_inertias=(3e-4, 1.5e-4, 1e-4, 3e-5), motor_viscous=(2e-3, 1e-3, 2e-4, 6e-4),
+        joint_lower=(-2.5, -2.6, 0.2, -6.0), joint_upper=(2.4, 2.7, 1.1, 5.5),
+        effort_limits=(200.0, 90.0, 350.0, 8.0), gravity=9.80665), "Euler"),
+}
+
+#: What a keyframe adds to a model: its arrays, its name (in the names buffer and the name hash map) and the sizes.
+KEYFRAME_FIELDS = {"nkey", "name_keyadr", "names", "names_map", "nnames", "nnames_map", "nbuffer", "signature"}
+
+
+def old_model(case: str) -> mujoco.MjModel:
+    return mujoco.MjModel.from_xml_string((OLD_XML / f"{case}.xml").read_text())
+
+
+def model_fields(obj, prefix: str = "", depth: int = 0) -> dict:
+    """Every array and number of an MjModel, with its option, visual and statistic structs (``opt.timestep``)."""
+    out = {}
+    for name in dir(obj):
+        value = getattr(obj, name) if not name.startswith("_") else None
+        if value is None or callable(value):
+            continue
+        if isinstance(value, np.ndarray | int | float | bytes | str):
+            out[prefix + name] = value
+        elif depth < 2 and type(value).__module__.startswith("mujoco"):
+            out.update(model_fields(value, f"{prefix}{name}.", depth + 1))
+    return out
+
+
+def differing_fields(a: mujoco.MjModel, b: mujoco.MjModel) -> list[str]:
+    """Names of the fields whose values are not bit-identical (arrays: same dtype, shape and bytes)."""
+    fa, fb = model_fields(a), model_fields(b)
+    assert fa.keys() == fb.keys()
+    return sorted(k for k, va in fa.items() if not _same(va, fb[k]))
+
+
+def _same(a, b) -> bool:
+    if isinstance(a, np.ndarray):
+        return a.dtype == b.dtype and a.shape == b.shape and a.tobytes() == b.tobytes()
+    return type(a) is type(b) and a == b
+
+
+def test_the_field_walk_covers_the_whole_model():
+    fields = model_fields(load_model())
+    assert len(fields) > 600
+    assert {"body_mass", "dof_armature", "geom_matid", "mat_rgba", "tex_data", "names", "opt.timestep",
+            "opt.integrator", "vis.global_.offwidth", "stat.meaninertia", "nq"} <= fields.keys()
+
+
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_model_equals_the_f_string_models_bit_for_bit_but_for_the_keyframe(case):
+    params, integrator = CASES[case]
+    new, old = load_model(params, integrator), old_model(case)
+    extra = [k for k in differing_fields(old, new) if k not in KEYFRAME_FIELDS and not k.startswith("key_")]
+    assert not extra
+    assert old.nkey == 0 and new.names[:old.nnames] == old.names  # every name as before, the keyframe's after them
+
+
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_both_models_step_to_the_same_states_bit_for_bit(case):
+    params, integrator = CASES[case]
+    models = load_model(params, integrator), old_model(case)
+    datas = [mujoco.MjData(m) for m in models]
+    for d in datas:
+        d.qpos[:] = params.lower + 0.3 * (params.upper - params.lower)
+    phase = np.arange(4)
+    for k in range(400):
+        for m, d in zip(models, datas, strict=True):
+            d.ctrl[:] = 0.3 * params.effort * np.sin(2 * math.pi * k / 100 + phase)
+            mujoco.mj_step(m, d)
+        new, old = datas
+        for name in ("qpos", "qvel", "qacc", "qfrc_actuator", "site_xpos"):
+            assert getattr(new, name).tobytes() == getattr(old, name).tobytes(), (k, name)

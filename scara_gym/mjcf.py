@@ -1,129 +1,89 @@
-"""The MJCF of the SCARA, generated from a :class:`~scara_gym.params.ScaraParams` (never written by hand).
+"""The MuJoCo model of the SCARA, built from a :class:`~scara_gym.params.ScaraParams` with ``mujoco.MjSpec``.
 
-Bodies follow the report's DH frames: ``link1`` turns about z at height d0 (joint ``theta1``), ``link2`` at
-(a1, 0, 0) (``theta2``), ``quill`` at (a2, 0, 0) slides along −z (``d3``), ``wrist`` turns about −z (``theta4``),
-and ``payload`` is a jointless child of the wrist whose mass may be changed at run time through
-``model.body_mass``. The ``tool`` site equals DH frame 4 (z pointing down). Every body has an explicit
-``<inertial>``; geoms are visual only (no contacts), so MuJoCo integrates exactly the rigid-body model of
+Two parts, as in MuJoCo Menagerie: the robot (:func:`robot_spec`: compiler and physics options, default classes,
+materials, bodies, motors, the ``home`` keyframe) and the scene around it (:func:`scene_spec`: skybox, floor,
+light, cameras, then the robot). Bodies follow the report's DH frames: ``link1`` turns about z at height d0
+(joint ``theta1``), ``link2`` at (a1, 0, 0) (``theta2``), ``quill`` at (a2, 0, 0) slides along −z (``d3``),
+``wrist`` turns about −z (``theta4``), and ``payload`` is a jointless child of the wrist whose mass may be changed
+at run time through ``model.body_mass``. The ``tool`` site equals DH frame 4 (z pointing down). Every body has an
+explicit inertial; geoms are visual only (no contacts), so MuJoCo integrates exactly the rigid-body model of
 :mod:`scara_gym.dynamics`. Joint ``armature`` = k_r² I_m and ``damping`` = k_r² F_m; actuators are direct torque
-/force motors whose ``ctrlrange`` is the effort limit. Menagerie style: default classes, a scene with a floor,
-a light and a camera around the robot.
+/force motors whose ``ctrlrange`` is the effort limit.
 """
 
 from __future__ import annotations
 
-import mujoco
+import math
 
-from scara_gym.params import JOINT_NAMES, ScaraParams
+import mujoco
+import numpy as np
+
+from scara_gym.params import JOINT_NAMES, ScaraParams, Vec3
+from scara_gym.trajectory import REPORT_ELBOW
 
 TIMESTEP = 0.001  #: physics step [s]: the report's sampling period
 
 #: Name of the site at DH frame 4 and of the bodies, for lookups.
 TOOL_SITE = "tool"
 PAYLOAD_BODY = "payload"
+HOME_KEY = "home"  #: the keyframe of :func:`home_qpos`
+
+#: MJCF's integrator names (``<option integrator=...>``).
+INTEGRATORS: dict[str, mujoco.mjtIntegrator] = {
+    "Euler": mujoco.mjtIntegrator.mjINT_EULER, "RK4": mujoco.mjtIntegrator.mjINT_RK4,
+    "implicit": mujoco.mjtIntegrator.mjINT_IMPLICIT, "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
+    "discrete": mujoco.mjtIntegrator.mjINT_DISCRETE,
+}
+
+_ROBOT_COLOURS = {"orange": (0.93, 0.45, 0.10, 1), "grey": (0.35, 0.37, 0.40, 1), "steel": (0.75, 0.77, 0.80, 1),
+                  "payload": (0.20, 0.45, 0.85, 1)}  # material name -> rgba
+#: Default class and axis of joint i (θ1, θ2 about +z; d3 along −z and θ4 about −z: frame 2 points down).
+_JOINTS = (("hinge", (0, 0, 1)), ("hinge", (0, 0, 1)), ("slide", (0, 0, -1)), ("hinge", (0, 0, -1)))
+_GEOM = mujoco.mjtGeom
 
 
-def _f(x: float) -> str:
-    return repr(float(x))
+def home_qpos(params: ScaraParams) -> np.ndarray:
+    """The ``home`` keyframe's q [rad, rad, m, rad]: every joint at the middle of its range, except θ2 at a right
+    angle on the report path's elbow branch (REPORT_ELBOW·π/2, the pose of greatest manipulability) when its range
+    holds that angle."""
+    q = (params.lower + params.upper) / 2.0
+    elbow = REPORT_ELBOW * math.pi / 2.0
+    if params.joint_lower[1] <= elbow <= params.joint_upper[1]:
+        q[1] = elbow
+    return q
 
 
-def _v(values) -> str:
-    return " ".join(_f(v) for v in values)
+def robot_spec(params: ScaraParams | None = None, integrator: str = "implicitfast") -> mujoco.MjSpec:
+    """The robot alone (no floor, light or camera), with its physics options and ``home`` keyframe."""
+    spec = mujoco.MjSpec()
+    _add_robot(spec, params if params is not None else ScaraParams(), integrator)
+    return spec
 
 
-def _inertial(mass: float, pos: tuple[float, float, float], diag: tuple[float, float, float]) -> str:
-    return f'<inertial pos="{_v(pos)}" mass="{_f(mass)}" diaginertia="{_v(diag)}"/>'
+def scene_spec(params: ScaraParams | None = None, integrator: str = "implicitfast") -> mujoco.MjSpec:
+    """The robot in its scene: skybox, floor, light and two cameras, then the robot's elements in the same spec.
+
+    The robot is added like an MJCF ``<include>`` (one namespace), not ``MjSpec.attach``: attach renames every
+    element by its prefix, and with an empty one MuJoCo warns at each compile (and writes MUJOCO_LOG.TXT).
+    """
+    p = params if params is not None else ScaraParams()
+    spec = mujoco.MjSpec()
+    _add_scene(spec, p)
+    _add_robot(spec, p, integrator)
+    return spec
 
 
 def to_xml(params: ScaraParams, integrator: str = "implicitfast") -> str:
-    """The MJCF text of the robot in its scene."""
-    p = params
-    arm, visc = p.armature, p.viscous
-    lo, hi, eff = p.joint_lower, p.joint_upper, p.effort_limits
-    # MuJoCo needs a positive mass on a body; a jointless body may carry zero mass (it is welded to its parent).
-    payload_inertial = _inertial(p.payload_mass, (0, 0, 0), p.payload_inertia) if p.payload_mass > 0 else \
-        _inertial(0.0, (0, 0, 0), (0, 0, 0))
-
-    def joint(i: int, kind: str, axis: str) -> str:
-        return (f'<joint name="{JOINT_NAMES[i]}" class="{kind}" axis="{axis}" range="{_f(lo[i])} {_f(hi[i])}" '
-                f'armature="{_f(arm[i])}" damping="{_f(visc[i])}"/>')
-
-    motors = "\n    ".join(
-        f'<motor name="{n}" joint="{n}" ctrlrange="{_f(-eff[i])} {_f(eff[i])}"/>' for i, n in enumerate(JOINT_NAMES))
-    reach = p.a1 + p.a2
-    return f"""<mujoco model="scara">
-  <compiler angle="radian" autolimits="true" inertiafromgeom="false"/>
-  <option timestep="{_f(TIMESTEP)}" integrator="{integrator}" gravity="0 0 {_f(-p.gravity)}">
-    <flag contact="disable"/>
-  </option>
-  <visual>
-    <global offwidth="1280" offheight="960"/>
-    <quality shadowsize="2048"/>
-  </visual>
-  <asset>
-    <texture type="skybox" builtin="gradient" rgb1="0.55 0.65 0.80" rgb2="0.10 0.12 0.16" width="256" height="256"/>
-    <texture name="grid" type="2d" builtin="checker" rgb1=".82 .84 .86" rgb2=".72 .74 .76" width="300" height="300"/>
-    <material name="floor" texture="grid" texrepeat="8 8" reflectance="0.05"/>
-    <material name="orange" rgba="0.93 0.45 0.10 1"/>
-    <material name="grey" rgba="0.35 0.37 0.40 1"/>
-    <material name="steel" rgba="0.75 0.77 0.80 1"/>
-    <material name="payload" rgba="0.20 0.45 0.85 1"/>
-  </asset>
-  <default>
-    <default class="scara">
-      <geom type="capsule" contype="0" conaffinity="0" group="2" material="orange"/>
-      <default class="hinge"><joint type="hinge" limited="true"/></default>
-      <default class="slide"><joint type="slide" limited="true"/></default>
-      <site group="3" rgba="1 0 0 1" size="0.01"/>
-    </default>
-  </default>
-  <worldbody>
-    <light name="key" pos="0.5 -1.5 3" dir="-0.2 0.5 -1" directional="true"/>
-    <geom name="floor" type="plane" size="{_f(2 * reach)} {_f(2 * reach)} 0.05" pos="0 0 -0.01" material="floor"
-          contype="0" conaffinity="0"/>
-    <camera name="overview" pos="{_f(2.0 * reach)} {_f(-2.3 * reach)} {_f(p.d0 + 1.2)}"
-            xyaxes="0.77 0.64 0 -0.3 0.36 0.88"/>
-    <camera name="top" pos="0.3 0 {_f(p.d0 + 2.2)}" xyaxes="1 0 0 0 1 0"/>
-    <body name="base" childclass="scara">
-      <geom name="pedestal" type="cylinder" size="0.09 {_f(p.d0 / 2)}" pos="0 0 {_f(p.d0 / 2)}" material="grey"/>
-      <body name="link1" pos="0 0 {_f(p.d0)}">
-        {_inertial(p.link1_mass, (p.l1, 0, 0), p.link1_inertia)}
-        {joint(0, "hinge", "0 0 1")}
-        <geom name="link1" fromto="0 0 0.04 {_f(p.a1)} 0 0.04" size="0.06"/>
-        <body name="link2" pos="{_f(p.a1)} 0 0">
-          {_inertial(p.link2_mass, (p.l2, 0, 0), p.link2_inertia)}
-          {joint(1, "hinge", "0 0 1")}
-          <geom name="link2" fromto="0 0 0.12 {_f(p.a2)} 0 0.12" size="0.05"/>
-          <geom name="joint2" type="cylinder" size="0.065 0.06" pos="0 0 0.08" material="grey"/>
-          <body name="quill" pos="{_f(p.a2)} 0 0">
-            {_inertial(p.quill_mass, (0, 0, 0), p.quill_inertia)}
-            {joint(2, "slide", "0 0 -1")}
-            <geom name="quill" type="cylinder" fromto="0 0 0.02 0 0 {_f(hi[2] + 0.2)}" size="0.015" material="steel"/>
-            <body name="wrist">
-              {_inertial(p.wrist_mass, (0, 0, 0), p.wrist_inertia)}
-              {joint(3, "hinge", "0 0 -1")}
-              <geom name="flange" type="box" size="0.05 0.02 0.01" pos="0 0 0.03" material="grey"/>
-              <site name="{TOOL_SITE}" quat="0 1 0 0"/>
-              <body name="{PAYLOAD_BODY}">
-                {payload_inertial}
-                <geom name="payload" type="box" size="0.025 0.025 0.02" pos="0 0 0.0" material="payload"/>
-              </body>
-            </body>
-          </body>
-        </body>
-      </body>
-    </body>
-  </worldbody>
-  <actuator>
-    {motors}
-  </actuator>
-</mujoco>
-"""
+    """The MJCF text of the robot in its scene (written by MuJoCo from :func:`scene_spec`)."""
+    spec = scene_spec(params, integrator)
+    spec.compiler.savecompiled = False  # every number exactly as in the spec (compiled values get 6 digits)
+    spec.compiler.savecanonical = False  # fromto and xyaxes as written, not as quaternions
+    return spec.to_xml()
 
 
 def load_model(params: ScaraParams | None = None, integrator: str = "implicitfast") -> mujoco.MjModel:
-    """Compile the robot of ``params`` (default :class:`ScaraParams()`) into a ``mujoco.MjModel``."""
-    return mujoco.MjModel.from_xml_string(to_xml(params if params is not None else ScaraParams(), integrator))
+    """Compile the robot of ``params`` (default :class:`ScaraParams()`) in its scene into a ``mujoco.MjModel``."""
+    return scene_spec(params, integrator).compile()
 
 
 def payload_fields(model: mujoco.MjModel, params: ScaraParams) -> tuple[int, float, tuple[float, float, float]]:
@@ -141,3 +101,102 @@ def set_payload(model: mujoco.MjModel, params: ScaraParams, data: mujoco.MjData 
     model.body_mass[bid] = mass
     model.body_inertia[bid] = inertia
     mujoco.mj_setConst(model, data if data is not None else mujoco.MjData(model))
+
+
+# ---- the robot part ----
+
+def _add_robot(spec: mujoco.MjSpec, p: ScaraParams, integrator: str) -> None:
+    """The robot's options, classes, materials, bodies, motors and ``home`` keyframe, added to ``spec``."""
+    spec.modelname = "scara"
+    _set_physics(spec, p, integrator)
+    _add_classes(spec)
+    for name, rgba in _ROBOT_COLOURS.items():
+        spec.add_material(name=name, rgba=rgba)
+    _add_arm(spec, p)
+    for i, name in enumerate(JOINT_NAMES):
+        spec.add_actuator(name=name, target=name, trntype=mujoco.mjtTrn.mjTRN_JOINT,
+                          ctrlrange=(-p.effort_limits[i], p.effort_limits[i]))
+    spec.add_key(name=HOME_KEY, qpos=home_qpos(p))
+
+
+def _set_physics(spec: mujoco.MjSpec, p: ScaraParams, integrator: str) -> None:
+    """Radians, limits from ranges, inertias as written; 1 ms steps, gravity along −z, no contacts."""
+    if integrator not in INTEGRATORS:
+        raise ValueError(f"integrator must be one of {sorted(INTEGRATORS)}, got {integrator!r}")
+    spec.compiler.degree = False
+    spec.compiler.autolimits = True
+    spec.compiler.inertiafromgeom = mujoco.mjtInertiaFromGeom.mjINERTIAFROMGEOM_FALSE
+    spec.option.timestep = TIMESTEP
+    spec.option.integrator = INTEGRATORS[integrator]
+    spec.option.gravity = (0.0, 0.0, -p.gravity)
+    spec.option.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONTACT
+
+
+def _add_classes(spec: mujoco.MjSpec) -> None:
+    """Class ``scara``: visual capsules (no contacts, group 2), red tool site (group 3); ``hinge``/``slide``
+    inside it: limited joints."""
+    scara = spec.add_default("scara", spec.default)
+    scara.geom.type, scara.geom.contype, scara.geom.conaffinity, scara.geom.group = _GEOM.mjGEOM_CAPSULE, 0, 0, 2
+    scara.geom.material = "orange"
+    scara.site.group, scara.site.rgba, scara.site.size[0] = 3, (1, 0, 0, 1), 0.01
+    for name, kind in (("hinge", mujoco.mjtJoint.mjJNT_HINGE), ("slide", mujoco.mjtJoint.mjJNT_SLIDE)):
+        cls = spec.add_default(name, scara)
+        cls.joint.type, cls.joint.limited = kind, mujoco.mjtLimited.mjLIMITED_TRUE
+
+
+def _add_arm(spec: mujoco.MjSpec, p: ScaraParams) -> None:
+    """Base, links 1 and 2, quill, wrist with the tool site, payload: the report's DH frames."""
+    scara = spec.find_default("scara")
+    base = spec.worldbody.add_body(name="base", childclass="scara")
+    base.add_geom(scara, name="pedestal", type=_GEOM.mjGEOM_CYLINDER, size=(0.09, p.d0 / 2, 0), pos=(0, 0, p.d0 / 2),
+                  material="grey")
+    link1 = _add_link(spec, base, p, 0, "link1", (0, 0, p.d0), p.link1_mass, (p.l1, 0, 0), p.link1_inertia)
+    link1.add_geom(scara, name="link1", fromto=(0, 0, 0.04, p.a1, 0, 0.04), size=(0.06, 0, 0))
+    link2 = _add_link(spec, link1, p, 1, "link2", (p.a1, 0, 0), p.link2_mass, (p.l2, 0, 0), p.link2_inertia)
+    link2.add_geom(scara, name="link2", fromto=(0, 0, 0.12, p.a2, 0, 0.12), size=(0.05, 0, 0))
+    link2.add_geom(scara, name="joint2", type=_GEOM.mjGEOM_CYLINDER, size=(0.065, 0.06, 0), pos=(0, 0, 0.08),
+                   material="grey")
+    quill = _add_link(spec, link2, p, 2, "quill", (p.a2, 0, 0), p.quill_mass, (0, 0, 0), p.quill_inertia)
+    quill.add_geom(scara, name="quill", type=_GEOM.mjGEOM_CYLINDER, fromto=(0, 0, 0.02, 0, 0, p.joint_upper[2] + 0.2),
+                   size=(0.015, 0, 0), material="steel")
+    wrist = _add_link(spec, quill, p, 3, "wrist", (0, 0, 0), p.wrist_mass, (0, 0, 0), p.wrist_inertia)
+    wrist.add_geom(scara, name="flange", type=_GEOM.mjGEOM_BOX, size=(0.05, 0.02, 0.01), pos=(0, 0, 0.03),
+                   material="grey")
+    wrist.add_site(scara, name=TOOL_SITE, quat=(0, 1, 0, 0))
+    # MuJoCo needs a positive mass on a moving body; a jointless body may carry zero mass (welded to its parent).
+    inertia = p.payload_inertia if p.payload_mass > 0 else (0.0, 0.0, 0.0)
+    payload = wrist.add_body(name=PAYLOAD_BODY, mass=p.payload_mass, ipos=(0, 0, 0), inertia=inertia,
+                             explicitinertial=True)
+    payload.add_geom(scara, name="payload", type=_GEOM.mjGEOM_BOX, size=(0.025, 0.025, 0.02), material="payload")
+
+
+def _add_link(spec: mujoco.MjSpec, parent: mujoco.MjsBody, p: ScaraParams, i: int, name: str, pos: Vec3,
+              mass: float, com: Vec3, inertia: Vec3) -> mujoco.MjsBody:
+    """A body at ``pos`` [m] in ``parent`` with its inertial (mass [kg], COM [m], principal moments [kg m²]) and
+    joint i: range, armature k_r² I_m and damping k_r² F_m from ``p``."""
+    body = parent.add_body(name=name, pos=pos, mass=mass, ipos=com, inertia=inertia, explicitinertial=True)
+    kind, axis = _JOINTS[i]
+    body.add_joint(spec.find_default(kind), name=JOINT_NAMES[i], axis=axis,
+                   range=(p.joint_lower[i], p.joint_upper[i]), armature=p.armature[i], damping=(p.viscous[i], 0, 0))
+    return body
+
+
+# ---- the scene part ----
+
+def _add_scene(spec: mujoco.MjSpec, p: ScaraParams) -> None:
+    """Offscreen buffer, skybox, a checker floor twice the reach wide, a directional light, two cameras."""
+    spec.visual.global_.offwidth, spec.visual.global_.offheight = 1280, 960
+    spec.visual.quality.shadowsize = 2048
+    spec.add_texture(type=mujoco.mjtTexture.mjTEXTURE_SKYBOX, builtin=mujoco.mjtBuiltin.mjBUILTIN_GRADIENT,
+                     rgb1=(0.55, 0.65, 0.80), rgb2=(0.10, 0.12, 0.16), width=256, height=256)
+    spec.add_texture(name="grid", type=mujoco.mjtTexture.mjTEXTURE_2D, builtin=mujoco.mjtBuiltin.mjBUILTIN_CHECKER,
+                     rgb1=(0.82, 0.84, 0.86), rgb2=(0.72, 0.74, 0.76), width=300, height=300)
+    floor = spec.add_material(name="floor", texrepeat=(8, 8), reflectance=0.05)
+    floor.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = "grid"
+    world, reach = spec.worldbody, p.a1 + p.a2
+    world.add_light(name="key", pos=(0.5, -1.5, 3), dir=(-0.2, 0.5, -1), type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL)
+    world.add_geom(name="floor", type=_GEOM.mjGEOM_PLANE, size=(2 * reach, 2 * reach, 0.05), pos=(0, 0, -0.01),
+                   material="floor", contype=0, conaffinity=0)
+    world.add_camera(name="overview", pos=(2.0 * reach, -2.3 * reach, p.d0 + 1.2),
+                     xyaxes=(0.77, 0.64, 0, -0.3, 0.36, 0.88))
+    world.add_camera(name="top", pos=(0.3, 0, p.d0 + 2.2), xyaxes=(1, 0, 0, 0, 1, 0))

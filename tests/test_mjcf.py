@@ -7,7 +7,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from scara_gym.mjcf import load_model
+from scara_gym.mjcf import HOME_KEY, TOOL_SITE, home_qpos, load_model, robot_spec, scene_spec, to_xml
 from scara_gym.params import ScaraParams
 
 #: The f-string generator's XML (scara_gym/mjcf.py ``to_xml`` at c631572), one file per case: an independent oracle.
@@ -94,3 +94,54 @@ def test_both_models_step_to_the_same_states_bit_for_bit(case):
         new, old = datas
         for name in ("qpos", "qvel", "qacc", "qfrc_actuator", "site_xpos"):
             assert getattr(new, name).tobytes() == getattr(old, name).tobytes(), (k, name)
+
+
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_without_its_keyframe_the_spec_is_the_f_string_model_in_every_field(case):
+    params, integrator = CASES[case]
+    spec = scene_spec(params, integrator)
+    spec.delete(spec.key(HOME_KEY))
+    assert differing_fields(old_model(case), spec.compile()) == []
+
+
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_home_keyframe_resets_to_the_stated_pose_inside_the_joint_ranges(case):
+    params, integrator = CASES[case]
+    model = load_model(params, integrator)
+    data = mujoco.MjData(model)
+    data.qpos[:] = 0.1
+    mujoco.mj_resetDataKeyframe(model, data, model.key(HOME_KEY).id)
+    mujoco.mj_forward(model, data)
+    assert data.qpos.tobytes() == home_qpos(params).tobytes()
+    assert np.all(params.lower < data.qpos) and np.all(data.qpos < params.upper)
+    assert not data.efc_J.size, "no joint limit is active at home"
+    assert not data.qvel.any() and not data.ctrl.any()
+
+
+def test_home_is_mid_range_with_the_elbow_at_a_right_angle_on_the_reports_branch():
+    p = ScaraParams()
+    np.testing.assert_array_equal(home_qpos(p), [0.0, -math.pi / 2, 0.65, 0.0])
+    narrow = p.replace(joint_lower=(-1.0, 0.2, 0.3, -1.0), joint_upper=(1.0, 2.0, 1.0, 1.0))
+    np.testing.assert_array_equal(home_qpos(narrow), [0.0, 1.1, 0.65, 0.0])  # -pi/2 outside θ2's range: its middle
+
+
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_to_xml_compiles_to_the_same_model_bit_for_bit(case):
+    params, integrator = CASES[case]
+    from_text = mujoco.MjModel.from_xml_string(to_xml(params, integrator))
+    assert differing_fields(load_model(params, integrator), from_text) == []
+
+
+def test_robot_spec_is_the_robot_without_the_scene():
+    robot, scene = robot_spec().compile(), load_model()
+    assert (robot.ncam, robot.nlight, robot.ntex) == (0, 0, 0) and robot.ngeom == scene.ngeom - 1  # no floor
+    assert robot.site(TOOL_SITE).id == 0 and robot.nu == 4 and robot.nkey == 1
+    for name in ("body_mass", "body_inertia", "body_pos", "body_ipos", "jnt_range", "dof_armature", "dof_damping",
+                 "actuator_ctrlrange", "key_qpos", "opt.timestep", "opt.integrator", "opt.gravity"):
+        a, b = (model_fields(m)[name] for m in (robot, scene))
+        assert _same(a, b), name
+
+
+def test_unknown_integrator_is_rejected_by_name():
+    with pytest.raises(ValueError, match="integrator.*implicitfast"):
+        load_model(ScaraParams(), "leapfrog")

@@ -23,12 +23,16 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import gymnasium as gym
+
 import scara_baselines
+import scara_gym
 import scara_policies
 from scara_baselines.clik import ALGORITHMS
 from scara_evals.output import InputError, Interrupted, ResultFolder, StopSignals
 from scara_evals.runner import Job, load_policy, mean_over_seeds, needs_pickle, run_jobs, summarise
 from scara_evals.scenarios import SCENARIOS, jobs_for
+from scara_policies.sidecar import ENV_IDS, PolicyEnv, is_zoo_run, parse_env_kwargs
 
 
 def shipped_policies() -> dict[str, Path]:
@@ -90,7 +94,12 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument("--ik", default="all", help=f"comma list or 'all'/'none' ({', '.join(ALGORITHMS)})")
     ap.add_argument("--scenarios", default="report", help=f"comma list or 'all' ({', '.join(SCENARIOS)})")
     ap.add_argument("--policy", action="append", default=[], help="a trained policy: a folder with policy.json "
-                    "(a training run folder, a shipped policy); an SB3 .zip only with --trust-pickle; repeatable")
+                    "(a training run folder, a shipped policy); an SB3 .zip or an RL Zoo run folder only with "
+                    "--trust-pickle; repeatable")
+    ap.add_argument("--env-id", default=None, choices=ENV_IDS,
+                    help="the env an SB3 .zip --policy was trained in (default Scara-Track-v0)")
+    ap.add_argument("--env-kwargs", default=None, help="its kwargs as a JSON object, e.g. '{\"control_dt\": 0.01}' "
+                    "(the period, base, residual scale; paths, payloads and noise are the scenario's)")
     ap.add_argument("--trust-pickle", action="store_true",
                     help="also load --policy files that are pickles (SB3 .zip, a run folder without policy.json): "
                     "a pickle can run any code when it is loaded, so only files you trust")
@@ -127,13 +136,30 @@ def _run_folder_of(model: Path) -> Path | None:
     return next((f for f in candidates if (f / "config.json").is_file() and (f / "model.zip").is_file()), None)
 
 
-def check_policy(path: str, trust_pickle: bool = False) -> None:
+def policy_env(args: argparse.Namespace) -> dict[str, Any] | None:
+    """The env of SB3 .zip policies (--env-id, --env-kwargs) as JSON data, checked; None if neither is given."""
+    if args.env_id is None and args.env_kwargs is None:
+        return None
+    try:
+        env = PolicyEnv(args.env_id or PolicyEnv.env_id, parse_env_kwargs(args.env_kwargs or "{}"))
+    except ValueError as exc:
+        raise InputError(str(exc)) from None
+    return {"env_id": env.env_id, "kwargs": env.kwargs}
+
+
+def check_policy(path: str, trust_pickle: bool = False, env: dict[str, Any] | None = None) -> None:
     """InputError unless ``path`` is a loadable policy: a policy folder (policy.json), or with ``trust_pickle`` an
-    SB3 .zip or a training run folder (not a model in it); a pickle is refused unread without it, and loaded with
-    a warning with it."""
+    SB3 .zip (trained in ``env``, the --env-id/--env-kwargs), an RL Zoo run folder or a training run folder (not a
+    model in it); a pickle is refused unread without it, and loaded with a warning with it. The env the policy
+    runs in is built once, so that a bad period or kwarg is refused here."""
     p = Path(path)
     if not p.exists():
         raise InputError(f"--policy {path!r} does not exist")
+    if env is not None and not (p.is_file() and needs_pickle(p)):
+        raise InputError(f"--env-id / --env-kwargs are for SB3 .zip policies; {path} records its own env")
+    if p.is_file() and is_zoo_run(p.parent):
+        raise InputError(f"--policy {path} is a model inside the RL Zoo run folder {p.parent}: pass the folder "
+                         f"(--policy {p.parent}), whose args.yml and config.yml set the env it was trained in")
     run = _run_folder_of(p) if p.is_file() else None
     if run is not None:
         raise InputError(f"--policy {path} is a model inside the training run folder {run}: pass the folder "
@@ -141,16 +167,17 @@ def check_policy(path: str, trust_pickle: bool = False) -> None:
     if needs_pickle(p):
         _check_pickle(p, trust_pickle)
     try:
-        load_policy(path, trust_pickle)
+        _, kwargs = load_policy(path, trust_pickle, env)
+        gym.make(scara_gym.ENV_ID, **kwargs).close()
     except ValueError as exc:
         raise InputError(f"--policy {path}: {exc}") from None
 
 
 def _check_pickle(p: Path, trust_pickle: bool) -> None:
     """InputError for a policy that is a pickle (not a policy folder) unless ``trust_pickle``; with it, a warning."""
-    if p.is_dir() and not (p / "model.zip").is_file():
-        raise InputError(f"--policy {p} is neither a policy folder (policy.json + policy.safetensors) nor a "
-                         "training run folder (model.zip)")
+    if p.is_dir() and not (p / "model.zip").is_file() and not is_zoo_run(p):
+        raise InputError(f"--policy {p} is neither a policy folder (policy.json + policy.safetensors), a "
+                         "training run folder (model.zip) nor an RL Zoo run folder (<env>/args.yml)")
     if not trust_pickle:
         what = "its model.zip" if p.is_dir() else "it"
         raise InputError(f"--policy {p}: {what} is a pickle (a stable-baselines3 zip), which can run any code "
@@ -208,7 +235,7 @@ class Plan:
 
 
 def build_jobs(controllers: list[str], iks: list[str], scenarios: list[str], paths: list[str],
-               seeds: int | None, trust_pickle: bool = False) -> list[Job]:
+               seeds: int | None, trust_pickle: bool = False, env: dict[str, Any] | None = None) -> list[Job]:
     jobs = [Job("ik", name, keep_log=True) for name in iks]
     for scenario in scenarios:
         for run in jobs_for(scenario, seeds):
@@ -218,7 +245,7 @@ def build_jobs(controllers: list[str], iks: list[str], scenarios: list[str], pat
                                 keep_log=keep))
             for p in paths:
                 jobs.append(Job("policy", p, scenario, run["seed"], run["env"], "policy", run["payload"],
-                                keep_log=keep, trust_pickle=trust_pickle))
+                                keep_log=keep, trust_pickle=trust_pickle, policy_env=env))
     return jobs
 
 
@@ -232,10 +259,11 @@ def prepare(args: argparse.Namespace) -> Plan:
     scenarios = _select(args.scenarios, list(SCENARIOS), "scenario", "--scenarios")
     folder.check()
     paths = _once_each([str(shipped[c]) for c in controllers if c in shipped] + list(args.policy))
+    env = policy_env(args)
     for p in paths:
-        check_policy(p, args.trust_pickle)
+        check_policy(p, args.trust_pickle, env if p in args.policy else None)
     controllers = [c for c in controllers if c not in shipped]
-    jobs = build_jobs(controllers, iks, scenarios, paths, args.seeds, args.trust_pickle)
+    jobs = build_jobs(controllers, iks, scenarios, paths, args.seeds, args.trust_pickle, env)
     if not jobs:
         raise InputError("nothing to run (no controller, IK algorithm or policy selected)")
     labels = policy_labels(paths, set(scara_baselines.names()))

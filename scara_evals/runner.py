@@ -14,6 +14,8 @@ from typing import Any
 import numpy as np
 
 import scara_policies
+from scara_policies.policy import from_model
+from scara_policies.sidecar import Normalizer, PolicyEnv, is_zoo_run, read_zoo_run
 
 PLOT_DECIMATION = 10  #: logs returned for plotting keep a min and a max per 10 rows (see :func:`envelope`)
 
@@ -62,6 +64,8 @@ class Job:
     payload: float | None = None
     keep_log: bool = False
     trust_pickle: bool = False  #: a policy job may unpickle its file (--trust-pickle)
+    #: the env of a policy that is a plain SB3 .zip: {"env_id", "kwargs"} (--env-id / --env-kwargs)
+    policy_env: dict[str, Any] | None = None
 
     @property
     def label(self) -> str:
@@ -79,9 +83,11 @@ def needs_pickle(path: str | Path) -> bool:
     return not scara_policies.is_policy_folder(path)
 
 
-def load_policy(path: str | Path, trust_pickle: bool = False) -> tuple[Any, dict[str, Any]]:
+def load_policy(path: str | Path, trust_pickle: bool = False,
+                env: dict[str, Any] | None = None) -> tuple[Any, dict[str, Any]]:
     """(policy, the env kwargs it runs in) of ``path``: a policy folder (``policy.json`` + ``policy.safetensors``)
-    read without pickle; an SB3 ``.zip`` or a training run folder without them only with ``trust_pickle``."""
+    read without pickle; with ``trust_pickle`` also an RL Zoo run folder, a scara-train run folder without them, or
+    an SB3 ``.zip`` trained in ``env`` ({"env_id", "kwargs"}; default ``Scara-Track-v0`` at 1 ms)."""
     p = Path(path)
     if not p.exists():
         raise ValueError(f"policy {str(path)!r} does not exist")
@@ -89,9 +95,31 @@ def load_policy(path: str | Path, trust_pickle: bool = False) -> tuple[Any, dict
         policy = scara_policies.load(p)
         return policy, policy.env_kwargs()
     if not trust_pickle:
-        what = f"{p}/model.zip" if p.is_dir() else str(p)
+        what = f"{p}/model.zip" if p.is_dir() and not is_zoo_run(p) else str(p)
         raise ValueError(PICKLE_REFUSED.format(what=what))
-    return load_sb3_run(p) if p.is_dir() else (load_sb3_zip(p), {})
+    if is_zoo_run(p):
+        policy = load_zoo_run(p)
+    elif p.is_dir():
+        return load_sb3_run(p)
+    else:
+        policy = from_model(load_sb3_zip(p), PolicyEnv(**(env or {})), name=p.stem)
+    return policy, policy.env_kwargs()
+
+
+def load_zoo_run(folder: Path) -> scara_policies.ResidualPolicy:
+    """The policy of an RL Zoo run folder: its model, env and VecNormalize statistics (pickles: trusted only)."""
+    import pickle
+
+    run = read_zoo_run(folder)
+    normalizer = None
+    if run.vecnormalize is not None:
+        with open(run.vecnormalize, "rb") as f:
+            stats = pickle.load(f)  # noqa: S301 - the caller trusts the folder (--trust-pickle)
+        if getattr(stats, "norm_obs", False):
+            normalizer = Normalizer(np.asarray(stats.obs_rms.mean, dtype=np.float64),
+                                    np.asarray(stats.obs_rms.var, dtype=np.float64), float(stats.epsilon),
+                                    float(stats.clip_obs))
+    return from_model(load_sb3_zip(run.model), run.env, normalizer, name=Path(folder).name)
 
 
 def load_sb3_zip(path: Path):
@@ -146,7 +174,7 @@ def run_unit(jobs: list[Job]) -> list[dict[str, Any]]:
     if first.kind == "ik":
         return [_ik_result(first)]
     if first.kind == "policy":
-        policy, extra = load_policy(first.name, first.trust_pickle)
+        policy, extra = load_policy(first.name, first.trust_pickle, first.policy_env)
         log = rollout(policy, seed=first.seed, name=first.label, mode="inner", **{**first.env, **extra})
         return [_result(first, log)]
     if first.kind != "controller":

@@ -12,10 +12,11 @@ from typing import Any
 
 import numpy as np
 
-from scara_gym.tracking import OBSERVATION_SLICES
+from scara_gym.tracking import OBSERVATION_SIZE, OBSERVATION_SLICES
 
 CONTROL_DT = 0.01  #: s, the policy's period
 KIND = "residual-v1"  #: the feature layout below (parts, joint error, error integral), as a policy file names it
+RAW_KIND = "observation-v1"  #: the track env's observation as it is (a policy acting on torques directly)
 INTEGRAL_SCALE = 1e3  #: the error integral is fed in mm·s
 INTEGRAL_CLIP = 20.0
 JOINT_ERROR_SCALE = 1e3  #: q_d − q in mrad / mm
@@ -70,11 +71,14 @@ class Features:
                 "integral_clip": self.integral_clip}
 
     @classmethod
-    def from_spec(cls, spec: Any) -> Features:
-        """The features a :meth:`spec` describes; ValueError naming the first field that is wrong."""
+    def from_spec(cls, spec: Any) -> Features | RawObservation:
+        """The features a :meth:`spec` (or :meth:`RawObservation.spec`) describes; ValueError naming the first field
+        that is wrong."""
+        if isinstance(spec, dict) and spec.get("kind") == RAW_KIND:
+            return RawObservation.from_spec(spec)
         if not isinstance(spec, dict) or spec.get("kind") != KIND:
             got = spec.get("kind") if isinstance(spec, dict) else type(spec).__name__
-            raise ValueError(f"features.kind must be {KIND!r}, got {got!r}")
+            raise ValueError(f"features.kind must be {KIND!r} or {RAW_KIND!r}, got {got!r}")
         numbers = ("control_dt", "joint_error_scale", "integral_scale", "integral_clip")
         for key in numbers:
             value = spec.get(key)
@@ -86,6 +90,30 @@ class Features:
                              f"{', '.join(OBSERVATION_SLICES)}; got {scales!r}")
         return cls(spec["control_dt"], tuple((n, s) for n, s in scales),
                    **{k: spec[k] for k in numbers if k != "control_dt"})
+
+
+class RawObservation:
+    """The track env's observation as the policy's input (float32), for a policy acting on torques directly."""
+
+    def __init__(self, control_dt: float = CONTROL_DT) -> None:
+        self.control_dt = control_dt
+        self.size = OBSERVATION_SIZE
+
+    def reset(self) -> None:
+        """Nothing to forget."""
+
+    def __call__(self, obs: np.ndarray, step: bool = True) -> np.ndarray:
+        return np.asarray(obs, dtype=np.float32)
+
+    def spec(self) -> dict[str, Any]:
+        return {"kind": RAW_KIND, "control_dt": self.control_dt}
+
+    @classmethod
+    def from_spec(cls, spec: dict[str, Any]) -> RawObservation:
+        value = spec.get("control_dt")
+        if not _finite_number(value) or value <= 0:
+            raise ValueError(f"features.control_dt must be a positive number, got {value!r}")
+        return cls(value)
 
 
 def _finite_number(value: Any) -> bool:

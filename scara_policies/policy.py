@@ -29,8 +29,9 @@ from safetensors import SafetensorError
 from safetensors.numpy import load_file
 
 import scara_baselines
-from scara_policies.features import CONTROL_DT, Features
+from scara_policies.features import CONTROL_DT, Features, RawObservation
 from scara_policies.residual_env import BASE_CONTROLLER, RESIDUAL_SCALE
+from scara_policies.sidecar import ENV_IDS, Normalizer, PolicyEnv
 
 FORMAT, VERSION = "scara-gym-policy", 1
 JSON_FILE, WEIGHTS_FILE = "policy.json", "policy.safetensors"
@@ -65,11 +66,13 @@ class ResidualPolicy:
     """``policy(obs, info) -> action`` on the residual env's base observation: the features (with their episode
     state, reset when ``info["t"]`` does not advance) fed to ``actor``; :meth:`env_kwargs` is the env to run it in."""
 
-    def __init__(self, actor: Callable[[np.ndarray], np.ndarray], features: Features | None = None,
-                 env: dict[str, Any] | None = None, name: str = "residual-id") -> None:
+    def __init__(self, actor: Callable[[np.ndarray], np.ndarray], features: Features | RawObservation | None = None,
+                 env: dict[str, Any] | None = None, name: str = "residual-id",
+                 normalizer: Normalizer | None = None) -> None:
         self.actor = actor
         self.features = features if features is not None else Features()
         self.env = dict(env) if env is not None else residual_env(self.features.control_dt)
+        self.normalizer = normalizer  #: the observation normalisation the actor was trained with (VecNormalize)
         self.__name__ = name
         self._last_t: float | None = None
 
@@ -84,7 +87,8 @@ class ResidualPolicy:
         if new_episode:
             self.features.reset()
         self._last_t = t
-        return self.actor(self.features(obs, step=not new_episode))
+        features = self.features(obs, step=not new_episode)
+        return self.actor(features if self.normalizer is None else self.normalizer(features))
 
     def env_kwargs(self) -> dict[str, Any]:
         """``Scara-Track-v0`` kwargs of the env the policy was trained in (a fresh inner controller each call)."""
@@ -96,6 +100,22 @@ def predict_actor(model) -> Callable[[np.ndarray], np.ndarray]:
     return lambda feats: model.predict(feats, deterministic=True)[0]
 
 
+def from_model(model, env: PolicyEnv, normalizer: Normalizer | None = None, name: str = "policy") -> ResidualPolicy:
+    """``policy(obs, info)`` of an SB3-like model (``predict``, ``observation_space``) trained in ``env``; ValueError
+    if the model's observation size is not the env's, naming the env that would fit."""
+    features = env.features()
+    shape = tuple(getattr(getattr(model, "observation_space", None), "shape", None) or ())
+    if shape != (features.size,):
+        sizes = {PolicyEnv(i).features().size: i for i in reversed(ENV_IDS)}
+        fit = sizes.get(shape[0]) if len(shape) == 1 else None
+        hint = f"--env-id {fit}" if fit and fit != env.env_id else "the env id and kwargs it was trained with"
+        raise ValueError(f"the model {name} observes {shape} but {env.env_id} gives ({features.size},): pass "
+                         f"{hint} (--env-id / --env-kwargs)")
+    policy = ResidualPolicy(predict_actor(model), features, env.spec(), name=name, normalizer=normalizer)
+    policy.model = model
+    return policy
+
+
 def residual_env(control_dt: float = CONTROL_DT, **more: Any) -> dict[str, Any]:
     """The residual env as JSON data: the base controller by name, the policy period, ρ (and reward settings)."""
     return {"inner_controller": BASE_CONTROLLER, "control_dt": control_dt, "residual_scale": list(RESIDUAL_SCALE),
@@ -103,10 +123,12 @@ def residual_env(control_dt: float = CONTROL_DT, **more: Any) -> dict[str, Any]:
 
 
 def make_env_kwargs(env: dict[str, Any]) -> dict[str, Any]:
-    """The env kwargs of :func:`residual_env` data, with the inner controller built by name."""
-    kw = {k: v for k, v in env.items() if k != "residual_scale"}
-    kw["inner_controller"] = scara_baselines.make(env["inner_controller"])
-    kw["residual_scale"] = tuple(env["residual_scale"])
+    """The ``Scara-Track-v0`` kwargs of a policy's env data (:func:`residual_env`, or a plain track env's), with the
+    inner controller built by name."""
+    kw = dict(env)
+    if "inner_controller" in env:
+        kw["inner_controller"] = scara_baselines.make(env["inner_controller"])
+        kw["residual_scale"] = tuple(env["residual_scale"])
     return kw
 
 
@@ -142,9 +164,10 @@ def from_data(meta: Any, tensors: dict[str, np.ndarray]) -> ResidualPolicy:
         raise ValueError(f"version {meta.get('version')!r} is not one this scara-gym reads ({VERSION})")
     features = Features.from_spec(meta.get("features"))
     mlp = _mlp(meta.get("architecture"), tensors, features.size)
-    env = _env(meta.get("env"), features.control_dt)
+    env = _env(meta.get("env"), features)
+    normalizer = None if meta.get("normalize") is None else Normalizer.from_spec(meta["normalize"], features.size)
     name = meta.get("name", "policy")
-    return ResidualPolicy(mlp, features, env, name=str(name))
+    return ResidualPolicy(mlp, features, env, name=str(name), normalizer=normalizer)
 
 
 def _mlp(arch: Any, tensors: dict[str, np.ndarray], n_in: int) -> MLP:
@@ -191,18 +214,25 @@ def _bounds(low: Any, high: Any) -> tuple[np.ndarray, np.ndarray]:
     return lo.astype(np.float32), hi.astype(np.float32)
 
 
-def _env(env: Any, control_dt: float) -> dict[str, Any]:
-    """The ``env`` entry, checked: known keys, a registered base controller, the features' control period."""
+def _env(env: Any, features: Features | RawObservation) -> dict[str, Any]:
+    """The ``env`` entry, checked: known keys, the features' control period, a registered base controller and ρ
+    for residual features (none of them for the raw observation)."""
     if not isinstance(env, dict):
         raise ValueError("env must be an object")
     unknown = sorted(set(env) - set(ENV_KEYS))
     if unknown:
         raise ValueError(f"env: unknown keys {', '.join(unknown)} (known: {', '.join(ENV_KEYS)})")
+    control_dt = features.control_dt
+    if env.get("control_dt") != control_dt:
+        raise ValueError(f"env.control_dt ({env.get('control_dt')!r}) must equal features.control_dt ({control_dt})")
+    if isinstance(features, RawObservation):
+        if "inner_controller" in env or "residual_scale" in env:
+            raise ValueError("env.inner_controller and env.residual_scale belong to residual features, not to "
+                             "features.kind 'observation-v1'")
+        return env
     if env.get("inner_controller") not in scara_baselines.names():
         raise ValueError(f"env.inner_controller must be one of {', '.join(scara_baselines.names())}, "
                          f"got {env.get('inner_controller')!r}")
-    if env.get("control_dt") != control_dt:
-        raise ValueError(f"env.control_dt ({env.get('control_dt')!r}) must equal features.control_dt ({control_dt})")
     rho = env.get("residual_scale")
     if not isinstance(rho, list) or len(rho) != 4 or not all(
             isinstance(v, int | float) and not isinstance(v, bool) and 0 < v < float("inf") for v in rho):

@@ -2,8 +2,10 @@
 ``scara_policies.load`` reads without pickle or torch (the format: :mod:`scara_policies.policy`).
 
 Run: ``python -m scara_training.export FOLDER`` reads ``FOLDER/model.zip`` and ``FOLDER/config.json`` (a run folder or
-``scara_policies/residual-id``) and writes the two files beside them. It loads the zip — a pickle that can run code: run
-it on models you trust (your own runs, the shipped one).
+``scara_policies/residual-id``), or an RL Zoo run folder (its model, ``<env>/args.yml``, ``config.yml`` and
+``vecnormalize.pkl``: the env and the observation normalisation go into ``policy.json``), and writes the two files
+beside them. It loads the zip — a pickle that can run code: run it on models you trust (your own runs, the shipped
+one).
 """
 
 from __future__ import annotations
@@ -18,9 +20,11 @@ from typing import Any
 import numpy as np
 
 from scara_evals.output import atomic_write_bytes, atomic_write_text
-from scara_policies.features import CONTROL_DT, Features
+from scara_gym import RESIDUAL_ENV_ID
+from scara_policies.features import CONTROL_DT
 from scara_policies.policy import FORMAT, JSON_FILE, VERSION, WEIGHTS_FILE
-from scara_training.residual import POSITION_SCALE, env_spec
+from scara_policies.sidecar import Normalizer, PolicyEnv, is_zoo_run, read_zoo_run
+from scara_training.residual import POSITION_SCALE
 
 #: torch activation class name → the policy file's name for it
 ACTIVATIONS = {"ReLU": "relu", "Tanh": "tanh"}
@@ -60,31 +64,42 @@ def actor_layers(model) -> tuple[list, str, str]:
     return linears, ACTIVATIONS[acts.pop()] if acts else "relu", output
 
 
-def policy_files(model, config: dict[str, Any], name: str) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
-    """(policy.json data, the float32 tensors) of an SB3 model trained with ``config`` (a run's config.json)."""
+def run_env(config: dict[str, Any]) -> PolicyEnv:
+    """The env a scara-train run's ``config`` trained in: the residual env at its period and reward scale."""
+    return PolicyEnv(RESIDUAL_ENV_ID, {"control_dt": config.get("control_dt", CONTROL_DT),
+                                       "position_scale": config.get("position_scale", POSITION_SCALE)})
+
+
+def policy_files(model, config: dict[str, Any], name: str, env: PolicyEnv | None = None,
+                 normalizer: Normalizer | None = None) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+    """(policy.json data, the float32 tensors) of an SB3 model trained with ``config`` (a run's config.json; its
+    provenance) in ``env`` (default: the one ``config`` names) with ``normalizer``."""
     linears, activation, output = actor_layers(model)
     space = model.action_space
-    features = Features(config.get("control_dt", CONTROL_DT))
+    env = env or run_env(config)
+    features = env.features()
     tensors: dict[str, np.ndarray] = {}
     for i, layer in enumerate(linears):
         tensors[f"layers.{i}.weight"] = layer.weight.detach().cpu().numpy().astype(np.float32)
         tensors[f"layers.{i}.bias"] = layer.bias.detach().cpu().numpy().astype(np.float32)
     sizes = [linears[0].in_features] + [layer.out_features for layer in linears]
     if sizes[0] != features.size:
-        raise ValueError(f"the model takes {sizes[0]} inputs, the residual features are {features.size}")
+        raise ValueError(f"the model takes {sizes[0]} inputs, the features of {env.env_id} are {features.size}")
     meta = {
         "format": FORMAT, "version": VERSION, "name": name, "algo": config.get("algo", type(model).__name__.lower()),
         "architecture": {"layers": sizes, "activation": activation, "output": output,
                          "action_low": space.low.tolist(), "action_high": space.high.tolist()},
         "features": features.spec(),
-        "env": env_spec(control_dt=features.control_dt, position_scale=config.get("position_scale", POSITION_SCALE)),
+        "env": env.spec(),
         "trained": {k: config[k] for k in PROVENANCE if k in config},
     }
+    if normalizer is not None:
+        meta["normalize"] = normalizer.spec()
     return meta, tensors
 
 
 def export(model, config: dict[str, Any], folder: str | Path, name: str | None = None,
-           source: Path | None = None) -> Path:
+           source: Path | None = None, env: PolicyEnv | None = None, normalizer: Normalizer | None = None) -> Path:
     """Write ``policy.json`` and ``policy.safetensors`` of ``model`` into ``folder`` (each atomically: the weights
     first, so that a ``policy.json`` never names weights that are not there); the folder.
 
@@ -93,7 +108,7 @@ def export(model, config: dict[str, Any], folder: str | Path, name: str | None =
     from safetensors.numpy import save
 
     folder = Path(folder)
-    meta, tensors = policy_files(model, config, name or folder.name)
+    meta, tensors = policy_files(model, config, name or folder.name, env, normalizer)
     if source is not None:
         meta["trained"]["source"] = {"file": source.name, "sha256": hashlib.sha256(source.read_bytes()).hexdigest()}
     atomic_write_bytes(folder / WEIGHTS_FILE, save(tensors))
@@ -107,6 +122,8 @@ def export_folder(folder: str | Path) -> Path:
     from scara_training.run import load_model
 
     folder = Path(folder)
+    if is_zoo_run(folder):
+        return export_zoo_run(folder)
     model_path, config_path = folder / "model.zip", folder / "config.json"
     missing = [p.name for p in (model_path, config_path) if not p.is_file()]
     if missing:
@@ -115,6 +132,16 @@ def export_folder(folder: str | Path) -> Path:
     if not isinstance(config, dict) or config.get("algo") not in ("sac", "td3", "ppo"):
         raise ValueError(f"{config_path} names no algo (sac, td3 or ppo)")
     return export(load_model(model_path, config["algo"]), config, folder, source=model_path)
+
+
+def export_zoo_run(folder: Path) -> Path:
+    """Export an RL Zoo run folder's model with its env and VecNormalize statistics (loads pickles)."""
+    from scara_evals.runner import load_zoo_run
+
+    run, policy = read_zoo_run(folder), load_zoo_run(folder)
+    model = policy.model
+    algo = type(model).__name__.lower()
+    return export(model, {"algo": algo}, folder, source=run.model, env=run.env, normalizer=policy.normalizer)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -1,0 +1,167 @@
+"""What a policy needs beside its weights to be evaluated: the env it acts in (id and kwargs, hence its control
+period and observation) and its observation normalisation.
+
+Sources, each read without running code: a policy folder's ``policy.json`` (:mod:`scara_policies.policy`), an RL Zoo
+run folder's ``<env>/args.yml`` + ``config.yml`` (YAML read with a loader that builds mappings, lists and scalars
+only — RL Zoo writes OrderedDicts as python tags, which this loader reads as plain mappings), or the
+``--env-id`` / ``--env-kwargs`` of ``scara-eval``. RL Zoo's ``vecnormalize.pkl`` is a pickle: its statistics are read
+only by a caller that trusts the folder.
+
+Of the training env's kwargs only those that shape the policy's task are kept (:data:`POLICY_KEYS`: the base
+controller, period, ρ, reward settings); paths, payloads, windows and noise are the evaluation scenario's.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+import scara_gym
+from scara_policies.features import Features, RawObservation
+from scara_policies.residual_env import BASE_CONTROLLER, TASK_DEFAULTS
+
+ENV_IDS = (scara_gym.ENV_ID, scara_gym.RESIDUAL_ENV_ID)
+#: kwargs of the training env that a policy's task keeps in evaluation
+POLICY_KEYS = ("base", "control_dt", "residual_scale", "position_scale", "orientation_scale", "reward_weights")
+
+
+@dataclass(frozen=True)
+class Normalizer:
+    """SB3's ``VecNormalize`` of observations: clip((o − mean) / √(var + ε), −clip, clip)."""
+
+    mean: np.ndarray
+    var: np.ndarray
+    epsilon: float = 1e-8
+    clip: float = 10.0
+
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        return np.clip((obs - self.mean) / np.sqrt(self.var + self.epsilon), -self.clip, self.clip).astype(np.float32)
+
+    def spec(self) -> dict[str, Any]:
+        """As JSON data (a policy file's ``normalize`` entry)."""
+        return {"mean": self.mean.tolist(), "var": self.var.tolist(), "epsilon": self.epsilon, "clip": self.clip}
+
+    @classmethod
+    def from_spec(cls, spec: Any, size: int) -> Normalizer:
+        """The normaliser of :meth:`spec` data for observations of ``size``; ValueError naming the field."""
+        if not isinstance(spec, dict):
+            raise ValueError("normalize must be an object with mean, var, epsilon, clip")
+        mean, var = (np.asarray(spec.get(k), dtype=np.float64) for k in ("mean", "var"))
+        if mean.shape != (size,) or var.shape != (size,) or not np.isfinite(mean).all() or (var < 0).any():
+            raise ValueError(f"normalize.mean and normalize.var must be {size} finite numbers (var >= 0)")
+        eps, clip = spec.get("epsilon"), spec.get("clip")
+        if not all(_positive(v) for v in (eps, clip)):
+            raise ValueError(f"normalize.epsilon and normalize.clip must be positive numbers, got {eps!r}, {clip!r}")
+        return cls(mean, var, float(eps), float(clip))
+
+
+@dataclass(frozen=True)
+class PolicyEnv:
+    """The env a policy acts in: a scara-gym id and the kwargs of its task."""
+
+    env_id: str = scara_gym.ENV_ID
+    kwargs: dict[str, Any] | None = None
+
+    def __post_init__(self) -> None:
+        if self.env_id not in ENV_IDS:
+            raise ValueError(f"env id must be one of {', '.join(ENV_IDS)}, got {self.env_id!r}")
+        kwargs = self.kwargs or {}
+        if not isinstance(kwargs, dict):
+            raise ValueError(f"env kwargs must be a mapping, got {type(kwargs).__name__}")
+        if "base" in kwargs and self.env_id != scara_gym.RESIDUAL_ENV_ID:
+            raise ValueError(f"base is a {scara_gym.RESIDUAL_ENV_ID} kwarg, not one of {self.env_id}")
+
+    @property
+    def residual(self) -> bool:
+        return self.env_id == scara_gym.RESIDUAL_ENV_ID
+
+    def features(self) -> Features | RawObservation:
+        """What the policy observes: the residual features, or the track env's observation as it is."""
+        dt = float(self.spec()["control_dt"])
+        return Features(dt) if self.residual else RawObservation(dt)
+
+    def spec(self) -> dict[str, Any]:
+        """A policy file's ``env`` entry: the task's kwargs (:data:`POLICY_KEYS`), the base as ``inner_controller``."""
+        kwargs = {k: v for k, v in (self.kwargs or {}).items() if k in POLICY_KEYS}
+        if not self.residual:
+            return {"control_dt": 0.001, **kwargs}
+        spec = {**TASK_DEFAULTS, "base": BASE_CONTROLLER, **kwargs}
+        spec["residual_scale"] = np.broadcast_to(np.asarray(spec["residual_scale"], dtype=float), 4).tolist()
+        spec["inner_controller"] = spec.pop("base")
+        return spec
+
+
+def _positive(value: Any) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool) and 0 < value < float("inf")
+
+
+def parse_env_kwargs(text: str) -> dict[str, Any]:
+    """``--env-kwargs``: a JSON object; ValueError otherwise."""
+    try:
+        kwargs = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"--env-kwargs must be a JSON object, e.g. '{{\"control_dt\": 0.01}}' ({exc})") from None
+    if not isinstance(kwargs, dict):
+        raise ValueError(f"--env-kwargs must be a JSON object, got {type(kwargs).__name__}")
+    return kwargs
+
+
+@dataclass(frozen=True)
+class ZooRun:
+    """An RL Zoo run folder: its model, env and (if it normalised observations) the statistics' pickle."""
+
+    model: Path
+    env: PolicyEnv
+    vecnormalize: Path | None
+
+
+def is_zoo_run(folder: str | Path) -> bool:
+    """Whether ``folder`` is an RL Zoo run (``<env>/args.yml`` beside ``<env>.zip`` or ``best_model.zip``)."""
+    folder = Path(folder)
+    return folder.is_dir() and any((sub / "args.yml").is_file() for sub in folder.iterdir() if sub.is_dir())
+
+
+def read_zoo_run(folder: str | Path) -> ZooRun:
+    """The model, env and normalisation file of an RL Zoo run folder (no pickle is read); ValueError if it is not
+    one. The best model (``best_model.zip``) if the run evaluated, else the final one."""
+    folder = Path(folder)
+    params = [sub for sub in sorted(folder.iterdir()) if (sub / "args.yml").is_file()]
+    if len(params) != 1:
+        raise ValueError(f"{folder} is not an RL Zoo run folder (one <env>/args.yml)")
+    args, config = (_safe_yaml(params[0] / name) for name in ("args.yml", "config.yml"))
+    env_id = args.get("env")
+    kwargs = {**(config.get("env_kwargs") or {}), **(args.get("env_kwargs") or {})}
+    model = next((m for m in (folder / "best_model.zip", folder / f"{params[0].name}.zip") if m.is_file()), None)
+    if model is None:
+        raise ValueError(f"{folder} holds no model ({params[0].name}.zip or best_model.zip)")
+    vecnormalize = params[0] / "vecnormalize.pkl" if config.get("normalize") else None
+    if vecnormalize is not None and not vecnormalize.is_file():
+        raise ValueError(f"{folder}: its config.yml says normalize but {vecnormalize} is missing")
+    return ZooRun(model, PolicyEnv(env_id, kwargs), vecnormalize)
+
+
+def _safe_yaml(path: Path) -> dict[str, Any]:
+    """A YAML mapping read with the safe loader plus RL Zoo's OrderedDict and tuple tags (as dict and list)."""
+    try:
+        import yaml
+    except ImportError:  # pragma: no cover - depends on the installed extras
+        raise ValueError("reading an RL Zoo run needs PyYAML: pip install 'scara-gym[train]'") from None
+
+    class Loader(yaml.SafeLoader):
+        pass
+
+    Loader.add_constructor("tag:yaml.org,2002:python/object/apply:collections.OrderedDict",
+                           lambda loader, node: dict(loader.construct_sequence(node.value[0], deep=True)))
+    Loader.add_constructor("tag:yaml.org,2002:python/tuple",
+                           lambda loader, node: list(loader.construct_sequence(node, deep=True)))
+    try:
+        data = yaml.load(path.read_text(), Loader=Loader)  # noqa: S506 - a SafeLoader with two data-only tags
+    except (OSError, yaml.YAMLError) as exc:
+        raise ValueError(f"{path} is not readable YAML ({type(exc).__name__}: {exc})") from None
+    if not isinstance(data, dict):
+        raise ValueError(f"{path} is not a YAML mapping")
+    return data

@@ -1,0 +1,137 @@
+"""RL Zoo on scara-gym's ids, and any SB3 policy evaluated in the env and at the period it was trained in.
+
+A short ``rl_zoo3.train`` run (2000 steps on ``Scara-Residual-v0``, observations normalised) is evaluated by
+``scara-eval`` from the zoo's own files, and by an independent rollout (SB3's ``VecNormalize.normalize_obs`` and
+``model.predict`` stepping ``gym.make("Scara-Residual-v0")``); its safe export evaluates to the same numbers.
+"""
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import yaml
+
+import scara_gym
+from scara_evals import cli
+
+ROOT = Path(__file__).resolve().parents[1]
+HYPERPARAMS = ROOT / "scara_training" / "hyperparams"
+QUICK = ["--controllers", "none", "--ik", "none", "--no-figures", "--quiet", "--workers", "1"]
+
+
+def _env() -> dict[str, str]:
+    return dict(os.environ, PYTHONPATH=os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")]),
+                MUJOCO_GL="egl")
+
+
+@pytest.fixture(scope="module")
+def zoo_run(tmp_path_factory) -> Path:
+    logs = tmp_path_factory.mktemp("zoo")
+    cmd = [sys.executable, "-m", "rl_zoo3.train", "--algo", "sac", "--env", "Scara-Residual-v0", "--gym-packages",
+           "scara_gym", "-n", "2000", "--conf-file", str(HYPERPARAMS / "sac.yml"), "-f", str(logs), "--seed", "0",
+           "--eval-freq", "-1", "--hyperparams", "normalize:True", "learning_starts:1900", "batch_size:32"]
+    res = subprocess.run(cmd, cwd=logs, env=_env(), capture_output=True, text=True, timeout=600)
+    assert res.returncode == 0, res.stderr[-3000:]
+    return logs / "sac" / "Scara-Residual-v0_1"
+
+
+def _report_row(folder: Path) -> dict:
+    return json.loads((folder / "metrics.json").read_text())["scenarios"]["report"][0]
+
+
+def _independent_rms_mm(run: Path) -> float:
+    """The report scenario rolled out by SB3's own objects on the registered id: RMS ‖e_p‖ [mm]."""
+    from stable_baselines3 import SAC
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+    model = SAC.load(run / "Scara-Residual-v0.zip", device="cpu")
+    stats = VecNormalize.load(str(run / "Scara-Residual-v0" / "vecnormalize.pkl"),
+                              DummyVecEnv([lambda: gym.make("Scara-Residual-v0")]))
+    env = gym.make("Scara-Residual-v0", payload_mass=3.0)
+    obs, info = env.reset(seed=0)
+    errors, done = [info["error"]], False
+    while not done:
+        action = model.predict(stats.normalize_obs(obs), deterministic=True)[0]
+        obs, _, terminated, truncated, info = env.step(action)
+        errors.append(info["error"])
+        done = terminated or truncated
+    e = np.linalg.norm(np.array(errors)[:, :3], axis=1)
+    return 1e3 * float(np.sqrt(np.mean(e ** 2)))
+
+
+def test_the_zoo_trains_on_the_residual_id_and_scara_eval_evaluates_what_it_saved(zoo_run, tmp_path):
+    assert (zoo_run / "Scara-Residual-v0" / "vecnormalize.pkl").is_file()
+    assert cli.main(["--policy", str(zoo_run), "--trust-pickle", *QUICK, "--out", str(tmp_path / "ev")]) == 0
+    row = _report_row(tmp_path / "ev")
+    assert row["pos_rms_mm"] == pytest.approx(_independent_rms_mm(zoo_run), rel=1e-12)
+    assert 0 < row["pos_rms_mm"] < 5.0  # the base controller keeps an untrained residual on the path
+
+
+def test_the_safe_export_of_a_zoo_run_carries_env_and_normalisation(zoo_run, tmp_path):
+    folder = shutil.copytree(zoo_run, tmp_path / "exported")
+    res = subprocess.run([sys.executable, "-m", "scara_training.export", str(folder)], env=_env(),
+                         capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stderr
+    meta = json.loads((folder / "policy.json").read_text())
+    assert meta["env"]["inner_controller"] == "inverse_dynamics" and meta["env"]["control_dt"] == 0.01
+    assert len(meta["normalize"]["mean"]) == 33
+    assert cli.main(["--policy", str(folder), *QUICK, "--out", str(tmp_path / "safe")]) == 0  # no pickle
+    assert cli.main(["--policy", str(zoo_run), "--trust-pickle", *QUICK, "--out", str(tmp_path / "zoo")]) == 0
+    safe, zoo = _report_row(tmp_path / "safe"), _report_row(tmp_path / "zoo")
+    for key in ("pos_rms_mm", "pos_max_mm", "ori_rms_mrad", "tau_peak_d3"):
+        assert safe[key] == pytest.approx(zoo[key], rel=1e-5), key  # float32 forward pass vs torch
+
+
+def test_a_plain_zip_runs_in_the_env_and_period_given_and_a_size_mismatch_says_what_to_pass(zoo_run, tmp_path,
+                                                                                            capsys):
+    plain = str(shutil.copy(zoo_run / "Scara-Residual-v0.zip", tmp_path / "residual.zip"))
+    inside = cli.main(["--policy", str(zoo_run / "Scara-Residual-v0.zip"), "--trust-pickle", *QUICK,
+                       "--out", str(tmp_path / "a")])
+    assert inside == 1 and "pass the folder" in capsys.readouterr().err
+    assert cli.main(["--policy", plain, "--trust-pickle", *QUICK, "--out", str(tmp_path / "b")]) == 1
+    err = capsys.readouterr().err
+    assert "observes (33,) but Scara-Track-v0 gives (41,)" in err and "--env-id Scara-Residual-v0" in err
+    assert not (tmp_path / "b").exists()
+    args = ["--policy", plain, "--trust-pickle", "--env-id", "Scara-Residual-v0", *QUICK]
+    assert cli.main([*args, "--out", str(tmp_path / "c")]) == 0
+    assert cli.main([*args, "--env-kwargs", '{"control_dt": 0.0105}', "--out", str(tmp_path / "d")]) == 1
+    assert "control_dt" in capsys.readouterr().err and not (tmp_path / "d").exists()
+
+
+@pytest.mark.parametrize("text, match", [
+    ("[1, 2]", "JSON object"), ("{control_dt: 1}", "JSON object"), ('{"base": "pd_gravity"}', "base is a"),
+])
+def test_bad_env_kwargs_are_refused_before_anything_runs(text, match, tmp_path, capsys):
+    out = tmp_path / "ev"
+    assert cli.main(["--controllers", "pd_gravity", "--env-kwargs", text, *QUICK[2:], "--out", str(out)]) == 1
+    assert match in capsys.readouterr().err and not out.exists()
+
+
+def test_env_kwargs_are_refused_for_a_policy_folder_that_records_its_env(tmp_path, capsys):
+    import scara_policies
+
+    folder = str(scara_policies.SHIPPED["residual-id"])
+    out = tmp_path / "ev"
+    assert cli.main(["--policy", folder, "--env-kwargs", "{}", *QUICK, "--out", str(out)]) == 1
+    assert "records its own env" in capsys.readouterr().err and not out.exists()
+
+
+@pytest.mark.parametrize("algo", ["sac", "td3", "ppo"])
+def test_every_hyperparameter_entry_builds_its_env_with_its_wrapper(algo):
+    from scara_training.residual import PathPool
+
+    entries = yaml.safe_load((HYPERPARAMS / f"{algo}.yml").read_text())
+    assert set(entries) == {scara_gym.ENV_ID, scara_gym.RESIDUAL_ENV_ID}
+    for env_id, hp in entries.items():
+        env = gym.make(env_id, **hp["env_kwargs"])
+        (wrapper, kwargs), = hp["env_wrapper"][0].items()
+        assert wrapper == "scara_training.residual.PathPool"
+        obs, _ = PathPool(env, **{**kwargs, "n_paths": 2}).reset(seed=0)
+        assert env.observation_space.contains(obs) or env_id == scara_gym.RESIDUAL_ENV_ID
+        assert env.unwrapped.dt == 0.01

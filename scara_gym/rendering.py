@@ -9,6 +9,7 @@ from __future__ import annotations
 import struct
 import zlib
 from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
 import mujoco
@@ -91,19 +92,60 @@ def save_video(frames: Iterable[np.ndarray], filename: str | Path, fps: float = 
     return path
 
 
-def record_episode(env, policy, filename: str | Path, fps: float = 25.0, max_frames: int = 2000,
-                   seed: int | None = None) -> Path:
-    """Roll ``policy(obs, info) -> action`` in an ``rgb_array`` env and save every 1/fps s as a video."""
+@dataclass(frozen=True)
+class Recording:
+    """A video written by :func:`record`: its file, its frames and the simulated times they show."""
+
+    path: Path
+    frames: int
+    fps: float  #: frames per second of playback
+    sim_start: float  #: simulated time of the first frame [s]
+    sim_end: float  #: simulated time of the last frame [s]
+    ended: str  #: why the episode stopped: "end" (truncated), a termination reason, or "max_frames"
+
+    @property
+    def play_s(self) -> float:
+        """How long the video plays: frames / fps [s]."""
+        return self.frames / self.fps
+
+    @property
+    def sim_s(self) -> float:
+        """The simulated time it shows, from its first frame to its last [s]."""
+        return self.sim_end - self.sim_start
+
+    def describe(self) -> str:
+        """One line: "video.mp4: 376 frames at 25 fps = 15.04 s of video, showing t = 0.00–15.00 s simulated
+        (15.00 s, ×1.00 real time)", and why it stopped when the episode did not run to its end."""
+        speed = f"×{self.sim_s / self.play_s:.2f} real time" if self.play_s > 0 else "no playback"
+        stop = "" if self.ended == "end" else f"; stopped by {self.ended}"
+        return (f"{self.path.name}: {self.frames} frames at {self.fps:g} fps = {self.play_s:.2f} s of video, showing "
+                f"t = {self.sim_start:.2f}–{self.sim_end:.2f} s simulated ({self.sim_s:.2f} s, {speed}){stop}")
+
+
+def record(env, policy, filename: str | Path, fps: float = 25.0, max_frames: int = 2000,
+           seed: int | None = None) -> Recording:
+    """Roll ``policy(obs, info) -> action`` in an ``rgb_array`` env, render every round(1/(fps·control_dt))-th
+    step and save the frames as a video played at ``fps``: real time when 1/fps is a whole number of control
+    periods (the :class:`Recording` tells the playing and simulated times either way)."""
     if env.unwrapped.render_mode != "rgb_array":
         raise ValueError("record_episode needs an env made with render_mode='rgb_array'")
     every = max(1, int(round(1.0 / (fps * env.unwrapped.control_dt))))
     obs, info = env.reset(seed=seed)
-    frames, k = [env.render()], 0
+    frames, times, k, ended = [env.render()], [float(info["t"])], 0, "max_frames"
     while len(frames) < max_frames:
         obs, _, terminated, truncated, info = env.step(policy(obs, info))
         k += 1
         if k % every == 0:
             frames.append(env.render())
+            times.append(float(info["t"]))
         if terminated or truncated:
+            ended = str(info["termination"]) if terminated else "end"
             break
-    return save_video(frames, filename, fps)
+    path = save_video(frames, filename, fps)
+    return Recording(path, len(frames), float(fps), times[0], times[-1], ended)
+
+
+def record_episode(env, policy, filename: str | Path, fps: float = 25.0, max_frames: int = 2000,
+                   seed: int | None = None) -> Path:
+    """:func:`record`, returning only the video's path."""
+    return record(env, policy, filename, fps, max_frames, seed).path

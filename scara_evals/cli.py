@@ -11,7 +11,6 @@ from __future__ import annotations
 import argparse
 import csv
 import json
-import math
 import multiprocessing
 import os
 import re
@@ -19,58 +18,26 @@ import socket
 import sys
 import time
 from collections import Counter
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING
 
 import scara_baselines
 import scara_policies
 from scara_baselines.clik import ALGORITHMS
 from scara_evals.output import InputError, Interrupted, ResultFolder, StopSignals
 from scara_evals.runner import Job, load_policy, mean_over_seeds, needs_pickle, run_jobs, summarise
-from scara_evals.scenarios import SCENARIOS, jobs_for
+from scara_evals.scenarios import SCENARIOS, condition_label, jobs_for
+from scara_evals.tables import IK_COLUMNS, scenario_table, table
+
+if TYPE_CHECKING:
+    from scara_gym.rendering import Recording
 
 
 def shipped_policies() -> dict[str, Path]:
     """The shipped policies present in the safe format (they need neither stable-baselines3 nor torch)."""
     return scara_policies.shipped()
-
-
-CONTROLLER_COLUMNS = (
-    ("name", "controller", "{}"), ("pos_rms_mm", "RMS ‖e‖ mm", "{:.4f}"), ("pos_max_mm", "max ‖e‖ mm", "{:.4f}"),
-    ("steady_state_mm", "steady mm", "{:.2e}"), ("ori_rms_mrad", "RMS φ mrad", "{:.4f}"),
-    ("tau_peak_theta1", "peak τ1", "{:.1f}"), ("tau_peak_theta2", "peak τ2", "{:.1f}"),
-    ("tau_peak_d3", "peak f3", "{:.1f}"), ("tau_peak_theta4", "peak τ4", "{:.2f}"),
-    ("saturation_fraction", "sat %", "{:.1%}"), ("chattering_per_s", "TV τ /s", "{:.0f}"),
-    ("compute_mean_us", "µs/step", "{:.1f}"), ("compute_p99_us", "p99 µs", "{:.1f}"),
-)
-IK_COLUMNS = (
-    ("name", "IK algorithm", "{}"), ("task", "task", "{}"), ("pos_max_mm_during", "max ‖e‖ mm (path)", "{:.2e}"),
-    ("pos_rms_mm_during", "RMS mm (path)", "{:.2e}"), ("ori_max_mrad_during", "max φ mrad (path)", "{:.2e}"),
-    ("pos_max_mm_after", "max mm (after)", "{:.2e}"), ("pos_final_mm", "final mm", "{:.1e}"),
-)
-
-
-def _fmt(fmt: str, value: Any) -> str:
-    if isinstance(value, float) and math.isnan(value):
-        return "—"
-    try:
-        return fmt.format(value)
-    except (ValueError, TypeError):
-        return str(value)
-
-
-def table(rows: list[dict], columns=CONTROLLER_COLUMNS, markdown: bool = True) -> str:
-    head = [c[1] for c in columns]
-    body = [[_fmt(c[2], r.get(c[0], math.nan)) for c in columns] for r in rows]
-    if markdown:
-        lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
-        lines += ["| " + " | ".join(b) + " |" for b in body]
-        return "\n".join(lines)
-    widths = [max(len(h), *(len(b[i]) for b in body)) if body else len(h) for i, h in enumerate(head)]
-    lines = ["  ".join(h.ljust(w) for h, w in zip(head, widths, strict=True))]
-    lines += ["  ".join(v.ljust(w) for v, w in zip(b, widths, strict=True)) for b in body]
-    return "\n".join(lines)
 
 
 def _at_least_one(text: str) -> int:
@@ -242,31 +209,44 @@ def prepare(args: argparse.Namespace) -> Plan:
     return Plan(jobs, labels, folder, [c for c in controllers if c in scara_baselines.names()] if args.video else [])
 
 
-def write_results(folder: Path, summary: dict, logs: dict, args: argparse.Namespace, elapsed: float) -> None:
+def write_results(folder: Path, summary: dict, logs: dict, args: argparse.Namespace, elapsed: float,
+                  videos: Sequence[Recording] = ()) -> None:
+    """metrics.json and metrics.csv (a row per run), report.md (the tables, the videos, the figures) into folder."""
     folder.mkdir(parents=True, exist_ok=True)
     with open(folder / "metrics.json", "w") as f:
         json.dump({"scenarios": summary["scenarios"], "ik": summary["ik"], "elapsed_s": elapsed,
                    "args": vars(args)}, f, indent=1, default=float)
-    rows = [dict(m, kind="controller") for ms in summary["scenarios"].values() for m in ms]
+    write_csv(folder / "metrics.csv", summary)
+    (folder / "report.md").write_text("\n".join(report_lines(folder, summary, args, elapsed, videos)) + "\n")
+
+
+def write_csv(path: Path, summary: dict) -> None:
+    """One row per run (controllers and policies of every scenario, then the IK algorithms); lists left out, a
+    condition as ``payload_mass=2.0``."""
+    rows = [dict(m, kind="controller", condition=condition_label(m.get("condition", {})))
+            for ms in summary["scenarios"].values() for m in ms]
     rows += [dict(m, kind="ik", scenario="report") for m in summary["ik"]]
-    keys = sorted({k for r in rows for k in r if not isinstance(r[k], list)})
-    with open(folder / "metrics.csv", "w", newline="") as f:
+    keys = sorted({k for r in rows for k in r if not isinstance(r[k], list | dict)})
+    with open(path, "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=keys, extrasaction="ignore")
         w.writeheader()
         w.writerows(rows)
+
+
+def report_lines(folder: Path, summary: dict, args: argparse.Namespace, elapsed: float,
+                 videos: Sequence[Recording]) -> list[str]:
+    """report.md: a table per scenario, the IK table, the videos (relative links) and the figures in ``folder``."""
     md = ["# scara-eval report", "", f"Wall time {elapsed:.1f} s, {args.workers} worker(s).", ""]
     for scenario, ms in summary["scenarios"].items():
-        md += [f"## Scenario `{scenario}`", "", SCENARIOS[scenario]["description"] + ".", ""]
-        if SCENARIOS[scenario].get("payloads"):
-            md += [table(sorted(ms, key=lambda m: (m["name"], m["payload_mass"])),
-                         (("payload_mass", "payload kg", "{:g}"),) + CONTROLLER_COLUMNS), ""]
-        else:
-            md += [table(mean_over_seeds(ms) if SCENARIOS[scenario]["seeds"] > 1 else ms), ""]
+        md += [f"## Scenario `{scenario}`", "", SCENARIOS[scenario]["description"] + ".", "", scenario_table(ms), ""]
     if summary["ik"]:
         md += ["## IK algorithms (report's path, 50 s)", "", table(summary["ik"], IK_COLUMNS), ""]
+    if videos:
+        md += ["## Videos", ""] + [f"- [{v.path.name}]({v.path.name}): {v.describe().split(': ', 1)[1]}"
+                                   for v in videos] + [""]
     if args.figures:
         md += ["## Figures", ""] + [f"![{p.stem}]({p.name})" for p in sorted(folder.glob("*.png"))]
-    (folder / "report.md").write_text("\n".join(md) + "\n")
+    return md
 
 
 def _file_name(label: str) -> str:
@@ -290,7 +270,7 @@ def make_figures(folder: Path, summary: dict, logs: dict) -> None:
     if report_logs:
         plots.error_comparison(report_logs, folder / "compare_error.png")
     if "sweep" in summary["scenarios"]:
-        plots.payload_sweep(summary["scenarios"]["sweep"], folder / "compare_payload_sweep.png")
+        plots.payload_sweep(mean_over_seeds(summary["scenarios"]["sweep"]), folder / "compare_payload_sweep.png")
     plots.manipulability_ellipsoids(folder / "manipulability.png")
     ik_figures(folder, {name: logs[(kind, name)] for kind, name in keys if kind == "ik"})
 
@@ -308,21 +288,31 @@ def ik_figures(folder: Path, ik_logs: dict[str, dict]) -> None:
         plots.manipulability_along_path(ik_logs["clik_inverse"], pinvs, folder / "ik_manipulability.png")
 
 
-def make_videos(folder: Path, controllers: list[str]) -> None:
+#: The env and file settings of ``--video``: 25 fps at a 40 ms control period, a frame per step (real time).
+VIDEO = {"env": {"control_dt": 0.04, "width": 640, "height": 480}, "fps": 25, "max_frames": 2000}
+
+
+def make_videos(folder: Path, controllers: list[str]) -> list[Recording]:
+    """An MP4 of each controller on the report path into ``folder``; prints how long each plays and what simulated
+    time it shows."""
     os.environ.setdefault("MUJOCO_GL", "egl")
     import gymnasium as gym
     import numpy as np
 
-    from scara_gym.rendering import record_episode
+    from scara_gym.rendering import record
 
     zero = np.zeros(4, dtype=np.float32)
-
+    recordings = []
     for name in controllers:
         ctrl = scara_baselines.make(name)
-        env = gym.make("Scara-Track-v0", inner_controller=ctrl, control_dt=0.04, render_mode="rgb_array",
-                       width=640, height=480)
-        record_episode(env, lambda obs, info: zero, folder / f"video_{name}.mp4", fps=25, max_frames=2000)
-        env.close()
+        env = gym.make("Scara-Track-v0", inner_controller=ctrl, render_mode="rgb_array", **VIDEO["env"])
+        try:
+            recordings.append(record(env, lambda obs, info: zero, folder / f"video_{name}.mp4", fps=VIDEO["fps"],
+                                     max_frames=VIDEO["max_frames"]))
+        finally:
+            env.close()
+        print(f"scara-eval: video {recordings[-1].describe()}")
+    return recordings
 
 
 def _progress_bar(total: int, quiet: bool):
@@ -384,9 +374,8 @@ def execute(plan: Plan, args: argparse.Namespace, stop: StopSignals) -> tuple[di
     tmp = plan.folder.tmp
     if args.figures:
         make_figures(tmp, summary, logs)
-    if plan.video:
-        make_videos(tmp, plan.video)
-    write_results(tmp, summary, logs, args, elapsed)
+    videos = make_videos(tmp, plan.video) if plan.video else []
+    write_results(tmp, summary, logs, args, elapsed, videos)
     stop.set_mode("hold")  # from here a signal waits: the rename below is the last step
     plan.folder.commit({"tool": "scara-eval", "pid": os.getpid(), "host": socket.gethostname(),
                         "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "elapsed_s": elapsed, "argv": sys.argv,
@@ -397,10 +386,7 @@ def execute(plan: Plan, args: argparse.Namespace, stop: StopSignals) -> tuple[di
 def print_tables(summary: dict) -> None:
     for scenario, ms in summary["scenarios"].items():
         print(f"\n== {scenario}: {SCENARIOS[scenario]['description']}")
-        sweep = SCENARIOS[scenario].get("payloads")
-        rows = mean_over_seeds(ms) if SCENARIOS[scenario]["seeds"] > 1 and not sweep else ms
-        cols = (("payload_mass", "payload kg", "{:g}"),) + CONTROLLER_COLUMNS if sweep else CONTROLLER_COLUMNS
-        print(table(rows, cols, markdown=False))
+        print(scenario_table(ms, markdown=False))
     if summary["ik"]:
         print("\n== IK algorithms on the report's path (50 s)")
         print(table(summary["ik"], IK_COLUMNS, markdown=False))

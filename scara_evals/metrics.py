@@ -37,6 +37,10 @@ METRIC_DOCS: dict[str, str] = {
     "compute_budget_fraction": "compute_p99 / the control period (the budget: 1 ms for the baselines)",
     "diverged": "1 if the simulation diverged",
     "duration_s": "simulated time [s]",
+    "planned_duration_s": "the episode's full length had it not ended early: path + hold, or the window [s]",
+    "termination": "why the episode ended early (diverged, position_error, ...; scara_gym.tracking.TERMINATIONS); "
+                   "empty when it ran to its end",
+    "ended_early": "1 if the episode ended early (its metrics cover only duration_s: not comparable with a full run)",
 }
 
 
@@ -84,6 +88,9 @@ def metrics(log: RolloutLog) -> dict[str, float | list[float] | str]:
     out["compute_budget_fraction"] = out["compute_p99_us"] * 1e-6 / log.control_dt
     out["diverged"] = float(log.diverged)
     out["duration_s"] = float(span)
+    out["planned_duration_s"] = float(log.episode_duration)
+    out["termination"] = log.termination
+    out["ended_early"] = float(log.termination != "")
     return out
 
 

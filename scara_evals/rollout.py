@@ -13,6 +13,7 @@ computes every figure from those arrays only, so training logs and the evaluatio
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -45,7 +46,9 @@ class RolloutLog:
     physics_dt: float
     payload_mass: float
     diverged: bool
-    termination: str
+    termination: str  #: why the episode ended early (scara_gym.tracking.TERMINATIONS); "" when it ran to its end
+    #: the episode's full length had it not terminated: its control steps × control_dt [s]
+    episode_duration: float = math.nan
     reward: np.ndarray = field(default_factory=lambda: np.zeros(0))
     #: the controller's ``log_state()`` per row, name → (T, k) (row 0: after reset); empty if it exposes nothing
     internal: dict[str, np.ndarray] = field(default_factory=dict)
@@ -207,5 +210,6 @@ def _log(label: str, rows: dict[str, np.ndarray], final: dict, env, ep, times: n
         effort_limits=env.params.effort.copy(), path_duration=ep.trajectory.duration,
         knot_times=ep.trajectory.knot_times.copy(), control_dt=env.control_dt, physics_dt=ep.task.physics_dt,
         payload_mass=float(final["payload_mass"]), diverged=bool(final["diverged"]),
-        termination=str(final["termination"]), reward=rewards, internal=internal or {},
+        termination=str(final["termination"]), episode_duration=ep.n_steps * env.control_dt, reward=rewards,
+        internal=internal or {},
     )

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import multiprocessing
 import os
+from collections import Counter
 from collections.abc import Callable, Iterator
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
@@ -201,9 +202,11 @@ def ik_log(result, traj, params) -> dict[str, Any]:
 
 def _result(job: Job, log) -> dict[str, Any]:
     from scara_evals.metrics import metrics
+    from scara_evals.scenarios import condition
 
     m = metrics(log)
-    m.update(scenario=job.scenario, seed=job.seed, payload_mass=log.payload_mass)
+    m.update(scenario=job.scenario, condition=condition(job.scenario, job.env), seed=job.seed,
+             payload_mass=log.payload_mass)
     return {"job": job, "metrics": m, "log": controller_log(log) if job.keep_log else None}
 
 
@@ -284,7 +287,8 @@ def _cost(job: Job) -> float:
 
 
 def summarise(results: list[dict]) -> dict[str, Any]:
-    """Group results: per scenario a list of metric rows (mean over seeds for multi-seed scenarios kept too)."""
+    """Group results: per scenario its metric rows, one per run (by controller, payload, seed); the IK rows in the
+    report's order. :func:`mean_over_seeds` makes the tables' rows of them."""
     by_scenario: dict[str, list[dict]] = {}
     ik_rows = []
     for r in results:
@@ -301,16 +305,44 @@ def summarise(results: list[dict]) -> dict[str, Any]:
     return {"scenarios": by_scenario, "ik": ik_rows}
 
 
+#: The metrics whose spread over a condition's runs the aggregated rows carry: ``<metric>_median``, ``_min``, ``_max``.
+SPREAD_METRICS = ("pos_rms_mm",)
+
+
 def mean_over_seeds(rows: list[dict]) -> list[dict]:
-    """One row per controller: the mean of every numeric metric over its seeds (payload sweeps kept apart)."""
-    groups: dict[tuple, list[dict]] = {}
+    """One row per controller and scenario condition, in the order of their first runs. The runs of a condition
+    differ only by their seed (the paths of ``random``, the seeds of ``--seeds N``); a sweep's payloads are distinct
+    conditions (see :func:`scara_evals.scenarios.condition`), so they stay apart.
+
+    A row of several runs holds ``runs`` (n), the mean of every numeric metric over them (``payload_mass``: the mean
+    payload [kg]; ``ended_early``: the fraction that ended early), the median, minimum and maximum of each
+    :data:`SPREAD_METRICS`, ``ended_runs`` (how many ended early) and ``terminations`` (reason → count). A condition of
+    one run gives that run's row with ``runs``, ``ended_runs`` and ``terminations`` added."""
+    from scara_evals.scenarios import condition_label
+
+    groups: dict[tuple[str, str], list[dict]] = {}
     for m in rows:
-        groups.setdefault((m["name"], m.get("payload_mass") if "payload_mass" in m else None), []).append(m)
-    out = []
-    for (name, _), ms in groups.items():
-        row: dict[str, Any] = {"name": name, "runs": len(ms)}
-        for k, v in ms[0].items():
-            if isinstance(v, float | int) and not isinstance(v, bool) and k not in ("seed",):
-                row[k] = float(np.mean([m[k] for m in ms]))
-        out.append(row)
-    return out
+        groups.setdefault((str(m["name"]), condition_label(m.get("condition", {}))), []).append(m)
+    return [_over_runs(ms) for ms in groups.values()]
+
+
+def _is_number(value: Any) -> bool:
+    return isinstance(value, float | int) and not isinstance(value, bool)
+
+
+def _over_runs(ms: list[dict]) -> dict[str, Any]:
+    """The row of one condition's runs ``ms`` (see :func:`mean_over_seeds`)."""
+    ended = Counter(str(m["termination"]) for m in ms if m.get("termination"))
+    counts = {"runs": len(ms), "ended_runs": sum(ended.values()), "terminations": dict(sorted(ended.items()))}
+    if len(ms) == 1:
+        return {**ms[0], **counts}
+    row: dict[str, Any] = {"name": ms[0]["name"], "scenario": ms[0].get("scenario"),
+                           "condition": dict(ms[0].get("condition", {})), **counts}
+    for k, v in ms[0].items():
+        if _is_number(v) and k != "seed":
+            values = np.array([m[k] for m in ms], dtype=float)
+            row[k] = float(np.mean(values))
+            if k in SPREAD_METRICS:
+                row[f"{k}_median"], row[f"{k}_min"], row[f"{k}_max"] = (float(np.median(values)),
+                                                                        float(np.min(values)), float(np.max(values)))
+    return row

@@ -6,7 +6,11 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from typing import Any
+
+#: The tables' label of a condition's env kwarg: (column header, format); other kwargs show as ``name=value``.
+CONDITION_COLUMNS: dict[str, tuple[str, str]] = {"payload_mass": ("payload kg", "{:g}")}
 
 #: name → {"description", "env" (Scara-Track-v0 kwargs), "seeds", "mode", optional "payloads" (a sweep)}
 SCENARIOS: dict[str, dict[str, Any]] = {
@@ -41,3 +45,16 @@ def jobs_for(scenario: str, seeds: int | None = None) -> list[dict[str, Any]]:
         for seed in range(n):
             out.append({"scenario": scenario, "seed": seed, "env": env, "mode": spec["mode"], "payload": payload})
     return out
+
+
+def condition(scenario: str, env: Mapping[str, Any]) -> dict[str, Any]:
+    """What sets a run's condition apart from the other runs of its scenario, its seed aside: the env kwargs it sets
+    beyond or unlike the scenario's common ``env`` (a sweep's ``payload_mass``); ``{}`` when the scenario has one
+    condition (``random``: every seed is a path of the same condition, whatever payload it draws)."""
+    base = SCENARIOS[scenario]["env"] if scenario in SCENARIOS else {}
+    return {k: v for k, v in env.items() if k not in base or base[k] != v}
+
+
+def condition_label(cond: Mapping[str, Any]) -> str:
+    """A condition as text, ``"payload_mass=2.0"`` (``""`` for none): the rows' key in metrics.csv."""
+    return ", ".join(f"{k}={v!r}" for k, v in sorted(cond.items()))

@@ -213,3 +213,116 @@ def test_interrupted_run_leaves_no_result_files(tmp_path, monkeypatch):
     assert code == 130
     assert not out.exists()
     assert list(tmp_path.iterdir()) == []
+
+
+def _table_lines(printed: str, scenario: str) -> list[str]:
+    """The printed table of ``scenario``: its header and rows (up to the blank line after it)."""
+    block = printed.split(f"== {scenario}:", 1)[1].split("\n\n", 1)[0]
+    return block.splitlines()[1:]
+
+
+#: A short scenario in which inverse dynamics leaves a 0.5 mm error bound within its first 0.3 s, adaptive does not.
+TIGHT = {"description": "2 s of the report's path, terminated past 0.5 mm", "seeds": 1, "mode": "inner",
+         "env": {"payload_mass": 3.0, "max_position_error": 5e-4, "window": 2.0}}
+
+
+def test_a_run_that_ends_early_shows_why_when_and_starred_metrics(tmp_path, capsys, monkeypatch):
+    monkeypatch.setitem(cli.SCENARIOS, "tight", TIGHT)
+    out = tmp_path / "ev"
+    assert cli.main(["--controllers", "inverse_dynamics,adaptive", "--ik", "none", "--scenarios", "tight",
+                     "--out", str(out), "--workers", "1", "--quiet", "--no-figures"]) == 0
+    rows = {m["name"]: m for m in json.loads((out / "metrics.json").read_text())["scenarios"]["tight"]}
+    ended, full = rows["inverse_dynamics"], rows["adaptive"]
+    assert ended["termination"] == "position_error" and ended["ended_early"] == 1.0
+    assert ended["duration_s"] < 0.5 and ended["planned_duration_s"] == pytest.approx(2.0)
+    assert full["termination"] == "" and full["duration_s"] == pytest.approx(full["planned_duration_s"])
+    lines = _table_lines(capsys.readouterr().out, "tight")
+    head, id_line, ad_line = lines[0], *(next(x for x in lines if x.startswith(n)) for n in ("inverse_dynamics",
+                                                                                            "adaptive "))
+    assert "end" in head and "sim s" in head and " n " not in head  # one run each: no count column
+    assert f"position_error at {ended['duration_s']:.2f} s" in id_line
+    assert f"{ended['duration_s']:.2f} / 2.00" in id_line and f"{ended['pos_rms_mm']:.4f}*" in id_line
+    assert " ok " in ad_line and "2.00 / 2.00" in ad_line and "*" not in ad_line
+    report = (out / "report.md").read_text()
+    md_id = next(x for x in report.splitlines() if x.startswith("| inverse_dynamics |"))
+    assert f"| position_error at {ended['duration_s']:.2f} s | {ended['duration_s']:.2f} / 2.00 |" in md_id
+    assert f"| {ended['pos_rms_mm']:.4f}* |" in md_id
+    assert "| adaptive | ok | 2.00 / 2.00 |" in report and "* ended early (see `end`)" in report
+
+
+def test_random_gives_one_row_per_controller_the_mean_of_its_paths(tmp_path, capsys, monkeypatch):
+    spec = cli.SCENARIOS["random"]
+    monkeypatch.setitem(spec, "env", {**spec["env"], "window": 1.0})  # the same paths and payloads, 1 s of each
+    out = tmp_path / "ev"
+    assert cli.main(["--controllers", "pd_gravity,inverse_dynamics", "--ik", "none", "--scenarios", "random",
+                     "--seeds", "3", "--out", str(out), "--workers", "1", "--quiet", "--no-figures"]) == 0
+    runs = json.loads((out / "metrics.json").read_text())["scenarios"]["random"]
+    lines = _table_lines(capsys.readouterr().out, "random")
+    report = (out / "report.md").read_text().split("## Scenario `random`", 1)[1]
+    for name in ("pd_gravity", "inverse_dynamics"):
+        paths = [m for m in runs if m["name"] == name]
+        assert sorted(m["seed"] for m in paths) == [0, 1, 2] and len({m["payload_mass"] for m in paths}) == 3
+        rms = sorted(m["pos_rms_mm"] for m in paths)
+        mean = sum(rms) / 3
+        printed = [x for x in lines if x.split()[0] == name]
+        assert len(printed) == 1 and printed[0].split()[1] == "3"  # one row, n = 3
+        assert f"{mean:.4f} {rms[1]:.4f} [{rms[0]:.4f}–{rms[2]:.4f}]" in " ".join(printed[0].split())
+        md = [x for x in report.splitlines() if x.startswith(f"| {name} |")]
+        assert len(md) == 1 and md[0].startswith(f"| {name} | 3 | ok | 1.00 / 1.00 | {mean:.4f} |")
+    csv_rows = [r for r in (out / "metrics.csv").read_text().splitlines()[1:] if ",random," in r]
+    assert len(csv_rows) == 6  # the per-path rows stay in the files
+
+
+def test_video_prints_its_playing_and_simulated_time_and_report_links_it(tmp_path, capsys, monkeypatch):
+    import re
+
+    import imageio.v3 as iio
+
+    monkeypatch.setitem(cli.VIDEO, "env", {**cli.VIDEO["env"], "width": 160, "height": 128, "window": 1.0})
+    monkeypatch.setitem(cli.SCENARIOS["report"], "env", {**cli.SCENARIOS["report"]["env"], "window": 1.0})
+    out = tmp_path / "ev"
+    assert cli.main(["--controllers", "pd_gravity", "--ik", "none", "--video", "--out", str(out), "--workers", "1",
+                     "--quiet", "--no-figures"]) == 0
+    printed = capsys.readouterr().out
+    frames = iio.imread(out / "video_pd_gravity.mp4", index=None).shape[0]
+    match = re.search(r"video video_pd_gravity\.mp4: (\d+) frames at 25 fps = ([\d.]+) s of video, showing "
+                      r"t = ([\d.]+)–([\d.]+) s simulated \(([\d.]+) s, ×([\d.]+) real time\)", printed)
+    assert match, printed
+    n, play, t0, t1, sim, speed = (float(g) for g in match.groups())
+    assert n == frames == 26 and play == pytest.approx(frames / 25, abs=0.01)  # a frame per 40 ms step
+    assert sim == pytest.approx(1.0) and t1 - t0 == pytest.approx(sim, abs=0.01)
+    assert speed == pytest.approx(sim / play, abs=0.01)
+    report = (out / "report.md").read_text()
+    links = re.findall(r"\]\(([^)]+\.mp4)\)", report)
+    assert links == ["video_pd_gravity.mp4"] and all((out / link).is_file() for link in links)
+    assert "## Videos" in report and "26 frames at 25 fps" in report
+
+
+def _row(name: str, seed: int, rms: float, condition: dict | None = None, termination: str = "",
+         duration: float = 10.0) -> dict:
+    return {"name": name, "scenario": "s", "condition": condition or {}, "seed": seed, "pos_rms_mm": rms,
+            "payload_mass": 1.0 + seed, "termination": termination, "ended_early": float(termination != ""),
+            "duration_s": duration, "planned_duration_s": 10.0}
+
+
+def test_every_scenario_condition_is_one_row_and_a_sweeps_payloads_stay_apart():
+    from scara_evals.scenarios import condition, jobs_for
+    from scara_evals.tables import FOOTNOTE, scenario_table
+
+    assert {repr(condition("sweep", r["env"])) for r in jobs_for("sweep", 2)} == \
+        {f"{{'payload_mass': {p}}}" for p in cli.SCENARIOS["sweep"]["payloads"]}
+    assert all(condition(s, r["env"]) == {} for s in ("random", "report", "noisy") for r in jobs_for(s, 3))
+    sweep = [_row(n, s, 1.0 + p + s, {"payload_mass": p}) for n in ("a", "b") for p in (0.0, 2.0) for s in (0, 1)]
+    lines = scenario_table(sweep, markdown=False).splitlines()
+    assert lines[0].split()[:3] == ["controller", "payload", "kg"] and len(lines) == 5
+    assert lines[1].split()[:5] == ["a", "0", "2", "ok", "10.00"] and "1.5000 1.5000 [1.0000–2.0000]" in \
+        " ".join(lines[1].split())
+    assert lines[4].split()[:3] == ["b", "2", "2"]
+    # 2 of 3 runs ended early: counted, reasons named, the row's metrics starred, the footnote under the table
+    runs = [_row("c", 0, 1.0), _row("c", 1, 5.0, termination="position_error", duration=2.6),
+            _row("c", 2, 6.0, termination="diverged", duration=4.0)]
+    text = scenario_table(runs)
+    assert "| c | 3 | 2/3 ended early (diverged, position_error) | 5.53 / 10.00 | 4.0000* | 5.0000 [1.0000–6.0000]* |" \
+        in text and text.endswith(FOOTNOTE)
+    one = scenario_table([_row("d", 0, 2.0, termination="velocity", duration=2.6)])
+    assert "| d | velocity at 2.60 s | 2.60 / 10.00 | 2.0000* |" in one

@@ -169,12 +169,24 @@ def _report_results() -> str:
     out = ["| controller | RMS ‖e‖ mm | max ‖e‖ mm | steady mm | RMS φ mrad | peak τ1 N m | peak f3 N | sat % | "
            "TV τ /s | µs/step |", "|---|---|---|---|---|---|---|---|---|---|"]
     for name in [n for n in _ORDER if n in rows] + sorted(set(rows) - set(_ORDER)):
-        m = rows[name]
-        steady = f"{m['steady_state_mm']:.2f}" if m["steady_state_mm"] >= 0.01 else f"{m['steady_state_mm']:.1e}"
-        out.append(f"| {_LABELS.get(name, name)} | {m['pos_rms_mm']:.4f} | {m['pos_max_mm']:.4f} | {steady} | "
-                   f"{m['ori_rms_mrad']:.3f} | {m['tau_peak_theta1']:.1f} | {m['tau_peak_d3']:.1f} | "
-                   f"{m['saturation_fraction']:.1%} | {m['chattering_per_s']:.0f} | {m['compute_mean_us']:.1f} |")
+        out.append(_report_row(_LABELS.get(name, name), rows[name]))
+    if any(m.get("termination") for m in rows.values()):
+        from scara_evals.tables import FOOTNOTE
+
+        out.append("\n" + FOOTNOTE)
     return "\n".join(out)
+
+
+def _report_row(label: str, m: dict) -> str:
+    """A README row; a run that ended early says why and when, and its metrics are starred (as scara-eval's)."""
+    star = "*" if m.get("termination") else ""
+    if star:
+        label += f" — ended early: {m['termination']} at {m['duration_s']:.2f} / {m['planned_duration_s']:.2f} s"
+    steady = f"{m['steady_state_mm']:.2f}" if m["steady_state_mm"] >= 0.01 else f"{m['steady_state_mm']:.1e}"
+    cells = [f"{m['pos_rms_mm']:.4f}", f"{m['pos_max_mm']:.4f}", steady, f"{m['ori_rms_mrad']:.3f}",
+             f"{m['tau_peak_theta1']:.1f}", f"{m['tau_peak_d3']:.1f}", f"{m['saturation_fraction']:.1%}",
+             f"{m['chattering_per_s']:.0f}", f"{m['compute_mean_us']:.1f}"]
+    return f"| {label} | " + " | ".join(c + star for c in cells) + " |"
 
 
 GENERATORS: dict[str, Callable[[], str]] = {

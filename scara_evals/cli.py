@@ -242,7 +242,7 @@ def report_lines(folder: Path, summary: dict, args: argparse.Namespace, elapsed:
     if summary["ik"]:
         md += ["## IK algorithms (report's path, 50 s)", "", table(summary["ik"], IK_COLUMNS), ""]
     if videos:
-        md += ["## Videos", ""] + [f"- [{v.path.name}]({v.path.name}): {v.describe().split(': ', 1)[1]}"
+        md += ["## Videos", ""] + [f"- [{v.path.name}]({v.path.name}): {v.timing()}"
                                    for v in videos] + [""]
     if args.figures:
         md += ["## Figures", ""] + [f"![{p.stem}]({p.name})" for p in sorted(folder.glob("*.png"))]

@@ -113,13 +113,17 @@ class Recording:
         """The simulated time it shows, from its first frame to its last [s]."""
         return self.sim_end - self.sim_start
 
-    def describe(self) -> str:
-        """One line: "video.mp4: 376 frames at 25 fps = 15.04 s of video, showing t = 0.00–15.00 s simulated
-        (15.00 s, ×1.00 real time)", and why it stopped when the episode did not run to its end."""
+    def timing(self) -> str:
+        """ "376 frames at 25 fps = 15.04 s of video, showing t = 0.00–15.00 s simulated (15.00 s, ×1.00 real
+        time)", and why it stopped when the episode did not run to its end."""
         speed = f"×{self.sim_s / self.play_s:.2f} real time" if self.play_s > 0 else "no playback"
         stop = "" if self.ended == "end" else f"; stopped by {self.ended}"
-        return (f"{self.path.name}: {self.frames} frames at {self.fps:g} fps = {self.play_s:.2f} s of video, showing "
+        return (f"{self.frames} frames at {self.fps:g} fps = {self.play_s:.2f} s of video, showing "
                 f"t = {self.sim_start:.2f}–{self.sim_end:.2f} s simulated ({self.sim_s:.2f} s, {speed}){stop}")
+
+    def describe(self) -> str:
+        """One line: the file's name and its :meth:`timing`."""
+        return f"{self.path.name}: {self.timing()}"
 
 
 def record(env, policy, filename: str | Path, fps: float = 25.0, max_frames: int = 2000,

@@ -29,7 +29,7 @@ import scara_baselines
 import scara_gym
 import scara_policies
 from scara_baselines.clik import ALGORITHMS
-from scara_evals.output import InputError, Interrupted, ResultFolder, StopSignals
+from scara_evals.output import InputError, Interrupted, ResultFolder, StopSignals, require_extra
 from scara_evals.runner import Job, load_policy, mean_over_seeds, needs_pickle, run_jobs, summarise
 from scara_evals.scenarios import SCENARIOS, condition_label, jobs_for
 from scara_evals.tables import IK_COLUMNS, scenario_table, table
@@ -219,6 +219,10 @@ def build_jobs(controllers: list[str], iks: list[str], scenarios: list[str], pat
 def prepare(args: argparse.Namespace) -> Plan:
     """Check every argument (names, output folder, policies: loaded once here) before any job runs."""
     out = Path(args.out) if args.out else Path("results") / time.strftime("eval-%Y%m%d-%H%M%S")
+    if args.figures:
+        require_extra(("matplotlib",), "plots", "the figures (--no-figures skips them)")
+    if args.video:
+        require_extra(("imageio", "imageio_ffmpeg"), "plots", "--video")
     folder = ResultFolder(out, force=args.force, fresh=args.out is None)
     shipped = shipped_policies()
     controllers = _select(args.controllers, scara_baselines.names() + list(shipped), "controller", "--controllers")

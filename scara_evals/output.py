@@ -38,6 +38,16 @@ class InputError(ValueError):
     """Bad input or a refused output folder: one line naming the argument, reported before any work starts."""
 
 
+def require_extra(modules: tuple[str, ...], extra: str, needed_for: str) -> None:
+    """InputError naming the extra to install if any of ``modules`` is not installed (what a core install lacks)."""
+    import importlib.util
+
+    missing = [m for m in modules if importlib.util.find_spec(m) is None]
+    if missing:
+        raise InputError(f"{needed_for} needs {', '.join(missing)}, which this install lacks: "
+                         f"pip install 'scara-gym[{extra}]'")
+
+
 def fsync_dir(folder: Path) -> None:
     """Make the entries of ``folder`` (new names, renames) durable."""
     with suppress(OSError):  # not every platform or filesystem can fsync a directory

@@ -46,6 +46,7 @@ from scara_evals.output import (
     make_parents,
     partial_dir,
     remove_if_empty,
+    require_extra,
 )
 from scara_policies.policy import JSON_FILE, WEIGHTS_FILE
 from scara_training.export import export
@@ -722,6 +723,7 @@ def main(argv: list[str] | None = None) -> int:
     (SIGINT), 143 by SIGTERM, 129 by SIGHUP (the run folder then holds a checkpoint to resume)."""
     args = parse_args(argv)
     try:
+        require_extra(("stable_baselines3", "torch", "tensorboard"), "train", "scara-train")
         config = resume_config(args) if args.resume else new_config(args)
         summary = train(config, Path(args.out), resume=args.resume, progress=args.progress,
                         trust_pickle=args.trust_pickle)

@@ -149,7 +149,7 @@ def test_a_bad_policy_is_reported_before_any_baseline_runs(tmp_path, capsys, mon
 
 
 @pytest.mark.parametrize("make, match", [
-    (lambda d: d.mkdir(), "is neither a policy folder (policy.json + policy.safetensors) nor a training run folder"),
+    (lambda d: d.mkdir(), "is neither a policy folder (policy.json + policy.safetensors), a training run folder"),
     (lambda d: (d.mkdir(), (d / "policy.json").write_text("{}")), "is not a policy folder: it has no "
                                                                    "policy.safetensors"),
 ])

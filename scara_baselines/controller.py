@@ -42,6 +42,28 @@ def diag4(value, name: str) -> np.ndarray:
     return arr.copy()
 
 
+def integrate(integral: np.ndarray, arm, e, dt: float, bound: np.ndarray | None = None) -> list:
+    """Advance the per-arm integrals ``integral`` (N, 4) of ``arm`` by ``e`` over ``dt`` [s] (forward Euler, this
+    call's e included) and return ∫e as 4 columns: floats of one arm (``arm`` an index) or (N,) columns of all.
+
+    With ``bound`` (N, 4), each ∫e_i is clamped to [−bound_i, bound_i] after the step (the anti-windup of the
+    joint-space PID laws); the clamp is the same comparisons on floats and on columns, so the forms agree bit for bit.
+    """
+    if isinstance(arm, int):
+        row = integral[arm].tolist()
+        row = [row[j] + e[j] * dt for j in range(4)]
+        if bound is not None:
+            b = bound[arm].tolist()
+            row = [-b[j] if row[j] < -b[j] else b[j] if row[j] > b[j] else row[j] for j in range(4)]
+        integral[arm] = row
+        return row
+    for j in range(4):
+        integral[:, j] += e[j] * dt
+    if bound is not None:
+        integral[:] = np.where(integral < -bound, -bound, np.where(integral > bound, bound, integral))
+    return list(integral.T)
+
+
 class ArmRows:
     """One table per arm (rows on the grid t = k·dt from 0), gathered row by row for the arms' times."""
 

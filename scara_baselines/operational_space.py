@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from scara_baselines.clik import DT as REF_DT
-from scara_baselines.controller import Controller, diag4
+from scara_baselines.controller import Controller, diag4, integrate
 from scara_gym import dynamics, kinematics
 from scara_gym.task import Task
 from scara_gym.tracking import error
@@ -53,7 +53,7 @@ class OperationalSpaceInverseDynamics(Controller):
     def law(self, arm, q, qd, ref, xp):
         p, k = self.params, self._model(arm)
         e = error(ref, kinematics.pose_terms(q, p, xp.sin, xp.cos))
-        integ = self._integrate(arm, e)
+        integ = integrate(self.integral, arm, e, self.dt)
         xdot = kinematics.jacobian_qd_terms(q, qd, p, xp.sin, xp.cos)
         jdqd = kinematics.jacobian_dot_qd_terms(q, qd, p, xp.sin, xp.cos)
         kp, ki, kd = self._kp, self._ki, self._kd
@@ -61,14 +61,3 @@ class OperationalSpaceInverseDynamics(Controller):
              for j in range(4)]
         y = kinematics.solve_jacobian_terms(q, r, p, xp.sin, xp.cos)
         return dynamics.inverse_dynamics_terms(q[1], qd, y, k, xp.sin, xp.cos)
-
-    def _integrate(self, arm, e) -> list:
-        """∫x̃ dt of ``arm`` after this call's x̃ (forward Euler at the call period), as 4 columns."""
-        if isinstance(arm, int):
-            row = self.integral[arm].tolist()
-            row = [row[j] + e[j] * self.dt for j in range(4)]
-            self.integral[arm] = row
-            return row
-        for j in range(4):
-            self.integral[:, j] += e[j] * self.dt
-        return list(self.integral.T)

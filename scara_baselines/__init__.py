@@ -9,7 +9,7 @@ from __future__ import annotations
 from collections.abc import Callable
 
 from scara_baselines.controller import Controller
-from scara_baselines.joint_space import Adaptive, InverseDynamics, PDGravity, Robust
+from scara_baselines.joint_space import Adaptive, ComputedTorqueIntegral, InverseDynamics, PDGravity, PIDGravity, Robust
 from scara_baselines.operational_space import OperationalSpaceInverseDynamics
 
 #: name → factory; the report's gains are the defaults.
@@ -20,11 +20,22 @@ REGISTRY: dict[str, Callable[..., Controller]] = {
     "robust_eps0.001": lambda **kw: Robust(**{"eps": 0.001, **kw}),
     "adaptive": Adaptive,
     "os_inverse_dynamics": OperationalSpaceInverseDynamics,
+    "pid_gravity": PIDGravity,
+    "computed_torque_integral": ComputedTorqueIntegral,
 }
+#: Registered but not in :func:`names` (so not in ``scara-eval --controllers all`` nor in the docs' tables yet):
+#: ``make`` builds them and ``scara-eval --controllers <name>`` runs them.
+OPT_IN: tuple[str, ...] = ("pid_gravity", "computed_torque_integral")
 
 
 def names() -> list[str]:
-    return list(REGISTRY)
+    """The default controllers (what ``scara-eval --controllers all`` runs)."""
+    return [n for n in REGISTRY if n not in OPT_IN]
+
+
+def all_names() -> list[str]:
+    """Every registered controller: :func:`names` and then :data:`OPT_IN`."""
+    return names() + list(OPT_IN)
 
 
 def make(name: str, **gains) -> Controller:
@@ -37,5 +48,5 @@ def make(name: str, **gains) -> Controller:
         raise ValueError(f"{name}: {exc}") from None
 
 
-__all__ = ["REGISTRY", "Adaptive", "Controller", "InverseDynamics", "OperationalSpaceInverseDynamics", "PDGravity",
-           "Robust", "make", "names"]
+__all__ = ["OPT_IN", "REGISTRY", "Adaptive", "ComputedTorqueIntegral", "Controller", "InverseDynamics",
+           "OperationalSpaceInverseDynamics", "PDGravity", "PIDGravity", "Robust", "all_names", "make", "names"]

@@ -1,4 +1,5 @@
-"""Joint-space motion control (report Sect. 6.1): PD + gravity, inverse dynamics, robust and adaptive control.
+"""Joint-space motion control (report Sect. 6.1): PD + gravity, inverse dynamics, robust and adaptive control, and two
+industrial yardsticks with integral action: PID + gravity with acceleration feed-forward, computed torque + integral.
 
 All track the joint reference (q_d, q̇_d, q̈_d) of the 2nd-order CLIK (as in the report) with the *nominal* model
 of the task (``task.params``: by default without the payload). q̃ = q_d − q throughout.
@@ -6,12 +7,13 @@ of the task (``task.params``: by default without the payload). q̃ = q_d − q t
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
-from scara_baselines.controller import Controller, diag4
+from scara_baselines.controller import Controller, diag4, integrate
 from scara_gym import dynamics
 from scara_gym.params import DYNAMIC_PARAMETER_NAMES, dynamic_parameters
 
@@ -21,6 +23,13 @@ def _tracking(ctrl: Controller, t: np.ndarray, q: np.ndarray, qd: np.ndarray):
     rows = ctrl._rows(t)
     qr, vr, ar = rows[:, 0:4], rows[:, 4:8], rows[:, 8:12]
     return qr, vr, ar, qr - q, vr - qd
+
+
+def _start_inertia(ctrl: Controller, arms: np.ndarray) -> np.ndarray:
+    """b̂_ii, the diagonal of the nominal B̂(q_d(0)) at the start of each arm's reference (len(arms), 4): the decoupled
+    joint inertias [kg m², kg m², kg, kg m²] the per-joint gains are placed on."""
+    start = np.stack([ctrl._rows.tables[i][0, :4] for i in arms.tolist()])
+    return dynamics.inertia_diagonal_rows(start, dynamics.arm_constants([ctrl.tasks[i].params for i in arms]))
 
 
 def _floats(value, name: str) -> tuple[float, float, float, float]:
@@ -45,8 +54,7 @@ class PDGravity(Controller):
         self._kp, self._kd = np.zeros((n, 4)), np.zeros((n, 4))
 
     def _reset_arms(self, arms: np.ndarray) -> None:
-        start = np.stack([self._rows.tables[i][0, :4] for i in arms.tolist()])
-        b = dynamics.inertia_diagonal_rows(start, dynamics.arm_constants([self.tasks[i].params for i in arms]))
+        b = _start_inertia(self, arms)
         self._kp[arms] = diag4(self.kp, "kp") if self.kp is not None else b * self.omega**2
         self._kd[arms] = diag4(self.kd, "kd") if self.kd is not None else 2.0 * b * self.omega
 
@@ -72,9 +80,13 @@ class InverseDynamics(Controller):
         self._kp, self._kd = _floats(self.kp, "kp"), _floats(self.kd, "kd")
 
     def law(self, arm, q, qd, ref, xp):
+        return dynamics.inverse_dynamics_terms(q[1], qd, self._outer(arm, q, qd, ref), self._model(arm), xp.sin,
+                                               xp.cos)
+
+    def _outer(self, arm, q, qd, ref) -> list:
+        """The outer loop's y = q̈_d + K_D q̃̇ + K_P q̃ [rad/s², m/s²] as 4 columns."""
         kp, kd = self._kp, self._kd
-        y = [ref[8 + j] + kd[j] * (ref[4 + j] - qd[j]) + kp[j] * (ref[j] - q[j]) for j in range(4)]
-        return dynamics.inverse_dynamics_terms(q[1], qd, y, self._model(arm), xp.sin, xp.cos)
+        return [ref[8 + j] + kd[j] * (ref[4 + j] - qd[j]) + kp[j] * (ref[j] - q[j]) for j in range(4)]
 
 
 @dataclass
@@ -113,6 +125,129 @@ class Robust(Controller):
                for j in range(4)]
         tau[2] = tau[2] + -(k.m3 * k.g0)
         return tau
+
+
+#: The largest phase the sample-and-hold of the control period may cost at a tuned loop's crossover [rad].
+HOLD_PHASE_LAG = math.radians(5.0)
+#: ω_c/ω, the crossover of L(s) = (3ωs² + 3ω²s + ω³)/s³ (the open loop whose closed loop is (s + ω)³): |L(jrω)| = 1
+#: ⇔ r⁶ = 9r⁴ + 3r² + 1.
+CROSSOVER_RATIO = math.sqrt(max(np.roots([1.0, -9.0, -3.0, -1.0]).real))
+#: The integral action alone may supply at most this share of a joint's effort limit (the anti-windup clamp).
+INTEGRAL_SHARE = 0.25
+_REST = (0.0, 0.0, 0.0, 0.0)
+
+
+def bandwidth(dt: float) -> float:
+    """ω [rad/s] of the (s + ω)³ loops called every ``dt`` [s]: the hold's delay dt/2 costs :data:`HOLD_PHASE_LAG`
+    at the crossover ω_c = :data:`CROSSOVER_RATIO`·ω (57.1 rad/s at 1 kHz; phase margin 71° − 5°)."""
+    return 2.0 * HOLD_PHASE_LAG / (CROSSOVER_RATIO * dt)
+
+
+def _omega(omega: float | None, dt: float) -> float:
+    """The pole ω [rad/s] of a controller: ``omega`` if given (> 0), else :func:`bandwidth` of its period ``dt``."""
+    if omega is None:
+        return bandwidth(dt)
+    if not (np.isfinite(omega) and omega > 0):
+        raise ValueError(f"omega must be a positive number of rad/s, got {omega!r}")
+    return float(omega)
+
+
+def _integral_bound(i_max, ki: np.ndarray, torque_per_unit: np.ndarray, effort: np.ndarray) -> np.ndarray:
+    """The clamp on |∫q̃_i| [rad s, m s]: ``i_max`` if given, else the ∫q̃ at which the integral action
+    torque_per_unit·K_I ∫q̃ reaches :data:`INTEGRAL_SHARE` of the effort limit (unbounded where K_I = 0)."""
+    if i_max is not None:
+        return np.broadcast_to(diag4(i_max, "i_max"), ki.shape).copy()
+    per_unit = torque_per_unit * ki
+    with np.errstate(divide="ignore"):
+        return np.where(per_unit > 0, INTEGRAL_SHARE * effort / per_unit, math.inf)
+
+
+@dataclass
+class PIDGravity(Controller):
+    """Decentralised PID with gravity compensation and acceleration feed-forward, as industrial drives run it (not in
+    the report): τ = B̂(q_d) q̈_d + ĝ(q) + K_P q̃ + K_D q̃̇ + K_I ∫q̃ dt [N m, N].
+
+    B̂(q_d) q̈_d + ĝ is the nominal inverse dynamics at (q_d, 0, q̈_d) (ĝ = (0, 0, −m̂_l3 g0, 0) does not depend on q):
+    no Coriolis, friction or feedback linearisation, the payload only if the task's nominal model has it.
+    Default gains, per joint, by pole placement on the decoupled inertia b̂_ii = B̂_ii(q_d(0)) of each arm: the
+    closed loop b̂_ii s³ + K_D s² + K_P s + K_I = b̂_ii (s + ω)³, i.e. K_P = 3b̂ω², K_D = 3b̂ω, K_I = b̂ω³, with
+    ω = :func:`bandwidth` of the call period (57.1 rad/s at 1 kHz) unless ``omega`` is given.
+    Anti-windup: after every step each ∫q̃_i is clamped to ±``i_max``; by default the bound at which K_I ∫q̃ alone
+    reaches :data:`INTEGRAL_SHARE` (25 %) of the joint's effort limit. The integral is per arm, zero at reset.
+    """
+
+    name = "pid_gravity"
+    omega: float | None = None  #: rad/s; None: bandwidth(dt)
+    kp: tuple | None = None
+    kd: tuple | None = None
+    ki: tuple | None = None
+    i_max: tuple | None = None  #: bound on |∫q̃| [rad s, rad s, m s, rad s]
+
+    def _allocate(self, n: int) -> None:
+        self._gains = np.zeros((n, 12))  #: per arm [K_P, K_D, K_I] (one row read per call)
+        self._bound, self.integral = np.zeros((n, 4)), np.zeros((n, 4))
+
+    def _reset_arms(self, arms: np.ndarray) -> None:
+        b, w = _start_inertia(self, arms), _omega(self.omega, self.dt)
+        for j, (given, name, placed) in enumerate(((self.kp, "kp", 3.0 * b * w**2), (self.kd, "kd", 3.0 * b * w),
+                                                   (self.ki, "ki", b * w**3))):
+            self._gains[arms, 4 * j:4 * j + 4] = diag4(given, name) if given is not None else placed
+        ki = self._gains[arms, 8:12]
+        self._bound[arms] = _integral_bound(self.i_max, ki, np.ones_like(ki), self._effort)
+        self.integral[arms] = 0.0
+
+    def law(self, arm, q, qd, ref, xp):
+        g = self._per_arm(self._gains, arm)  # K_P,j = g[j], K_D,j = g[4 + j], K_I,j = g[8 + j]
+        e = [ref[j] - q[j] for j in range(4)]
+        integ = integrate(self.integral, arm, e, self.dt, self._bound)
+        ff = dynamics.inverse_dynamics_terms(ref[1], _REST, ref[8:12], self._model(arm), xp.sin, xp.cos)
+        return [ff[j] + g[j] * e[j] + g[4 + j] * (ref[4 + j] - qd[j]) + g[8 + j] * integ[j] for j in range(4)]
+
+    def log_state(self) -> dict[str, np.ndarray]:
+        """∫q̃ dt of every arm (N, 4) [rad s, m s] (the live array: copy to keep)."""
+        return {"integral": self.integral}
+
+
+@dataclass
+class ComputedTorqueIntegral(InverseDynamics):
+    """Computed torque with integral action: u = B̂(q) y + Ĉ(q, q̇)q̇ + F̂_v q̇ + ĝ(q),
+    y = q̈_d + K_D q̃̇ + K_P q̃ + K_I ∫q̃ dt (the law of :class:`InverseDynamics` plus the integral) [N m, N].
+
+    With the nominal model exact, the error obeys q̃⃛ + K_D q̃̈ + K_P q̃̇ + K_I q̃ = 0 per joint. Default gains by pole
+    placement, the same for every joint: (s + ω)³ → K_P = 3ω², K_D = 3ω, K_I = ω³, with ω = :func:`bandwidth` of the
+    call period (57.1 rad/s at 1 kHz) unless ``omega`` is given. Anti-windup: each ∫q̃_i is clamped to ±``i_max``
+    after every step; by default the bound at which b̂_ii K_I ∫q̃ (b̂_ii = B̂_ii(q_d(0))) reaches
+    :data:`INTEGRAL_SHARE` (25 %) of the joint's effort limit. The integral is per arm, zero at reset.
+    """
+
+    name = "computed_torque_integral"
+    kp: tuple | None = None
+    kd: tuple | None = None
+    ki: tuple | None = None
+    omega: float | None = None  #: rad/s; None: bandwidth(dt)
+    i_max: tuple | None = None  #: bound on |∫q̃| [rad s, rad s, m s, rad s]
+
+    def _allocate(self, n: int) -> None:
+        w = _omega(self.omega, self.dt)
+        self._kp, self._kd, self._ki = (_floats(given if given is not None else placed, name) for given, name, placed
+                                        in ((self.kp, "kp", 3.0 * w**2), (self.kd, "kd", 3.0 * w),
+                                            (self.ki, "ki", w**3)))
+        self._bound, self.integral = np.zeros((n, 4)), np.zeros((n, 4))
+
+    def _reset_arms(self, arms: np.ndarray) -> None:
+        ki = np.broadcast_to(self._ki, (len(arms), 4))
+        self._bound[arms] = _integral_bound(self.i_max, ki, _start_inertia(self, arms), self._effort)
+        self.integral[arms] = 0.0
+
+    def _outer(self, arm, q, qd, ref) -> list:
+        """y of :class:`InverseDynamics` plus K_I ∫q̃ dt, the integral advanced by this call's q̃."""
+        y, ki = super()._outer(arm, q, qd, ref), self._ki
+        integ = integrate(self.integral, arm, [ref[j] - q[j] for j in range(4)], self.dt, self._bound)
+        return [y[j] + ki[j] * integ[j] for j in range(4)]
+
+    def log_state(self) -> dict[str, np.ndarray]:
+        """∫q̃ dt of every arm (N, 4) [rad s, m s] (the live array: copy to keep)."""
+        return {"integral": self.integral}
 
 
 #: The report's anisotropic K_π (Sect. 6.1.3), in the order of scara_gym.params.DYNAMIC_PARAMETER_NAMES.

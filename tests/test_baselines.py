@@ -5,7 +5,8 @@ import pytest
 
 import scara_baselines
 from scara_baselines import clik
-from scara_baselines.joint_space import REPORT_K_PI, Adaptive, adapted_indices
+from scara_baselines.joint_space import REPORT_K_PI, Adaptive, adapted_indices, bandwidth
+from scara_evals.metrics import metrics
 from scara_evals.rollout import rollout, rollout_batch
 from scara_gym import dynamics, manipulability
 from scara_gym.params import ScaraParams, dynamic_parameters
@@ -70,8 +71,9 @@ def test_literal_analytic_feedforward_lags_as_documented(path):
 
 @pytest.fixture(scope="module")
 def runs():
-    """Every baseline on the report scenario, one arm each of one vector env (as scara-eval runs them)."""
-    names = scara_baselines.names()
+    """Every baseline (the opt-in ones too) on the report scenario, one arm each of one vector env (as scara-eval runs
+    them)."""
+    names = scara_baselines.all_names()
     logs = rollout_batch([scara_baselines.make(n) for n in names], [0] * len(names), names)
     out = dict(zip(names, logs, strict=True))
     out["inverse_dynamics_known"] = rollout(scara_baselines.make("inverse_dynamics"), seed=0, payload_known=True)
@@ -119,7 +121,7 @@ def test_operational_space_inverse_dynamics_with_integral_action(runs):
     assert e.max() < 5e-3
 
 
-@pytest.mark.parametrize("name", scara_baselines.names())
+@pytest.mark.parametrize("name", scara_baselines.all_names())
 def test_no_controller_saturates_on_the_report_path(runs, name):
     log = runs[name]
     assert log.saturated.sum() == 0 and not log.diverged and log.termination == ""
@@ -255,6 +257,14 @@ def test_policy_and_inner_controller_modes_agree():
 def test_registry():
     expected = {"pd_gravity", "inverse_dynamics", "robust", "adaptive", "os_inverse_dynamics"}
     assert set(scara_baselines.names()) >= expected
+    assert set(scara_baselines.OPT_IN) == {"pid_gravity", "computed_torque_integral"}
+    assert not set(scara_baselines.names()) & set(scara_baselines.OPT_IN)  # not in scara-eval's default list
+    assert scara_baselines.all_names() == scara_baselines.names() + list(scara_baselines.OPT_IN)
+    assert scara_baselines.make("pid_gravity").name == "pid_gravity"
+    assert scara_baselines.make("computed_torque_integral", omega=40.0).omega == 40.0
+    for name in ("pid_gravity", "computed_torque_integral"):
+        with pytest.raises(ValueError, match="omega"):
+            scara_baselines.make(name, omega=-1.0).reset(_task())
     assert scara_baselines.make("robust", eps=0.001).eps == 0.001
     assert scara_baselines.make("inverse_dynamics", kp=(1, 2, 3, 4)).kp == (1, 2, 3, 4)
     with pytest.raises(ValueError, match="unknown controller 'nope'.*inverse_dynamics"):
@@ -280,3 +290,151 @@ def test_a_refused_controller_reset_changes_nothing():
     with pytest.raises(ValueError, match="payload only"):
         ctrl.reset([task, other])
     assert ctrl.tasks == before[0] and ctrl._rows.tables[0] is before[1]
+
+
+# ---- PID + gravity + feed-forward, computed torque + integral: the two industrial yardsticks with integral action ----
+
+INTEGRAL_LAWS = ("pid_gravity", "computed_torque_integral")
+
+
+@pytest.fixture(scope="module")
+def known_runs():
+    """The two integral laws on the report path with the 3 kg payload known to their nominal model."""
+    logs = rollout_batch([scara_baselines.make(n) for n in INTEGRAL_LAWS], [0, 0], list(INTEGRAL_LAWS),
+                         payload_mass=3.0, payload_known=True)
+    return dict(zip(INTEGRAL_LAWS, logs, strict=True))
+
+
+def _task(params=P, duration=45.0, dt=1e-3):
+    return Task(trajectory=report_trajectory(P), params=params, dt=dt, physics_dt=1e-3, duration=duration)
+
+
+@pytest.mark.parametrize("name", INTEGRAL_LAWS)
+def test_integral_laws_with_the_payload_known_track_the_report_path_to_0_1_mm(known_runs, name):
+    log = known_runs[name]
+    assert not log.diverged and log.termination == "" and log.saturated.sum() == 0
+    assert metrics(log)["pos_max_mm"] <= 0.1  # measured 0.044 (PID), 0.037 (CT+I) mm
+
+
+@pytest.mark.parametrize("name", INTEGRAL_LAWS)
+def test_integral_action_removes_the_unknown_payload_offset(runs, name):
+    """Payload unknown: where inverse dynamics keeps its 0.6 mm gravity offset, the integral removes it."""
+    log = runs[name]
+    e = _pos_err(log)
+    assert e[log.t >= log.t[-1] - 0.5].max() <= 1e-6
+    assert e.max() <= 1.5e-4  # measured 0.0996 mm, at the start while the integral builds up
+    assert set(log.internal) == {"integral"} and log.internal["integral"].shape == (len(log.t), 4)
+
+
+@pytest.mark.parametrize("name", INTEGRAL_LAWS)
+def test_integral_law_batched_on_columns_equals_the_per_arm_floats_bit_for_bit(name):
+    """Six arms (numpy columns) against each arm alone (Python floats), each with its own known payload: the torques
+    and the integrals agree bitwise at every physics step."""
+    from scara_gym.env import ScaraTrackEnv
+    from scara_gym.vector_env import ScaraTrackVectorEnv
+
+    kwargs = {"control_dt": 0.005, "payload_range": (1.0, 5.0), "payload_known": True}
+    n, seed, steps = 6, 3, 60
+    ctrl = scara_baselines.make(name)
+    venv = ScaraTrackVectorEnv(n, inner_controller=ctrl, **kwargs)
+    venv.reset(seed=seed)
+    vec = [(venv.step(np.zeros((n, 4), np.float32))[4]["tau"], ctrl.integral.copy()) for _ in range(steps)]
+    assert len({round(float(m), 9) for m in ctrl._bound[:, 2]}) > 1  # the arms' nominal models (bounds) differ
+    for arm in (0, 2, n - 1):
+        single = scara_baselines.make(name)
+        env = ScaraTrackEnv(inner_controller=single, **kwargs)
+        env.reset(seed=seed + arm)
+        for k in range(steps):
+            tau = env.step(np.zeros(4, np.float32))[4]["tau"]
+            np.testing.assert_array_equal(tau, vec[k][0][arm], err_msg=f"{name} arm {arm} step {k}")
+            np.testing.assert_array_equal(single.integral[0], vec[k][1][arm])
+
+
+@pytest.mark.parametrize("name", INTEGRAL_LAWS)
+def test_the_integral_resets_with_reset_every_arm_or_only_those_restarted(name):
+    ctrl = scara_baselines.make(name)
+    ctrl.reset([_task()] * 3)
+    q = ctrl._rows.tables[0][0, :4] - 1e-3
+    for k in range(5):
+        ctrl(np.full(3, k * 1e-3), np.tile(q, (3, 1)), np.zeros((3, 4)))
+    assert (ctrl.integral != 0).all()
+    kept = ctrl.integral[[0, 2]].copy()
+    ctrl.reset([_task()], arms=[1])  # the vector env's autoreset of arm 1
+    assert (ctrl.integral[1] == 0).all()
+    np.testing.assert_array_equal(ctrl.integral[[0, 2]], kept)
+    ctrl.reset([_task()] * 3)
+    assert (ctrl.integral == 0).all()
+
+
+@pytest.mark.parametrize("name", INTEGRAL_LAWS)
+def test_the_anti_windup_clamp_holds_the_integral_at_its_stated_bound(name):
+    """|∫q̃_i| ≤ bound_i, where the integral action alone supplies 25 % of the effort limit (PID: K_I bound;
+    CT+I: b̂_ii(q_d(0)) K_I bound)."""
+    ctrl = scara_baselines.make(name)
+    ctrl.reset(_task())
+    q0 = ctrl._rows.tables[0][0, :4]
+    for k in range(2000):  # a large constant error: the integral would grow without bound
+        ctrl(k * 1e-3, q0 - 0.1, np.zeros(4))
+    b = np.diag(dynamics.inertia(q0, P))
+    ki = ctrl._gains[0, 8:12] if name == "pid_gravity" else b * np.array(ctrl._ki)
+    np.testing.assert_allclose(np.abs(ctrl.integral[0]) * ki, 0.25 * P.effort, rtol=1e-12)
+    assert (np.abs(ctrl.integral[0]) <= ctrl._bound[0]).all()
+
+
+def test_pole_placement_bandwidth_rule():
+    """ω of the (s + ω)³ loops: the hold's half-period delay costs 5° at the crossover |L(jω_c)| = 1,
+    L(s) = (3ωs² + 3ω²s + ω³)/s³."""
+    from scara_baselines.joint_space import bandwidth
+
+    w = bandwidth(1e-3)
+    grid = np.linspace(w, 10 * w, 200_001)
+    s = 1j * grid
+    wc = grid[np.argmin(np.abs(np.abs((3 * w * s**2 + 3 * w**2 * s + w**3) / s**3) - 1.0))]
+    assert np.degrees(wc * 1e-3 / 2) == pytest.approx(5.0, rel=1e-4)
+    assert w == pytest.approx(57.13, abs=0.01)
+    assert bandwidth(1e-2) == pytest.approx(w / 10)
+
+
+def _state(ctrl, k: int, seed: int = 1):
+    """A reference row k of arm 0 and a random state near it."""
+    rng = np.random.default_rng(seed)
+    row = ctrl._rows.tables[0][k]
+    return row, row[:4] + rng.normal(0.0, 1e-2, 4), row[4:8] + rng.normal(0.0, 1e-1, 4)
+
+
+def test_computed_torque_integral_equals_its_closed_form_from_b_c_f_g():
+    nominal = P  # the payload known
+    ctrl = scara_baselines.make("computed_torque_integral")
+    ctrl.reset(_task(nominal))
+    k = 12_345
+    row, q, qd = _state(ctrl, k)
+    ctrl.integral[0] = prior = np.array([1e-5, -2e-5, 3e-6, -4e-5])
+    tau = ctrl(k * 1e-3, q, qd)
+    w = bandwidth(1e-3)  # the rule, checked by test_pole_placement_bandwidth_rule
+    kp, kd, ki = 3 * w**2, 3 * w, w**3
+    e = row[:4] - q
+    integral = np.clip(prior + e * 1e-3, -ctrl._bound[0], ctrl._bound[0])
+    y = row[8:12] + kd * (row[4:8] - qd) + kp * e + ki * integral
+    expected = (dynamics.inertia(q, nominal) @ y + dynamics.coriolis(q, qd, nominal) @ qd
+                + dynamics.friction(qd, nominal) + dynamics.gravity(q, nominal))
+    np.testing.assert_allclose(tau, expected, rtol=1e-12, atol=1e-9)
+    np.testing.assert_allclose(ctrl.integral[0], integral, rtol=0, atol=1e-18)
+
+
+def test_pid_gravity_equals_its_closed_form():
+    nominal = P.with_payload(0.0)
+    ctrl = scara_baselines.make("pid_gravity")
+    ctrl.reset(_task(nominal))
+    k = 23_456
+    row, q, qd = _state(ctrl, k, seed=2)
+    ctrl.integral[0] = prior = np.array([-1e-5, 2e-5, -3e-6, 4e-5])
+    tau = ctrl(k * 1e-3, q, qd)
+    w = bandwidth(1e-3)  # the rule, checked by test_pole_placement_bandwidth_rule
+    b = np.diag(dynamics.inertia(ctrl._rows.tables[0][0, :4], nominal))  # decoupled inertia at q_d(0)
+    kp, kd, ki = 3 * b * w**2, 3 * b * w, b * w**3
+    e = row[:4] - q
+    integral = np.clip(prior + e * 1e-3, -0.25 * P.effort / ki, 0.25 * P.effort / ki)
+    expected = (dynamics.inertia(row[:4], nominal) @ row[8:12] + dynamics.gravity(q, nominal)
+                + kp * e + kd * (row[4:8] - qd) + ki * integral)
+    np.testing.assert_allclose(tau, expected, rtol=1e-12, atol=1e-9)
+

@@ -23,19 +23,11 @@ REGISTRY: dict[str, Callable[..., Controller]] = {
     "pid_gravity": PIDGravity,
     "computed_torque_integral": ComputedTorqueIntegral,
 }
-#: Registered but not in :func:`names` (so not in ``scara-eval --controllers all`` nor in the docs' tables yet):
-#: ``make`` builds them and ``scara-eval --controllers <name>`` runs them.
-OPT_IN: tuple[str, ...] = ("pid_gravity", "computed_torque_integral")
 
 
 def names() -> list[str]:
-    """The default controllers (what ``scara-eval --controllers all`` runs)."""
-    return [n for n in REGISTRY if n not in OPT_IN]
-
-
-def all_names() -> list[str]:
-    """Every registered controller: :func:`names` and then :data:`OPT_IN`."""
-    return names() + list(OPT_IN)
+    """The registered controllers (what ``scara-eval --controllers all`` runs)."""
+    return list(REGISTRY)
 
 
 def make(name: str, **gains) -> Controller:
@@ -48,5 +40,5 @@ def make(name: str, **gains) -> Controller:
         raise ValueError(f"{name}: {exc}") from None
 
 
-__all__ = ["OPT_IN", "REGISTRY", "Adaptive", "ComputedTorqueIntegral", "Controller", "InverseDynamics",
-           "OperationalSpaceInverseDynamics", "PDGravity", "PIDGravity", "Robust", "all_names", "make", "names"]
+__all__ = ["REGISTRY", "Adaptive", "ComputedTorqueIntegral", "Controller", "InverseDynamics",
+           "OperationalSpaceInverseDynamics", "PDGravity", "PIDGravity", "Robust", "make", "names"]

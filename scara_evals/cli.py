@@ -57,8 +57,7 @@ _at_least_one.__name__ = "int"  # argparse: "invalid int value: 'x'"
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap = argparse.ArgumentParser(prog="scara-eval", description=__doc__.splitlines()[0])
     ap.add_argument("--controllers", default="all", help="comma list or 'all'/'none' "
-                    f"({', '.join(scara_baselines.names() + list(scara_policies.SHIPPED))}; by name only: "
-                    f"{', '.join(scara_baselines.OPT_IN)})")
+                    f"({', '.join(scara_baselines.names() + list(scara_policies.SHIPPED))})")
     ap.add_argument("--ik", default="all", help=f"comma list or 'all'/'none' ({', '.join(ALGORITHMS)})")
     ap.add_argument("--scenarios", default="report", help=f"comma list or 'all' ({', '.join(SCENARIOS)})")
     ap.add_argument("--policy", action="append", default=[], help="a trained policy: a folder with policy.json "
@@ -85,10 +84,10 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     return ap.parse_args(argv)
 
 
-def _select(value: str, valid: list[str], what: str, option: str, every: list[str] | None = None) -> list[str]:
-    """The names of a comma list ``value``, each in ``valid``; 'all' is ``every`` (default: ``valid``)."""
+def _select(value: str, valid: list[str], what: str, option: str) -> list[str]:
+    """The names of a comma list ``value``, each in ``valid`` ('all': every one)."""
     if value == "all":
-        return list(valid if every is None else every)
+        return list(valid)
     if value in ("none", ""):
         return []
     names = [v.strip() for v in value.split(",") if v.strip()]
@@ -227,8 +226,7 @@ def prepare(args: argparse.Namespace) -> Plan:
         require_extra(("imageio", "imageio_ffmpeg"), "plots", "--video")
     folder = ResultFolder(out, force=args.force, fresh=args.out is None)
     shipped = shipped_policies()
-    controllers = _select(args.controllers, scara_baselines.all_names() + list(shipped), "controller", "--controllers",
-                          scara_baselines.names() + list(shipped))
+    controllers = _select(args.controllers, scara_baselines.names() + list(shipped), "controller", "--controllers")
     iks = _select(args.ik, list(ALGORITHMS), "IK algorithm", "--ik")
     scenarios = _select(args.scenarios, list(SCENARIOS), "scenario", "--scenarios")
     folder.check()
@@ -240,7 +238,7 @@ def prepare(args: argparse.Namespace) -> Plan:
     jobs = build_jobs(controllers, iks, scenarios, paths, args.seeds, args.trust_pickle, env)
     if not jobs:
         raise InputError("nothing to run (no controller, IK algorithm or policy selected)")
-    labels = policy_labels(paths, set(scara_baselines.all_names()))
+    labels = policy_labels(paths, set(scara_baselines.names()))
     return Plan(jobs, labels, folder, [c for c in controllers if c in scara_baselines.REGISTRY] if args.video else [])
 
 

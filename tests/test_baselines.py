@@ -73,7 +73,7 @@ def test_literal_analytic_feedforward_lags_as_documented(path):
 def runs():
     """Every baseline (the opt-in ones too) on the report scenario, one arm each of one vector env (as scara-eval runs
     them)."""
-    names = scara_baselines.all_names()
+    names = scara_baselines.names()
     logs = rollout_batch([scara_baselines.make(n) for n in names], [0] * len(names), names)
     out = dict(zip(names, logs, strict=True))
     out["inverse_dynamics_known"] = rollout(scara_baselines.make("inverse_dynamics"), seed=0, payload_known=True)
@@ -121,7 +121,7 @@ def test_operational_space_inverse_dynamics_with_integral_action(runs):
     assert e.max() < 5e-3
 
 
-@pytest.mark.parametrize("name", scara_baselines.all_names())
+@pytest.mark.parametrize("name", scara_baselines.names())
 def test_no_controller_saturates_on_the_report_path(runs, name):
     log = runs[name]
     assert log.saturated.sum() == 0 and not log.diverged and log.termination == ""
@@ -257,9 +257,7 @@ def test_policy_and_inner_controller_modes_agree():
 def test_registry():
     expected = {"pd_gravity", "inverse_dynamics", "robust", "adaptive", "os_inverse_dynamics"}
     assert set(scara_baselines.names()) >= expected
-    assert set(scara_baselines.OPT_IN) == {"pid_gravity", "computed_torque_integral"}
-    assert not set(scara_baselines.names()) & set(scara_baselines.OPT_IN)  # not in scara-eval's default list
-    assert scara_baselines.all_names() == scara_baselines.names() + list(scara_baselines.OPT_IN)
+    assert {"pid_gravity", "computed_torque_integral"} <= set(scara_baselines.names())
     assert scara_baselines.make("pid_gravity").name == "pid_gravity"
     assert scara_baselines.make("computed_torque_integral", omega=40.0).omega == 40.0
     for name in ("pid_gravity", "computed_torque_integral"):

@@ -123,19 +123,6 @@ def test_bad_names_list_the_valid_ones(argv, match, tmp_path, capsys):
     assert list(tmp_path.iterdir()) == []
 
 
-def test_opt_in_controllers_run_by_name_only(tmp_path):
-    """``--controllers all`` is the default list; the opt-in baselines are valid names but not in it."""
-    def planned(value: str) -> set[str]:
-        args = cli.parse_args(["--controllers", value, "--ik", "none", "--out", str(tmp_path / value)])
-        return {job.name for job in cli.prepare(args).jobs}
-
-    every = planned("all")
-    assert set(scara_baselines.names()) <= every and not every & set(scara_baselines.OPT_IN)
-    assert planned(",".join(scara_baselines.OPT_IN)) == set(scara_baselines.OPT_IN)
-
-
-@pytest.mark.parametrize("option, value", [("--workers", "0"), ("--workers", "-1"), ("--seeds", "0"),
-                                           ("--seeds", "-2")])
 def test_numeric_options_name_their_bound_before_any_work(option, value, tmp_path, capsys, monkeypatch):
     monkeypatch.setattr(cli, "run_jobs", lambda *a, **k: pytest.fail("a job ran"))
     with pytest.raises(SystemExit) as exc:

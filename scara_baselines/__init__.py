@@ -31,13 +31,36 @@ def names() -> list[str]:
 
 
 def make(name: str, **gains) -> Controller:
-    """A controller by registry name; keyword arguments override its gains."""
-    if name not in REGISTRY:
-        raise ValueError(f"unknown controller {name!r}; the controllers are {', '.join(REGISTRY)}")
+    """A controller by registry name, or by import path ``"package.module:Factory"`` (a user's own
+    :class:`Controller` subclass or a function returning one: importing it runs that module, the user's own code);
+    keyword arguments override its gains."""
+    factory = _imported(name) if ":" in name else REGISTRY.get(name)
+    if factory is None:
+        raise ValueError(f"unknown controller {name!r}; the controllers are {', '.join(REGISTRY)}, or an import path "
+                         "package.module:ControllerClass")
     try:
-        return REGISTRY[name](**gains)
+        controller = factory(**gains)
     except TypeError as exc:
         raise ValueError(f"{name}: {exc}") from None
+    if not isinstance(controller, Controller):
+        raise ValueError(f"{name} made a {type(controller).__name__}, not a scara_baselines.Controller: subclass it "
+                         "(its law written once over arrays) to run in scara-eval; a per-arm object with reset(task) "
+                         "and __call__(t, q, qd) runs as gym.make('Scara-Track-v0', inner_controller=...)")
+    return controller
+
+
+def _imported(path: str) -> Callable[..., Controller]:
+    """The attribute ``path`` = ``"package.module:Name"`` names; ValueError if it cannot be imported."""
+    import importlib
+
+    module, _, attr = path.partition(":")
+    try:
+        factory = getattr(importlib.import_module(module), attr)
+    except (ImportError, AttributeError, ValueError) as exc:
+        raise ValueError(f"controller {path!r} cannot be imported ({type(exc).__name__}: {exc})") from None
+    if not callable(factory):
+        raise ValueError(f"controller {path!r} is not a class or function")
+    return factory
 
 
 __all__ = ["REGISTRY", "Adaptive", "ComputedTorqueIntegral", "Controller", "InverseDynamics",

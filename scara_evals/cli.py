@@ -57,7 +57,8 @@ _at_least_one.__name__ = "int"  # argparse: "invalid int value: 'x'"
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap = argparse.ArgumentParser(prog="scara-eval", description=__doc__.splitlines()[0])
     ap.add_argument("--controllers", default="all", help="comma list or 'all'/'none' "
-                    f"({', '.join(scara_baselines.names() + list(scara_policies.SHIPPED))})")
+                    f"({', '.join(scara_baselines.names() + list(scara_policies.SHIPPED))}), or your own "
+                    "scara_baselines.Controller by import path: package.module:ClassName (importing runs it)")
     ap.add_argument("--ik", default="all", help=f"comma list or 'all'/'none' ({', '.join(ALGORITHMS)})")
     ap.add_argument("--scenarios", default="report", help=f"comma list or 'all' ({', '.join(SCENARIOS)})")
     ap.add_argument("--policy", action="append", default=[], help="a trained policy: a folder with policy.json "
@@ -226,7 +227,14 @@ def prepare(args: argparse.Namespace) -> Plan:
         require_extra(("imageio", "imageio_ffmpeg"), "plots", "--video")
     folder = ResultFolder(out, force=args.force, fresh=args.out is None)
     shipped = shipped_policies()
-    controllers = _select(args.controllers, scara_baselines.names() + list(shipped), "controller", "--controllers")
+    imported = [c.strip() for c in args.controllers.split(",") if ":" in c]
+    for path in imported:
+        try:
+            scara_baselines.make(path)
+        except ValueError as exc:
+            raise InputError(f"--controllers: {exc}") from None
+    controllers = _select(args.controllers, scara_baselines.names() + list(shipped) + imported, "controller",
+                          "--controllers")
     iks = _select(args.ik, list(ALGORITHMS), "IK algorithm", "--ik")
     scenarios = _select(args.scenarios, list(SCENARIOS), "scenario", "--scenarios")
     folder.check()

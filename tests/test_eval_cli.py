@@ -324,3 +324,44 @@ def test_every_scenario_condition_is_one_row_and_a_sweeps_payloads_stay_apart():
         in text and text.endswith(FOOTNOTE)
     one = scenario_table([_row("d", 0, 2.0, termination="velocity", duration=2.6)])
     assert "| d | velocity at 2.60 s | 2.60 / 10.00 | 2.0000* |" in one
+
+
+MY_LAW = '''
+from dataclasses import dataclass
+
+from scara_baselines.joint_space import PDGravity
+
+
+@dataclass
+class Stiffer(PDGravity):
+    """PD + gravity at twice the default bandwidth."""
+
+    omega: float = 60.0
+
+
+def not_a_controller():
+    return object()
+'''
+
+
+def test_a_users_controller_by_import_path_joins_the_table(tmp_path):
+    (tmp_path / "mylaw.py").write_text(MY_LAW)
+    res = subprocess.run([sys.executable, "-m", "scara_evals", "--controllers", "mylaw:Stiffer,pd_gravity", "--ik",
+                          "none", "--no-figures", "--quiet", "--workers", "2", "--out", "ev"], cwd=tmp_path,
+                         capture_output=True, text=True, timeout=600)
+    assert res.returncode == 0, res.stderr
+    rows = {r["name"]: r for r in json.loads((tmp_path / "ev" / "metrics.json").read_text())["scenarios"]["report"]}
+    assert set(rows) == {"mylaw:Stiffer", "pd_gravity"}
+    assert rows["mylaw:Stiffer"]["pos_rms_mm"] < rows["pd_gravity"]["pos_rms_mm"]  # a stiffer PD tracks closer
+    assert "mylaw:Stiffer" in (tmp_path / "ev" / "report.md").read_text()
+
+
+@pytest.mark.parametrize("spec, match", [
+    ("mylaw:not_a_controller", "made a object, not a scara_baselines.Controller"),
+    ("mylaw:Nope", "cannot be imported"), ("nosuchmodule:X", "cannot be imported"),
+])
+def test_a_bad_import_path_is_refused_before_anything_runs(spec, match, tmp_path):
+    (tmp_path / "mylaw.py").write_text(MY_LAW)
+    res = subprocess.run([sys.executable, "-m", "scara_evals", "--controllers", spec, "--ik", "none", "--out", "ev"],
+                         cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    assert res.returncode == 1 and match in res.stderr and not (tmp_path / "ev").exists()

@@ -22,6 +22,9 @@ from scara_evals import cli
 
 ROOT = Path(__file__).resolve().parents[1]
 HYPERPARAMS = ROOT / "scara_training" / "hyperparams"
+#: the README's RL Zoo command (tests/test_readme.py checks it is the README's)
+README_ZOO = ("python -m rl_zoo3.train --algo sac --env Scara-Residual-v0 --gym-packages scara_gym --conf-file "
+              "scara_training/hyperparams/sac.yml")
 QUICK = ["--controllers", "none", "--ik", "none", "--no-figures", "--quiet", "--workers", "1"]
 
 
@@ -33,9 +36,10 @@ def _env() -> dict[str, str]:
 @pytest.fixture(scope="module")
 def zoo_run(tmp_path_factory) -> Path:
     logs = tmp_path_factory.mktemp("zoo")
-    cmd = [sys.executable, "-m", "rl_zoo3.train", "--algo", "sac", "--env", "Scara-Residual-v0", "--gym-packages",
-           "scara_gym", "-n", "2000", "--conf-file", str(HYPERPARAMS / "sac.yml"), "-f", str(logs), "--seed", "0",
-           "--eval-freq", "-1", "--hyperparams", "normalize:True", "learning_starts:1900", "batch_size:32"]
+    cmd = [sys.executable, *README_ZOO.split()[1:]]
+    cmd[cmd.index("--conf-file") + 1] = str(HYPERPARAMS / "sac.yml")  # the README runs it from the repository
+    cmd += ["-n", "2000", "-f", str(logs), "--seed", "0", "--eval-freq", "-1",
+            "--hyperparams", "normalize:True", "learning_starts:1900", "batch_size:32"]
     res = subprocess.run(cmd, cwd=logs, env=_env(), capture_output=True, text=True, timeout=600)
     assert res.returncode == 0, res.stderr[-3000:]
     return logs / "sac" / "Scara-Residual-v0_1"

@@ -155,9 +155,10 @@ def _residual_results() -> str:
 #: The report scenario's metrics that README and docs show (written by `make results` from a fresh scara-eval).
 RESULTS = ROOT / "docs" / "report_metrics.json"
 _LABELS = {"robust": "robust (ε = 0.01)", "robust_eps0.001": "robust (ε = 0.001)",
+           "pid_gravity": "pid_gravity (PID + ĝ + B̂ q̈_d)", "computed_torque_integral": "computed torque + integral",
            "residual-id": "**residual-id** (SAC residual on inverse dynamics, 10 ms)"}
-_ORDER = ("pd_gravity", "inverse_dynamics", "robust", "robust_eps0.001", "os_inverse_dynamics", "adaptive",
-          "residual-id")
+_ORDER = ("pd_gravity", "pid_gravity", "inverse_dynamics", "computed_torque_integral", "robust", "robust_eps0.001",
+          "os_inverse_dynamics", "adaptive", "residual-id")
 
 
 def _report_results() -> str:

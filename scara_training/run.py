@@ -21,6 +21,7 @@ checkpoint (exit code 130 / 143); a second one drops the steps since the previou
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import hashlib
 import io
 import json
@@ -30,7 +31,6 @@ import shutil
 import signal
 import sys
 import time
-from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -48,52 +48,10 @@ from scara_evals.output import (
     remove_if_empty,
 )
 from scara_policies.policy import JSON_FILE, WEIGHTS_FILE
+from scara_training import config as settings
+from scara_training.config import ALGOS, TrainConfig
 from scara_training.export import export
-from scara_training.residual import (
-    CONTROL_DT,
-    POSITION_SCALE,
-    ResidualPolicy,
-    TrainingPaths,
-    env_kwargs,
-    make_env,
-    zero_last_layer,
-)
-
-ALGOS = ("sac", "td3", "ppo")
-
-DEFAULTS: dict[str, Any] = {
-    "algo": "sac", "steps": 120_000, "seed": 0, "n_envs": 1, "window": 3.0, "payload_range": [0.0, 6.0],
-    "n_train_paths": 32, "zero_payload_fraction": 0.25,
-    "train_path_seed": 1000, "eval_every": 10_000, "eval_paths": 3, "eval_path_seed": 5000,
-    "checkpoint_every": 10_000, "net": [64, 64], "learning_rate": 3e-4, "batch_size": 256, "gamma": 0.95,
-    "learning_starts": 2_000, "buffer_size": 200_000, "control_dt": CONTROL_DT,
-    "position_scale": POSITION_SCALE, "init": None,
-}
-
-#: Every numeric setting: (type, test, the bound in words). Checked for the options and for train()'s config.
-BOUNDS: dict[str, tuple[type, Callable[[Any], bool], str]] = {
-    "steps": (int, lambda v: v >= 1, ">= 1"),
-    "seed": (int, lambda v: 0 <= v < 2**32, "in [0, 2**32 - 1]"),
-    "n_envs": (int, lambda v: 1 <= v <= 64, "in [1, 64]"),
-    "position_scale": (float, lambda v: 0 < v < math.inf, "> 0 and finite"),
-    "learning_starts": (int, lambda v: v >= 0, ">= 0"),
-    "eval_every": (int, lambda v: v >= 1, ">= 1"),
-    "checkpoint_every": (int, lambda v: v >= 1, ">= 1"),
-    "window": (float, lambda v: 0 < v < math.inf, "> 0 and finite"),
-    "n_train_paths": (int, lambda v: v >= 1, ">= 1"),
-    "zero_payload_fraction": (float, lambda v: 0 <= v <= 1, "in [0, 1]"),
-    "train_path_seed": (int, lambda v: v >= 0, ">= 0"),
-    "eval_paths": (int, lambda v: v >= 0, ">= 0"),
-    "eval_path_seed": (int, lambda v: v >= 0, ">= 0"),
-    "learning_rate": (float, lambda v: 0 < v < math.inf, "> 0 and finite"),
-    "batch_size": (int, lambda v: v >= 1, ">= 1"),
-    "gamma": (float, lambda v: 0 <= v <= 1, "in [0, 1]"),
-    "buffer_size": (int, lambda v: v >= 1, ">= 1"),
-    "control_dt": (float, lambda v: 0 < v < math.inf, "> 0 and finite"),
-}
-#: The settings with a command-line option (named --<key with dashes>); on --resume none of them may be given.
-OPTIONS = ("algo", "seed", "n_envs", "init", "position_scale", "learning_starts", "eval_every", "checkpoint_every",
-           "quick_eval")
+from scara_training.residual import ResidualPolicy, TrainingPaths, env_kwargs, make_env, zero_last_layer
 
 STATE, CHECKPOINTS, LOCK = "state.json", "checkpoints", ".scara-train.lock"
 STATE_VERSION = 2  #: 2: state.json records the SHA-256 of the checkpoint's pickles (1: none)
@@ -104,49 +62,11 @@ PUBLISHED = (("best.zip", "model.zip"), ("eval.json", "eval.json"), ("model.zip"
 PICKLES = ("model.zip", "best.zip", "replay_buffer.pkl")
 
 
-def _option(key: str) -> str:
-    return "--" + key.replace("_", "-")
-
-
-def _bounded(key: str) -> Callable[[str], Any]:
-    """An argparse type for the setting ``key``: its type, then its bound (the message names both)."""
-    kind, ok, bound = BOUNDS[key]
-
-    def parse(text: str) -> Any:
-        value = kind(text)
-        if not ok(value):
-            raise argparse.ArgumentTypeError(f"must be {bound}, got {text}")
-        return value
-
-    parse.__name__ = kind.__name__  # argparse: "invalid int value: 'x'"
-    return parse
-
-
-def validate_config(config: dict) -> None:
-    """ValueError naming the first bad setting of ``config`` (and its option) and the bound it breaks."""
-    for key, (kind, ok, bound) in BOUNDS.items():
-        if key not in config:
-            continue
-        value = config[key]
-        numeric = isinstance(value, int | float) and not isinstance(value, bool)
-        if not numeric or (kind is int and not isinstance(value, int)) or not ok(value):
-            name = f"{key} ({_option(key)})" if key in OPTIONS or key == "steps" else key
-            raise ValueError(f"{name} must be {bound}, got {value!r}")
-    if config.get("algo") not in ALGOS:
-        raise ValueError(f"algo (--algo) must be one of {', '.join(ALGOS)}, got {config.get('algo')!r}")
-    net = config.get("net")
-    if not isinstance(net, list | tuple) or not net or not all(isinstance(n, int) and n >= 1 for n in net):
-        raise ValueError(f"net must be a non-empty list of layer sizes >= 1, got {net!r}")
-    lo, hi = config.get("payload_range", (0.0, 0.0))
-    if not 0 <= lo <= hi < math.inf:
-        raise ValueError(f"payload_range must be [lo, hi] with 0 <= lo <= hi, got {config.get('payload_range')!r}")
-
-
 def _json(obj: Any) -> str:
     return json.dumps(obj, indent=1, default=float)
 
 
-def train_env_factory(config: dict, rank: int, in_worker: bool = False):
+def train_env_factory(config: TrainConfig, rank: int, in_worker: bool = False):
     """A thunk that builds training env ``rank``; ``in_worker``: it runs in a SubprocVecEnv worker process, which
     then ignores stop signals (the main process stops it: a terminal's Ctrl-C reaches the whole process group)."""
 
@@ -159,40 +79,39 @@ def train_env_factory(config: dict, rank: int, in_worker: bool = False):
             for sig in (signal.SIGINT, signal.SIGTERM, getattr(signal, "SIGHUP", None)):
                 if sig is not None:
                     signal.signal(sig, signal.SIG_IGN)
-        rng = np.random.default_rng(config["train_path_seed"])
-        paths = [random_path(rng) for _ in range(config["n_train_paths"])]
-        env = make_env(window=config["window"], position_scale=config.get("position_scale", POSITION_SCALE),
-                       control_dt=config.get("control_dt", CONTROL_DT))
+        rng = np.random.default_rng(config.train_path_seed)
+        paths = [random_path(rng) for _ in range(config.n_train_paths)]
+        env = make_env(window=config.window, position_scale=config.position_scale, control_dt=config.control_dt)
         # Monitor: episode reward/length for the TensorBoard curve
-        env = Monitor(TrainingPaths(env, paths, payload_range=config["payload_range"],
-                                    zero_payload_fraction=config.get("zero_payload_fraction", 0.0)))
-        env.reset(seed=config["seed"] * 1000 + rank)
+        env = Monitor(TrainingPaths(env, paths, payload_range=config.payload_range,
+                                    zero_payload_fraction=config.zero_payload_fraction))
+        env.reset(seed=config.seed * 1000 + rank)
         return env
 
     return make
 
 
-def make_venv(config: dict):
+def make_venv(config: TrainConfig):
     """The training envs: in this process for one, in worker processes (forkserver) for more."""
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
-    n = config["n_envs"]
+    n = config.n_envs
     if n == 1:
         return DummyVecEnv([train_env_factory(config, 0)])
     return SubprocVecEnv([train_env_factory(config, i, in_worker=True) for i in range(n)],
                          start_method="forkserver")
 
 
-def evaluate(model, config: dict, quick: bool = False) -> dict[str, Any]:
+def evaluate(model, config: TrainConfig, quick: bool = False) -> dict[str, Any]:
     """The evals' metrics of the policy on held-out whole paths (and the report scenario)."""
     from scara_evals.metrics import metrics
     from scara_evals.rollout import rollout
     from scara_gym.trajectory import random_path
 
-    rng = np.random.default_rng(config["eval_path_seed"])
-    policy = ResidualPolicy(model, config["control_dt"])
+    rng = np.random.default_rng(config.eval_path_seed)
+    policy = ResidualPolicy(model, config.control_dt)
     runs = [("report", None, 3.0)]
-    for i in range(0 if quick else config["eval_paths"]):
+    for i in range(0 if quick else config.eval_paths):
         runs.append((f"heldout{i}", random_path(rng), float(rng.uniform(1.0, 5.0))))
     out = {}
     for label, traj, payload in runs:
@@ -207,19 +126,20 @@ def evaluate(model, config: dict, quick: bool = False) -> dict[str, Any]:
     return out
 
 
-def make_model(config: dict, env, tb: Path | None):
+def make_model(config: TrainConfig, env, tb: Path | None):
+    """A new SB3 model of ``config`` on ``env``, its actor's output layer zero (the untrained residual is 0)."""
     from stable_baselines3 import PPO, SAC, TD3
 
-    algo = config["algo"]
-    common = {"seed": config["seed"], "device": "cpu", "verbose": 0, "learning_rate": config["learning_rate"],
-              "tensorboard_log": str(tb) if tb else None, "gamma": config["gamma"]}
-    net = list(config["net"])
+    algo = config.algo
+    common = {"seed": config.seed, "device": "cpu", "verbose": 0, "learning_rate": config.learning_rate,
+              "tensorboard_log": str(tb) if tb else None, "gamma": config.gamma}
+    net = list(config.net)
     if algo == "sac":
-        model = SAC("MlpPolicy", env, batch_size=config["batch_size"], buffer_size=config["buffer_size"],
-                    learning_starts=config["learning_starts"], policy_kwargs={"net_arch": net}, **common)
+        model = SAC("MlpPolicy", env, batch_size=config.batch_size, buffer_size=config.buffer_size,
+                    learning_starts=config.learning_starts, policy_kwargs={"net_arch": net}, **common)
     elif algo == "td3":
-        model = TD3("MlpPolicy", env, batch_size=config["batch_size"], buffer_size=config["buffer_size"],
-                    learning_starts=config["learning_starts"], policy_kwargs={"net_arch": net}, **common)
+        model = TD3("MlpPolicy", env, batch_size=config.batch_size, buffer_size=config.buffer_size,
+                    learning_starts=config.learning_starts, policy_kwargs={"net_arch": net}, **common)
     elif algo == "ppo":
         model = PPO("MlpPolicy", env, n_steps=1024, batch_size=64, policy_kwargs={"net_arch": net}, **common)
     else:
@@ -362,7 +282,7 @@ def _check_new_out(out: Path) -> None:
 class Run:
     """A run folder being trained: its envs, model, evaluation history and the state last committed to disk."""
 
-    def __init__(self, out: Path, config: dict, lock: FileLock, stop: StopSignals, state: dict | None = None,
+    def __init__(self, out: Path, config: TrainConfig, lock: FileLock, stop: StopSignals, state: dict | None = None,
                  trust_pickle: bool = False, name: str | None = None):
         self.out, self.config, self.lock, self.stop, self.state = out, config, lock, stop, state
         self.trust_pickle = trust_pickle  #: load pickles without their SHA-256 check (--trust-pickle)
@@ -377,7 +297,7 @@ class Run:
         self.venv = make_venv(config)
 
     @classmethod
-    def create(cls, out: Path, config: dict, stop: StopSignals, trust_pickle: bool = False) -> Run:
+    def create(cls, out: Path, config: TrainConfig, stop: StopSignals, trust_pickle: bool = False) -> Run:
         """Build a new run beside ``out`` (model, a first evaluation with --init, the step-0 checkpoint), then rename
         it to ``out``; anything that fails or is interrupted before leaves nothing behind."""
         _check_new_out(out)
@@ -386,10 +306,10 @@ class Run:
         lock = FileLock(tmp / LOCK, persistent=True)
         try:
             lock.acquire()
-            atomic_write_text(tmp / "config.json", _json(config))
+            atomic_write_text(tmp / "config.json", _json(config.to_dict()))
             run = cls(tmp, config, lock, stop, trust_pickle=trust_pickle, name=out.name)
             run.model = run._new_model(tb=out / "tb")
-            if config.get("init"):  # fine-tuning keeps the starting model unless it finds a better one
+            if config.init:  # fine-tuning keeps the starting model unless it finds a better one
                 run.record(0)
             run.checkpoint()
             stop.set_mode("hold")  # from the rename on, the run exists: a signal only asks it to stop
@@ -408,8 +328,8 @@ class Run:
             raise
 
     @classmethod
-    def open(cls, out: Path, config: dict, stop: StopSignals, trust_pickle: bool = False) -> Run:
-        """Lock the run folder ``out`` and load the checkpoint its state.json names, to train on to config["steps"]
+    def open(cls, out: Path, config: TrainConfig, stop: StopSignals, trust_pickle: bool = False) -> Run:
+        """Lock the run folder ``out`` and load the checkpoint its state.json names, to train on to config.steps
         (its pickles only if they are the files this run wrote, or with ``trust_pickle``)."""
         state = read_state(out)
         _check_resume(out, config, state)
@@ -435,14 +355,14 @@ class Run:
             raise
 
     def _new_model(self, tb: Path):
-        init = self.config.get("init")
+        init = self.config.init
         if not init:
             return make_model(self.config, self.venv, tb)
         path, expected = init_source(init, self.trust_pickle)
         data = verified_bytes(path, expected, self.trust_pickle, "--init")
-        model = load_model(io.BytesIO(data), self.config["algo"], env=self.venv)
-        model.set_random_seed(self.config["seed"])
-        model.learning_starts = self.config["learning_starts"]
+        model = load_model(io.BytesIO(data), self.config.algo, env=self.venv)
+        model.set_random_seed(self.config.seed)
+        model.learning_starts = self.config.learning_starts
         model.tensorboard_log = str(tb)
         model.num_timesteps, model._last_obs = 0, None  # a new run: step 0, and the env is reset
         return model
@@ -450,7 +370,7 @@ class Run:
     def _load_checkpoint(self) -> None:
         ckpt, sums = self.out / self.state["checkpoint"], self.state["sha256"]
         data = verified_bytes(ckpt / "model.zip", sums.get("model.zip"), self.trust_pickle, "--resume")
-        self.model = load_model(io.BytesIO(data), self.config["algo"], env=self.venv)
+        self.model = load_model(io.BytesIO(data), self.config.algo, env=self.venv)
         if (ckpt / "replay_buffer.pkl").is_file():
             data = verified_bytes(ckpt / "replay_buffer.pkl", sums.get("replay_buffer.pkl"), self.trust_pickle,
                                   "--resume")
@@ -464,7 +384,7 @@ class Run:
 
     def record(self, step: int) -> float:
         """Evaluate the model (this may be interrupted: nothing changes then) and add it to the history."""
-        res = evaluate(self.model, self.config, quick=self.config.get("quick_eval", False))
+        res = evaluate(self.model, self.config, quick=self.config.quick_eval)
         res["steps"], res["wall_s"] = step, time.perf_counter() - self.t0
         with self.stop.mode_as("hold"):
             self.history.append(res)
@@ -492,8 +412,8 @@ class Run:
         except BaseException:
             shutil.rmtree(tmp, ignore_errors=True)
             raise
-        state = {"version": STATE_VERSION, "step": step, "target_steps": self.config["steps"],
-                 "complete": step >= self.config["steps"], "checkpoint": f"{CHECKPOINTS}/{name}",
+        state = {"version": STATE_VERSION, "step": step, "target_steps": self.config.steps,
+                 "complete": step >= self.config.steps, "checkpoint": f"{CHECKPOINTS}/{name}",
                  "evals": len(self.history), "best_step": self.best_step,
                  "best_mean_pos_rms_mm": self.best if math.isfinite(self.best) else None,
                  "sha256": {n: sha256_file(final / n) for n in PICKLES if (final / n).is_file()},
@@ -511,7 +431,7 @@ class Run:
         (folder / "eval.json").write_text(_json(self.history))
         if self.best_step is None or self.best_step == step:  # not evaluated yet, or this model is the best
             link_or_copy(folder / "model.zip", folder / "best.zip")
-            export(self.model, self.config, folder, name=self.name)
+            export(self.model, self.config.to_dict(), folder, name=self.name)
         else:
             self._keep_best(self.out / self.state["checkpoint"], folder)
         fsync_tree(folder)
@@ -526,7 +446,8 @@ class Run:
             return
         data = verified_bytes(previous / "best.zip", self.state["sha256"].get("best.zip"), self.trust_pickle,
                               "--resume")
-        export(load_model(io.BytesIO(data), self.config["algo"]), self.config, folder, name=self.name)
+        export(load_model(io.BytesIO(data), self.config.algo), self.config.to_dict(), folder,
+               name=self.name)
 
     def _publish(self) -> None:
         ckpt = self.out / self.state["checkpoint"]
@@ -542,11 +463,11 @@ class Run:
                 shutil.rmtree(entry, ignore_errors=True)
 
     def learn(self, progress: bool) -> bool:
-        """Train up to config["steps"] in total; False if a second stop signal abandoned the steps since the last
+        """Train up to config.steps in total; False if a second stop signal abandoned the steps since the last
         checkpoint (which then stands), True if it ended or stopped at a step (ready for a last checkpoint)."""
         try:
             with self.stop.mode_as("flag"):
-                self.model.learn(total_timesteps=self.config["steps"] - self.model.num_timesteps,
+                self.model.learn(total_timesteps=self.config.steps - self.model.num_timesteps,
                                  callback=_periodic(self), progress_bar=progress,
                                  reset_num_timesteps=not self.resumed, tb_log_name="run")
         except Interrupted:
@@ -557,14 +478,14 @@ class Run:
         """Evaluate and checkpoint when due (an interrupted evaluation is dropped: the stop is then pending)."""
         cfg, last = self.config, self.last_periodic
         self.last_periodic = step
-        due_eval = step // cfg["eval_every"] > last // cfg["eval_every"]
+        due_eval = step // cfg.eval_every > last // cfg.eval_every
         if due_eval and self.stop.signum is None:
             try:
                 with self.stop.mode_as("raise"):  # an evaluation may be dropped at once
                     logger.record("eval/mean_pos_rms_mm", self.record(step))
             except Interrupted:
                 return
-        if due_eval or step // cfg["checkpoint_every"] > last // cfg["checkpoint_every"]:
+        if due_eval or step // cfg.checkpoint_every > last // cfg.checkpoint_every:
             with self.stop.mode_as("hold"):
                 self.checkpoint()
 
@@ -590,16 +511,15 @@ class Run:
         return out
 
 
-def _check_resume(out: Path, config: dict, state: dict) -> None:
+def _check_resume(out: Path, config: TrainConfig, state: dict) -> None:
     """ValueError unless ``config`` is the run's config.json (but for steps) and its steps exceed the run's."""
-    saved = json.loads((Path(out) / "config.json").read_text())
-    given = json.loads(_json(config))
-    differ = sorted(k for k in set(saved) | set(given) if k != "steps" and saved.get(k) != given.get(k))
+    saved = TrainConfig.from_run(Path(out) / "config.json")
+    differ = [k for k in settings.NAMES if k != "steps" and getattr(saved, k) != getattr(config, k)]
     if differ:
         raise ValueError(f"--resume: the settings differ from {out}/config.json in {', '.join(differ)}; a run keeps "
                          "the settings it was created with")
-    if config["steps"] <= state["step"]:
-        raise ValueError(f"--steps {config['steps']} must be > {state['step']}, the steps the run has done "
+    if config.steps <= state["step"]:
+        raise ValueError(f"--steps {config.steps} must be > {state['step']}, the steps the run has done "
                          "(--steps is the total)")
 
 
@@ -629,18 +549,21 @@ def _periodic(run: Run):
     return Periodic()
 
 
-def train(config: dict, out: Path, resume: bool = False, progress: bool = True, trust_pickle: bool = False) -> dict:
-    """Train a new run in ``out`` (or resume it) up to ``config["steps"]`` env steps in total; the summary.
+def train(config: TrainConfig, out: Path, resume: bool = False, progress: bool = True,
+          trust_pickle: bool = False) -> dict:
+    """Train a new run in ``out`` (or resume it, ``config`` then being its own) up to ``config.steps`` env steps in
+    total; the summary.
 
     Pickles (the model and replay buffer of a checkpoint, an ``init`` model) are loaded only if they are files this
     project wrote (their SHA-256 in the run's state.json), or with ``trust_pickle``.
     SIGINT/SIGTERM/SIGHUP: a stop at the next step and a last checkpoint (summary "interrupted"); a second signal
     drops the steps since the last checkpoint. Interrupted during set-up: raises Interrupted, the folder unchanged.
     """
-    validate_config(config)
+    if not isinstance(config, TrainConfig):
+        raise TypeError(f"config must be a TrainConfig, not {type(config).__name__}")
     out = Path(out)
-    if config.get("init") and not resume:
-        init_source(config["init"], trust_pickle)
+    if config.init and not resume:
+        init_source(config.init, trust_pickle)
     with StopSignals(mode="raise") as stop:
         run = Run.open(out, config, stop, trust_pickle) if resume else Run.create(out, config, stop, trust_pickle)
         try:
@@ -653,60 +576,52 @@ def train(config: dict, out: Path, resume: bool = False, progress: bool = True, 
 
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
+    """The command line: the run's folder and how to train it, then one option per setting (TrainConfig's fields)."""
     ap = argparse.ArgumentParser(prog="scara-train", description=__doc__.splitlines()[0])
-    ap.add_argument("--out", required=True, help="run folder (new, or with --resume an existing run)")
-    ap.add_argument("--steps", type=_bounded("steps"), default=None,
-                    help=f"total env steps of the run (10 ms each; default {DEFAULTS['steps']}, or the run's "
-                         "target with --resume)")
-    ap.add_argument("--resume", action="store_true", help="continue the run in --out from its last checkpoint")
-    ap.add_argument("--algo", choices=ALGOS, default=None, help=f"default {DEFAULTS['algo']}")
-    ap.add_argument("--seed", type=_bounded("seed"), default=None, help=f"default {DEFAULTS['seed']}")
-    ap.add_argument("--n-envs", type=_bounded("n_envs"), default=None, help="parallel envs (worker processes)")
-    ap.add_argument("--init", help="start from this run folder's best model (fine-tuning; fresh replay buffer), "
-                    "or an SB3 .zip with --trust-pickle")
-    ap.add_argument("--position-scale", type=_bounded("position_scale"), default=None,
-                    help=f"σ_p of the training reward's position term exp(-‖e_p‖/σ_p) [m] (default {POSITION_SCALE})")
-    ap.add_argument("--learning-starts", type=_bounded("learning_starts"), default=None,
-                    help=f"steps before the first update (default {DEFAULTS['learning_starts']}, 0 with --init)")
-    ap.add_argument("--eval-every", type=_bounded("eval_every"), default=None,
-                    help=f"default {DEFAULTS['eval_every']}")
-    ap.add_argument("--checkpoint-every", type=_bounded("checkpoint_every"), default=None,
-                    help=f"default {DEFAULTS['checkpoint_every']}")
-    ap.add_argument("--quick-eval", action="store_true", default=None,
-                    help="evaluate on a 1 s window only (smoke tests)")
+    ap.add_argument("--out", help="run folder (new, or with --resume an existing run); required but with "
+                    "--print-config")
+    ap.add_argument("--resume", action="store_true", help="continue the run in --out from its last checkpoint, with "
+                    "its own settings (only --steps, the new total, may be given)")
+    ap.add_argument("--config", metavar="FILE", help="settings from a TOML (.toml) or YAML (.yaml, .yml) file, the "
+                    "options' names with underscores as keys (scara-train --print-config writes one); an option given "
+                    "here overrides it")
+    ap.add_argument("--print-config", action="store_true", help="write the settings (the defaults, --config, the "
+                    "options) as a TOML config file to stdout, and do nothing else")
     ap.add_argument("--trust-pickle", action="store_true",
                     help="load pickles this project cannot vouch for (an --init .zip, a checkpoint without or with "
                     "another SHA-256 than its state.json records): a pickle can run any code, so only files you trust")
     ap.add_argument("--no-progress", dest="progress", action="store_false")
-    return ap.parse_args(argv)
+    settings.add_options(ap)
+    args = ap.parse_args(argv)
+    if args.out is None and (args.resume or not args.print_config):
+        ap.error("the following arguments are required: --out")
+    return args
 
 
-def new_config(args: argparse.Namespace) -> dict:
-    """The settings of a new run: the options given, DEFAULTS for the rest; ValueError for a bad --init."""
-    given = {k: getattr(args, k) for k in OPTIONS + ("steps",) if getattr(args, k) is not None}
-    config = {**DEFAULTS, "quick_eval": False, **given}
-    if args.learning_starts is None:
-        config["learning_starts"] = 0 if args.init else DEFAULTS["learning_starts"]
-    if args.init:
-        init_source(args.init, args.trust_pickle)
-        config["init"] = str(args.init)
-    validate_config(config)
+def new_config(args: argparse.Namespace) -> TrainConfig:
+    """The settings of a new run: the defaults, under --config's file, under the options given; ValueError for a bad
+    setting in the file or a bad init."""
+    file_settings = settings.read_file(args.config) if args.config else {}
+    config = settings.layered(file_settings, settings.given_options(args), source=f"--config {args.config}")
+    if config.init:
+        init_source(config.init, args.trust_pickle)
     return config
 
 
-def resume_config(args: argparse.Namespace) -> dict:
+def resume_config(args: argparse.Namespace) -> TrainConfig:
     """The run's own settings with the new total --steps; ValueError for options that would change them."""
-    given = [_option(k) for k in OPTIONS if getattr(args, k) is not None]
+    given = [settings.option(k) for k in settings.given_options(args) if k != "steps"]
+    given = (["--config"] if args.config else []) + given
     if given:
         raise ValueError(f"--resume continues a run with the settings of its config.json: {', '.join(given)} cannot "
                          "be given with it (only --steps, the new total)")
     out = Path(args.out)
     state = read_state(out)
-    config = json.loads((out / "config.json").read_text())
-    config["steps"] = args.steps if args.steps is not None else state["target_steps"]
+    config = TrainConfig.from_run(out / "config.json")
     if args.steps is None and state["complete"]:
         raise ValueError(f"the run in {out} is complete ({state['step']} steps); pass a larger --steps (the total)")
-    return config  # train() checks that --steps exceeds the steps done
+    # train() checks that --steps exceeds the steps done
+    return dataclasses.replace(config, steps=args.steps if args.steps is not None else state["target_steps"])
 
 
 def _where_it_stands(out: Path) -> str:
@@ -723,6 +638,18 @@ def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     try:
         config = resume_config(args) if args.resume else new_config(args)
+    except ValueError as exc:
+        print(f"scara-train: {exc}", file=sys.stderr)
+        return 1
+    if args.print_config:
+        print(config.to_toml(), end="")
+        return 0
+    return _train_command(args, config)
+
+
+def _train_command(args: argparse.Namespace, config: TrainConfig) -> int:
+    """train() for the command line: the summary on stdout, a failure on stderr; the exit code (see main)."""
+    try:
         summary = train(config, Path(args.out), resume=args.resume, progress=args.progress,
                         trust_pickle=args.trust_pickle)
     except Interrupted as exc:

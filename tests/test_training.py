@@ -10,6 +10,7 @@ import re
 import shutil
 import signal
 import time
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -19,6 +20,7 @@ import scara_policies
 from scara_evals.metrics import metrics
 from scara_evals.rollout import rollout
 from scara_training import run
+from scara_training.config import TrainConfig
 from scara_training.residual import N_FEATURES, ResidualPolicy, env_kwargs, make_env, zero_last_layer
 
 TRACKING = ("pos_rms_mm", "pos_max_mm", "pos_rms_mm_x", "pos_rms_mm_y", "pos_rms_mm_z", "ori_rms_mrad",
@@ -30,7 +32,7 @@ TRACKING = ("pos_rms_mm", "pos_max_mm", "pos_rms_mm_x", "pos_rms_mm_y", "pos_rms
 def test_untrained_residual_policy_is_the_inverse_dynamics_baseline(algo):
     from stable_baselines3.common.vec_env import DummyVecEnv
 
-    cfg = dict(run.DEFAULTS, algo=algo)
+    cfg = TrainConfig(algo=algo)
     model = run.make_model(cfg, DummyVecEnv([lambda: make_env(window=1.0)]), None)
     residual = rollout(ResidualPolicy(model), seed=0, **env_kwargs(hold_time=0.5))
     base = rollout(scara_baselines.make("inverse_dynamics"), seed=0, control_dt=0.01, hold_time=0.5)
@@ -48,8 +50,8 @@ def test_features_shape_and_zero_layer():
         zero_last_layer(type("M", (), {"policy": object()})())
 
 
-SMOKE = dict(run.DEFAULTS, steps=300, learning_starts=100, eval_every=200, checkpoint_every=100, quick_eval=True,
-             n_train_paths=1, window=1.0, buffer_size=2000, batch_size=32, net=[16, 16])
+SMOKE = TrainConfig(steps=300, learning_starts=100, eval_every=200, checkpoint_every=100, quick_eval=True,
+                    n_train_paths=1, window=1.0, buffer_size=2000, batch_size=32, net=[16, 16])
 
 
 def test_smoke_train_save_resume_evaluate(tmp_path):
@@ -73,8 +75,7 @@ def test_smoke_train_save_resume_evaluate(tmp_path):
     assert acts_as(scara_policies.load(out), run.load_model(out / "model.zip", "sac"))
     assert not acts_as(scara_policies.load(out), run.load_model(out / "final.zip", "sac"))
     # resume continues from the checkpoint up to --steps, the total
-    cfg2 = json.loads((out / "config.json").read_text())
-    cfg2["steps"] = 500
+    cfg2 = replace(TrainConfig.from_run(out / "config.json"), steps=500)
     summary2 = run.train(cfg2, out, resume=True, progress=False)
     assert summary2["steps"] == 500 and run.load_model(out / "final.zip", "sac").num_timesteps == 500
     assert [h["steps"] for h in json.loads((out / "eval.json").read_text())] == [200, 400]
@@ -128,13 +129,15 @@ def test_every_numeric_option_names_its_bound_before_anything_is_created(option,
 
 @pytest.mark.parametrize("key, value, match", [
     ("checkpoint_every", 0, r"checkpoint_every \(--checkpoint-every\) must be >= 1, got 0"),
-    ("steps", -5, r"steps \(--steps\) must be >= 1, got -5"), ("batch_size", 0, "batch_size must be >= 1"),
-    ("gamma", 1.5, r"gamma must be in \[0, 1\]"), ("n_envs", 2.0, "n_envs .* must be in"),
-    ("net", [], "net must be a non-empty list"), ("algo", "dqn", "algo .* must be one of sac, td3, ppo"),
+    ("steps", -5, r"steps \(--steps\) must be >= 1, got -5"),
+    ("batch_size", 0, r"batch_size \(--batch-size\) must be >= 1"),
+    ("gamma", 1.5, r"gamma \(--gamma\) must be in \[0, 1\]"),
+    ("n_envs", 2.0, r"n_envs \(--n-envs\) must be in \[1, 64\], got 2.0 \(not an integer\)"),
+    ("net", [], r"net \(--net\) must be a non-empty list"), ("algo", "dqn", "algo .* must be one of sac, td3, ppo"),
 ])
 def test_train_checks_its_config_before_anything_is_created(key, value, match, tmp_path):
     with pytest.raises(ValueError, match=match):
-        run.train(dict(SMOKE, **{key: value}), tmp_path / "r", progress=False)
+        run.train(replace(SMOKE, **{key: value}), tmp_path / "r", progress=False)
     assert list(tmp_path.iterdir()) == []
 
 
@@ -165,8 +168,8 @@ def test_resume_keeps_the_run_settings_and_a_full_disk_keeps_the_last_checkpoint
 
 
 def test_parallel_envs_and_td3(tmp_path):
-    cfg = dict(run.DEFAULTS, algo="td3", steps=120, n_envs=2, learning_starts=40, eval_every=10_000,
-               checkpoint_every=10_000, n_train_paths=1, window=0.5, buffer_size=1000, batch_size=16, net=[8])
+    cfg = TrainConfig(algo="td3", steps=120, n_envs=2, learning_starts=40, eval_every=10_000,
+                      checkpoint_every=10_000, n_train_paths=1, window=0.5, buffer_size=1000, batch_size=16, net=[8])
     summary = run.train(cfg, tmp_path / "run", progress=False)
     assert summary["steps"] >= 120 and (tmp_path / "run" / "model.zip").is_file()
 
@@ -174,8 +177,8 @@ def test_parallel_envs_and_td3(tmp_path):
 def test_fine_tuning_starts_from_the_given_model(tmp_path, capsys):
     import torch
 
-    small = dict(run.DEFAULTS, steps=150, learning_starts=50, eval_every=10_000, checkpoint_every=10_000,
-                 quick_eval=True, n_train_paths=1, window=0.5, buffer_size=1000, batch_size=16, net=[8])
+    small = TrainConfig(steps=150, learning_starts=50, eval_every=10_000, checkpoint_every=10_000,
+                        quick_eval=True, n_train_paths=1, window=0.5, buffer_size=1000, batch_size=16, net=[8])
     run.train(small, tmp_path / "base", progress=False)
     base = run.load_model(tmp_path / "base" / "model.zip", "sac")
 
@@ -183,11 +186,11 @@ def test_fine_tuning_starts_from_the_given_model(tmp_path, capsys):
         return torch.cat([p.detach().flatten() for p in model.policy.actor.parameters()])
 
     # no update yet (learning_starts > steps): the fine-tuned model is the base model, weight for weight
-    frozen = dict(small, steps=40, learning_starts=1000, init=str(tmp_path / "base"), position_scale=2e-4)
+    frozen = replace(small, steps=40, learning_starts=1000, init=str(tmp_path / "base"), position_scale=2e-4)
     run.train(frozen, tmp_path / "frozen", progress=False)
     assert torch.equal(actor(run.load_model(tmp_path / "frozen" / "final.zip", "sac")), actor(base))
     # with updates it moves away from it, and the training env uses the new reward scale
-    tuned = dict(frozen, steps=80, learning_starts=0)
+    tuned = replace(frozen, steps=80, learning_starts=0)
     run.train(tuned, tmp_path / "tuned", progress=False)
     assert not torch.equal(actor(run.load_model(tmp_path / "tuned" / "final.zip", "sac")), actor(base))
     assert run.train_env_factory(tuned, 0)().unwrapped.tracking.position_scale == 2e-4
@@ -198,8 +201,8 @@ def test_fine_tuning_starts_from_the_given_model(tmp_path, capsys):
     assert not (tmp_path / "x").exists()
 
 
-TINY = dict(run.DEFAULTS, steps=120, learning_starts=50, eval_every=10_000, checkpoint_every=10_000, quick_eval=True,
-            n_train_paths=1, window=0.5, buffer_size=1000, batch_size=16, net=[8])
+TINY = TrainConfig(steps=120, learning_starts=50, eval_every=10_000, checkpoint_every=10_000, quick_eval=True,
+                   n_train_paths=1, window=0.5, buffer_size=1000, batch_size=16, net=[8])
 
 
 @pytest.fixture(scope="module")
@@ -285,7 +288,7 @@ def test_init_from_a_zip_needs_trust_pickle_and_from_a_run_its_own_best_model(ti
     assert "best.zip is not the file this run wrote" in capsys.readouterr().err
     assert not malicious.marker.exists() and not (tmp_path / "a").exists() and not (tmp_path / "b").exists()
     # with the flag the zip is loaded by SB3 (its payload runs: the code path the flag opens)
-    with_flag = dict(TINY, steps=20, learning_starts=1000, init=str(evil))
+    with_flag = replace(TINY, steps=20, learning_starts=1000, init=str(evil))
     assert run.train(with_flag, tmp_path / "c", progress=False, trust_pickle=True)["steps"] == 20
     assert malicious.marker.exists() and scara_policies.load(tmp_path / "c")
 
@@ -297,7 +300,7 @@ def test_a_signal_during_an_evaluation_drops_it_and_a_second_signal_keeps_the_la
         pytest.fail("the evaluation went on after the signal")
 
     monkeypatch.setattr(run, "evaluate", interrupted_evaluation)
-    summary = run.train(dict(SMOKE, steps=10_000), tmp_path / "a", progress=False)
+    summary = run.train(replace(SMOKE, steps=10_000), tmp_path / "a", progress=False)
     assert summary["interrupted"] and summary["signal"] == "SIGINT" and summary["steps"] == 200
     assert json.loads((tmp_path / "a" / "eval.json").read_text()) == []  # the dropped evaluation is not there
     # two signals: the steps since the last checkpoint (100) are dropped, that checkpoint stands
@@ -310,7 +313,7 @@ def test_a_signal_during_an_evaluation_drops_it_and_a_second_signal_keeps_the_la
             os.kill(os.getpid(), signal.SIGTERM)
 
     monkeypatch.setattr(run.Run, "periodic", two_signals)
-    summary = run.train(dict(SMOKE, steps=10_000, eval_every=10_000), tmp_path / "b", progress=False)
+    summary = run.train(replace(SMOKE, steps=10_000, eval_every=10_000), tmp_path / "b", progress=False)
     assert summary["signal"] == "SIGTERM" and summary["steps"] == 100 and summary["abandoned_steps"] == 50
     assert json.loads((tmp_path / "b" / "state.json").read_text())["step"] == 100
     assert run.load_model(tmp_path / "b" / "final.zip", "sac").num_timesteps == 100

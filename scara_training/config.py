@@ -1,0 +1,337 @@
+"""The settings of a training run: one frozen, typed :class:`TrainConfig`, each field with its default, its docstring
+and its bound.
+
+``scara-train`` builds it in three layers, each over the one before: the defaults here, a ``--config FILE`` (TOML or
+YAML, the field names as keys), then the command-line options: one per field, named after it (``--learning-rate 1e-4``,
+``--net 64,64``, ``--payload-range 0,6``, ``--quick-eval`` / ``--no-quick-eval``). A run writes its config whole to
+``config.json`` (:meth:`TrainConfig.to_dict`); ``--resume`` reads it back (:meth:`TrainConfig.from_run`).
+``scara-train --print-config`` writes it as a TOML file to start from (:meth:`TrainConfig.to_toml`).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import functools
+import json
+import math
+import os
+import re
+import textwrap
+import tomllib
+import types
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, get_args, get_origin, get_type_hints
+
+from scara_policies.features import CONTROL_DT
+from scara_training.residual import POSITION_SCALE
+
+ALGOS = ("sac", "td3", "ppo")
+
+
+@dataclass(frozen=True)
+class Bound:
+    """What a setting's value must satisfy: a test, and the words the messages say it in."""
+
+    test: Callable[[Any], bool]
+    words: str
+
+
+AT_LEAST_1 = Bound(lambda v: v >= 1, ">= 1")
+AT_LEAST_0 = Bound(lambda v: v >= 0, ">= 0")
+POSITIVE = Bound(lambda v: 0 < v < math.inf, "> 0 and finite")
+FRACTION = Bound(lambda v: 0 <= v <= 1, "in [0, 1]")
+
+
+def setting(default: Any, doc: str, bound: Bound | None = None, metavar: str | None = None) -> Any:
+    """A field of :class:`TrainConfig`: its default, its docstring (its option's help, the docs' table), its bound
+    (None: any value of its type) and the name of its option's value (None: its type's)."""
+    return field(default=default, metadata={"doc": doc, "bound": bound, "metavar": metavar})
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """Every setting of a training run (config.json holds them all, in this order). Checked when it is made: a
+    ValueError names the first bad field, its option and its bound. An int is taken for a float, a list for a tuple."""
+
+    algo: str = setting("sac", "the stable-baselines3 algorithm",
+                        Bound(lambda v: v in ALGOS, "one of " + ", ".join(ALGOS)), metavar="|".join(ALGOS))
+    steps: int = setting(120_000, "total env steps of the run (control_dt each); with --resume the new total "
+                         "(default there: the run's own target)", AT_LEAST_1)
+    seed: int = setting(0, "seed of the model and of the training envs (env r is reset with seed·1000 + r)",
+                        Bound(lambda v: 0 <= v < 2**32, "in [0, 2**32 - 1]"))
+    n_envs: int = setting(1, "parallel training envs (worker processes when more than one)",
+                          Bound(lambda v: 1 <= v <= 64, "in [1, 64]"))
+    window: float = setting(3.0, "length of a training episode [s]: a window of a path from a random time", POSITIVE)
+    payload_range: tuple[float, float] = setting(
+        (0.0, 6.0), "payload of a training episode that has one [kg]: uniform in [lo, hi]",
+        Bound(lambda v: 0 <= v[0] <= v[1] < math.inf, "[lo, hi] with 0 <= lo <= hi"), metavar="LO,HI")
+    n_train_paths: int = setting(32, "seeded random paths in the training pool (the report's path is drawn in a "
+                                 "quarter of the episodes besides)", AT_LEAST_1)
+    zero_payload_fraction: float = setting(0.25, "fraction of the training episodes without payload", FRACTION)
+    train_path_seed: int = setting(1000, "seed of the training pool's random paths", AT_LEAST_0)
+    eval_every: int = setting(10_000, "env steps between evaluations (each one is checkpointed)", AT_LEAST_1)
+    eval_paths: int = setting(3, "held-out random paths of an evaluation besides the report scenario (whole paths, "
+                              "payloads uniform in [1, 5] kg)", AT_LEAST_0)
+    eval_path_seed: int = setting(5000, "seed of the held-out paths and their payloads", AT_LEAST_0)
+    checkpoint_every: int = setting(10_000, "env steps between checkpoints", AT_LEAST_1)
+    net: tuple[int, ...] = setting((64, 64), "hidden layer sizes of the actor and critic MLPs",
+                                   Bound(lambda v: len(v) >= 1 and all(n >= 1 for n in v),
+                                         "a non-empty list of layer sizes >= 1"), metavar="N,N,...")
+    learning_rate: float = setting(3e-4, "learning rate of the Adam optimisers", POSITIVE)
+    batch_size: int = setting(256, "minibatch of a gradient step [transitions] (SAC, TD3; PPO uses 64)", AT_LEAST_1)
+    gamma: float = setting(0.95, "discount per env step (0.95 at 10 ms: a 0.2 s horizon)", FRACTION)
+    learning_starts: int = setting(2_000, "env steps of random actions before the first update (SAC, TD3); with "
+                                   "init set on the command line or in a config file the default is 0", AT_LEAST_0)
+    buffer_size: int = setting(200_000, "replay buffer [transitions] (SAC, TD3)", AT_LEAST_1)
+    control_dt: float = setting(CONTROL_DT, "the policy's period [s] (a whole multiple of the 1 ms physics step)",
+                                POSITIVE)
+    position_scale: float = setting(POSITION_SCALE, "σ_p of the training reward's position term exp(-‖e_p‖/σ_p) [m]",
+                                    POSITIVE)
+    init: str | None = setting(None, "start from this run folder's best model (fine-tuning; fresh replay buffer), "
+                               "or from an SB3 .zip with --trust-pickle; none: from the zero residual",
+                               metavar="RUN")
+    quick_eval: bool = setting(False, "evaluate on the report scenario's first second only (smoke tests)")
+
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):
+            value, problem = conform(f, getattr(self, f.name))
+            if problem:
+                raise ValueError(f"{f.name} ({option(f.name)}) {problem}, got {getattr(self, f.name)!r}"
+                                 f"{_type_note(f, getattr(self, f.name))}")
+            object.__setattr__(self, f.name, value)
+
+    @classmethod
+    def from_dict(cls, values: Mapping[str, Any], source: str = "the config") -> TrainConfig:
+        """The config of ``values`` (field names as keys, the defaults for the others); ValueError for a key that is
+        not a field (with the known ones) or a bad value, the message starting with ``source``."""
+        unknown = sorted(set(values) - set(NAMES))
+        if unknown:
+            raise ValueError(f"{source}: unknown settings {', '.join(unknown)}; known: {', '.join(NAMES)}")
+        try:
+            return cls(**values)
+        except ValueError as exc:
+            raise ValueError(f"{source}: {exc}") from None
+
+    @classmethod
+    def from_run(cls, path: str | Path) -> TrainConfig:
+        """The config of a run's ``config.json`` (a run of an older scara-train may lack the settings of
+        :data:`LEGACY`: it trained with their values there); ValueError if it is not one."""
+        path = Path(path)
+        try:
+            data = json.loads(path.read_text())
+        except (OSError, ValueError) as exc:
+            raise ValueError(f"{path} cannot be read ({type(exc).__name__}: {exc})") from None
+        if not isinstance(data, dict):
+            raise ValueError(f"{path} is damaged: not a JSON object")
+        missing = [n for n in NAMES if n not in data and n not in LEGACY]
+        if missing:
+            raise ValueError(f"{path} is damaged: it lacks {', '.join(missing)}")
+        return cls.from_dict({**{k: v for k, v in LEGACY.items() if k not in data}, **data}, source=str(path))
+
+    def to_dict(self) -> dict[str, Any]:
+        """Every field, as JSON data (tuples as lists): what config.json holds."""
+        return {k: list(v) if isinstance(v, tuple) else v for k, v in dataclasses.asdict(self).items()}
+
+    def to_toml(self) -> str:
+        """The config as a TOML file ``--config`` reads back, each setting under its docstring (a setting that is
+        None, which TOML cannot write, as a comment)."""
+        lines = ["# scara-train --config FILE (TOML): every setting, each with its bound; an option given on the",
+                 "# command line overrides the file. docs/training.md#configuration", ""]
+        for f in dataclasses.fields(self):
+            bound: Bound | None = f.metadata["bound"]
+            doc = f.metadata["doc"] + (f"; must be {bound.words}" if bound else "")
+            lines += textwrap.wrap(doc, 117, initial_indent="# ", subsequent_indent="# ")
+            value = getattr(self, f.name)
+            lines += [f"# {f.name} = ..." if value is None else f"{f.name} = {toml_value(value)}", ""]
+        return "\n".join(lines).rstrip("\n") + "\n"
+
+
+NAMES = tuple(f.name for f in dataclasses.fields(TrainConfig))
+#: the settings a config.json of an older scara-train may lack, with the value its run trained with
+LEGACY: Mapping[str, Any] = {"quick_eval": False, "init": None, "zero_payload_fraction": 0.0,
+                             "position_scale": POSITION_SCALE, "control_dt": CONTROL_DT}
+
+
+def option(name: str) -> str:
+    """The command-line option of the setting ``name``."""
+    return "--" + name.replace("_", "-")
+
+
+@functools.cache
+def hints() -> dict[str, Any]:
+    """The type of every field of TrainConfig."""
+    return get_type_hints(TrainConfig)
+
+
+def _optional(hint: Any) -> Any | None:
+    """X for a hint ``X | None``, else None."""
+    if get_origin(hint) is types.UnionType and type(None) in get_args(hint):
+        return next(a for a in get_args(hint) if a is not type(None))
+    return None
+
+
+def as_type(hint: Any, value: Any) -> Any:
+    """``value`` as the type ``hint`` (an int as a float, a list as a tuple, a path as a str); TypeError if it is
+    not of that type (a bool is no number)."""
+    if hint is bool and isinstance(value, bool):
+        return value
+    if hint in (int, float) and isinstance(value, int | float) and not isinstance(value, bool):
+        if hint is float or isinstance(value, int):
+            return hint(value)
+    if hint is str and isinstance(value, str | os.PathLike):
+        return str(os.fspath(value))
+    if (inner := _optional(hint)) is not None:
+        return None if value is None else as_type(inner, value)
+    if get_origin(hint) is tuple and isinstance(value, list | tuple):
+        args = get_args(hint)
+        kinds = [args[0]] * len(value) if args[-1] is Ellipsis else list(args)
+        if len(kinds) == len(value):
+            return tuple(as_type(k, v) for k, v in zip(kinds, value, strict=True))
+    raise TypeError(type_words(hint))
+
+
+def type_words(hint: Any) -> str:
+    """The type ``hint`` in words."""
+    if (inner := _optional(hint)) is not None:
+        return f"{type_words(inner)} or none"
+    if get_origin(hint) is tuple:
+        args = get_args(hint)
+        of = f"{type_words(args[0]).removeprefix('a ').removeprefix('an ')}s"
+        return f"a list of {of}" if args[-1] is Ellipsis else f"a list of {len(args)} {of}"
+    return {bool: "true or false", int: "an integer", float: "a number", str: "a string"}[hint]
+
+
+def conform(f: dataclasses.Field, value: Any) -> tuple[Any, str]:
+    """(``value`` as the type of field ``f``, "") if it is one and within the field's bound, else (``value``,
+    "must be <the bound, or the type, in words>")."""
+    hint, bound = hints()[f.name], f.metadata["bound"]
+    try:
+        value = as_type(hint, value)
+        ok = bound is None or bool(bound.test(value))
+    except TypeError:
+        ok = False
+    return (value, "") if ok else (value, f"must be {bound.words if bound else type_words(hint)}")
+
+
+def _type_note(f: dataclasses.Field, value: Any) -> str:
+    """`` (not an integer)`` when ``value`` is not of the type of ``f`` but its bound was named."""
+    try:
+        as_type(hints()[f.name], value)
+        return ""
+    except TypeError:
+        return f" (not {type_words(hints()[f.name])})" if f.metadata["bound"] is not None else ""
+
+
+def toml_value(value: Any) -> str:
+    """``value`` (a bool, number, string or tuple of them) in TOML."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int | float):
+        return repr(value)
+    if isinstance(value, str):
+        return json.dumps(value)  # JSON's escapes are TOML basic-string escapes
+    return "[" + ", ".join(toml_value(v) for v in value) + "]"
+
+
+def text_form(value: Any) -> str:
+    """``value`` as its command-line option takes it (``64,64``)."""
+    if isinstance(value, tuple):
+        return ",".join(f"{v:g}" if isinstance(v, float) else str(v) for v in value)
+    return "none" if value is None else str(value).lower() if isinstance(value, bool) else str(value)
+
+
+def _yaml_load(text: str) -> Any:
+    """YAML ``text`` through yaml.safe_load's loader, reading ``1e-4`` as a number as YAML 1.2 does (PyYAML's
+    YAML 1.1 takes a float only with a dot: ``1.0e-4``); ValueError for malformed YAML."""
+    import yaml
+
+    class Loader(yaml.SafeLoader):
+        pass
+
+    Loader.add_implicit_resolver("tag:yaml.org,2002:float",
+                                 re.compile(r"^[-+]?[0-9][0-9_]*(\.[0-9_]*)?[eE][-+]?[0-9]+$"), list("-+0123456789"))
+    try:
+        return yaml.load(text, Loader=Loader)  # noqa: S506 - a SafeLoader
+    except yaml.YAMLError as exc:
+        raise ValueError(str(exc)) from None
+
+
+def read_file(path: str | Path) -> dict[str, Any]:
+    """The settings of a config file, TOML (``.toml``) or YAML (``.yaml``, ``.yml``): one table of field names;
+    ValueError naming ``--config FILE`` if it cannot be read, is malformed or is not a table."""
+    path = Path(path)
+    where = f"--config {path}"
+    parse = {".toml": tomllib.loads, ".yaml": _yaml_load, ".yml": _yaml_load}.get(path.suffix.lower())
+    if parse is None:
+        raise ValueError(f"{where}: a config file is .toml, .yaml or .yml")
+    try:
+        data = parse(path.read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise ValueError(f"{where}: {exc.strerror or exc}") from None
+    except ValueError as exc:  # tomllib.TOMLDecodeError, a YAML error, bytes that are not UTF-8
+        raise ValueError(f"{where}: not valid {'TOML' if parse is tomllib.loads else 'YAML'}: {exc}") from None
+    if data is None:  # an empty YAML file
+        data = {}
+    if not isinstance(data, dict):
+        raise ValueError(f"{where}: must be a table of settings (name = value), not a {type(data).__name__}")
+    return {str(k): v for k, v in data.items()}
+
+
+def layered(file_settings: Mapping[str, Any], options: Mapping[str, Any], source: str = "--config") -> TrainConfig:
+    """The defaults, a config file's settings over them, the command-line options over those. With ``init`` set by
+    either and ``learning_starts`` by neither, ``learning_starts`` is 0 (fine-tuning: no random warm-up).
+    ValueError for a bad file setting (the message starting with ``source``), before anything else is looked at."""
+    TrainConfig.from_dict(file_settings, source)  # the file alone: its errors name it
+    merged = {**file_settings, **options}
+    if merged.get("init") and "learning_starts" not in merged:
+        merged["learning_starts"] = 0
+    return TrainConfig.from_dict(merged, source="the command line")
+
+
+def _type_name(hint: Any) -> str:
+    """The name argparse gives the type in "invalid <name> value: 'x'"."""
+    return "list" if get_origin(hint) is tuple else (_optional(hint) or hint).__name__
+
+
+def from_text(hint: Any, text: str) -> Any:
+    """An option's ``text`` as the type ``hint`` (a tuple from ``a,b``); ValueError if it is not one."""
+    if get_origin(hint) is tuple:
+        return [from_text(get_args(hint)[0], part) for part in text.split(",")] if text.strip() else []
+    return hint(text) if hint in (int, float) else text
+
+
+def option_type(f: dataclasses.Field) -> Callable[[str], Any]:
+    """The argparse type of the field ``f``'s option: the text as its type, then its bound (argparse's message
+    names the option and the bound: "argument --steps: must be >= 1, got 0")."""
+    hint = hints()[f.name]
+
+    def parse(text: str) -> Any:
+        value, problem = conform(f, from_text(hint, text))
+        if problem:
+            raise argparse.ArgumentTypeError(f"{problem}, got {text}")
+        return value
+
+    parse.__name__ = _type_name(hint)  # argparse: "invalid int value: 'x'"
+    return parse
+
+
+def add_options(parser: argparse.ArgumentParser) -> None:
+    """One option per field of TrainConfig (not given: None), its help the field's docstring and default."""
+    group = parser.add_argument_group("settings (defaults < --config FILE < these options; docs/training.md)")
+    for f in dataclasses.fields(TrainConfig):
+        hint = hints()[f.name]
+        bound = f"; must be {f.metadata['bound'].words}" if f.metadata["bound"] else ""
+        text = f"{f.metadata['doc']} (default {text_form(f.default)}{bound})".replace("%", "%%")
+        if hint is bool:
+            group.add_argument(option(f.name), action=argparse.BooleanOptionalAction, default=None, help=text)
+        else:
+            metavar = f.metadata["metavar"] or _type_name(hint).upper()
+            group.add_argument(option(f.name), type=option_type(f), default=None, metavar=metavar, help=text)
+
+
+def given_options(args: argparse.Namespace) -> dict[str, Any]:
+    """The settings given on the command line (the options of :func:`add_options` that are not None)."""
+    return {n: getattr(args, n) for n in NAMES if getattr(args, n) is not None}

@@ -50,6 +50,7 @@ from scara_evals.output import (
 from scara_policies.policy import JSON_FILE, WEIGHTS_FILE
 from scara_training import config as settings
 from scara_training.config import ALGOS, TrainConfig
+from scara_training.eval_events import write_evaluations
 from scara_training.export import export
 from scara_training.residual import ResidualPolicy, TrainingPaths, env_kwargs, make_env, zero_last_layer
 
@@ -345,6 +346,7 @@ class Run:
             run.resumed = True
             run._load_checkpoint()
             run._publish()  # in case the last session stopped between its commit and its copies
+            write_evaluations(out, run.history)  # (and between its commit and its evaluations' event files)
             run._prune()
             stop.set_mode("hold")
             return run
@@ -421,6 +423,7 @@ class Run:
         atomic_write_text(self.out / STATE, _json(state))
         self.state = state
         self._publish()
+        write_evaluations(self.out, self.history)  # TensorBoard gets the evaluations this commit holds
         self._prune()
 
     def _write_checkpoint(self, folder: Path, step: int) -> None:
@@ -474,15 +477,16 @@ class Run:
             return False
         return True
 
-    def periodic(self, step: int, logger) -> None:
-        """Evaluate and checkpoint when due (an interrupted evaluation is dropped: the stop is then pending)."""
+    def periodic(self, step: int) -> None:
+        """Evaluate and checkpoint when due (an interrupted evaluation is dropped: the stop is then pending). The
+        checkpoint that holds an evaluation writes it for TensorBoard too (:mod:`scara_training.eval_events`)."""
         cfg, last = self.config, self.last_periodic
         self.last_periodic = step
         due_eval = step // cfg.eval_every > last // cfg.eval_every
         if due_eval and self.stop.signum is None:
             try:
                 with self.stop.mode_as("raise"):  # an evaluation may be dropped at once
-                    logger.record("eval/mean_pos_rms_mm", self.record(step))
+                    self.record(step)
             except Interrupted:
                 return
         if due_eval or step // cfg.checkpoint_every > last // cfg.checkpoint_every:
@@ -536,7 +540,7 @@ def _periodic(run: Run):
 
         def _on_step(self) -> bool:
             if not isinstance(self.model, OffPolicyAlgorithm):
-                run.periodic(self.model.num_timesteps, self.logger)
+                run.periodic(self.model.num_timesteps)
             if run.stop.signum is not None:
                 self.model.num_timesteps -= self.training_env.num_envs  # this step is not stored (nor learnt)
                 return False
@@ -544,7 +548,7 @@ def _periodic(run: Run):
 
         def _on_rollout_end(self) -> None:
             if isinstance(self.model, OffPolicyAlgorithm):
-                run.periodic(self.model.num_timesteps, self.logger)
+                run.periodic(self.model.num_timesteps)
 
     return Periodic()
 

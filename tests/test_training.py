@@ -54,6 +54,33 @@ SMOKE = TrainConfig(steps=300, learning_starts=100, eval_every=200, checkpoint_e
                     n_train_paths=1, window=1.0, buffer_size=2000, batch_size=32, net=[16, 16])
 
 
+def tensorboard_evaluations(out) -> dict[str, list[tuple[int, float]]]:
+    """(step, value) of every ``eval/`` scalar in all the run's TensorBoard event files (SB3's and tb/eval/), by tag."""
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    found: dict[str, list[tuple[int, float]]] = {}
+    for folder in sorted({p.parent for p in (out / "tb").rglob("events.out.tfevents.*")}):
+        acc = EventAccumulator(str(folder))
+        acc.Reload()
+        for tag in (t for t in acc.Tags()["scalars"] if t.startswith("eval/")):
+            found.setdefault(tag, []).extend((e.step, e.value) for e in acc.Scalars(tag))
+    return found
+
+
+def assert_tensorboard_has_the_evaluations(out):
+    """Every evaluation of eval.json is in TensorBoard at its step, and no other (each tag: one value per step)."""
+    history = json.loads((out / "eval.json").read_text())
+    tb = tensorboard_evaluations(out)
+    steps = [h["steps"] for h in history]
+    assert {tag: [s for s, _ in v] for tag, v in tb.items()} == {tag: steps for tag in tb}
+    assert [v for _, v in tb.get("eval/mean_pos_rms_mm", [])] == pytest.approx(
+        [h["mean_pos_rms_mm"] for h in history], rel=1e-6)
+    if history:
+        assert tb["eval/report/pos_rms_mm"] == [(h["steps"], pytest.approx(h["report"]["pos_rms_mm"], rel=1e-6))
+                                                for h in history]
+    assert not [p for p in (out / "tb").rglob("*") if "partial" in p.name]
+
+
 def test_smoke_train_save_resume_evaluate(tmp_path):
     out = tmp_path / "run"
     summary = run.train(SMOKE, out, progress=False)
@@ -67,6 +94,7 @@ def test_smoke_train_save_resume_evaluate(tmp_path):
     assert not [p for p in out.rglob("*") if "partial" in p.name or ".tmp" in p.name]  # every write was atomic
     history = json.loads((out / "eval.json").read_text())
     assert [h["steps"] for h in history] == [200] and "mean_pos_rms_mm" in history[0]
+    assert_tensorboard_has_the_evaluations(out)  # (SB3's logger would dump it at its next dump, after step 300)
     assert state["best_step"] == 200 and (out / "model.zip").read_bytes() == \
         (out / "checkpoints/step-000000300/best.zip").read_bytes()
     # the SHA-256 of each pickle the run wrote; the safe files are the best model's (step 200), not the last one's
@@ -76,9 +104,12 @@ def test_smoke_train_save_resume_evaluate(tmp_path):
     assert not acts_as(scara_policies.load(out), run.load_model(out / "final.zip", "sac"))
     # resume continues from the checkpoint up to --steps, the total
     cfg2 = replace(TrainConfig.from_run(out / "config.json"), steps=500)
+    for events in (out / "tb" / "eval").iterdir():  # as if killed between a commit and its evaluation's event file
+        events.unlink()
     summary2 = run.train(cfg2, out, resume=True, progress=False)
     assert summary2["steps"] == 500 and run.load_model(out / "final.zip", "sac").num_timesteps == 500
     assert [h["steps"] for h in json.loads((out / "eval.json").read_text())] == [200, 400]
+    assert_tensorboard_has_the_evaluations(out)  # (the resume wrote the one of step 200 again)
     assert acts_as(scara_policies.load(out), run.load_model(out / "model.zip", "sac"))
     # the run folder evaluates through the evals
     policy, kw = run.load_run_policy(out)
@@ -189,6 +220,9 @@ def test_fine_tuning_starts_from_the_given_model(tmp_path, capsys):
     frozen = replace(small, steps=40, learning_starts=1000, init=str(tmp_path / "base"), position_scale=2e-4)
     run.train(frozen, tmp_path / "frozen", progress=False)
     assert torch.equal(actor(run.load_model(tmp_path / "frozen" / "final.zip", "sac")), actor(base))
+    # its starting model is evaluated at step 0, before SB3's logger exists: TensorBoard has it all the same
+    assert [h["steps"] for h in json.loads((tmp_path / "frozen" / "eval.json").read_text())] == [0]
+    assert_tensorboard_has_the_evaluations(tmp_path / "frozen")
     # with updates it moves away from it, and the training env uses the new reward scale
     tuned = replace(frozen, steps=80, learning_starts=0)
     run.train(tuned, tmp_path / "tuned", progress=False)
@@ -303,11 +337,12 @@ def test_a_signal_during_an_evaluation_drops_it_and_a_second_signal_keeps_the_la
     summary = run.train(replace(SMOKE, steps=10_000), tmp_path / "a", progress=False)
     assert summary["interrupted"] and summary["signal"] == "SIGINT" and summary["steps"] == 200
     assert json.loads((tmp_path / "a" / "eval.json").read_text()) == []  # the dropped evaluation is not there
+    assert tensorboard_evaluations(tmp_path / "a") == {}  # nor in TensorBoard
     # two signals: the steps since the last checkpoint (100) are dropped, that checkpoint stands
     real = run.Run.periodic
 
-    def two_signals(self, step, logger):
-        real(self, step, logger)
+    def two_signals(self, step):
+        real(self, step)
         if step == 150:
             os.kill(os.getpid(), signal.SIGTERM)
             os.kill(os.getpid(), signal.SIGTERM)

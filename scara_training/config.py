@@ -93,7 +93,7 @@ class TrainConfig:
     init: str | None = setting(None, "start from this run folder's best model (fine-tuning; fresh replay buffer), "
                                "or from an SB3 .zip with --trust-pickle; none: from the zero residual",
                                metavar="RUN")
-    quick_eval: bool = setting(False, "evaluate on the report scenario's first second only (smoke tests)")
+    quick_eval: bool = setting(False, "evaluate on a 1 s window of the report scenario only (smoke tests)")
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):

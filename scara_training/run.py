@@ -10,7 +10,10 @@ A run folder (what it guarantees after each kind of interruption: ``docs/reliabi
   (``--resume`` and ``--init RUN`` load only those files; anything else needs ``--trust-pickle``);
 - ``model.zip`` (the best model by the evals' metrics on held-out paths), ``eval.json`` (every evaluation),
   ``final.zip`` (the latest model) and ``policy.*``: copies of the checkpoint ``state.json`` names;
-- ``summary.json`` (how the last session ended), ``tb/`` (TensorBoard).
+- ``summary.json`` (how the last session ended), ``tb/`` (TensorBoard: SB3's scalars, and in ``tb/eval/`` the
+  evaluations of ``eval.json`` at their steps, :mod:`scara_training.eval_events`).
+
+The settings: :class:`scara_training.config.TrainConfig` (the defaults, ``--config FILE``, then the options).
 
 The folder appears only once its step-0 checkpoint is written (it is built beside its name and renamed), so it can
 always be resumed, and an interrupted set-up leaves nothing. Ctrl-C or SIGTERM stops at the next step with a last

@@ -152,6 +152,21 @@ def _residual_results() -> str:
     return "\n".join(rows)
 
 
+def _train_config() -> str:
+    import dataclasses
+
+    from scara_training import config as settings
+
+    rows = ["| setting | option | default | must be | meaning |", "| --- | --- | --- | --- | --- |"]
+    for f in dataclasses.fields(settings.TrainConfig):
+        bound = f.metadata["bound"]
+        must = bound.words if bound else settings.type_words(settings.hints()[f.name])
+        default = "(none)" if f.default is None else f"`{settings.toml_value(f.default)}`"
+        rows.append(f"| `{f.name}` | `{settings.option(f.name)}` | {default} | `{must}` | "
+                    f"{f.metadata['doc']} |")
+    return "\n".join(rows)
+
+
 #: The report scenario's metrics that README and docs show (written by `make results` from a fresh scara-eval).
 RESULTS = ROOT / "docs" / "report_metrics.json"
 _LABELS = {"robust": "robust (ε = 0.01)", "robust_eps0.001": "robust (ε = 0.001)",
@@ -189,6 +204,7 @@ GENERATORS: dict[str, Callable[[], str]] = {
     "metric-docs": _metric_docs,
     "scenarios": _scenarios,
     "residual-results": _residual_results,
+    "train-config": _train_config,
 }
 
 

@@ -8,7 +8,7 @@ TORCH  ?= torch==2.13.0
 
 export MUJOCO_GL ?= egl
 
-.PHONY: test lint eval figures bench docs clean train results
+.PHONY: test lint eval figures bench docs clean train train-scratch results
 
 # The shipped residual policy: a fixed-seed SAC run (reward scale σ_p = 1 mm), then a fine-tuning run from its best
 # model with a sharper reward (σ_p = 0.2 mm); the fine-tuned best model is copied to scara_policies/residual-id, exported to
@@ -27,6 +27,18 @@ train: $(STAMP)
 	cp runs/residual-id/summary.json scara_policies/residual-id/summary_base.json
 	$(PY) -m scara_training.export scara_policies/residual-id
 	$(PY) -m scara_training.verify scara_policies/residual-id
+
+# Plain RL from scratch, the number that shows what the model-based prior is worth: the same algorithm, budget and
+# schedule as `train`, acting on torques directly (Scara-Track-v0 at the residual's 10 ms, --base none).
+train-scratch: $(STAMP)
+	rm -rf runs/scratch-sac runs/scratch-sac-fine
+	$(VENV)/bin/scara-train --out runs/scratch-sac --base none --steps $(TRAIN_STEPS) --seed 0 --no-progress
+	$(VENV)/bin/scara-train --out runs/scratch-sac-fine --init runs/scratch-sac --base none --position-scale 0.0002 \
+	   --steps $(FINE_STEPS) --seed 0 --no-progress
+	mkdir -p scara_policies/scratch-sac
+	cp runs/scratch-sac-fine/config.json runs/scratch-sac-fine/model.zip runs/scratch-sac-fine/eval.json \
+	   runs/scratch-sac-fine/summary.json scara_policies/scratch-sac/
+	$(PY) -m scara_training.export scara_policies/scratch-sac
 
 $(STAMP): pyproject.toml Makefile
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)

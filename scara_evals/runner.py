@@ -14,8 +14,10 @@ from typing import Any
 
 import numpy as np
 
+import scara_gym
 import scara_policies
 from scara_policies.policy import from_model
+from scara_policies.residual_env import BASE_CONTROLLER, NO_BASE
 from scara_policies.sidecar import Normalizer, PolicyEnv, is_zoo_run, read_zoo_run
 
 PLOT_DECIMATION = 10  #: logs returned for plotting keep a min and a max per 10 rows (see :func:`envelope`)
@@ -151,11 +153,11 @@ def load_sb3_run(folder: Path) -> tuple[scara_policies.ResidualPolicy, dict[str,
         model = {"sac": SAC, "td3": TD3, "ppo": PPO}[config["algo"]].load(str(model_path), device="cpu")
     except Exception as exc:  # noqa: BLE001 - any unreadable file is reported the same way
         raise ValueError(f"run folder {folder} cannot be loaded: {type(exc).__name__}: {exc}") from None
-    control_dt = config.get("control_dt", scara_policies.CONTROL_DT)
-    env = scara_policies.residual_env(control_dt, **({"position_scale": config["position_scale"]}
-                                              if "position_scale" in config else {}))
-    policy = scara_policies.ResidualPolicy(scara_policies.predict_actor(model), scara_policies.Features(control_dt),
-                                           env, name=config.get("name", "residual-id"))
+    base = config.get("base", BASE_CONTROLLER)
+    kwargs = {k: config[k] for k in ("control_dt", "position_scale") if k in config}
+    env = PolicyEnv(scara_gym.ENV_ID, kwargs) if base == NO_BASE else \
+        PolicyEnv(scara_gym.RESIDUAL_ENV_ID, {**kwargs, "base": base})
+    policy = from_model(model, env, name=config.get("name", "residual-id"))
     return policy, policy.env_kwargs()
 
 

@@ -25,10 +25,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, get_args, get_origin, get_type_hints
 
+import scara_baselines
 from scara_policies.features import CONTROL_DT
-from scara_training.residual import POSITION_SCALE
+from scara_policies.residual_env import BASE_CONTROLLER
+from scara_training.residual import NO_BASE, POSITION_SCALE
 
 ALGOS = ("sac", "td3", "ppo")
+BASES = (*scara_baselines.names(), NO_BASE)
 
 
 @dataclass(frozen=True)
@@ -94,6 +97,9 @@ class TrainConfig:
                                "or from an SB3 .zip with --trust-pickle; none: from the zero residual",
                                metavar="RUN")
     quick_eval: bool = setting(False, "evaluate on a 1 s window of the report scenario only (smoke tests)")
+    base: str = setting(BASE_CONTROLLER, "the controller the policy's residual is added to (Scara-Residual-v0's "
+                        "base), or none: plain RL, torques directly (Scara-Track-v0 at control_dt)",
+                        Bound(lambda v: v in BASES, "one of " + ", ".join(BASES)), metavar="NAME|none")
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
@@ -152,7 +158,7 @@ class TrainConfig:
 NAMES = tuple(f.name for f in dataclasses.fields(TrainConfig))
 #: the settings a config.json of an older scara-train may lack, with the value its run trained with
 LEGACY: Mapping[str, Any] = {"quick_eval": False, "init": None, "zero_payload_fraction": 0.0,
-                             "position_scale": POSITION_SCALE, "control_dt": CONTROL_DT}
+                             "position_scale": POSITION_SCALE, "control_dt": CONTROL_DT, "base": BASE_CONTROLLER}
 
 
 def option(name: str) -> str:

@@ -20,11 +20,10 @@ from typing import Any
 import numpy as np
 
 from scara_evals.output import atomic_write_bytes, atomic_write_text
-from scara_gym import RESIDUAL_ENV_ID
 from scara_policies.features import CONTROL_DT
 from scara_policies.policy import FORMAT, JSON_FILE, VERSION, WEIGHTS_FILE
 from scara_policies.sidecar import Normalizer, PolicyEnv, is_zoo_run, read_zoo_run
-from scara_training.residual import POSITION_SCALE
+from scara_training.residual import BASE_CONTROLLER, POSITION_SCALE, policy_env
 
 #: torch activation class name → the policy file's name for it
 ACTIVATIONS = {"ReLU": "relu", "Tanh": "tanh"}
@@ -65,9 +64,10 @@ def actor_layers(model) -> tuple[list, str, str]:
 
 
 def run_env(config: dict[str, Any]) -> PolicyEnv:
-    """The env a scara-train run's ``config`` trained in: the residual env at its period and reward scale."""
-    return PolicyEnv(RESIDUAL_ENV_ID, {"control_dt": config.get("control_dt", CONTROL_DT),
-                                       "position_scale": config.get("position_scale", POSITION_SCALE)})
+    """The env a scara-train run's ``config`` trained in: its base (the residual env's, or none), period and reward
+    scale."""
+    return policy_env(config.get("base", BASE_CONTROLLER), config.get("control_dt", CONTROL_DT),
+                      config.get("position_scale", POSITION_SCALE))
 
 
 def policy_files(model, config: dict[str, Any], name: str, env: PolicyEnv | None = None,

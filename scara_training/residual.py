@@ -23,7 +23,15 @@ import scara_gym
 import scara_policies
 from scara_policies.features import CONTROL_DT, FEATURE_SCALES, INTEGRAL_CLIP, INTEGRAL_SCALE, N_FEATURES, Features
 from scara_policies.policy import make_env_kwargs
-from scara_policies.residual_env import POSITION_SCALE, RESIDUAL_SCALE, TASK_DEFAULTS, ResidualFeatures
+from scara_policies.residual_env import (
+    BASE_CONTROLLER,
+    NO_BASE,
+    POSITION_SCALE,
+    RESIDUAL_SCALE,
+    TASK_DEFAULTS,
+    ResidualFeatures,
+)
+from scara_policies.sidecar import PolicyEnv
 
 __all__ = ["CONTROL_DT", "FEATURE_SCALES", "INTEGRAL_CLIP", "INTEGRAL_SCALE", "N_FEATURES", "POSITION_SCALE",
            "RESIDUAL_SCALE", "Features", "PathPool", "ResidualFeatures", "ResidualPolicy", "REWARD", "TrainingPaths",
@@ -43,9 +51,21 @@ def env_kwargs(**overrides: Any) -> dict[str, Any]:
     return make_env_kwargs(env_spec(**overrides))
 
 
-def make_env(**overrides: Any) -> gym.Env:
-    """The residual training/evaluation env: ``Scara-Residual-v0`` with ``overrides`` (features included)."""
-    return gym.make(scara_gym.RESIDUAL_ENV_ID, **overrides)
+def make_env(base: str = BASE_CONTROLLER, **overrides: Any) -> gym.Env:
+    """The training env: ``Scara-Residual-v0`` on ``base`` with ``overrides`` (features included), or for
+    ``base="none"`` ``Scara-Track-v0`` with the same reward and period, acting on torques directly."""
+    if base == NO_BASE:
+        plain = {k: v for k, v in TASK_DEFAULTS.items() if k != "residual_scale"}
+        return gym.make(scara_gym.ENV_ID, **{**plain, **overrides})
+    return gym.make(scara_gym.RESIDUAL_ENV_ID, base=base, **overrides)
+
+
+def policy_env(base: str, control_dt: float, position_scale: float) -> PolicyEnv:
+    """The env a training run's policy acts in (what its policy file records)."""
+    if base == NO_BASE:
+        return PolicyEnv(scara_gym.ENV_ID, {"control_dt": control_dt, "position_scale": position_scale})
+    return PolicyEnv(scara_gym.RESIDUAL_ENV_ID, {"base": base, "control_dt": control_dt,
+                                                 "position_scale": position_scale})
 
 
 class TrainingPaths(gym.Wrapper):

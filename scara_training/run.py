@@ -51,12 +51,12 @@ from scara_evals.output import (
     remove_if_empty,
     require_extra,
 )
-from scara_policies.policy import JSON_FILE, WEIGHTS_FILE
+from scara_policies.policy import JSON_FILE, WEIGHTS_FILE, from_model
 from scara_training import config as settings
 from scara_training.config import ALGOS, TrainConfig
 from scara_training.eval_events import write_evaluations
 from scara_training.export import export
-from scara_training.residual import ResidualPolicy, TrainingPaths, env_kwargs, make_env, zero_last_layer
+from scara_training.residual import NO_BASE, TrainingPaths, make_env, policy_env, zero_last_layer
 
 STATE, CHECKPOINTS, LOCK = "state.json", "checkpoints", ".scara-train.lock"
 STATE_VERSION = 2  #: 2: state.json records the SHA-256 of the checkpoint's pickles (1: none)
@@ -86,7 +86,8 @@ def train_env_factory(config: TrainConfig, rank: int, in_worker: bool = False):
                     signal.signal(sig, signal.SIG_IGN)
         rng = np.random.default_rng(config.train_path_seed)
         paths = [random_path(rng) for _ in range(config.n_train_paths)]
-        env = make_env(window=config.window, position_scale=config.position_scale, control_dt=config.control_dt)
+        env = make_env(config.base, window=config.window, position_scale=config.position_scale,
+                       control_dt=config.control_dt)
         # Monitor: episode reward/length for the TensorBoard curve
         env = Monitor(TrainingPaths(env, paths, payload_range=config.payload_range,
                                     zero_payload_fraction=config.zero_payload_fraction))
@@ -114,13 +115,13 @@ def evaluate(model, config: TrainConfig, quick: bool = False) -> dict[str, Any]:
     from scara_gym.trajectory import random_path
 
     rng = np.random.default_rng(config.eval_path_seed)
-    policy = ResidualPolicy(model, config.control_dt)
+    policy = from_model(model, policy_env(config.base, config.control_dt, config.position_scale))
     runs = [("report", None, 3.0)]
     for i in range(0 if quick else config.eval_paths):
         runs.append((f"heldout{i}", random_path(rng), float(rng.uniform(1.0, 5.0))))
     out = {}
     for label, traj, payload in runs:
-        kw = env_kwargs(payload_mass=payload, hold_time=0.5 if quick else 5.0)
+        kw = {**policy.env_kwargs(), "payload_mass": payload, "hold_time": 0.5 if quick else 5.0}
         if quick:
             kw["window"] = 1.0
         log = rollout(policy, seed=0, reset_options={"trajectory": traj} if traj is not None else None,
@@ -149,7 +150,8 @@ def make_model(config: TrainConfig, env, tb: Path | None):
         model = PPO("MlpPolicy", env, n_steps=1024, batch_size=64, policy_kwargs={"net_arch": net}, **common)
     else:
         raise ValueError(f"algo must be one of {ALGOS}, got {algo!r}")
-    zero_last_layer(model)
+    if config.base != NO_BASE:
+        zero_last_layer(model)
     return model
 
 

@@ -122,7 +122,9 @@ def test_a_missing_config_file_is_named(tmp_path, capsys):
 def test_the_config_json_of_the_shipped_policy_and_of_older_runs_still_load(tmp_path):
     shipped = ROOT / "scara_policies" / "residual-id" / "config.json"
     config = TrainConfig.from_run(shipped)
-    assert run._json(config.to_dict()) == shipped.read_text()  # the same file, byte for byte
+    written = json.loads(shipped.read_text())
+    assert {k: v for k, v in config.to_dict().items() if k in written} == written  # every value it holds
+    assert config.base == "inverse_dynamics" and "base" not in written  # trained before there was a choice
     older = {k: v for k, v in json.loads(shipped.read_text()).items() if k not in settings.LEGACY}
     (tmp_path / "config.json").write_text(json.dumps(older))
     assert TrainConfig.from_run(tmp_path / "config.json") == dataclasses.replace(

@@ -29,6 +29,7 @@ import scara_baselines
 import scara_gym
 import scara_policies
 from scara_baselines.clik import ALGORITHMS
+from scara_evals import statistics
 from scara_evals.output import InputError, Interrupted, ResultFolder, StopSignals
 from scara_evals.runner import Job, load_policy, mean_over_seeds, needs_pickle, run_jobs, summarise
 from scara_evals.scenarios import SCENARIOS, condition_label, jobs_for
@@ -81,7 +82,16 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument("--no-figures", dest="figures", action="store_false", help="skip the PNG figures")
     ap.add_argument("--video", action="store_true", help="also record an MP4 of each controller on the report path")
     ap.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_method_option(ap)
     return ap.parse_args(argv)
+
+
+def add_method_option(ap: argparse.ArgumentParser) -> None:
+    ap.add_argument("--method", action="append", default=[], metavar="NAME=PATH,PATH,...",
+                    help="several runs (training seeds) of one learned method, each PATH a policy as for --policy; "
+                    "evaluated on the same scenario runs, and on scenarios of several tasks (random, sweep, "
+                    "--seeds N) reported as one method: IQM, 95%% bootstrap intervals and the probability of "
+                    f"improvement over runs x tasks (needs {statistics.INSTALL}); repeatable")
 
 
 def _select(value: str, valid: list[str], what: str, option: str) -> list[str]:
@@ -199,6 +209,7 @@ class Plan:
     labels: dict[str, str]
     folder: ResultFolder
     video: list[str] = field(default_factory=list)
+    methods: dict[str, list[str]] = field(default_factory=dict)  #: --method: name → its runs' policy paths
 
 
 def build_jobs(controllers: list[str], iks: list[str], scenarios: list[str], paths: list[str],
@@ -226,15 +237,54 @@ def prepare(args: argparse.Namespace) -> Plan:
     scenarios = _select(args.scenarios, list(SCENARIOS), "scenario", "--scenarios")
     folder.check()
     paths = _once_each([str(shipped[c]) for c in controllers if c in shipped] + list(args.policy))
+    methods = parse_methods(args.method, paths, set(scara_baselines.names()) | set(shipped))
+    runs = [p for method in methods.values() for p in method]
     env = policy_env(args)
-    for p in paths:
-        check_policy(p, args.trust_pickle, env if p in args.policy else None)
+    for p in paths + runs:
+        check_policy(p, args.trust_pickle, env if p in args.policy or p in runs else None)
     controllers = [c for c in controllers if c not in shipped]
-    jobs = build_jobs(controllers, iks, scenarios, paths, args.seeds, args.trust_pickle, env)
+    jobs = build_jobs(controllers, iks, scenarios, paths + runs, args.seeds, args.trust_pickle, env)
     if not jobs:
         raise InputError("nothing to run (no controller, IK algorithm or policy selected)")
-    labels = policy_labels(paths, set(scara_baselines.names()))
-    return Plan(jobs, labels, folder, [c for c in controllers if c in scara_baselines.names()] if args.video else [])
+    labels = policy_labels(paths, set(scara_baselines.names()) | set(methods))
+    labels.update(method_labels(methods))
+    return Plan(jobs, labels, folder, [c for c in controllers if c in scara_baselines.names()] if args.video else [],
+                methods)
+
+
+def parse_methods(specs: list[str], policies: list[str], taken: set[str]) -> dict[str, list[str]]:
+    """``--method NAME=PATH,PATH,...`` options as {name: [path, ...]}, checked: a name of letters, digits and
+    ``_.+-``, not a controller's or another method's; at least one path; no policy given twice (in one method, two
+    methods or a method and --policy: a run belongs to one method). InputError otherwise; rliable must be installed."""
+    methods: dict[str, list[str]] = {}
+    given = {Path(p).resolve(): "a --policy" for p in policies}
+    for spec in specs:
+        name, sep, rest = spec.partition("=")
+        name = name.strip()
+        paths = [p.strip() for p in rest.split(",") if p.strip()]
+        if not sep or not re.fullmatch(r"[\w.+-]+", name) or not paths:
+            raise InputError(f"--method {spec!r}: expected NAME=PATH[,PATH...] (NAME of letters, digits, _.+-)")
+        if name in taken or name in methods:
+            raise InputError(f"--method {name}: the name is taken (a controller or another --method)")
+        for p in paths:
+            if Path(p).resolve() in given:
+                raise InputError(f"--method {name}: {p} is already {given[Path(p).resolve()]}; a run belongs to "
+                                 "one method")
+            given[Path(p).resolve()] = f"a run of --method {name}"
+        methods[name] = paths
+    if methods and not statistics.available():
+        raise InputError(f"--method needs rliable for its statistics: {statistics.INSTALL}")
+    return methods
+
+
+def method_labels(methods: dict[str, list[str]]) -> dict[str, str]:
+    """The row label of each run of a method: ``NAME[k]``, k = 0, 1, ... in the order given."""
+    return {p: f"{name}[{k}]" for name, paths in methods.items() for k, p in enumerate(paths)}
+
+
+def method_of_run(methods: dict[str, list[str]], path: str) -> dict[str, Any]:
+    """{"method", "run"} of a --method run's policy path (added to its metric rows), {} for any other job."""
+    return next(({"method": name, "run": paths.index(path)} for name, paths in methods.items() if path in paths), {})
 
 
 def write_results(folder: Path, summary: dict, logs: dict, args: argparse.Namespace, elapsed: float,
@@ -242,8 +292,9 @@ def write_results(folder: Path, summary: dict, logs: dict, args: argparse.Namesp
     """metrics.json and metrics.csv (a row per run), report.md (the tables, the videos, the figures) into folder."""
     folder.mkdir(parents=True, exist_ok=True)
     with open(folder / "metrics.json", "w") as f:
-        json.dump({"scenarios": summary["scenarios"], "ik": summary["ik"], "elapsed_s": elapsed,
-                   "args": vars(args)}, f, indent=1, default=float)
+        json.dump({"scenarios": summary["scenarios"], "ik": summary["ik"],
+                   "statistics": summary.get("statistics", {}), "elapsed_s": elapsed, "args": vars(args)}, f,
+                  indent=1, default=float)
     write_csv(folder / "metrics.csv", summary)
     (folder / "report.md").write_text("\n".join(report_lines(folder, summary, args, elapsed, videos)) + "\n")
 
@@ -267,14 +318,57 @@ def report_lines(folder: Path, summary: dict, args: argparse.Namespace, elapsed:
     md = ["# scara-eval report", "", f"Wall time {elapsed:.1f} s, {args.workers} worker(s).", ""]
     for scenario, ms in summary["scenarios"].items():
         md += [f"## Scenario `{scenario}`", "", SCENARIOS[scenario]["description"] + ".", "", scenario_table(ms), ""]
+        md += statistics_lines(scenario, summary.get("statistics", {}).get(scenario), folder)
     if summary["ik"]:
         md += ["## IK algorithms (report's path, 50 s)", "", table(summary["ik"], IK_COLUMNS), ""]
     if videos:
         md += ["## Videos", ""] + [f"- [{v.path.name}]({v.path.name}): {v.timing()}"
                                    for v in videos] + [""]
     if args.figures:
-        md += ["## Figures", ""] + [f"![{p.stem}]({p.name})" for p in sorted(folder.glob("*.png"))]
+        md += ["## Figures", ""] + [f"![{p.stem}]({p.name})" for p in sorted(folder.glob("*.png"))
+                                    if not p.name.startswith(STATISTICS_PREFIX)]
     return md
+
+
+#: The interval figure of a scenario's statistics (shown in its section of report.md, not under Figures).
+STATISTICS_PREFIX = "statistics_"
+STATISTICS_FIGURE = STATISTICS_PREFIX + "{scenario}.png"
+
+
+def statistics_lines(scenario: str, stats: dict | None, folder: Path) -> list[str]:
+    """report.md's statistics of one scenario: what they aggregate, the method table, the probability of improvement
+    and the interval figure (if it was drawn); nothing for a scenario without statistics."""
+    if not stats:
+        return []
+    figure = STATISTICS_FIGURE.format(scenario=scenario)
+    md = [f"### Statistics over runs × tasks (`{scenario}`)", "", statistics.describe(stats), "",
+          statistics.method_table(stats), ""]
+    if stats["probability_of_improvement"]:
+        md += [statistics.improvement_table(stats), ""]
+    return md + ([f"![{Path(figure).stem}]({figure})", ""] if (folder / figure).is_file() else [])
+
+
+def add_statistics(summary: dict, plan: Plan) -> None:
+    """summary["statistics"]: per scenario of several tasks its statistics over runs × tasks (scara_evals.statistics;
+    the --method methods first). Without rliable (and without --method, which needs it) they are left out, with a
+    note."""
+    rows = summary["scenarios"]
+    wanted = [s for s, ms in rows.items() if len({statistics.task_key(m) for m in ms}) > 1]
+    if wanted and not statistics.available():
+        print(f"scara-eval: note: no statistics over seeds for {', '.join(wanted)} without rliable "
+              f"({statistics.INSTALL})", file=sys.stderr)
+        wanted = []
+    found = {s: statistics.scenario_statistics(rows[s], list(plan.methods)) for s in wanted}
+    summary["statistics"] = {s: v for s, v in found.items() if v is not None}
+
+
+def statistics_figures(folder: Path, summary: dict) -> None:
+    """The interval figure of each scenario with statistics into ``folder``."""
+    from scara_evals import plots
+
+    for scenario, stats in summary.get("statistics", {}).items():
+        plots.interval_estimates(stats, f"{scenario}: {SCENARIOS[scenario]['description']}",
+                                 folder / STATISTICS_FIGURE.format(scenario=scenario))
 
 
 def _file_name(label: str) -> str:
@@ -362,6 +456,7 @@ def collect(plan: Plan, workers: int, quiet: bool) -> tuple[list[dict], dict]:
             label = plan.labels[r["job"].name] if r["job"].kind == "policy" else r["job"].label
             if r["job"].kind == "policy":
                 r["metrics"]["name"] = label
+                r["metrics"].update(method_of_run(plan.methods, r["job"].name))
             results.append(r)
             if r["log"] is not None:  # IK logs apart: a policy's label may be an IK algorithm's name
                 logs[("ik" if r["job"].kind == "ik" else r["job"].scenario, label)] = r["log"]
@@ -398,10 +493,12 @@ def execute(plan: Plan, args: argparse.Namespace, stop: StopSignals) -> tuple[di
               "remove it", file=sys.stderr)
     results, logs = collect(plan, args.workers, args.quiet)
     summary = summarise(results)
+    add_statistics(summary, plan)
     elapsed = time.perf_counter() - t0
     tmp = plan.folder.tmp
     if args.figures:
         make_figures(tmp, summary, logs)
+        statistics_figures(tmp, summary)
     videos = make_videos(tmp, plan.video) if plan.video else []
     write_results(tmp, summary, logs, args, elapsed, videos)
     stop.set_mode("hold")  # from here a signal waits: the rename below is the last step
@@ -415,6 +512,9 @@ def print_tables(summary: dict) -> None:
     for scenario, ms in summary["scenarios"].items():
         print(f"\n== {scenario}: {SCENARIOS[scenario]['description']}")
         print(scenario_table(ms, markdown=False))
+        if scenario in summary.get("statistics", {}):
+            print(f"\n{scenario}: {statistics.describe(summary['statistics'][scenario])}")
+            print(statistics.method_table(summary["statistics"][scenario], markdown=False))
     if summary["ik"]:
         print("\n== IK algorithms on the report's path (50 s)")
         print(table(summary["ik"], IK_COLUMNS, markdown=False))

@@ -276,3 +276,41 @@ def manipulability_ellipsoids(path: Path) -> Path:
             ax.legend(fontsize=7)
     fig.suptitle("manipulability ellipses of the report's configurations (planar task)")
     return _save(fig, path)
+
+
+def interval_estimates(stats: dict, title: str, path: Path) -> Path:
+    """A scenario's statistics over runs × tasks (:mod:`scara_evals.statistics`): per method the IQM of the RMS error
+    [mm] with its bootstrap interval (log axis when they span more than a decade), and, if pairs were compared, the
+    probability that A has a lower error than B with its interval."""
+    methods, compared = stats["methods"], stats["probability_of_improvement"]
+    level = f"{stats['confidence']:.0%}"
+    rows = max(len(methods), len(compared), 2)
+    fig, axes = plt.subplots(1, 2 if compared else 1, figsize=(13 if compared else 7, 1.2 + 0.35 * rows),
+                             squeeze=False)
+    ax = axes[0, 0]
+    names = list(methods)[::-1]  # the first method on top
+    iqm = np.array([methods[n]["iqm"] for n in names])
+    low, high = (np.array([methods[n][k] for n in names]) for k in ("iqm_ci_low", "iqm_ci_high"))
+    for i, n in enumerate(names):
+        color = "tab:orange" if methods[n]["n_runs"] > 1 else "tab:blue"
+        ax.errorbar(iqm[i], i, xerr=[[iqm[i] - low[i]], [high[i] - iqm[i]]], fmt="o", color=color, capsize=3, ms=4)
+    ax.set_yticks(range(len(names)), [f"{n} ({methods[n]['n_runs']} × {methods[n]['n_tasks']})" for n in names],
+              fontsize=7)
+    if high.max() > 10 * max(low.min(), 1e-12):
+        ax.set_xscale("log")
+    ax.set(xlabel=f"IQM of {stats['metric']} [mm] (lower is better), {level} CI", ylabel="method (runs × tasks)",
+           title="IQM over runs × tasks (orange: several runs)")
+    ax.grid(alpha=0.3, which="both", axis="x")
+    if compared:
+        ax = axes[0, 1]
+        labels = [f"{c['a']} < {c['b']}" for c in compared][::-1]
+        p = np.array([c["probability"] for c in compared])[::-1]
+        lo, hi = (np.array([c[k] for c in compared])[::-1] for k in ("ci_low", "ci_high"))
+        ax.errorbar(p, range(len(p)), xerr=[p - lo, hi - p], fmt="o", color="tab:green", capsize=3, ms=4)
+        ax.axvline(0.5, color="k", lw=0.8, ls="--")
+        ax.set_yticks(range(len(p)), labels, fontsize=7)
+        ax.set(xlim=(-0.02, 1.02), xlabel=f"P(A has a lower error than B), {level} CI",
+               title="probability of improvement")
+        ax.grid(alpha=0.3, axis="x")
+    fig.suptitle(f"{title} — {len(stats['tasks'])} tasks, {stats['reps']} bootstrap replications", fontsize=9)
+    return _save(fig, path)

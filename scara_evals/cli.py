@@ -316,9 +316,9 @@ def report_lines(folder: Path, summary: dict, args: argparse.Namespace, elapsed:
                  videos: Sequence[Recording]) -> list[str]:
     """report.md: a table per scenario, the IK table, the videos (relative links) and the figures in ``folder``."""
     md = ["# scara-eval report", "", f"Wall time {elapsed:.1f} s, {args.workers} worker(s).", ""]
+    md += statistics_lines(summary.get("statistics", {}), folder)
     for scenario, ms in summary["scenarios"].items():
         md += [f"## Scenario `{scenario}`", "", SCENARIOS[scenario]["description"] + ".", "", scenario_table(ms), ""]
-        md += statistics_lines(scenario, summary.get("statistics", {}).get(scenario), folder)
     if summary["ik"]:
         md += ["## IK algorithms (report's path, 50 s)", "", table(summary["ik"], IK_COLUMNS), ""]
     if videos:
@@ -335,17 +335,18 @@ STATISTICS_PREFIX = "statistics_"
 STATISTICS_FIGURE = STATISTICS_PREFIX + "{scenario}.png"
 
 
-def statistics_lines(scenario: str, stats: dict | None, folder: Path) -> list[str]:
-    """report.md's statistics of one scenario: what they aggregate, the method table, the probability of improvement
-    and the interval figure (if it was drawn); nothing for a scenario without statistics."""
-    if not stats:
-        return []
-    figure = STATISTICS_FIGURE.format(scenario=scenario)
-    md = [f"### Statistics over runs × tasks (`{scenario}`)", "", statistics.describe(stats), "",
-          statistics.method_table(stats), ""]
-    if stats["probability_of_improvement"]:
-        md += [statistics.improvement_table(stats), ""]
-    return md + ([f"![{Path(figure).stem}]({figure})", ""] if (folder / figure).is_file() else [])
+def statistics_lines(by_scenario: dict[str, dict], folder: Path) -> list[str]:
+    """report.md's first section, the statistics over runs × tasks: per scenario that has them what they aggregate,
+    the method table, the probability of improvement and the interval figure (if it was drawn); nothing without."""
+    md = ["## Statistics over seeds", ""] if by_scenario else []
+    for scenario, stats in by_scenario.items():
+        figure = STATISTICS_FIGURE.format(scenario=scenario)
+        md += [f"### `{scenario}`: runs × tasks", "", statistics.describe(stats), "", statistics.method_table(stats),
+               ""]
+        if stats["probability_of_improvement"]:
+            md += [statistics.improvement_table(stats), ""]
+        md += [f"![{Path(figure).stem}]({figure})", ""] if (folder / figure).is_file() else []
+    return md
 
 
 def add_statistics(summary: dict, plan: Plan) -> None:

@@ -147,7 +147,8 @@ def test_cli_method_of_two_runs_beside_a_controller_writes_statistics_table_and_
     (pair,) = stats["probability_of_improvement"]
     assert (pair["a"], pair["b"]) == ("resid", "pd_gravity") and 0.0 <= pair["probability"] <= 1.0
     report = (out / "report.md").read_text()
-    section = report.split("### Statistics over runs × tasks (`random`)", 1)[1].split("\n## ", 1)[0]
+    section = report.split("## Statistics over seeds", 1)[1].split("\n## ", 1)[0]
+    assert "### `random`: runs × tasks" in section  # the first section, before the scenarios' tables
     assert f"| resid | 2 | 3 | {resid['iqm']:.4f} [{resid['iqm_ci_low']:.4f}–{resid['iqm_ci_high']:.4f}] |" in section
     assert "| pd_gravity | 1 | 3 |" in section and "| resid | pd_gravity |" in section
     assert "![statistics_random](statistics_random.png)" in section and (out / "statistics_random.png").is_file()

@@ -359,6 +359,9 @@ def add_statistics(summary: dict, plan: Plan) -> None:
         print(f"scara-eval: note: no statistics over seeds for {', '.join(wanted)} without rliable "
               f"({statistics.INSTALL})", file=sys.stderr)
         wanted = []
+    if plan.methods and not wanted:
+        print("scara-eval: note: --method: no scenario of several tasks, so no statistics over seeds (use "
+              "--scenarios random, sweep or --seeds N)", file=sys.stderr)
     found = {s: statistics.scenario_statistics(rows[s], list(plan.methods)) for s in wanted}
     summary["statistics"] = {s: v for s, v in found.items() if v is not None}
 

@@ -171,3 +171,17 @@ def test_a_bad_method_is_a_one_line_error_before_any_run(spec, match, tmp_path, 
     assert cli.main(argv) == 1
     err = capsys.readouterr().err.strip()
     assert match in err and len(err.splitlines()) == 1 and not (tmp_path / "o").exists()
+
+
+def test_without_rliable_method_is_refused_and_other_scenarios_get_a_note(tmp_path, capsys, monkeypatch):
+    monkeypatch.setattr(st, "available", lambda: False)
+    monkeypatch.setattr(cli, "run_jobs", lambda *a, **k: pytest.fail("a job ran"))
+    run = tmp_path / "run"
+    shutil.copytree(scara_policies.SHIPPED["residual-id"], run)
+    assert cli.main(["--controllers", "none", "--ik", "none", "--method", f"m={run}", "--out", str(tmp_path / "o"),
+                     "--quiet"]) == 1
+    assert "--method needs rliable for its statistics: pip install 'scara-gym[stats]'" in capsys.readouterr().err
+    summary = {"scenarios": {"random": _rows("pd", [1.0, 2.0]), "report": _rows("pd", [1.0])}}
+    cli.add_statistics(summary, cli.Plan([], {}, None))
+    assert summary["statistics"] == {}
+    assert "no statistics over seeds for random without rliable" in capsys.readouterr().err

@@ -257,7 +257,7 @@ def parse_methods(specs: list[str], policies: list[str], taken: set[str]) -> dic
     ``_.+-``, not a controller's or another method's; at least one path; no policy given twice (in one method, two
     methods or a method and --policy: a run belongs to one method). InputError otherwise; rliable must be installed."""
     methods: dict[str, list[str]] = {}
-    given = {Path(p).resolve(): "a --policy" for p in policies}
+    given = {Path(p).resolve(): "a --policy or a shipped policy in --controllers" for p in policies}
     for spec in specs:
         name, sep, rest = spec.partition("=")
         name = name.strip()

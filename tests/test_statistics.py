@@ -160,7 +160,7 @@ def test_cli_method_of_two_runs_beside_a_controller_writes_statistics_table_and_
     ("bad name={p}", "expected NAME=PATH[,PATH...]"),
     ("pd_gravity={p}", "--method pd_gravity: the name is taken"),
     ("resid={p},{p}/", "is already a run of --method resid; a run belongs to one method"),
-    ("resid={shipped}", "is already a --policy; a run belongs to one method"),
+    ("resid={shipped}", "is already a --policy or a shipped policy in --controllers; a run belongs to one method"),
 ])
 def test_a_bad_method_is_a_one_line_error_before_any_run(spec, match, tmp_path, capsys, monkeypatch):
     monkeypatch.setattr(cli, "run_jobs", lambda *a, **k: pytest.fail("a job ran"))

@@ -8,7 +8,7 @@ TORCH  ?= torch==2.13.0
 
 export MUJOCO_GL ?= egl
 
-.PHONY: test lint eval figures bench docs clean train train-scratch results
+.PHONY: test lint eval figures bench docs clean train train-scratch results benchmark
 
 # The shipped residual policy: a fixed-seed SAC run (reward scale σ_p = 1 mm), then a fine-tuning run from its best
 # model with a sharper reward (σ_p = 0.2 mm); the fine-tuned best model is copied to scara_policies/residual-id, exported to
@@ -74,6 +74,15 @@ docs: $(STAMP)
 results: $(STAMP)
 	$(VENV)/bin/scara-eval --out results/docs --force --no-figures --quiet
 	cp results/docs/metrics.json docs/report_metrics.json
+	$(PY) tools/doc_tables.py
+
+# Every controller and policy on every benchmark scenario, 20 random paths where a scenario draws them: the table of
+# docs/evals.md#the-benchmark (its metrics kept in docs/benchmark_metrics.json).
+BENCH_SCENARIOS ?= report,nominal,heavy,random,sweep
+benchmark: $(STAMP)
+	$(VENV)/bin/scara-eval --scenarios $(BENCH_SCENARIOS) --seeds 20 --ik none --no-figures --quiet \
+	   --out results/benchmark --force
+	cp results/benchmark/metrics.json docs/benchmark_metrics.json
 	$(PY) tools/doc_tables.py
 
 clean:

@@ -32,11 +32,12 @@ SCENARIOS: dict[str, dict[str, Any]] = {
 
 
 def jobs_for(scenario: str, seeds: int | None = None) -> list[dict[str, Any]]:
-    """The runs of a scenario: one dict of env kwargs, seed and mode per run."""
+    """The runs of a scenario: one dict of env kwargs, seed and mode per run; ``seeds`` overrides the count of a
+    multi-seed scenario (a single-seed one is deterministic: its seeds would repeat one run)."""
     if scenario not in SCENARIOS:
         raise ValueError(f"unknown scenario {scenario!r}; the scenarios are {', '.join(SCENARIOS)}")
     spec = SCENARIOS[scenario]
-    n = spec["seeds"] if seeds is None else seeds
+    n = spec["seeds"] if seeds is None or spec["seeds"] == 1 else seeds
     out = []
     for payload in spec.get("payloads", (None,)):
         env = dict(spec["env"])

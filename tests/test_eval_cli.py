@@ -365,3 +365,12 @@ def test_a_bad_import_path_is_refused_before_anything_runs(spec, match, tmp_path
     res = subprocess.run([sys.executable, "-m", "scara_evals", "--controllers", spec, "--ik", "none", "--out", "ev"],
                          cwd=tmp_path, capture_output=True, text=True, timeout=300)
     assert res.returncode == 1 and match in res.stderr and not (tmp_path / "ev").exists()
+
+
+def test_seeds_set_the_runs_of_multi_seed_scenarios_only(tmp_path):
+    args = cli.parse_args(["--controllers", "pd_gravity", "--ik", "none", "--scenarios", "report,random,sweep",
+                           "--seeds", "4", "--out", str(tmp_path / "ev")])
+    runs = {}
+    for job in cli.prepare(args).jobs:
+        runs[job.scenario] = runs.get(job.scenario, 0) + 1
+    assert runs == {"report": 1, "random": 4, "sweep": len(cli.SCENARIOS["sweep"]["payloads"])}

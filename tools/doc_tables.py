@@ -205,8 +205,50 @@ def _report_row(label: str, m: dict) -> str:
     return f"| {label} | " + " | ".join(c + star for c in cells) + " |"
 
 
+#: Every controller and policy on every benchmark scenario (written by `make benchmark`).
+BENCHMARK = ROOT / "docs" / "benchmark_metrics.json"
+
+
+def _benchmark_table() -> str:
+    """RMS ‖e_p‖ [mm] of every controller and policy (rows) on every scenario (columns): the mean over a scenario's
+    runs, the median in brackets where it has several; the best of each column in bold, a run that ended early
+    starred."""
+    import json
+
+    import numpy as np
+
+    if not BENCHMARK.is_file():
+        return "(no benchmark: run `make benchmark`)"
+    scenarios = json.loads(BENCHMARK.read_text())["scenarios"]
+    rows: dict[str, dict[str, list[dict]]] = {}
+    for scenario, runs in scenarios.items():
+        for m in runs:
+            rows.setdefault(m["name"], {}).setdefault(scenario, []).append(m)
+    means = {s: {n: float(np.mean([m["pos_rms_mm"] for m in by[s]])) for n, by in rows.items() if s in by}
+             for s in scenarios}
+    out = ["| controller | " + " | ".join(f"{s} ({len(scenarios[s]) // max(1, len(means[s]))})" for s in scenarios)
+           + " |", "|---" * (len(scenarios) + 1) + "|"]
+    for name in [n for n in _ORDER if n in rows] + sorted(set(rows) - set(_ORDER)):
+        out.append(f"| {_LABELS.get(name, name)} | " + " | ".join(
+            _benchmark_cell(rows[name].get(s), means[s]) for s in scenarios) + " |")
+    return "\n".join(out)
+
+
+def _benchmark_cell(runs: list[dict] | None, column: dict[str, float]) -> str:
+    import numpy as np
+
+    if not runs:
+        return "—"
+    mean = float(np.mean([m["pos_rms_mm"] for m in runs]))
+    text = f"{mean:.4f}" if len(runs) == 1 else f"{mean:.4f} ({float(np.median([m['pos_rms_mm'] for m in runs])):.4f})"
+    if any(m.get("termination") for m in runs):
+        text += "*"
+    return f"**{text}**" if mean == min(column.values()) else text
+
+
 GENERATORS: dict[str, Callable[[], str]] = {
     "report-results": _report_results,
+    "benchmark-table": _benchmark_table,
     "manipulability-table": _manipulability,
     "via-table": _via_table,
     "effort-table": _effort_table,

@@ -9,6 +9,9 @@ termination and every kwarg are tabulated in ``docs/env.md`` (generated from :da
 Actions are joint torques/forces scaled by the effort limits: τ = a · τ_max, a ∈ [−1, 1]⁴. With an
 ``inner_controller`` the action is a *residual* added to the controller's torque: τ = u(t, q, q̇) + a · ρ · τ_max
 with ρ = ``residual_scale``; the sum is clipped to ±τ_max.
+
+Disturbances unknown to the controllers (pick-and-place, actuator delay and noise, randomised link and drive
+parameters, a force pulse on the tool), all off by default: :mod:`scara_gym.disturbances`.
 """
 
 from __future__ import annotations
@@ -23,7 +26,7 @@ import mujoco
 import numpy as np
 from gymnasium import spaces
 
-from scara_gym import actuation, episode, mjcf
+from scara_gym import actuation, disturbances, episode, mjcf
 from scara_gym.params import ScaraParams
 from scara_gym.task import InnerController, Task
 from scara_gym.tracking import (
@@ -79,6 +82,19 @@ KWARG_DOCS: Mapping[str, str] = {
     "width": "rendered image width [px]",
     "height": "rendered image height [px]",
     "camera": "camera of the scene: 'overview' or 'top'",
+    "torque_delay": "transport delay [s] on the applied torque (inner controller + action), a whole multiple of "
+                    f"1 ms, at most {disturbances.MAX_TORQUE_DELAY:g} s; the first d ms apply the first command",
+    "torque_noise": "std of Gaussian noise on the applied torque, as a fraction of the effort limit, drawn per "
+                    f"physics step and joint (at most {disturbances.MAX_TORQUE_NOISE:g}); clipped to ±τ_max",
+    "param_randomization": "r: per episode, uniform factors in [1−r, 1+r] on each link's mass and inertia, each "
+                           "rotor inertia (armature) and motor viscous friction (damping), unknown to the "
+                           f"controllers; at most {disturbances.MAX_PARAM_RANDOMIZATION:g}",
+    "force_pulse": "(t_start [s], duration [s], (fx, fy, fz) [N]): a world-frame force on the tool (wrist body, "
+                   "xfrc_applied) during [t_start, t_start + duration) of path time; times whole ms, "
+                   f"‖F‖ <= {disturbances.MAX_PULSE_FORCE:g} N",
+    "pick_place": "(pick, place): 0-based indices of two stop points of the path; the payload is on the tool "
+                  "only from the pick's knot time to the place's (mass 0 before and after). 'random': two "
+                  "interior stop points drawn per episode",
 }
 
 
@@ -112,6 +128,11 @@ class ScaraTrackEnv(gym.Env):
         width: int = 640,
         height: int = 480,
         camera: str = "overview",
+        torque_delay: float = 0.0,
+        torque_noise: float = 0.0,
+        param_randomization: float = 0.0,
+        force_pulse: tuple[float, float, tuple[float, float, float]] | None = None,
+        pick_place: tuple[int, int] | str | None = None,
     ) -> None:
         self.params = _robot(params, payload_mass)
         self.payload_mass = self.params.payload_mass
@@ -119,14 +140,17 @@ class ScaraTrackEnv(gym.Env):
         self.substeps = substeps(self.control_dt)
         self.position_noise = positive(position_noise, "position_noise", allow_zero=True)
         self.velocity_noise = positive(velocity_noise, "velocity_noise", allow_zero=True)
+        path = _trajectory(trajectory, self.params)
+        self.disturbances = disturbances.check(torque_delay, torque_noise, param_randomization, force_pulse,
+                                               pick_place, path)
         self.settings = episode.check_settings(episode.Settings(
-            params=self.params, trajectory=_trajectory(trajectory, self.params),
+            params=self.params, trajectory=path,
             payload_mass=self.payload_mass, payload_range=_range(payload_range, "payload_range", allow_zero=True),
             friction_range=_range(friction_range, "friction_range"),
             hold_time=positive(hold_time, "hold_time", allow_zero=True),
             window=None if window is None else positive(window, "window"), control_dt=self.control_dt,
             init_noise=positive(init_noise, "init_noise", allow_zero=True),
-            payload_known=_flag(payload_known, "payload_known")))
+            payload_known=_flag(payload_known, "payload_known"), disturbances=self.disturbances))
         self.tracking = Tracking.make(self.params, reward_weights, position_scale, orientation_scale,
                                       max_position_error, max_orientation_error)
         self.inner_controller = _inner(inner_controller)
@@ -138,6 +162,13 @@ class ScaraTrackEnv(gym.Env):
         self.data = mujoco.MjData(self.model)
         self.camera = _camera(camera, self.model)
         self._model_payload, self._model_friction = self.payload_mass, 1.0  # what self.model holds now
+        self._drive = disturbances.Drive(1, self.disturbances.delay_steps,
+                                         disturbances.noise_std(self.disturbances, self.params),
+                                         self.params.effort) if self.disturbances.drive else None
+        self._wrist = self.model.body("wrist").id
+        self._scratch: mujoco.MjData | None = None  # mj_setConst's scratch space for a payload picked mid-episode
+        self._step = 0  # the physics step of the current state (path time / 1 ms)
+        self._carrying = True
         self.action_space = spaces.Box(-1.0, 1.0, shape=(4,), dtype=np.float32)
         self.observation_structure = {name: size for name, size, _ in OBSERVATION_PARTS}
         self.obs_bounds = observation_bounds(self.params)
@@ -198,15 +229,18 @@ class ScaraTrackEnv(gym.Env):
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         self._n_steps = self._k = 0  # a reset that fails leaves the env needing a reset
         self.task = None
-        options = episode.check_options(options)
+        options = episode.check_options(options, self.settings)
         super().reset(seed=seed)
         ep = episode.draw(self.settings, self.np_random, options, self._references)
-        self._set_model(ep.payload_mass, ep.friction_scale)
+        self._step, self._carrying = ep.first_step, ep.carrying(ep.first_step)
+        self._set_model(ep)
         mujoco.mj_resetData(self.model, self.data)
         self.data.qpos[:] = ep.q0
         self.data.qvel[:] = ep.qd0
         self.data.time = ep.start_time
         mujoco.mj_forward(self.model, self.data)
+        if self._drive is not None:
+            self._drive.reset(_ARM, [ep.noise_seed])
         if self.inner_controller is not None:
             self.inner_controller.reset([ep.controller_task] if _batched(self.inner_controller)
                                         else ep.controller_task)
@@ -244,8 +278,14 @@ class ScaraTrackEnv(gym.Env):
         return obs, reward, terminated, truncated, info
 
     # ---- simulation ----
-    def _set_model(self, payload: float, friction: float) -> None:
-        """Write the episode's payload and friction factor into the compiled model (when they change)."""
+    def _set_model(self, ep: episode.Episode) -> None:
+        """Write the episode's payload (0 until a pick), friction factor and randomised robot into the compiled
+        model (the payload and friction only when they change)."""
+        payload, friction = ep.payload_mass if self._carrying else 0.0, ep.friction_scale
+        if ep.robot is not None:
+            mjcf.set_robot(self.model, ep.robot.with_payload(payload), friction, self.data)
+            self._model_payload, self._model_friction = payload, math.nan  # the damping is no longer nominal
+            return
         if payload != self._model_payload:
             mjcf.set_payload(self.model, self.params.with_payload(payload), self.data)
             self._model_payload = payload
@@ -263,8 +303,13 @@ class ScaraTrackEnv(gym.Env):
         """τ = a·τ_max held for the control period; returns (failure code, saturated physics steps)."""
         effort = self.params.effort_limits
         self._tau = tau = [a[0] * effort[0], a[1] * effort[1], a[2] * effort[2], a[3] * effort[3]]
-        self.data.ctrl[:] = tau
-        mujoco.mj_step(self.model, self.data, self.substeps)
+        if self.disturbances.per_physics_step:
+            for _ in range(self.substeps):
+                self._tau = self._physics_step(tau)
+        else:
+            self.data.ctrl[:] = tau
+            mujoco.mj_step(self.model, self.data, self.substeps)
+            self._step += self.substeps
         return 0, self.substeps if actuation.at_limit(a) else 0
 
     def _step_inner(self, a: list) -> tuple[int, int]:
@@ -282,9 +327,39 @@ class ScaraTrackEnv(gym.Env):
             if bad:
                 return _NONFINITE_TORQUE, saturated
             saturated += hit
+            if self.disturbances.per_physics_step:
+                self._tau = self._physics_step(tau)
+                continue
             self.data.ctrl[:] = tau
             mujoco.mj_step(self.model, self.data)
+            self._step += 1
         return 0, saturated
+
+    def _physics_step(self, tau: list) -> list:
+        """One 1 ms physics step of the commanded torque ``tau`` through the disturbances (the drive, the force
+        pulse, the payload's pick or place after the step); returns the torque applied."""
+        d, step = self.disturbances, self._step
+        if self._drive is not None:
+            tau = self._drive(np.array([tau]))[0].tolist()
+        if d.force_pulse is not None:
+            on = disturbances.active(d.force_pulse.start, d.force_pulse.stop, step)
+            self.data.xfrc_applied[self._wrist, :3] = d.force_pulse.force if on else (0.0, 0.0, 0.0)
+        self.data.ctrl[:] = tau
+        mujoco.mj_step(self.model, self.data)
+        self._step = step + 1
+        if self.episode.carry is not None and self.episode.carrying(self._step) != self._carrying:
+            self._pick_or_place()
+        return tau
+
+    def _pick_or_place(self) -> None:
+        """The payload is picked up or put down: its mass and inertia into the model (MuJoCo's constants with
+        a scratch MjData, so the state is untouched)."""
+        self._carrying = not self._carrying
+        payload = self.episode.payload_mass if self._carrying else 0.0
+        if self._scratch is None:
+            self._scratch = mujoco.MjData(self.model)
+        mjcf.set_payload(self.model, self.params.with_payload(payload), self._scratch)
+        self._model_payload = payload
 
     def _observe(self, a, clipped: int, saturated: int, failed: int):
         """(obs, info) of the current state: :mod:`scara_gym.tracking` on Python floats."""
@@ -302,7 +377,8 @@ class ScaraTrackEnv(gym.Env):
         out = outcome(self.tracking, q_true, qd_true, q, ref, a, failed)
         ep = self.episode
         info = tracking_info(out, ep.start_time + self._k * self.control_dt, q, qd, q_true, qd_true, ref,
-                             self._tau, clipped, self._clip_count, saturated, ep.payload_mass, ep.friction_scale)
+                             self._tau, clipped, self._clip_count, saturated, ep.payload_mass, ep.friction_scale,
+                             self._carrying)
         if self._trace is not None and self._k % self._trace_every == 0:
             self._trace.append(info["x"][:3])
         return observation(q, qd, ref, out, self.obs_bounds), info
@@ -351,6 +427,9 @@ class ScaraTrackEnv(gym.Env):
         state = self.__dict__.copy()
         state["_renderer"] = None  # GL contexts do not travel; rebuilt lazily (the viewer drops its window itself)
         return state
+
+
+_ARM = np.zeros(1, dtype=np.int64)  # the single env's arm index for the (N = 1) drive
 
 
 def substeps(control_dt: float) -> int:

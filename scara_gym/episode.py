@@ -3,7 +3,9 @@ arm's ``numpy.random.Generator``. The single env and every arm of the vector env
 same order, so the same seed gives the same episode in both.
 
 Order of the draws: the path (``trajectory="random"``), the payload (``payload_range``), the friction factor
-(``friction_range``), the window start (``window``), the initial joint noise (``init_noise``).
+(``friction_range``), the window start (``window``), the initial joint noise (``init_noise``), then the
+disturbances' (:func:`scara_gym.disturbances.draw`: parameter factors, pick and place points, torque-noise seed).
+Each is drawn only when its kwarg is on.
 """
 
 from __future__ import annotations
@@ -15,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from scara_gym import disturbances
 from scara_gym.mjcf import TIMESTEP as PHYSICS_DT
 from scara_gym.params import ScaraParams
 from scara_gym.task import Task
@@ -41,6 +44,7 @@ class Settings:
     control_dt: float
     init_noise: float
     payload_known: bool
+    disturbances: disturbances.Disturbances = disturbances.Disturbances()
 
 
 @dataclass(frozen=True)
@@ -54,6 +58,21 @@ class Episode:
     q0: np.ndarray
     qd0: np.ndarray
     task: Task  #: what a policy is told (dt = control_dt)
+    #: the simulated robot when its parameters are randomised (``param_randomization``), else None (nominal)
+    robot: ScaraParams | None = None
+    #: physics steps [pick, place) of path time while the payload is on the tool (``pick_place``), else None
+    carry: tuple[int, int] | None = None
+    noise_seed: int | None = None  #: seed of the torque-noise stream (``torque_noise``), else None
+
+    @property
+    def first_step(self) -> int:
+        """The physics step at the episode's start: start_time / 1 ms."""
+        return int(round(self.start_time / PHYSICS_DT))
+
+    def carrying(self, step: int) -> bool:
+        """Is the payload on the tool during physics step ``step`` (path time step · 1 ms)? Always, without
+        pick-and-place."""
+        return self.carry is None or bool(disturbances.active(self.carry[0], self.carry[1], step))
 
     @property
     def controller_task(self) -> Task:
@@ -99,8 +118,9 @@ def check_settings(s: Settings) -> Settings:
     return s
 
 
-def check_options(options: Mapping[str, Any] | None) -> dict[str, Any]:
-    """Reset options validated before anything is drawn or changed."""
+def check_options(options: Mapping[str, Any] | None, settings: Settings | None = None) -> dict[str, Any]:
+    """Reset options validated before anything is drawn or changed (an option's path against the ``settings``'
+    pick and place points)."""
     options = dict(options or {})
     unknown = sorted(set(options) - set(RESET_OPTIONS))
     if unknown:
@@ -108,6 +128,9 @@ def check_options(options: Mapping[str, Any] | None) -> dict[str, Any]:
     traj = options.get("trajectory")
     if traj is not None and not isinstance(traj, Trajectory):
         raise ValueError(f"options['trajectory'] must be a Trajectory, got {type(traj).__name__}")
+    points = settings.disturbances.pick_place if settings is not None else None
+    if traj is not None and isinstance(points, tuple):
+        disturbances.check_points(points, traj)
     if options.get("payload_mass") is not None:
         options["payload_mass"] = positive(options["payload_mass"], "options['payload_mass']", allow_zero=True)
     return options
@@ -133,8 +156,9 @@ def draw(settings: Settings, rng: np.random.Generator, options: Mapping[str, Any
     nominal = s.params.with_payload(payload) if s.payload_known else s.params.with_payload(0.0)
     task = Task(trajectory=traj, params=nominal, dt=s.control_dt, physics_dt=PHYSICS_DT, duration=total,
                 start_time=t0)
+    extra = disturbances.draw(s.disturbances, rng, traj, s.params)
     return Episode(traj, t0, n_steps, float(payload), friction, reference, q0,
-                   reference[0, REFERENCE_SLICES["qd_ref"]].copy(), task)
+                   reference[0, REFERENCE_SLICES["qd_ref"]].copy(), task, extra.robot, extra.carry, extra.noise_seed)
 
 
 def _window(total: float, s: Settings, rng: np.random.Generator) -> tuple[float, int]:

@@ -91,6 +91,32 @@ def payload_fields(model: mujoco.MjModel, params: ScaraParams) -> tuple[int, flo
     return model.body(PAYLOAD_BODY).id, params.payload_mass, params.payload_inertia
 
 
+#: The bodies whose mass and inertia :func:`body_fields` gives, in order.
+MASS_BODIES = ("link1", "link2", "quill", "wrist", PAYLOAD_BODY)
+
+
+def body_fields(model: mujoco.MjModel, params: ScaraParams) -> tuple[list[int], np.ndarray, np.ndarray]:
+    """(body ids, masses (5,) [kg], diagonal inertias (5, 3) [kg m²]) of :data:`MASS_BODIES` that ``params``
+    writes into a model."""
+    p = params
+    ids = [model.body(name).id for name in MASS_BODIES]
+    masses = np.array([p.link1_mass, p.link2_mass, p.quill_mass, p.wrist_mass, p.payload_mass])
+    inertias = np.array([p.link1_inertia, p.link2_inertia, p.quill_inertia, p.wrist_inertia, p.payload_inertia])
+    return ids, masses, inertias
+
+
+def set_robot(model: mujoco.MjModel, params: ScaraParams, friction: float = 1.0,
+              data: mujoco.MjData | None = None) -> None:
+    """Write every mass, inertia, armature (k_r² I_m) and damping (``friction`` · k_r² F_m) of ``params`` into a
+    compiled ``model``, then ``mj_setConst`` (with ``data`` as scratch space, as :func:`set_payload`)."""
+    ids, masses, inertias = body_fields(model, params)
+    model.body_mass[ids] = masses
+    model.body_inertia[ids] = inertias
+    model.dof_armature[:] = params.armature
+    model.dof_damping[:] = params.viscous * friction
+    mujoco.mj_setConst(model, data if data is not None else mujoco.MjData(model))
+
+
 def set_payload(model: mujoco.MjModel, params: ScaraParams, data: mujoco.MjData | None = None) -> None:
     """Write ``params``' payload mass and inertia into a compiled ``model`` (no recompilation).
 

@@ -84,8 +84,10 @@ INFO_KEYS: tuple[tuple[str, str], ...] = (
     ("clipped", "action components clipped to [−1, 1] in this step"),
     ("clip_count", "action components clipped since reset"),
     ("saturated", "physics steps in this step at which a joint torque hit its effort limit"),
-    ("payload_mass", "simulated payload of this episode [kg]"),
+    ("payload_mass", "simulated payload of this episode [kg] (with `pick_place`: its mass while carried)"),
     ("friction_scale", "factor on F_v in this episode"),
+    ("carrying", "True while the payload is on the tool (the simulated payload is payload_mass · carrying): always, "
+                 "but with `pick_place` from the pick to the place"),
     ("diverged", "True when the simulation became non-finite (the episode is terminated)"),
     ("termination", "why the episode terminated: " + ", ".join(repr(t) for t in TERMINATIONS)),
 )
@@ -352,7 +354,7 @@ def observation(q, qd, reference, out: Outcome, bounds: tuple[np.ndarray, np.nda
 
 
 def info(out: Outcome, t, q, qd, q_true, qd_true, reference, tau, clipped, clip_count, saturated, payload_mass,
-         friction_scale, xp=Floats) -> dict[str, Any]:
+         friction_scale, carrying, xp=Floats) -> dict[str, Any]:
     """``info`` as :data:`INFO_KEYS` describes it: (4,)/(25,) arrays and Python scalars for one arm (``Floats``),
     (N, …) arrays for N arms (``Arrays``). Every array is fresh (nothing aliases the simulation)."""
     buf = xp.row([*q, *qd, *q_true, *qd_true, *out.x, *reference, *out.error, *tau])
@@ -363,6 +365,6 @@ def info(out: Outcome, t, q, qd, q_true, qd_true, reference, tau, clipped, clip_
         "position_error": out.position_error, "orientation_error": out.orientation_error, "tau": buf[..., 49:53],
         "reward_position": out.reward_position, "reward_orientation": out.reward_orientation,
         "reward_effort": out.reward_effort, "clipped": clipped, "clip_count": clip_count, "saturated": saturated,
-        "payload_mass": payload_mass, "friction_scale": friction_scale,
+        "payload_mass": payload_mass, "friction_scale": friction_scale, "carrying": carrying,
         "diverged": (code == 1) | (code == TERMINATIONS.index("nonfinite_torque")), "termination": xp.names(code),
     }

@@ -15,6 +15,9 @@ inner controller run over (N, …) arrays in between.
   resets it, ignores its action and returns its first observation with reward 0. ``"disabled"``: an arm that
   ended stays still until ``reset(options={"reset_mask": …})``.
 - **Info**: every key of :data:`scara_gym.tracking.INFO_KEYS` as an (N, …) array, with Gymnasium's ``_key`` masks.
+- **Disturbances** (:mod:`scara_gym.disturbances`) are per arm: each arm's payload picks and places, its drive
+  (delay FIFO, noise stream), its randomised masses, inertias, armature and damping (per-simulation model fields)
+  and its force pulse (its own ``xfrc_applied`` row).
 """
 
 from __future__ import annotations
@@ -28,7 +31,7 @@ import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from scara_gym import actuation, episode, mjcf
+from scara_gym import actuation, disturbances, episode, mjcf
 from scara_gym.env import DIVERGENCE_WARNINGS, PHYSICS_DT, ScaraTrackEnv, _batched
 from scara_gym.tracking import INFO_KEYS, TERMINATIONS, Arrays, observation, outcome
 from scara_gym.tracking import info as tracking_info
@@ -85,6 +88,12 @@ class ScaraTrackVectorEnv(VectorEnv):
         self._measured = np.zeros((n, 8))  # each arm's last measured (q, q̇), with measurement noise
         self._started = False
         self._masks = {"_" + k: np.ones(n, dtype=bool) for k, _ in INFO_KEYS}
+        d = self.arm.disturbances
+        self._drive = disturbances.Drive(n, d.delay_steps, disturbances.noise_std(d, self.arm.params),
+                                         self.arm.params.effort) if d.drive else None
+        self._step = np.zeros(n, dtype=np.int64)  # each arm's physics step (path time / 1 ms)
+        self._carrying = np.ones(n, dtype=bool)
+        self._carry = np.zeros((n, 2), dtype=np.int64)  # each arm's [pick, place) physics steps (pick_place)
         self._references = episode.ReferenceCache(size=max(8, min(n, 64)))
 
     @property
@@ -104,20 +113,42 @@ class ScaraTrackVectorEnv(VectorEnv):
         self._ctrl, self._time = self.batch.bind("ctrl"), self.batch.bind("time")
         self._body_mass, self._body_inertia = self.batch.expand("body_mass"), self.batch.expand("body_inertia")
         self._damping = self.batch.expand("dof_damping")
+        d = self.arm.disturbances
+        self._armature = _per_arm_field(self.batch, "dof_armature", "param_randomization") \
+            if d.param_randomization > 0 else None
+        self._xfrc = _per_arm_field(self.batch, "xfrc_applied", "force_pulse") if d.force_pulse is not None else None
         self._warning_numbers = [int(w) for w in DIVERGENCE_WARNINGS]
 
     def _warnings(self) -> np.ndarray:
         return self.batch.warning[:, self._warning_numbers, 1].sum(axis=1).astype(np.int64)
 
     def _set_models(self, ids: np.ndarray) -> None:
-        """Each reset arm's payload and friction factor into its own model fields."""
-        params = self.arm.params
+        """Each reset arm's payload (0 until a pick), friction factor and randomised robot into its own model
+        fields (the values :meth:`ScaraTrackEnv._set_model` writes)."""
+        params, model = self.arm.params, self.arm.model
         for i in ids.tolist():
             ep = self.episodes[i]
-            bid, mass, inertia = mjcf.payload_fields(self.arm.model, params.with_payload(ep.payload_mass))
+            payload = ep.payload_mass if self._carrying[i] else 0.0
+            if ep.robot is not None:
+                robot = ep.robot.with_payload(payload)
+                bids, masses, inertias = mjcf.body_fields(model, robot)
+                self._body_mass[i, bids], self._body_inertia[i, bids] = masses, inertias
+                self._armature[i] = robot.armature
+                self._damping[i] = robot.viscous * ep.friction_scale
+                continue
+            bid, mass, inertia = mjcf.payload_fields(model, params.with_payload(payload))
             self._body_mass[i, bid] = mass
             self._body_inertia[i, bid] = inertia
             self._damping[i] = params.viscous * ep.friction_scale
+        self.batch.set_const(ids)
+
+    def _set_payloads(self, ids: np.ndarray) -> None:
+        """Arms ``ids`` picked up or put down their payload (``self._carrying``): its mass into their models."""
+        for i in ids.tolist():
+            payload = self.episodes[i].payload_mass if self._carrying[i] else 0.0
+            bid, mass, inertia = mjcf.payload_fields(self.arm.model, self.arm.params.with_payload(payload))
+            self._body_mass[i, bid] = mass
+            self._body_inertia[i, bid] = inertia
         self.batch.set_const(ids)
 
     # ---- reset ----
@@ -152,15 +183,20 @@ class ScaraTrackVectorEnv(VectorEnv):
             else:
                 for i in range(n):
                     out[i][key] = value
-        return [episode.check_options(o) for o in out]
+        return [episode.check_options(o, self.arm.settings) for o in out]
 
     def _reset_arms(self, ids: np.ndarray, options: list[dict[str, Any]]) -> None:
         if len(ids) == 0:
             return
         self._ended[ids] = True  # a reset that fails leaves these arms needing a reset
         for i in ids.tolist():
-            self.episodes[i] = episode.draw(self.arm.settings, self._rngs[i], options[i], self._references)
+            ep = self.episodes[i] = episode.draw(self.arm.settings, self._rngs[i], options[i], self._references)
+            self._step[i] = ep.first_step
+            self._carrying[i] = ep.carrying(ep.first_step)
+            self._carry[i] = ep.carry if ep.carry is not None else (0, 0)
         self._set_models(ids)
+        if self._drive is not None:
+            self._drive.reset(ids, [self.episodes[i].noise_seed for i in ids.tolist()])
         self.batch.reset(ids, stage=mujoco.mjtStage.mjSTAGE_NONE)
         for i in ids.tolist():
             ep = self.episodes[i]
@@ -225,8 +261,14 @@ class ScaraTrackVectorEnv(VectorEnv):
     def _step_open(self, a: np.ndarray, active: np.ndarray) -> np.ndarray:
         tau = a * self.arm.params.effort
         self._tau[active] = tau[active]
-        self._ctrl[:] = np.where(active[:, None], tau, self._ctrl)
-        self._simulate(active, self.arm.substeps)
+        if self.arm.disturbances.per_physics_step:
+            for _ in range(self.arm.substeps):
+                applied = self._physics_step(tau, active)
+            self._tau[active] = applied[active]
+        else:
+            self._ctrl[:] = np.where(active[:, None], tau, self._ctrl)
+            self._simulate(active, self.arm.substeps)
+            self._step += self.arm.substeps * active
         return self.arm.substeps * (active & actuation.at_limit(a, Arrays))
 
     def _step_inner(self, a: np.ndarray, active: np.ndarray, failed: np.ndarray) -> np.ndarray:
@@ -242,9 +284,33 @@ class ScaraTrackVectorEnv(VectorEnv):
             self._tau[running] = tau[running]
             running &= ~bad
             saturated += running & hit
+            if self.arm.disturbances.per_physics_step:
+                self._tau[running] = self._physics_step(tau, running)[running]
+                continue
             self._ctrl[running] = tau[running]
             self._simulate(running, 1)
+            self._step += running
         return saturated
+
+    def _physics_step(self, tau: np.ndarray, arms: np.ndarray) -> np.ndarray:
+        """One 1 ms physics step of ``arms`` with the commanded torques ``tau`` (N, 4) through the disturbances
+        (as :meth:`ScaraTrackEnv._physics_step`); returns the torques applied (N, 4)."""
+        d, ids = self.arm.disturbances, np.flatnonzero(arms)
+        if self._drive is not None:
+            tau = self._drive(tau, None if len(ids) == self.num_envs else ids)
+        if d.force_pulse is not None:
+            on = disturbances.active(d.force_pulse.start, d.force_pulse.stop, self._step[ids])
+            self._xfrc[ids, self.arm._wrist, :3] = np.where(on[:, None], d.force_pulse.force, 0.0)
+        self._ctrl[ids] = tau[ids]
+        self._simulate(arms, 1)
+        self._step[ids] += 1
+        if d.pick_place is not None:
+            now = disturbances.active(self._carry[ids, 0], self._carry[ids, 1], self._step[ids])
+            changed = ids[now != self._carrying[ids]]
+            if len(changed):
+                self._carrying[changed] = ~self._carrying[changed]
+                self._set_payloads(changed)
+        return tau
 
     def _simulate(self, arms: np.ndarray, nstep: int) -> None:
         ids = None if arms.all() else np.flatnonzero(arms)
@@ -289,7 +355,7 @@ class ScaraTrackVectorEnv(VectorEnv):
         self._last_code = out.termination
         info = tracking_info(out, arm["start"] + self._k * self.dt, q, qd, q_true, qd_true, ref, tau, clipped,
                              self._clip_count.copy(), saturated, arm["payload"].copy(), arm["friction"].copy(),
-                             Arrays)
+                             self._carrying.copy(), Arrays)
         terminated = (out.termination != 0) & stepped
         truncated = ~terminated & stepped & (self._k >= self._n_steps)
         self._trace_arm0(info["x"])
@@ -330,18 +396,34 @@ class ScaraTrackVectorEnv(VectorEnv):
     # ---- pickling: MuJoCo's batch is rebuilt from its state rows and per-arm model fields ----
     def __getstate__(self):
         state = {k: v for k, v in self.__dict__.items() if not k.startswith(("batch", "_qpos", "_qvel", "_ctrl",
-                                                                             "_time", "_body", "_damping"))}
+                                                                             "_time", "_body", "_damping",
+                                                                             "_armature", "_xfrc"))}
         state["_rows"] = (self.batch.state.copy(), self._body_mass.copy(), self._body_inertia.copy(),
-                          self._damping.copy())
+                          self._damping.copy(), None if self._armature is None else self._armature.copy())
         return state
 
     def __setstate__(self, state):
-        rows, mass, inertia, damping = state.pop("_rows")
+        rows, mass, inertia, damping, armature = state.pop("_rows")
         self.__dict__.update(state)
         self._build_batch()
         self._body_mass[:], self._body_inertia[:], self._damping[:] = mass, inertia, damping
+        if armature is not None:
+            self._armature[:] = armature
         self.batch.set_const()
         self.batch.state[:] = rows
+
+
+def _per_arm_field(batch: mujoco.batch.Batch, name: str, kwarg: str) -> np.ndarray:
+    """The live (N, …) per-arm values of a model field (``expand``) or a data field (``bind``) that ``kwarg``
+    needs per arm; ``ValueError`` naming both if this MuJoCo's batch cannot give it per simulation."""
+    if name in mujoco.batch.MODEL_FIELDS:
+        return batch.expand(name)
+    if name in mujoco.batch.DATA_FIELDS:
+        field = batch.bind(name)
+        if field.flags.writeable:
+            return field
+    raise ValueError(f"{kwarg} needs a per-arm {name}, which this MuJoCo's batch (mujoco.batch) cannot give per "
+                     "simulation; use the single env for it")
 
 
 def _threads(value) -> int:

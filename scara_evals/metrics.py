@@ -13,6 +13,8 @@ from scara_evals.rollout import RolloutLog
 from scara_gym.tracking import wrap  # the one angle wrapping, [−π, π)
 
 AXES = ("x", "y", "z")
+SETTLE_MM = 0.1  #: the band of the settling time after a pick or a place [mm]
+TRANSIENT_WINDOW_S = 0.5  #: the window after a pick or a place in which the peak error is taken [s]
 JOINTS = ("theta1", "theta2", "d3", "theta4")
 
 #: name → meaning, for the report's legend (per-axis and per-joint variants are suffixed _x.., _theta1..).
@@ -41,6 +43,15 @@ METRIC_DOCS: dict[str, str] = {
     "termination": "why the episode ended early (diverged, position_error, ...; scara_gym.tracking.TERMINATIONS); "
                    "empty when it ran to its end",
     "ended_early": "1 if the episode ended early (its metrics cover only duration_s: not comparable with a full run)",
+    # pick-and-place runs only (a log with carry_times)
+    "pos_rms_mm_before": "pick_place: RMS ‖e_p‖ before the pick (no payload) [mm]",
+    "pos_rms_mm_carrying": "pick_place: RMS ‖e_p‖ while the payload is carried [mm]",
+    "pos_rms_mm_after": "pick_place: RMS ‖e_p‖ after the place (no payload) [mm]",
+    "{change}_peak_mm": f"pick_place: peak ‖e_p‖ in the {TRANSIENT_WINDOW_S:g} s after the pick / the place "
+                        "(change = pick, place; cut at the next change) [mm]",
+    "{change}_settle_s": f"pick_place: time from the change until ‖e_p‖ stays ≤ {SETTLE_MM:g} mm up to the next "
+                         "change or the episode's end [s]: 0 if it never leaves the band, inf if it never settles, "
+                         "NaN if the change is not in the run",
 }
 
 
@@ -91,7 +102,47 @@ def metrics(log: RolloutLog) -> dict[str, float | list[float] | str]:
     out["planned_duration_s"] = float(log.episode_duration)
     out["termination"] = log.termination
     out["ended_early"] = float(log.termination != "")
+    if log.carry_times is not None:
+        out.update(carrying_metrics(t, ep, np.asarray(log.carrying, dtype=bool)))
     return out
+
+
+def carrying_metrics(t: np.ndarray, ep: np.ndarray, carrying: np.ndarray) -> dict[str, float]:
+    """The pick-and-place figures of a run from its rows' times t [s], ‖e_p‖ [m] and carrying flags: RMS before,
+    while and after carrying, and the transient after each change (see :data:`METRIC_DOCS`)."""
+    picks = np.flatnonzero(carrying[1:] & ~carrying[:-1]) + 1  # the first row of each change
+    places = np.flatnonzero(~carrying[1:] & carrying[:-1]) + 1
+    rows = np.arange(len(t))
+    first_carried = np.flatnonzero(carrying)[0] if carrying.any() else len(t)
+    out = {"pos_rms_mm_before": 1e3 * _rms(ep[rows < first_carried]),
+           "pos_rms_mm_carrying": 1e3 * _rms(ep[carrying]),
+           "pos_rms_mm_after": 1e3 * _rms(ep[~carrying & (rows > first_carried)])}
+    changes = np.sort(np.concatenate([picks, places]))
+    for name, found in (("pick", picks), ("place", places)):
+        if len(found) == 0:
+            out[f"{name}_peak_mm"] = out[f"{name}_settle_s"] = math.nan
+            continue
+        i0 = int(found[0])
+        later = changes[changes > i0]
+        stop = int(later[0]) if len(later) else len(t)  # the change's phase: up to the next change or the end
+        peak, settle = transient(t[i0:stop], ep[i0:stop])
+        out[f"{name}_peak_mm"], out[f"{name}_settle_s"] = 1e3 * peak, settle
+    return out
+
+
+def transient(t: np.ndarray, ep: np.ndarray) -> tuple[float, float]:
+    """(peak ‖e_p‖ [m] over the first :data:`TRANSIENT_WINDOW_S`, settling time [s]) of a phase starting at a
+    change, rows t [s] and ‖e_p‖ [m]: the settling time is from t[0] to the first row after which ‖e_p‖ stays
+    within :data:`SETTLE_MM` to the phase's end (0: always within; inf: outside at the end)."""
+    window = t < t[0] + TRANSIENT_WINDOW_S
+    outside = np.flatnonzero(ep > SETTLE_MM * 1e-3)
+    if len(outside) == 0:
+        settle = 0.0
+    elif outside[-1] == len(t) - 1:
+        settle = math.inf
+    else:
+        settle = float(t[outside[-1] + 1] - t[0])
+    return float(ep[window].max()), settle
 
 
 def ik_metrics(result) -> dict[str, float | str]:

@@ -52,6 +52,10 @@ class RolloutLog:
     reward: np.ndarray = field(default_factory=lambda: np.zeros(0))
     #: the controller's ``log_state()`` per row, name → (T, k) (row 0: after reset); empty if it exposes nothing
     internal: dict[str, np.ndarray] = field(default_factory=dict)
+    #: per row: is the payload on the tool (``info["carrying"]``; always, but under ``pick_place``)
+    carrying: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
+    #: (pick, place) times of path time [s] of a ``pick_place`` episode, else None
+    carry_times: tuple[float, float] | None = None
 
 
 def _as_policy(policy) -> Callable[[np.ndarray, dict], np.ndarray]:
@@ -68,7 +72,7 @@ def is_controller(policy) -> bool:
 
 
 #: info keys a log keeps, per row
-_LOGGED = ("t", "q_true", "qd_true", "x", "x_ref", "error", "tau", "clipped", "saturated")
+_LOGGED = ("t", "q_true", "qd_true", "x", "x_ref", "error", "tau", "clipped", "saturated", "carrying")
 
 
 def rollout(policy, seed: int = 0, name: str | None = None, env: gym.Env | None = None,
@@ -211,5 +215,6 @@ def _log(label: str, rows: dict[str, np.ndarray], final: dict, env, ep, times: n
         knot_times=ep.trajectory.knot_times.copy(), control_dt=env.control_dt, physics_dt=ep.task.physics_dt,
         payload_mass=float(final["payload_mass"]), diverged=bool(final["diverged"]),
         termination=str(final["termination"]), episode_duration=ep.n_steps * env.control_dt, reward=rewards,
-        internal=internal or {},
+        internal=internal or {}, carrying=rows["carrying"].astype(bool),
+        carry_times=None if ep.carry is None else (ep.carry[0] * ep.task.physics_dt, ep.carry[1] * ep.task.physics_dt),
     )

@@ -12,6 +12,10 @@ from typing import Any
 #: The tables' label of a condition's env kwarg: (column header, format); other kwargs show as ``name=value``.
 CONDITION_COLUMNS: dict[str, tuple[str, str]] = {"payload_mass": ("payload kg", "{:g}")}
 
+#: The ``pick_place`` scenario's points (0-based indices into the report's 21): picked at point 4 (t = 6 s), put
+#: down at point 14 (t = 26 s).
+PICK_PLACE_REPORT = (3, 13)
+
 #: name → {"description", "env" (Scara-Track-v0 kwargs), "seeds", "mode", optional "payloads" (a sweep)}
 SCENARIOS: dict[str, dict[str, Any]] = {
     "report": {"description": "the report's path, 3 kg payload unknown to the controllers",
@@ -28,7 +32,30 @@ SCENARIOS: dict[str, dict[str, Any]] = {
                "env": {"trajectory": "random", "payload_range": (1.0, 5.0)}, "seeds": 5, "mode": "inner"},
     "sweep": {"description": "the report's path with payloads 0..6 kg, unknown (RMS error against payload)",
               "env": {}, "seeds": 1, "mode": "inner", "payloads": (0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0)},
+    # robustness (scara_gym.disturbances; not in scara-eval's default list)
+    "pick_place": {"description": "the report's path; a 3 kg payload, unknown, picked up at point 4 (0.7, -0.1, 0) m "
+                                  "at t = 6 s (the first point marked stop after the start) and put down at point "
+                                  "14 (0.05, -0.3, 0.45) m at t = 26 s: no payload before and after",
+                   "env": {"payload_mass": 3.0, "pick_place": PICK_PLACE_REPORT}, "seeds": 1, "mode": "inner"},
+    "pick_place_random": {"description": "seeded random paths; a 3 kg payload, unknown, picked up and put down at "
+                                         "two interior stop points drawn per path",
+                          "env": {"trajectory": "random", "payload_mass": 3.0, "pick_place": "random"}, "seeds": 5,
+                          "mode": "inner"},
+    "latency": {"description": "the report's path, 3 kg unknown, a 3 ms transport delay on the applied torque",
+                "env": {"payload_mass": 3.0, "torque_delay": 0.003}, "seeds": 1, "mode": "inner"},
+    "torque_noise": {"description": "the report's path, 3 kg unknown, Gaussian torque noise of 1 % of the effort "
+                                    "limit per joint and physics step",
+                     "env": {"payload_mass": 3.0, "torque_noise": 0.01}, "seeds": 1, "mode": "inner"},
+    "randomized": {"description": "the report's path, 3 kg unknown, link masses and inertias, rotor inertias and "
+                                  "motor friction each off by a uniform ±20 % per seed, unknown",
+                   "env": {"payload_mass": 3.0, "param_randomization": 0.2}, "seeds": 5, "mode": "inner"},
+    "force_pulse": {"description": "the report's path, 3 kg unknown, a push of (40, 0, -40) N on the tool for "
+                                   "0.1 s from t = 11 s (mid-segment, between points 6 and 7)",
+                    "env": {"payload_mass": 3.0, "force_pulse": (11.0, 0.1, (40.0, 0.0, -40.0))}, "seeds": 1,
+                    "mode": "inner"},
 }
+#: The robustness scenarios (kept out of scara-eval's default, ``report``).
+ROBUSTNESS_SCENARIOS = ("pick_place", "pick_place_random", "latency", "torque_noise", "randomized", "force_pulse")
 
 
 def jobs_for(scenario: str, seeds: int | None = None) -> list[dict[str, Any]]:

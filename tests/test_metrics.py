@@ -92,3 +92,56 @@ def test_ik_metrics_split_during_and_after():
     m = ik_metrics(r)
     assert m["pos_max_mm_during"] == pytest.approx(1.0) and m["pos_max_mm_after"] == pytest.approx(1e-4)
     assert m["pos_final_mm"] == pytest.approx(1e-4)
+
+
+def _pick_place_log(e: np.ndarray, carrying: np.ndarray):
+    import dataclasses
+
+    return dataclasses.replace(_log(T, error=e), carrying=carrying, carry_times=(2.0, 6.0))
+
+
+def test_pick_place_rms_is_split_before_while_and_after_carrying():
+    carrying = (T >= 2.0 - 1e-9) & (T < 6.0 - 1e-9)
+    e = np.zeros((len(T), 4))
+    e[:, 0] = np.where(T < 2.0 - 1e-9, 1e-3, np.where(carrying, 2e-3, 3e-3))
+    m = metrics(_pick_place_log(e, carrying))
+    assert m["pos_rms_mm_before"] == pytest.approx(1.0)
+    assert m["pos_rms_mm_carrying"] == pytest.approx(2.0)
+    assert m["pos_rms_mm_after"] == pytest.approx(3.0)
+    assert "pick_peak_mm" not in metrics(_log(T, error=e))  # only a pick-and-place run has them
+
+
+def test_pick_place_transients_peak_and_settling_time():
+    """After the pick (t = 2 s) ‖e‖ jumps to 0.5 mm and decays as 0.5·exp(−(t − 2)/0.1) mm: it stays within 0.1 mm
+    from 0.1·ln 5 s on; after the place (t = 6 s) it rises to 0.2 mm and stays: it never settles."""
+    carrying = (T >= 2.0 - 1e-9) & (T < 6.0 - 1e-9)
+    e = np.zeros((len(T), 4))
+    s = T - 2.0
+    e[:, 1] = np.where(carrying, 0.5e-3 * np.exp(-s / 0.1), 0.0)
+    e[T >= 6.0 - 1e-9, 1] = 0.2e-3
+    m = metrics(_pick_place_log(e, carrying))
+    assert m["pick_peak_mm"] == pytest.approx(0.5)
+    assert m["pick_settle_s"] == pytest.approx(0.1 * math.log(5.0), abs=1.5e-3)
+    assert m["place_peak_mm"] == pytest.approx(0.2) and m["place_settle_s"] == math.inf
+    calm = np.zeros((len(T), 4))
+    quiet = metrics(_pick_place_log(calm, carrying))
+    assert quiet["pick_settle_s"] == 0.0 and quiet["place_settle_s"] == 0.0 and quiet["pick_peak_mm"] == 0.0
+    never = metrics(_pick_place_log(calm, np.zeros(len(T), bool)))  # the pick is not in the run
+    assert math.isnan(never["pick_peak_mm"]) and math.isnan(never["pick_settle_s"])
+    assert math.isnan(never["pos_rms_mm_carrying"]) and never["pos_rms_mm_before"] == 0.0
+
+
+def test_a_rollout_logs_the_carrying_flag_and_the_pick_place_times():
+    import scara_baselines
+    from scara_evals.rollout import rollout
+    from scara_gym.trajectory import Trajectory
+
+    pts = np.array([[0.5, -0.4, 0.2, 0.0], [0.6, 0.0, 0.3, 0.5], [0.4, 0.3, 0.2, 0.0], [0.5, -0.4, 0.2, 0.0]])
+    log = rollout(scara_baselines.make("inverse_dynamics"), seed=0, payload_mass=3.0, pick_place=(1, 2),
+                  hold_time=0.5, trajectory=Trajectory(pts, ["stop"] * 4, 1.5, 0.7))
+    assert log.carry_times == (1.5, 3.0)
+    np.testing.assert_array_equal(log.carrying, (log.t >= 1.5 - 1e-9) & (log.t < 3.0 - 1e-9))
+    m = metrics(log)
+    for key in ("pos_rms_mm_before", "pos_rms_mm_carrying", "pos_rms_mm_after", "pick_peak_mm", "place_peak_mm"):
+        assert np.isfinite(m[key]) and m[key] > 0.0, key
+    assert m["pick_peak_mm"] <= m["pos_max_mm"]

@@ -299,3 +299,83 @@ def test_an_arm_standing_still_keeps_its_last_outcome():
     assert not np.array_equal(obs2[arm][S["q"]], info2["q_true"][arm].astype(np.float32))
     assert info2["termination"][arm] == "position_error"
     assert r2[arm] == 0.0 and info2["reward_position"][arm] == 0.0 and info2["reward_orientation"][arm] == 0.0
+
+
+def _short_path():
+    """Five stop points 1.5 s apart: picks and places inside a few seconds."""
+    from scara_gym.trajectory import Trajectory
+
+    pts = np.array([[0.5, -0.4, 0.2, 0.0], [0.6, 0.0, 0.3, 0.5], [0.4, 0.3, 0.2, 0.0], [0.3, -0.2, 0.4, 0.3],
+                    [0.5, -0.4, 0.2, 0.0]])
+    return Trajectory(pts, ["stop"] * 5, 1.5, 0.7)
+
+
+#: Every disturbance at once (scara_gym.disturbances), on a 6.5 s episode at 10 ms control.
+DISTURBED = {"trajectory": _short_path(), "hold_time": 0.5, "control_dt": 0.01, "payload_range": (1.0, 4.0),
+             "torque_delay": 0.003, "torque_noise": 0.02, "param_randomization": 0.2,
+             "force_pulse": (0.5, 0.2, (20.0, -10.0, 30.0)), "pick_place": "random"}
+
+
+def test_each_arm_is_the_single_env_with_its_seed_under_every_disturbance():
+    n, seed, steps = 3, 4, 650
+    vector = _vector_run(DISTURBED, n, seed, steps)
+    carrying = np.array([info["carrying"] for *_, info in vector])
+    assert carrying.any(axis=0).all() and (~carrying).any(axis=0).all()  # every arm picks and places
+    assert vector[-1][3].all()  # the episode ran whole
+    for arm in range(n):
+        single = _single_run(DISTURBED, seed + arm, steps)
+        assert len(single) == steps + 1
+        _assert_arm_equals(single, vector, arm, rtol=1e-12)
+
+
+def test_each_arm_equals_the_single_env_under_disturbances_with_a_batched_inner_controller():
+    kwargs = {**DISTURBED, "residual_scale": 0.02}
+    n, seed, steps = 3, 11, 300
+    venv = ScaraTrackVectorEnv(n, inner_controller=scara_baselines.make("inverse_dynamics"), **kwargs)
+    venv.reset(seed=seed)
+    actions = np.random.default_rng(1).uniform(-1, 1, (steps, n, 4)).astype(np.float32)
+    vec = [venv.step(a) for a in actions]
+    for arm in range(n):
+        env = ScaraTrackEnv(inner_controller=scara_baselines.make("inverse_dynamics"), **kwargs)
+        env.reset(seed=seed + arm)
+        for k in range(steps):
+            o1, *_, i1 = env.step(actions[k, arm])
+            np.testing.assert_array_equal(o1, vec[k][0][arm], err_msg=f"arm {arm} step {k}")
+            np.testing.assert_array_equal(i1["tau"], vec[k][4]["tau"][arm])
+            assert i1["carrying"] == vec[k][4]["carrying"][arm]
+
+
+def test_an_arm_reset_alone_under_disturbances_equals_the_single_env_reset_then():
+    """Arm 1 starts a new episode at step 120 (reset_mask; its generator goes on): from then on the arms are
+    driven apart (their own delay FIFO counts, noise rows, pulse windows and pick times)."""
+    n, seed = 2, 8
+    venv = ScaraTrackVectorEnv(n, **DISTURBED)
+    obs, _ = venv.reset(seed=seed)
+    singles = [ScaraTrackEnv(**DISTURBED) for _ in range(n)]
+    s_obs = [env.reset(seed=seed + i)[0] for i, env in enumerate(singles)]
+    for k in range(300):
+        if k == 120:
+            obs, _ = venv.reset(options={"reset_mask": np.array([False, True])})
+            s_obs[1], _ = singles[1].reset()
+            np.testing.assert_array_equal(obs[1], s_obs[1])
+        obs, _, _, _, info = venv.step(_pd_actions(obs))
+        for i, env in enumerate(singles):
+            s_obs[i], _, _, _, s_info = env.step(_pd_actions(s_obs[i])[0])
+            np.testing.assert_array_equal(obs[i], s_obs[i], err_msg=f"arm {i} step {k}")
+            np.testing.assert_array_equal(info["tau"][i], s_info["tau"])
+    assert venv._drive._together is None
+
+
+def test_a_disturbed_vector_env_goes_on_with_the_same_bits_after_pickle():
+    venv = ScaraTrackVectorEnv(2, **DISTURBED)
+    obs, _ = venv.reset(seed=3)
+    for _ in range(160):  # past the force pulse and the first stop point
+        obs, *_ = venv.step(_pd_actions(obs))
+    clone = pickle.loads(pickle.dumps(venv))
+    o1, o2 = obs, obs.copy()
+    for _ in range(200):
+        o1, r1, *_, i1 = venv.step(_pd_actions(o1))
+        o2, r2, *_, i2 = clone.step(_pd_actions(o2))
+        np.testing.assert_array_equal(o1, o2)
+        np.testing.assert_array_equal(i1["carrying"], i2["carrying"])
+    np.testing.assert_array_equal(venv.batch.expanded("dof_armature"), clone.batch.expanded("dof_armature"))

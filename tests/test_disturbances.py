@@ -404,3 +404,27 @@ def test_the_robustness_scenarios_are_described_data_outside_the_default():
     assert SCENARIOS["latency"]["env"]["torque_delay"] == 0.003
     assert SCENARIOS["randomized"]["env"]["param_randomization"] == 0.2 and SCENARIOS["randomized"]["seeds"] > 1
     assert SCENARIOS["pick_place_random"]["env"]["trajectory"] == "random"
+
+
+def test_a_disturbed_env_passes_both_env_checkers_and_goes_on_with_the_same_bits_after_pickle():
+    import pickle
+
+    from gymnasium.utils.env_checker import check_env
+    from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+    kwargs = {"trajectory": short_path(), "hold_time": 0.5, "control_dt": 0.01, "torque_delay": 0.003,
+              "torque_noise": 0.02, "param_randomization": 0.2, "force_pulse": (0.5, 0.2, (20.0, -10.0, 30.0)),
+              "pick_place": "random"}
+    check_env(ScaraTrackEnv(**kwargs), skip_render_check=True)
+    sb3_check_env(ScaraTrackEnv(**kwargs))
+    env = ScaraTrackEnv(**kwargs)
+    obs, _ = env.reset(seed=2)
+    for _ in range(200):
+        obs, *_ = env.step(pd(obs)[0])
+    clone = pickle.loads(pickle.dumps(env))
+    o1, o2 = obs, obs.copy()
+    for _ in range(200):
+        o1, *_, i1 = env.step(pd(o1)[0])
+        o2, *_, i2 = clone.step(pd(o2)[0])
+        np.testing.assert_array_equal(o1, o2)
+        assert i1["carrying"] == i2["carrying"]

@@ -166,6 +166,7 @@ class ScaraTrackEnv(gym.Env):
                                          disturbances.noise_std(self.disturbances, self.params),
                                          self.params.effort) if self.disturbances.drive else None
         self._wrist = self.model.body("wrist").id
+        self._per_step = self.disturbances.per_physics_step  # (a plain bool: read at every physics step)
         self._scratch: mujoco.MjData | None = None  # mj_setConst's scratch space for a payload picked mid-episode
         self._step = 0  # the physics step of the current state (path time / 1 ms)
         self._carrying = True
@@ -303,7 +304,7 @@ class ScaraTrackEnv(gym.Env):
         """τ = a·τ_max held for the control period; returns (failure code, saturated physics steps)."""
         effort = self.params.effort_limits
         self._tau = tau = [a[0] * effort[0], a[1] * effort[1], a[2] * effort[2], a[3] * effort[3]]
-        if self.disturbances.per_physics_step:
+        if self._per_step:
             for _ in range(self.substeps):
                 self._tau = self._physics_step(tau)
         else:
@@ -327,7 +328,7 @@ class ScaraTrackEnv(gym.Env):
             if bad:
                 return _NONFINITE_TORQUE, saturated
             saturated += hit
-            if self.disturbances.per_physics_step:
+            if self._per_step:
                 self._tau = self._physics_step(tau)
                 continue
             self.data.ctrl[:] = tau

@@ -261,7 +261,7 @@ class ScaraTrackVectorEnv(VectorEnv):
     def _step_open(self, a: np.ndarray, active: np.ndarray) -> np.ndarray:
         tau = a * self.arm.params.effort
         self._tau[active] = tau[active]
-        if self.arm.disturbances.per_physics_step:
+        if self.arm._per_step:
             for _ in range(self.arm.substeps):
                 applied = self._physics_step(tau, active)
             self._tau[active] = applied[active]
@@ -284,7 +284,7 @@ class ScaraTrackVectorEnv(VectorEnv):
             self._tau[running] = tau[running]
             running &= ~bad
             saturated += running & hit
-            if self.arm.disturbances.per_physics_step:
+            if self.arm._per_step:
                 self._tau[running] = self._physics_step(tau, running)[running]
                 continue
             self._ctrl[running] = tau[running]

@@ -78,7 +78,7 @@ results: $(STAMP)
 
 # Every controller and policy on every benchmark scenario, 20 random paths where a scenario draws them: the table of
 # docs/evals.md#the-benchmark (its metrics kept in docs/benchmark_metrics.json).
-BENCH_SCENARIOS ?= report,nominal,heavy,random,sweep
+BENCH_SCENARIOS ?= report,nominal,heavy,random,sweep,pick_place,pick_place_random,latency,torque_noise,randomized,force_pulse
 benchmark: $(STAMP)
 	$(VENV)/bin/scara-eval --scenarios $(BENCH_SCENARIOS) --seeds 20 --ik none --no-figures --quiet \
 	   --out results/benchmark --force

@@ -40,8 +40,10 @@ def make(name: str, **gains) -> Controller:
                          "package.module:ControllerClass")
     try:
         controller = factory(**gains)
-    except TypeError as exc:
-        raise ValueError(f"{name}: {exc}") from None
+    except ValueError:
+        raise
+    except Exception as exc:  # noqa: BLE001 - a user's constructor may raise anything: one line naming it
+        raise ValueError(f"{name}: {type(exc).__name__}: {exc}") from None
     if not isinstance(controller, Controller):
         raise ValueError(f"{name} made a {type(controller).__name__}, not a scara_baselines.Controller: subclass it "
                          "(its law written once over arrays) to run in scara-eval; a per-arm object with reset(task) "

@@ -31,9 +31,10 @@ import scara_policies
 from scara_baselines.clik import ALGORITHMS
 from scara_evals import statistics
 from scara_evals.output import InputError, Interrupted, ResultFolder, StopSignals, require_extra
-from scara_evals.runner import Job, load_policy, mean_over_seeds, needs_pickle, run_jobs, summarise
+from scara_evals.runner import Job, mean_over_seeds, run_jobs, summarise
 from scara_evals.scenarios import SCENARIOS, condition_label, jobs_for
 from scara_evals.tables import IK_COLUMNS, scenario_table, table
+from scara_policies.loading import load_policy, needs_pickle
 from scara_policies.sidecar import ENV_IDS, PolicyEnv, is_zoo_run, parse_env_kwargs
 
 if TYPE_CHECKING:
@@ -58,7 +59,7 @@ _at_least_one.__name__ = "int"  # argparse: "invalid int value: 'x'"
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap = argparse.ArgumentParser(prog="scara-eval", description=__doc__.splitlines()[0])
     ap.add_argument("--controllers", default="all", help="comma list or 'all'/'none' "
-                    f"({', '.join(scara_baselines.names() + list(scara_policies.SHIPPED))}), or your own "
+                    f"({', '.join(scara_baselines.names() + list(scara_policies.shipped()))}), or your own "
                     "scara_baselines.Controller by import path: package.module:ClassName (importing runs it)")
     ap.add_argument("--ik", default="all", help=f"comma list or 'all'/'none' ({', '.join(ALGORITHMS)})")
     ap.add_argument("--scenarios", default="report", help=f"comma list or 'all' ({', '.join(SCENARIOS)})")
@@ -101,11 +102,19 @@ def _select(value: str, valid: list[str], what: str, option: str) -> list[str]:
         return list(valid)
     if value in ("none", ""):
         return []
-    names = [v.strip() for v in value.split(",") if v.strip()]
+    names = [_name(v) for v in value.split(",") if v.strip()]
     bad = [n for n in names if n not in valid]
     if bad:
         raise InputError(f"{option}: unknown {what} {', '.join(map(repr, bad))}; valid: {', '.join(valid)}")
+    twice = sorted({n for n in names if names.count(n) > 1})
+    if twice:
+        raise InputError(f"{option}: {', '.join(twice)} given twice")
     return names
+
+
+def _name(text: str) -> str:
+    """A name of a comma list, without the spaces around it and around an import path's colon."""
+    return ":".join(part.strip() for part in text.split(":"))
 
 
 def _run_folder_of(model: Path) -> Path | None:
@@ -120,7 +129,7 @@ def policy_env(args: argparse.Namespace) -> dict[str, Any] | None:
     if args.env_id is None and args.env_kwargs is None:
         return None
     try:
-        env = PolicyEnv(args.env_id or PolicyEnv.env_id, parse_env_kwargs(args.env_kwargs or "{}"))
+        env = PolicyEnv(args.env_id or PolicyEnv.env_id, parse_env_kwargs(args.env_kwargs or "{}")).strict()
     except ValueError as exc:
         raise InputError(str(exc)) from None
     return {"env_id": env.env_id, "kwargs": env.kwargs}
@@ -134,17 +143,19 @@ def check_policy(path: str, trust_pickle: bool = False, env: dict[str, Any] | No
     p = Path(path)
     if not p.exists():
         raise InputError(f"--policy {path!r} does not exist")
-    if env is not None and not (p.is_file() and needs_pickle(p)):
+    bare_zip = p.is_file() and needs_pickle(p) and not is_zoo_run(p)
+    if env is not None and not bare_zip:
         raise InputError(f"--env-id / --env-kwargs are for SB3 .zip policies; {path} records its own env")
-    if p.is_file() and is_zoo_run(p.parent):
-        raise InputError(f"--policy {path} is a model inside the RL Zoo run folder {p.parent}: pass the folder "
-                         f"(--policy {p.parent}), whose args.yml and config.yml set the env it was trained in")
     run = _run_folder_of(p) if p.is_file() else None
     if run is not None:
         raise InputError(f"--policy {path} is a model inside the training run folder {run}: pass the folder "
                          f"(--policy {run}), whose config.json sets the env the model was trained in")
     if needs_pickle(p):
         _check_pickle(p, trust_pickle)
+    if bare_zip and env is None:
+        raise InputError(f"--policy {path}: an SB3 .zip does not record the env, period or normalisation it was "
+                         "trained with: pass --env-id (Scara-Track-v0 or Scara-Residual-v0) and --env-kwargs, e.g. "
+                         "--env-id Scara-Track-v0 --env-kwargs '{\"control_dt\": 0.01}'")
     try:
         _, kwargs = load_policy(path, trust_pickle, env)
         gym.make(scara_gym.ENV_ID, **kwargs).close()
@@ -238,7 +249,7 @@ def prepare(args: argparse.Namespace) -> Plan:
         require_extra(("imageio", "imageio_ffmpeg"), "plots", "--video")
     folder = ResultFolder(out, force=args.force, fresh=args.out is None)
     shipped = shipped_policies()
-    imported = [c.strip() for c in args.controllers.split(",") if ":" in c]
+    imported = [_name(c) for c in args.controllers.split(",") if ":" in c]
     for path in imported:
         try:
             scara_baselines.make(path)
@@ -254,14 +265,14 @@ def prepare(args: argparse.Namespace) -> Plan:
     runs = [p for method in methods.values() for p in method]
     env = policy_env(args)
     for p in paths + runs:
-        check_policy(p, args.trust_pickle, env if p in args.policy or p in runs else None)
+        check_policy(p, args.trust_pickle, env if Path(p).is_file() and not is_zoo_run(p) else None)
     controllers = [c for c in controllers if c not in shipped]
     jobs = build_jobs(controllers, iks, scenarios, paths + runs, args.seeds, args.trust_pickle, env)
     if not jobs:
         raise InputError("nothing to run (no controller, IK algorithm or policy selected)")
     labels = policy_labels(paths, set(scara_baselines.names()) | set(methods))
     labels.update(method_labels(methods))
-    return Plan(jobs, labels, folder, [c for c in controllers if c in scara_baselines.names()] if args.video else [],
+    return Plan(jobs, labels, folder, list(controllers) if args.video else [],
                 methods)
 
 
@@ -446,8 +457,8 @@ def make_videos(folder: Path, controllers: list[str]) -> list[Recording]:
         ctrl = scara_baselines.make(name)
         env = gym.make("Scara-Track-v0", inner_controller=ctrl, render_mode="rgb_array", **VIDEO["env"])
         try:
-            recordings.append(record(env, lambda obs, info: zero, folder / f"video_{name}.mp4", fps=VIDEO["fps"],
-                                     max_frames=VIDEO["max_frames"]))
+            recordings.append(record(env, lambda obs, info: zero, folder / f"video_{_file_name(name)}.mp4",
+                                     fps=VIDEO["fps"], max_frames=VIDEO["max_frames"]))
         finally:
             env.close()
         print(f"scara-eval: video {recordings[-1].describe()}")

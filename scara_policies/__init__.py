@@ -14,16 +14,16 @@ from scara_policies.features import CONTROL_DT, N_FEATURES, Features
 from scara_policies.policy import (
     JSON_FILE,
     MLP,
-    RESIDUAL_SCALE,
     WEIGHTS_FILE,
     ResidualPolicy,
     load,
     predict_actor,
     residual_env,
 )
+from scara_policies.residual_env import RESIDUAL_SCALE
 
 #: The policies shipped with the package: name → folder.
-SHIPPED: dict[str, Path] = {"residual-id": Path(__file__).resolve().parent / "residual-id"}
+SHIPPED: dict[str, Path] = {name: Path(__file__).resolve().parent / name for name in ("residual-id", "scratch-sac")}
 
 
 def is_policy_folder(path: str | Path) -> bool:

@@ -2,8 +2,8 @@
 integral of the operational-space error over the episode (the policy's own state, reset with the episode), so that a
 memoryless network can express integral action.
 
-Shared by the training wrapper (``scara_training.residual.ResidualFeatures``) and every loaded policy; a policy file
-records its :meth:`Features.spec`, and :meth:`Features.from_spec` rebuilds the same features from it.
+Shared by the residual env's wrapper (``scara_policies.residual_env.ResidualFeatures``) and every loaded policy; a
+policy file records its :meth:`Features.spec`, and :meth:`Features.from_spec` rebuilds the same features from it.
 """
 
 from __future__ import annotations

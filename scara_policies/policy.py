@@ -29,17 +29,16 @@ from safetensors import SafetensorError
 from safetensors.numpy import load_file
 
 import scara_baselines
+import scara_gym
 from scara_policies.features import CONTROL_DT, Features, RawObservation
-from scara_policies.residual_env import BASE_CONTROLLER, RESIDUAL_SCALE
-from scara_policies.sidecar import ENV_IDS, Normalizer, PolicyEnv
+from scara_policies.sidecar import ENV_IDS, POLICY_KEYS, Normalizer, PolicyEnv
 
 FORMAT, VERSION = "scara-gym-policy", 1
 JSON_FILE, WEIGHTS_FILE = "policy.json", "policy.safetensors"
 ACTIVATIONS: dict[str, Callable[[np.ndarray], np.ndarray]] = {"relu": lambda h: np.maximum(h, 0), "tanh": np.tanh}
 OUTPUTS = ("tanh", "clip")
 #: env kwargs a policy file may set (the rest of the env is the scenario's)
-ENV_KEYS = ("inner_controller", "control_dt", "residual_scale", "position_scale", "orientation_scale",
-            "reward_weights")
+ENV_KEYS = tuple("inner_controller" if k == "base" else k for k in POLICY_KEYS)
 
 
 class MLP:
@@ -117,9 +116,9 @@ def from_model(model, env: PolicyEnv, normalizer: Normalizer | None = None, name
 
 
 def residual_env(control_dt: float = CONTROL_DT, **more: Any) -> dict[str, Any]:
-    """The residual env as JSON data: the base controller by name, the policy period, ρ (and reward settings)."""
-    return {"inner_controller": BASE_CONTROLLER, "control_dt": control_dt, "residual_scale": list(RESIDUAL_SCALE),
-            **more}
+    """The residual env as JSON data (a policy file's ``env``): the base controller by name, the policy period, ρ
+    and the reward settings, the residual task's defaults for what ``more`` does not set."""
+    return PolicyEnv(scara_gym.RESIDUAL_ENV_ID, {"control_dt": control_dt, **more}).spec()
 
 
 def make_env_kwargs(env: dict[str, Any]) -> dict[str, Any]:

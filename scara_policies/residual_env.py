@@ -24,7 +24,6 @@ import scara_baselines
 from scara_gym.env import ScaraTrackEnv
 from scara_policies.features import CONTROL_DT, N_FEATURES, Features
 
-ENV_ID = "Scara-Residual-v0"
 BASE_CONTROLLER = "inverse_dynamics"  #: the inner controller the residual is added to
 NO_BASE = "none"  #: a training run's base for plain RL: torques directly on Scara-Track-v0
 RESIDUAL_SCALE = (0.02, 0.02, 0.2, 0.02)  #: ρ: fraction of each effort limit the residual may add

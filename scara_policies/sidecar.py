@@ -20,7 +20,10 @@ from typing import Any
 
 import numpy as np
 
+import scara_baselines
 import scara_gym
+from scara_gym.env import substeps
+from scara_gym.mjcf import TIMESTEP
 from scara_policies.features import Features, RawObservation
 from scara_policies.residual_env import BASE_CONTROLLER, TASK_DEFAULTS
 
@@ -50,9 +53,11 @@ class Normalizer:
         """The normaliser of :meth:`spec` data for observations of ``size``; ValueError naming the field."""
         if not isinstance(spec, dict):
             raise ValueError("normalize must be an object with mean, var, epsilon, clip")
-        mean, var = (np.asarray(spec.get(k), dtype=np.float64) for k in ("mean", "var"))
-        if mean.shape != (size,) or var.shape != (size,) or not np.isfinite(mean).all() or (var < 0).any():
-            raise ValueError(f"normalize.mean and normalize.var must be {size} finite numbers (var >= 0)")
+        mean, var = (spec.get(k) for k in ("mean", "var"))
+        numbers = all(isinstance(v, list) and len(v) == size and all(_finite(x) for x in v) for v in (mean, var))
+        if not numbers or min(var) < 0:
+            raise ValueError(f"normalize.mean and normalize.var must be lists of {size} finite numbers (var >= 0)")
+        mean, var = np.array(mean, dtype=np.float64), np.array(var, dtype=np.float64)
         eps, clip = spec.get("epsilon"), spec.get("clip")
         if not all(_positive(v) for v in (eps, clip)):
             raise ValueError(f"normalize.epsilon and normalize.clip must be positive numbers, got {eps!r}, {clip!r}")
@@ -74,6 +79,15 @@ class PolicyEnv:
             raise ValueError(f"env kwargs must be a mapping, got {type(kwargs).__name__}")
         if "base" in kwargs and self.env_id != scara_gym.RESIDUAL_ENV_ID:
             raise ValueError(f"base is a {scara_gym.RESIDUAL_ENV_ID} kwarg, not one of {self.env_id}")
+        _check_task(self.spec())
+
+    def strict(self) -> PolicyEnv:
+        """Itself, or ValueError if its kwargs hold a key that is not its task's (what --env-kwargs must not)."""
+        unknown = sorted(set(self.kwargs or {}) - set(POLICY_KEYS))
+        if unknown:
+            raise ValueError(f"--env-kwargs: {', '.join(unknown)} not a policy's task setting (known: "
+                             f"{', '.join(POLICY_KEYS)}; paths, payloads, windows and noise are the scenario's)")
+        return self
 
     @property
     def residual(self) -> bool:
@@ -88,15 +102,33 @@ class PolicyEnv:
         """A policy file's ``env`` entry: the task's kwargs (:data:`POLICY_KEYS`), the base as ``inner_controller``."""
         kwargs = {k: v for k, v in (self.kwargs or {}).items() if k in POLICY_KEYS}
         if not self.residual:
-            return {"control_dt": 0.001, **kwargs}
+            return {"control_dt": TIMESTEP, **kwargs}
         spec = {**TASK_DEFAULTS, "base": BASE_CONTROLLER, **kwargs}
-        spec["residual_scale"] = np.broadcast_to(np.asarray(spec["residual_scale"], dtype=float), 4).tolist()
+        rho = spec["residual_scale"]
+        spec["residual_scale"] = [float(rho)] * 4 if _positive(rho) else list(rho) if isinstance(rho, tuple) else rho
         spec["inner_controller"] = spec.pop("base")
         return spec
 
 
+def _check_task(spec: dict[str, Any]) -> None:
+    """ValueError naming the first bad setting of a policy's task: a registered base (never an import path: a
+    file must not make this import code), a period of whole physics steps, ρ of four positive numbers."""
+    if "inner_controller" in spec and spec["inner_controller"] not in scara_baselines.names():
+        raise ValueError(f"base must be one of {', '.join(scara_baselines.names())}, got {spec['inner_controller']!r}")
+    if not _positive(spec.get("control_dt")):
+        raise ValueError(f"control_dt must be a positive number, got {spec.get('control_dt')!r}")
+    substeps(spec["control_dt"])
+    rho = spec.get("residual_scale", [1.0] * 4)
+    if not isinstance(rho, list) or len(rho) != 4 or not all(_positive(v) for v in rho):
+        raise ValueError(f"residual_scale must be one positive number or four, got {rho!r}")
+
+
+def _finite(value: Any) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool) and bool(np.isfinite(value))
+
+
 def _positive(value: Any) -> bool:
-    return isinstance(value, int | float) and not isinstance(value, bool) and 0 < value < float("inf")
+    return _finite(value) and value > 0
 
 
 def parse_env_kwargs(text: str) -> dict[str, Any]:
@@ -119,29 +151,32 @@ class ZooRun:
     vecnormalize: Path | None
 
 
-def is_zoo_run(folder: str | Path) -> bool:
-    """Whether ``folder`` is an RL Zoo run (``<env>/args.yml`` beside ``<env>.zip`` or ``best_model.zip``)."""
-    folder = Path(folder)
+def is_zoo_run(path: str | Path) -> bool:
+    """Whether ``path`` is an RL Zoo run folder (``<env>/args.yml`` beside ``<env>.zip``), or a model file in one."""
+    folder = Path(path).parent if Path(path).is_file() else Path(path)
     return folder.is_dir() and any((sub / "args.yml").is_file() for sub in folder.iterdir() if sub.is_dir())
 
 
-def read_zoo_run(folder: str | Path) -> ZooRun:
-    """The model, env and normalisation file of an RL Zoo run folder (no pickle is read); ValueError if it is not
-    one. The best model (``best_model.zip``) if the run evaluated, else the final one."""
-    folder = Path(folder)
+def read_zoo_run(path: str | Path) -> ZooRun:
+    """The model, env and normalisation file of an RL Zoo run (no pickle is read); ValueError if it is not one.
+    ``path``: the run folder (its final model ``<env>.zip``, as ``rl_zoo3.enjoy`` loads by default) or a model file
+    in it (``best_model.zip``, a checkpoint)."""
+    path = Path(path)
+    folder = path.parent if path.is_file() else path
     params = [sub for sub in sorted(folder.iterdir()) if (sub / "args.yml").is_file()]
     if len(params) != 1:
         raise ValueError(f"{folder} is not an RL Zoo run folder (one <env>/args.yml)")
     args, config = (_safe_yaml(params[0] / name) for name in ("args.yml", "config.yml"))
-    env_id = args.get("env")
-    kwargs = {**(config.get("env_kwargs") or {}), **(args.get("env_kwargs") or {})}
-    model = next((m for m in (folder / "best_model.zip", folder / f"{params[0].name}.zip") if m.is_file()), None)
-    if model is None:
-        raise ValueError(f"{folder} holds no model ({params[0].name}.zip or best_model.zip)")
+    kwargs = [k for k in (config.get("env_kwargs"), args.get("env_kwargs")) if k is not None]
+    if not all(isinstance(k, dict) for k in kwargs):
+        raise ValueError(f"{params[0]}: env_kwargs must be a mapping")
+    model = path if path.is_file() else folder / f"{params[0].name}.zip"
+    if not model.is_file():
+        raise ValueError(f"{folder} holds no final model {model.name} (pass a model file in it, e.g. best_model.zip)")
     vecnormalize = params[0] / "vecnormalize.pkl" if config.get("normalize") else None
     if vecnormalize is not None and not vecnormalize.is_file():
         raise ValueError(f"{folder}: its config.yml says normalize but {vecnormalize} is missing")
-    return ZooRun(model, PolicyEnv(env_id, kwargs), vecnormalize)
+    return ZooRun(model, PolicyEnv(args.get("env"), {k: v for d in kwargs for k, v in d.items()}), vecnormalize)
 
 
 def _safe_yaml(path: Path) -> dict[str, Any]:
@@ -154,14 +189,29 @@ def _safe_yaml(path: Path) -> dict[str, Any]:
     class Loader(yaml.SafeLoader):
         pass
 
-    Loader.add_constructor("tag:yaml.org,2002:python/object/apply:collections.OrderedDict",
-                           lambda loader, node: dict(loader.construct_sequence(node.value[0], deep=True)))
-    Loader.add_constructor("tag:yaml.org,2002:python/tuple",
-                           lambda loader, node: list(loader.construct_sequence(node, deep=True)))
+    Loader.add_constructor("tag:yaml.org,2002:python/object/apply:collections.OrderedDict", _ordered_dict)
+    Loader.add_constructor("tag:yaml.org,2002:python/tuple", _sequence)
     try:
         data = yaml.load(path.read_text(), Loader=Loader)  # noqa: S506 - a SafeLoader with two data-only tags
-    except (OSError, yaml.YAMLError) as exc:
+    except (OSError, UnicodeDecodeError, yaml.YAMLError, ValueError) as exc:
         raise ValueError(f"{path} is not readable YAML ({type(exc).__name__}: {exc})") from None
     if not isinstance(data, dict):
         raise ValueError(f"{path} is not a YAML mapping")
     return data
+
+
+def _sequence(loader, node) -> list:
+    """A YAML sequence node as a list (ValueError for any other node)."""
+    import yaml
+
+    if not isinstance(node, yaml.SequenceNode):
+        raise ValueError(f"expected a sequence at line {node.start_mark.line + 1}")
+    return loader.construct_sequence(node, deep=True)
+
+
+def _ordered_dict(loader, node) -> dict:
+    """RL Zoo's ``!!python/object/apply:collections.OrderedDict [[[key, value], ...]]`` as a dict."""
+    (pairs,) = _sequence(loader, node) or [None]
+    if not isinstance(pairs, list) or not all(isinstance(p, list) and len(p) == 2 for p in pairs):
+        raise ValueError(f"an OrderedDict must be a list of [key, value] pairs (line {node.start_mark.line + 1})")
+    return dict(pairs)

@@ -26,6 +26,8 @@ from pathlib import Path
 from typing import Any, get_args, get_origin, get_type_hints
 
 import scara_baselines
+from scara_gym.env import substeps
+from scara_gym.mjcf import TIMESTEP
 from scara_policies.features import CONTROL_DT
 from scara_policies.residual_env import BASE_CONTROLLER
 from scara_training.residual import NO_BASE, POSITION_SCALE
@@ -46,6 +48,15 @@ AT_LEAST_1 = Bound(lambda v: v >= 1, ">= 1")
 AT_LEAST_0 = Bound(lambda v: v >= 0, ">= 0")
 POSITIVE = Bound(lambda v: 0 < v < math.inf, "> 0 and finite")
 FRACTION = Bound(lambda v: 0 <= v <= 1, "in [0, 1]")
+WHOLE_STEPS = Bound(lambda v: _whole_steps(v), f"a positive whole multiple of the physics step {TIMESTEP} s")
+
+
+def _whole_steps(value: float) -> bool:
+    try:
+        substeps(value)
+    except ValueError:
+        return False
+    return True
 
 
 def setting(default: Any, doc: str, bound: Bound | None = None, metavar: str | None = None) -> Any:
@@ -90,11 +101,11 @@ class TrainConfig:
                                    "init set on the command line or in a config file the default is 0", AT_LEAST_0)
     buffer_size: int = setting(200_000, "replay buffer [transitions] (SAC, TD3)", AT_LEAST_1)
     control_dt: float = setting(CONTROL_DT, "the policy's period [s] (a whole multiple of the 1 ms physics step)",
-                                POSITIVE)
+                                WHOLE_STEPS)
     position_scale: float = setting(POSITION_SCALE, "σ_p of the training reward's position term exp(-‖e_p‖/σ_p) [m]",
                                     POSITIVE)
     init: str | None = setting(None, "start from this run folder's best model (fine-tuning; fresh replay buffer), "
-                               "or from an SB3 .zip with --trust-pickle; none: from the zero residual",
+                               "or from an SB3 .zip with --trust-pickle; unset: a new model (the zero residual)",
                                metavar="RUN")
     quick_eval: bool = setting(False, "evaluate on a 1 s window of the report scenario only (smoke tests)")
     base: str = setting(BASE_CONTROLLER, "the controller the policy's residual is added to (Scara-Residual-v0's "
@@ -108,6 +119,9 @@ class TrainConfig:
                 raise ValueError(f"{f.name} ({option(f.name)}) {problem}, got {getattr(self, f.name)!r}"
                                  f"{_type_note(f, getattr(self, f.name))}")
             object.__setattr__(self, f.name, value)
+        if int(round(self.window / self.control_dt)) < 1:  # scara_gym.episode.check_settings' rule, up front
+            raise ValueError(f"window ({option('window')}) must hold at least one control period "
+                             f"({self.control_dt} s), got {self.window!r}")
 
     @classmethod
     def from_dict(cls, values: Mapping[str, Any], source: str = "the config") -> TrainConfig:

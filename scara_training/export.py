@@ -136,7 +136,7 @@ def export_folder(folder: str | Path) -> Path:
 
 def export_zoo_run(folder: Path) -> Path:
     """Export an RL Zoo run folder's model with its env and VecNormalize statistics (loads pickles)."""
-    from scara_evals.runner import load_zoo_run
+    from scara_policies.loading import load_zoo_run
 
     run, policy = read_zoo_run(folder), load_zoo_run(folder)
     model = policy.model

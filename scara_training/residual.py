@@ -63,7 +63,7 @@ def make_env(base: str = BASE_CONTROLLER, **overrides: Any) -> gym.Env:
 def policy_env(base: str, control_dt: float, position_scale: float) -> PolicyEnv:
     """The env a training run's policy acts in (what its policy file records)."""
     if base == NO_BASE:
-        return PolicyEnv(scara_gym.ENV_ID, {"control_dt": control_dt, "position_scale": position_scale})
+        return PolicyEnv(scara_gym.ENV_ID, {**REWARD, "control_dt": control_dt, "position_scale": position_scale})
     return PolicyEnv(scara_gym.RESIDUAL_ENV_ID, {"base": base, "control_dt": control_dt,
                                                  "position_scale": position_scale})
 

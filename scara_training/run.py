@@ -1,4 +1,5 @@
-"""``scara-train`` (and ``python -m scara_training``): train a residual policy on top of inverse dynamics.
+"""``scara-train`` (and ``python -m scara_training``): train a residual policy on top of a baseline (inverse dynamics
+by default, ``--base``), or with ``--base none`` a policy acting on torques directly.
 
 A run folder (what it guarantees after each kind of interruption: ``docs/reliability.md``):
 
@@ -215,7 +216,7 @@ def init_source(init: str | Path, trust_pickle: bool = False) -> tuple[Path, str
 
 def load_run_policy(folder: Path):
     """(policy, env kwargs) of a run folder's SB3 model.zip, for this project's own runs (a pickle load)."""
-    from scara_evals.runner import load_sb3_run
+    from scara_policies.loading import load_sb3_run
 
     return load_sb3_run(Path(folder))
 

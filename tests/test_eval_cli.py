@@ -62,7 +62,7 @@ def test_sb3_policy_file_with_trust_pickle(tmp_path, capsys):
     path = _tiny_sb3_model(tmp_path / "ppo.zip")
     out = tmp_path / "ev"
     code = cli.main(["--controllers", "none", "--ik", "none", "--policy", str(path), "--out", str(out),
-                     "--workers", "1", "--quiet", "--no-figures", "--trust-pickle"])
+                     "--workers", "1", "--quiet", "--no-figures", "--trust-pickle", "--env-id", "Scara-Track-v0"])
     assert code == 0
     data = json.loads((out / "metrics.json").read_text())
     assert data["scenarios"]["report"][0]["name"] == "ppo"
@@ -93,7 +93,8 @@ def test_a_crafted_sb3_zip_is_refused_unread_and_runs_only_with_trust_pickle(tmp
             "policy folder with policy.json (python -m scara_training.export)"
         assert not malicious.marker.exists() and not (tmp_path / "o").exists() and ran == []
     # with the flag SB3 loads it (the payload runs: this is the code path the flag opens) after a warning
-    assert cli.main([*base, "--policy", str(evil), "--out", str(tmp_path / "o"), "--trust-pickle"]) == 0
+    assert cli.main([*base, "--policy", str(evil), "--out", str(tmp_path / "o"), "--trust-pickle", "--env-id",
+                     "Scara-Track-v0"]) == 0
     assert malicious.marker.read_text() == "this pickle ran code"
     assert "warning: --trust-pickle: loading" in capsys.readouterr().err and len(ran) == 1
 
@@ -138,7 +139,7 @@ def test_a_bad_policy_is_reported_before_any_baseline_runs(tmp_path, capsys, mon
     (tmp_path / "broken.zip").write_bytes(b"not a model")
     code = cli.main(["--controllers", "pd_gravity,adaptive", "--policy", str(good), "--policy",
                      str(tmp_path / "broken.zip"), "--out", str(tmp_path / "o"), "--workers", "1", "--quiet",
-                     "--trust-pickle"])
+                     "--trust-pickle", "--env-id", "Scara-Track-v0"])
     err = [line for line in capsys.readouterr().err.splitlines() if "warning: --trust-pickle" not in line]
     assert code == 1 and ran == []
     assert err[0].startswith(f"scara-eval: --policy {tmp_path / 'broken.zip'}: ") and len(err) == 1
@@ -176,7 +177,8 @@ def test_policies_with_the_same_file_name_get_distinct_rows_and_figures(tmp_path
     a, b = _tiny_sb3_model(tmp_path / "a" / "ppo.zip"), _tiny_sb3_model(tmp_path / "b" / "ppo.zip")
     out = tmp_path / "ev"
     code = cli.main(["--controllers", "none", "--ik", "none", "--policy", str(a), "--policy", str(b), "--policy",
-                     str(a), "--out", str(out), "--workers", "1", "--quiet", "--trust-pickle"])
+                     str(a), "--out", str(out), "--workers", "1", "--quiet", "--trust-pickle", "--env-id",
+                     "Scara-Track-v0"])
     assert code == 0
     rows = json.loads((out / "metrics.json").read_text())["scenarios"]["report"]
     assert sorted(r["name"] for r in rows) == ["a/ppo", "b/ppo"]  # the same file given twice runs once

@@ -95,17 +95,25 @@ def test_the_safe_export_of_a_zoo_run_carries_env_and_normalisation(zoo_run, tmp
 def test_a_plain_zip_runs_in_the_env_and_period_given_and_a_size_mismatch_says_what_to_pass(zoo_run, tmp_path,
                                                                                             capsys):
     plain = str(shutil.copy(zoo_run / "Scara-Residual-v0.zip", tmp_path / "residual.zip"))
-    inside = cli.main(["--policy", str(zoo_run / "Scara-Residual-v0.zip"), "--trust-pickle", *QUICK,
-                       "--out", str(tmp_path / "a")])
-    assert inside == 1 and "pass the folder" in capsys.readouterr().err
+    # a model file inside the zoo's folder takes the folder's env; the folder alone means its final model
+    assert cli.main(["--policy", str(zoo_run / "Scara-Residual-v0.zip"), "--trust-pickle", *QUICK,
+                     "--out", str(tmp_path / "a")]) == 0
+    assert cli.main(["--policy", str(zoo_run), "--trust-pickle", *QUICK, "--out", str(tmp_path / "a2")]) == 0
+    assert _report_row(tmp_path / "a")["pos_rms_mm"] == _report_row(tmp_path / "a2")["pos_rms_mm"]
     assert cli.main(["--policy", plain, "--trust-pickle", *QUICK, "--out", str(tmp_path / "b")]) == 1
+    assert "does not record the env, period or normalisation" in capsys.readouterr().err  # never 1 ms by default
+    assert cli.main(["--policy", plain, "--trust-pickle", "--env-id", "Scara-Track-v0", *QUICK,
+                     "--out", str(tmp_path / "b")]) == 1
     err = capsys.readouterr().err
     assert "observes (33,) but Scara-Track-v0 gives (41,)" in err and "--env-id Scara-Residual-v0" in err
     assert not (tmp_path / "b").exists()
     args = ["--policy", plain, "--trust-pickle", "--env-id", "Scara-Residual-v0", *QUICK]
     assert cli.main([*args, "--out", str(tmp_path / "c")]) == 0
-    assert cli.main([*args, "--env-kwargs", '{"control_dt": 0.0105}', "--out", str(tmp_path / "d")]) == 1
-    assert "control_dt" in capsys.readouterr().err and not (tmp_path / "d").exists()
+    for bad, match in (('{"control_dt": 0.0105}', "control_dt"), ('{"contol_dt": 0.02}', "contol_dt not a policy"),
+                       ('{"payload_mass": 5}', "the scenario's"), ('{"base": "this:s"}', "base must be one of"),
+                       ('{"residual_scale": [1, 2]}', "residual_scale must be")):
+        assert cli.main([*args, "--env-kwargs", bad, "--out", str(tmp_path / "d")]) == 1
+        assert match in capsys.readouterr().err and not (tmp_path / "d").exists()
 
 
 @pytest.mark.parametrize("text, match", [
@@ -127,15 +135,28 @@ def test_env_kwargs_are_refused_for_a_policy_folder_that_records_its_env(tmp_pat
 
 
 @pytest.mark.parametrize("algo", ["sac", "td3", "ppo"])
-def test_every_hyperparameter_entry_builds_its_env_with_its_wrapper(algo):
+def test_every_hyperparameter_entry_is_scara_trains_set_up_and_builds_its_env(algo):
+    from scara_policies.residual_env import TASK_DEFAULTS
+    from scara_training.config import TrainConfig
     from scara_training.residual import PathPool
 
-    entries = yaml.safe_load((HYPERPARAMS / f"{algo}.yml").read_text())
+    entries, train = yaml.safe_load((HYPERPARAMS / f"{algo}.yml").read_text()), TrainConfig()
     assert set(entries) == {scara_gym.ENV_ID, scara_gym.RESIDUAL_ENV_ID}
     for env_id, hp in entries.items():
-        env = gym.make(env_id, **hp["env_kwargs"])
+        assert (hp["n_timesteps"], hp["learning_rate"], hp["gamma"]) == (train.steps, train.learning_rate, train.gamma)
+        if algo != "ppo":
+            assert (hp["batch_size"], hp["buffer_size"], hp["learning_starts"]) == \
+                (train.batch_size, train.buffer_size, train.learning_starts)
+        assert hp["policy_kwargs"] == f"dict(net_arch={list(train.net)})"
         (wrapper, kwargs), = hp["env_wrapper"][0].items()
         assert wrapper == "scara_training.residual.PathPool"
-        obs, _ = PathPool(env, **{**kwargs, "n_paths": 2}).reset(seed=0)
-        assert env.observation_space.contains(obs) or env_id == scara_gym.RESIDUAL_ENV_ID
-        assert env.unwrapped.dt == 0.01
+        assert kwargs == {"n_paths": train.n_train_paths, "path_seed": train.train_path_seed}
+        if env_id == scara_gym.ENV_ID:  # plain RL: the residual task's period and reward
+            assert {k: hp["env_kwargs"][k] for k in TASK_DEFAULTS if k != "residual_scale"} == \
+                {k: v for k, v in TASK_DEFAULTS.items() if k != "residual_scale"}
+        env = gym.make(env_id, **hp["env_kwargs"])
+        pool = PathPool(env, **{**kwargs, "n_paths": 2})
+        assert (pool.payload_range, pool.zero_payload_fraction) == (train.payload_range, train.zero_payload_fraction)
+        obs, _ = pool.reset(seed=0)
+        assert env.observation_space.shape == obs.shape and env.unwrapped.dt == 0.01
+        assert hp["env_kwargs"]["window"] == train.window

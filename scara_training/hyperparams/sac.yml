@@ -22,6 +22,9 @@ Scara-Residual-v0: &residual
 # RL from scratch: torques directly (a = τ/τ_max) at the residual's period
 Scara-Track-v0:
   <<: *residual
-  env_kwargs:
+  env_kwargs:  # the residual task's period and reward (scara_policies.residual_env.TASK_DEFAULTS)
     window: 3.0
     control_dt: 0.01
+    position_scale: 0.001
+    orientation_scale: 0.01
+    reward_weights: {position: 1.0, orientation: 0.2, effort: 0.02}

@@ -1,0 +1,104 @@
+"""Loading a trained policy from any file it comes in, the one place that does: a policy folder (``policy.json`` +
+``policy.safetensors``, no pickle), and — only when the caller trusts the file (``--trust-pickle``) — a
+stable-baselines3 ``.zip``, a ``scara-train`` run folder without the safe files, an RL Zoo run folder (its model and
+VecNormalize statistics). stable-baselines3 is imported only for the pickles, and only here.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+import scara_gym
+import scara_policies
+from scara_policies.policy import from_model
+from scara_policies.residual_env import BASE_CONTROLLER, NO_BASE
+from scara_policies.sidecar import Normalizer, PolicyEnv, is_zoo_run, read_zoo_run
+
+#: The refusal of a pickle without --trust-pickle (one line; ``{what}`` names the file).
+PICKLE_REFUSED = ("{what} is a pickle (a stable-baselines3 zip), which can run any code when it is loaded; pass "
+                  "--trust-pickle to load it anyway (only a file you trust), or give a policy folder with "
+                  "policy.json (python -m scara_training.export)")
+
+
+def needs_pickle(path: str | Path) -> bool:
+    """Whether loading ``path`` unpickles it: anything but a policy folder in the safe format."""
+    return not scara_policies.is_policy_folder(path)
+
+
+def load_policy(path: str | Path, trust_pickle: bool = False,
+                env: dict[str, Any] | None = None) -> tuple[Any, dict[str, Any]]:
+    """(policy, the env kwargs it runs in) of ``path``: a policy folder (``policy.json`` + ``policy.safetensors``)
+    read without pickle; with ``trust_pickle`` also an RL Zoo run folder, a scara-train run folder without them, or
+    an SB3 ``.zip`` trained in ``env`` ({"env_id", "kwargs"}; default ``Scara-Track-v0`` at 1 ms)."""
+    p = Path(path)
+    if not p.exists():
+        raise ValueError(f"policy {str(path)!r} does not exist")
+    if scara_policies.is_policy_folder(p):
+        policy = scara_policies.load(p)
+        return policy, policy.env_kwargs()
+    if not trust_pickle:
+        what = f"{p}/model.zip" if p.is_dir() and not is_zoo_run(p) else str(p)
+        raise ValueError(PICKLE_REFUSED.format(what=what))
+    if is_zoo_run(p):
+        policy = load_zoo_run(p)
+    elif p.is_dir():
+        return load_sb3_run(p)
+    else:
+        policy = from_model(load_sb3_zip(p), PolicyEnv(**(env or {})), name=p.stem)
+    return policy, policy.env_kwargs()
+
+
+def load_zoo_run(folder: Path) -> scara_policies.ResidualPolicy:
+    """The policy of an RL Zoo run folder: its model, env and VecNormalize statistics (pickles: trusted only)."""
+    import pickle
+
+    run = read_zoo_run(folder)
+    normalizer = None
+    if run.vecnormalize is not None:
+        with open(run.vecnormalize, "rb") as f:
+            stats = pickle.load(f)  # noqa: S301 - the caller trusts the folder (--trust-pickle)
+        if getattr(stats, "norm_obs", False):
+            normalizer = Normalizer(np.asarray(stats.obs_rms.mean, dtype=np.float64),
+                                    np.asarray(stats.obs_rms.var, dtype=np.float64), float(stats.epsilon),
+                                    float(stats.clip_obs))
+    return from_model(load_sb3_zip(run.model), run.env, normalizer, name=Path(folder).name)
+
+
+def load_sb3_zip(path: Path):
+    """An SB3 model file, by whichever of SAC, TD3, PPO reads it (a pickle load: trusted files only)."""
+    try:
+        from stable_baselines3 import PPO, SAC, TD3
+    except ImportError as exc:  # pragma: no cover - depends on the installed extras
+        raise ValueError("loading an SB3 .zip needs stable-baselines3: pip install 'scara-gym[train]'") from exc
+    errors = []
+    for algo in (SAC, TD3, PPO):
+        try:
+            return algo.load(str(path), device="cpu")
+        except Exception as exc:  # noqa: BLE001 - try the next algorithm, report all at the end
+            errors.append(f"{algo.__name__}: {type(exc).__name__}")
+    raise ValueError(f"policy file {str(path)!r} is not a readable stable-baselines3 model ({'; '.join(errors)})")
+
+
+def load_sb3_run(folder: Path) -> tuple[scara_policies.ResidualPolicy, dict[str, Any]]:
+    """(policy, env kwargs) of a training run folder's SB3 ``model.zip`` (a pickle load: trusted folders only)."""
+    folder = Path(folder)
+    cfg_path, model_path = folder / "config.json", folder / "model.zip"
+    if not cfg_path.is_file() or not model_path.is_file():
+        raise ValueError(f"{folder} is not a training run folder (needs config.json and model.zip)")
+    try:
+        from stable_baselines3 import PPO, SAC, TD3
+
+        config = json.loads(cfg_path.read_text())
+        model = {"sac": SAC, "td3": TD3, "ppo": PPO}[config["algo"]].load(str(model_path), device="cpu")
+    except Exception as exc:  # noqa: BLE001 - any unreadable file is reported the same way
+        raise ValueError(f"run folder {folder} cannot be loaded: {type(exc).__name__}: {exc}") from None
+    base = config.get("base", BASE_CONTROLLER)
+    kwargs = {k: config[k] for k in ("control_dt", "position_scale") if k in config}
+    env = PolicyEnv(scara_gym.ENV_ID, kwargs) if base == NO_BASE else \
+        PolicyEnv(scara_gym.RESIDUAL_ENV_ID, {**kwargs, "base": base})
+    policy = from_model(model, env, name=config.get("name", "residual-id"))
+    return policy, policy.env_kwargs()

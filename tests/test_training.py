@@ -353,3 +353,21 @@ def test_a_signal_during_an_evaluation_drops_it_and_a_second_signal_keeps_the_la
     assert json.loads((tmp_path / "b" / "state.json").read_text())["step"] == 100
     assert run.load_model(tmp_path / "b" / "final.zip", "sac").num_timesteps == 100
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # the handlers are put back
+
+
+def test_plain_rl_trains_on_torques_and_its_policy_file_says_so(tmp_path):
+    """``--base none``: Scara-Track-v0 at the residual's period and reward; the exported policy observes the raw
+    observation, has no inner controller, and is what the run evaluated."""
+    import dataclasses
+
+    out = tmp_path / "plain"
+    summary = run.train(dataclasses.replace(TINY, base="none", eval_every=120), out, progress=False)
+    policy = scara_policies.load(out)
+    meta = json.loads((out / "policy.json").read_text())
+    assert meta["features"]["kind"] == "observation-v1" and "inner_controller" not in meta["env"]
+    assert meta["env"]["reward_weights"] == {"position": 1.0, "orientation": 0.2, "effort": 0.02}
+    kwargs = policy.env_kwargs()
+    assert kwargs["control_dt"] == 0.01 and "inner_controller" not in kwargs
+    log = rollout(policy, seed=0, payload_mass=3.0, hold_time=0.5, window=1.0, **kwargs)
+    assert log.control_dt == 0.01 and np.isfinite(metrics(log)["pos_rms_mm"])
+    assert np.isfinite(summary["best_mean_pos_rms_mm"])

@@ -135,6 +135,11 @@ def policy_env(args: argparse.Namespace) -> dict[str, Any] | None:
     return {"env_id": env.env_id, "kwargs": env.kwargs}
 
 
+def _bare_zip(path: str | Path) -> bool:
+    """Whether ``path`` is an SB3 .zip that does not say its env (not a model file of an RL Zoo run)."""
+    return Path(path).is_file() and needs_pickle(path) and not is_zoo_run(path)
+
+
 def check_policy(path: str, trust_pickle: bool = False, env: dict[str, Any] | None = None) -> None:
     """InputError unless ``path`` is a loadable policy: a policy folder (policy.json), or with ``trust_pickle`` an
     SB3 .zip (trained in ``env``, the --env-id/--env-kwargs), an RL Zoo run folder or a training run folder (not a
@@ -143,7 +148,7 @@ def check_policy(path: str, trust_pickle: bool = False, env: dict[str, Any] | No
     p = Path(path)
     if not p.exists():
         raise InputError(f"--policy {path!r} does not exist")
-    bare_zip = p.is_file() and needs_pickle(p) and not is_zoo_run(p)
+    bare_zip = _bare_zip(p)
     if env is not None and not bare_zip:
         raise InputError(f"--env-id / --env-kwargs are for SB3 .zip policies; {path} records its own env")
     run = _run_folder_of(p) if p.is_file() else None
@@ -265,7 +270,10 @@ def prepare(args: argparse.Namespace) -> Plan:
     runs = [p for method in methods.values() for p in method]
     env = policy_env(args)
     for p in paths + runs:
-        check_policy(p, args.trust_pickle, env if Path(p).is_file() and not is_zoo_run(p) else None)
+        check_policy(p, args.trust_pickle, env if _bare_zip(p) else None)
+    if env is not None and not any(_bare_zip(p) for p in paths + runs):
+        raise InputError("--env-id / --env-kwargs are for SB3 .zip policies, and no --policy is one (a policy or run "
+                         "folder records its own env)")
     controllers = [c for c in controllers if c not in shipped]
     jobs = build_jobs(controllers, iks, scenarios, paths + runs, args.seeds, args.trust_pickle, env)
     if not jobs:

@@ -124,6 +124,8 @@ def test_bad_names_list_the_valid_ones(argv, match, tmp_path, capsys):
     assert list(tmp_path.iterdir()) == []
 
 
+@pytest.mark.parametrize("option, value", [("--workers", "0"), ("--workers", "-1"), ("--seeds", "0"),
+                                           ("--seeds", "-2")])
 def test_numeric_options_name_their_bound_before_any_work(option, value, tmp_path, capsys, monkeypatch):
     monkeypatch.setattr(cli, "run_jobs", lambda *a, **k: pytest.fail("a job ran"))
     with pytest.raises(SystemExit) as exc:

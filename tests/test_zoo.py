@@ -132,6 +132,8 @@ def test_env_kwargs_are_refused_for_a_policy_folder_that_records_its_env(tmp_pat
     out = tmp_path / "ev"
     assert cli.main(["--policy", folder, "--env-kwargs", "{}", *QUICK, "--out", str(out)]) == 1
     assert "records its own env" in capsys.readouterr().err and not out.exists()
+    assert cli.main(["--controllers", "pd_gravity", "--env-id", "Scara-Track-v0", *QUICK[2:], "--out", str(out)]) == 1
+    assert "no --policy is one" in capsys.readouterr().err and not out.exists()
 
 
 @pytest.mark.parametrize("algo", ["sac", "td3", "ppo"])

@@ -76,11 +76,13 @@ results: $(STAMP)
 	cp results/docs/metrics.json docs/report_metrics.json
 	$(PY) tools/doc_tables.py
 
-# Every controller and policy on every benchmark scenario, 20 random paths where a scenario draws them: the table of
+# Every controller and policy on every benchmark scenario, BENCH_SEEDS paths or seeds where a scenario draws them
+# (the committed table: 5, ~13 min on a loaded machine; 20 takes about four times as long): the table of
 # docs/evals.md#the-benchmark (its metrics kept in docs/benchmark_metrics.json).
+BENCH_SEEDS ?= 20
 BENCH_SCENARIOS ?= report,nominal,heavy,random,sweep,pick_place,pick_place_random,latency,torque_noise,randomized,force_pulse
 benchmark: $(STAMP)
-	$(VENV)/bin/scara-eval --scenarios $(BENCH_SCENARIOS) --seeds 20 --ik none --no-figures --quiet \
+	$(VENV)/bin/scara-eval --scenarios $(BENCH_SCENARIOS) --seeds $(BENCH_SEEDS) --ik none --no-figures --quiet \
 	   --out results/benchmark --force
 	cp results/benchmark/metrics.json docs/benchmark_metrics.json
 	$(PY) tools/doc_tables.py

@@ -226,12 +226,61 @@ def _benchmark_table() -> str:
             rows.setdefault(m["name"], {}).setdefault(scenario, []).append(m)
     means = {s: {n: float(np.mean([m["pos_rms_mm"] for m in by[s]])) for n, by in rows.items() if s in by}
              for s in scenarios}
-    out = ["| controller | " + " | ".join(f"{s} ({len(scenarios[s]) // max(1, len(means[s]))})" for s in scenarios)
-           + " |", "|---" * (len(scenarios) + 1) + "|"]
+    args = json.loads(BENCHMARK.read_text()).get("args", {})
+    out = [f"(`scara-eval --scenarios {args.get('scenarios')} --seeds {args.get('seeds')}`; runs per controller in "
+           "each heading)\n", "| controller | " + " | ".join(
+               f"{s} ({len(scenarios[s]) // max(1, len(means[s]))})" for s in scenarios) + " |",
+           "|---" * (len(scenarios) + 1) + "|"]
     for name in [n for n in _ORDER if n in rows] + sorted(set(rows) - set(_ORDER)):
         out.append(f"| {_LABELS.get(name, name)} | " + " | ".join(
             _benchmark_cell(rows[name].get(s), means[s]) for s in scenarios) + " |")
     return "\n".join(out)
+
+
+def _headline() -> str:
+    """Per benchmark scenario: the best classical controller against every learned policy (mean RMS ‖e_p‖ [mm];
+    where the scenario has several runs, the IQM with its 95 % bootstrap interval from scara-eval's statistics, and
+    the probability that the policy's error is the lower)."""
+    import json
+
+    import scara_baselines
+
+    if not BENCHMARK.is_file():
+        return "(no benchmark: run `make benchmark`)"
+    data = json.loads(BENCHMARK.read_text())
+    out = ["| scenario | best classical controller | learned policy | ratio to the best | P(policy better) |",
+           "|---|---|---|---|---|"]
+    for scenario, runs in data["scenarios"].items():
+        stats = dict(data.get("statistics", {}).get(scenario, {}).get("methods", []))
+        names = dict.fromkeys(m["name"] for m in runs)
+        score = {n: _score(n, [m for m in runs if m["name"] == n], stats) for n in names}
+        classical = [n for n in score if n in scara_baselines.names()]
+        best = min(classical, key=lambda n: score[n][0])
+        for name in [n for n in score if n not in classical]:
+            p = _improvement(data, scenario, name, best)
+            out.append(f"| {scenario} | {best} {score[best][1]} | {name} {score[name][1]} | "
+                       f"{score[name][0] / score[best][0]:.2f} | {p} |")
+    return "\n".join(out)
+
+
+def _score(name: str, runs: list[dict], stats: dict) -> tuple[float, str]:
+    """(the value compared, its text): the IQM [CI] of the statistics where there are several runs, else the mean."""
+    import numpy as np
+
+    if name in stats and len(runs) > 1:
+        s = stats[name]
+        return s["iqm"], f"{s['iqm']:.4f} [{s['iqm_ci_low']:.4f}, {s['iqm_ci_high']:.4f}]"
+    mean = float(np.mean([m["pos_rms_mm"] for m in runs]))
+    return mean, f"{mean:.4f}" + ("*" if any(m.get("termination") for m in runs) else "")
+
+
+def _improvement(data: dict, scenario: str, a: str, b: str) -> str:
+    pairs = data.get("statistics", {}).get(scenario, {}).get("probability_of_improvement", [])
+    for pair in pairs:
+        if {pair["a"], pair["b"]} == {a, b}:
+            p = pair["probability"] if pair["a"] == a else 1.0 - pair["probability"]
+            return f"{p:.2f}"
+    return "—"
 
 
 def _benchmark_cell(runs: list[dict] | None, column: dict[str, float]) -> str:
@@ -249,6 +298,7 @@ def _benchmark_cell(runs: list[dict] | None, column: dict[str, float]) -> str:
 GENERATORS: dict[str, Callable[[], str]] = {
     "report-results": _report_results,
     "benchmark-table": _benchmark_table,
+    "headline": _headline,
     "manipulability-table": _manipulability,
     "via-table": _via_table,
     "effort-table": _effort_table,

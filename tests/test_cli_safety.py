@@ -276,6 +276,7 @@ def test_ctrl_c_with_two_envs_keeps_model_buffer_and_history_at_one_step(tmp_pat
     proc = start_cli("scara_training", "--out", "run", "--steps", "100000", "--n-envs", "2", *TINY_TRAIN,
                      "--eval-every", "120", cwd=tmp_path)  # (the last --eval-every counts)
     _past_step(run, 120, proc)
+    time.sleep(2.0)  # steps past the checkpoint, on a loaded machine too: the stop must fall between two checkpoints
     workers, t0 = descendants(proc.pid), time.monotonic()
     os.killpg(proc.pid, signal.SIGINT)  # what a terminal's Ctrl-C does: the workers get it too
     out, err = proc.communicate(timeout=60)

@@ -82,7 +82,7 @@ class Features:
         numbers = ("control_dt", "joint_error_scale", "integral_scale", "integral_clip")
         for key in numbers:
             value = spec.get(key)
-            if not _finite_number(value) or value <= 0:
+            if not finite_number(value) or value <= 0:
                 raise ValueError(f"features.{key} must be a positive number, got {value!r}")
         scales = spec.get("scales")
         if not isinstance(scales, list) or not scales or not all(_is_part(p) for p in scales):
@@ -111,14 +111,14 @@ class RawObservation:
     @classmethod
     def from_spec(cls, spec: dict[str, Any]) -> RawObservation:
         value = spec.get("control_dt")
-        if not _finite_number(value) or value <= 0:
+        if not finite_number(value) or value <= 0:
             raise ValueError(f"features.control_dt must be a positive number, got {value!r}")
         return cls(value)
 
 
-def _finite_number(value: Any) -> bool:
+def finite_number(value: Any) -> bool:
     return isinstance(value, int | float) and not isinstance(value, bool) and bool(np.isfinite(value))
 
 
 def _is_part(pair: Any) -> bool:
-    return isinstance(pair, list) and len(pair) == 2 and pair[0] in OBSERVATION_SLICES and _finite_number(pair[1])
+    return isinstance(pair, list) and len(pair) == 2 and pair[0] in OBSERVATION_SLICES and finite_number(pair[1])

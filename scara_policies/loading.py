@@ -12,11 +12,9 @@ from typing import Any
 
 import numpy as np
 
-import scara_gym
 import scara_policies
 from scara_policies.policy import from_model
-from scara_policies.residual_env import BASE_CONTROLLER, NO_BASE
-from scara_policies.sidecar import Normalizer, PolicyEnv, is_zoo_run, read_zoo_run
+from scara_policies.sidecar import Normalizer, PolicyEnv, is_zoo_run, read_zoo_run, run_env
 
 #: The refusal of a pickle without --trust-pickle (one line; ``{what}`` names the file).
 PICKLE_REFUSED = ("{what} is a pickle (a stable-baselines3 zip), which can run any code when it is loaded; pass "
@@ -96,9 +94,5 @@ def load_sb3_run(folder: Path) -> tuple[scara_policies.ResidualPolicy, dict[str,
         model = {"sac": SAC, "td3": TD3, "ppo": PPO}[config["algo"]].load(str(model_path), device="cpu")
     except Exception as exc:  # noqa: BLE001 - any unreadable file is reported the same way
         raise ValueError(f"run folder {folder} cannot be loaded: {type(exc).__name__}: {exc}") from None
-    base = config.get("base", BASE_CONTROLLER)
-    kwargs = {k: config[k] for k in ("control_dt", "position_scale") if k in config}
-    env = PolicyEnv(scara_gym.ENV_ID, kwargs) if base == NO_BASE else \
-        PolicyEnv(scara_gym.RESIDUAL_ENV_ID, {**kwargs, "base": base})
-    policy = from_model(model, env, name=config.get("name", "residual-id"))
+    policy = from_model(model, run_env(config), name=config.get("name", "residual-id"))
     return policy, policy.env_kwargs()

@@ -24,8 +24,8 @@ import scara_baselines
 import scara_gym
 from scara_gym.env import substeps
 from scara_gym.mjcf import TIMESTEP
-from scara_policies.features import Features, RawObservation
-from scara_policies.residual_env import BASE_CONTROLLER, TASK_DEFAULTS
+from scara_policies.features import Features, RawObservation, finite_number
+from scara_policies.residual_env import BASE_CONTROLLER, NO_BASE, TASK_DEFAULTS
 
 ENV_IDS = (scara_gym.ENV_ID, scara_gym.RESIDUAL_ENV_ID)
 #: kwargs of the training env that a policy's task keeps in evaluation
@@ -54,7 +54,7 @@ class Normalizer:
         if not isinstance(spec, dict):
             raise ValueError("normalize must be an object with mean, var, epsilon, clip")
         mean, var = (spec.get(k) for k in ("mean", "var"))
-        numbers = all(isinstance(v, list) and len(v) == size and all(_finite(x) for x in v) for v in (mean, var))
+        numbers = all(isinstance(v, list) and len(v) == size and all(finite_number(x) for x in v) for v in (mean, var))
         if not numbers or min(var) < 0:
             raise ValueError(f"normalize.mean and normalize.var must be lists of {size} finite numbers (var >= 0)")
         mean, var = np.array(mean, dtype=np.float64), np.array(var, dtype=np.float64)
@@ -110,6 +110,17 @@ class PolicyEnv:
         return spec
 
 
+def run_env(config: dict[str, Any]) -> PolicyEnv:
+    """The env a ``scara-train`` run trained in, from its config (``config.json``): its base (the residual env's, or
+    ``none``: the track env with the residual task's reward), period and reward scale."""
+    kwargs = {k: config.get(k, TASK_DEFAULTS[k]) for k in ("control_dt", "position_scale")}
+    base = config.get("base", BASE_CONTROLLER)
+    if base == NO_BASE:
+        reward = {k: TASK_DEFAULTS[k] for k in ("orientation_scale", "reward_weights")}
+        return PolicyEnv(scara_gym.ENV_ID, {**reward, **kwargs})
+    return PolicyEnv(scara_gym.RESIDUAL_ENV_ID, {"base": base, **kwargs})
+
+
 def _check_task(spec: dict[str, Any]) -> None:
     """ValueError naming the first bad setting of a policy's task: a registered base (never an import path: a
     file must not make this import code), a period of whole physics steps, ρ of four positive numbers."""
@@ -123,12 +134,8 @@ def _check_task(spec: dict[str, Any]) -> None:
         raise ValueError(f"residual_scale must be one positive number or four, got {rho!r}")
 
 
-def _finite(value: Any) -> bool:
-    return isinstance(value, int | float) and not isinstance(value, bool) and bool(np.isfinite(value))
-
-
 def _positive(value: Any) -> bool:
-    return _finite(value) and value > 0
+    return finite_number(value) and value > 0
 
 
 def parse_env_kwargs(text: str) -> dict[str, Any]:

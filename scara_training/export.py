@@ -20,10 +20,8 @@ from typing import Any
 import numpy as np
 
 from scara_evals.output import atomic_write_bytes, atomic_write_text
-from scara_policies.features import CONTROL_DT
 from scara_policies.policy import FORMAT, JSON_FILE, VERSION, WEIGHTS_FILE
-from scara_policies.sidecar import Normalizer, PolicyEnv, is_zoo_run, read_zoo_run
-from scara_training.residual import BASE_CONTROLLER, POSITION_SCALE, policy_env
+from scara_policies.sidecar import Normalizer, PolicyEnv, is_zoo_run, read_zoo_run, run_env
 
 #: torch activation class name → the policy file's name for it
 ACTIVATIONS = {"ReLU": "relu", "Tanh": "tanh"}
@@ -61,13 +59,6 @@ def actor_layers(model) -> tuple[list, str, str]:
         raise ValueError(f"the actor must alternate Linear layers and one activation ({', '.join(ACTIVATIONS)}); "
                          f"it has {', '.join(type(m).__name__ for m in modules)}")
     return linears, ACTIVATIONS[acts.pop()] if acts else "relu", output
-
-
-def run_env(config: dict[str, Any]) -> PolicyEnv:
-    """The env a scara-train run's ``config`` trained in: its base (the residual env's, or none), period and reward
-    scale."""
-    return policy_env(config.get("base", BASE_CONTROLLER), config.get("control_dt", CONTROL_DT),
-                      config.get("position_scale", POSITION_SCALE))
 
 
 def policy_files(model, config: dict[str, Any], name: str, env: PolicyEnv | None = None,

@@ -31,7 +31,6 @@ from scara_policies.residual_env import (
     TASK_DEFAULTS,
     ResidualFeatures,
 )
-from scara_policies.sidecar import PolicyEnv
 
 __all__ = ["CONTROL_DT", "FEATURE_SCALES", "INTEGRAL_CLIP", "INTEGRAL_SCALE", "N_FEATURES", "POSITION_SCALE",
            "RESIDUAL_SCALE", "Features", "PathPool", "ResidualFeatures", "ResidualPolicy", "REWARD", "TrainingPaths",
@@ -58,14 +57,6 @@ def make_env(base: str = BASE_CONTROLLER, **overrides: Any) -> gym.Env:
         plain = {k: v for k, v in TASK_DEFAULTS.items() if k != "residual_scale"}
         return gym.make(scara_gym.ENV_ID, **{**plain, **overrides})
     return gym.make(scara_gym.RESIDUAL_ENV_ID, base=base, **overrides)
-
-
-def policy_env(base: str, control_dt: float, position_scale: float) -> PolicyEnv:
-    """The env a training run's policy acts in (what its policy file records)."""
-    if base == NO_BASE:
-        return PolicyEnv(scara_gym.ENV_ID, {**REWARD, "control_dt": control_dt, "position_scale": position_scale})
-    return PolicyEnv(scara_gym.RESIDUAL_ENV_ID, {"base": base, "control_dt": control_dt,
-                                                 "position_scale": position_scale})
 
 
 class TrainingPaths(gym.Wrapper):

@@ -53,11 +53,12 @@ from scara_evals.output import (
     require_extra,
 )
 from scara_policies.policy import JSON_FILE, WEIGHTS_FILE, from_model
+from scara_policies.sidecar import run_env
 from scara_training import config as settings
 from scara_training.config import ALGOS, TrainConfig
 from scara_training.eval_events import write_evaluations
 from scara_training.export import export
-from scara_training.residual import NO_BASE, TrainingPaths, make_env, policy_env, zero_last_layer
+from scara_training.residual import NO_BASE, TrainingPaths, make_env, zero_last_layer
 
 STATE, CHECKPOINTS, LOCK = "state.json", "checkpoints", ".scara-train.lock"
 STATE_VERSION = 2  #: 2: state.json records the SHA-256 of the checkpoint's pickles (1: none)
@@ -116,7 +117,7 @@ def evaluate(model, config: TrainConfig, quick: bool = False) -> dict[str, Any]:
     from scara_gym.trajectory import random_path
 
     rng = np.random.default_rng(config.eval_path_seed)
-    policy = from_model(model, policy_env(config.base, config.control_dt, config.position_scale))
+    policy = from_model(model, run_env(config.to_dict()))
     runs = [("report", None, 3.0)]
     for i in range(0 if quick else config.eval_paths):
         runs.append((f"heldout{i}", random_path(rng), float(rng.uniform(1.0, 5.0))))

@@ -6,7 +6,8 @@ features as its observation.
   no payload knowledge), made fresh per env.
 - **Action**: a ∈ [−1, 1]⁴ adds a · ρ · τ_max, ρ = ``residual_scale`` (default :data:`RESIDUAL_SCALE`).
 - **Observation**: :class:`~scara_policies.features.Features` of the track env's observation (millimetre errors
-  O(1) and the episode's error integral, reset with the episode), float32, size :data:`N_FEATURES`.
+  O(1), the episode's error integral and, with ``history=H``, the last H periods' errors; reset with the episode),
+  float32, size :data:`~scara_policies.features.N_FEATURES` (+ 12·H).
 - **Reward**: the track env's terms with the residual task's settings (:data:`TASK_DEFAULTS`).
 
 Every other ``Scara-Track-v0`` kwarg (payload, paths, noise, window, rendering) passes through unchanged.
@@ -22,7 +23,7 @@ import numpy as np
 
 import scara_baselines
 from scara_gym.env import ScaraTrackEnv
-from scara_policies.features import CONTROL_DT, N_FEATURES, Features
+from scara_policies.features import CONTROL_DT, Features, check_history
 
 BASE_CONTROLLER = "inverse_dynamics"  #: the inner controller the residual is added to
 NO_BASE = "none"  #: a training run's base for plain RL: torques directly on Scara-Track-v0
@@ -39,10 +40,10 @@ class ResidualFeatures(gym.ObservationWrapper):
     """The residual env's observation: :class:`Features` of the base observation (their integral reset with the
     episode)."""
 
-    def __init__(self, env: gym.Env) -> None:
+    def __init__(self, env: gym.Env, history: int = 0) -> None:
         super().__init__(env)
-        self.features = Features(env.unwrapped.control_dt)
-        self.observation_space = gym.spaces.Box(-np.inf, np.inf, (N_FEATURES,), np.float32)
+        self.features = Features(env.unwrapped.control_dt, history=history)
+        self.observation_space = gym.spaces.Box(-np.inf, np.inf, (self.features.size,), np.float32)
 
     def reset(self, **kwargs):
         self.features.reset()
@@ -53,12 +54,14 @@ class ResidualFeatures(gym.ObservationWrapper):
         return self.features(observation)
 
 
-def make(base: str = BASE_CONTROLLER, **kwargs: Any) -> gym.Env:
-    """The residual env on the controller ``base`` (a name of :func:`scara_baselines.names`); ``kwargs``: any
-    ``Scara-Track-v0`` kwarg but ``inner_controller``, over :data:`TASK_DEFAULTS`."""
+def make(base: str = BASE_CONTROLLER, history: int = 0, **kwargs: Any) -> gym.Env:
+    """The residual env on the controller ``base`` (a name of :func:`scara_baselines.names`), its features with
+    ``history`` past periods; ``kwargs``: any ``Scara-Track-v0`` kwarg but ``inner_controller``, over
+    :data:`TASK_DEFAULTS`."""
     if not isinstance(base, str) or base not in scara_baselines.names():
         raise ValueError(f"base must be one of {', '.join(scara_baselines.names())}, got {base!r}")
+    check_history(history)
     if "inner_controller" in kwargs:
         raise ValueError("inner_controller is not a Scara-Residual-v0 kwarg: name the controller with base=")
     settings = {**TASK_DEFAULTS, **kwargs}
-    return ResidualFeatures(ScaraTrackEnv(inner_controller=scara_baselines.make(base), **settings))
+    return ResidualFeatures(ScaraTrackEnv(inner_controller=scara_baselines.make(base), **settings), history)

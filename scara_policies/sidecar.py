@@ -24,12 +24,14 @@ import scara_baselines
 import scara_gym
 from scara_gym.env import substeps
 from scara_gym.mjcf import TIMESTEP
-from scara_policies.features import Features, RawObservation, finite_number
+from scara_policies.features import Features, RawObservation, check_history, finite_number
 from scara_policies.residual_env import BASE_CONTROLLER, NO_BASE, TASK_DEFAULTS
 
 ENV_IDS = (scara_gym.ENV_ID, scara_gym.RESIDUAL_ENV_ID)
-#: kwargs of the training env that a policy's task keeps in evaluation
-POLICY_KEYS = ("base", "control_dt", "residual_scale", "position_scale", "orientation_scale", "reward_weights")
+#: kwargs of the training env that a policy's task keeps in evaluation (``history`` shapes the features only: a
+#: policy file records it in its features, not in its env)
+POLICY_KEYS = ("base", "control_dt", "residual_scale", "position_scale", "orientation_scale", "reward_weights",
+               "history")
 
 
 @dataclass(frozen=True)
@@ -77,8 +79,10 @@ class PolicyEnv:
         kwargs = self.kwargs or {}
         if not isinstance(kwargs, dict):
             raise ValueError(f"env kwargs must be a mapping, got {type(kwargs).__name__}")
-        if "base" in kwargs and self.env_id != scara_gym.RESIDUAL_ENV_ID:
-            raise ValueError(f"base is a {scara_gym.RESIDUAL_ENV_ID} kwarg, not one of {self.env_id}")
+        for key in ("base", "history"):
+            if key in kwargs and self.env_id != scara_gym.RESIDUAL_ENV_ID:
+                raise ValueError(f"{key} is a {scara_gym.RESIDUAL_ENV_ID} kwarg, not one of {self.env_id}")
+        check_history(kwargs.get("history", 0))
         _check_task(self.spec())
 
     def strict(self) -> PolicyEnv:
@@ -96,11 +100,11 @@ class PolicyEnv:
     def features(self) -> Features | RawObservation:
         """What the policy observes: the residual features, or the track env's observation as it is."""
         dt = float(self.spec()["control_dt"])
-        return Features(dt) if self.residual else RawObservation(dt)
+        return Features(dt, history=(self.kwargs or {}).get("history", 0)) if self.residual else RawObservation(dt)
 
     def spec(self) -> dict[str, Any]:
         """A policy file's ``env`` entry: the task's kwargs (:data:`POLICY_KEYS`), the base as ``inner_controller``."""
-        kwargs = {k: v for k, v in (self.kwargs or {}).items() if k in POLICY_KEYS}
+        kwargs = {k: v for k, v in (self.kwargs or {}).items() if k in POLICY_KEYS and k != "history"}
         if not self.residual:
             return {"control_dt": TIMESTEP, **kwargs}
         spec = {**TASK_DEFAULTS, "base": BASE_CONTROLLER, **kwargs}
@@ -118,7 +122,8 @@ def run_env(config: dict[str, Any]) -> PolicyEnv:
     if base == NO_BASE:
         reward = {k: TASK_DEFAULTS[k] for k in ("orientation_scale", "reward_weights")}
         return PolicyEnv(scara_gym.ENV_ID, {**reward, **kwargs})
-    return PolicyEnv(scara_gym.RESIDUAL_ENV_ID, {"base": base, **kwargs})
+    history = {"history": config["history"]} if config.get("history") else {}
+    return PolicyEnv(scara_gym.RESIDUAL_ENV_ID, {"base": base, **kwargs, **history})
 
 
 def _check_task(spec: dict[str, Any]) -> None:

@@ -28,7 +28,7 @@ from typing import Any, get_args, get_origin, get_type_hints
 import scara_baselines
 from scara_gym.env import substeps
 from scara_gym.mjcf import TIMESTEP
-from scara_policies.features import CONTROL_DT
+from scara_policies.features import CONTROL_DT, MAX_HISTORY
 from scara_policies.residual_env import BASE_CONTROLLER
 from scara_training.residual import NO_BASE, POSITION_SCALE
 
@@ -108,6 +108,14 @@ class TrainConfig:
                                "or from an SB3 .zip with --trust-pickle; unset: a new model (the zero residual)",
                                metavar="RUN")
     quick_eval: bool = setting(False, "evaluate on a 1 s window of the report scenario only (smoke tests)")
+    history: int = setting(0, "past control periods the residual features hold (12 numbers each: the error, joint "
+                           "error and joint velocity error of that period); 0: none, as the first version",
+                           Bound(lambda v: 0 <= v <= MAX_HISTORY, f"in [0, {MAX_HISTORY}]"))
+    train_freq: int = setting(1, "env steps (of each env) between two updates (SAC, TD3)", AT_LEAST_1)
+    gradient_steps: int = setting(1, "gradient steps of an update (SAC, TD3): with train_freq and n_envs the "
+                                  "update-to-data ratio, gradient_steps / (train_freq · n_envs)", AT_LEAST_1)
+    torch_threads: int = setting(1, "torch's intra-op threads (1 measured fastest here for these small nets: "
+                                 "docs/training.md#speed); 0: torch's own default", AT_LEAST_0)
     base: str = setting(BASE_CONTROLLER, "the controller the policy's residual is added to (Scara-Residual-v0's "
                         "base), or none: plain RL, torques directly (Scara-Track-v0 at control_dt)",
                         Bound(lambda v: v in BASES, "one of " + ", ".join(BASES)), metavar="NAME|none")
@@ -119,6 +127,9 @@ class TrainConfig:
                 raise ValueError(f"{f.name} ({option(f.name)}) {problem}, got {getattr(self, f.name)!r}"
                                  f"{_type_note(f, getattr(self, f.name))}")
             object.__setattr__(self, f.name, value)
+        if self.base == NO_BASE and self.history:
+            raise ValueError(f"history ({option('history')}) belongs to the residual features; with base none the "
+                             f"policy observes the track env's observation, got {self.history!r}")
         if int(round(self.window / self.control_dt)) < 1:  # scara_gym.episode.check_settings' rule, up front
             raise ValueError(f"window ({option('window')}) must hold at least one control period "
                              f"({self.control_dt} s), got {self.window!r}")
@@ -172,7 +183,8 @@ class TrainConfig:
 NAMES = tuple(f.name for f in dataclasses.fields(TrainConfig))
 #: the settings a config.json of an older scara-train may lack, with the value its run trained with
 LEGACY: Mapping[str, Any] = {"quick_eval": False, "init": None, "zero_payload_fraction": 0.0,
-                             "position_scale": POSITION_SCALE, "control_dt": CONTROL_DT, "base": BASE_CONTROLLER}
+                             "position_scale": POSITION_SCALE, "control_dt": CONTROL_DT, "base": BASE_CONTROLLER,
+                             "history": 0, "train_freq": 1, "gradient_steps": 1, "torch_threads": 0}
 
 
 def option(name: str) -> str:

@@ -25,6 +25,7 @@ checkpoint (exit code 130 / 143); a second one drops the steps since the previou
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
 import hashlib
 import io
@@ -88,8 +89,9 @@ def train_env_factory(config: TrainConfig, rank: int, in_worker: bool = False):
                     signal.signal(sig, signal.SIG_IGN)
         rng = np.random.default_rng(config.train_path_seed)
         paths = [random_path(rng) for _ in range(config.n_train_paths)]
+        history = {"history": config.history} if config.history else {}
         env = make_env(config.base, window=config.window, position_scale=config.position_scale,
-                       control_dt=config.control_dt)
+                       control_dt=config.control_dt, **history)
         # Monitor: episode reward/length for the TensorBoard curve
         env = Monitor(TrainingPaths(env, paths, payload_range=config.payload_range,
                                     zero_payload_fraction=config.zero_payload_fraction))
@@ -142,12 +144,13 @@ def make_model(config: TrainConfig, env, tb: Path | None):
     common = {"seed": config.seed, "device": "cpu", "verbose": 0, "learning_rate": config.learning_rate,
               "tensorboard_log": str(tb) if tb else None, "gamma": config.gamma}
     net = list(config.net)
+    off_policy = {"batch_size": config.batch_size, "buffer_size": config.buffer_size, "train_freq": config.train_freq,
+                  "gradient_steps": config.gradient_steps, "learning_starts": config.learning_starts,
+                  "policy_kwargs": {"net_arch": net}}
     if algo == "sac":
-        model = SAC("MlpPolicy", env, batch_size=config.batch_size, buffer_size=config.buffer_size,
-                    learning_starts=config.learning_starts, policy_kwargs={"net_arch": net}, **common)
+        model = SAC("MlpPolicy", env, **off_policy, **common)
     elif algo == "td3":
-        model = TD3("MlpPolicy", env, batch_size=config.batch_size, buffer_size=config.buffer_size,
-                    learning_starts=config.learning_starts, policy_kwargs={"net_arch": net}, **common)
+        model = TD3("MlpPolicy", env, **off_policy, **common)
     elif algo == "ppo":
         model = PPO("MlpPolicy", env, n_steps=1024, batch_size=64, policy_kwargs={"net_arch": net}, **common)
     else:
@@ -576,7 +579,7 @@ def train(config: TrainConfig, out: Path, resume: bool = False, progress: bool =
     out = Path(out)
     if config.init and not resume:
         init_source(config.init, trust_pickle)
-    with StopSignals(mode="raise") as stop:
+    with StopSignals(mode="raise") as stop, torch_threads(config.torch_threads):
         run = Run.open(out, config, stop, trust_pickle) if resume else Run.create(out, config, stop, trust_pickle)
         try:
             at_a_step = run.learn(progress)
@@ -585,6 +588,20 @@ def train(config: TrainConfig, out: Path, resume: bool = False, progress: bool =
             return run.summary(abandoned=not at_a_step)
         finally:
             run.close()
+
+
+@contextlib.contextmanager
+def torch_threads(n: int):
+    """torch's intra-op thread count set to ``n`` (0: left as it is) for the block, then restored."""
+    import torch
+
+    before = torch.get_num_threads()
+    if n:
+        torch.set_num_threads(n)
+    try:
+        yield
+    finally:
+        torch.set_num_threads(before)
 
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:

@@ -18,13 +18,6 @@ from scara_gym import dynamics
 from scara_gym.params import DYNAMIC_PARAMETER_NAMES, dynamic_parameters
 
 
-def _tracking(ctrl: Controller, t: np.ndarray, q: np.ndarray, qd: np.ndarray):
-    """(q_d, q̇_d, q̈_d, q̃, q̃̇) of the arms at times t: the joint reference and the errors (N, 4) each."""
-    rows = ctrl._rows(t)
-    qr, vr, ar = rows[:, 0:4], rows[:, 4:8], rows[:, 8:12]
-    return qr, vr, ar, qr - q, vr - qd
-
-
 def _start_inertia(ctrl: Controller, arms: np.ndarray) -> np.ndarray:
     """b̂_ii, the diagonal of the nominal B̂(q_d(0)) at the start of each arm's reference (len(arms), 4): the decoupled
     joint inertias [kg m², kg m², kg, kg m²] the per-joint gains are placed on."""
@@ -302,26 +295,36 @@ class Adaptive(Controller):
         adapted_indices(self.adapted)  # an unknown name fails at construction
 
     def _allocate(self, n: int) -> None:
-        self._lam, self._kd = diag4(self.lam, "lam"), diag4(self.kd, "kd")
+        self._lam, self._kd = _floats(self.lam, "lam"), _floats(self.kd, "kd")
         kpi = np.asarray(self.k_pi, dtype=float)
         if kpi.shape != (14,) or not (kpi > 0).all():
             raise ValueError(f"k_pi must hold 14 positive numbers, got {self.k_pi!r}")
-        self._adapted = adapted_indices(self.adapted)
-        self._gain = self.dt / kpi[self._adapted]  # dt K_π,s⁻¹
+        self._adapted = adapted_indices(self.adapted).tolist()
+        self._gain = (self.dt / kpi[self._adapted]).tolist()  # dt K_π,s⁻¹
         self.pi_hat = np.zeros((n, len(kpi)))
 
     def _reset_arms(self, arms: np.ndarray) -> None:
         self.pi_hat[arms] = [dynamic_parameters(self.tasks[i].params) for i in arms.tolist()]
 
-    def torque(self, t, q, qd):
-        _, vr, ar, e, ev = _tracking(self, t, q, qd)
-        lam = self._lam
-        sigma = ev + lam * e
-        Y = dynamics.regressor_rows(q, qd, vr + lam * e, ar + lam * ev, self.params)
-        tau = np.einsum("nij,nj->ni", Y, self.pi_hat) + self._kd * sigma
-        s = self._adapted
-        if len(s):
-            self.pi_hat[:, s] += self._gain * np.einsum("nij,ni->nj", Y[:, :, s], sigma)
+    def law(self, arm, q, qd, ref, xp):
+        lam, kd = self._lam, self._kd
+        e = [ref[j] - q[j] for j in range(4)]
+        ev = [ref[4 + j] - qd[j] for j in range(4)]
+        sigma = [ev[j] + lam[j] * e[j] for j in range(4)]
+        qd_r = [ref[4 + j] + lam[j] * e[j] for j in range(4)]
+        qdd_r = [ref[8 + j] + lam[j] * ev[j] for j in range(4)]
+        y = dynamics.regressor_terms(xp.cos(q[1]), xp.sin(q[1]), qd, qd_r, qdd_r, self.params)
+        pi = self._per_arm(self.pi_hat, arm)
+        yp = [0.0] * 4
+        for (i, j), value in y.items():
+            yp[i] = yp[i] + value * pi[j]
+        tau = [yp[i] + kd[i] * sigma[i] for i in range(4)]
+        for s, gain in zip(self._adapted, self._gain, strict=True):  # π̂̇_s = K_π,s⁻¹ Y_sᵀ σ, after τ used π̂
+            rate = 0.0
+            for i in range(4):
+                if (i, s) in y:
+                    rate = rate + y[(i, s)] * sigma[i]
+            self.pi_hat[arm, s] += gain * rate
         return tau
 
     def log_state(self) -> dict[str, np.ndarray]:

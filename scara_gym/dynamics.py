@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -184,45 +184,44 @@ def regressor(q: np.ndarray, qd: np.ndarray, qd_r: np.ndarray, qdd_r: np.ndarray
     return regressor_rows(*rows, params)[0]
 
 
-def regressor_rows(q: np.ndarray, qd: np.ndarray, qd_r: np.ndarray, qdd_r: np.ndarray,
-                   params: ScaraParams) -> np.ndarray:
-    """Y for the rows of (N, 4) arrays: (N, 4, 14), unchecked (arms share the geometry and gears of ``params``)."""
-    t2 = q[:, 1]
-    w1, w2 = qd[:, 0], qd[:, 1]
-    v1, v2, v3, v4 = qd_r.T
-    u1, u2, u3, u4 = qdd_r.T
+def regressor_terms(c2, s2, qd, qd_r, qdd_r, params: ScaraParams) -> dict[tuple[int, int], Any]:
+    """The non-zero entries (row, column) → value of Y(q, q̇, q̇_r, q̈_r), written once for Python floats (one arm)
+    and (N,) numpy columns (N arms): ``c2, s2`` = cos θ2, sin θ2; ``qd, qd_r, qdd_r`` 4 floats or 4 columns each."""
+    w1, w2 = qd[0], qd[1]
+    v1, v2, v3, v4 = qd_r
+    u1, u2, u3, u4 = qdd_r
     p = params
     a1, a2, l1, l2, g0 = p.a1, p.a2, p.l1, p.l2, p.gravity
     k1, k2, k3, k4 = (k * k for k in p.gear_ratios)
-    c2, s2 = np.cos(t2), np.sin(t2)
     cor1 = -s2 * w2 * v1 - s2 * (w1 + w2) * v2  # row 1 of C q̇_r per unit β
     cor2 = s2 * w1 * v1  # row 2
     u12 = u1 + u2
     wrist = u12 - u4
+    return {
+        (0, 0): l1 * l1 * u1, (0, 1): u1, (0, 2): k1 * u1, (0, 3): k1 * v1,
+        (0, 4): (a1 * a1 + l2 * l2 + 2.0 * a1 * l2 * c2) * u1 + (l2 * l2 + a1 * l2 * c2) * u2 + a1 * l2 * cor1,
+        (1, 4): (l2 * l2 + a1 * l2 * c2) * u1 + l2 * l2 * u2 + a1 * l2 * cor2,
+        (0, 5): u12, (1, 5): u12, (1, 6): k2 * u2, (1, 7): k2 * v2,
+        (0, 8): (a1 * a1 + a2 * a2 + 2.0 * a1 * a2 * c2) * u1 + (a2 * a2 + a1 * a2 * c2) * u2 + a1 * a2 * cor1,
+        (1, 8): (a2 * a2 + a1 * a2 * c2) * u1 + a2 * a2 * u2 + a1 * a2 * cor2,
+        (2, 8): u3 - g0, (2, 9): k3 * u3, (2, 10): k3 * v3,
+        (0, 11): wrist, (1, 11): wrist, (3, 11): -wrist, (3, 12): k4 * u4, (3, 13): k4 * v4,
+    }
+
+
+def regressor_rows(q: np.ndarray, qd: np.ndarray, qd_r: np.ndarray, qdd_r: np.ndarray,
+                   params: ScaraParams) -> np.ndarray:
+    """Y for the rows of (N, 4) arrays: (N, 4, 14), unchecked (arms share the geometry and gears of ``params``)."""
+    t2 = q[:, 1]
+    terms = regressor_terms(np.cos(t2), np.sin(t2), qd.T, qd_r.T, qdd_r.T, params)
     y = np.zeros((len(q), 4, N_DYNAMIC_PARAMETERS))
-    y[:, 0, 0] = l1 * l1 * u1
-    y[:, 0, 1] = u1
-    y[:, 0, 2] = k1 * u1
-    y[:, 0, 3] = k1 * v1
-    y[:, 0, 4] = (a1 * a1 + l2 * l2 + 2.0 * a1 * l2 * c2) * u1 + (l2 * l2 + a1 * l2 * c2) * u2 + a1 * l2 * cor1
-    y[:, 1, 4] = (l2 * l2 + a1 * l2 * c2) * u1 + l2 * l2 * u2 + a1 * l2 * cor2
-    y[:, 0, 5] = y[:, 1, 5] = u12
-    y[:, 1, 6] = k2 * u2
-    y[:, 1, 7] = k2 * v2
-    y[:, 0, 8] = (a1 * a1 + a2 * a2 + 2.0 * a1 * a2 * c2) * u1 + (a2 * a2 + a1 * a2 * c2) * u2 + a1 * a2 * cor1
-    y[:, 1, 8] = (a2 * a2 + a1 * a2 * c2) * u1 + a2 * a2 * u2 + a1 * a2 * cor2
-    y[:, 2, 8] = u3 - g0
-    y[:, 2, 9] = k3 * u3
-    y[:, 2, 10] = k3 * v3
-    y[:, 0, 11] = y[:, 1, 11] = wrist
-    y[:, 3, 11] = -wrist
-    y[:, 3, 12] = k4 * u4
-    y[:, 3, 13] = k4 * v4
+    for (i, j), value in terms.items():
+        y[:, i, j] = value
     return y
 
 
 __all__ = [
     "N_DYNAMIC_PARAMETERS", "coriolis", "dynamic_parameters", "forward_dynamics", "friction", "gravity",
     "arm_constants", "inertia", "inertia_diagonal_list", "inertia_diagonal_rows", "inverse_dynamics",
-    "inverse_dynamics_list", "inverse_dynamics_terms", "nonlinear", "regressor", "regressor_rows",
+    "inverse_dynamics_list", "inverse_dynamics_terms", "nonlinear", "regressor", "regressor_rows", "regressor_terms",
 ]

@@ -30,6 +30,9 @@ SCENARIOS: dict[str, dict[str, Any]] = {
               "mode": "policy"},
     "random": {"description": "seeded random paths with payloads drawn in [1, 5] kg, unknown",
                "env": {"trajectory": "random", "payload_range": (1.0, 5.0)}, "seeds": 5, "mode": "inner"},
+    "random_empty": {"description": "the random scenario's paths without payload: the nominal model is exact (a "
+                                    "learned residual must stay out of the way)",
+                     "env": {"trajectory": "random", "payload_mass": 0.0}, "seeds": 5, "mode": "inner"},
     "sweep": {"description": "the report's path with payloads 0..6 kg, unknown (RMS error against payload)",
               "env": {}, "seeds": 1, "mode": "inner", "payloads": (0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0)},
     # robustness (scara_gym.disturbances; not in scara-eval's default list)

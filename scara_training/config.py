@@ -107,6 +107,8 @@ class TrainConfig:
     init: str | None = setting(None, "start from this run folder's best model (fine-tuning; fresh replay buffer), "
                                "or from an SB3 .zip with --trust-pickle; unset: a new model (the zero residual)",
                                metavar="RUN")
+    eval_at_start: bool = setting(False, "evaluate the new model at step 0 too (for a residual: the base controller "
+                                  "itself), so that the best model is never worse than it on the evaluation paths")
     quick_eval: bool = setting(False, "evaluate on a 1 s window of the report scenario only (smoke tests)")
     history: int = setting(0, "past control periods the residual features hold (12 numbers each: the error, joint "
                            "error and joint velocity error of that period); 0: none, as the first version",
@@ -184,7 +186,7 @@ NAMES = tuple(f.name for f in dataclasses.fields(TrainConfig))
 #: the settings a config.json of an older scara-train may lack, with the value its run trained with
 LEGACY: Mapping[str, Any] = {"quick_eval": False, "init": None, "zero_payload_fraction": 0.0,
                              "position_scale": POSITION_SCALE, "control_dt": CONTROL_DT, "base": BASE_CONTROLLER,
-                             "history": 0, "train_freq": 1, "gradient_steps": 1, "torch_threads": 0}
+                             "history": 0, "eval_at_start": False, "train_freq": 1, "gradient_steps": 1, "torch_threads": 0}
 
 
 def option(name: str) -> str:

@@ -321,7 +321,7 @@ class Run:
             atomic_write_text(tmp / "config.json", _json(config.to_dict()))
             run = cls(tmp, config, lock, stop, trust_pickle=trust_pickle, name=out.name)
             run.model = run._new_model(tb=out / "tb")
-            if config.init:  # fine-tuning keeps the starting model unless it finds a better one
+            if config.init or config.eval_at_start:  # the best model is then never worse than the start
                 run.record(0)
             run.checkpoint()
             stop.set_mode("hold")  # from the rename on, the run exists: a signal only asks it to stop

@@ -21,6 +21,7 @@ from scara_evals.metrics import metrics
 from scara_evals.rollout import rollout
 from scara_training import run
 from scara_training.config import TrainConfig
+from scara_policies.residual_env import TASK_DEFAULTS
 from scara_training.residual import N_FEATURES, ResidualPolicy, env_kwargs, make_env, zero_last_layer
 
 TRACKING = ("pos_rms_mm", "pos_max_mm", "pos_rms_mm_x", "pos_rms_mm_y", "pos_rms_mm_z", "ori_rms_mrad",
@@ -371,3 +372,21 @@ def test_plain_rl_trains_on_torques_and_its_policy_file_says_so(tmp_path):
     log = rollout(policy, seed=0, payload_mass=3.0, hold_time=0.5, window=1.0, **kwargs)
     assert log.control_dt == 0.01 and np.isfinite(metrics(log)["pos_rms_mm"])
     assert np.isfinite(summary["best_mean_pos_rms_mm"])
+
+
+def test_eval_at_start_measures_the_base_controller_itself(tmp_path):
+    """Step 0 of a new residual run is the zero residual: its evaluation is the base controller's own rollout (the
+    best model can then never be worse than the base on the evaluation paths)."""
+    cfg = TrainConfig(base="adaptive", eval_at_start=True, steps=30, learning_starts=1000, eval_every=10_000,
+                      checkpoint_every=10_000, quick_eval=True, n_train_paths=1, window=0.5, buffer_size=1000,
+                      batch_size=16, net=[8])
+    run.train(cfg, tmp_path / "run", progress=False)
+    history = json.loads((tmp_path / "run" / "eval.json").read_text())
+    assert [h["steps"] for h in history] == [0]
+
+    def zero(obs, info):
+        return np.zeros(4, np.float32)
+
+    log = rollout(zero, seed=0, name="report", payload_mass=3.0, hold_time=0.5, window=1.0,
+                  inner_controller=scara_baselines.make("adaptive"), **TASK_DEFAULTS)
+    assert history[0]["report"]["pos_rms_mm"] == metrics(log)["pos_rms_mm"]

@@ -186,7 +186,8 @@ NAMES = tuple(f.name for f in dataclasses.fields(TrainConfig))
 #: the settings a config.json of an older scara-train may lack, with the value its run trained with
 LEGACY: Mapping[str, Any] = {"quick_eval": False, "init": None, "zero_payload_fraction": 0.0,
                              "position_scale": POSITION_SCALE, "control_dt": CONTROL_DT, "base": BASE_CONTROLLER,
-                             "history": 0, "eval_at_start": False, "train_freq": 1, "gradient_steps": 1, "torch_threads": 0}
+                             "history": 0, "eval_at_start": False, "train_freq": 1, "gradient_steps": 1,
+                             "torch_threads": 0}
 
 
 def option(name: str) -> str:

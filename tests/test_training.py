@@ -19,9 +19,9 @@ import scara_baselines
 import scara_policies
 from scara_evals.metrics import metrics
 from scara_evals.rollout import rollout
+from scara_policies.residual_env import TASK_DEFAULTS
 from scara_training import run
 from scara_training.config import TrainConfig
-from scara_policies.residual_env import TASK_DEFAULTS
 from scara_training.residual import N_FEATURES, ResidualPolicy, env_kwargs, make_env, zero_last_layer
 
 TRACKING = ("pos_rms_mm", "pos_max_mm", "pos_rms_mm_x", "pos_rms_mm_y", "pos_rms_mm_z", "ori_rms_mrad",

@@ -8,18 +8,55 @@ TORCH  ?= torch==2.13.0
 
 export MUJOCO_GL ?= egl
 
-.PHONY: test lint eval figures bench docs clean train train-scratch results benchmark
+.PHONY: test lint eval figures bench docs clean train train-seeds train-ablation train-scratch train-residual-id results \
+        benchmark ablation
 
-# The shipped residual policy: a fixed-seed SAC run (reward scale σ_p = 1 mm), then a fine-tuning run from its best
-# model with a sharper reward (σ_p = 0.2 mm); the fine-tuned best model is copied to scara_policies/residual-id, exported to
-# the safe format scara-eval loads (policy.json + policy.safetensors), then measured.
-TRAIN_STEPS ?= 120000
-FINE_STEPS  ?= 40000
+# The shipped method (docs/training.md#the-shipped-method): a SAC residual on the adaptive controller, the settings of
+# TRAIN_CONFIG; `train` trains seed 0 (under 10 min here) into scara_policies/residual-adaptive, `train-seeds` seeds 1-4
+# into scara_policies/residual-adaptive-seeds/seed-K (the five runs the benchmark's statistics are over).
+TRAIN_CONFIG ?= scara_training/configs/residual_adaptive.toml
+SHIPPED_FILES := config.json eval.json summary.json policy.json policy.safetensors
 train: $(STAMP)
+	rm -rf runs/residual-adaptive
+	$(VENV)/bin/scara-train --config $(TRAIN_CONFIG) --out runs/residual-adaptive --seed 0 --no-progress
+	rm -rf scara_policies/residual-adaptive && mkdir -p scara_policies/residual-adaptive
+	cd runs/residual-adaptive && cp $(SHIPPED_FILES) model.zip ../../scara_policies/residual-adaptive/
+
+SEEDS ?= 1 2 3 4
+train-seeds: $(STAMP)
+	for k in $(SEEDS); do \
+	  rm -rf runs/residual-adaptive-seed-$$k && \
+	  $(VENV)/bin/scara-train --config $(TRAIN_CONFIG) --out runs/residual-adaptive-seed-$$k --seed $$k --no-progress && \
+	  rm -rf scara_policies/residual-adaptive-seeds/seed-$$k && mkdir -p scara_policies/residual-adaptive-seeds/seed-$$k && \
+	  (cd runs/residual-adaptive-seed-$$k && cp $(SHIPPED_FILES) ../../scara_policies/residual-adaptive-seeds/seed-$$k/) \
+	  || exit 1; done
+
+# The ablation (docs/training.md#ablation): the shipped settings with one thing changed each, seed 0, into
+# scara_policies/ablation/NAME: no history; the residual on inverse dynamics; on computed torque + integral.
+ABLATION := residual-adaptive-h0:--history=0 residual-id-h4:--base=inverse_dynamics \
+            residual-cti-h4:--base=computed_torque_integral
+train-ablation: $(STAMP)
+	for spec in $(ABLATION); do name=$${spec%%:*}; opt=$${spec#*:}; \
+	  rm -rf runs/ablation-$$name && \
+	  $(VENV)/bin/scara-train --config $(TRAIN_CONFIG) $$opt --out runs/ablation-$$name --seed 0 --no-progress && \
+	  rm -rf scara_policies/ablation/$$name && mkdir -p scara_policies/ablation/$$name && \
+	  (cd runs/ablation-$$name && cp $(SHIPPED_FILES) ../../scara_policies/ablation/$$name/) || exit 1; done
+
+# Plain RL from scratch, the number that shows what the model-based prior is worth: the same algorithm, budget and
+# settings as `train`, acting on torques directly (Scara-Track-v0 at the residual's 10 ms, --base none).
+train-scratch: $(STAMP)
+	rm -rf runs/scratch-sac
+	$(VENV)/bin/scara-train --config $(TRAIN_CONFIG) --base none --history 0 --out runs/scratch-sac --seed 0 \
+	   --no-progress
+	rm -rf scara_policies/scratch-sac && mkdir -p scara_policies/scratch-sac
+	cd runs/scratch-sac && cp $(SHIPPED_FILES) ../../scara_policies/scratch-sac/
+
+# The first version's policy (residual-id: SAC on inverse dynamics, 120 000 + 40 000 steps fine-tuned), as shipped.
+train-residual-id: $(STAMP)
 	rm -rf runs/residual-id runs/residual-id-fine
-	$(VENV)/bin/scara-train --out runs/residual-id --steps $(TRAIN_STEPS) --seed 0 --no-progress
+	$(VENV)/bin/scara-train --out runs/residual-id --steps 120000 --seed 0 --no-progress
 	$(VENV)/bin/scara-train --out runs/residual-id-fine --init runs/residual-id --position-scale 0.0002 \
-	   --steps $(FINE_STEPS) --seed 0 --no-progress
+	   --steps 40000 --seed 0 --no-progress
 	mkdir -p scara_policies/residual-id
 	cp runs/residual-id-fine/config.json runs/residual-id-fine/model.zip runs/residual-id-fine/eval.json \
 	   runs/residual-id-fine/summary.json scara_policies/residual-id/
@@ -27,18 +64,6 @@ train: $(STAMP)
 	cp runs/residual-id/summary.json scara_policies/residual-id/summary_base.json
 	$(PY) -m scara_training.export scara_policies/residual-id
 	$(PY) -m scara_training.verify scara_policies/residual-id
-
-# Plain RL from scratch, the number that shows what the model-based prior is worth: the same algorithm, budget and
-# schedule as `train`, acting on torques directly (Scara-Track-v0 at the residual's 10 ms, --base none).
-train-scratch: $(STAMP)
-	rm -rf runs/scratch-sac runs/scratch-sac-fine
-	$(VENV)/bin/scara-train --out runs/scratch-sac --base none --steps $(TRAIN_STEPS) --seed 0 --no-progress
-	$(VENV)/bin/scara-train --out runs/scratch-sac-fine --init runs/scratch-sac --base none --position-scale 0.0002 \
-	   --steps $(FINE_STEPS) --seed 0 --no-progress
-	mkdir -p scara_policies/scratch-sac
-	cp runs/scratch-sac-fine/config.json runs/scratch-sac-fine/model.zip runs/scratch-sac-fine/eval.json \
-	   runs/scratch-sac-fine/summary.json scara_policies/scratch-sac/
-	$(PY) -m scara_training.export scara_policies/scratch-sac
 
 $(STAMP): pyproject.toml Makefile
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -77,14 +102,23 @@ results: $(STAMP)
 	$(PY) tools/doc_tables.py
 
 # Every controller and policy on every benchmark scenario, BENCH_SEEDS paths or seeds where a scenario draws them
-# (the committed table: 5, ~13 min on a loaded machine; 20 takes about four times as long): the table of
-# docs/evals.md#the-benchmark (its metrics kept in docs/benchmark_metrics.json).
+# (20: ~40 min here), the shipped method's five seeds as one method (its statistics over seeds x paths): the tables
+# of docs/evals.md#the-benchmark and docs/training.md (its metrics kept in docs/benchmark_metrics.json).
 BENCH_SEEDS ?= 20
-BENCH_SCENARIOS ?= report,nominal,heavy,random,sweep,pick_place,pick_place_random,latency,torque_noise,randomized,force_pulse
+BENCH_SCENARIOS ?= report,nominal,heavy,random,random_empty,sweep,pick_place,pick_place_random,latency,torque_noise,randomized,force_pulse
+BENCH_CONTROLLERS ?= pd_gravity,pid_gravity,inverse_dynamics,computed_torque_integral,robust,robust_eps0.001,os_inverse_dynamics,adaptive,residual-id,scratch-sac
+SEED_FOLDERS := scara_policies/residual-adaptive,scara_policies/residual-adaptive-seeds/seed-1,scara_policies/residual-adaptive-seeds/seed-2,scara_policies/residual-adaptive-seeds/seed-3,scara_policies/residual-adaptive-seeds/seed-4
 benchmark: $(STAMP)
 	$(VENV)/bin/scara-eval --scenarios $(BENCH_SCENARIOS) --seeds $(BENCH_SEEDS) --ik none --no-figures --quiet \
-	   --out results/benchmark --force
+	   --controllers $(BENCH_CONTROLLERS) --method residual-adaptive=$(SEED_FOLDERS) --out results/benchmark --force
 	cp results/benchmark/metrics.json docs/benchmark_metrics.json
+	$(PY) tools/doc_tables.py
+
+# The ablation's policies on the held-out paths (the benchmark has the others): docs/training.md#ablation.
+ablation: $(STAMP)
+	$(VENV)/bin/scara-eval --scenarios random,random_empty --seeds $(BENCH_SEEDS) --ik none --no-figures --quiet \
+	   --controllers none $(foreach p,$(wildcard scara_policies/ablation/*),--policy $(p)) --out results/ablation --force
+	cp results/ablation/metrics.json docs/ablation_metrics.json
 	$(PY) tools/doc_tables.py
 
 clean:

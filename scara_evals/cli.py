@@ -19,6 +19,7 @@ import sys
 import time
 from collections import Counter
 from collections.abc import Sequence
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -266,7 +267,8 @@ def prepare(args: argparse.Namespace) -> Plan:
     scenarios = _select(args.scenarios, list(SCENARIOS), "scenario", "--scenarios")
     folder.check()
     paths = _once_each([str(shipped[c]) for c in controllers if c in shipped] + list(args.policy))
-    methods = parse_methods(args.method, paths, set(scara_baselines.names()) | set(shipped))
+    # a method may take the name of a shipped policy that does not run on its own (its seeds are the method's runs)
+    methods = parse_methods(args.method, paths, set(scara_baselines.names()) | {c for c in controllers if c in shipped})
     runs = [p for method in methods.values() for p in method]
     env = policy_env(args)
     for p in paths + runs:
@@ -398,13 +400,11 @@ def add_statistics(summary: dict, plan: Plan) -> None:
     summary["statistics"] = {s: v for s, v in found.items() if v is not None}
 
 
-def statistics_figures(folder: Path, summary: dict) -> None:
-    """The interval figure of each scenario with statistics into ``folder``."""
-    from scara_evals import plots
-
-    for scenario, stats in summary.get("statistics", {}).items():
-        plots.interval_estimates(stats, f"{scenario}: {SCENARIOS[scenario]['description']}",
-                                 folder / STATISTICS_FIGURE.format(scenario=scenario))
+def statistics_figures(folder: Path, summary: dict) -> list[tuple[str, tuple]]:
+    """The interval figure of each scenario with statistics into ``folder``, as :func:`draw` tasks."""
+    return [("interval_estimates", (stats, f"{scenario}: {SCENARIOS[scenario]['description']}",
+                                    folder / STATISTICS_FIGURE.format(scenario=scenario)))
+            for scenario, stats in summary.get("statistics", {}).items()]
 
 
 def _file_name(label: str) -> str:
@@ -412,38 +412,60 @@ def _file_name(label: str) -> str:
     return re.sub(r"[^\w.-]+", "_", label)
 
 
-def make_figures(folder: Path, summary: dict, logs: dict) -> None:
-    """Every figure the kept logs allow, into ``folder`` (the list: docs/evals.md)."""
+def make_figures(folder: Path, summary: dict, logs: dict, workers: int = 1) -> None:
+    """Every figure the kept logs allow, into ``folder`` (the list: docs/evals.md), drawn by ``workers``
+    processes (the figures are independent; each is written by the process that draws it)."""
+    tasks = figure_tasks(folder, summary, logs) + statistics_figures(folder, summary)
+    if workers <= 1 or len(tasks) <= 1:
+        for task in tasks:
+            draw(task)
+        return
+    ctx = multiprocessing.get_context("forkserver" if os.name == "posix" else "spawn")
+    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
+        for _ in pool.map(draw, tasks):  # (raises the first failure)
+            pass
+
+
+def draw(task: tuple[str, tuple]) -> None:
+    """Draw one figure: (the name of a :mod:`scara_evals.plots` function, its arguments)."""
     from scara_evals import plots
 
+    name, args = task
+    getattr(plots, name)(*args)
+
+
+def figure_tasks(folder: Path, summary: dict, logs: dict) -> list[tuple[str, tuple]]:
+    """The figures the kept logs allow, as :func:`draw` tasks, the slowest first."""
     keys = sorted(logs)  # by name: the same colours and order in every run
     report_logs = {name: logs[(scenario, name)] for scenario, name in keys if scenario == "report"}
+    tasks: list[tuple[str, tuple]] = []
     for name, log in report_logs.items():
         stem = _file_name(name)
-        plots.controller_figure(name, log, folder / f"controller_{stem}.png")
+        tasks.append(("controller_figure", (name, log, folder / f"controller_{stem}.png")))
         if "phase_plane" in log:
-            plots.phase_plane(name, log["phase_plane"], folder / f"robust_phase_{stem}.png")
+            tasks.append(("phase_plane", (name, log["phase_plane"], folder / f"robust_phase_{stem}.png")))
         if "pi_hat" in log["internal"]:
-            plots.parameter_estimates(name, log, folder / f"pi_hat_{stem}.png")
+            tasks.append(("parameter_estimates", (name, log, folder / f"pi_hat_{stem}.png")))
+    tasks += ik_figures(folder, {name: logs[(kind, name)] for kind, name in keys if kind == "ik"})
     if report_logs:
-        plots.error_comparison(report_logs, folder / "compare_error.png")
+        tasks.append(("error_comparison", (report_logs, folder / "compare_error.png")))
     if "sweep" in summary["scenarios"]:
-        plots.payload_sweep(mean_over_seeds(summary["scenarios"]["sweep"]), folder / "compare_payload_sweep.png")
-    plots.manipulability_ellipsoids(folder / "manipulability.png")
-    ik_figures(folder, {name: logs[(kind, name)] for kind, name in keys if kind == "ik"})
+        tasks.append(("payload_sweep", (mean_over_seeds(summary["scenarios"]["sweep"]),
+                                        folder / "compare_payload_sweep.png")))
+    tasks.append(("manipulability_ellipsoids", (folder / "manipulability.png",)))
+    return tasks
 
 
-def ik_figures(folder: Path, ik_logs: dict[str, dict]) -> None:
+def ik_figures(folder: Path, ik_logs: dict[str, dict]) -> list[tuple[str, tuple]]:
     """One figure per IK algorithm; the J† paths and the manipulability along the path, if those ran."""
-    from scara_evals import plots
-
-    for name, log in ik_logs.items():
-        plots.ik_figure(name, log, folder / f"ik_{name}.png")
+    tasks: list[tuple[str, tuple]] = [("ik_figure", (name, log, folder / f"ik_{name}.png"))
+                                      for name, log in ik_logs.items()]
     pinvs = {name: ik_logs[name] for name in ("clik_pinv", "clik_pinv_k0") if name in ik_logs}
     if pinvs:
-        plots.pinv_path_planes(pinvs, folder / "ik_pinv_path.png")
+        tasks.append(("pinv_path_planes", (pinvs, folder / "ik_pinv_path.png")))
     if pinvs and "clik_inverse" in ik_logs:
-        plots.manipulability_along_path(ik_logs["clik_inverse"], pinvs, folder / "ik_manipulability.png")
+        tasks.append(("manipulability_along_path", (ik_logs["clik_inverse"], pinvs, folder / "ik_manipulability.png")))
+    return tasks
 
 
 #: The env and file settings of ``--video``: 25 fps at a 40 ms control period, a frame per step (real time).
@@ -533,8 +555,7 @@ def execute(plan: Plan, args: argparse.Namespace, stop: StopSignals) -> tuple[di
     elapsed = time.perf_counter() - t0
     tmp = plan.folder.tmp
     if args.figures:
-        make_figures(tmp, summary, logs)
-        statistics_figures(tmp, summary)
+        make_figures(tmp, summary, logs, args.workers)
     videos = make_videos(tmp, plan.video) if plan.video else []
     write_results(tmp, summary, logs, args, elapsed, videos)
     stop.set_mode("hold")  # from here a signal waits: the rename below is the last step

@@ -22,8 +22,15 @@ from scara_policies.policy import (
 )
 from scara_policies.residual_env import RESIDUAL_SCALE
 
-#: The policies shipped with the package: name → folder.
-SHIPPED: dict[str, Path] = {name: Path(__file__).resolve().parent / name for name in ("residual-id", "scratch-sac")}
+HERE = Path(__file__).resolve().parent
+#: The policies shipped with the package: name → folder (residual-adaptive: seed 0 of the shipped method).
+SHIPPED: dict[str, Path] = {name: HERE / name for name in ("residual-id", "residual-adaptive", "scratch-sac")}
+#: The five training seeds of the shipped method (``make train`` and ``make train-seeds``), seed 0 first.
+SEEDS: tuple[Path, ...] = (HERE / "residual-adaptive",
+                           *(HERE / "residual-adaptive-seeds" / f"seed-{k}" for k in range(1, 5)))
+#: The ablation's runs (``make train-ablation``): name → folder.
+ABLATION: dict[str, Path] = {name: HERE / "ablation" / name for name in
+                             ("residual-adaptive-h0", "residual-id-h4", "residual-cti-h4")}
 
 
 def is_policy_folder(path: str | Path) -> bool:
@@ -36,5 +43,6 @@ def shipped() -> dict[str, Path]:
     return {name: p for name, p in SHIPPED.items() if is_policy_folder(p)}
 
 
-__all__ = ["CONTROL_DT", "JSON_FILE", "MLP", "N_FEATURES", "RESIDUAL_SCALE", "SHIPPED", "WEIGHTS_FILE", "Features",
-           "ResidualPolicy", "is_policy_folder", "load", "predict_actor", "residual_env", "shipped"]
+__all__ = ["ABLATION", "CONTROL_DT", "JSON_FILE", "MLP", "N_FEATURES", "RESIDUAL_SCALE", "SEEDS", "SHIPPED",
+           "WEIGHTS_FILE", "Features", "ResidualPolicy", "is_policy_folder", "load", "predict_actor", "residual_env",
+           "shipped"]

@@ -86,9 +86,9 @@ def run(tmp_path_factory):
     seen = {}
     real = cli.make_figures
 
-    def spy(folder, summary, logs):
+    def spy(folder, summary, logs, workers=1):
         seen.update(logs=logs, summary=summary)
-        return real(folder, summary, logs)
+        return real(folder, summary, logs, workers)
 
     with pytest.MonkeyPatch.context() as mp:
         mp.setattr(cli, "make_figures", spy)

@@ -159,6 +159,7 @@ def test_cli_method_of_two_runs_beside_a_controller_writes_statistics_table_and_
     ("resid", "expected NAME=PATH[,PATH...]"),
     ("bad name={p}", "expected NAME=PATH[,PATH...]"),
     ("pd_gravity={p}", "--method pd_gravity: the name is taken"),
+    ("residual-id={p}", "--method residual-id: the name is taken"),  # (a shipped policy that runs on its own)
     ("resid={p},{p}/", "is already a run of --method resid; a run belongs to one method"),
     ("resid={shipped}", "is already a --policy or a shipped policy in --controllers; a run belongs to one method"),
 ])

@@ -171,9 +171,16 @@ def _train_config() -> str:
 RESULTS = ROOT / "docs" / "report_metrics.json"
 _LABELS = {"robust": "robust (ε = 0.01)", "robust_eps0.001": "robust (ε = 0.001)",
            "pid_gravity": "pid_gravity (PID + ĝ + B̂ q̈_d)", "computed_torque_integral": "computed torque + integral",
-           "residual-id": "**residual-id** (SAC residual on inverse dynamics, 10 ms)"}
+           "residual-id": "**residual-id** (SAC residual on inverse dynamics, 10 ms; the first version)",
+           "residual-adaptive": "**residual-adaptive** (SAC residual on adaptive, history 4, 10 ms; 5 seeds)",
+           "scratch-sac": "**scratch-sac** (SAC on torques directly, 10 ms; same budget)"}
 _ORDER = ("pd_gravity", "pid_gravity", "inverse_dynamics", "computed_torque_integral", "robust", "robust_eps0.001",
-          "os_inverse_dynamics", "adaptive", "residual-id")
+          "os_inverse_dynamics", "adaptive", "residual-id", "residual-adaptive", "scratch-sac")
+
+
+def _method(m: dict) -> str:
+    """The row a metric row belongs to: its --method (the runs of several seeds as one), else its name."""
+    return m.get("method") or m["name"]
 
 
 def _report_results() -> str:
@@ -223,7 +230,7 @@ def _benchmark_table() -> str:
     rows: dict[str, dict[str, list[dict]]] = {}
     for scenario, runs in scenarios.items():
         for m in runs:
-            rows.setdefault(m["name"], {}).setdefault(scenario, []).append(m)
+            rows.setdefault(_method(m), {}).setdefault(scenario, []).append(m)
     means = {s: {n: float(np.mean([m["pos_rms_mm"] for m in by[s]])) for n, by in rows.items() if s in by}
              for s in scenarios}
     args = json.loads(BENCHMARK.read_text()).get("args", {})
@@ -252,8 +259,8 @@ def _headline() -> str:
            "|---|---|---|---|---|"]
     for scenario, runs in data["scenarios"].items():
         stats = dict(data.get("statistics", {}).get(scenario, {}).get("methods", []))
-        names = dict.fromkeys(m["name"] for m in runs)
-        score = {n: _score(n, [m for m in runs if m["name"] == n], stats) for n in names}
+        names = dict.fromkeys(_method(m) for m in runs)
+        score = {n: _score(n, [m for m in runs if _method(m) == n], stats) for n in names}
         classical = [n for n in score if n in scara_baselines.names()]
         best = min(classical, key=lambda n: score[n][0])
         for name in [n for n in score if n not in classical]:
@@ -295,7 +302,107 @@ def _benchmark_cell(runs: list[dict] | None, column: dict[str, float]) -> str:
     return f"**{text}**" if mean == min(column.values()) else text
 
 
+def _by_run(scenario: str, runs: list[dict]) -> dict[str, list[dict]]:
+    """A scenario's metric rows per row label (a --method run: ``NAME[k]``), each sorted by seed."""
+    out: dict[str, list[dict]] = {}
+    for m in runs:
+        out.setdefault(m["name"], []).append(m)
+    return {k: sorted(v, key=lambda m: m["seed"]) for k, v in out.items()}
+
+
+def _seed_rows(runs: dict[str, list[dict]], names: list[str], base: str = "adaptive") -> list[str]:
+    """Per policy (row label): the median RMS on the random paths, its ratio to the base's median with a 95 %
+    bootstrap interval over the paths, and on how many paths it beats inverse dynamics."""
+    import numpy as np
+
+    rng = np.random.default_rng(0)
+    ref, id_rms = (np.array([m["pos_rms_mm"] for m in runs[n]]) for n in (base, "inverse_dynamics"))
+    out = []
+    for name in names:
+        rms = np.array([m["pos_rms_mm"] for m in runs[name]])
+        idx = rng.integers(0, len(rms), (2000, len(rms)))  # paths resampled, the same ones for both
+        boot = np.median(rms[idx], axis=1) / np.median(ref[idx], axis=1)
+        lo, hi = np.percentile(boot, [2.5, 97.5])
+        out.append(f"{np.median(rms):.4f} | {np.median(rms) / np.median(ref):.3f} [{lo:.3f}, {hi:.3f}] | "
+                   f"{int((rms < id_rms).sum())}/{len(rms)}")
+    return out
+
+
+def _seeds_table() -> str:
+    """The shipped method's five seeds on the benchmark's held-out scenarios (issue: residual RL that adapts)."""
+    import json
+
+    import numpy as np
+
+    if not BENCHMARK.is_file():
+        return "(no benchmark: run `make benchmark`)"
+    data = json.loads(BENCHMARK.read_text())["scenarios"]
+    if "random" not in data or "random_empty" not in data:
+        return "(the benchmark lacks the random and random_empty scenarios: run `make benchmark`)"
+    random, empty = _by_run("random", data["random"]), _by_run("random_empty", data["random_empty"])
+    seeds = sorted(n for n in random if n.startswith("residual-adaptive["))
+    pick = {k: _by_run(k, data[k]) for k in ("pick_place", "pick_place_random") if k in data}
+    lines = [f"(random: {len(random['adaptive'])} held-out paths, payloads in [1, 5] kg unknown; random_empty: the "
+             "same paths at 0 kg; saturation: the largest fraction of steps at an effort limit over every run of the "
+             "benchmark)\n",
+             "| run | random: median RMS mm | ratio to adaptive's median [95 % CI] | better than ID | 0 kg: median RMS "
+             "mm | ratio to ID at 0 kg | pick_place RMS mm | pick_place_random median mm | saturation |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    everything = [m for runs in data.values() for m in runs]
+    for name, cells in zip(seeds + ["adaptive"], _seed_rows(random, seeds + ["adaptive"]), strict=True):
+        e, e_id = (np.median([m["pos_rms_mm"] for m in empty[n]]) for n in (name, "inverse_dynamics"))
+        pp = [f"{np.median([m['pos_rms_mm'] for m in pick[k][name]]):.4f}" if k in pick else "—"
+              for k in ("pick_place", "pick_place_random")]
+        sat = max(m["saturation_fraction"] for m in everything if m["name"] == name)
+        lines.append(f"| {name} | {cells} | {e:.4f} | {e / e_id:.2f} | {pp[0]} | {pp[1]} | {sat:.2%} |")
+    return "\n".join(lines)
+
+
+#: The ablation's policies on the held-out scenarios (written by `make ablation`).
+ABLATION = ROOT / "docs" / "ablation_metrics.json"
+
+
+def _ablation_table() -> str:
+    """What each part of the shipped method buys: seed 0 of each variant on the random and random_empty paths."""
+    import json
+
+    import numpy as np
+
+    if not ABLATION.is_file() or not BENCHMARK.is_file():
+        return "(no ablation: run `make benchmark` and `make ablation`)"
+    runs = {}
+    for scenario in ("random", "random_empty"):  # the ablation's policies, and the others from the benchmark
+        rows = json.loads(BENCHMARK.read_text())["scenarios"].get(scenario, []) + \
+            json.loads(ABLATION.read_text())["scenarios"].get(scenario, [])
+        runs[scenario] = {"residual-adaptive" if k == "residual-adaptive[0]" else k: v
+                          for k, v in _by_run(scenario, rows).items()}
+    random, empty = runs["random"], runs["random_empty"]
+    names = [n for n in ("residual-adaptive", "residual-adaptive-h0", "residual-cti-h4", "residual-id-h4",
+                         "residual-id", "scratch-sac") if n in random]
+    what = {"residual-adaptive": "the shipped method (base adaptive, history 4)",
+            "residual-adaptive-h0": "base adaptive, no history",
+            "residual-cti-h4": "base computed torque + integral, history 4",
+            "residual-id-h4": "base inverse dynamics, history 4",
+            "residual-id": "the first version (base inverse dynamics, no history, 4× the steps, fine-tuned)",
+            "scratch-sac": "no base: torques directly"}
+    lines = [f"(seed 0 of each; random: {len(random['adaptive'])} held-out paths, payloads in [1, 5] kg; 0 kg: the "
+             "same paths without payload)\n",
+             "| policy | what | random: median RMS mm | ratio to adaptive [95 % CI] | better than ID | 0 kg: median "
+             "RMS mm | ratio to ID at 0 kg |", "|---|---|---|---|---|---|---|"]
+    for name, cells in zip(names, _seed_rows(random, names), strict=True):
+        e, e_id = (np.median([m["pos_rms_mm"] for m in empty[n]]) for n in (name, "inverse_dynamics"))
+        lines.append(f"| {name} | {what[name]} | {cells} | {e:.4f} | {e / e_id:.2f} |")
+    base = [n for n in ("adaptive", "computed_torque_integral", "inverse_dynamics") if n in random]
+    for name in base:
+        rms = np.median([m["pos_rms_mm"] for m in random[name]])
+        e = np.median([m["pos_rms_mm"] for m in empty[name]])
+        lines.append(f"| {name} (controller) | the base alone | {rms:.4f} | | | {e:.4f} | |")
+    return "\n".join(lines)
+
+
 GENERATORS: dict[str, Callable[[], str]] = {
+    "seeds-table": _seeds_table,
+    "ablation-table": _ablation_table,
     "report-results": _report_results,
     "benchmark-table": _benchmark_table,
     "headline": _headline,

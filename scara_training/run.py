@@ -59,6 +59,7 @@ from scara_training import config as settings
 from scara_training.config import ALGOS, TrainConfig
 from scara_training.eval_events import write_evaluations
 from scara_training.export import export
+from scara_training.profile import Profile, instrumented
 from scara_training.residual import NO_BASE, TrainingPaths, make_env, zero_last_layer
 
 STATE, CHECKPOINTS, LOCK = "state.json", "checkpoints", ".scara-train.lock"
@@ -305,6 +306,7 @@ class Run:
         self.best = float("inf") if best is None else float(best)
         self.best_step: int | None = (state or {}).get("best_step")
         self.t0, self.resumed = time.perf_counter(), False
+        self.profile = Profile()
         self.last_periodic = (state or {}).get("step", 0)  #: the step of the last periodic check
         self.venv = make_venv(config)
 
@@ -397,7 +399,8 @@ class Run:
 
     def record(self, step: int) -> float:
         """Evaluate the model (this may be interrupted: nothing changes then) and add it to the history."""
-        res = evaluate(self.model, self.config, quick=self.config.quick_eval)
+        with self.profile.part("evaluation"):
+            res = evaluate(self.model, self.config, quick=self.config.quick_eval)
         res["steps"], res["wall_s"] = step, time.perf_counter() - self.t0
         with self.stop.mode_as("hold"):
             self.history.append(res)
@@ -411,6 +414,11 @@ class Run:
         step = int(self.model.num_timesteps)
         if self.state and (self.state["step"], self.state["evals"]) == (step, len(self.history)):
             return  # nothing new since the last commit
+        with self.profile.part("checkpoint"):
+            self._commit(step)
+
+    def _commit(self, step: int) -> None:
+        """The checkpoint of ``step``: its folder, then state.json, then the published copies."""
         name = f"step-{step:09d}"
         if self.state and self.state["checkpoint"] == f"{CHECKPOINTS}/{name}":
             name += f".{len(self.history)}"
@@ -480,7 +488,7 @@ class Run:
         """Train up to config.steps in total; False if a second stop signal abandoned the steps since the last
         checkpoint (which then stands), True if it ended or stopped at a step (ready for a last checkpoint)."""
         try:
-            with self.stop.mode_as("flag"):
+            with self.stop.mode_as("flag"), instrumented(self.model, self.model.get_env(), self.profile):
                 self.model.learn(total_timesteps=self.config.steps - self.model.num_timesteps,
                                  callback=_periodic(self), progress_bar=progress,
                                  reset_num_timesteps=not self.resumed, tb_log_name="run")
@@ -521,7 +529,8 @@ class Run:
                "wall_s": time.perf_counter() - self.t0, "interrupted": self.stop.signum is not None,
                "signal": signal.Signals(self.stop.signum).name if self.stop.signum else None,
                "abandoned_steps": int(self.model.num_timesteps) - s["step"] if abandoned else 0,
-               "best_mean_pos_rms_mm": s["best_mean_pos_rms_mm"], "best_step": s["best_step"]}
+               "best_mean_pos_rms_mm": s["best_mean_pos_rms_mm"], "best_step": s["best_step"],
+               "profile_s": self.profile.report()}
         atomic_write_text(self.out / "summary.json", _json(out))
         return out
 

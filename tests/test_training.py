@@ -86,6 +86,14 @@ def test_smoke_train_save_resume_evaluate(tmp_path):
     out = tmp_path / "run"
     summary = run.train(SMOKE, out, progress=False)
     assert summary["steps"] == 300 and summary["complete"] and not summary["interrupted"]
+    # where the wall time went: every part timed, their sum within the session's wall time
+    profile = summary["profile_s"]
+    assert set(profile) == {"updates", "env", "evaluation", "checkpoint", "other", "wall"}
+    assert all(profile[k] > 0 for k in ("updates", "env", "evaluation", "checkpoint"))
+    assert sum(v for k, v in profile.items() if k != "wall") == pytest.approx(profile["wall"], rel=1e-9)
+    from stable_baselines3 import SAC
+
+    assert SAC.train.__module__.startswith("stable_baselines3")  # the timer is gone from the class after the run
     state = json.loads((out / "state.json").read_text())
     assert state["step"] == 300 and state["checkpoint"] == "checkpoints/step-000000300"
     for name in ("config.json", "model.zip", "final.zip", "eval.json", "summary.json", "tb",

@@ -31,6 +31,7 @@ import scara_policies
 from scara_baselines.clik import ALGORITHMS
 from scara_evals import statistics
 from scara_evals.output import InputError, Interrupted, ResultFolder, StopSignals, require_extra
+from scara_evals.ray_cluster import connected, require_ray
 from scara_evals.runner import Job, mean_over_seeds, run_jobs, summarise
 from scara_evals.scenarios import SCENARIOS, condition_label, jobs_for
 from scara_evals.tables import IK_COLUMNS, scenario_table, table
@@ -84,8 +85,17 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument("--no-figures", dest="figures", action="store_false", help="skip the PNG figures")
     ap.add_argument("--video", action="store_true", help="also record an MP4 of each controller on the report path")
     ap.add_argument("--quiet", action="store_true", help="no progress bar")
+    ap.add_argument("--ray", nargs="?", const="", default=None, metavar="ADDRESS",
+                    help="run the jobs as tasks on a Ray cluster instead of --workers processes: ADDRESS, or none "
+                    "for ray.init()'s (a local cluster); needs the ray extra (docs/scale.md)")
     add_method_option(ap)
-    return ap.parse_args(argv)
+    args = ap.parse_args(argv)
+    if args.ray is not None:
+        try:
+            require_ray("--ray")
+        except InputError as exc:
+            ap.exit(2, f"scara-eval: {exc}\n")
+    return args
 
 
 def add_method_option(ap: argparse.ArgumentParser) -> None:
@@ -347,7 +357,8 @@ def write_csv(path: Path, summary: dict) -> None:
 def report_lines(folder: Path, summary: dict, args: argparse.Namespace, elapsed: float,
                  videos: Sequence[Recording]) -> list[str]:
     """report.md: a table per scenario, the IK table, the videos (relative links) and the figures in ``folder``."""
-    md = ["# scara-eval report", "", f"Wall time {elapsed:.1f} s, {args.workers} worker(s).", ""]
+    where = "on Ray" if getattr(args, "ray", None) is not None else f"{args.workers} worker(s)"
+    md = ["# scara-eval report", "", f"Wall time {elapsed:.1f} s, {where}.", ""]
     md += statistics_lines(summary.get("statistics", {}), folder)
     for scenario, ms in summary["scenarios"].items():
         md += [f"## Scenario `{scenario}`", "", SCENARIOS[scenario]["description"] + ".", "", scenario_table(ms), ""]
@@ -483,12 +494,22 @@ def _progress_bar(total: int, quiet: bool):
     return tqdm(total=total, desc="scara-eval", unit="run", file=sys.stderr)
 
 
-def collect(plan: Plan, workers: int, quiet: bool) -> tuple[list[dict], dict]:
-    """Run the jobs; their results (policies under their row labels) and the logs kept for the figures."""
+def collect(plan: Plan, workers: int, quiet: bool, ray: str | None = None) -> tuple[list[dict], dict]:
+    """Run the jobs (``ray``: on the Ray cluster of that address, "" for ray.init()'s; None: ``workers``
+    processes); their results (policies under their row labels) and the logs kept for the figures."""
+    if ray is not None:
+        from scara_evals.on_ray import run_jobs_on_ray
+
+        with connected(ray):
+            return _collected(plan, quiet, lambda progress: run_jobs_on_ray(plan.jobs, progress))
+    return _collected(plan, quiet, lambda progress: run_jobs(plan.jobs, workers, progress=progress))
+
+
+def _collected(plan: Plan, quiet: bool, results_of) -> tuple[list[dict], dict]:
     results, logs = [], {}
     bar = _progress_bar(len(plan.jobs), quiet)
     try:
-        for r in run_jobs(plan.jobs, workers, progress=bar.update if bar else None):
+        for r in results_of(bar.update if bar else None):
             label = plan.labels[r["job"].name] if r["job"].kind == "policy" else r["job"].label
             if r["job"].kind == "policy":
                 r["metrics"]["name"] = label
@@ -527,7 +548,7 @@ def execute(plan: Plan, args: argparse.Namespace, stop: StopSignals) -> tuple[di
     for p in plan.folder.stale:
         print(f"scara-eval: note: {p} was left by a run that was killed (SIGKILL, power loss); no run uses it, "
               "remove it", file=sys.stderr)
-    results, logs = collect(plan, args.workers, args.quiet)
+    results, logs = collect(plan, args.workers, args.quiet, args.ray)
     summary = summarise(results)
     add_statistics(summary, plan)
     elapsed = time.perf_counter() - t0

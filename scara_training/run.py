@@ -36,6 +36,7 @@ import shutil
 import signal
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -56,6 +57,7 @@ from scara_evals.output import (
 from scara_policies.policy import JSON_FILE, WEIGHTS_FILE, from_model
 from scara_policies.sidecar import run_env
 from scara_training import config as settings
+from scara_training import seeds
 from scara_training.config import ALGOS, TrainConfig
 from scara_training.eval_events import write_evaluations
 from scara_training.export import export
@@ -301,6 +303,8 @@ class Run:
         self.name = name or Path(out).name  #: the run's name, as its exported policy carries it
         self.venv, self.model = None, None
         self.history: list[dict] = []
+        #: called with each periodic evaluation once its checkpoint is committed (scara-tune reports it there)
+        self.on_evaluation: Callable[[dict], None] | None = None
         best = (state or {}).get("best_mean_pos_rms_mm")
         self.best = float("inf") if best is None else float(best)
         self.best_step: int | None = (state or {}).get("best_step")
@@ -494,15 +498,19 @@ class Run:
         cfg, last = self.config, self.last_periodic
         self.last_periodic = step
         due_eval = step // cfg.eval_every > last // cfg.eval_every
+        evaluated = False
         if due_eval and self.stop.signum is None:
             try:
                 with self.stop.mode_as("raise"):  # an evaluation may be dropped at once
                     self.record(step)
+                    evaluated = True
             except Interrupted:
                 return
         if due_eval or step // cfg.checkpoint_every > last // cfg.checkpoint_every:
             with self.stop.mode_as("hold"):
                 self.checkpoint()
+        if evaluated and self.on_evaluation is not None:
+            self.on_evaluation(self.history[-1])
 
     def close(self) -> None:
         """Close the envs (their workers end) and release the folder."""
@@ -565,7 +573,7 @@ def _periodic(run: Run):
 
 
 def train(config: TrainConfig, out: Path, resume: bool = False, progress: bool = True,
-          trust_pickle: bool = False) -> dict:
+          trust_pickle: bool = False, on_evaluation: Callable[[dict], None] | None = None) -> dict:
     """Train a new run in ``out`` (or resume it, ``config`` then being its own) up to ``config.steps`` env steps in
     total; the summary.
 
@@ -573,6 +581,7 @@ def train(config: TrainConfig, out: Path, resume: bool = False, progress: bool =
     project wrote (their SHA-256 in the run's state.json), or with ``trust_pickle``.
     SIGINT/SIGTERM/SIGHUP: a stop at the next step and a last checkpoint (summary "interrupted"); a second signal
     drops the steps since the last checkpoint. Interrupted during set-up: raises Interrupted, the folder unchanged.
+    ``on_evaluation`` is called with each periodic evaluation (eval.json's entry) once its checkpoint is committed.
     """
     if not isinstance(config, TrainConfig):
         raise TypeError(f"config must be a TrainConfig, not {type(config).__name__}")
@@ -581,6 +590,7 @@ def train(config: TrainConfig, out: Path, resume: bool = False, progress: bool =
         init_source(config.init, trust_pickle)
     with StopSignals(mode="raise") as stop, torch_threads(config.torch_threads):
         run = Run.open(out, config, stop, trust_pickle) if resume else Run.create(out, config, stop, trust_pickle)
+        run.on_evaluation = on_evaluation
         try:
             at_a_step = run.learn(progress)
             if at_a_step:
@@ -620,10 +630,12 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
                     help="load pickles this project cannot vouch for (an --init .zip, a checkpoint without or with "
                     "another SHA-256 than its state.json records): a pickle can run any code, so only files you trust")
     ap.add_argument("--no-progress", dest="progress", action="store_false")
+    seeds.add_options(ap)
     settings.add_options(ap)
     args = ap.parse_args(argv)
     if args.out is None and (args.resume or not args.print_config):
         ap.error("the following arguments are required: --out")
+    seeds.check_options(ap, args)
     return args
 
 
@@ -665,6 +677,8 @@ def main(argv: list[str] | None = None) -> int:
     """Exit codes: 0 done; 1 bad input or a failed run; 2 a malformed option (argparse); 130 stopped by Ctrl-C
     (SIGINT), 143 by SIGTERM, 129 by SIGHUP (the run folder then holds a checkpoint to resume)."""
     args = parse_args(argv)
+    if args.seeds is not None:
+        return seeds.command(args)
     try:
         require_extra(("stable_baselines3", "torch", "tensorboard"), "train", "scara-train")
         config = resume_config(args) if args.resume else new_config(args)

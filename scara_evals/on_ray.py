@@ -1,0 +1,51 @@
+"""``scara-eval --ray``: the evaluation's units of jobs (:func:`scara_evals.runner.plan`) as Ray tasks, one CPU each,
+in place of the local worker processes; the results come back to this process, which writes the results folder as
+a local run does.
+
+The units are split for as many CPUs as the cluster has. How the jobs are grouped does not change a number (each
+arm of a vector rollout is simulated on its own): metrics.json is a local run's but for the timings (see
+docs/scale.md). The results are yielded in the plan's order, the order ``--workers 1`` runs them in.
+"""
+
+from __future__ import annotations
+
+import functools
+from collections.abc import Callable, Iterator
+from typing import Any
+
+from scara_evals.faults import die_if_armed
+from scara_evals.ray_cluster import RETRIES, cluster_cpus
+from scara_evals.runner import Job, plan, run_unit
+
+
+def unit_task(index: int, unit: list[Job]) -> list[dict[str, Any]]:
+    """The body of a Ray task: run one unit of jobs (``index``: its place in the plan)."""
+    die_if_armed(f"unit-{index}")
+    return run_unit(unit)
+
+
+@functools.cache
+def _remote():
+    import ray
+
+    return ray.remote(num_cpus=1, max_retries=RETRIES)(unit_task)
+
+
+def run_jobs_on_ray(jobs: list[Job], progress: Callable[[int], None] | None = None) -> Iterator[dict]:
+    """Results of ``jobs`` run on the connected Ray cluster, in the plan's order. A task whose worker dies is
+    retried (:data:`~scara_evals.ray_cluster.RETRIES`); if this generator is left early (an error, Ctrl-C) the
+    tasks not done are cancelled."""
+    import ray
+
+    units = plan(jobs, cluster_cpus())
+    refs = [_remote().remote(i, unit) for i, unit in enumerate(units)]
+    done = 0
+    try:
+        for ref, unit in zip(refs, units, strict=True):
+            yield from ray.get(ref)
+            done += 1
+            if progress:
+                progress(len(unit))
+    finally:
+        for ref in refs[done:]:
+            ray.cancel(ref, force=True)

@@ -85,16 +85,19 @@ def search(space: SearchSpace, out: Path) -> list[dict[str, Any]]:
                                   failure_config=tune.FailureConfig(max_failures=settings["max_failures"]),
                                   verbose=1))
     grid = tuner.fit()
-    return sorted((trial_record(result, out) for result in grid), key=lambda t: t["trial"])
+    return sorted((trial_record(result, out, space.steps) for result in grid), key=lambda t: t["trial"])
 
 
-def trial_record(result, out: Path) -> dict[str, Any]:
-    """A trial: its id, drawn values, run folder, the steps it trained, its best evaluation (from its eval.json:
-    what scara-train recorded), and its error if it failed."""
-    trial = str(result.metrics.get("trial_id") or Path(result.path).name)
-    folder = trial_folder(out, trial)
-    evaluations = json.loads((folder / "eval.json").read_text()) if (folder / "eval.json").is_file() else []
+def trial_record(result, out: Path, steps: int) -> dict[str, Any]:
+    """A trial: its id, drawn values, run folder, the steps it trained (``complete``: all ``steps``), its best
+    evaluation (from its eval.json: what scara-train recorded), and its error if it failed."""
+    trial = result.metrics.get("trial_id")  # (a trial that never reported has no metrics: its Tune folder's name)
+    folder = trial_folder(out, trial) if trial else None
+    evaluations = json.loads((folder / "eval.json").read_text()) if folder and (folder / "eval.json").is_file() else []
     scores = [e[METRIC] for e in evaluations if isinstance(e.get(METRIC), float) and math.isfinite(e[METRIC])]
-    return {"trial": trial, "values": dict(result.config), "folder": str(folder),
-            "steps": max((e["steps"] for e in evaluations), default=0), "evaluations": len(evaluations),
-            "best": min(scores) if scores else None, "error": None if result.error is None else str(result.error)}
+    state = folder / "state.json" if folder else None
+    done = json.loads(state.read_text())["step"] if state and state.is_file() else 0
+    return {"trial": trial or Path(result.path).name, "values": dict(result.config),
+            "folder": str(folder) if folder else None, "steps": done, "complete": done >= steps,
+            "evaluations": len(evaluations), "best": min(scores) if scores else None,
+            "error": None if result.error is None else str(result.error)}

@@ -1,0 +1,88 @@
+"""scara-tune (the ray extra): a search file is checked before Ray starts; a tiny search on a local Ray writes the
+best trial's settings as a config that scara-train reads and trains again to the same evaluations."""
+
+import json
+from pathlib import Path
+
+import pytest
+
+from scara_training import config as settings
+from scara_training import run
+from scara_training.tune import cli
+from scara_training.tune.space import read_space
+
+ROOT = Path(__file__).resolve().parents[1]
+TINY_TRAIN = """[train]
+steps = 160
+learning_starts = 50
+eval_every = 80
+checkpoint_every = 80
+quick_eval = true
+n_train_paths = 1
+window = 0.5
+buffer_size = 1000
+batch_size = 16
+net = [8]
+"""
+SEARCH = """[search]
+learning_rate = { loguniform = [1e-4, 1e-2] }
+history = { choice = [0, 2] }
+"""
+
+
+def _space(tmp_path: Path, text: str) -> Path:
+    path = tmp_path / "space.toml"
+    path.write_text(text)
+    return path
+
+
+def test_the_shipped_search_file_reads():
+    space = read_space(ROOT / "scara_training" / "tune" / "residual.toml")
+    assert set(space.search) == {"learning_rate", "position_scale", "history"}
+    assert space.config({name: values[0] for name, (_, values) in space.search.items()}).steps == space.steps
+
+
+@pytest.mark.parametrize("text, words", [
+    (TINY_TRAIN, "[search] names no setting"),
+    (TINY_TRAIN + "[search]\nlearing_rate = { uniform = [0.1, 0.2] }\n", "[search] learing_rate: not a scara-train"),
+    (TINY_TRAIN + "[search]\nlearning_rate = { loguniform = [0, 1e-3] }\n", "lo < hi and lo > 0"),
+    (TINY_TRAIN + "[search]\nlearning_rate = { normal = [0, 1] }\n", "must be one of"),
+    (TINY_TRAIN + "[search]\nhistory = { choice = [0, 99] }\n", "history (--history) must be in"),
+    (TINY_TRAIN + "[search]\nsteps = { choice = [100] }\n", "steps both in [train] and [search]"),
+    ("[train]\nstep = 3\n" + SEARCH, "unknown settings step"),
+    (TINY_TRAIN + SEARCH + "[tune]\nsamples = 0\n", "[tune] samples: bad value 0"),
+    (TINY_TRAIN + SEARCH + "[tune]\nasha = 1\n", "[tune]: unknown keys asha"),
+    (TINY_TRAIN + SEARCH + "[searh]\n", "unknown tables searh"),
+])
+def test_a_bad_search_file_is_refused_before_ray_starts(text, words, tmp_path, capsys):
+    path = _space(tmp_path, text)
+    assert cli.main(["--space", str(path), "--out", str(tmp_path / "out")]) == 1
+    err = capsys.readouterr().err
+    assert f"--space {path}" in err and words in err, err
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_search_writes_the_best_trials_config_and_scara_train_reproduces_it(tmp_path, capsys):
+    space = _space(tmp_path, TINY_TRAIN + SEARCH + "[tune]\nsamples = 2\ngrace_period = 80\nreduction_factor = 2\n")
+    out = tmp_path / "tune"
+    assert cli.main(["--space", str(space), "--out", str(out)]) == 0
+    # the oracle: what scara-train recorded in each trial's run folder
+    folders = sorted((out / "trials").iterdir())
+    assert len(folders) == 2
+    best_of = {f: min(e["mean_pos_rms_mm"] for e in json.loads((f / "eval.json").read_text())) for f in folders}
+    best = min(best_of, key=best_of.get)
+    trained = json.loads((best / "config.json").read_text())
+    written = settings.read_file(out / "best.toml")
+    assert written == {k: v for k, v in trained.items() if v is not None}
+    trials = {t["folder"]: t for t in json.loads((out / "trials.json").read_text())}
+    assert {Path(f): t["best"] for f, t in trials.items()} == best_of
+    # scara-train --config best.toml trains the best trial again: its evaluations, number for number
+    again = tmp_path / best.name
+    assert run.main(["--config", str(out / "best.toml"), "--out", str(again), "--no-progress"]) == 0
+    evaluations = _evaluations(best)
+    assert _evaluations(again)[:len(evaluations)] == evaluations
+
+
+def _evaluations(folder: Path) -> list[dict]:
+    """A run's eval.json without the wall times."""
+    return [{k: v for k, v in e.items() if k != "wall_s"} for e in json.loads((folder / "eval.json").read_text())]

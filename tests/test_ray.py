@@ -95,7 +95,8 @@ def test_seeds_on_ray_are_the_runs_plain_scara_train_writes(faults, plain, tmp_p
     assert sorted(summaries) == ["seed-0", "seed-1"] and all(s["complete"] for s in summaries.values())
 
 
-def test_seeds_here_are_the_runs_plain_scara_train_writes(plain, tmp_path):
+def test_seeds_here_are_the_runs_plain_scara_train_writes_and_need_no_ray(plain, tmp_path, monkeypatch):
+    monkeypatch.setitem(sys.modules, "ray", None)  # what an install without the ray extra has
     assert run.main(["--out", str(tmp_path / "x"), "--seeds", "0,1", *TINY]) == 0
     for seed in (0, 1):
         assert_same_run(tmp_path / "x" / f"seed-{seed}", plain / f"seed-{seed}")

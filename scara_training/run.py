@@ -15,6 +15,7 @@ A run folder (what it guarantees after each kind of interruption: ``docs/reliabi
   evaluations of ``eval.json`` at their steps, :mod:`scara_training.eval_events`).
 
 The settings: :class:`scara_training.config.TrainConfig` (the defaults, ``--config FILE``, then the options).
+``--seeds 0-4 [--ray [ADDRESS]]``: one such run folder per seed, ``--out/seed-K`` (:mod:`scara_training.seeds`).
 
 The folder appears only once its step-0 checkpoint is written (it is built beside its name and renamed), so it can
 always be resumed, and an interrupted set-up leaves nothing. Ctrl-C or SIGTERM stops at the next step with a last

@@ -194,7 +194,11 @@ def command(args: argparse.Namespace) -> int:
     if args.ray is not None:
         from scara_training.on_ray import train_on_ray
 
-        results = train_on_ray(runs, args.ray, args.cpus_per_run or 1.0)
+        try:
+            results = train_on_ray(runs, args.ray, args.cpus_per_run or 1.0)
+        except (ConnectionError, ValueError) as exc:  # no cluster at that address, a malformed address
+            print(f"scara-train: --ray {args.ray}: {exc}", file=sys.stderr)
+            return 1
     else:
         results = train_here(runs, args.progress)
     print(json.dumps(results, indent=1))

@@ -51,8 +51,12 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as exc:
         print(f"scara-tune: {exc}", file=sys.stderr)
         return 1
-    with connected(args.address):
-        trials = search(space, out)
+    try:
+        with connected(args.address):
+            trials = search(space, out)
+    except (ConnectionError, ValueError) as exc:  # no cluster at that address, a malformed address
+        print(f"scara-tune: --address {args.address}: {exc}", file=sys.stderr)
+        return 1
     reported = [t for t in trials if t["best"] is not None]
     atomic_write_text(out / TRIALS_JSON, json.dumps(trials, indent=1))
     if not reported:

@@ -2,6 +2,7 @@
 best trial's settings as a config that scara-train reads and trains again to the same evaluations."""
 
 import json
+import sys
 from pathlib import Path
 
 import pytest
@@ -86,3 +87,13 @@ def test_a_search_writes_the_best_trials_config_and_scara_train_reproduces_it(tm
 def _evaluations(folder: Path) -> list[dict]:
     """A run's eval.json without the wall times."""
     return [{k: v for k, v in e.items() if k != "wall_s"} for e in json.loads((folder / "eval.json").read_text())]
+
+
+def test_without_ray_scara_tune_names_the_extra(tmp_path, capsys, monkeypatch):
+    monkeypatch.setitem(sys.modules, "ray", None)  # what an install without the ray extra has
+    with pytest.raises(SystemExit) as exit_:
+        cli.main(["--space", str(_space(tmp_path, TINY_TRAIN + SEARCH)), "--out", str(tmp_path / "out")])
+    err = capsys.readouterr().err
+    assert exit_.value.code == 2 and err == "scara-tune: scara-tune needs ray, which this install lacks: " \
+        "pip install 'scara-gym[ray]'\n"
+    assert not (tmp_path / "out").exists()

@@ -148,9 +148,15 @@ def train_or_resume(config: TrainConfig, out: Path, progress: bool = False,
     if not (out / run.STATE).is_file():
         return run.train(config, out, progress=progress, on_evaluation=on_evaluation)
     state = run.read_state(out)
-    if state["step"] >= config.steps and (out / "summary.json").is_file():
-        return json.loads((out / "summary.json").read_text())
-    return run.train(config, out, resume=True, progress=progress, on_evaluation=on_evaluation)
+    if state["step"] < config.steps:
+        return run.train(config, out, resume=True, progress=progress, on_evaluation=on_evaluation)
+    # done already: a task that died after its last checkpoint (its summary.json is of this session, or none)
+    summary = json.loads((out / "summary.json").read_text()) if (out / "summary.json").is_file() else {}
+    if summary.get("steps") == state["step"]:
+        return summary
+    return {"steps": state["step"], "target_steps": state["target_steps"], "complete": state["complete"],
+            "interrupted": False, "signal": None, "best_mean_pos_rms_mm": state["best_mean_pos_rms_mm"],
+            "best_step": state["best_step"]}
 
 
 def failure(message: str, exit_code: int = 1) -> dict:

@@ -22,14 +22,15 @@ train: $(STAMP)
 	rm -rf scara_policies/residual-adaptive && mkdir -p scara_policies/residual-adaptive
 	cd runs/residual-adaptive && cp $(SHIPPED_FILES) model.zip ../../scara_policies/residual-adaptive/
 
-SEEDS ?= 1 2 3 4
+# RAY=1: the seeds as Ray tasks on a local Ray (RAY=ADDRESS: a cluster's), docs/scale.md.
+SEEDS ?= 1-4
 train-seeds: $(STAMP)
-	for k in $(SEEDS); do \
-	  rm -rf runs/residual-adaptive-seed-$$k && \
-	  $(VENV)/bin/scara-train --config $(TRAIN_CONFIG) --out runs/residual-adaptive-seed-$$k --seed $$k --no-progress && \
-	  rm -rf scara_policies/residual-adaptive-seeds/seed-$$k && mkdir -p scara_policies/residual-adaptive-seeds/seed-$$k && \
-	  (cd runs/residual-adaptive-seed-$$k && cp $(SHIPPED_FILES) ../../scara_policies/residual-adaptive-seeds/seed-$$k/) \
-	  || exit 1; done
+	rm -rf runs/residual-adaptive-seeds
+	$(VENV)/bin/scara-train --config $(TRAIN_CONFIG) --out runs/residual-adaptive-seeds --seeds $(SEEDS) --no-progress \
+	   $(if $(RAY),--ray $(filter-out 1,$(RAY)))
+	for run in runs/residual-adaptive-seeds/seed-*; do k=$${run##*/}; \
+	  rm -rf scara_policies/residual-adaptive-seeds/$$k && mkdir -p scara_policies/residual-adaptive-seeds/$$k && \
+	  (cd $$run && cp $(SHIPPED_FILES) ../../../scara_policies/residual-adaptive-seeds/$$k/) || exit 1; done
 
 # The ablation (docs/training.md#ablation): the shipped settings with one thing changed each, seed 0, into
 # scara_policies/ablation/NAME: no history; the residual on inverse dynamics; on computed torque + integral.
@@ -74,8 +75,9 @@ $(STAMP): pyproject.toml Makefile
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .
 
+# two workers (this machine's cores), a test file per worker (its module fixtures built once), torch on one thread each
 test: lint
-	$(PY) -m pytest -q
+	OMP_NUM_THREADS=1 $(PY) -m pytest -q -n 2 --dist loadfile
 
 eval: $(STAMP)
 	$(VENV)/bin/scara-eval --out results/latest --force

@@ -16,7 +16,7 @@ import pytest
 import scara_policies
 from scara_policies.features import Features
 from scara_training.export import export
-from scara_training.residual import env_kwargs, make_env
+from scara_training.residual import make_env
 
 ROOT = Path(__file__).resolve().parents[1]
 TOLERANCE = 1e-5  #: |Δaction| allowed between the numpy forward pass and SB3 (both float32)
@@ -27,8 +27,8 @@ def against_sb3(model, policy, episodes: int = 2, window: float = 1.5) -> tuple[
 
     SB3 sees the features of the training wrapper's formula on its own :class:`Features` (reset per episode);
     the loaded policy sees only the base observation and ``info``, as in an evaluation (its own feature state)."""
-    env = gym.make("Scara-Track-v0", **env_kwargs(window=window, payload_mass=3.0))
-    feats, worst, actions = Features(), 0.0, []
+    env = gym.make("Scara-Track-v0", **{**policy.env_kwargs(), "window": window, "payload_mass": 3.0})
+    feats, worst, actions = Features.from_spec(policy.features.spec()), 0.0, []
     for episode in range(episodes):
         obs, info = env.reset(seed=episode)
         feats.reset()
@@ -94,6 +94,18 @@ def test_the_shipped_residual_id_is_its_model_zip():
     assert type(env["inner_controller"]).__name__ == "InverseDynamics" and env["position_scale"] == 2e-4
 
 
+def test_the_shipped_residual_adaptive_is_its_model_zip():
+    """The shipped method's seed 0: its safe files act as its SB3 model.zip, on the adaptive base with history."""
+    from scara_training.run import load_model
+
+    folder = scara_policies.SHIPPED["residual-adaptive"]
+    policy = scara_policies.load(folder)
+    worst, actions = against_sb3(load_model(folder / "model.zip", "sac"), policy)
+    print(f"\nresidual-adaptive: max |Δaction| = {worst:.2e} over {len(actions)} observations")
+    assert worst <= TOLERANCE and np.ptp(actions, axis=0).min() > 0.01
+    assert type(policy.env_kwargs()["inner_controller"]).__name__ == "Adaptive" and policy.features.history == 4
+
+
 def test_a_new_episode_resets_the_error_integral():
     policy = scara_policies.load(scara_policies.SHIPPED["residual-id"])
     env = gym.make("Scara-Track-v0", **policy.env_kwargs(), window=0.5, payload_mass=6.0)
@@ -145,17 +157,20 @@ def test_damaged_weights_are_refused(damage, match, tmp_path):
 
 
 def test_a_core_install_evaluates_the_shipped_policy_without_torch_or_sb3(tmp_path):
+    present = [n for n in ("residual-id", "residual-adaptive", "scratch-sac")
+               if (ROOT / "scara_policies" / n / "policy.json").is_file()]  # the shipped folders, as files
+    assert present[:2] == ["residual-id", "residual-adaptive"]
     code = f"""
 import sys
 for name in ("torch", "stable_baselines3", "scara_training"):
     sys.modules[name] = None  # any import of them fails: what a core install (no [train] extra) has
 from scara_evals import cli
-assert list(cli.shipped_policies()) == ["residual-id"]
-assert cli.main(["--controllers", "residual-id", "--ik", "none", "--no-figures", "--quiet", "--workers", "1",
+assert list(cli.shipped_policies()) == {present!r}
+assert cli.main(["--controllers", "residual-adaptive", "--ik", "none", "--no-figures", "--quiet", "--workers", "1",
                  "--out", {str(tmp_path / "ev")!r}]) == 0
 """
     res = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True, timeout=300,
                          env={"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin", "MUJOCO_GL": "egl"})
     assert res.returncode == 0, res.stderr
     rows = json.loads((tmp_path / "ev" / "metrics.json").read_text())["scenarios"]["report"]
-    assert [r["name"] for r in rows] == ["residual-id"] and rows[0]["pos_rms_mm"] < 0.1  # ID alone: 1.85 mm
+    assert [r["name"] for r in rows] == ["residual-adaptive"] and rows[0]["pos_rms_mm"] < 0.02  # ID alone: 0.60 mm

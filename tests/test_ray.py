@@ -79,7 +79,8 @@ def assert_same_run(a: Path, b: Path) -> None:
         members = [n for n in za.namelist() if n.endswith(".pth")]
         assert members and all(za.read(n) == zb.read(n) for n in members), name
     assert _without(a / "eval.json", {"wall_s"}) == _without(b / "eval.json", {"wall_s"})
-    assert _without(a / "summary.json", {"wall_s"}) == _without(b / "summary.json", {"wall_s"})
+    timings = {"wall_s", "profile_s"}
+    assert _without(a / "summary.json", timings) == _without(b / "summary.json", timings)
     state_a, state_b = _without(a / "state.json", {"written"}), _without(b / "state.json", {"written"})
     for state in (state_a, state_b):  # the SHA-256 of the zips, which hold the time they were written
         state["sha256"] = {k: v for k, v in state["sha256"].items() if not k.endswith(".zip")}

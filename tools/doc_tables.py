@@ -400,7 +400,28 @@ def _ablation_table() -> str:
     return "\n".join(lines)
 
 
+def _train_profile() -> str:
+    """The shipped method's training session (seed 0's summary.json): its wall time per part."""
+    import json
+
+    path = ROOT / "scara_policies" / "residual-adaptive" / "summary.json"
+    profile = json.loads(path.read_text()).get("profile_s") if path.is_file() else None
+    if not profile:
+        return "(no profile: run `make train`)"
+    wall = profile["wall"]
+    words = {"updates": "SAC's gradient updates (`model.train`)", "env": "env steps and resets (the residual env, "
+             "the adaptive base at 1 kHz inside)", "evaluation": "evaluations (5: steps 0, 10k, 20k, 30k, 40k; 3 "
+             "held-out paths and the report's, whole)", "checkpoint": "checkpoints (model, replay buffer, exports)",
+             "other": "the rest: SB3's collection loop (the actor's forward pass for each action, the replay "
+             "buffer), set-up"}
+    rows = ["| part | s | share |", "|---|---|---|"]
+    rows += [f"| {words[k]} | {profile[k]:.1f} | {profile[k] / wall:.1%} |" for k in words]
+    rows.append(f"| the session (`scara-train`) | {wall:.1f} | 100 % |")
+    return "\n".join(rows)
+
+
 GENERATORS: dict[str, Callable[[], str]] = {
+    "train-profile": _train_profile,
     "seeds-table": _seeds_table,
     "ablation-table": _ablation_table,
     "report-results": _report_results,

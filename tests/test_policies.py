@@ -104,6 +104,11 @@ def test_the_shipped_residual_adaptive_is_its_model_zip():
     print(f"\nresidual-adaptive: max |Δaction| = {worst:.2e} over {len(actions)} observations")
     assert worst <= TOLERANCE and np.ptp(actions, axis=0).min() > 0.01
     assert type(policy.env_kwargs()["inner_controller"]).__name__ == "Adaptive" and policy.features.history == 4
+    for seed in scara_policies.SEEDS:  # every seed ships its safe files, trained with the same settings but the seed
+        config = json.loads((seed / "config.json").read_text())
+        assert scara_policies.is_policy_folder(seed) and config == {**json.loads(
+            (folder / "config.json").read_text()), "seed": config["seed"]}
+    assert [json.loads((s / "config.json").read_text())["seed"] for s in scara_policies.SEEDS] == [0, 1, 2, 3, 4]
 
 
 def test_a_new_episode_resets_the_error_integral():

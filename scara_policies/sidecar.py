@@ -123,7 +123,8 @@ def run_env(config: dict[str, Any]) -> PolicyEnv:
         reward = {k: TASK_DEFAULTS[k] for k in ("orientation_scale", "reward_weights")}
         return PolicyEnv(scara_gym.ENV_ID, {**reward, **kwargs})
     history = {"history": config["history"]} if config.get("history") else {}
-    return PolicyEnv(scara_gym.RESIDUAL_ENV_ID, {"base": base, **kwargs, **history})
+    rho = {"residual_scale": tuple(config["residual_scale"])} if "residual_scale" in config else {}
+    return PolicyEnv(scara_gym.RESIDUAL_ENV_ID, {"base": base, **kwargs, **rho, **history})
 
 
 def _check_task(spec: dict[str, Any]) -> None:

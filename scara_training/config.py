@@ -29,7 +29,7 @@ import scara_baselines
 from scara_gym.env import substeps
 from scara_gym.mjcf import TIMESTEP
 from scara_policies.features import CONTROL_DT, MAX_HISTORY
-from scara_policies.residual_env import BASE_CONTROLLER
+from scara_policies.residual_env import BASE_CONTROLLER, RESIDUAL_SCALE
 from scara_training.residual import NO_BASE, POSITION_SCALE
 
 ALGOS = ("sac", "td3", "ppo")
@@ -110,6 +110,10 @@ class TrainConfig:
     eval_at_start: bool = setting(False, "evaluate the new model at step 0 too (for a residual: the base controller "
                                   "itself), so that the best model is never worse than it on the evaluation paths")
     quick_eval: bool = setting(False, "evaluate on a 1 s window of the report scenario only (smoke tests)")
+    residual_scale: tuple[float, float, float, float] = setting(
+        RESIDUAL_SCALE, "ρ: the torque a unit action adds, as a fraction of each joint's effort limit (the residual "
+        "env's residual_scale; residual bases only)",
+        Bound(lambda v: all(0 < x < math.inf for x in v), "four numbers > 0"), metavar="R1,R2,R3,R4")
     history: int = setting(0, "past control periods the residual features hold (12 numbers each: the error, joint "
                            "error and joint velocity error of that period); 0: none, as the first version",
                            Bound(lambda v: 0 <= v <= MAX_HISTORY, f"in [0, {MAX_HISTORY}]"))
@@ -129,6 +133,9 @@ class TrainConfig:
                 raise ValueError(f"{f.name} ({option(f.name)}) {problem}, got {getattr(self, f.name)!r}"
                                  f"{_type_note(f, getattr(self, f.name))}")
             object.__setattr__(self, f.name, value)
+        if self.base == NO_BASE and self.residual_scale != RESIDUAL_SCALE:
+            raise ValueError(f"residual_scale ({option('residual_scale')}) belongs to a residual base; with base none "
+                             f"the policy's action is the torque itself, got {self.residual_scale!r}")
         if self.base == NO_BASE and self.history:
             raise ValueError(f"history ({option('history')}) belongs to the residual features; with base none the "
                              f"policy observes the track env's observation, got {self.history!r}")
@@ -186,8 +193,8 @@ NAMES = tuple(f.name for f in dataclasses.fields(TrainConfig))
 #: the settings a config.json of an older scara-train may lack, with the value its run trained with
 LEGACY: Mapping[str, Any] = {"quick_eval": False, "init": None, "zero_payload_fraction": 0.0,
                              "position_scale": POSITION_SCALE, "control_dt": CONTROL_DT, "base": BASE_CONTROLLER,
-                             "history": 0, "eval_at_start": False, "train_freq": 1, "gradient_steps": 1,
-                             "torch_threads": 0}
+                             "history": 0, "residual_scale": RESIDUAL_SCALE, "eval_at_start": False, "train_freq": 1,
+                             "gradient_steps": 1, "torch_threads": 0}
 
 
 def option(name: str) -> str:

@@ -93,9 +93,11 @@ def train_env_factory(config: TrainConfig, rank: int, in_worker: bool = False):
                     signal.signal(sig, signal.SIG_IGN)
         rng = np.random.default_rng(config.train_path_seed)
         paths = [random_path(rng) for _ in range(config.n_train_paths)]
-        history = {"history": config.history} if config.history else {}
+        residual = {} if config.base == NO_BASE else {"residual_scale": config.residual_scale}
+        if config.history:
+            residual["history"] = config.history
         env = make_env(config.base, window=config.window, position_scale=config.position_scale,
-                       control_dt=config.control_dt, **history)
+                       control_dt=config.control_dt, **residual)
         # Monitor: episode reward/length for the TensorBoard curve
         env = Monitor(TrainingPaths(env, paths, payload_range=config.payload_range,
                                     zero_payload_fraction=config.zero_payload_fraction))

@@ -39,7 +39,8 @@ def _space(tmp_path: Path, text: str) -> Path:
 
 def test_the_shipped_search_file_reads():
     space = read_space(ROOT / "scara_training" / "tune" / "residual.toml")
-    assert set(space.search) == {"learning_rate", "position_scale", "history"}
+    assert set(space.search) == {"learning_rate", "position_scale", "history", "residual_scale"}  # the knobs
+    assert space.config({"residual_scale": [0.05, 0.05, 0.2, 0.05]}).residual_scale == (0.05, 0.05, 0.2, 0.05)
     assert space.config({name: values[0] for name, (_, values) in space.search.items()}).steps == space.steps
 
 

@@ -377,8 +377,10 @@ def _ablation_table() -> str:
         runs[scenario] = {"residual-adaptive" if k == "residual-adaptive[0]" else k: v
                           for k, v in _by_run(scenario, rows).items()}
     random, empty = runs["random"], runs["random_empty"]
+    if not all(b in random and b in empty for b in ("adaptive", "inverse_dynamics")):
+        return "(the benchmark lacks the random_empty scenario: run `make benchmark`, then `make ablation`)"
     names = [n for n in ("residual-adaptive", "residual-adaptive-h0", "residual-cti-h4", "residual-id-h4",
-                         "residual-id", "scratch-sac") if n in random]
+                         "residual-id", "scratch-sac") if n in random and n in empty]
     what = {"residual-adaptive": "the shipped method (base adaptive, history 4)",
             "residual-adaptive-h0": "base adaptive, no history",
             "residual-cti-h4": "base computed torque + integral, history 4",

@@ -75,9 +75,12 @@ $(STAMP): pyproject.toml Makefile
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .
 
-# two workers (this machine's cores), a test file per worker (its module fixtures built once), torch on one thread each
+# two workers (this machine's cores), a test file per worker (its module fixtures built once), torch on one thread
+# each; then, alone, the tests that send real signals and time them (they failed beside a loaded second worker)
+SERIAL_TESTS := tests/test_cli_safety.py tests/test_training.py
 test: lint
-	OMP_NUM_THREADS=1 $(PY) -m pytest -q -n 2 --dist loadfile
+	OMP_NUM_THREADS=1 $(PY) -m pytest -q -n 2 --dist loadfile $(foreach t,$(SERIAL_TESTS),--ignore=$(t))
+	OMP_NUM_THREADS=1 $(PY) -m pytest -q $(SERIAL_TESTS)
 
 eval: $(STAMP)
 	$(VENV)/bin/scara-eval --out results/latest --force

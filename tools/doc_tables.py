@@ -344,7 +344,8 @@ def _seeds_table() -> str:
     pick = {k: _by_run(k, data[k]) for k in ("pick_place", "pick_place_random") if k in data}
     lines = [f"(random: {len(random['adaptive'])} held-out paths, payloads in [1, 5] kg unknown; random_empty: the "
              "same paths at 0 kg; saturation: the largest fraction of steps at an effort limit over these runs and "
-             "the pick-and-place ones; the latency scenario, where the adaptive base diverges, is in the benchmark table)\n",
+             "the pick-and-place ones; the latency scenario, where the adaptive base diverges, is in the benchmark "
+             "table)\n",
              "| run | random: median RMS mm | ratio to adaptive's median [95 % CI] | better than ID | 0 kg: median RMS "
              "mm | ratio to ID at 0 kg | pick_place RMS mm | pick_place_random median mm | saturation |",
              "|---|---|---|---|---|---|---|---|---|"]

@@ -281,13 +281,15 @@ class Adaptive(Controller):
     exactly rather than through K_π: the report's small entries (0.001 on m_l3 and I_l4) make the payload adapt
     1000× faster, but no finite K_π holds the twelve others still, and its unit entries make them diverge at 1 kHz
     (their columns of Y carry k_r², up to 9.9e4). ``adapted="all", k_pi=REPORT_K_PI`` is the literal law.
-    K_D,44 departs from the report's 1500: the wrist's b44 ≈ 0.01 kg m², and a discrete 1 kHz loop needs
-    K_D,ii·dt/b_ii < 2 to be stable; 5 N m s/rad gives 0.4–0.5.
+    K_D departs from the report's 1500 on θ1, θ2 and θ4 (a decision, docs/baselines.md): the largest round gains
+    for which the sampled 1 kHz velocity loop keeps its margin to a 3 ms torque delay over the whole workspace and
+    payloads of 0–5 kg, dt·λ_max(B⁻¹K_D) < 2 sin(π/14) ≈ 0.445 (:mod:`scara_baselines.loop_margin`). With 1500 it
+    is 4.3 at the stretched arm: the loop chatters at 500 Hz wherever |θ2| < 1.2 rad at 0 kg.
     """
 
     name = "adaptive"
     lam: tuple = (80.0, 50.0, 80.0, 50.0)
-    kd: tuple = (1500.0, 1500.0, 1500.0, 5.0)
+    kd: tuple = (150.0, 150.0, 1500.0, 4.0)
     k_pi: tuple = DEFAULT_K_PI
     adapted: tuple[str, ...] | str = PAYLOAD_PARAMETERS
 

@@ -343,14 +343,12 @@ def _seeds_table() -> str:
     seeds = sorted(n for n in random if n.startswith("residual-adaptive["))
     pick = {k: _by_run(k, data[k]) for k in ("pick_place", "pick_place_random") if k in data}
     lines = [f"(random: {len(random['adaptive'])} held-out paths, payloads in [1, 5] kg unknown; random_empty: the "
-             "same paths at 0 kg; saturation: the largest fraction of steps at an effort limit over these runs and "
-             "the pick-and-place ones; the latency scenario, where the adaptive base diverges, is in the benchmark "
-             "table)\n",
+             "same paths at 0 kg; saturation: the largest fraction of steps at an effort limit over every run of "
+             "the benchmark, all its scenarios)\n",
              "| run | random: median RMS mm | ratio to adaptive's median [95 % CI] | better than ID | 0 kg: median RMS "
              "mm | ratio to ID at 0 kg | pick_place RMS mm | pick_place_random median mm | saturation |",
              "|---|---|---|---|---|---|---|---|---|"]
-    held_out = ("random", "random_empty", "pick_place", "pick_place_random")
-    everything = [m for k in held_out for m in data.get(k, [])]
+    everything = [m for rows in data.values() for m in rows]
     for name, cells in zip(seeds + ["adaptive"], _seed_rows(random, seeds + ["adaptive"]), strict=True):
         e, e_id = (np.median([m["pos_rms_mm"] for m in empty[n]]) for n in (name, "inverse_dynamics"))
         pp = [f"{np.median([m['pos_rms_mm'] for m in pick[k][name]]):.4f}" if k in pick else "—"

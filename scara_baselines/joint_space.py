@@ -281,10 +281,10 @@ class Adaptive(Controller):
     exactly rather than through K_π: the report's small entries (0.001 on m_l3 and I_l4) make the payload adapt
     1000× faster, but no finite K_π holds the twelve others still, and its unit entries make them diverge at 1 kHz
     (their columns of Y carry k_r², up to 9.9e4). ``adapted="all", k_pi=REPORT_K_PI`` is the literal law.
-    K_D departs from the report's 1500 on θ1, θ2 and θ4 (a decision, docs/baselines.md): the largest round gains
-    for which the sampled 1 kHz velocity loop keeps its margin to a 3 ms torque delay over the whole workspace and
-    payloads of 0–5 kg, dt·λ_max(B⁻¹K_D) < 2 sin(π/14) ≈ 0.445 (:mod:`scara_baselines.loop_margin`). With 1500 it
-    is 4.3 at the stretched arm: the loop chatters at 500 Hz wherever |θ2| < 1.2 rad at 0 kg.
+    K_D departs from the report's 1500 on θ1, θ2 and θ4 (a decision, docs/baselines.md): the largest gains of a
+    coarse grid for which the linearised sampled 1 kHz loop (K_D σ + B̂Λq̃̇, applied up to 2 ms late) stays stable
+    over the whole workspace and payloads of 0–5 kg (:mod:`scara_baselines.loop_margin`); not 3 ms at 0 kg. With
+    1500 the loop is unstable without any delay at 0 kg wherever |θ2| < 1.18 rad: it chatters at the torque limit.
     """
 
     name = "adaptive"

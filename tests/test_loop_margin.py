@@ -1,68 +1,103 @@
-"""The adaptive controller's K_D procedure (scara_baselines.loop_margin): the delayed loop's bound against the roots
-of its characteristic polynomial, the shipped gains inside it, and what the bound predicts in simulation."""
+"""The adaptive controller's K_D procedure (scara_baselines.loop_margin): the loop matrix against the characteristic
+polynomial of the same recursion derived by z-transform, its mass matrix against MuJoCo's, the shipped gains on the
+edge of the criterion, and what the criterion predicts in simulation."""
 
+import math
+
+import mujoco
 import numpy as np
 import pytest
 
 import scara_baselines
-from scara_baselines.loop_margin import delayed_loop_bound, loop_gain
+from scara_baselines.loop_margin import THETA2, loop_matrix, loop_radius
 from scara_evals.rollout import rollout_batch
 from scara_gym import dynamics
+from scara_gym.mjcf import home_qpos, load_model
 from scara_gym.params import ScaraParams
 
 REPORT_KD = (1500.0, 1500.0, 1500.0, 5.0)
+LAM = scara_baselines.make("adaptive").lam
+KD = scara_baselines.make("adaptive").kd
 
 
-def _stable(g: float, d: int) -> bool:
-    """All roots of z^(d+1) − z^d + g inside the unit circle (v_{k+1} = v_k − g v_{k−d})."""
-    return np.abs(np.roots([1.0, -1.0] + [0.0] * (d - 1) + [g] if d else [1.0, g - 1.0])).max() < 1.0
+def _polynomial_roots(m: float, m_hat: float, kd: float, lam: float, dt: float, d: int) -> np.ndarray:
+    """One joint: v_{k+1} = v_k − a v_{k−d} − c e_{k−d}, e_{k+1} = e_k + dt v_{k+1} has, by z-transform,
+    z^d (z − 1)² + a (z − 1) + c dt z = 0 with a = dt (k_D + m̂λ)/m, c = dt k_D λ/m."""
+    a, c = dt * (kd + m_hat * lam) / m, dt * kd * lam / m
+    poly = np.polynomial.polynomial.polyadd(np.polynomial.polynomial.polymul([0.0] * d + [1.0], [1.0, -2.0, 1.0]),
+                                            [-a, a + c * dt])
+    return np.sort_complex(np.polynomial.polynomial.polyroots(poly))
+
+
+@pytest.mark.parametrize("d", range(5))
+@pytest.mark.parametrize("gains", [(12.0, 10.0, 300.0, 80.0), (0.3, 0.2, 4.0, 50.0), (27.5, 30.0, 1500.0, 0.0)])
+def test_the_loop_matrix_has_the_recursions_characteristic_roots(gains, d):
+    m, m_hat, kd, lam = gains
+    eig = np.linalg.eigvals(loop_matrix(np.array([[m]]), np.array([[m_hat]]), [kd], [lam], 1e-3, d))
+    nonzero = np.sort_complex(eig[np.abs(eig) > 1e-4])  # the delayed copies of q̃ add roots at 0 (a Jordan block:
+    # ±1e-8 numerically)
+    np.testing.assert_allclose(nonzero, _polynomial_roots(m, m_hat, kd, lam, 1e-3, d), rtol=0, atol=1e-7)
 
 
 @pytest.mark.parametrize("d", range(6))
-def test_the_delayed_loop_bound_is_where_the_roots_leave_the_unit_circle(d):
-    bound = delayed_loop_bound(d)
-    assert _stable(0.999 * bound, d) and not _stable(1.001 * bound, d)
+def test_without_position_feedback_the_bound_is_the_closed_form(d):
+    """v_{k+1} = v_k − g v_{k−d} is stable iff g < 2 sin(π/(2(2d+1))) (the docstring's closed form)."""
+    bound = 2.0 * math.sin(math.pi / (2 * (2 * d + 1)))
+    for g, stable in ((0.999 * bound, True), (1.001 * bound, False)):
+        roots = _polynomial_roots(1.0, 0.0, g / 1e-3, 0.0, 1e-3, d)
+        fast = roots[np.abs(roots - 1.0) > 1e-6]  # λ = 0 leaves q̃ a pure integrator: a root at 1
+        assert bool(np.abs(fast).max() < 1.0) == stable
 
 
 def test_a_negative_delay_is_refused():
     with pytest.raises(ValueError, match="delay_steps"):
-        delayed_loop_bound(-1)
+        loop_matrix(np.eye(1), np.eye(1), [1.0], [1.0], 1e-3, -1)
 
 
-def test_the_worst_case_is_the_stretched_arm_without_payload():
-    """dt B⁻¹K_D from MuJoCo's own mass matrix at θ2 = 0, 0 kg, equals the procedure's worst case."""
-    import mujoco
-
-    from scara_gym.mjcf import home_qpos, load_model
-
+def test_the_mass_matrix_of_the_grid_is_mujocos():
     params = ScaraParams().with_payload(0.0)
     model = load_model(params)
     data = mujoco.MjData(model)
-    data.qpos[:] = home_qpos(params)
-    data.qpos[1] = 0.0
-    mujoco.mj_forward(model, data)
     b = np.zeros((4, 4))
-    mujoco.mj_fullM(model, data, b)
-    np.testing.assert_allclose(b, dynamics.inertia(data.qpos, params), rtol=0, atol=1e-9)
-    kd = np.diag(scara_baselines.make("adaptive").kd)
-    at_zero = np.abs(np.linalg.eigvals(1e-3 * np.linalg.solve(b, kd))).max()
-    assert loop_gain(scara_baselines.make("adaptive").kd, 1e-3) == pytest.approx(at_zero, rel=1e-9)
+    for t2 in THETA2[::12]:
+        data.qpos[:] = home_qpos(params)
+        data.qpos[1] = t2
+        mujoco.mj_forward(model, data)
+        mujoco.mj_fullM(model, data, b)
+        np.testing.assert_allclose(dynamics.inertia(np.array([0.0, t2, 0.0, 0.0]), params), b, rtol=0, atol=1e-9)
 
 
-def test_the_adaptive_gains_keep_the_margin_to_a_3_ms_delay_and_the_reports_do_not():
-    kd = scara_baselines.make("adaptive").kd
-    assert loop_gain(kd, 1e-3) < delayed_loop_bound(3)
-    assert loop_gain([k * 1.1 if k < 1000 else k for k in kd], 1e-3) > delayed_loop_bound(3)  # the largest round ones
-    assert loop_gain(REPORT_KD, 1e-3) > delayed_loop_bound(0)  # beyond 2: the undelayed loop oscillates
+def test_the_shipped_gains_are_the_grids_largest_with_a_2_ms_margin():
+    """Stable up to 2 ms of delay everywhere; one grid step up (θ1 and θ2 together by 50, θ4 by 1) is not; not
+    3 ms; the report's gains are unstable without delay."""
+    assert max(loop_radius(KD, LAM, d) for d in (0, 1, 2)) < 1.0
+    for joints, step in (((0, 1), 50.0), ((3,), 1.0)):
+        up = list(KD)
+        for j in joints:
+            up[j] += step
+        assert loop_radius(up, LAM, 2) > 1.0, joints
+    assert loop_radius(KD, LAM, 3) > 1.0
+    assert loop_radius(REPORT_KD, LAM, 0) > 1.0
 
 
-@pytest.mark.parametrize("env", [{"trajectory": "random", "payload_mass": 0.0}, {"payload_mass": 3.0,
-                                                                                 "torque_delay": 0.003}],
-                         ids=["random-path-0-kg", "3-ms-delay"])
-def test_what_the_bound_predicts_happens(env):
-    """Random path 0 ends at θ2 = −1.17 rad, where the report's K_D at 0 kg is past the bound: the hold chatters at
-    the torque limit; 3 ms of delay makes the report's gains diverge. The procedure's gains do neither."""
+def test_what_the_criterion_predicts_happens_on_a_random_path_at_0_kg():
+    """Random path 0 ends at θ2 = −1.17 rad, where the report's K_D at 0 kg is unstable: the hold chatters at the
+    torque limit. The shipped gains run it without saturating."""
     ours, report = scara_baselines.make("adaptive"), scara_baselines.make("adaptive", kd=REPORT_KD)
-    new, old = rollout_batch([ours, report], [0, 0], ["ours", "report"], **env)
+    new, old = rollout_batch([ours, report], [0, 0], ["ours", "report"], trajectory="random", payload_mass=0.0)
     assert new.termination == "" and new.saturated.sum() == 0
     assert old.saturated.sum() > 0.04 * len(old.t)
+
+
+def test_what_the_criterion_predicts_happens_with_a_torque_delay():
+    """3 ms: the report's gains diverge at 3 kg; the shipped gains run the report's path at 3 kg (the loop is
+    unstable there only for |θ2| < 0.31 rad, which the path does not visit) and diverge at 0 kg (unstable at every
+    pose); 2 ms at 0 kg runs."""
+    ours, report = scara_baselines.make("adaptive"), scara_baselines.make("adaptive", kd=REPORT_KD)
+    at_3kg, old, at_0kg = rollout_batch([ours, report, ours], [0, 0, 0], ["3 kg", "report", "0 kg"],
+                                        [{"payload_mass": 3.0}, {"payload_mass": 3.0}, {"payload_mass": 0.0}],
+                                        torque_delay=0.003)
+    assert at_3kg.termination == "" and at_3kg.saturated.sum() == 0
+    assert old.termination != "" and at_0kg.termination != ""
+    (two_ms,) = rollout_batch(ours, [0], "0 kg, 2 ms", payload_mass=0.0, torque_delay=0.002)
+    assert two_ms.termination == "" and two_ms.saturated.sum() == 0

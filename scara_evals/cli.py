@@ -564,7 +564,8 @@ class Workers:
 
 
 def execute(plan: Plan, args: argparse.Namespace, stop: StopSignals) -> tuple[dict, float]:
-    """Claim the output folder, run the jobs, write the results aside and commit them; (summary, wall time)."""
+    """Claim the output folder, run the jobs, write the results aside and commit them; (summary, the runs' wall
+    time [s], figures and videos not included)."""
     t0 = time.perf_counter()
     plan.folder.claim()
     for p in plan.folder.stale:
@@ -607,7 +608,7 @@ def main(argv: list[str] | None = None) -> int:
     """Exit codes: 0 done; 1 bad input, a refused output folder or a failed run; 2 a malformed option (argparse);
     130 interrupted by Ctrl-C (SIGINT), 143 by SIGTERM, 129 by SIGHUP -- each time with nothing left behind."""
     args = parse_args(argv)
-    plan, workers = None, Workers()
+    plan, workers, t0 = None, Workers(), time.perf_counter()
     with StopSignals(on_raise=workers.end) as stop:
         try:
             plan = prepare(args)
@@ -626,7 +627,7 @@ def main(argv: list[str] | None = None) -> int:
             _discard(plan)
             raise
     print_tables(summary)
-    print(f"\nresults in {plan.folder.out}/ ({elapsed:.1f} s)")
+    print(f"\nresults in {plan.folder.out}/ ({time.perf_counter() - t0:.1f} s wall; the runs {elapsed:.1f} s)")
     if stop.signum:
         print(f"scara-eval: interrupted (signal {stop.signum}) after the results were written", file=sys.stderr)
     return stop.exit_code

@@ -398,3 +398,17 @@ def test_eval_at_start_measures_the_base_controller_itself(tmp_path):
     log = rollout(zero, seed=0, name="report", payload_mass=3.0, hold_time=0.5, window=1.0,
                   inner_controller=scara_baselines.make("adaptive"), **TASK_DEFAULTS)
     assert history[0]["report"]["pos_rms_mm"] == metrics(log)["pos_rms_mm"]
+
+
+def test_the_same_seed_trains_the_same_weights(tmp_path):
+    """Same config and seed, same machine: the exported policy is the same bytes (updates included: 60 of them).
+    Across machines it is not (docs/training.md, reproducing the shipped weights)."""
+    cfg = TrainConfig(steps=160, learning_starts=100, eval_every=10_000, checkpoint_every=10_000, quick_eval=True,
+                      n_train_paths=1, window=0.5, buffer_size=1000, batch_size=16, net=[8], seed=3)
+    for name in ("a", "b"):
+        run.train(cfg, tmp_path / name, progress=False)
+    a, b = ((tmp_path / n / "policy.safetensors").read_bytes() for n in ("a", "b"))
+    assert a == b
+    c = replace(cfg, seed=4)
+    run.train(c, tmp_path / "c", progress=False)
+    assert (tmp_path / "c" / "policy.safetensors").read_bytes() != a

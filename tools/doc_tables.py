@@ -402,14 +402,62 @@ def _ablation_table() -> str:
     return "\n".join(lines)
 
 
-def _train_profile() -> str:
-    """The shipped method's training session (seed 0's summary.json): its wall time per part."""
+def _robustness_table() -> str:
+    """The robustness scenarios, inverse dynamics against the adaptive controller and the shipped method: RMS ‖e_p‖
+    [mm] (a mean and the range over the runs where there are several), the pick-and-place split, and what a
+    scenario disturbs most (orientation under torque noise and randomisation, the peak under a push)."""
     import json
 
-    path = ROOT / "scara_policies" / "residual-adaptive" / "summary.json"
-    profile = json.loads(path.read_text()).get("profile_s") if path.is_file() else None
+    from scara_evals.scenarios import ROBUSTNESS_SCENARIOS
+
+    if not BENCHMARK.is_file():
+        return "(no benchmark: run `make benchmark`)"
+    data = json.loads(BENCHMARK.read_text())["scenarios"]
+    names = ("inverse_dynamics", "adaptive", "residual-adaptive")
+    out = ["| scenario (runs per controller) | inverse dynamics | adaptive | residual-adaptive (the shipped method: "
+           "its runs × its training seeds) |", "|---" * (len(names) + 1) + "|"]
+    for scenario in [s for s in ROBUSTNESS_SCENARIOS if s in data]:
+        by = {n: [m for m in data[scenario] if _method(m) == n] for n in names}
+        cells = [_robustness_cell(scenario, by[n]) if by[n] else "—" for n in names]
+        n = len(by["adaptive"])
+        out.append(f"| `{scenario}` ({n}) | " + " | ".join(cells) + " |")
+    return "\n".join(out)
+
+
+def _robustness_cell(scenario: str, runs: list[dict]) -> str:
+    """A controller's runs of a robustness scenario as text (means over the runs)."""
+    import numpy as np
+
+    def _is_number(v) -> bool:
+        return isinstance(v, int | float) and not isinstance(v, bool)
+
+    rms = np.array([m["pos_rms_mm"] for m in runs])
+    text = f"{rms.mean():.4f}" + (f" [{rms.min():.4f}–{rms.max():.4f}]" if len(runs) > 1 else "")
+    ended = [m for m in runs if m.get("termination")]
+    if ended:
+        text += f"; **{len(ended)} ended early** ({ended[0]['termination']} at {ended[0]['duration_s']:.2f} s)"
+    m = {k: float(np.mean([r[k] for r in runs])) for k in runs[0] if _is_number(runs[0][k])}  # over the runs
+    if scenario == "pick_place":
+        text += (f" (before {m['pos_rms_mm_before']:.4f} / carrying {m['pos_rms_mm_carrying']:.4f} / after "
+                 f"{m['pos_rms_mm_after']:.4f}; peak after pick {m['pick_peak_mm']:.3f}, after place "
+                 f"{m['place_peak_mm']:.3f}; settle {m['pick_settle_s']:.3f} / {m['place_settle_s']:.3f} s)")
+    elif scenario in ("torque_noise", "randomized"):
+        text += f"; RMS φ {m['ori_rms_mrad']:.3f} mrad"
+    elif scenario == "force_pulse":
+        text += f"; max {m['pos_max_mm']:.3f}"
+    sat = max(r["saturation_fraction"] for r in runs)
+    return text + (f"; saturated {sat:.2%} of the steps" if sat > 0 else "")
+
+
+def _train_profile() -> str:
+    """A quiet `make train` session's wall time per part (docs/train_profile.json: a measurement record, kept apart
+    from the shipped run's summary.json, which was timed beside other runs)."""
+    import json
+
+    path = ROOT / "docs" / "train_profile.json"
+    profile = json.loads(path.read_text())["summary"].get("profile_s") if path.is_file() else None
     if not profile:
-        return "(no profile: run `make train`)"
+        return "(no profile: docs/train_profile.json)"
     wall = profile["wall"]
     words = {"updates": "SAC's gradient updates (`model.train`)", "env": "env steps and resets (the residual env, "
              "the adaptive base at 1 kHz inside)", "evaluation": "evaluations (5: steps 0, 10k, 20k, 30k, 40k; 3 "
@@ -429,6 +477,7 @@ GENERATORS: dict[str, Callable[[], str]] = {
     "report-results": _report_results,
     "benchmark-table": _benchmark_table,
     "headline": _headline,
+    "robustness-table": _robustness_table,
     "manipulability-table": _manipulability,
     "via-table": _via_table,
     "effort-table": _effort_table,

@@ -1,0 +1,42 @@
+"""Which torque delays a policy or controller holds on the `latency` scenario's path and payload, for
+docs/training.md (the shipped seeds hold 1 ms and diverge at 2 ms; their adaptive base holds 3 ms).
+
+Run: .venv/bin/python tools/latency_probe.py [--delays-ms 1,2,3] [FOLDER_OR_CONTROLLER ...]
+"""
+
+import argparse
+from pathlib import Path
+
+import scara_baselines
+import scara_policies
+from scara_evals.metrics import metrics
+from scara_evals.rollout import rollout
+from scara_evals.scenarios import SCENARIOS
+
+
+def _runner(name: str):
+    """(policy or controller, the env kwargs it runs with)."""
+    if Path(name).is_dir():
+        policy = scara_policies.load(Path(name))
+        return policy, policy.env_kwargs()
+    return scara_baselines.make(name), {}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--delays-ms", default="1,2,3")
+    parser.add_argument("runs", nargs="*", default=["adaptive", *map(str, scara_policies.SEEDS)])
+    args = parser.parse_args()
+    delays = [int(d) for d in args.delays_ms.split(",")]
+    scenario = {k: v for k, v in SCENARIOS["latency"]["env"].items() if k != "torque_delay"}
+    for name in args.runs:
+        runner, kwargs = _runner(name)
+        for d in delays:
+            m = metrics(rollout(runner, seed=0, name=name, **{**scenario, **kwargs, "torque_delay": d / 1000}))
+            end = f"{m['termination']} at {m['duration_s']:.2f} s" if m["termination"] else "ok"
+            print(f"{name}  {d} ms  RMS {m['pos_rms_mm']:.4f} mm  saturated {m['saturation_fraction']:.1%}  {end}",
+                  flush=True)
+
+
+if __name__ == "__main__":
+    main()

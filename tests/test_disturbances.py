@@ -76,9 +76,36 @@ def _digest(case: str, vector: bool, seed: int = 5, steps: int = 200, n: int = 3
     return h.hexdigest()[:16]
 
 
+def _without_avx512() -> dict[str, str]:
+    """The environment for numpy without its AVX-512 loops. The goldens were taken on machines without AVX-512, and
+    numpy's AVX-512 sin/cos/exp round differently in the last bit (seen: the vector digests change, the same bits
+    again with these loops off): the CPU's math library is not what this test is about."""
+    try:
+        from numpy._core._multiarray_umath import __cpu_dispatch__, __cpu_features__
+    except ImportError:  # numpy 1.x
+        from numpy.core._multiarray_umath import __cpu_dispatch__, __cpu_features__
+    off = [f for f in __cpu_dispatch__ if __cpu_features__.get(f) and (f == "X86_V4" or f.startswith("AVX512"))]
+    return {**os.environ, "NPY_DISABLE_CPU_FEATURES": " ".join(off)}
+
+
+@pytest.fixture(scope="module")
+def digests() -> dict[str, str]:
+    """Every golden case's digest, computed in a fresh interpreter whose numpy has no AVX-512 loops."""
+    import json
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    code = ("import json, sys; sys.path.insert(0, sys.argv[1]); import test_disturbances as t; "
+            "print(json.dumps({f'{c}/{k}': t._digest(c, k == 'vector') for c, k in t.GOLDEN}))")
+    out = subprocess.run([sys.executable, "-c", code, str(Path(__file__).parent)], env=_without_avx512(),
+                         capture_output=True, text=True, check=True)
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
 @pytest.mark.parametrize("case, kind", list(GOLDEN))
-def test_defaults_off_leave_every_number_as_before_the_disturbances(case, kind):
-    assert _digest(case, kind == "vector") == GOLDEN[(case, kind)]
+def test_defaults_off_leave_every_number_as_before_the_disturbances(case, kind, digests):
+    assert digests[f"{case}/{kind}"] == GOLDEN[(case, kind)]
 
 
 def test_defaults_draw_nothing_and_carry_always():

@@ -12,7 +12,7 @@ export MUJOCO_GL ?= egl
         benchmark ablation
 
 # The shipped method (docs/training.md#the-shipped-method): a SAC residual on the adaptive controller, the settings of
-# TRAIN_CONFIG; `train` trains seed 0 (under 10 min here) into scara_policies/residual-adaptive, `train-seeds` seeds 1-4
+# TRAIN_CONFIG; `train` trains seed 0 (a 10 min session here) into scara_policies/residual-adaptive, `train-seeds` seeds 1-4
 # into scara_policies/residual-adaptive-seeds/seed-K (the five runs the benchmark's statistics are over).
 TRAIN_CONFIG ?= scara_training/configs/residual_adaptive.toml
 SHIPPED_FILES := config.json eval.json summary.json policy.json policy.safetensors

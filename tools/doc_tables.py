@@ -172,7 +172,7 @@ RESULTS = ROOT / "docs" / "report_metrics.json"
 _LABELS = {"robust": "robust (ε = 0.01)", "robust_eps0.001": "robust (ε = 0.001)",
            "pid_gravity": "pid_gravity (PID + ĝ + B̂ q̈_d)", "computed_torque_integral": "computed torque + integral",
            "residual-id": "**residual-id** (SAC residual on inverse dynamics, 10 ms; the first version)",
-           "residual-adaptive": "**residual-adaptive** (SAC residual on adaptive, history 4, 10 ms; 5 seeds)",
+           "residual-adaptive": "**residual-adaptive** (SAC residual on adaptive, history 4, 10 ms; seed 0 of 5)",
            "scratch-sac": "**scratch-sac** (SAC on torques directly, 10 ms; same budget)"}
 _ORDER = ("pd_gravity", "pid_gravity", "inverse_dynamics", "computed_torque_integral", "robust", "robust_eps0.001",
           "os_inverse_dynamics", "adaptive", "residual-id", "residual-adaptive", "scratch-sac")

@@ -26,6 +26,7 @@ from pathlib import Path
 from typing import Any, get_args, get_origin, get_type_hints
 
 import scara_baselines
+from scara_gym.disturbances import MAX_TORQUE_DELAY
 from scara_gym.env import substeps
 from scara_gym.mjcf import TIMESTEP
 from scara_policies.features import CONTROL_DT, MAX_HISTORY
@@ -49,6 +50,8 @@ AT_LEAST_0 = Bound(lambda v: v >= 0, ">= 0")
 POSITIVE = Bound(lambda v: 0 < v < math.inf, "> 0 and finite")
 FRACTION = Bound(lambda v: 0 <= v <= 1, "in [0, 1]")
 WHOLE_STEPS = Bound(lambda v: _whole_steps(v), f"a positive whole multiple of the physics step {TIMESTEP} s")
+DELAY = Bound(lambda v: v == 0 or (v <= MAX_TORQUE_DELAY and _whole_steps(v)),
+              f"0 or a whole multiple of the physics step {TIMESTEP} s up to {MAX_TORQUE_DELAY:g} s")
 
 
 def _whole_steps(value: float) -> bool:
@@ -109,6 +112,9 @@ class TrainConfig:
                                metavar="RUN")
     eval_at_start: bool = setting(False, "evaluate the new model at step 0 too (for a residual: the base controller "
                                   "itself), so that the best model is never worse than it on the evaluation paths")
+    eval_torque_delay: float = setting(0.0, "if > 0, every evaluation also runs the report scenario with this "
+                                       "transport delay on the torque [s] (`latency`), in the mean that keeps the "
+                                       "best model: a model that breaks under the delay is not kept", DELAY)
     quick_eval: bool = setting(False, "evaluate on a 1 s window of the report scenario only (smoke tests)")
     residual_scale: tuple[float, float, float, float] = setting(
         RESIDUAL_SCALE, "ρ: the torque a unit action adds, as a fraction of each joint's effort limit (the residual "
@@ -194,7 +200,7 @@ NAMES = tuple(f.name for f in dataclasses.fields(TrainConfig))
 LEGACY: Mapping[str, Any] = {"quick_eval": False, "init": None, "zero_payload_fraction": 0.0,
                              "position_scale": POSITION_SCALE, "control_dt": CONTROL_DT, "base": BASE_CONTROLLER,
                              "history": 0, "residual_scale": RESIDUAL_SCALE, "eval_at_start": False, "train_freq": 1,
-                             "gradient_steps": 1, "torch_threads": 0}
+                             "gradient_steps": 1, "torch_threads": 0, "eval_torque_delay": 0.0}
 
 
 def option(name: str) -> str:

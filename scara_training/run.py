@@ -126,12 +126,16 @@ def evaluate(model, config: TrainConfig, quick: bool = False) -> dict[str, Any]:
 
     rng = np.random.default_rng(config.eval_path_seed)
     policy = from_model(model, run_env(config.to_dict()))
-    runs = [("report", None, 3.0)]
+    runs = [("report", None, 3.0, 0.0)]
     for i in range(0 if quick else config.eval_paths):
-        runs.append((f"heldout{i}", random_path(rng), float(rng.uniform(1.0, 5.0))))
+        runs.append((f"heldout{i}", random_path(rng), float(rng.uniform(1.0, 5.0)), 0.0))
+    if config.eval_torque_delay:
+        runs.append(("report_delayed", None, 3.0, config.eval_torque_delay))
     out = {}
-    for label, traj, payload in runs:
+    for label, traj, payload, delay in runs:
         kw = {**policy.env_kwargs(), "payload_mass": payload, "hold_time": 0.5 if quick else 5.0}
+        if delay:
+            kw["torque_delay"] = delay
         if quick:
             kw["window"] = 1.0
         log = rollout(policy, seed=0, reset_options={"trajectory": traj} if traj is not None else None,

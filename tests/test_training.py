@@ -157,6 +157,9 @@ def listing(folder):
     ("--seed", "-1", "in [0, 2**32 - 1]"), ("--learning-starts", "-1", ">= 0"),
     ("--position-scale", "0", "> 0 and finite"), ("--position-scale", "nan", "> 0 and finite"),
     ("--position-scale", "inf", "> 0 and finite"), ("--position-scale", "-0.001", "> 0 and finite"),
+    ("--eval-torque-delay", "0.0015", "0 or a whole multiple of the physics step 0.001 s up to 0.05 s"),
+    ("--eval-torque-delay", "-0.001", "0 or a whole multiple of the physics step 0.001 s up to 0.05 s"),
+    ("--eval-torque-delay", "0.06", "0 or a whole multiple of the physics step 0.001 s up to 0.05 s"),
 ])
 def test_every_numeric_option_names_its_bound_before_anything_is_created(option, value, bound, tmp_path, capsys):
     argv = ["--out", str(tmp_path / "r"), option, value] + (["--steps", "50"] if option != "--steps" else [])
@@ -412,3 +415,25 @@ def test_the_same_seed_trains_the_same_weights(tmp_path):
     c = replace(cfg, seed=4)
     run.train(c, tmp_path / "c", progress=False)
     assert (tmp_path / "c" / "policy.safetensors").read_bytes() != a
+
+
+def test_eval_torque_delay_adds_the_delayed_report_run_to_what_keeps_the_best_model(tmp_path):
+    """With eval_torque_delay, each evaluation also runs the report scenario with that torque delay, and the mean that
+    keeps the best model includes it: at step 0 it is the base controller's own rollout under the delay."""
+    cfg = TrainConfig(base="adaptive", eval_at_start=True, eval_torque_delay=0.003, steps=30, learning_starts=1000,
+                      eval_every=10_000, checkpoint_every=10_000, quick_eval=True, n_train_paths=1, window=0.5,
+                      buffer_size=1000, batch_size=16, net=[8])
+    run.train(cfg, tmp_path / "run", progress=False)
+    (entry,) = json.loads((tmp_path / "run" / "eval.json").read_text())
+
+    def zero(obs, info):
+        return np.zeros(4, np.float32)
+
+    kw = dict(payload_mass=3.0, hold_time=0.5, window=1.0, **TASK_DEFAULTS)
+    base = scara_baselines.make
+    delayed = rollout(zero, seed=0, name="d", torque_delay=0.003, inner_controller=base("adaptive"), **kw)
+    plain = rollout(zero, seed=0, name="p", inner_controller=base("adaptive"), **kw)
+    assert entry["report_delayed"]["pos_rms_mm"] == metrics(delayed)["pos_rms_mm"]
+    assert entry["report_delayed"]["pos_rms_mm"] != entry["report"]["pos_rms_mm"] == metrics(plain)["pos_rms_mm"]
+    assert entry["mean_pos_rms_mm"] == pytest.approx((entry["report"]["pos_rms_mm"] +
+                                                      entry["report_delayed"]["pos_rms_mm"]) / 2, rel=1e-12)

@@ -112,6 +112,9 @@ class TrainConfig:
                                metavar="RUN")
     eval_at_start: bool = setting(False, "evaluate the new model at step 0 too (for a residual: the base controller "
                                   "itself), so that the best model is never worse than it on the evaluation paths")
+    train_torque_delay: float = setting(0.0, "transport delay on the torque in the training envs [s] (the "
+                                        "policy file does not record it: it is the training's, not the task's)",
+                                        DELAY)
     eval_torque_delay: float = setting(0.0, "if > 0, every evaluation also runs the report scenario with this "
                                        "transport delay on the torque [s] (`latency`), in the mean that keeps the "
                                        "best model: a model that breaks under the delay is not kept", DELAY)
@@ -200,7 +203,8 @@ NAMES = tuple(f.name for f in dataclasses.fields(TrainConfig))
 LEGACY: Mapping[str, Any] = {"quick_eval": False, "init": None, "zero_payload_fraction": 0.0,
                              "position_scale": POSITION_SCALE, "control_dt": CONTROL_DT, "base": BASE_CONTROLLER,
                              "history": 0, "residual_scale": RESIDUAL_SCALE, "eval_at_start": False, "train_freq": 1,
-                             "gradient_steps": 1, "torch_threads": 0, "eval_torque_delay": 0.0}
+                             "gradient_steps": 1, "torch_threads": 0, "eval_torque_delay": 0.0,
+                             "train_torque_delay": 0.0}
 
 
 def option(name: str) -> str:

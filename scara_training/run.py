@@ -96,6 +96,8 @@ def train_env_factory(config: TrainConfig, rank: int, in_worker: bool = False):
         residual = {} if config.base == NO_BASE else {"residual_scale": config.residual_scale}
         if config.history:
             residual["history"] = config.history
+        if config.train_torque_delay:
+            residual["torque_delay"] = config.train_torque_delay
         env = make_env(config.base, window=config.window, position_scale=config.position_scale,
                        control_dt=config.control_dt, **residual)
         # Monitor: episode reward/length for the TensorBoard curve

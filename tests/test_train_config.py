@@ -22,6 +22,7 @@ OTHER = {"algo": "td3", "steps": 77, "seed": 9, "n_envs": 3, "window": 1.5, "pay
          "batch_size": 64, "gamma": 0.9, "learning_starts": 10, "buffer_size": 5000, "control_dt": 0.02,
          "position_scale": 2e-4, "init": "runs/base", "quick_eval": True, "base": "adaptive", "history": 2,
          "train_freq": 2, "gradient_steps": 3, "torch_threads": 0, "eval_at_start": True, "eval_torque_delay": 0.002,
+         "train_torque_delay": 0.001,
          "residual_scale": (0.05, 0.05, 0.3, 0.05)}
 
 #: a tiny run that never evaluates on its own and never updates (what the config file tests train)

@@ -437,3 +437,14 @@ def test_eval_torque_delay_adds_the_delayed_report_run_to_what_keeps_the_best_mo
     assert entry["report_delayed"]["pos_rms_mm"] != entry["report"]["pos_rms_mm"] == metrics(plain)["pos_rms_mm"]
     assert entry["mean_pos_rms_mm"] == pytest.approx((entry["report"]["pos_rms_mm"] +
                                                       entry["report_delayed"]["pos_rms_mm"]) / 2, rel=1e-12)
+
+
+def test_train_torque_delay_delays_the_training_envs_and_not_the_policy_file():
+    from scara_policies.sidecar import run_env
+
+    for delay, steps in ((0.0, 0), (0.002, 2)):
+        cfg = replace(SMOKE, base="adaptive", train_torque_delay=delay)
+        env = run.train_env_factory(cfg, 0)()
+        assert env.unwrapped.disturbances.delay_steps == steps
+        assert "torque_delay" not in run_env(cfg.to_dict()).kwargs
+        env.close()

@@ -135,9 +135,8 @@ def evaluate(model, config: TrainConfig, quick: bool = False) -> dict[str, Any]:
         runs.append(("report_delayed", None, 3.0, config.eval_torque_delay))
     out = {}
     for label, traj, payload, delay in runs:
-        kw = {**policy.env_kwargs(), "payload_mass": payload, "hold_time": 0.5 if quick else 5.0}
-        if delay:
-            kw["torque_delay"] = delay
+        kw = {**policy.env_kwargs(), "payload_mass": payload, "hold_time": 0.5 if quick else 5.0,
+              "torque_delay": delay}
         if quick:
             kw["window"] = 1.0
         log = rollout(policy, seed=0, reset_options={"trajectory": traj} if traj is not None else None,

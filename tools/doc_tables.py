@@ -425,18 +425,15 @@ def _robustness_table() -> str:
 
 
 def _robustness_cell(scenario: str, runs: list[dict]) -> str:
-    """A controller's runs of a robustness scenario as text (means over the runs)."""
-    import numpy as np
+    """A controller's runs of a robustness scenario as text (means over the runs: the evals' own row of them)."""
+    from scara_evals.runner import mean_over_seeds
 
-    def _is_number(v) -> bool:
-        return isinstance(v, int | float) and not isinstance(v, bool)
-
-    rms = np.array([m["pos_rms_mm"] for m in runs])
-    text = f"{rms.mean():.4f}" + (f" [{rms.min():.4f}–{rms.max():.4f}]" if len(runs) > 1 else "")
-    ended = [m for m in runs if m.get("termination")]
+    (m,) = mean_over_seeds([{**r, "name": "method"} for r in runs])  # its seeds' runs as one row
+    spread = f" [{m['pos_rms_mm_min']:.4f}–{m['pos_rms_mm_max']:.4f}]" if len(runs) > 1 else ""
+    text = f"{m['pos_rms_mm']:.4f}{spread}"
+    ended = [r for r in runs if r.get("termination")]
     if ended:
         text += f"; **{len(ended)} ended early** ({ended[0]['termination']} at {ended[0]['duration_s']:.2f} s)"
-    m = {k: float(np.mean([r[k] for r in runs])) for k in runs[0] if _is_number(runs[0][k])}  # over the runs
     if scenario == "pick_place":
         text += (f" (before {m['pos_rms_mm_before']:.4f} / carrying {m['pos_rms_mm_carrying']:.4f} / after "
                  f"{m['pos_rms_mm_after']:.4f}; peak after pick {m['pick_peak_mm']:.3f}, after place "

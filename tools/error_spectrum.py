@@ -22,7 +22,7 @@ def main() -> None:
                          **SCENARIOS["random"]["env"])
     below, first, last = [], [], []
     for log in logs:
-        e = (log.x_ref - log.x)[1:, :3]
+        e = log.error[1:, :3]
         power = np.abs(np.fft.rfft(e, axis=0)) ** 2
         f = np.fft.rfftfreq(len(e), log.control_dt)
         below.append(power[f < 1.0].sum() / power.sum())

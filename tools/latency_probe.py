@@ -12,14 +12,12 @@ import scara_policies
 from scara_evals.metrics import metrics
 from scara_evals.rollout import rollout
 from scara_evals.scenarios import SCENARIOS
+from scara_policies.loading import load_policy
 
 
 def _runner(name: str):
     """(policy or controller, the env kwargs it runs with)."""
-    if Path(name).is_dir():
-        policy = scara_policies.load(Path(name))
-        return policy, policy.env_kwargs()
-    return scara_baselines.make(name), {}
+    return load_policy(name) if Path(name).is_dir() else (scara_baselines.make(name), {})
 
 
 def main() -> None:

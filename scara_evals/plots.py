@@ -8,7 +8,6 @@ Units on every axis; the angles θ1, θ2, θ4 [rad] and the stroke d3 [m] never 
 
 from __future__ import annotations
 
-import io
 from pathlib import Path
 
 import matplotlib
@@ -27,18 +26,27 @@ ADAPTED = ("m_l3", "I_l4")  #: the parameters the payload changes (what the adap
 ADAPTED_UNITS = {"m_l3": "kg", "I_l4": "kg m²"}
 
 
-def _save(fig, path: Path, dpi: int = 90) -> Path:
-    """Write ``fig`` as a 256-colour PNG (a third of the size of a true-colour one for line plots) and close it."""
+#: Fixed margins of the 4-column panel grids (controller and IK figures): tight_layout, which measures every label,
+#: was a third of their drawing time, and their labels are the same from run to run.
+GRID_MARGINS = {"left": 0.045, "right": 0.985, "bottom": 0.045, "top": 0.93, "wspace": 0.32, "hspace": 0.42}
+
+
+def _save(fig, path: Path, dpi: int = 90, margins: dict[str, float] | None = None) -> Path:
+    """Write ``fig`` as a 256-colour PNG (a third of the size of a true-colour one for line plots) and close it;
+    laid out by ``margins`` (``Figure.subplots_adjust``), else by tight_layout."""
     from PIL import Image
 
     for a in fig.axes:
         a.tick_params(labelsize=7)
-    fig.tight_layout()
-    buffer = io.BytesIO()
-    fig.savefig(buffer, format="png", dpi=dpi)
+    if margins:
+        fig.subplots_adjust(**margins)
+    else:
+        fig.tight_layout()
+    fig.set_dpi(dpi)
+    fig.canvas.draw()  # the pixels straight to PIL: a PNG encoded by matplotlib first cost a third of the writing
+    image = Image.frombuffer("RGBA", fig.canvas.get_width_height(physical=True), fig.canvas.buffer_rgba())
+    image.convert("RGB").quantize(256, method=Image.Quantize.FASTOCTREE).save(path, format="png")
     plt.close(fig)
-    with Image.open(buffer) as image:
-        image.convert("RGB").quantize(256, method=Image.Quantize.FASTOCTREE).save(path, format="png", optimize=True)
     return path
 
 
@@ -96,7 +104,7 @@ def controller_figure(name: str, log: dict, path: Path) -> Path:
         ax.plot(log["t_tau"], log["tau"][:, i], lw=0.7)
         ax.set(title=EFFORT_LABELS[i], xlabel="t [s]", ylabel=f"{EFFORT_LABELS[i]} [{EFFORT_UNITS[i]}]")
     fig.suptitle(f"{name} (min/max per 10 ms)")
-    return _save(fig, path)
+    return _save(fig, path, margins=GRID_MARGINS)
 
 
 def _error_panel(ax, t: np.ndarray, value: np.ndarray, title: str, unit: str, path_end: float) -> None:
@@ -134,7 +142,7 @@ def ik_figure(name: str, log: dict, path: Path) -> Path:
         _error_panel(fig.add_subplot(gs[2, i]), t, value, title, unit, end)
     fig.suptitle(f"{log.get('algorithm', name)}: e = x_d − k(q_d), ė = ẋ_d − J_A q̇_d (dotted: end of the path; "
                  "min/max per 10 ms)")
-    return _save(fig, path)
+    return _save(fig, path, margins=GRID_MARGINS)
 
 
 def pinv_path_planes(logs: dict[str, dict], path: Path) -> Path:

@@ -133,7 +133,7 @@ def ik_log(result, traj, params) -> dict[str, Any]:
         "error": result.error, "error_dot": error_dot,
         "pos_error": np.linalg.norm(result.error[:, tracked], axis=1),
         "pos_error_dot": np.linalg.norm(error_dot[:, tracked], axis=1),
-        "manipulability": np.array([measure(q, params) for q in result.q]),
+        "manipulability": measure(result.q, params),
     })
     kept.update(algorithm=result.name, task=result.task, path_duration=result.path_duration)
     return kept

@@ -39,19 +39,20 @@ class Ellipsoid(NamedTuple):
 
 
 def task_jacobian(q: np.ndarray, params: ScaraParams, task: Task = "planar") -> np.ndarray:
-    """J for the chosen task: the (x, y)×(θ1, θ2) block of J_A, or J_A itself."""
+    """J for the chosen task: the (x, y)×(θ1, θ2) block of J_A, or J_A itself (stacked for ``q`` of shape (N, 4))."""
     J = jacobian(q, params)
     if task == "planar":
-        return J[:2, :2]
+        return J[..., :2, :2]
     if task == "full":
         return J
     raise ValueError(f"task must be 'planar' or 'full', got {task!r}")
 
 
-def measure(q: np.ndarray, params: ScaraParams, task: Task = "planar") -> float:
-    """w(q) = √det(J J^T) (for the SCARA = a1 a2 |sin θ2| on either task)."""
+def measure(q: np.ndarray, params: ScaraParams, task: Task = "planar") -> float | np.ndarray:
+    """w(q) = √det(J J^T) (for the SCARA = a1 a2 |sin θ2| on either task); for ``q`` of shape (N, 4) the N values."""
     J = task_jacobian(q, params, task)
-    return float(math.sqrt(max(0.0, np.linalg.det(J @ J.T))))
+    w = np.sqrt(np.maximum(0.0, np.linalg.det(J @ np.swapaxes(J, -1, -2))))
+    return w if np.ndim(q) == 2 else float(w)
 
 
 def velocity_ellipsoid(q: np.ndarray, params: ScaraParams, task: Task = "planar") -> Ellipsoid:

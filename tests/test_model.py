@@ -172,6 +172,17 @@ def test_report_manipulability_measures(task):
 
 
 @pytest.mark.parametrize("task", ["planar", "full"])
+def test_manipulability_of_rows_is_the_closed_form(task):
+    """w over (N, 4) rows (the IK figures' curve) is a1 a2 |sin θ2| row by row, and each row's scalar w."""
+    p = ScaraParams()
+    q = np.random.default_rng(3).uniform([-2.5, -2.5, 0.2, -3.0], [2.5, 2.5, 0.8, 3.0], (200, 4))
+    w = manip.measure(q, p, task)
+    assert w.shape == (200,)
+    np.testing.assert_allclose(w, p.a1 * p.a2 * np.abs(np.sin(q[:, 1])), rtol=1e-9, atol=1e-12)
+    assert w.tolist() == [manip.measure(row, p, task) for row in q]
+
+
+@pytest.mark.parametrize("task", ["planar", "full"])
 def test_velocity_and_force_ellipsoids_are_dual(task):
     p = ScaraParams()
     for q in manip.REPORT_CONFIGURATIONS:

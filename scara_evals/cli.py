@@ -18,8 +18,9 @@ import socket
 import sys
 import time
 from collections import Counter
-from collections.abc import Sequence
+from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -33,7 +34,7 @@ from scara_baselines.clik import ALGORITHMS
 from scara_evals import statistics
 from scara_evals.output import InputError, Interrupted, ResultFolder, StopSignals, require_extra
 from scara_evals.ray_cluster import connected, require_ray
-from scara_evals.runner import Job, mean_over_seeds, run_jobs, summarise
+from scara_evals.runner import Job, mean_over_seeds, run_jobs, summarise, worker_pool
 from scara_evals.scenarios import SCENARIOS, condition_label, jobs_for
 from scara_evals.tables import IK_COLUMNS, scenario_table, table
 from scara_policies.loading import load_policy, needs_pickle
@@ -426,15 +427,51 @@ def _file_name(label: str) -> str:
 def make_figures(folder: Path, summary: dict, logs: dict, workers: int = 1) -> None:
     """Every figure the kept logs allow, into ``folder`` (the list: docs/evals.md), drawn by ``workers``
     processes (the figures are independent; each is written by the process that draws it)."""
-    tasks = figure_tasks(folder, summary, logs) + statistics_figures(folder, summary)
-    if workers <= 1 or len(tasks) <= 1:
-        for task in tasks:
-            draw(task)
+    with _pool(workers) as pool:
+        figures = Figures(folder, pool)
+        for key, log in logs.items():
+            figures.add(key, log)
+        figures.finish(summary, logs)
+
+
+@contextmanager
+def _pool(workers: int) -> Iterator[ProcessPoolExecutor | None]:
+    """A pool of ``workers`` processes for the runs and the figures (None for one: everything here); what is still
+    queued when the block ends by an exception is cancelled."""
+    if workers <= 1:
+        yield None
         return
-    ctx = multiprocessing.get_context("forkserver" if os.name == "posix" else "spawn")
-    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
-        for _ in pool.map(draw, tasks):  # (raises the first failure)
-            pass
+    pool = worker_pool(workers)
+    try:
+        yield pool
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
+
+
+class Figures:
+    """The figures of a run into ``folder``: each run's own as its log arrives — on ``pool``, beside the runs
+    still going — and the comparisons after the last (:meth:`finish`). Without a pool they are drawn here."""
+
+    def __init__(self, folder: Path, pool: ProcessPoolExecutor | None) -> None:
+        self.folder, self.pool, self.pending = folder, pool, []
+
+    def add(self, key: tuple[str, str], log: dict) -> None:
+        """The figures of one run's log (``key``: (scenario or "ik", row label))."""
+        for task in own_figures(self.folder, key, log):
+            self._draw(task)
+
+    def finish(self, summary: dict, logs: dict) -> None:
+        """The comparison figures; then wait for every figure (raises the first failure)."""
+        for task in comparison_figures(self.folder, summary, logs) + statistics_figures(self.folder, summary):
+            self._draw(task)
+        for fut in self.pending:
+            fut.result()
+
+    def _draw(self, task: tuple[str, tuple]) -> None:
+        if self.pool is None:
+            draw(task)
+        else:
+            self.pending.append(self.pool.submit(draw, task))
 
 
 def draw(task: tuple[str, tuple]) -> None:
@@ -445,19 +482,29 @@ def draw(task: tuple[str, tuple]) -> None:
     getattr(plots, name)(*args)
 
 
-def figure_tasks(folder: Path, summary: dict, logs: dict) -> list[tuple[str, tuple]]:
-    """The figures the kept logs allow, as :func:`draw` tasks, the slowest first."""
+def own_figures(folder: Path, key: tuple[str, str], log: dict) -> list[tuple[str, tuple]]:
+    """The figures of one run, as :func:`draw` tasks: a controller or policy on the report path (its figure, the
+    robust controllers' phase plane, the adaptive π̂), an IK algorithm's figure; none for other scenarios."""
+    kind, name = key
+    if kind == "ik":
+        return [("ik_figure", (name, log, folder / f"ik_{name}.png"))]
+    if kind != "report":
+        return []
+    stem = _file_name(name)
+    tasks: list[tuple[str, tuple]] = [("controller_figure", (name, log, folder / f"controller_{stem}.png"))]
+    if "phase_plane" in log:
+        tasks.append(("phase_plane", (name, log["phase_plane"], folder / f"robust_phase_{stem}.png")))
+    if "pi_hat" in log["internal"]:
+        tasks.append(("parameter_estimates", (name, log, folder / f"pi_hat_{stem}.png")))
+    return tasks
+
+
+def comparison_figures(folder: Path, summary: dict, logs: dict) -> list[tuple[str, tuple]]:
+    """The figures over several runs, as :func:`draw` tasks: the J† paths and the manipulability along the path,
+    the report path's errors side by side, the payload sweep, and the manipulability ellipsoids."""
     keys = sorted(logs)  # by name: the same colours and order in every run
     report_logs = {name: logs[(scenario, name)] for scenario, name in keys if scenario == "report"}
-    tasks: list[tuple[str, tuple]] = []
-    for name, log in report_logs.items():
-        stem = _file_name(name)
-        tasks.append(("controller_figure", (name, log, folder / f"controller_{stem}.png")))
-        if "phase_plane" in log:
-            tasks.append(("phase_plane", (name, log["phase_plane"], folder / f"robust_phase_{stem}.png")))
-        if "pi_hat" in log["internal"]:
-            tasks.append(("parameter_estimates", (name, log, folder / f"pi_hat_{stem}.png")))
-    tasks += ik_figures(folder, {name: logs[(kind, name)] for kind, name in keys if kind == "ik"})
+    tasks = ik_comparisons(folder, {name: logs[(kind, name)] for kind, name in keys if kind == "ik"})
     if report_logs:
         tasks.append(("error_comparison", (report_logs, folder / "compare_error.png")))
     if "sweep" in summary["scenarios"]:
@@ -467,11 +514,10 @@ def figure_tasks(folder: Path, summary: dict, logs: dict) -> list[tuple[str, tup
     return tasks
 
 
-def ik_figures(folder: Path, ik_logs: dict[str, dict]) -> list[tuple[str, tuple]]:
-    """One figure per IK algorithm; the J† paths and the manipulability along the path, if those ran."""
-    tasks: list[tuple[str, tuple]] = [("ik_figure", (name, log, folder / f"ik_{name}.png"))
-                                      for name, log in ik_logs.items()]
+def ik_comparisons(folder: Path, ik_logs: dict[str, dict]) -> list[tuple[str, tuple]]:
+    """The J† paths and the manipulability along the path, if those IK algorithms ran."""
     pinvs = {name: ik_logs[name] for name in ("clik_pinv", "clik_pinv_k0") if name in ik_logs}
+    tasks: list[tuple[str, tuple]] = []
     if pinvs:
         tasks.append(("pinv_path_planes", (pinvs, folder / "ik_pinv_path.png")))
     if pinvs and "clik_inverse" in ik_logs:
@@ -516,18 +562,21 @@ def _progress_bar(total: int, quiet: bool):
     return tqdm(total=total, desc="scara-eval", unit="run", file=sys.stderr)
 
 
-def collect(plan: Plan, workers: int, quiet: bool, ray: str | None = None) -> tuple[list[dict], dict]:
+def collect(plan: Plan, workers: int, quiet: bool, ray: str | None = None, pool: ProcessPoolExecutor | None = None,
+            on_log: Callable[[tuple[str, str], dict], None] | None = None) -> tuple[list[dict], dict]:
     """Run the jobs (``ray``: on the Ray cluster of that address, "" for ray.init()'s; None: ``workers``
-    processes); their results (policies under their row labels) and the logs kept for the figures."""
+    processes, ``pool``'s if given); their results (policies under their row labels) and the logs kept for the
+    figures, each also handed to ``on_log`` as it arrives."""
     if ray is not None:
         from scara_evals.on_ray import run_jobs_on_ray
 
         with connected(ray):
-            return _collected(plan, quiet, lambda progress: run_jobs_on_ray(plan.jobs, progress))
-    return _collected(plan, quiet, lambda progress: run_jobs(plan.jobs, workers, progress=progress))
+            return _collected(plan, quiet, lambda progress: run_jobs_on_ray(plan.jobs, progress), on_log)
+    return _collected(plan, quiet, lambda progress: run_jobs(plan.jobs, workers, progress=progress, pool=pool),
+                      on_log)
 
 
-def _collected(plan: Plan, quiet: bool, results_of) -> tuple[list[dict], dict]:
+def _collected(plan: Plan, quiet: bool, results_of, on_log=None) -> tuple[list[dict], dict]:
     results, logs = [], {}
     bar = _progress_bar(len(plan.jobs), quiet)
     try:
@@ -538,7 +587,10 @@ def _collected(plan: Plan, quiet: bool, results_of) -> tuple[list[dict], dict]:
                 r["metrics"].update(method_of_run(plan.methods, r["job"].name))
             results.append(r)
             if r["log"] is not None:  # IK logs apart: a policy's label may be an IK algorithm's name
-                logs[("ik" if r["job"].kind == "ik" else r["job"].scenario, label)] = r["log"]
+                key = ("ik" if r["job"].kind == "ik" else r["job"].scenario, label)
+                logs[key] = r["log"]
+                if on_log:
+                    on_log(key, r["log"])
     finally:
         if bar:
             bar.close()
@@ -565,19 +617,24 @@ class Workers:
 
 def execute(plan: Plan, args: argparse.Namespace, stop: StopSignals) -> tuple[dict, float]:
     """Claim the output folder, run the jobs, write the results aside and commit them; (summary, the runs' wall
-    time [s], figures and videos not included)."""
+    time [s]: the figures drawn beside them included, those after the last and the videos not)."""
     t0 = time.perf_counter()
     plan.folder.claim()
     for p in plan.folder.stale:
         print(f"scara-eval: note: {p} was left by a run that was killed (SIGKILL, power loss); no run uses it, "
               "remove it", file=sys.stderr)
-    results, logs = collect(plan, args.workers, args.quiet, args.ray)
-    summary = summarise(results)
-    add_statistics(summary, plan)
-    elapsed = time.perf_counter() - t0
     tmp = plan.folder.tmp
-    if args.figures:
-        make_figures(tmp, summary, logs, args.workers)
+    with _pool(args.workers if args.ray is None else 1) as pool:
+        # with a pool, each run's figures are drawn as its log arrives, beside the runs still going
+        figures = Figures(tmp, pool) if args.figures and pool else None
+        results, logs = collect(plan, args.workers, args.quiet, args.ray, pool, figures.add if figures else None)
+        summary = summarise(results)
+        add_statistics(summary, plan)
+        elapsed = time.perf_counter() - t0
+        if figures:
+            figures.finish(summary, logs)
+        elif args.figures:
+            make_figures(tmp, summary, logs, args.workers)
     videos = make_videos(tmp, plan.video) if plan.video else []
     write_results(tmp, summary, logs, args, elapsed, videos)
     stop.set_mode("hold")  # from here a signal waits: the rename below is the last step

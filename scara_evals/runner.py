@@ -193,8 +193,16 @@ def plan(jobs: list[Job], workers: int = 1) -> list[list[Job]]:
     return units
 
 
-def run_jobs(jobs: list[Job], workers: int = 1, progress: Callable[[int], None] | None = None) -> Iterator[dict]:
-    """Results of ``jobs`` as they finish (``workers`` processes; 1 runs them here)."""
+def worker_pool(workers: int) -> ProcessPoolExecutor:
+    """``workers`` processes (forkserver on POSIX: no forked copy of the caller's threads) for run units and the
+    figures drawn beside them."""
+    ctx = multiprocessing.get_context("forkserver" if os.name == "posix" else "spawn")
+    return ProcessPoolExecutor(max_workers=workers, mp_context=ctx)
+
+
+def run_jobs(jobs: list[Job], workers: int = 1, progress: Callable[[int], None] | None = None,
+             pool: ProcessPoolExecutor | None = None) -> Iterator[dict]:
+    """Results of ``jobs`` as they finish (``workers`` processes, those of ``pool`` if given; 1 runs them here)."""
     units = plan(jobs, workers)
     if workers <= 1:
         for unit in units:
@@ -202,20 +210,26 @@ def run_jobs(jobs: list[Job], workers: int = 1, progress: Callable[[int], None] 
             if progress:
                 progress(len(unit))
         return
-    ctx = multiprocessing.get_context("forkserver" if os.name == "posix" else "spawn")
-    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
-        # the slowest units first, so that the pool does not wait on a long tail
-        order = sorted(units, key=lambda u: sum(_cost(j) for j in u), reverse=True)
-        futures = {pool.submit(run_unit, unit): unit for unit in order}
-        try:
-            for fut in as_completed(futures):
-                yield from fut.result()
-                if progress:
-                    progress(len(futures[fut]))
-        except BaseException:
-            for fut in futures:
-                fut.cancel()
-            raise
+    if pool is None:
+        with worker_pool(workers) as own:
+            yield from _pooled(units, own, progress)
+        return
+    yield from _pooled(units, pool, progress)
+
+
+def _pooled(units: list[list[Job]], pool: ProcessPoolExecutor, progress) -> Iterator[dict]:
+    # the slowest units first, so that the pool does not wait on a long tail
+    order = sorted(units, key=lambda u: sum(_cost(j) for j in u), reverse=True)
+    futures = {pool.submit(run_unit, unit): unit for unit in order}
+    try:
+        for fut in as_completed(futures):
+            yield from fut.result()
+            if progress:
+                progress(len(futures[fut]))
+    except BaseException:
+        for fut in futures:
+            fut.cancel()
+        raise
 
 
 def _cost(job: Job) -> float:

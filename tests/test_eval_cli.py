@@ -203,8 +203,8 @@ def test_process_exit_code_for_bad_input(tmp_path):
 def test_interrupted_run_leaves_no_result_files(tmp_path, monkeypatch):
     real = cli.run_jobs
 
-    def interrupted(jobs, workers, progress=None):
-        gen = real(jobs, workers, progress)
+    def interrupted(jobs, workers, progress=None, pool=None):
+        gen = real(jobs, workers, progress, pool)
         yield next(gen)
         raise KeyboardInterrupt
 

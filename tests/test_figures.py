@@ -137,3 +137,17 @@ def test_ik_logs_are_kept_apart_from_the_controllers(run):
     _, logs, _ = run
     assert {k for k in logs if k[0] == "ik"} == {("ik", "clik_inverse"), ("ik", "clik_pinv")}
     assert logs[("ik", "clik_pinv")]["task"] == clik.RELAXED_TASK
+
+
+def test_two_workers_draw_the_same_figures_beside_the_runs(run, tmp_path):
+    """With a pool the figures of each run are drawn as its log arrives (cli.Figures), the comparisons after the
+    last: the same files, pixel for pixel, as drawn here after every run."""
+    out = tmp_path / "ev2"
+    code = cli.main(["--controllers", "robust_eps0.001,adaptive", "--ik", "clik_inverse,clik_pinv", "--out", str(out),
+                     "--workers", "2", "--quiet"])
+    assert code == 0
+    pngs = sorted(p.name for p in run[0].glob("*.png"))
+    assert sorted(p.name for p in out.glob("*.png")) == pngs and set(NEW_FIGURES) <= set(pngs)
+    for name in pngs:
+        with Image.open(out / name) as a, Image.open(run[0] / name) as b:
+            assert a.convert("RGB").tobytes() == b.convert("RGB").tobytes(), name

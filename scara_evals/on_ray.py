@@ -21,7 +21,7 @@ from scara_evals.runner import Job, plan, run_unit
 def unit_task(index: int, unit: list[Job]) -> list[dict[str, Any]]:
     """The body of a Ray task: run one unit of jobs (``index``: its place in the plan)."""
     die_if_armed(f"unit-{index}")
-    return run_unit(unit)
+    return run_unit(unit, nthread=1)  # a task holds one CPU
 
 
 @functools.cache

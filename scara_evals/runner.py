@@ -75,9 +75,10 @@ def run_job(job: Job) -> dict[str, Any]:
     return run_unit([job])[0]
 
 
-def run_unit(jobs: list[Job]) -> list[dict[str, Any]]:
+def run_unit(jobs: list[Job], nthread: int | None = None) -> list[dict[str, Any]]:
     """Run jobs that go together: one IK or policy job, or controller jobs of one scenario and mode — those as one
-    vector rollout (one arm per job; each controller object drives its own arms)."""
+    vector rollout (one arm per job; each controller object drives its own arms) on ``nthread`` MuJoCo threads
+    (None: the vector env's default; 1 where processes are the parallelism: a pool's worker, a Ray task)."""
     import scara_baselines
     from scara_baselines.joint_space import Robust
     from scara_evals.rollout import rollout, rollout_batch
@@ -94,8 +95,9 @@ def run_unit(jobs: list[Job]) -> list[dict[str, Any]]:
     made = {name: scara_baselines.make(name) for name in dict.fromkeys(j.name for j in jobs)}
     env = {k: v for k, v in first.env.items() if k != "payload_mass"}
     options = [{"payload_mass": j.env["payload_mass"]} if "payload_mass" in j.env else {} for j in jobs]
+    threads = {} if nthread is None else {"nthread": nthread}
     logs = rollout_batch([made[j.name] for j in jobs], [j.seed for j in jobs], [j.label for j in jobs], options,
-                         mode=first.mode, **env)
+                         mode=first.mode, **env, **threads)
     results = [_result(j, log) for j, log in zip(jobs, logs, strict=True)]
     for i, (j, log, r) in enumerate(zip(jobs, logs, results, strict=True)):
         if j.keep_log and isinstance(made[j.name], Robust):
@@ -177,7 +179,8 @@ def robust_phase_plane(controller, arm: int, log) -> dict[str, Any]:
 
 def plan(jobs: list[Job], workers: int = 1) -> list[list[Job]]:
     """Jobs in units run together: controller jobs sharing a scenario, mode and env (but for the payload) form
-    one vector rollout — split by controller into ``workers`` parts so that every process has work."""
+    one vector rollout, split by controller only while that shortens the longest of ``workers`` processes
+    (:func:`makespan`): every split pays a rollout's own cost (:data:`BATCH_COST`) again."""
     groups: dict[tuple, list[Job]] = {}
     units: list[list[Job]] = []
     for job in jobs:
@@ -186,11 +189,39 @@ def plan(jobs: list[Job], workers: int = 1) -> list[list[Job]]:
             continue
         env = tuple(sorted((k, repr(v)) for k, v in job.env.items() if k != "payload_mass"))
         groups.setdefault((job.scenario, job.mode, env), []).append(job)
-    for group in groups.values():
-        names = sorted(dict.fromkeys(j.name for j in group), key=lambda n: -_cost(Job("controller", n)))
-        parts = [names[i::workers] for i in range(min(workers, len(names)))]
-        units += [[j for j in group if j.name in part] for part in parts]
+    units += groups.values()
+    while workers > 1:
+        splittable = [u for u in units if u[0].kind == "controller" and len({j.name for j in u}) > 1]
+        if not splittable:
+            break
+        largest = max(splittable, key=unit_cost)
+        names = sorted(dict.fromkeys(j.name for j in largest), key=lambda n: -_cost(Job("controller", n)))
+        halves = [[j for j in largest if j.name in names[i::2]] for i in range(2)]
+        split = [u for u in units if u is not largest] + halves
+        if makespan(split, workers) >= makespan(units, workers):
+            break
+        units = split
     return units
+
+
+#: A vector rollout's own cost in :func:`_cost`'s units (about seconds of one CPU per arm of the report's 45 s at
+#: 1 ms), paid once per rollout whatever its number of arms: the env's observation, outcome and info and the log of
+#: every control step (measured here: one arm of a controller 14 s, four arms 16 s).
+BATCH_COST = 13.0
+
+
+def unit_cost(unit: list[Job]) -> float:
+    """The estimated cost of a unit: its jobs', and a controller rollout's own once."""
+    own = BATCH_COST * _length(unit[0]) if unit[0].kind == "controller" else 0.0
+    return own + sum(_cost(j) for j in unit)
+
+
+def makespan(units: list[list[Job]], workers: int) -> float:
+    """The longest process of ``workers`` taking ``units`` slowest first (as :func:`run_jobs` submits them)."""
+    loads = [0.0] * workers
+    for cost in sorted(map(unit_cost, units), reverse=True):
+        loads[loads.index(min(loads))] += cost
+    return max(loads)
 
 
 def worker_pool(workers: int) -> ProcessPoolExecutor:
@@ -219,8 +250,8 @@ def run_jobs(jobs: list[Job], workers: int = 1, progress: Callable[[int], None] 
 
 def _pooled(units: list[list[Job]], pool: ProcessPoolExecutor, progress) -> Iterator[dict]:
     # the slowest units first, so that the pool does not wait on a long tail
-    order = sorted(units, key=lambda u: sum(_cost(j) for j in u), reverse=True)
-    futures = {pool.submit(run_unit, unit): unit for unit in order}
+    order = sorted(units, key=unit_cost, reverse=True)
+    futures = {pool.submit(run_unit, unit, 1): unit for unit in order}
     try:
         for fut in as_completed(futures):
             yield from fut.result()
@@ -232,11 +263,19 @@ def _pooled(units: list[list[Job]], pool: ProcessPoolExecutor, progress) -> Iter
         raise
 
 
+def _length(job: Job) -> float:
+    """A run's length relative to the report's path (a random path's episode is about twice as long)."""
+    return 2.0 if job.env.get("trajectory") == "random" else 1.0
+
+
 def _cost(job: Job) -> float:
+    """A job's estimated cost, about seconds of one CPU: an IK algorithm, a policy's run, or one arm of a
+    controller in a vector rollout (:data:`BATCH_COST` apart)."""
     if job.kind == "ik":
-        return 2.0 if job.name.startswith("clik_pinv") else 0.5
-    cost = 2.5 if job.name == "adaptive" else 1.5
-    return cost * (2.0 if job.env.get("trajectory") == "random" else 1.0)
+        return 1.5 if job.name.startswith("clik_pinv") else 0.5
+    if job.kind == "controller":
+        return (1.0 if job.name == "adaptive" else 0.6) * _length(job)
+    return 1.5 * _length(job)
 
 
 def summarise(results: list[dict]) -> dict[str, Any]:

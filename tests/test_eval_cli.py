@@ -378,3 +378,21 @@ def test_seeds_set_the_runs_of_multi_seed_scenarios_only(tmp_path):
     for job in cli.prepare(args).jobs:
         runs[job.scenario] = runs.get(job.scenario, 0) + 1
     assert runs == {"report": 1, "random": 4, "sweep": len(cli.SCENARIOS["sweep"]["payloads"])}
+
+
+def test_the_plan_splits_a_rollout_only_where_that_shortens_the_longest_worker():
+    """A vector rollout pays its own cost once whatever its arms: the report's controllers stay one rollout when
+    the IK algorithms and policies fill the other worker, and are split in two when there is nothing else to do."""
+    from scara_baselines.clik import ALGORITHMS
+    from scara_evals.runner import Job, makespan, plan
+
+    ctrl = [Job("controller", n, scenario="report", env={"payload_mass": 3.0}) for n in scara_baselines.names()]
+    others = [Job("ik", n) for n in ALGORITHMS] + [Job("policy", str(p), scenario="report") for p in
+                                                   scara_policies.shipped().values()]
+    assert plan(ctrl, 1) == [ctrl]
+    alone = plan(ctrl, 2)
+    assert sorted(len(u) for u in alone) == [4, 4] and makespan(alone, 2) < makespan([ctrl], 2)
+    mixed = plan(ctrl + others, 2)
+    assert [u for u in mixed if u[0].kind == "controller"] == [ctrl]
+    for jobs, units in ((ctrl, alone), (ctrl + others, mixed), (ctrl + others, plan(ctrl + others, 8))):
+        assert sorted(j.name for u in units for j in u) == sorted(j.name for j in jobs)  # each job once

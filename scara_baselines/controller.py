@@ -246,6 +246,9 @@ class Group:
             raise ValueError(f"the arms of a Group must be 0..N-1, each once, got {[a.tolist() for a in self.arms]}")
         self.n = len(every)
         self.elapsed = np.zeros(len(self.controllers))
+        # a run of consecutive arms as a slice: views instead of copies, at every 1 ms step
+        self._index = [slice(int(a[0]), int(a[-1]) + 1) if np.array_equal(a, np.arange(a[0], a[-1] + 1)) else a
+                       for a in self.arms]
 
     def reset(self, task, arms: Sequence[int] | None = None) -> None:
         tasks = _tasks(task)
@@ -264,7 +267,7 @@ class Group:
     def __call__(self, t, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
         out = np.empty((self.n, 4))
         t = np.broadcast_to(np.asarray(t, dtype=np.float64), (self.n,))
-        for j, (c, ids) in enumerate(zip(self.controllers, self.arms, strict=True)):
+        for j, (c, ids) in enumerate(zip(self.controllers, self._index, strict=True)):
             start = time.perf_counter()
             out[ids] = c(t[ids], q[ids], qd[ids])
             self.elapsed[j] += time.perf_counter() - start
@@ -273,7 +276,7 @@ class Group:
     def policy(self, obs: np.ndarray, info: dict) -> np.ndarray:
         """Each controller's actions for its arms, from the batched ``info`` of the vector env."""
         out = np.empty((self.n, 4), dtype=np.float32)
-        for j, (c, ids) in enumerate(zip(self.controllers, self.arms, strict=True)):
+        for j, (c, ids) in enumerate(zip(self.controllers, self._index, strict=True)):
             start = time.perf_counter()
             out[ids] = c.policy(obs[ids], {k: info[k][ids] for k in ("t", "q", "qd")})
             self.elapsed[j] += time.perf_counter() - start

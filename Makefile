@@ -8,7 +8,7 @@ TORCH  ?= torch==2.13.0
 
 export MUJOCO_GL ?= egl
 
-.PHONY: test lint eval figures bench docs clean train train-seeds train-ablation train-scratch train-residual-id results \
+.PHONY: test lint eval figures bench docs clean train train-profile train-seeds train-ablation train-scratch train-residual-id results \
         benchmark ablation
 
 # The shipped method (docs/training.md#the-shipped-method): a SAC residual on the adaptive controller, the settings of
@@ -21,6 +21,12 @@ train: $(STAMP)
 	$(VENV)/bin/scara-train --config $(TRAIN_CONFIG) --out runs/residual-adaptive --seed 0 --no-progress
 	rm -rf scara_policies/residual-adaptive && mkdir -p scara_policies/residual-adaptive
 	cd runs/residual-adaptive && cp $(SHIPPED_FILES) model.zip ../../scara_policies/residual-adaptive/
+
+# `make train` timed on a fresh clone of HEAD (run it alone on the machine): docs/train_profile.json, the profile
+# table of docs/training.md#speed.
+train-profile: $(STAMP)
+	$(PY) tools/train_profile.py
+	$(PY) tools/doc_tables.py
 
 # RAY=1: the seeds as Ray tasks on a local Ray (RAY=ADDRESS: a cluster's), docs/scale.md.
 SEEDS ?= 1-4

@@ -1,8 +1,10 @@
-"""Wall time of ``scara-eval`` runs (the default evaluation and the payload sweep, one worker) with this checkout
-and, side by side in the same run, with an earlier commit (``--against REV``: checked out into a temporary git
-worktree that this script creates, builds in place if it has a C extension, and removes again).
+"""Wall time of ``scara-eval`` runs (the default evaluation and the payload sweep, one worker, no figures; and
+``make-eval``: ``scara-eval`` exactly as ``make eval`` runs it, figures and default workers, on a fresh clone of
+HEAD, so with no compiled bytecode) with this checkout and, side by side in the same run, with an earlier commit
+(``--against REV``: checked out into a temporary git worktree that this script creates, builds in place if it has a
+C extension, and removes again).
 
-Run: .venv/bin/python benchmarks/eval_speed.py [--against 6ac0478] [--runs default,sweep]
+Run: .venv/bin/python benchmarks/eval_speed.py [--against 6ac0478] [--runs default,sweep,make-eval]
 """
 
 import argparse
@@ -16,18 +18,23 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 RUNS = {
-    "default": [],  # every baseline and IK algorithm (and the shipped policy) on the report scenario
+    "default": [],  # every baseline and IK algorithm (and the shipped policies) on the report scenario
     "sweep": ["--scenarios", "sweep", "--ik", "none", "--controllers", "pd_gravity,inverse_dynamics,robust,"
               "robust_eps0.001,adaptive,os_inverse_dynamics"],
+    "make-eval": None,  # `make eval`'s own command: the defaults, figures included, default workers
 }
 
 
-def wall(source: Path, args: list[str], workers: int) -> float:
-    """Seconds for ``python -m scara_evals`` of the code in ``source`` (a fresh process, as a user runs it)."""
+def wall(source: Path, args: list[str] | None, workers: int) -> float:
+    """Seconds for ``python -m scara_evals`` of the code in ``source`` (a fresh process, as a user runs it);
+    ``args`` None: the defaults with figures (``make eval``), on a fresh clone of ``source``."""
     with tempfile.TemporaryDirectory() as tmp:
+        if args is None:
+            subprocess.run(["git", "clone", "-q", str(source), f"{tmp}/clone"], check=True)
+            source = Path(tmp) / "clone"
         env = dict(os.environ, PYTHONPATH=str(source))
-        cmd = [sys.executable, "-m", "scara_evals", *args, "--no-figures", "--quiet", "--workers", str(workers),
-               "--out", f"{tmp}/out"]
+        extra = ["--quiet"] if args is None else [*args, "--no-figures", "--quiet", "--workers", str(workers)]
+        cmd = [sys.executable, "-m", "scara_evals", *extra, "--out", f"{tmp}/out"]
         t0 = time.perf_counter()
         subprocess.run(cmd, check=True, cwd=source, env=env, stdout=subprocess.DEVNULL)
         return time.perf_counter() - t0

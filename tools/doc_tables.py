@@ -447,23 +447,34 @@ def _robustness_cell(scenario: str, runs: list[dict]) -> str:
 
 
 def _train_profile() -> str:
-    """A quiet `make train` session's wall time per part (docs/train_profile.json: a measurement record, kept apart
-    from the shipped run's summary.json, which was timed beside other runs)."""
+    """A quiet `make train` on a fresh clone: the session's wall time per part and the make's own
+    (docs/train_profile.json, written by tools/train_profile.py; kept apart from the shipped run's summary.json,
+    which was timed beside other runs)."""
     import json
 
     path = ROOT / "docs" / "train_profile.json"
-    profile = json.loads(path.read_text())["summary"].get("profile_s") if path.is_file() else None
-    if not profile:
-        return "(no profile: docs/train_profile.json)"
-    wall = profile["wall"]
+    record = json.loads(path.read_text()) if path.is_file() else {}
+    profile = record.get("summary", {}).get("profile_s")
+    if not profile or "settings" not in record:
+        return "(no profile: `make train-profile` writes docs/train_profile.json)"
+    wall, cfg = profile["wall"], record["settings"]
+    steps = list(range(0 if cfg["eval_at_start"] else cfg["eval_every"], cfg["steps"] + 1, cfg["eval_every"]))
+    at = ", ".join(f"{k // 1000}k" if k else "0" for k in steps)
+    delayed = f", and the report's under a {cfg['eval_torque_delay'] * 1e3:g} ms torque delay" \
+        if cfg["eval_torque_delay"] else ""
     words = {"updates": "SAC's gradient updates (`model.train`)", "env": "env steps and resets (the residual env, "
-             "the adaptive base at 1 kHz inside)", "evaluation": "evaluations (5: steps 0, 10k, 20k, 30k, 40k; 3 "
-             "held-out paths and the report's, whole)", "checkpoint": "checkpoints (model, replay buffer, exports)",
+             "the adaptive base at 1 kHz inside)",
+             "evaluation": f"evaluations ({len(steps)}: steps {at}; "
+                           f"{cfg['eval_paths']} held-out paths and the report's, whole{delayed})",
+             "checkpoint": "checkpoints (model, replay buffer, exports)",
              "other": "the rest: SB3's collection loop (the actor's forward pass for each action, the replay "
              "buffer), set-up"}
     rows = ["| part | s | share |", "|---|---|---|"]
     rows += [f"| {words[k]} | {profile[k]:.1f} | {profile[k] / wall:.1%} |" for k in words]
     rows.append(f"| the session (`scara-train`) | {wall:.1f} | 100 % |")
+    make_wall = record["make_train_wall_s"]
+    rows.append(f"\n{record['what']}: **{make_wall // 60:.0f} min {make_wall % 60:.0f} s wall** for `make train`, "
+                f"the `scara-train` session of the table **{wall // 60:.0f} min {wall % 60:.0f} s**.")
     return "\n".join(rows)
 
 

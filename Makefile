@@ -12,7 +12,7 @@ export MUJOCO_GL ?= egl
         benchmark ablation
 
 # The shipped method (docs/training.md#the-shipped-method): a SAC residual on the adaptive controller, the settings of
-# TRAIN_CONFIG; `train` trains seed 0 (a 10 min session here) into scara_policies/residual-adaptive, `train-seeds` seeds 1-4
+# TRAIN_CONFIG; `train` trains seed 0 (a 5 min session here) into scara_policies/residual-adaptive, `train-seeds` seeds 1-4
 # into scara_policies/residual-adaptive-seeds/seed-K (the five runs the benchmark's statistics are over).
 TRAIN_CONFIG ?= scara_training/configs/residual_adaptive.toml
 SHIPPED_FILES := config.json eval.json summary.json policy.json policy.safetensors
@@ -113,7 +113,7 @@ results: $(STAMP)
 	$(PY) tools/doc_tables.py
 
 # Every controller and policy on every benchmark scenario, BENCH_SEEDS paths or seeds where a scenario draws them
-# (20: ~40 min here), the shipped method's five seeds as one method (its statistics over seeds x paths): the tables
+# (20: ~28 min here), the shipped method's five seeds as one method (its statistics over seeds x paths): the tables
 # of docs/evals.md#the-benchmark and docs/training.md (its metrics kept in docs/benchmark_metrics.json).
 BENCH_SEEDS ?= 20
 BENCH_SCENARIOS ?= report,nominal,heavy,random,random_empty,sweep,pick_place,pick_place_random,latency,torque_noise,randomized,force_pulse

@@ -29,9 +29,9 @@ def wall(source: Path, args: list[str] | None, workers: int) -> float:
     """Seconds for ``python -m scara_evals`` of the code in ``source`` (a fresh process, as a user runs it);
     ``args`` None: the defaults with figures (``make eval``), on a fresh clone of ``source``."""
     with tempfile.TemporaryDirectory() as tmp:
-        if args is None:
+        if args is None:  # (--workers does not apply: the defaults are the point)
             subprocess.run(["git", "clone", "-q", str(source), f"{tmp}/clone"], check=True)
-            source = Path(tmp) / "clone"
+            source = _built(Path(tmp) / "clone")
         env = dict(os.environ, PYTHONPATH=str(source))
         extra = ["--quiet"] if args is None else [*args, "--no-figures", "--quiet", "--workers", str(workers)]
         cmd = [sys.executable, "-m", "scara_evals", *extra, "--out", f"{tmp}/out"]
@@ -44,6 +44,11 @@ def checkout(rev: str, where: Path) -> Path:
     """A worktree of ``rev`` under ``where``, with its optional C extension built in place."""
     path = where / f"scara-gym-{rev}"
     subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", "-q", str(path), rev], check=True)
+    return _built(path)
+
+
+def _built(path: Path) -> Path:
+    """``path`` with its optional C extension (the first version's) built in place."""
     if (path / "setup.py").is_file():
         subprocess.run([sys.executable, "setup.py", "-q", "build_ext", "--inplace"], cwd=path, check=True,
                        stdout=subprocess.DEVNULL)

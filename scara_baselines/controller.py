@@ -246,9 +246,10 @@ class Group:
             raise ValueError(f"the arms of a Group must be 0..N-1, each once, got {[a.tolist() for a in self.arms]}")
         self.n = len(every)
         self.elapsed = np.zeros(len(self.controllers))
-        # a run of consecutive arms as a slice: views instead of copies, at every 1 ms step
-        self._index = [slice(int(a[0]), int(a[-1]) + 1) if np.array_equal(a, np.arange(a[0], a[-1] + 1)) else a
-                       for a in self.arms]
+        # a run of consecutive arms as a slice: views instead of copies at every 1 ms step (a controller reads its
+        # arms' states, it does not write to them)
+        self._index = [slice(int(a[0]), int(a[-1]) + 1) if len(a) and np.array_equal(a, np.arange(a[0], a[-1] + 1))
+                       else a for a in self.arms]
 
     def reset(self, task, arms: Sequence[int] | None = None) -> None:
         tasks = _tasks(task)

@@ -449,8 +449,9 @@ def _pool(workers: int) -> Iterator[ProcessPoolExecutor | None]:
 
 
 class Figures:
-    """The figures of a run into ``folder``: each run's own as its log arrives — on ``pool``, beside the runs
-    still going — and the comparisons after the last (:meth:`finish`). Without a pool they are drawn here."""
+    """The figures of a run into ``folder``: each run's own as its log arrives — queued on ``pool`` behind the runs
+    not yet started, so they fill the workers' idle tail — and the comparisons after the last (:meth:`finish`).
+    Without a pool they are drawn here."""
 
     def __init__(self, folder: Path, pool: ProcessPoolExecutor | None) -> None:
         self.folder, self.pool, self.pending = folder, pool, []
@@ -617,7 +618,8 @@ class Workers:
 
 def execute(plan: Plan, args: argparse.Namespace, stop: StopSignals) -> tuple[dict, float]:
     """Claim the output folder, run the jobs, write the results aside and commit them; (summary, the runs' wall
-    time [s]: the figures drawn beside them included, those after the last and the videos not)."""
+    time [s]: with a pool the figures drawn beside them included, without one (1 worker, Ray) none; the figures
+    after the last run and the videos never)."""
     t0 = time.perf_counter()
     plan.folder.claim()
     for p in plan.folder.stale:
@@ -628,7 +630,7 @@ def execute(plan: Plan, args: argparse.Namespace, stop: StopSignals) -> tuple[di
         # with a pool, each run's figures are drawn as its log arrives, beside the runs still going
         figures = Figures(tmp, pool) if args.figures and pool else None
         results, logs = collect(plan, args.workers, args.quiet, args.ray, pool, figures.add if figures else None)
-        summary = summarise(results)
+        summary = summarise(results, [j.scenario for j in plan.jobs if j.kind != "ik"])
         add_statistics(summary, plan)
         elapsed = time.perf_counter() - t0
         if figures:

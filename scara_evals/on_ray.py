@@ -2,9 +2,10 @@
 in place of the local worker processes; the results come back to this process, which writes the results folder as
 a local run does.
 
-The units are split for as many CPUs as the cluster has. How the jobs are grouped does not change a number (each
-arm of a vector rollout is simulated on its own): metrics.json is a local run's but for the timings (see
-docs/scale.md). The results are yielded in the plan's order, the order ``--workers 1`` runs them in.
+The units are planned for as many CPUs as the cluster has and submitted slowest first. How the jobs are grouped
+does not change a number (each arm of a vector rollout is simulated on its own): metrics.json is a local run's but
+for the timings (see docs/scale.md). The results are yielded in the plan's order, the order ``--workers 1`` runs
+them in.
 """
 
 from __future__ import annotations
@@ -15,7 +16,7 @@ from typing import Any
 
 from scara_evals.faults import die_if_armed
 from scara_evals.ray_cluster import RETRIES, cluster_cpus
-from scara_evals.runner import Job, plan, run_unit
+from scara_evals.runner import Job, plan, run_unit, unit_cost
 
 
 def unit_task(index: int, unit: list[Job]) -> list[dict[str, Any]]:
@@ -38,7 +39,9 @@ def run_jobs_on_ray(jobs: list[Job], progress: Callable[[int], None] | None = No
     import ray
 
     units = plan(jobs, cluster_cpus())
-    refs = [_remote().remote(i, unit) for i, unit in enumerate(units)]
+    by_index = {i: _remote().remote(i, units[i])  # the slowest first, as the plan's makespan assumes
+                for i in sorted(range(len(units)), key=lambda i: -unit_cost(units[i]))}
+    refs = [by_index[i] for i in range(len(units))]
     done = 0
     try:
         for ref, unit in zip(refs, units, strict=True):

@@ -5,7 +5,7 @@ from __future__ import annotations
 import multiprocessing
 import os
 from collections import Counter
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -191,14 +191,15 @@ def plan(jobs: list[Job], workers: int = 1) -> list[list[Job]]:
         groups.setdefault((job.scenario, job.mode, env), []).append(job)
     units += groups.values()
     while workers > 1:
-        splittable = [u for u in units if u[0].kind == "controller" and len({j.name for j in u}) > 1]
+        splittable = [i for i, u in enumerate(units) if u[0].kind == "controller" and len({j.name for j in u}) > 1]
         if not splittable:
             break
-        largest = max(splittable, key=unit_cost)
-        names = sorted(dict.fromkeys(j.name for j in largest), key=lambda n: -_cost(Job("controller", n)))
-        halves = [[j for j in largest if j.name in names[i::2]] for i in range(2)]
-        split = [u for u in units if u is not largest] + halves
-        if makespan(split, workers) >= makespan(units, workers):
+        at = max(splittable, key=lambda i: unit_cost(units[i]))
+        names = sorted(dict.fromkeys(j.name for j in units[at]), key=lambda n: -_cost(Job("controller", n)))
+        halves = [[j for j in units[at] if j.name in names[k::2]] for k in range(2)]
+        split = units[:at] + halves + units[at + 1:]  # in place: Ray yields the results in the plan's order
+        # (longest process, processes that long): a tie of two longest units is undone one split at a time
+        if _span(split, workers) >= _span(units, workers):
             break
         units = split
     return units
@@ -218,10 +219,19 @@ def unit_cost(unit: list[Job]) -> float:
 
 def makespan(units: list[list[Job]], workers: int) -> float:
     """The longest process of ``workers`` taking ``units`` slowest first (as :func:`run_jobs` submits them)."""
+    return max(_loads(units, workers))
+
+
+def _loads(units: list[list[Job]], workers: int) -> list[float]:
     loads = [0.0] * workers
     for cost in sorted(map(unit_cost, units), reverse=True):
         loads[loads.index(min(loads))] += cost
-    return max(loads)
+    return loads
+
+
+def _span(units: list[list[Job]], workers: int) -> tuple[float, int]:
+    loads = _loads(units, workers)
+    return max(loads), sum(load == max(loads) for load in loads)
 
 
 def worker_pool(workers: int) -> ProcessPoolExecutor:
@@ -278,9 +288,10 @@ def _cost(job: Job) -> float:
     return 1.5 * _length(job)
 
 
-def summarise(results: list[dict]) -> dict[str, Any]:
-    """Group results: per scenario its metric rows, one per run (by controller, payload, seed); the IK rows in the
-    report's order. :func:`mean_over_seeds` makes the tables' rows of them."""
+def summarise(results: list[dict], scenarios: Sequence[str] = ()) -> dict[str, Any]:
+    """Group results: per scenario its metric rows, one per run (by controller, payload, seed), the scenarios in the
+    order of ``scenarios`` (the order asked for; results arrive as they finish); the IK rows in the report's order.
+    :func:`mean_over_seeds` makes the tables' rows of them."""
     by_scenario: dict[str, list[dict]] = {}
     ik_rows = []
     for r in results:
@@ -290,6 +301,8 @@ def summarise(results: list[dict]) -> dict[str, Any]:
             by_scenario.setdefault(r["job"].scenario, []).append(r["metrics"])
     for rows in by_scenario.values():
         rows.sort(key=lambda m: (str(m["name"]), float(m.get("payload_mass", 0.0)), int(m.get("seed", 0))))
+    asked = [s for s in dict.fromkeys(scenarios) if s in by_scenario]
+    by_scenario = {s: by_scenario[s] for s in asked + [s for s in by_scenario if s not in asked]}
     from scara_baselines.clik import ALGORITHMS
 
     order = {name: i for i, name in enumerate(ALGORITHMS)}  # the report's order

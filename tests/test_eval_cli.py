@@ -396,3 +396,17 @@ def test_the_plan_splits_a_rollout_only_where_that_shortens_the_longest_worker()
     assert [u for u in mixed if u[0].kind == "controller"] == [ctrl]
     for jobs, units in ((ctrl, alone), (ctrl + others, mixed), (ctrl + others, plan(ctrl + others, 8))):
         assert sorted(j.name for u in units for j in u) == sorted(j.name for j in jobs)  # each job once
+    # two scenarios' rollouts tie for the longest process on 4 workers: both are split, in place
+    heavy = [Job("controller", j.name, scenario="heavy", env={"payload_mass": 5.0}) for j in ctrl]
+    four = plan(ctrl + heavy, 4)
+    assert [len(u) for u in four] == [4, 4, 4, 4] and makespan(four, 4) < makespan([ctrl, heavy], 4)
+    assert [j.scenario for u in four for j in u] == ["report"] * 8 + ["heavy"] * 8
+
+
+def test_the_summary_keeps_the_scenarios_in_the_order_asked_not_the_order_they_finished():
+    from scara_evals.runner import Job, summarise
+
+    arrived = [{"job": Job("controller", "pd_gravity", scenario=s), "metrics": {"name": "pd_gravity"}}
+               for s in ("heavy", "report", "nominal")]
+    assert list(summarise(arrived, ["report", "nominal", "heavy"])["scenarios"]) == ["report", "nominal", "heavy"]
+    assert list(summarise(arrived)["scenarios"]) == ["heavy", "report", "nominal"]

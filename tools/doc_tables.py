@@ -459,7 +459,7 @@ def _train_profile() -> str:
         return "(no profile: `make train-profile` writes docs/train_profile.json)"
     wall, cfg = profile["wall"], record["settings"]
     steps = list(range(0 if cfg["eval_at_start"] else cfg["eval_every"], cfg["steps"] + 1, cfg["eval_every"]))
-    at = ", ".join(f"{k // 1000}k" if k else "0" for k in steps)
+    at = ", ".join(f"{k / 1000:g}k" if k else "0" for k in steps)
     delayed = f", and the report's under a {cfg['eval_torque_delay'] * 1e3:g} ms torque delay" \
         if cfg["eval_torque_delay"] else ""
     words = {"updates": "SAC's gradient updates (`model.train`)", "env": "env steps and resets (the residual env, "
@@ -472,10 +472,14 @@ def _train_profile() -> str:
     rows = ["| part | s | share |", "|---|---|---|"]
     rows += [f"| {words[k]} | {profile[k]:.1f} | {profile[k] / wall:.1%} |" for k in words]
     rows.append(f"| the session (`scara-train`) | {wall:.1f} | 100 % |")
-    make_wall = record["make_train_wall_s"]
-    rows.append(f"\n{record['what']}: **{make_wall // 60:.0f} min {make_wall % 60:.0f} s wall** for `make train`, "
-                f"the `scara-train` session of the table **{wall // 60:.0f} min {wall % 60:.0f} s**.")
+    rows.append(f"\n{record['what']}: **{_min_s(record['make_train_wall_s'])} wall** for `make train`, the "
+                f"`scara-train` session of the table **{_min_s(wall)}**.")
     return "\n".join(rows)
+
+
+def _min_s(seconds: float) -> str:
+    minutes, rest = divmod(round(seconds), 60)
+    return f"{minutes} min {rest} s"
 
 
 GENERATORS: dict[str, Callable[[], str]] = {

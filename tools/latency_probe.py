@@ -1,5 +1,5 @@
 """Which torque delays a policy or controller holds on the `latency` scenario's path and payload, for
-docs/training.md (the shipped seeds and their adaptive base hold 1-3 ms and diverge at 4 ms).
+docs/training.md (the shipped seeds and their adaptive base hold 1-3 ms; seed 0 and the base diverge at 4 ms).
 
 Run: .venv/bin/python tools/latency_probe.py [--delays-ms 1,2,3] [FOLDER_OR_CONTROLLER ...]
 """

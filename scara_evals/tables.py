@@ -66,7 +66,7 @@ IK_COLUMNS = (
 )
 
 #: Under a table with a starred row.
-FOOTNOTE = ("* ended early (see `end`): these metrics cover only the simulated time shown (for n > 1: a mean over "
+FOOTNOTE = ("`*` ended early (see `end`): these metrics cover only the simulated time shown (for n > 1: a mean over "
             "runs of which some ended early), not the whole episode; they are not comparable with full runs.")
 
 

@@ -249,7 +249,7 @@ def test_a_run_that_ends_early_shows_why_when_and_starred_metrics(tmp_path, caps
     md_id = next(x for x in report.splitlines() if x.startswith("| inverse_dynamics |"))
     assert f"| position_error at {ended['duration_s']:.2f} s | {ended['duration_s']:.2f} / 2.00 |" in md_id
     assert f"| {ended['pos_rms_mm']:.4f}* |" in md_id
-    assert "| adaptive | ok | 2.00 / 2.00 |" in report and "* ended early (see `end`)" in report
+    assert "| adaptive | ok | 2.00 / 2.00 |" in report and "`*` ended early (see `end`)" in report
 
 
 def test_random_gives_one_row_per_controller_the_mean_of_its_paths(tmp_path, capsys, monkeypatch):

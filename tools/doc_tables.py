@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import re
 import sys
+from collections import Counter
 from collections.abc import Callable
 from pathlib import Path
 
@@ -174,6 +175,9 @@ _LABELS = {"robust": "robust (ε = 0.01)", "robust_eps0.001": "robust (ε = 0.00
            "residual-id": "**residual-id** (SAC residual on inverse dynamics, 10 ms; the first version)",
            "residual-adaptive": "**residual-adaptive** (SAC residual on adaptive, history 4, 10 ms; seed 0 of 5)",
            "scratch-sac": "**scratch-sac** (SAC on torques directly, 10 ms; same budget)"}
+#: The rows of a --method (its training seeds as one): the benchmark table's mean is over all of its runs.
+_METHOD_LABELS = {"residual-adaptive": "**residual-adaptive** (SAC residual on adaptive, history 4, 10 ms; "
+                                       "the five seeds)"}
 _ORDER = ("pd_gravity", "pid_gravity", "inverse_dynamics", "computed_torque_integral", "robust", "robust_eps0.001",
           "os_inverse_dynamics", "adaptive", "residual-id", "residual-adaptive", "scratch-sac")
 
@@ -233,13 +237,15 @@ def _benchmark_table() -> str:
             rows.setdefault(_method(m), {}).setdefault(scenario, []).append(m)
     means = {s: {n: float(np.mean([m["pos_rms_mm"] for m in by[s]])) for n, by in rows.items() if s in by}
              for s in scenarios}
+    methods = {m["method"] for runs in scenarios.values() for m in runs if m.get("method")}
     args = json.loads(BENCHMARK.read_text()).get("args", {})
+    runs = {s: max(Counter(m["name"] for m in scenarios[s]).values()) for s in scenarios}
     out = [f"(`scara-eval --scenarios {args.get('scenarios')} --seeds {args.get('seeds')}`; runs per controller in "
-           "each heading)\n", "| controller | " + " | ".join(
-               f"{s} ({len(scenarios[s]) // max(1, len(means[s]))})" for s in scenarios) + " |",
+           "each heading; a method's row, its training seeds as one: that many runs per seed)\n",
+           "| controller | " + " | ".join(f"{s} ({runs[s]})" for s in scenarios) + " |",
            "|---" * (len(scenarios) + 1) + "|"]
     for name in [n for n in _ORDER if n in rows] + sorted(set(rows) - set(_ORDER)):
-        out.append(f"| {_LABELS.get(name, name)} | " + " | ".join(
+        out.append(f"| {_METHOD_LABELS.get(name) if name in methods else _LABELS.get(name, name)} | " + " | ".join(
             _benchmark_cell(rows[name].get(s), means[s]) for s in scenarios) + " |")
     return "\n".join(out)
 

@@ -170,14 +170,14 @@ def _train_config() -> str:
 
 #: The report scenario's metrics that README and docs show (written by `make results` from a fresh scara-eval).
 RESULTS = ROOT / "docs" / "report_metrics.json"
+_SHIPPED_METHOD = "**residual-adaptive** (SAC residual on adaptive, history 4, 10 ms; {runs})"
 _LABELS = {"robust": "robust (ε = 0.01)", "robust_eps0.001": "robust (ε = 0.001)",
            "pid_gravity": "pid_gravity (PID + ĝ + B̂ q̈_d)", "computed_torque_integral": "computed torque + integral",
            "residual-id": "**residual-id** (SAC residual on inverse dynamics, 10 ms; the first version)",
-           "residual-adaptive": "**residual-adaptive** (SAC residual on adaptive, history 4, 10 ms; seed 0 of 5)",
+           "residual-adaptive": _SHIPPED_METHOD.format(runs="seed 0 of 5"),
            "scratch-sac": "**scratch-sac** (SAC on torques directly, 10 ms; same budget)"}
 #: The rows of a --method (its training seeds as one): the benchmark table's mean is over all of its runs.
-_METHOD_LABELS = {"residual-adaptive": "**residual-adaptive** (SAC residual on adaptive, history 4, 10 ms; "
-                                       "the five seeds)"}
+_METHOD_LABELS = {"residual-adaptive": _SHIPPED_METHOD.format(runs="the five seeds")}
 _ORDER = ("pd_gravity", "pid_gravity", "inverse_dynamics", "computed_torque_integral", "robust", "robust_eps0.001",
           "os_inverse_dynamics", "adaptive", "residual-id", "residual-adaptive", "scratch-sac")
 

@@ -36,11 +36,10 @@ from scara_gym.tracking import (
     REFERENCE_PARTS,
     TERMINATIONS,
     Tracking,
-    observation,
     observation_bounds,
     outcome,
+    record,
 )
-from scara_gym.tracking import info as tracking_info
 from scara_gym.trajectory import Trajectory, load_path, report_trajectory
 from scara_gym.validation import positive
 from scara_gym.viewer import HumanViewer
@@ -51,6 +50,8 @@ _NONFINITE_TORQUE = TERMINATIONS.index("nonfinite_torque")
 #: MuJoCo's warnings that mean it reset or zeroed something of the simulation: the episode has diverged.
 DIVERGENCE_WARNINGS = (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL,
                        mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADCTRL)
+_DIVERGENCE = slice(int(DIVERGENCE_WARNINGS[0]), int(DIVERGENCE_WARNINGS[-1]) + 1)
+assert list(range(64))[_DIVERGENCE] == [int(w) for w in DIVERGENCE_WARNINGS]  # one contiguous run of MjData.warning
 
 __all__ = ["INFO_KEYS", "KWARG_DOCS", "OBSERVATION_PARTS", "REFERENCE_PARTS", "ScaraTrackEnv"]
 
@@ -138,8 +139,9 @@ class ScaraTrackEnv(gym.Env):
         self.payload_mass = self.params.payload_mass
         self.control_dt = positive(control_dt, "control_dt")
         self.substeps = substeps(self.control_dt)
-        self.position_noise = positive(position_noise, "position_noise", allow_zero=True)
-        self.velocity_noise = positive(velocity_noise, "velocity_noise", allow_zero=True)
+        self._noise = (positive(position_noise, "position_noise", allow_zero=True),
+                       positive(velocity_noise, "velocity_noise", allow_zero=True))
+        self._noisy = self._noise != (0.0, 0.0)  # (a plain bool: read at every step)
         path = _trajectory(trajectory, self.params)
         self.disturbances = disturbances.check(torque_delay, torque_noise, param_randomization, force_pulse,
                                                pick_place, path)
@@ -160,6 +162,7 @@ class ScaraTrackEnv(gym.Env):
         self.width, self.height = _image_size(width, "width"), _image_size(height, "height")
         self.model = mjcf.load_model(self.params)
         self.data = mujoco.MjData(self.model)
+        self._bind_views()
         self.camera = _camera(camera, self.model)
         self._model_payload, self._model_friction = self.payload_mass, 1.0  # what self.model holds now
         self._drive = disturbances.Drive(1, self.disturbances.delay_steps,
@@ -213,8 +216,16 @@ class ScaraTrackEnv(gym.Env):
         return self.settings.payload_known
 
     @property
+    def position_noise(self) -> float:
+        return self._noise[0]
+
+    @property
+    def velocity_noise(self) -> float:
+        return self._noise[1]
+
+    @property
     def noisy(self) -> bool:
-        return self.position_noise > 0 or self.velocity_noise > 0
+        return self._noisy
 
     @property
     def reward_weights(self) -> dict[str, float]:
@@ -297,8 +308,7 @@ class ScaraTrackEnv(gym.Env):
     def _warnings(self) -> int:
         """MuJoCo's count of the warnings after which the simulation is no longer the robot's (it resets a bad
         state itself): :data:`DIVERGENCE_WARNINGS`."""
-        w = self.data.warning
-        return sum(int(w[int(k)].number) for k in DIVERGENCE_WARNINGS)
+        return sum(self._warning_counts.tolist())
 
     def _step_open(self, a: tuple) -> tuple[int, int]:
         """τ = a·τ_max held for the control period; returns (failure code, saturated physics steps)."""
@@ -308,7 +318,7 @@ class ScaraTrackEnv(gym.Env):
             for _ in range(self.substeps):
                 self._tau = self._physics_step(tau)
         else:
-            self.data.ctrl[:] = tau
+            self._ctrl[:] = tau
             mujoco.mj_step(self.model, self.data, self.substeps)
             self._step += self.substeps
         return 0, self.substeps if actuation.at_limit(a) else 0
@@ -320,7 +330,7 @@ class ScaraTrackEnv(gym.Env):
         t0 = self.episode.start_time + self._k * self.control_dt
         saturated = 0
         for sub in range(self.substeps):
-            t, q, qd = t0 + sub * PHYSICS_DT, self.data.qpos.copy(), self.data.qvel.copy()
+            t, q, qd = t0 + sub * PHYSICS_DT, self._qpos.copy(), self._qvel.copy()
             u = self.inner_controller(np.array([t]), q[None], qd[None]) if batched else \
                 self.inner_controller(t, q, qd)
             tau, hit, bad = actuation.inner_torque(u, residual, self._effort)
@@ -331,7 +341,7 @@ class ScaraTrackEnv(gym.Env):
             if self._per_step:
                 self._tau = self._physics_step(tau)
                 continue
-            self.data.ctrl[:] = tau
+            self._ctrl[:] = tau
             mujoco.mj_step(self.model, self.data)
             self._step += 1
         return 0, saturated
@@ -345,7 +355,7 @@ class ScaraTrackEnv(gym.Env):
         if d.force_pulse is not None:
             on = disturbances.active(d.force_pulse.start, d.force_pulse.stop, step)
             self.data.xfrc_applied[self._wrist, :3] = d.force_pulse.force if on else (0.0, 0.0, 0.0)
-        self.data.ctrl[:] = tau
+        self._ctrl[:] = tau
         mujoco.mj_step(self.model, self.data)
         self._step = step + 1
         if self.episode.carry is not None and self.episode.carrying(self._step) != self._carrying:
@@ -364,25 +374,25 @@ class ScaraTrackEnv(gym.Env):
 
     def _observe(self, a, clipped: int, saturated: int, failed: int):
         """(obs, info) of the current state: :mod:`scara_gym.tracking` on Python floats."""
-        q_true, qd_true = self.data.qpos.tolist(), self.data.qvel.tolist()
+        q_true, qd_true = self._qpos.tolist(), self._qvel.tolist()
         if self._warnings() != self._bad_qacc or not math.isfinite(sum(q_true) + sum(qd_true)):
             failed = failed or 1  # MuJoCo resets a diverging state itself; never report non-finite numbers
             q_true = [v if math.isfinite(v) else 0.0 for v in q_true]
             qd_true = [v if math.isfinite(v) else 0.0 for v in qd_true]
         q, qd = q_true, qd_true
-        if self.noisy:
-            n = self.np_random.normal(0.0, 1.0, 8).tolist()
-            q = [q_true[i] + self.position_noise * n[i] for i in range(4)]
-            qd = [qd_true[i] + self.velocity_noise * n[4 + i] for i in range(4)]
-        ref = self.episode.reference[self._k].tolist()
+        if self._noisy:
+            n, (sq, sqd) = self.np_random.normal(0.0, 1.0, 8).tolist(), self._noise
+            q = [q_true[i] + sq * n[i] for i in range(4)]
+            qd = [qd_true[i] + sqd * n[4 + i] for i in range(4)]
+        ep, k = self.episode, self._k
+        ref = ep.reference[k].tolist()
         out = outcome(self.tracking, q_true, qd_true, q, ref, a, failed)
-        ep = self.episode
-        info = tracking_info(out, ep.start_time + self._k * self.control_dt, q, qd, q_true, qd_true, ref,
-                             self._tau, clipped, self._clip_count, saturated, ep.payload_mass, ep.friction_scale,
-                             self._carrying)
-        if self._trace is not None and self._k % self._trace_every == 0:
+        obs, info = record(out, ep.start_time + k * self.control_dt, q, qd, q_true, qd_true, ref, self._tau, clipped,
+                           self._clip_count, saturated, ep.payload_mass, ep.friction_scale, self._carrying,
+                           self.obs_bounds)
+        if self._trace is not None and k % self._trace_every == 0:
             self._trace.append(info["x"][:3])
-        return observation(q, qd, ref, out, self.obs_bounds), info
+        return obs, info
 
     # ---- rendering ----
     def render(self):
@@ -427,9 +437,22 @@ class ScaraTrackEnv(gym.Env):
     def __getstate__(self):
         state = self.__dict__.copy()
         state["_renderer"] = None  # GL contexts do not travel; rebuilt lazily (the viewer drops its window itself)
+        for name in _VIEWS:  # views of self.data: bound again to the unpickled data
+            del state[name]
         return state
 
+    def __setstate__(self, state):
+        self.__dict__.update(state)
+        self._bind_views()
 
+    def _bind_views(self) -> None:
+        """The arrays of ``self.data`` read or written at every step, as views held once (:data:`_VIEWS`)."""
+        d = self.data
+        self._qpos, self._qvel, self._ctrl = d.qpos, d.qvel, d.ctrl
+        self._warning_counts = d.warning.number[_DIVERGENCE]
+
+
+_VIEWS = ("_qpos", "_qvel", "_ctrl", "_warning_counts")
 _ARM = np.zeros(1, dtype=np.int64)  # the single env's arm index for the (N = 1) drive
 
 

@@ -41,6 +41,7 @@ OBSERVATION_PARTS: tuple[tuple[str, int, str], ...] = (
 
 
 def _slices(parts) -> dict[str, slice]:
+    """name → slice of consecutive parts (name, size, …)."""
     out, i = {}, 0
     for name, size, *_ in parts:
         out[name] = slice(i, i + size)
@@ -183,6 +184,8 @@ class Floats:
     @staticmethod
     def clip_unit(a) -> tuple[list[float], int]:
         """(the 4 components clipped to [−1, 1], how many were outside)."""
+        if -1.0 <= a[0] <= 1.0 and -1.0 <= a[1] <= 1.0 and -1.0 <= a[2] <= 1.0 and -1.0 <= a[3] <= 1.0:
+            return list(a), 0  # the common case, without counting
         outside = sum(v > 1.0 or v < -1.0 for v in a)
         return ([-1.0 if v < -1.0 else 1.0 if v > 1.0 else v for v in a] if outside else list(a)), outside
 
@@ -203,11 +206,9 @@ class Floats:
         return tau, hit, False
 
     @staticmethod
-    def select(conditions, choices, default):
-        for c, v in zip(conditions, choices, strict=True):
-            if c:
-                return v
-        return default
+    def select(conditions: list[bool], choices, default):
+        """The choice of the first true condition, else ``default``."""
+        return choices[conditions.index(True)] if True in conditions else default
 
     any = bool
 
@@ -226,9 +227,9 @@ class Floats:
         return abs(v[0]) > limits[0] or abs(v[1]) > limits[1] or abs(v[2]) > limits[2] or abs(v[3]) > limits[3]
 
     @staticmethod
-    def row(columns, dtype=np.float64) -> np.ndarray:
+    def row(columns: list, dtype=np.float64) -> np.ndarray:
         """The columns as one vector."""
-        return np.array(columns, dtype=dtype)
+        return np.fromiter(columns, dtype, len(columns))  # a fifth faster than np.array on a list of floats
 
     @staticmethod
     def names(code: int) -> str:
@@ -302,7 +303,8 @@ class Outcome:
 
     x: tuple  #: true tool pose, 4 columns
     error: tuple  #: true tracking error, 4 columns
-    measured: tuple  #: pose k(q) and error from the measured q (8 columns; = x + error without noise)
+    x_measured: tuple  #: pose k(q) from the measured q, 4 columns (= x without noise)
+    error_measured: tuple  #: tracking error of x_measured, 4 columns (= error without noise)
     position_error: Any
     orientation_error: Any
     reward_position: Any
@@ -329,42 +331,52 @@ def outcome(task: Tracking, q_true, qd_true, q, reference, action, failed, xp=Fl
     code = xp.select([failed != 0, pos > task.max_position_error, ori > task.max_orientation_error, speeding],
                      [failed, 2, 3, 4], 0)
     if q is q_true:  # no measurement noise: the measured pose and error are the true ones
-        measured = (*x, *e)
+        xm, em = x, e
     else:
         xm = _pose(q[0], q[1], q[2], q[3], params, xp.sin, xp.cos)
-        measured = (*xm, *error(reference, xm))
-    return Outcome(x, e, measured, pos, ori, r_pos, r_ori, r_eff, code)
+        em = error(reference, xm)
+    return Outcome(x, e, xm, em, pos, ori, r_pos, r_ori, r_eff, code)
 
 
 _TERMINATION_NAMES = np.array(TERMINATIONS, dtype=object)
-assert [n for n, _, _ in OBSERVATION_PARTS] == ["q", "qd", "x", *REFERENCE_NAMES, "error"]  # observation()'s order
+_NONFINITE_TORQUE = TERMINATIONS.index("nonfinite_torque")
+assert [n for n, _, _ in OBSERVATION_PARTS] == ["q", "qd", "x", *REFERENCE_NAMES, "error"]  # record()'s order
+#: record()'s float64 buffer: the observation's parts (measured), then what only ``info`` holds (true state, tau).
+_RECORD_SLICES = _slices([(n, size) for n, size, _ in OBSERVATION_PARTS]
+                         + [("q_true", 4), ("qd_true", 4), ("x_true", 4), ("error_true", 4), ("tau", 4)])
+#: info's arrays as indices into the buffer — (…, slice) tuples index one arm's (61,) and N arms' (N, 61) alike
+_INFO_INDEX = {key: (Ellipsis, _RECORD_SLICES[part]) for key, part in (
+    ("q", "q"), ("qd", "qd"), ("q_true", "q_true"), ("qd_true", "qd_true"), ("x", "x_true"), ("x_ref", "x_ref"),
+    ("error", "error_true"), ("tau", "tau"))}
+_INFO_INDEX["reference"] = (Ellipsis, REFERENCE_SLICE)
+_OBSERVATION_INDEX = (Ellipsis, slice(0, OBSERVATION_SIZE))
 
 
-def observation(q, qd, reference, out: Outcome, bounds: tuple[np.ndarray, np.ndarray], xp=Floats) -> np.ndarray:
-    """The float32 observation, parts in the order of :data:`OBSERVATION_PARTS` ((41,) or (N, 41)); clipped to
-    ``bounds`` where the episode terminated (the last observation of a diverged arm stays inside the box)."""
-    obs = xp.row([*q, *qd, *out.measured[:4], *reference, *out.measured[4:]], np.float32)
-    ended = out.termination != 0
+def record(out: Outcome, t, q, qd, q_true, qd_true, reference, tau, clipped, clip_count, saturated, payload_mass,
+           friction_scale, carrying, bounds: tuple[np.ndarray, np.ndarray], xp=Floats) -> tuple[np.ndarray, dict]:
+    """(observation, ``info``) of arms: the float32 observation, parts in the order of :data:`OBSERVATION_PARTS`
+    ((41,) or (N, 41)), clipped to ``bounds`` where the episode terminated (the last observation of a diverged arm
+    stays inside the box); ``info`` as :data:`INFO_KEYS` describes it — (4,)/(25,) arrays and Python scalars for
+    one arm (``Floats``), (N, …) arrays for N arms (``Arrays``). Every array is fresh (nothing aliases the
+    simulation or the observation)."""
+    # one float64 buffer: the observation's 41 entries, then what only info holds; info's arrays are its slices
+    buf = xp.row([*q, *qd, *out.x_measured, *reference, *out.error_measured, *q_true, *qd_true, *out.x, *out.error,
+                  *tau])
+    obs = buf[_OBSERVATION_INDEX].astype(np.float32)
+    code = out.termination
+    ended = code != 0
     if xp.any(ended):
         if obs.ndim == 1:
             np.clip(obs, bounds[0], bounds[1], out=obs)
         else:
             obs[ended] = np.clip(obs[ended], bounds[0], bounds[1])
-    return obs
-
-
-def info(out: Outcome, t, q, qd, q_true, qd_true, reference, tau, clipped, clip_count, saturated, payload_mass,
-         friction_scale, carrying, xp=Floats) -> dict[str, Any]:
-    """``info`` as :data:`INFO_KEYS` describes it: (4,)/(25,) arrays and Python scalars for one arm (``Floats``),
-    (N, …) arrays for N arms (``Arrays``). Every array is fresh (nothing aliases the simulation)."""
-    buf = xp.row([*q, *qd, *q_true, *qd_true, *out.x, *reference, *out.error, *tau])
-    code = out.termination
-    return {
-        "t": t, "q": buf[..., 0:4], "qd": buf[..., 4:8], "q_true": buf[..., 8:12], "qd_true": buf[..., 12:16],
-        "x": buf[..., 16:20], "x_ref": buf[..., 20:24], "reference": buf[..., 20:45], "error": buf[..., 45:49],
-        "position_error": out.position_error, "orientation_error": out.orientation_error, "tau": buf[..., 49:53],
+    ix = _INFO_INDEX
+    return obs, {
+        "t": t, "q": buf[ix["q"]], "qd": buf[ix["qd"]], "q_true": buf[ix["q_true"]], "qd_true": buf[ix["qd_true"]],
+        "x": buf[ix["x"]], "x_ref": buf[ix["x_ref"]], "reference": buf[ix["reference"]], "error": buf[ix["error"]],
+        "position_error": out.position_error, "orientation_error": out.orientation_error, "tau": buf[ix["tau"]],
         "reward_position": out.reward_position, "reward_orientation": out.reward_orientation,
         "reward_effort": out.reward_effort, "clipped": clipped, "clip_count": clip_count, "saturated": saturated,
         "payload_mass": payload_mass, "friction_scale": friction_scale, "carrying": carrying,
-        "diverged": (code == 1) | (code == TERMINATIONS.index("nonfinite_torque")), "termination": xp.names(code),
+        "diverged": (code == 1) | (code == _NONFINITE_TORQUE), "termination": xp.names(code),
     }

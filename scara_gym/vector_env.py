@@ -33,8 +33,7 @@ from gymnasium.vector.utils import batch_space
 
 from scara_gym import actuation, disturbances, episode, mjcf
 from scara_gym.env import DIVERGENCE_WARNINGS, PHYSICS_DT, ScaraTrackEnv, _batched
-from scara_gym.tracking import INFO_KEYS, TERMINATIONS, Arrays, observation, outcome
-from scara_gym.tracking import info as tracking_info
+from scara_gym.tracking import INFO_KEYS, TERMINATIONS, Arrays, outcome, record
 
 MAX_ARMS = 65_536
 _NONFINITE_TORQUE = TERMINATIONS.index("nonfinite_torque")
@@ -353,14 +352,13 @@ class ScaraTrackVectorEnv(VectorEnv):
             clipped, saturated = np.where(stepped, clipped, 0), np.where(stepped, saturated, 0)
             reward = np.where(stepped, reward, 0.0)
         self._last_code = out.termination
-        info = tracking_info(out, arm["start"] + self._k * self.dt, q, qd, q_true, qd_true, ref, tau, clipped,
-                             self._clip_count.copy(), saturated, arm["payload"].copy(), arm["friction"].copy(),
-                             self._carrying.copy(), Arrays)
+        obs, info = record(out, arm["start"] + self._k * self.dt, q, qd, q_true, qd_true, ref, tau, clipped,
+                           self._clip_count.copy(), saturated, arm["payload"].copy(), arm["friction"].copy(),
+                           self._carrying.copy(), self.arm.obs_bounds, Arrays)
         terminated = (out.termination != 0) & stepped
         truncated = ~terminated & stepped & (self._k >= self._n_steps)
         self._trace_arm0(info["x"])
-        return observation(q, qd, ref, out, self.arm.obs_bounds, Arrays), reward, terminated, truncated, \
-            {**info, **self._masks}
+        return obs, reward, terminated, truncated, {**info, **self._masks}
 
     def _measure(self, q_true: np.ndarray, qd_true: np.ndarray, draw: np.ndarray) -> tuple:
         """Columns of what the arms measure (None, None without noise): the true state plus a noise draw of each

@@ -241,8 +241,11 @@ def test_termination_on_tracking_error():
     assert info["position_error"] > 0.02
 
 
-def test_divergence_terminates_with_a_flag_not_an_exception():
+@pytest.mark.parametrize("copied", [False, True], ids=["env", "unpickled"])
+def test_divergence_terminates_with_a_flag_not_an_exception(copied):
     env = ScaraTrackEnv()
+    if copied:  # the env reads MuJoCo's warning counters through views: they must follow the copy's own data
+        env = pickle.loads(pickle.dumps(env))
     env.reset(seed=0)
     env.data.qfrc_applied[:] = 1e40  # an impossible force: MuJoCo flags a bad acceleration and resets
     obs, r, term, trunc, info = env.step(np.zeros(4, dtype=np.float32))

@@ -3,15 +3,17 @@ vector_entry_point) at N arms and MuJoCo thread counts — against a raw ``mj_st
 run (ratios; never absolute times in tests). Control period 1 ms, the report's path, zero action unless said.
 
 - raw: ``mujoco.mj_step`` on one MjData from Python, replaying episodes of the env's lengths from its start state;
-- single: ``gym.make("Scara-Track-v0")``; its cost ratio against Reacher-v5's (frame_skip=1) in the same run;
+- single: ``gym.make("Scara-Track-v0")``; its cost ratio against Reacher-v5's (frame_skip=1) in the same run, each
+  the fastest of interleaved rounds;
 - vector: N arms, zero action, and the batched inverse dynamics as the 1 kHz inner controller;
 - ``mujoco.rollout`` and ``mujoco.batch`` stepped one step per call (N arms, zero torque, no task): the choice.
 
-Run: .venv/bin/python benchmarks/env_speed.py [--steps N] [--quick]
+Run: .venv/bin/python benchmarks/env_speed.py [--steps N] [--quick] [--rounds R] [--round-steps S]
 """
 
 import argparse
 import copy
+import math
 import time
 
 import gymnasium as gym
@@ -54,6 +56,23 @@ def raw_cost(model, data, lengths: list[int]) -> float:
             mujoco.mj_step(model, data)
         steps += length
     return (time.perf_counter() - t0) / steps
+
+
+def single_costs(steps: int, rounds: int) -> tuple[float, float, float, float]:
+    """Seconds per step of the SCARA env, its raw mj_step, Reacher-v5 and its raw mj_step: each the fastest of
+    ``rounds`` interleaved rounds of ``steps`` steps (timeit's advice: the minimum is the cost, the rest is the
+    machine's noise; interleaving exposes all four to the same noise)."""
+    envs = (gym.make("Scara-Track-v0"), gym.make("Reacher-v5", frame_skip=1))
+    for env in envs:
+        single_cost(env, steps // 10)  # warm-up: reference tables, caches
+    best = [math.inf] * 4
+    for _ in range(rounds):
+        for i, env in enumerate(envs):
+            t_env, lengths = single_cost(env, steps)
+            env.reset(seed=0)
+            t_raw = raw_cost(env.unwrapped.model, env.unwrapped.data, lengths)
+            best[2 * i], best[2 * i + 1] = min(best[2 * i], t_env), min(best[2 * i + 1], t_raw)
+    return tuple(best)
 
 
 def vector_cost(n_arms: int, steps: int, nthread: int | None, inner: bool) -> float:
@@ -105,18 +124,12 @@ def batch_cost(n_arms: int, steps: int, nthread: int) -> float:
 
 def main() -> None:
     parser = argparse.ArgumentParser()
-    parser.add_argument("--steps", type=int, default=20000, help="env steps of the single envs")
+    parser.add_argument("--steps", type=int, default=20000, help="sets the vector envs' step counts")
     parser.add_argument("--quick", action="store_true", help="fewer arm counts (N = 1, 64)")
+    parser.add_argument("--rounds", type=int, default=20, help="interleaved rounds of the single envs (fastest kept)")
+    parser.add_argument("--round-steps", type=int, default=2000, help="env steps of a round of the single envs")
     args = parser.parse_args()
-    scara = gym.make("Scara-Track-v0")
-    single_cost(scara, args.steps // 10)  # warm-up: reference tables, caches
-    t_single, lengths = single_cost(scara, args.steps)
-    scara.reset(seed=0)
-    t_raw = raw_cost(scara.unwrapped.model, scara.unwrapped.data, lengths)
-    reacher = gym.make("Reacher-v5", frame_skip=1)
-    t_reacher, r_lengths = single_cost(reacher, args.steps)
-    reacher.reset(seed=0)
-    t_reacher_raw = raw_cost(reacher.unwrapped.model, reacher.unwrapped.data, r_lengths)
+    t_single, t_raw, t_reacher, t_reacher_raw = single_costs(args.round_steps, args.rounds)
     print(f"raw mj_step of the SCARA: {t_raw * 1e6:.2f} µs\n")
     print(f"{'env':<52}{'µs / arm-step':>14}{'÷ raw':>8}")
     print(f"{'Scara-Track-v0, gym.make':<52}{t_single * 1e6:>14.2f}{t_single / t_raw:>8.2f}")

@@ -34,7 +34,8 @@ def wall(source: Path, args: list[str] | None, workers: int) -> float:
             source = _built(Path(tmp) / "clone")
         env = dict(os.environ, PYTHONPATH=str(source))
         extra = ["--quiet"] if args is None else [*args, "--no-figures", "--quiet", "--workers", str(workers)]
-        cmd = [sys.executable, "-m", "scara_evals", *extra, "--out", f"{tmp}/out"]
+        module = "scara_evals" if (source / "scara_evals").is_dir() else "evals"  # (its name before c631572)
+        cmd = [sys.executable, "-m", module, *extra, "--out", f"{tmp}/out"]
         t0 = time.perf_counter()
         subprocess.run(cmd, check=True, cwd=source, env=env, stdout=subprocess.DEVNULL)
         return time.perf_counter() - t0

@@ -70,11 +70,13 @@ class ArmRows:
     def __init__(self, n: int, dt: float) -> None:
         self.tables: list[np.ndarray | None] = [None] * n
         self.last = np.zeros(n, dtype=np.int64)
+        self._shared: bool | None = None
         self.dt = dt
 
     def set(self, arm: int, table: np.ndarray) -> None:
         self.tables[arm] = table
         self.last[arm] = len(table) - 1
+        self._shared: bool | None = None  # every arm on one table? (found again at the next call)
 
     def __call__(self, t) -> np.ndarray:
         """Rows at (or nearest to) the times ``t`` (N,) [s], clamped to each table: (N, width)."""
@@ -82,8 +84,11 @@ class ArmRows:
         if len(self.tables) == 1:  # one arm: plain Python (round() is round-half-even, as np.rint)
             k = min(max(int(round(float(t[0]) / self.dt)), 0), int(self.last[0]))
             return first[k:k + 1]
-        k = np.clip(np.rint(np.asarray(t, dtype=np.float64) / self.dt).astype(np.int64), 0, self.last)
-        if all(tab is first for tab in self.tables):
+        # np.minimum/np.maximum: np.clip's Python dispatch costs more than the arithmetic at a few arms
+        k = np.minimum(np.maximum(np.rint(np.asarray(t, dtype=np.float64) / self.dt).astype(np.int64), 0), self.last)
+        if self._shared is None:
+            self._shared = all(tab is first for tab in self.tables)
+        if self._shared:
             return first[k]
         return np.stack([tab[i] for tab, i in zip(self.tables, k.tolist(), strict=True)])
 

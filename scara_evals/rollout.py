@@ -5,8 +5,9 @@ clipping, saturation, and the internal state a controller exposes through ``log_
 computes every figure from those arrays only, so training logs and the evaluation can never disagree.
 
 - A :class:`scara_baselines.Controller` runs as the env's inner controller at every physics step (exact float64 torques;
-  the action is a zero residual), over all runs of a scenario at once (:func:`rollout_batch`, one arm per run of the
-  vector env). Its compute time per control step is the sum of its calls in that step, divided by the arms.
+  the action is a zero residual), over several runs at once (:func:`rollout_batch`, one arm per run of the vector
+  env) or one run in the single env (:func:`rollout`: the cheaper for one arm, the same log). Its compute time per
+  control step is the sum of its calls in that step, divided by the arms.
 - Anything with ``predict(obs, deterministic=True)`` (a stable-baselines3 model) or a callable
   ``policy(obs, info) -> action`` runs as the env's policy; its compute time is that of the call.
 """
@@ -79,32 +80,66 @@ def rollout(policy, seed: int = 0, name: str | None = None, env: gym.Env | None 
             reset_options: dict | None = None, mode: str = "inner", **env_kwargs) -> RolloutLog:
     """Run one whole episode of ``policy`` on ``Scara-Track-v0`` (made with ``env_kwargs``) and log it.
 
-    A controller runs as the inner controller (``mode="inner"``) or as the policy at ``control_dt``
-    (``mode="policy"``: reset with the env's task, actions τ/τ_max in float32) — through :func:`rollout_batch`
-    with one arm.
+    A controller runs as the inner controller (``mode="inner"``: in the single env, the N = 1 form of
+    :func:`rollout_batch`, whose log it equals but for the reward's last bit — ``math.exp`` against numpy's) or as
+    the policy at ``control_dt`` (``mode="policy"``: reset with the env's task, actions τ/τ_max in float32, through
+    :func:`rollout_batch` with one arm).
     """
+    if mode not in ("inner", "policy"):
+        raise ValueError(f"mode must be 'inner' or 'policy', got {mode!r}")
     if is_controller(policy):
         if env is not None:
             raise ValueError("a Controller runs inside the env it builds: pass env_kwargs, not env")
-        return rollout_batch(policy, [seed], name, [reset_options or {}], mode, **env_kwargs)[0]
-    if mode not in ("inner", "policy"):
-        raise ValueError(f"mode must be 'inner' or 'policy', got {mode!r}")
+        if mode == "policy":
+            return rollout_batch(policy, [seed], name, [reset_options or {}], mode, **env_kwargs)[0]
+        return _inner_rollout(policy, seed, name or getattr(policy, "name", "controller"), reset_options, env_kwargs)
     act = _as_policy(policy)
     env = env if env is not None else gym.make("Scara-Track-v0", **env_kwargs)
     label = name or getattr(policy, "__name__", type(policy).__name__)
-    obs, info = env.reset(seed=seed, options=reset_options)
-    rows, times, rewards = [info], [np.nan], [0.0]
-    while True:
+
+    def timed(obs, info):
         t0 = time.perf_counter()
         a = act(obs, info)
-        times.append(time.perf_counter() - t0)
+        return a, time.perf_counter() - t0
+
+    return _episode(env, timed, label, seed, reset_options)
+
+
+def _inner_rollout(controller, seed: int, name: str, reset_options: dict | None, env_kwargs: dict) -> RolloutLog:
+    """One arm of ``controller`` as the single env's inner controller, timed and its ``log_state()`` sampled as in
+    :func:`rollout_batch` (a Group of one)."""
+    from scara_baselines.controller import Group
+
+    group = Group([controller], [[0]])
+    env = gym.make("Scara-Track-v0", inner_controller=group, **env_kwargs)
+    zero = np.zeros(4, dtype=np.float32)
+
+    def timed(obs, info):  # the controller runs inside env.step: its time is read after the step
+        group.elapsed[0] = 0.0
+        return zero, lambda: group.elapsed[0]
+
+    return _episode(env, timed, name, seed, reset_options, group)
+
+
+def _episode(env: gym.Env, timed, label: str, seed: int, reset_options: dict | None, group=None) -> RolloutLog:
+    """Step ``env`` through one whole episode with ``timed(obs, info)`` → (action, its compute time [s] or a
+    function giving it after the step), and log it; the ``log_state()`` of ``group``'s controllers each step."""
+    obs, info = env.reset(seed=seed, options=reset_options)
+    internal = _Internal(group) if group is not None else None
+    rows, times, rewards = [info], [np.nan], [0.0]
+    while True:
+        a, elapsed = timed(obs, info)
         obs, r, term, trunc, info = env.step(a)
+        times.append(elapsed() if callable(elapsed) else elapsed)
         rows.append(info)
         rewards.append(r)
+        if internal is not None:
+            internal.sample()
         if term or trunc:
             break
     log = _log(label, {k: np.array([row[k] for row in rows]) for k in _LOGGED}, info, env.unwrapped,
-               env.unwrapped.episode, np.array(times), np.array(rewards))
+               env.unwrapped.episode, np.array(times), np.array(rewards),
+               internal.per_arm(1)[0] if internal is not None else None)
     env.close()
     return log
 

@@ -96,8 +96,12 @@ def run_unit(jobs: list[Job], nthread: int | None = None) -> list[dict[str, Any]
     env = {k: v for k, v in first.env.items() if k != "payload_mass"}
     options = [{"payload_mass": j.env["payload_mass"]} if "payload_mass" in j.env else {} for j in jobs]
     threads = {} if nthread is None else {"nthread": nthread}
-    logs = rollout_batch([made[j.name] for j in jobs], [j.seed for j in jobs], [j.label for j in jobs], options,
-                         mode=first.mode, **env, **threads)
+    if _single(jobs):
+        logs = [rollout(made[first.name], first.seed, first.label, reset_options=options[0] or None, mode=first.mode,
+                        **env)]
+    else:
+        logs = rollout_batch([made[j.name] for j in jobs], [j.seed for j in jobs], [j.label for j in jobs], options,
+                             mode=first.mode, **env, **threads)
     results = [_result(j, log) for j, log in zip(jobs, logs, strict=True)]
     for i, (j, log, r) in enumerate(zip(jobs, logs, results, strict=True)):
         if j.keep_log and isinstance(made[j.name], Robust):
@@ -179,8 +183,9 @@ def robust_phase_plane(controller, arm: int, log) -> dict[str, Any]:
 
 def plan(jobs: list[Job], workers: int = 1) -> list[list[Job]]:
     """Jobs in units run together: controller jobs sharing a scenario, mode and env (but for the payload) form
-    one vector rollout, split by controller only while that shortens the longest of ``workers`` processes
-    (:func:`makespan`): every split pays a rollout's own cost (:data:`BATCH_COST`) again."""
+    one vector rollout, or one single-env run each where that costs less (:func:`unit_cost`); a rollout is split
+    (by controller, or into single-env runs) only while that shortens the longest of ``workers`` processes
+    (:func:`makespan`): every split rollout pays its own cost (:data:`BATCH_COST`) again."""
     groups: dict[tuple, list[Job]] = {}
     units: list[list[Job]] = []
     for job in jobs:
@@ -189,15 +194,17 @@ def plan(jobs: list[Job], workers: int = 1) -> list[list[Job]]:
             continue
         env = tuple(sorted((k, repr(v)) for k, v in job.env.items() if k != "payload_mass"))
         groups.setdefault((job.scenario, job.mode, env), []).append(job)
-    units += groups.values()
+    for group in groups.values():
+        singles = [[j] for j in group]
+        units += singles if group[0].mode == "inner" and _total(singles) < unit_cost(group) else [group]
     while workers > 1:
-        splittable = [i for i, u in enumerate(units) if u[0].kind == "controller" and len({j.name for j in u}) > 1]
+        splittable = [i for i, u in enumerate(units) if _splits(u)]
         if not splittable:
             break
         at = max(splittable, key=lambda i: unit_cost(units[i]))
-        names = sorted(dict.fromkeys(j.name for j in units[at]), key=lambda n: -_cost(Job("controller", n)))
-        halves = [[j for j in units[at] if j.name in names[k::2]] for k in range(2)]
-        split = units[:at] + halves + units[at + 1:]  # in place: Ray yields the results in the plan's order
+        # in place: Ray yields the results in the plan's order
+        split = min((units[:at] + parts + units[at + 1:] for parts in _splits(units[at])),
+                    key=lambda u: _span(u, workers))
         # (longest process, processes that long): a tie of two longest units is undone one split at a time
         if _span(split, workers) >= _span(units, workers):
             break
@@ -205,15 +212,44 @@ def plan(jobs: list[Job], workers: int = 1) -> list[list[Job]]:
     return units
 
 
+def _splits(unit: list[Job]) -> list[list[list[Job]]]:
+    """The ways to split a controller unit: in two halves by controller (the costliest controllers alternating),
+    and into single-env runs (inner mode)."""
+    if unit[0].kind != "controller" or len(unit) < 2:
+        return []
+    out = []
+    names = sorted(dict.fromkeys(j.name for j in unit), key=lambda n: -_cost(Job("controller", n)))
+    if len(names) > 1:
+        out.append([[j for j in unit if j.name in names[k::2]] for k in range(2)])
+    if unit[0].mode == "inner":
+        out.append([[j] for j in unit])
+    return out
+
+
+def _total(units: list[list[Job]]) -> float:
+    return sum(map(unit_cost, units))
+
+
 #: A vector rollout's own cost in :func:`_cost`'s units (about seconds of one CPU per arm of the report's 45 s at
 #: 1 ms), paid once per rollout whatever its number of arms: the env's observation, outcome and info and the log of
-#: every control step (measured here: one arm of a controller 14 s, four arms 16 s).
-BATCH_COST = 13.0
+#: every control step (measured here 2026-12-20, 1 MuJoCo thread: the 8 controllers of the report in one rollout
+#: 39.6 s, inverse dynamics alone 19.3 s, on a machine then about 1.45 × slower than these units).
+BATCH_COST = 11.5
+#: The single env's own cost for one arm in the same units (the same day: inverse dynamics on the report's path
+#: 4.4 s in the single env; the 8 controllers one after the other 35.8 s).
+SINGLE_COST = 1.0
+
+
+def _single(unit: list[Job]) -> bool:
+    """Does the unit run in the single env? One controller arm as the inner controller (a vector rollout of one arm
+    would give the same log at five times the cost)."""
+    return len(unit) == 1 and unit[0].kind == "controller" and unit[0].mode == "inner"
 
 
 def unit_cost(unit: list[Job]) -> float:
-    """The estimated cost of a unit: its jobs', and a controller rollout's own once."""
-    own = BATCH_COST * _length(unit[0]) if unit[0].kind == "controller" else 0.0
+    """The estimated cost of a unit: its jobs', and a controller rollout's own once (the single env's for one
+    arm)."""
+    own = (SINGLE_COST if _single(unit) else BATCH_COST) * _length(unit[0]) if unit[0].kind == "controller" else 0.0
     return own + sum(_cost(j) for j in unit)
 
 
@@ -280,12 +316,14 @@ def _length(job: Job) -> float:
 
 def _cost(job: Job) -> float:
     """A job's estimated cost, about seconds of one CPU: an IK algorithm, a policy's run, or one arm of a
-    controller in a vector rollout (:data:`BATCH_COST` apart)."""
+    controller in a rollout (its own cost, :data:`BATCH_COST` or :data:`SINGLE_COST`, apart). Measured with them
+    (2026-12-20, seconds ÷ 1.45): a shipped residual policy on the report's path 3.55 s, the pseudo-inverse CLIKs
+    3.1 s, second-order CLIK 1.4 s, the others 0.5–0.6 s."""
     if job.kind == "ik":
-        return 1.5 if job.name.startswith("clik_pinv") else 0.5
+        return 2.0 if job.name.startswith("clik_pinv") else 1.0 if job.name == "clik_second_order" else 0.4
     if job.kind == "controller":
-        return (1.0 if job.name == "adaptive" else 0.6) * _length(job)
-    return 1.5 * _length(job)
+        return 2.0 * _length(job)
+    return 2.5 * _length(job)
 
 
 def summarise(results: list[dict], scenarios: Sequence[str] = ()) -> dict[str, Any]:

@@ -380,27 +380,57 @@ def test_seeds_set_the_runs_of_multi_seed_scenarios_only(tmp_path):
     assert runs == {"report": 1, "random": 4, "sweep": len(cli.SCENARIOS["sweep"]["payloads"])}
 
 
-def test_the_plan_splits_a_rollout_only_where_that_shortens_the_longest_worker():
-    """A vector rollout pays its own cost once whatever its arms: the report's controllers stay one rollout when
-    the IK algorithms and policies fill the other worker, and are split in two when there is nothing else to do."""
+def test_the_plan_runs_single_arms_in_the_single_env_and_splits_a_rollout_only_where_that_shortens_the_longest():
+    """A vector rollout pays its own cost once whatever its arms, the single env a fifth of it for one arm: the
+    report's controllers (one arm each) run in the single env, one unit each; a sweep's controllers (seven arms each)
+    stay one rollout on one worker and are split in two by controller when a second worker has nothing else to do."""
     from scara_baselines.clik import ALGORITHMS
-    from scara_evals.runner import Job, makespan, plan
+    from scara_evals.runner import Job, makespan, plan, unit_cost
 
     ctrl = [Job("controller", n, scenario="report", env={"payload_mass": 3.0}) for n in scara_baselines.names()]
     others = [Job("ik", n) for n in ALGORITHMS] + [Job("policy", str(p), scenario="report") for p in
                                                    scara_policies.shipped().values()]
-    assert plan(ctrl, 1) == [ctrl]
-    alone = plan(ctrl, 2)
-    assert sorted(len(u) for u in alone) == [4, 4] and makespan(alone, 2) < makespan([ctrl], 2)
-    mixed = plan(ctrl + others, 2)
-    assert [u for u in mixed if u[0].kind == "controller"] == [ctrl]
-    for jobs, units in ((ctrl, alone), (ctrl + others, mixed), (ctrl + others, plan(ctrl + others, 8))):
-        assert sorted(j.name for u in units for j in u) == sorted(j.name for j in jobs)  # each job once
+    assert plan(ctrl, 1) == [[j] for j in ctrl]
+    assert sum(map(unit_cost, plan(ctrl, 1))) < unit_cost(ctrl)
+    as_policy = [Job("controller", j.name, scenario="report", mode="policy", env=j.env) for j in ctrl]
+    assert plan(as_policy, 1) == [as_policy]  # the single env's rollout is the inner controller's only
+    sweep = [Job("controller", n, scenario="sweep", env={"payload_mass": float(m)})
+             for n in scara_baselines.names() for m in range(7)]
+    assert plan(sweep, 1) == [sweep]
+    halves = plan(sweep, 2)
+    assert sorted(len(u) for u in halves) == [28, 28] and makespan(halves, 2) < makespan([sweep], 2)
+    assert all(len({j.name for j in u}) == 4 for u in halves)  # split by controller, a controller's arms together
+    for jobs, units in ((ctrl, plan(ctrl, 2)), (ctrl + others, plan(ctrl + others, 2)), (sweep, halves),
+                        (sweep + others, plan(sweep + others, 8))):
+        assert sorted((j.name, j.env.get("payload_mass")) for u in units for j in u) == \
+            sorted((j.name, j.env.get("payload_mass")) for j in jobs)  # each job once
     # two scenarios' rollouts tie for the longest process on 4 workers: both are split, in place
-    heavy = [Job("controller", j.name, scenario="heavy", env={"payload_mass": 5.0}) for j in ctrl]
-    four = plan(ctrl + heavy, 4)
-    assert [len(u) for u in four] == [4, 4, 4, 4] and makespan(four, 4) < makespan([ctrl, heavy], 4)
-    assert [j.scenario for u in four for j in u] == ["report"] * 8 + ["heavy"] * 8
+    heavy = [Job("controller", j.name, scenario="heavy", env={"payload_mass": 5.0 + j.env["payload_mass"]})
+             for j in sweep]
+    four = plan(sweep + heavy, 4)
+    assert [len(u) for u in four] == [28] * 4 and makespan(four, 4) < makespan([sweep, heavy], 4)
+    assert [j.scenario for u in four for j in u] == ["sweep"] * 56 + ["heavy"] * 56
+
+
+def test_a_controller_in_the_single_env_logs_what_its_arm_of_a_vector_rollout_logs():
+    """rollout() runs one controller arm in the single env: its log is the vector rollout's to the bit (the internal
+    state too), but for the reward's last bit (math.exp against numpy's exp) and the measured compute time."""
+    from scara_evals.rollout import rollout, rollout_batch
+
+    kwargs = {"hold_time": 0.0, "window": 0.4, "payload_range": (1.0, 5.0), "position_noise": 1e-5}
+    for name in ("inverse_dynamics", "adaptive"):
+        single = rollout(scara_baselines.make(name), seed=3, **kwargs)
+        (batch,) = rollout_batch(scara_baselines.make(name), [3], None, **kwargs)
+        assert single.name == batch.name == name
+        for field in ("t", "q", "qd", "x", "x_ref", "error", "tau", "clipped", "saturated", "carrying"):
+            assert np.array_equal(getattr(single, field), getattr(batch, field)), (name, field)
+        assert (single.payload_mass, single.termination, single.knot_times.tolist()) == \
+            (batch.payload_mass, batch.termination, batch.knot_times.tolist())
+        assert single.internal.keys() == batch.internal.keys()
+        for key in single.internal:
+            assert np.array_equal(single.internal[key], batch.internal[key]), (name, key)
+        np.testing.assert_allclose(single.reward, batch.reward, rtol=1e-12, atol=0)
+        assert single.compute_time.shape == batch.compute_time.shape and np.all(single.compute_time[1:] > 0)
 
 
 def test_the_summary_keeps_the_scenarios_in_the_order_asked_not_the_order_they_finished():

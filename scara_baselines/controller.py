@@ -78,6 +78,11 @@ class ArmRows:
         self.last[arm] = len(table) - 1
         self._shared: bool | None = None  # every arm on one table? (found again at the next call)
 
+    def row(self, t: float) -> list[float]:
+        """Arm 0's row at (or nearest to) the time ``t`` [s], as Python floats (round() is round-half-even, as
+        np.rint)."""
+        return self.tables[0][min(max(int(round(t / self.dt)), 0), int(self.last[0]))].tolist()
+
     def __call__(self, t) -> np.ndarray:
         """Rows at (or nearest to) the times ``t`` (N,) [s], clamped to each table: (N, width)."""
         first = self.tables[0]
@@ -197,6 +202,13 @@ class Controller:
             return out
         return np.array(self.law(slice(None), q.T, qd.T, rows.T, Arrays)).T
 
+    def torque_floats(self, t: float, q: list[float], qd: list[float]) -> list[float]:
+        """τ of one arm at time t [s] on Python floats (q, q̇ lists of 4): :meth:`law` with its reference row, as
+        :meth:`torque` computes it for one arm — the single env's form (no arrays per physics step)."""
+        if type(self).torque is not Controller.torque:  # a subclass with its own torque(): that is its law
+            return self.torque(np.array([t], dtype=np.float64), np.array([q]), np.array([qd]))[0].tolist()
+        return [float(v) for v in self.law(0, q, qd, self._rows.row(t), Floats)]
+
     def law(self, arm, q, qd, ref, xp) -> tuple | list:
         """The control law, written once: τ as 4 columns from q, q̇ (4 columns) and the reference row ``ref`` of
         the arm(s) ``arm`` (an index with Python floats and ``xp=Floats``, or ``slice(None)`` with (N,) columns
@@ -278,6 +290,15 @@ class Group:
             out[ids] = c(t[ids], q[ids], qd[ids])
             self.elapsed[j] += time.perf_counter() - start
         return out
+
+    def torque_floats(self, t: float, q: list[float], qd: list[float]) -> list[float]:
+        """One arm's τ on Python floats (a Group of one controller driving one arm: the single env's), timed."""
+        if self.n != 1:
+            raise ValueError(f"torque_floats is one arm's; this Group drives {self.n}")
+        start = time.perf_counter()
+        tau = self.controllers[0].torque_floats(t, q, qd)
+        self.elapsed[0] += time.perf_counter() - start
+        return tau
 
     def policy(self, obs: np.ndarray, info: dict) -> np.ndarray:
         """Each controller's actions for its arms, from the batched ``info`` of the vector env."""

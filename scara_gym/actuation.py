@@ -50,6 +50,8 @@ def inner_torque(u: object, residual, effort, n: int | None = None, xp=Floats) -
     """(τ = clip(u + residual, ±τ_max), hit a limit, not finite) for the inner controller's torques ``u``: one
     arm (``n=None``: 4 floats, a bool, a bool) or N arms (``xp=Arrays``: (N, 4), (N,) bool, (N,) bool).
     ``ValueError`` if ``u`` is not 4 (N × 4) real numbers; a non-finite arm gets τ = 0."""
+    if n is None and type(u) is list and len(u) == 4 and all(isinstance(v, float) for v in u):
+        return xp.saturate(u, residual, effort)  # four floats already (a controller's torque_floats)
     shape = (4,) if n is None else (n, 4)
     try:
         arr = np.asarray(u, dtype=np.float64)

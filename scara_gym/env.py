@@ -327,12 +327,17 @@ class ScaraTrackEnv(gym.Env):
         """The inner controller plus the residual at every physics step."""
         residual = [a[i] * self._residual[i] for i in range(4)]
         batched = _batched(self.inner_controller)
+        floats = getattr(self.inner_controller, "torque_floats", None)
         t0 = self.episode.start_time + self._k * self.control_dt
         saturated = 0
         for sub in range(self.substeps):
-            t, q, qd = t0 + sub * PHYSICS_DT, self._qpos.copy(), self._qvel.copy()
-            u = self.inner_controller(np.array([t]), q[None], qd[None]) if batched else \
-                self.inner_controller(t, q, qd)
+            t = t0 + sub * PHYSICS_DT
+            if floats is not None:
+                u = floats(t, self._qpos.tolist(), self._qvel.tolist())
+            elif batched:
+                u = self.inner_controller(np.array([t]), self._qpos.copy()[None], self._qvel.copy()[None])
+            else:
+                u = self.inner_controller(t, self._qpos.copy(), self._qvel.copy())
             tau, hit, bad = actuation.inner_torque(u, residual, self._effort)
             self._tau = tau
             if bad:

@@ -437,3 +437,38 @@ def test_pid_gravity_equals_its_closed_form():
                 + kp * e + kd * (row[4:8] - qd) + ki * integral)
     np.testing.assert_allclose(tau, expected, rtol=1e-12, atol=1e-9)
 
+
+
+@pytest.mark.parametrize("name", scara_baselines.names())
+def test_the_float_entry_of_a_law_is_its_one_arm_torque_to_the_bit(name):
+    """torque_floats (the single env's form, Python floats) against torque() on (1, 4) arrays, over a run of calls
+    from random states (the stateful laws — integrators, π̂ — advance alike)."""
+    import gymnasium as gym
+
+    env = gym.make("Scara-Track-v0", payload_mass=2.0).unwrapped
+    env.reset(seed=1)
+    floats, arrays = scara_baselines.make(name), scara_baselines.make(name)
+    floats.reset(env.task)
+    arrays.reset(env.task)
+    rng = np.random.default_rng(7)
+    for k in range(50):
+        t = 0.013 * k
+        q = np.array(env.task.params.lower) + rng.uniform(0.2, 0.8, 4) * (np.array(env.task.params.upper)
+                                                                            - np.array(env.task.params.lower))
+        qd = rng.normal(0.0, 0.5, 4)
+        got = floats.torque_floats(t, q.tolist(), qd.tolist())
+        want = arrays.torque(np.array([t]), q[None], qd[None])[0]
+        assert type(got) is list and all(type(v) is float for v in got)
+        assert got == want.tolist(), (name, k)
+
+
+def test_a_controller_with_its_own_torque_keeps_it_in_the_float_entry():
+    class Doubled(scara_baselines.controller.Controller):
+        name = "doubled"
+
+        def torque(self, t, q, qd):
+            return 2.0 * q
+
+    c = Doubled()
+    c.reset(Task(report_trajectory(ScaraParams()), ScaraParams(), 0.001, 0.001, 1.0))
+    assert c.torque_floats(0.1, [1.0, 2.0, 3.0, 4.0], [0.0] * 4) == [2.0, 4.0, 6.0, 8.0]

@@ -230,14 +230,14 @@ def _total(units: list[list[Job]]) -> float:
     return sum(map(unit_cost, units))
 
 
-#: A vector rollout's own cost in :func:`_cost`'s units (about seconds of one CPU per arm of the report's 45 s at
-#: 1 ms), paid once per rollout whatever its number of arms: the env's observation, outcome and info and the log of
-#: every control step (measured here 2026-12-20, 1 MuJoCo thread: the 8 controllers of the report in one rollout
-#: 39.6 s, inverse dynamics alone 19.3 s, on a machine then about 1.45 × slower than these units).
-BATCH_COST = 11.5
-#: The single env's own cost for one arm in the same units (the same day: inverse dynamics on the report's path
-#: 4.4 s in the single env; the 8 controllers one after the other 35.8 s).
-SINGLE_COST = 1.0
+#: A vector rollout's own cost in :func:`_cost`'s units (seconds of one CPU for the report's 45 s at 1 ms), paid
+#: once per rollout whatever its number of arms: the env's observation, outcome and info and the log of every control
+#: step (measured here 2026-12-20 on 1c161e3, 1 MuJoCo thread: the 8 controllers of the report in one rollout
+#: 21.4 s, inverse dynamics alone 11.9 s).
+BATCH_COST = 10.5
+#: The single env's own cost for one arm in the same units (the same run: the 8 controllers one after the other in
+#: the single env 15.3 s, 1.3–2.3 s each).
+SINGLE_COST = 0.5
 
 
 def _single(unit: list[Job]) -> bool:
@@ -316,14 +316,14 @@ def _length(job: Job) -> float:
 
 def _cost(job: Job) -> float:
     """A job's estimated cost, about seconds of one CPU: an IK algorithm, a policy's run, or one arm of a
-    controller in a rollout (its own cost, :data:`BATCH_COST` or :data:`SINGLE_COST`, apart). Measured with them
-    (2026-12-20, seconds ÷ 1.45): a shipped residual policy on the report's path 3.55 s, the pseudo-inverse CLIKs
-    3.1 s, second-order CLIK 1.4 s, the others 0.5–0.6 s."""
+    controller in a rollout (its own cost, :data:`BATCH_COST` or :data:`SINGLE_COST`, apart). Measured with them:
+    a shipped residual policy on the report's path 1.2–1.8 s, the pseudo-inverse CLIKs 1.25 s, second-order CLIK
+    0.7 s, the others 0.35 s."""
     if job.kind == "ik":
-        return 2.0 if job.name.startswith("clik_pinv") else 1.0 if job.name == "clik_second_order" else 0.4
+        return 1.25 if job.name.startswith("clik_pinv") else 0.7 if job.name == "clik_second_order" else 0.35
     if job.kind == "controller":
-        return 2.0 * _length(job)
-    return 2.5 * _length(job)
+        return 1.4 * _length(job)
+    return 1.5 * _length(job)
 
 
 def summarise(results: list[dict], scenarios: Sequence[str] = ()) -> dict[str, Any]:

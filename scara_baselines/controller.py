@@ -205,8 +205,9 @@ class Controller:
     def torque_floats(self, t: float, q: list[float], qd: list[float]) -> list[float]:
         """τ of one arm at time t [s] on Python floats (q, q̇ lists of 4): :meth:`law` with its reference row, as
         :meth:`torque` computes it for one arm — the single env's form (no arrays per physics step)."""
-        if type(self).torque is not Controller.torque:  # a subclass with its own torque(): that is its law
-            return self.torque(np.array([t], dtype=np.float64), np.array([q]), np.array([qd]))[0].tolist()
+        cls = type(self)
+        if cls.torque is not Controller.torque or cls.__call__ is not Controller.__call__:
+            return _one_arm(self, t, q, qd)  # a subclass with its own torque() or __call__: that is its law
         return [float(v) for v in self.law(0, q, qd, self._rows.row(t), Floats)]
 
     def law(self, arm, q, qd, ref, xp) -> tuple | list:
@@ -244,6 +245,12 @@ class Controller:
     def gains(self) -> dict:
         """The controller's gains and options (its dataclass fields)."""
         return {f.name: getattr(self, f.name) for f in fields(self)}
+
+
+def _one_arm(controller, t: float, q: list[float], qd: list[float]) -> list[float]:
+    """A batched controller called for one arm with (1,) and (1, 4) arrays: τ as 4 floats."""
+    return np.asarray(controller(np.array([t], dtype=np.float64), np.array([q]), np.array([qd])),
+                      dtype=np.float64).reshape(4).tolist()
 
 
 class Group:
@@ -295,8 +302,9 @@ class Group:
         """One arm's τ on Python floats (a Group of one controller driving one arm: the single env's), timed."""
         if self.n != 1:
             raise ValueError(f"torque_floats is one arm's; this Group drives {self.n}")
+        c = self.controllers[0]
         start = time.perf_counter()
-        tau = self.controllers[0].torque_floats(t, q, qd)
+        tau = c.torque_floats(t, q, qd) if hasattr(c, "torque_floats") else _one_arm(c, t, q, qd)
         self.elapsed[0] += time.perf_counter() - start
         return tau
 

@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 
+from scara_baselines.controller import SMALL_BATCH
 from scara_policies.loading import load_policy
 
 PLOT_DECIMATION = 10  #: logs returned for plotting keep a min and a max per 10 rows (see :func:`envelope`)
@@ -213,17 +214,12 @@ def plan(jobs: list[Job], workers: int = 1) -> list[list[Job]]:
 
 
 def _splits(unit: list[Job]) -> list[list[list[Job]]]:
-    """The ways to split a controller unit: in two halves by controller (the costliest controllers alternating),
-    and into single-env runs (inner mode)."""
-    if unit[0].kind != "controller" or len(unit) < 2:
+    """The ways to split a controller rollout: in two halves by controller, a controller's arms together — so that
+    the number of arms each law runs on (its float or numpy form) does not depend on the number of workers."""
+    names = list(dict.fromkeys(j.name for j in unit))
+    if unit[0].kind != "controller" or len(names) < 2:
         return []
-    out = []
-    names = sorted(dict.fromkeys(j.name for j in unit), key=lambda n: -_cost(Job("controller", n)))
-    if len(names) > 1:
-        out.append([[j for j in unit if j.name in names[k::2]] for k in range(2)])
-    if unit[0].mode == "inner":
-        out.append([[j] for j in unit])
-    return out
+    return [[[j for j in unit if j.name in names[k::2]] for k in range(2)]]
 
 
 def _total(units: list[list[Job]]) -> float:
@@ -238,6 +234,9 @@ BATCH_COST = 10.5
 #: The single env's own cost for one arm in the same units (the same run: the 8 controllers one after the other in
 #: the single env 15.3 s, 1.3–2.3 s each).
 SINGLE_COST = 0.5
+#: A controller arm's cost in a rollout where its law runs on numpy columns, against its float form's (the same
+#: day: the sweep's 6 controllers × 7 payloads in one rollout 51.8 s = 10.5 + 42 × 1.0 against 1.4 per float arm).
+COLUMNS_SHARE = 0.7
 
 
 def _single(unit: list[Job]) -> bool:
@@ -249,8 +248,13 @@ def _single(unit: list[Job]) -> bool:
 def unit_cost(unit: list[Job]) -> float:
     """The estimated cost of a unit: its jobs', and a controller rollout's own once (the single env's for one
     arm)."""
-    own = (SINGLE_COST if _single(unit) else BATCH_COST) * _length(unit[0]) if unit[0].kind == "controller" else 0.0
-    return own + sum(_cost(j) for j in unit)
+    if unit[0].kind != "controller":
+        return sum(_cost(j) for j in unit)
+    if _single(unit):
+        return SINGLE_COST * _length(unit[0]) + _cost(unit[0])
+    arms = Counter(j.name for j in unit)  # a law on more than SMALL_BATCH arms runs on numpy columns: cheaper per arm
+    return BATCH_COST * _length(unit[0]) + sum(_cost(j) * (COLUMNS_SHARE if arms[j.name] > SMALL_BATCH else 1.0)
+                                               for j in unit)
 
 
 def makespan(units: list[list[Job]], workers: int) -> float:

@@ -462,13 +462,47 @@ def test_the_float_entry_of_a_law_is_its_one_arm_torque_to_the_bit(name):
         assert got == want.tolist(), (name, k)
 
 
-def test_a_controller_with_its_own_torque_keeps_it_in_the_float_entry():
-    class Doubled(scara_baselines.controller.Controller):
+def test_a_controller_with_its_own_torque_or_call_keeps_it_in_the_float_entry():
+    import gymnasium as gym
+
+    from scara_baselines.controller import Controller, Group
+
+    class Doubled(Controller):
         name = "doubled"
 
         def torque(self, t, q, qd):
             return 2.0 * q
 
+    class Halved(scara_baselines.joint_space.PDGravity):
+        def __call__(self, t, q, qd):
+            return 0.5 * super().__call__(t, q, qd)
+
+    task = Task(report_trajectory(ScaraParams()), ScaraParams(), 0.001, 0.001, 1.0)
     c = Doubled()
-    c.reset(Task(report_trajectory(ScaraParams()), ScaraParams(), 0.001, 0.001, 1.0))
+    c.reset(task)
     assert c.torque_floats(0.1, [1.0, 2.0, 3.0, 4.0], [0.0] * 4) == [2.0, 4.0, 6.0, 8.0]
+    halved, pd = Halved(), scara_baselines.make("pd_gravity")
+    halved.reset(task)
+    pd.reset(task)
+    q, qd = [0.1, 0.2, 0.5, 0.3], [0.0, 0.1, 0.0, 0.2]
+    assert halved.torque_floats(0.2, q, qd) == [0.5 * v for v in pd.torque_floats(0.2, q, qd)]
+
+    class Duck:  # a batched controller that is no Controller: a Group calls it with arrays in the single env
+        batched = True
+
+        def __init__(self):
+            self.inner = scara_baselines.make("pd_gravity")
+
+        def reset(self, task, arms=None):
+            self.inner.reset(task, arms)
+
+        def __call__(self, t, q, qd):
+            return self.inner(t, q, qd)
+
+    plain, ducked = (gym.make("Scara-Track-v0", inner_controller=c) for c in (scara_baselines.make("pd_gravity"),
+                                                                             Group([Duck()], [[0]])))
+    for env in (plain, ducked):
+        env.reset(seed=0)
+    for _ in range(20):
+        a, b = (env.step(np.zeros(4, dtype=np.float32))[0] for env in (plain, ducked))
+        assert np.array_equal(a, b)

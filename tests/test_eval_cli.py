@@ -404,6 +404,12 @@ def test_the_plan_runs_single_arms_in_the_single_env_and_splits_a_rollout_only_w
                         (sweep + others, plan(sweep + others, 8))):
         assert sorted((j.name, j.env.get("payload_mass")) for u in units for j in u) == \
             sorted((j.name, j.env.get("payload_mass")) for j in jobs)  # each job once
+    random = [Job("controller", n, scenario="random", seed=s, env={"trajectory": "random"})
+              for n in scara_baselines.names() for s in range(5)]
+    for jobs in (ctrl, sweep, random, ctrl + sweep + random + others):  # a law's form (floats or numpy columns)
+        arms = [{(j.scenario, j.name): sum(o.name == j.name for o in u) for u in plan(jobs, w) for j in u}
+                for w in (1, 2, 3, 8)]  # follows its number of arms: the same for any number of workers
+        assert all(a == arms[0] for a in arms)
     # two scenarios' rollouts tie for the longest process on 4 workers: both are split, in place
     heavy = [Job("controller", j.name, scenario="heavy", env={"payload_mass": 5.0 + j.env["payload_mass"]})
              for j in sweep]

@@ -76,18 +76,22 @@ class ArmRows:
     def set(self, arm: int, table: np.ndarray) -> None:
         self.tables[arm] = table
         self.last[arm] = len(table) - 1
-        self._shared: bool | None = None  # every arm on one table? (found again at the next call)
+        self._shared = None  # every arm on one table? (found again at the next call)
+
+    def _first(self, t: float) -> int:
+        """Arm 0's row index at (or nearest to) the time ``t`` [s], in plain Python (round() is round-half-even, as
+        np.rint)."""
+        return min(max(int(round(t / self.dt)), 0), int(self.last[0]))
 
     def row(self, t: float) -> list[float]:
-        """Arm 0's row at (or nearest to) the time ``t`` [s], as Python floats (round() is round-half-even, as
-        np.rint)."""
-        return self.tables[0][min(max(int(round(t / self.dt)), 0), int(self.last[0]))].tolist()
+        """Arm 0's row at the time ``t`` [s], as Python floats."""
+        return self.tables[0][self._first(t)].tolist()
 
     def __call__(self, t) -> np.ndarray:
         """Rows at (or nearest to) the times ``t`` (N,) [s], clamped to each table: (N, width)."""
         first = self.tables[0]
-        if len(self.tables) == 1:  # one arm: plain Python (round() is round-half-even, as np.rint)
-            k = min(max(int(round(float(t[0]) / self.dt)), 0), int(self.last[0]))
+        if len(self.tables) == 1:
+            k = self._first(float(t[0]))
             return first[k:k + 1]
         # np.minimum/np.maximum: np.clip's Python dispatch costs more than the arithmetic at a few arms
         k = np.minimum(np.maximum(np.rint(np.asarray(t, dtype=np.float64) / self.dt).astype(np.int64), 0), self.last)

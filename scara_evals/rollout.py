@@ -96,13 +96,7 @@ def rollout(policy, seed: int = 0, name: str | None = None, env: gym.Env | None 
     act = _as_policy(policy)
     env = env if env is not None else gym.make("Scara-Track-v0", **env_kwargs)
     label = name or getattr(policy, "__name__", type(policy).__name__)
-
-    def timed(obs, info):
-        t0 = time.perf_counter()
-        a = act(obs, info)
-        return a, time.perf_counter() - t0
-
-    return _episode(env, timed, label, seed, reset_options)
+    return _episode(env, act, label, seed, reset_options)
 
 
 def _inner_rollout(controller, seed: int, name: str, reset_options: dict | None, env_kwargs: dict) -> RolloutLog:
@@ -113,24 +107,24 @@ def _inner_rollout(controller, seed: int, name: str, reset_options: dict | None,
     group = Group([controller], [[0]])
     env = gym.make("Scara-Track-v0", inner_controller=group, **env_kwargs)
     zero = np.zeros(4, dtype=np.float32)
-
-    def timed(obs, info):  # the controller runs inside env.step: its time is read after the step
-        group.elapsed[0] = 0.0
-        return zero, lambda: group.elapsed[0]
-
-    return _episode(env, timed, name, seed, reset_options, group)
+    return _episode(env, lambda obs, info: zero, name, seed, reset_options, group)
 
 
-def _episode(env: gym.Env, timed, label: str, seed: int, reset_options: dict | None, group=None) -> RolloutLog:
-    """Step ``env`` through one whole episode with ``timed(obs, info)`` → (action, its compute time [s] or a
-    function giving it after the step), and log it; the ``log_state()`` of ``group``'s controllers each step."""
+def _episode(env: gym.Env, act, label: str, seed: int, reset_options: dict | None, group=None) -> RolloutLog:
+    """Step ``env`` through one whole episode with ``act(obs, info)`` → action, and log it. The compute time of a
+    step is that of ``act``, or with ``group`` (the env's inner controller) its controllers' time inside the step;
+    their ``log_state()`` is sampled at every step."""
     obs, info = env.reset(seed=seed, options=reset_options)
     internal = _Internal(group) if group is not None else None
     rows, times, rewards = [info], [np.nan], [0.0]
     while True:
-        a, elapsed = timed(obs, info)
+        if group is not None:
+            group.elapsed[:] = 0.0
+        t0 = time.perf_counter()
+        a = act(obs, info)
+        elapsed = time.perf_counter() - t0
         obs, r, term, trunc, info = env.step(a)
-        times.append(elapsed() if callable(elapsed) else elapsed)
+        times.append(elapsed if group is None else float(group.elapsed.sum()))
         rows.append(info)
         rewards.append(r)
         if internal is not None:

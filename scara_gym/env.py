@@ -31,10 +31,10 @@ from scara_gym.params import ScaraParams
 from scara_gym.task import InnerController, Task
 from scara_gym.tracking import (
     INFO_KEYS,
+    NONFINITE_TORQUE,
     OBSERVATION_PARTS,
     OBSERVATION_SLICES,
     REFERENCE_PARTS,
-    TERMINATIONS,
     Tracking,
     observation_bounds,
     outcome,
@@ -46,7 +46,6 @@ from scara_gym.viewer import HumanViewer
 
 PHYSICS_DT = mjcf.TIMESTEP
 MAX_IMAGE_SIZE = 4096  #: px, per side of a rendered image
-_NONFINITE_TORQUE = TERMINATIONS.index("nonfinite_torque")
 #: MuJoCo's warnings that mean it reset or zeroed something of the simulation: the episode has diverged.
 DIVERGENCE_WARNINGS = (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL,
                        mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADCTRL)
@@ -341,7 +340,7 @@ class ScaraTrackEnv(gym.Env):
             tau, hit, bad = actuation.inner_torque(u, residual, self._effort)
             self._tau = tau
             if bad:
-                return _NONFINITE_TORQUE, saturated
+                return NONFINITE_TORQUE, saturated
             saturated += hit
             if self._per_step:
                 self._tau = self._physics_step(tau)

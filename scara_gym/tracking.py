@@ -64,6 +64,7 @@ REFERENCE_SLICES: Mapping[str, slice] = {n: slice(a, b) for n, a, b in REFERENCE
 
 #: Why an episode terminated, by code (0: it did not).
 TERMINATIONS = ("", "diverged", "position_error", "orientation_error", "velocity", "nonfinite_torque")
+NONFINITE_TORQUE = TERMINATIONS.index("nonfinite_torque")  #: the code of an inner controller's non-finite torque
 
 #: What ``info`` holds after every reset and step (the vector env: the same keys, one row per arm).
 INFO_KEYS: tuple[tuple[str, str], ...] = (
@@ -339,7 +340,6 @@ def outcome(task: Tracking, q_true, qd_true, q, reference, action, failed, xp=Fl
 
 
 _TERMINATION_NAMES = np.array(TERMINATIONS, dtype=object)
-_NONFINITE_TORQUE = TERMINATIONS.index("nonfinite_torque")
 assert [n for n, _, _ in OBSERVATION_PARTS] == ["q", "qd", "x", *REFERENCE_NAMES, "error"]  # record()'s order
 #: record()'s float64 buffer: the observation's parts (measured), then what only ``info`` holds (true state, tau).
 _RECORD_SLICES = _slices([(n, size) for n, size, _ in OBSERVATION_PARTS]
@@ -378,5 +378,5 @@ def record(out: Outcome, t, q, qd, q_true, qd_true, reference, tau, clipped, cli
         "reward_position": out.reward_position, "reward_orientation": out.reward_orientation,
         "reward_effort": out.reward_effort, "clipped": clipped, "clip_count": clip_count, "saturated": saturated,
         "payload_mass": payload_mass, "friction_scale": friction_scale, "carrying": carrying,
-        "diverged": (code == 1) | (code == _NONFINITE_TORQUE), "termination": xp.names(code),
+        "diverged": (code == 1) | (code == NONFINITE_TORQUE), "termination": xp.names(code),
     }

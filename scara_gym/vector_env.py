@@ -33,10 +33,9 @@ from gymnasium.vector.utils import batch_space
 
 from scara_gym import actuation, disturbances, episode, mjcf
 from scara_gym.env import DIVERGENCE_WARNINGS, PHYSICS_DT, ScaraTrackEnv, _batched
-from scara_gym.tracking import INFO_KEYS, TERMINATIONS, Arrays, outcome, record
+from scara_gym.tracking import INFO_KEYS, NONFINITE_TORQUE, Arrays, outcome, record
 
 MAX_ARMS = 65_536
-_NONFINITE_TORQUE = TERMINATIONS.index("nonfinite_torque")
 _AUTORESET = {"next_step": AutoresetMode.NEXT_STEP, "disabled": AutoresetMode.DISABLED}
 
 
@@ -279,7 +278,7 @@ class ScaraTrackVectorEnv(VectorEnv):
             u = self.inner_controller(t0 + sub * PHYSICS_DT, self._qpos.copy(), self._qvel.copy())
             tau, hit, bad = actuation.inner_torque(u, residual, effort, self.num_envs, Arrays)
             newly = running & bad
-            failed[newly] = _NONFINITE_TORQUE
+            failed[newly] = NONFINITE_TORQUE
             self._tau[running] = tau[running]
             running &= ~bad
             saturated += running & hit

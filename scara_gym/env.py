@@ -46,6 +46,9 @@ from scara_gym.viewer import HumanViewer
 
 PHYSICS_DT = mjcf.TIMESTEP
 MAX_IMAGE_SIZE = 4096  #: px, per side of a rendered image
+#: Largest std of the measurement noise on q [rad, m] and q̇ [rad/s, m/s]: 10 σ stays inside the observation box's
+#: margin around the joint and velocity limits (0.5 rad or m; half the slowest velocity limit, 0.75 m/s)
+MAX_MEASUREMENT_NOISE = 0.05
 #: MuJoCo's warnings that mean it reset or zeroed something of the simulation: the episode has diverged.
 DIVERGENCE_WARNINGS = (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL,
                        mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADCTRL)
@@ -68,8 +71,9 @@ KWARG_DOCS: Mapping[str, str] = {
     "payload_range": "(low, high) [kg]: payload drawn uniformly per episode (overrides payload_mass)",
     "friction_range": "(low, high): factor on F_v drawn uniformly per episode",
     "init_noise": "std of the Gaussian noise on the initial joint positions [rad, m]",
-    "position_noise": "std of the measurement noise on q in the observation and info['q'] [rad, m]",
-    "velocity_noise": "std of the measurement noise on q̇ [rad/s, m/s]",
+    "position_noise": f"std of the measurement noise on q in the observation and info['q'] [rad, m], at most "
+                      f"{MAX_MEASUREMENT_NOISE:g}",
+    "velocity_noise": f"std of the measurement noise on q̇ [rad/s, m/s], at most {MAX_MEASUREMENT_NOISE:g}",
     "reward_weights": "weights of the reward terms {'position', 'orientation', 'effort'}",
     "position_scale": "σ_p of the position term w_p·exp(−‖e_p‖/σ_p) [m]",
     "orientation_scale": "σ_φ of the orientation term w_φ·exp(−|e_φ|/σ_φ) [rad]",
@@ -138,8 +142,7 @@ class ScaraTrackEnv(gym.Env):
         self.payload_mass = self.params.payload_mass
         self.control_dt = positive(control_dt, "control_dt")
         self.substeps = substeps(self.control_dt)
-        self._noise = (positive(position_noise, "position_noise", allow_zero=True),
-                       positive(velocity_noise, "velocity_noise", allow_zero=True))
+        self._noise = (_noise_std(position_noise, "position_noise"), _noise_std(velocity_noise, "velocity_noise"))
         self._noisy = self._noise != (0.0, 0.0)  # (a plain bool: read at every step)
         path = _trajectory(trajectory, self.params)
         self.disturbances = disturbances.check(torque_delay, torque_noise, param_randomization, force_pulse,
@@ -521,6 +524,14 @@ def _residual(scale, params: ScaraParams) -> tuple[float | tuple, np.ndarray]:
     if len(scales) != 4:
         raise ValueError(f"residual_scale must be one number or four, got {scale!r}")
     return scales, np.array(scales) * params.effort
+
+
+def _noise_std(value, name: str) -> float:
+    std = positive(value, name, allow_zero=True)
+    if std > MAX_MEASUREMENT_NOISE:
+        raise ValueError(f"{name} must be at most {MAX_MEASUREMENT_NOISE:g} (the measured state would leave the "
+                         f"observation space), got {std:g}")
+    return std
 
 
 def _flag(value, name: str) -> bool:

@@ -498,3 +498,20 @@ def test_effort_limits_that_mujoco_would_zero_are_refused():
     with pytest.raises(ValueError, match="effort_limits.*at most"):
         ScaraParams(effort_limits=(1e300, 50.0, 300.0, 10.0))
     ScaraParams(effort_limits=(MAX_EFFORT, 50.0, 300.0, 10.0))  # the bound itself is a robot
+
+
+@pytest.mark.parametrize("name", ["position_noise", "velocity_noise"])
+def test_measurement_noise_is_bounded_so_the_measured_state_stays_in_the_observation_space(name):
+    from scara_gym.env import MAX_MEASUREMENT_NOISE
+
+    with pytest.raises(ValueError, match=name):
+        ScaraTrackEnv(**{name: 2 * MAX_MEASUREMENT_NOISE})
+    env = ScaraTrackEnv(**{name: MAX_MEASUREMENT_NOISE}, hold_time=0.0, window=0.2)
+    for seed in range(5):
+        obs, _ = env.reset(seed=seed)
+        assert env.observation_space.contains(obs)
+        while True:
+            obs, _, term, trunc, _ = env.step(_hold_policy(env))
+            assert env.observation_space.contains(obs)
+            if term or trunc:
+                break

@@ -30,6 +30,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from scara_gym import kinematics
+from scara_gym.compiled import jit
+from scara_gym.kinematics import jacobian_dot_qd, jacobian_qd, jacobian_transpose, pose_of, solve_jacobian
 from scara_gym.params import ScaraParams
 from scara_gym.trajectory import Trajectory
 
@@ -99,40 +101,72 @@ def _backward_difference(qd: np.ndarray, dt: float) -> np.ndarray:
     return qdd
 
 
+@jit
+def _step(q: tuple, v: tuple, dt: float) -> tuple:
+    """q + dt·v (forward Euler), 4 floats."""
+    return q[0] + dt * v[0], q[1] + dt * v[1], q[2] + dt * v[2], q[3] + dt * v[3]
+
+
+@jit
+def _clik_first_order(x, xd, k, q0, dt, geom, transpose, qs, qds):
+    """The first-order CLIK loops: v = J_A⁻¹(ẋ_d + K e), or v = J_Aᵀ K e (``transpose``), rows into qs, qds."""
+    a1, a2, d0 = geom[0], geom[1], geom[2]
+    q = (q0[0], q0[1], q0[2], q0[3])
+    for i in range(x.shape[0]):
+        xe = pose_of(q[0], q[1], q[2], q[3], a1, a2, d0)
+        if transpose:
+            v = jacobian_transpose(q[0], q[1], (k[0] * (x[i, 0] - xe[0]), k[1] * (x[i, 1] - xe[1]),
+                                                k[2] * (x[i, 2] - xe[2]), k[3] * (x[i, 3] - xe[3])), a1, a2)
+        else:
+            v = solve_jacobian(q[0], q[1], (xd[i, 0] + k[0] * (x[i, 0] - xe[0]), xd[i, 1] + k[1] * (x[i, 1] - xe[1]),
+                                            xd[i, 2] + k[2] * (x[i, 2] - xe[2]), xd[i, 3] + k[3] * (x[i, 3] - xe[3])),
+                               a1, a2)
+        for j in range(4):
+            qs[i, j], qds[i, j] = q[j], v[j]
+        q = _step(q, v, dt)
+
+
+@jit
+def _clik_second_order(x, xd, xdd, kp, kd, q0, v0, dt, geom, qs, qds, qdds):
+    a1, a2, d0 = geom[0], geom[1], geom[2]
+    q, v = (q0[0], q0[1], q0[2], q0[3]), (v0[0], v0[1], v0[2], v0[3])
+    for i in range(x.shape[0]):
+        xe = pose_of(q[0], q[1], q[2], q[3], a1, a2, d0)
+        xe_dot = jacobian_qd(q[0], q[1], v, a1, a2)
+        jdqd = jacobian_dot_qd(q[0], q[1], v[0], v[1], a1, a2)
+        r = (xdd[i, 0] + kd[0] * (xd[i, 0] - xe_dot[0]) + kp[0] * (x[i, 0] - xe[0]) - jdqd[0],
+             xdd[i, 1] + kd[1] * (xd[i, 1] - xe_dot[1]) + kp[1] * (x[i, 1] - xe[1]) - jdqd[1],
+             xdd[i, 2] + kd[2] * (xd[i, 2] - xe_dot[2]) + kp[2] * (x[i, 2] - xe[2]) - jdqd[2],
+             xdd[i, 3] + kd[3] * (xd[i, 3] - xe_dot[3]) + kp[3] * (x[i, 3] - xe[3]) - jdqd[3])
+        a = solve_jacobian(q[0], q[1], r, a1, a2)
+        for j in range(4):
+            qs[i, j], qds[i, j], qdds[i, j] = q[j], v[j], a[j]
+        q, v = _step(q, v, dt), _step(v, a, dt)
+
+
+def _geometry(params: ScaraParams) -> np.ndarray:
+    return np.array([params.a1, params.a2, params.d0])
+
+
+def _gains(gains: Sequence[float]) -> np.ndarray:
+    return np.array([float(g) for g in gains], dtype=np.float64)
+
+
 def inverse(traj: Trajectory, params: ScaraParams, gains: Sequence[float] = (100.0, 100.0, 100.0, 50.0),
             dt: float = DT, t_end: float | None = None, q0=None, feedforward: str = "discrete") -> IKResult:
     """CLIK with the Jacobian inverse (Sect. 5.1): ė + K e = 0."""
     t, x, xd, _, q = _setup(traj, params, dt, t_end, q0, feedforward)
-    k = [float(g) for g in gains]
-    X, XD = x.tolist(), xd.tolist()
-    q = q.tolist()
-    qs, qds = [], []
-    for i in range(len(t)):
-        xe = kinematics.forward_list(q, params)
-        r = [XD[i][j] + k[j] * (X[i][j] - xe[j]) for j in range(4)]
-        v = kinematics.solve_jacobian_list(q, r, params)
-        qs.append(q)
-        qds.append(v)
-        q = [q[j] + dt * v[j] for j in range(4)]
-    qd = np.array(qds)
+    qs, qd = np.empty((len(t), 4)), np.empty((len(t), 4))
+    _clik_first_order(x, xd, _gains(gains), q, dt, _geometry(params), False, qs, qd)
     return _result("clik_inverse", t, x, qs, qd, _backward_difference(qd, dt), params, traj)
 
 
 def transpose(traj: Trajectory, params: ScaraParams, gains: Sequence[float] = (2000.0, 2000.0, 1000.0, 100.0),
               dt: float = DT, t_end: float | None = None, q0=None) -> IKResult:
     """CLIK with the Jacobian transpose (Sect. 5.2): q̇ = J_Aᵀ K e (no feed-forward, no inversion)."""
-    t, x, _, _, q = _setup(traj, params, dt, t_end, q0)
-    k = [float(g) for g in gains]
-    X = x.tolist()
-    q = q.tolist()
-    qs, qds = [], []
-    for i in range(len(t)):
-        xe = kinematics.forward_list(q, params)
-        v = kinematics.jacobian_transpose_list(q, [k[j] * (X[i][j] - xe[j]) for j in range(4)], params)
-        qs.append(q)
-        qds.append(v)
-        q = [q[j] + dt * v[j] for j in range(4)]
-    qd = np.array(qds)
+    t, x, xd, _, q = _setup(traj, params, dt, t_end, q0)
+    qs, qd = np.empty((len(t), 4)), np.empty((len(t), 4))
+    _clik_first_order(x, xd, _gains(gains), q, dt, _geometry(params), True, qs, qd)
     return _result("clik_transpose", t, x, qs, qd, _backward_difference(qd, dt), params, traj)
 
 
@@ -163,7 +197,7 @@ def pseudo_inverse(traj: Trajectory, params: ScaraParams, gains: Sequence[float]
     for i in range(len(t)):
         J = kinematics.jacobian(q, params)[rows]
         Jp = J.T @ np.linalg.inv(J @ J.T)
-        e = xr[i] - np.array(kinematics.forward_list(q, params))[rows]
+        e = xr[i] - np.array(pose_of(q[0], q[1], q[2], q[3], params.a1, params.a2, params.d0))[rows]
         grad = np.array([0.0, math.sin(2.0 * q[1]), 0.0, 0.0])  # ∂(sin²θ2)/∂q
         v = Jp @ (xdr[i] + K * e) + (eye - Jp @ J) @ (k0 * grad)
         qs[i], qds[i] = q, v
@@ -191,22 +225,10 @@ def second_order(traj: Trajectory, params: ScaraParams, kp: Sequence[float] = (2
                  q0=None, qd0=None, feedforward: str = "discrete") -> IKResult:
     """Second-order CLIK (Sect. 5.4): ë + K_D ė + K_P e = 0; gives q_d, q̇_d and q̈_d."""
     t, x, xd, xdd, q = _setup(traj, params, dt, t_end, q0, feedforward)
-    KP, KD = [float(g) for g in kp], [float(g) for g in kd]
-    X, XD, XDD = x.tolist(), xd.tolist(), xdd.tolist()
-    q = q.tolist()
-    v = kinematics.solve_jacobian_list(q, XD[0], params) if qd0 is None else [float(a) for a in qd0]
-    qs, qds, qdds = [], [], []
-    for i in range(len(t)):
-        xe = kinematics.forward_list(q, params)
-        xe_dot = kinematics.jacobian_qd_list(q, v, params)
-        jdqd = kinematics.jacobian_dot_qd_list(q, v, params)
-        r = [XDD[i][j] + KD[j] * (XD[i][j] - xe_dot[j]) + KP[j] * (X[i][j] - xe[j]) - jdqd[j] for j in range(4)]
-        a = kinematics.solve_jacobian_list(q, r, params)
-        qs.append(q)
-        qds.append(v)
-        qdds.append(a)
-        q = [q[j] + dt * v[j] for j in range(4)]
-        v = [v[j] + dt * a[j] for j in range(4)]
+    v = solve_jacobian(q[0], q[1], tuple(xd[0].tolist()), params.a1, params.a2) if qd0 is None else qd0
+    qs, qds, qdds = np.empty((len(t), 4)), np.empty((len(t), 4)), np.empty((len(t), 4))
+    _clik_second_order(x, xd, xdd, _gains(kp), _gains(kd), q, np.array(v, dtype=np.float64), dt, _geometry(params),
+                       qs, qds, qdds)
     return _result("clik_second_order", t, x, qs, qds, qdds, params, traj)
 
 

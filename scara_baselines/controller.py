@@ -26,12 +26,9 @@ import numpy as np
 from scara_baselines.clik import DT as CLIK_DT
 from scara_baselines.clik import cached_reference
 from scara_gym import dynamics
+from scara_gym.compiled import jit
 from scara_gym.params import ScaraParams
 from scara_gym.task import Task
-from scara_gym.tracking import Arrays, Floats
-
-#: Up to this many arms a law runs per arm on Python floats, above it on numpy columns (measured crossover here).
-SMALL_BATCH = 4
 
 
 def diag4(value, name: str) -> np.ndarray:
@@ -42,26 +39,16 @@ def diag4(value, name: str) -> np.ndarray:
     return arr.copy()
 
 
-def integrate(integral: np.ndarray, arm, e, dt: float, bound: np.ndarray | None = None) -> list:
-    """Advance the per-arm integrals ``integral`` (N, 4) of ``arm`` by ``e`` over ``dt`` [s] (forward Euler, this
-    call's e included) and return ∫e as 4 columns: floats of one arm (``arm`` an index) or (N,) columns of all.
-
-    With ``bound`` (N, 4), each ∫e_i is clamped to [−bound_i, bound_i] after the step (the anti-windup of the
-    joint-space PID laws); the clamp is the same comparisons on floats and on columns, so the forms agree bit for bit.
-    """
-    if isinstance(arm, int):
-        row = integral[arm].tolist()
-        row = [row[j] + e[j] * dt for j in range(4)]
-        if bound is not None:
-            b = bound[arm].tolist()
-            row = [-b[j] if row[j] < -b[j] else b[j] if row[j] > b[j] else row[j] for j in range(4)]
-        integral[arm] = row
-        return row
+@jit
+def integrate(integral: np.ndarray, i: int, e: tuple, dt: float, bound: np.ndarray) -> tuple:
+    """Advance arm i's integral ``integral[i]`` (4,) by ``e`` (4 floats) over ``dt`` [s] (forward Euler, this call's
+    e included) and return ∫e as 4 floats. Each ∫e_j is then clamped to [−bound[i, j], bound[i, j]] (the
+    anti-windup of the integral laws; an infinite bound: no clamp)."""
     for j in range(4):
-        integral[:, j] += e[j] * dt
-    if bound is not None:
-        integral[:] = np.where(integral < -bound, -bound, np.where(integral > bound, bound, integral))
-    return list(integral.T)
+        v = integral[i, j] + e[j] * dt
+        b = bound[i, j]
+        integral[i, j] = -b if v < -b else b if v > b else v
+    return integral[i, 0], integral[i, 1], integral[i, 2], integral[i, 3]
 
 
 class ArmRows:
@@ -145,8 +132,8 @@ class Controller:
                 self.tasks[i] = t
         for i in ids.tolist():
             self._rows.set(i, self._reference_table(self.tasks[i]))
-        self.model = dynamics.arm_constants([t.params for t in self.tasks])
-        self._constants = [dynamics.constants(t.params) for t in self.tasks]
+        #: the nominal models' lumped constants, (N, dynamics.N_CONSTANTS)
+        self.model = dynamics.constants_rows([t.params for t in self.tasks])
         self._effort = self.tasks[0].params.effort
         if arms is None:
             self._allocate(len(tasks))
@@ -195,38 +182,15 @@ class Controller:
         """Reset the integrators, estimates and per-arm gains of ``arms``."""
 
     def torque(self, t: np.ndarray, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
-        """τ (N, 4) for times t (N,) [s] and states q, q̇ (N, 4): :meth:`law` on each arm's Python floats below
-        :data:`SMALL_BATCH` arms (numpy's per-call cost exceeds the arithmetic there), on (N,) columns above."""
-        rows = self._rows(t)
-        n = len(q)
-        if n <= SMALL_BATCH:
-            out = np.empty((n, 4))
-            for i, (qi, vi, ri) in enumerate(zip(q.tolist(), qd.tolist(), rows.tolist(), strict=True)):
-                out[i] = self.law(i, qi, vi, ri, Floats)
-            return out
-        return np.array(self.law(slice(None), q.T, qd.T, rows.T, Arrays)).T
+        """τ (N, 4) for times t (N,) [s] and states q, q̇ (N, 4): :meth:`law` with each arm's reference row."""
+        out = np.empty((len(q), 4))
+        self.law(q, qd, self._rows(t), out)
+        return out
 
-    def torque_floats(self, t: float, q: list[float], qd: list[float]) -> list[float]:
-        """τ of one arm at time t [s] on Python floats (q, q̇ lists of 4): :meth:`law` with its reference row, as
-        :meth:`torque` computes it for one arm — the single env's form (no arrays per physics step)."""
-        cls = type(self)
-        if cls.torque is not Controller.torque or cls.__call__ is not Controller.__call__:
-            return _one_arm(self, t, q, qd)  # a subclass with its own torque() or __call__: that is its law
-        return [float(v) for v in self.law(0, q, qd, self._rows.row(t), Floats)]
-
-    def law(self, arm, q, qd, ref, xp) -> tuple | list:
-        """The control law, written once: τ as 4 columns from q, q̇ (4 columns) and the reference row ``ref`` of
-        the arm(s) ``arm`` (an index with Python floats and ``xp=Floats``, or ``slice(None)`` with (N,) columns
-        and ``xp=Arrays``)."""
+    def law(self, q: np.ndarray, qd: np.ndarray, ref: np.ndarray, out: np.ndarray) -> None:
+        """The control law, written once: τ of the arms into ``out`` (N, 4) from q, q̇ (N, 4) and their reference
+        rows ``ref`` (N, k). The baselines call a compiled kernel (:mod:`scara_gym.compiled`)."""
         raise NotImplementedError
-
-    def _per_arm(self, values: np.ndarray, arm):
-        """Per-arm (N, k) ``values`` as columns for ``arm``: k floats of one arm, or k (N,) columns of all."""
-        return values[arm].tolist() if isinstance(arm, int) else values.T
-
-    def _model(self, arm):
-        """The nominal model's lumped constants of ``arm`` (floats) or of every arm ((N,) arrays)."""
-        return self._constants[arm] if isinstance(arm, int) else self.model
 
     def __call__(self, t, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
         """Joint torques/forces τ at time(s) t [s] for the state(s) (q, q̇): (N, 4), or (4,) for one state."""
@@ -249,12 +213,6 @@ class Controller:
     def gains(self) -> dict:
         """The controller's gains and options (its dataclass fields)."""
         return {f.name: getattr(self, f.name) for f in fields(self)}
-
-
-def _one_arm(controller, t: float, q: list[float], qd: list[float]) -> list[float]:
-    """A batched controller called for one arm with (1,) and (1, 4) arrays: τ as 4 floats."""
-    return np.asarray(controller(np.array([t], dtype=np.float64), np.array([q]), np.array([qd])),
-                      dtype=np.float64).reshape(4).tolist()
 
 
 class Group:
@@ -301,16 +259,6 @@ class Group:
             out[ids] = c(t[ids], q[ids], qd[ids])
             self.elapsed[j] += time.perf_counter() - start
         return out
-
-    def torque_floats(self, t: float, q: list[float], qd: list[float]) -> list[float]:
-        """One arm's τ on Python floats (a Group of one controller driving one arm: the single env's), timed."""
-        if self.n != 1:
-            raise ValueError(f"torque_floats is one arm's; this Group drives {self.n}")
-        c = self.controllers[0]
-        start = time.perf_counter()
-        tau = c.torque_floats(t, q, qd) if hasattr(c, "torque_floats") else _one_arm(c, t, q, qd)
-        self.elapsed[0] += time.perf_counter() - start
-        return tau
 
     def policy(self, obs: np.ndarray, info: dict) -> np.ndarray:
         """Each controller's actions for its arms, from the batched ``info`` of the vector env."""

@@ -15,6 +15,8 @@ import numpy as np
 
 from scara_baselines.controller import Controller, diag4, integrate
 from scara_gym import dynamics
+from scara_gym.compiled import jit
+from scara_gym.dynamics import G0, M3, VISCOUS, inertia_diagonal_of, inverse_dynamics_of, regressor_into
 from scara_gym.params import DYNAMIC_PARAMETER_NAMES, dynamic_parameters
 
 
@@ -22,12 +24,99 @@ def _start_inertia(ctrl: Controller, arms: np.ndarray) -> np.ndarray:
     """b̂_ii, the diagonal of the nominal B̂(q_d(0)) at the start of each arm's reference (len(arms), 4): the decoupled
     joint inertias [kg m², kg m², kg, kg m²] the per-joint gains are placed on."""
     start = np.stack([ctrl._rows.tables[i][0, :4] for i in arms.tolist()])
-    return dynamics.inertia_diagonal_rows(start, dynamics.arm_constants([ctrl.tasks[i].params for i in arms]))
+    return dynamics.inertia_diagonal_rows(start, ctrl.model[arms])
 
 
-def _floats(value, name: str) -> tuple[float, float, float, float]:
-    """A gain of one number or four as four Python floats (so that the per-arm law stays in plain floats)."""
-    return tuple(diag4(value, name).tolist())  # type: ignore[return-value]
+@jit
+def _row(a: np.ndarray, i: int, at: int) -> tuple:
+    """a[i, at:at + 4] as 4 floats."""
+    return a[i, at], a[i, at + 1], a[i, at + 2], a[i, at + 3]
+
+
+@jit
+def _pd_gravity(q, qd, ref, kp, kd, k, out):
+    for i in range(q.shape[0]):
+        for j in range(4):
+            out[i, j] = kp[i, j] * (ref[i, j] - q[i, j]) + kd[i, j] * (ref[i, 4 + j] - qd[i, j])
+        out[i, 2] = out[i, 2] + -(k[i, M3] * k[i, G0])  # ĝ3 = −m̂_l3 g0
+
+
+@jit
+def _outer(q, qd, ref, i, kp, kd) -> tuple:
+    """The outer loop's y = q̈_d + K_D q̃̇ + K_P q̃ [rad/s², m/s²] of arm i (4 floats)."""
+    return (ref[i, 8] + kd[0] * (ref[i, 4] - qd[i, 0]) + kp[0] * (ref[i, 0] - q[i, 0]),
+            ref[i, 9] + kd[1] * (ref[i, 5] - qd[i, 1]) + kp[1] * (ref[i, 1] - q[i, 1]),
+            ref[i, 10] + kd[2] * (ref[i, 6] - qd[i, 2]) + kp[2] * (ref[i, 2] - q[i, 2]),
+            ref[i, 11] + kd[3] * (ref[i, 7] - qd[i, 3]) + kp[3] * (ref[i, 3] - q[i, 3]))
+
+
+@jit
+def _inverse_dynamics(q, qd, ref, kp, kd, k, out):
+    for i in range(q.shape[0]):
+        out[i, 0], out[i, 1], out[i, 2], out[i, 3] = inverse_dynamics_of(
+            q[i, 1], _row(qd, i, 0), _outer(q, qd, ref, i, kp, kd), k[i])
+
+
+@jit
+def _computed_torque_integral(q, qd, ref, kp, kd, ki, integral, bound, dt, k, out):
+    for i in range(q.shape[0]):
+        y = _outer(q, qd, ref, i, kp, kd)
+        integ = integrate(integral, i, (ref[i, 0] - q[i, 0], ref[i, 1] - q[i, 1], ref[i, 2] - q[i, 2],
+                                        ref[i, 3] - q[i, 3]), dt, bound)
+        out[i, 0], out[i, 1], out[i, 2], out[i, 3] = inverse_dynamics_of(
+            q[i, 1], _row(qd, i, 0), (y[0] + ki[0] * integ[0], y[1] + ki[1] * integ[1], y[2] + ki[2] * integ[2],
+                                      y[3] + ki[3] * integ[3]), k[i])
+
+
+@jit
+def _robust(q, qd, ref, kp, kd, qz, rho, eps, k, out):
+    for i in range(q.shape[0]):
+        ev = _row(ref, i, 4)
+        ev = (ev[0] - qd[i, 0], ev[1] - qd[i, 1], ev[2] - qd[i, 2], ev[3] - qd[i, 3])
+        z = (qz[0] * ev[0], qz[1] * ev[1], qz[2] * ev[2], qz[3] * ev[3])
+        nz = math.sqrt(z[0] * z[0] + z[1] * z[1] + z[2] * z[2] + z[3] * z[3])
+        gain = rho / (nz if nz >= eps else eps)
+        b = inertia_diagonal_of(math.cos(q[i, 1]), k[i])
+        for j in range(4):
+            out[i, j] = b[j] * (ref[i, 8 + j] + kd[j] * ev[j] + kp[j] * (ref[i, j] - q[i, j]) + gain * z[j]) \
+                + k[i, VISCOUS + j] * qd[i, j]
+        out[i, 2] = out[i, 2] + -(k[i, M3] * k[i, G0])
+
+
+@jit
+def _pid_gravity(q, qd, ref, gains, integral, bound, dt, k, out):
+    for i in range(q.shape[0]):
+        g = gains[i]  # K_P,j = g[j], K_D,j = g[4 + j], K_I,j = g[8 + j]
+        e = (ref[i, 0] - q[i, 0], ref[i, 1] - q[i, 1], ref[i, 2] - q[i, 2], ref[i, 3] - q[i, 3])
+        integ = integrate(integral, i, e, dt, bound)
+        ff = inverse_dynamics_of(ref[i, 1], (0.0, 0.0, 0.0, 0.0), _row(ref, i, 8), k[i])
+        for j in range(4):
+            out[i, j] = ff[j] + g[j] * e[j] + g[4 + j] * (ref[i, 4 + j] - qd[i, j]) + g[8 + j] * integ[j]
+
+
+@jit
+def _adaptive(q, qd, ref, lam, kd, pi_hat, adapted, gain, geom, y, out):
+    for i in range(q.shape[0]):
+        e = (ref[i, 0] - q[i, 0], ref[i, 1] - q[i, 1], ref[i, 2] - q[i, 2], ref[i, 3] - q[i, 3])
+        ev = (ref[i, 4] - qd[i, 0], ref[i, 5] - qd[i, 1], ref[i, 6] - qd[i, 2], ref[i, 7] - qd[i, 3])
+        sigma = (ev[0] + lam[0] * e[0], ev[1] + lam[1] * e[1], ev[2] + lam[2] * e[2], ev[3] + lam[3] * e[3])
+        qd_r = (ref[i, 4] + lam[0] * e[0], ref[i, 5] + lam[1] * e[1], ref[i, 6] + lam[2] * e[2],
+                ref[i, 7] + lam[3] * e[3])
+        qdd_r = (ref[i, 8] + lam[0] * ev[0], ref[i, 9] + lam[1] * ev[1], ref[i, 10] + lam[2] * ev[2],
+                 ref[i, 11] + lam[3] * ev[3])
+        regressor_into(math.cos(q[i, 1]), math.sin(q[i, 1]), _row(qd, i, 0), qd_r, qdd_r, geom, y)
+        pi = pi_hat[i]
+        for r in range(4):
+            yp = 0.0  # Y π̂ in the order of π (a zero entry of Y adds nothing, to the bit)
+            for j in range(pi.shape[0]):
+                yp = yp + y[r, j] * pi[j]
+            out[i, r] = yp + kd[r] * sigma[r]
+        for a in range(adapted.shape[0]):  # π̂̇_s = K_π,s⁻¹ Y_sᵀ σ, after τ used π̂
+            s = adapted[a]
+            rate = 0.0
+            for r in range(4):
+                rate = rate + y[r, s] * sigma[r]
+            pi[s] += gain[a] * rate
 
 
 @dataclass
@@ -51,11 +140,8 @@ class PDGravity(Controller):
         self._kp[arms] = diag4(self.kp, "kp") if self.kp is not None else b * self.omega**2
         self._kd[arms] = diag4(self.kd, "kd") if self.kd is not None else 2.0 * b * self.omega
 
-    def law(self, arm, q, qd, ref, xp):
-        kp, kd, k = self._per_arm(self._kp, arm), self._per_arm(self._kd, arm), self._model(arm)
-        tau = [kp[j] * (ref[j] - q[j]) + kd[j] * (ref[4 + j] - qd[j]) for j in range(4)]
-        tau[2] = tau[2] + -(k.m3 * k.g0)  # ĝ3 = −m̂_l3 g0
-        return tau
+    def law(self, q, qd, ref, out) -> None:
+        _pd_gravity(q, qd, ref, self._kp, self._kd, self.model, out)
 
 
 @dataclass
@@ -70,16 +156,10 @@ class InverseDynamics(Controller):
     kd: tuple = (100.0, 100.0, 250.0, 100.0)
 
     def _allocate(self, n: int) -> None:
-        self._kp, self._kd = _floats(self.kp, "kp"), _floats(self.kd, "kd")
+        self._kp, self._kd = diag4(self.kp, "kp"), diag4(self.kd, "kd")
 
-    def law(self, arm, q, qd, ref, xp):
-        return dynamics.inverse_dynamics_terms(q[1], qd, self._outer(arm, q, qd, ref), self._model(arm), xp.sin,
-                                               xp.cos)
-
-    def _outer(self, arm, q, qd, ref) -> list:
-        """The outer loop's y = q̈_d + K_D q̃̇ + K_P q̃ [rad/s², m/s²] as 4 columns."""
-        kp, kd = self._kp, self._kd
-        return [ref[8 + j] + kd[j] * (ref[4 + j] - qd[j]) + kp[j] * (ref[j] - q[j]) for j in range(4)]
+    def law(self, q, qd, ref, out) -> None:
+        _inverse_dynamics(q, qd, ref, self._kp, self._kd, self.model, out)
 
 
 @dataclass
@@ -98,26 +178,17 @@ class Robust(Controller):
     eps: float = 0.01
 
     def _allocate(self, n: int) -> None:
-        self._kp, self._kd = _floats(self.kp, "kp"), _floats(self.kd, "kd")
+        self._kp, self._kd = diag4(self.kp, "kp"), diag4(self.kd, "kd")
         qd = np.asarray(self.q_diag, dtype=float)
         if qd.shape != (8,) or (qd < 0).any():
             raise ValueError(f"q_diag must hold the 8 non-negative diagonal entries of Q, got {self.q_diag!r}")
         if not (self.rho >= 0 and self.eps > 0):
             raise ValueError(f"rho must be >= 0 and eps > 0, got rho={self.rho}, eps={self.eps}")
         # with a diagonal Q, z = Dᵀ Q ξ keeps only the velocity block: z = Q₂₂ q̃̇
-        self._qz = tuple(qd[4:].tolist())
+        self._qz = qd[4:].copy()
 
-    def law(self, arm, q, qd, ref, xp):
-        kp, kd, qz, k = self._kp, self._kd, self._qz, self._model(arm)
-        ev = [ref[4 + j] - qd[j] for j in range(4)]
-        z = [qz[j] * ev[j] for j in range(4)]
-        nz = xp.sqrt(z[0] * z[0] + z[1] * z[1] + z[2] * z[2] + z[3] * z[3])
-        gain = self.rho / xp.where(nz >= self.eps, nz, self.eps)
-        b = dynamics.inertia_diagonal_terms(xp.cos(q[1]), k)
-        tau = [b[j] * (ref[8 + j] + kd[j] * ev[j] + kp[j] * (ref[j] - q[j]) + gain * z[j]) + k.visc[j] * qd[j]
-               for j in range(4)]
-        tau[2] = tau[2] + -(k.m3 * k.g0)
-        return tau
+    def law(self, q, qd, ref, out) -> None:
+        _robust(q, qd, ref, self._kp, self._kd, self._qz, float(self.rho), float(self.eps), self.model, out)
 
 
 #: The largest phase the sample-and-hold of the control period may cost at a tuned loop's crossover [rad].
@@ -127,7 +198,6 @@ HOLD_PHASE_LAG = math.radians(5.0)
 CROSSOVER_RATIO = math.sqrt(max(np.roots([1.0, -9.0, -3.0, -1.0]).real))
 #: The integral action alone may supply at most this share of a joint's effort limit (the anti-windup clamp).
 INTEGRAL_SHARE = 0.25
-_REST = (0.0, 0.0, 0.0, 0.0)
 
 
 def bandwidth(dt: float) -> float:
@@ -189,12 +259,8 @@ class PIDGravity(Controller):
         self._bound[arms] = _integral_bound(self.i_max, ki, np.ones_like(ki), self._effort)
         self.integral[arms] = 0.0
 
-    def law(self, arm, q, qd, ref, xp):
-        g = self._per_arm(self._gains, arm)  # K_P,j = g[j], K_D,j = g[4 + j], K_I,j = g[8 + j]
-        e = [ref[j] - q[j] for j in range(4)]
-        integ = integrate(self.integral, arm, e, self.dt, self._bound)
-        ff = dynamics.inverse_dynamics_terms(ref[1], _REST, ref[8:12], self._model(arm), xp.sin, xp.cos)
-        return [ff[j] + g[j] * e[j] + g[4 + j] * (ref[4 + j] - qd[j]) + g[8 + j] * integ[j] for j in range(4)]
+    def law(self, q, qd, ref, out) -> None:
+        _pid_gravity(q, qd, ref, self._gains, self.integral, self._bound, self.dt, self.model, out)
 
     def log_state(self) -> dict[str, np.ndarray]:
         """∫q̃ dt of every arm (N, 4) [rad s, m s] (the live array: copy to keep)."""
@@ -222,7 +288,7 @@ class ComputedTorqueIntegral(InverseDynamics):
 
     def _allocate(self, n: int) -> None:
         w = _omega(self.omega, self.dt)
-        self._kp, self._kd, self._ki = (_floats(given if given is not None else placed, name) for given, name, placed
+        self._kp, self._kd, self._ki = (diag4(given if given is not None else placed, name) for given, name, placed
                                         in ((self.kp, "kp", 3.0 * w**2), (self.kd, "kd", 3.0 * w),
                                             (self.ki, "ki", w**3)))
         self._bound, self.integral = np.zeros((n, 4)), np.zeros((n, 4))
@@ -232,11 +298,10 @@ class ComputedTorqueIntegral(InverseDynamics):
         self._bound[arms] = _integral_bound(self.i_max, ki, _start_inertia(self, arms), self._effort)
         self.integral[arms] = 0.0
 
-    def _outer(self, arm, q, qd, ref) -> list:
+    def law(self, q, qd, ref, out) -> None:
         """y of :class:`InverseDynamics` plus K_I ∫q̃ dt, the integral advanced by this call's q̃."""
-        y, ki = super()._outer(arm, q, qd, ref), self._ki
-        integ = integrate(self.integral, arm, [ref[j] - q[j] for j in range(4)], self.dt, self._bound)
-        return [y[j] + ki[j] * integ[j] for j in range(4)]
+        _computed_torque_integral(q, qd, ref, self._kp, self._kd, self._ki, self.integral, self._bound, self.dt,
+                                  self.model, out)
 
     def log_state(self) -> dict[str, np.ndarray]:
         """∫q̃ dt of every arm (N, 4) [rad s, m s] (the live array: copy to keep)."""
@@ -297,37 +362,21 @@ class Adaptive(Controller):
         adapted_indices(self.adapted)  # an unknown name fails at construction
 
     def _allocate(self, n: int) -> None:
-        self._lam, self._kd = _floats(self.lam, "lam"), _floats(self.kd, "kd")
+        self._lam, self._kd = diag4(self.lam, "lam"), diag4(self.kd, "kd")
         kpi = np.asarray(self.k_pi, dtype=float)
         if kpi.shape != (14,) or not (kpi > 0).all():
             raise ValueError(f"k_pi must hold 14 positive numbers, got {self.k_pi!r}")
-        self._adapted = adapted_indices(self.adapted).tolist()
-        self._gain = (self.dt / kpi[self._adapted]).tolist()  # dt K_π,s⁻¹
+        self._adapted = adapted_indices(self.adapted)
+        self._gain = self.dt / kpi[self._adapted]  # dt K_π,s⁻¹
         self.pi_hat = np.zeros((n, len(kpi)))
+        self._y = np.zeros((4, len(kpi)))  # Y's scratch: its zero entries stay zero
 
     def _reset_arms(self, arms: np.ndarray) -> None:
         self.pi_hat[arms] = [dynamic_parameters(self.tasks[i].params) for i in arms.tolist()]
 
-    def law(self, arm, q, qd, ref, xp):
-        lam, kd = self._lam, self._kd
-        e = [ref[j] - q[j] for j in range(4)]
-        ev = [ref[4 + j] - qd[j] for j in range(4)]
-        sigma = [ev[j] + lam[j] * e[j] for j in range(4)]
-        qd_r = [ref[4 + j] + lam[j] * e[j] for j in range(4)]
-        qdd_r = [ref[8 + j] + lam[j] * ev[j] for j in range(4)]
-        y = dynamics.regressor_terms(xp.cos(q[1]), xp.sin(q[1]), qd, qd_r, qdd_r, self.params)
-        pi = self._per_arm(self.pi_hat, arm)
-        yp = [0.0] * 4
-        for (i, j), value in y.items():
-            yp[i] = yp[i] + value * pi[j]
-        tau = [yp[i] + kd[i] * sigma[i] for i in range(4)]
-        for s, gain in zip(self._adapted, self._gain, strict=True):  # π̂̇_s = K_π,s⁻¹ Y_sᵀ σ, after τ used π̂
-            rate = 0.0
-            for i in range(4):
-                if (i, s) in y:
-                    rate = rate + y[(i, s)] * sigma[i]
-            self.pi_hat[arm, s] += gain * rate
-        return tau
+    def law(self, q, qd, ref, out) -> None:
+        _adaptive(q, qd, ref, self._lam, self._kd, self.pi_hat, self._adapted, self._gain,
+                  dynamics.geometry(self.params), self._y, out)
 
     def log_state(self) -> dict[str, np.ndarray]:
         """π̂ of every arm (N, 14), in DYNAMIC_PARAMETER_NAMES order (the live array: copy to keep)."""

@@ -13,9 +13,31 @@ import numpy as np
 
 from scara_baselines.clik import DT as REF_DT
 from scara_baselines.controller import Controller, diag4, integrate
-from scara_gym import dynamics, kinematics
+from scara_gym.compiled import jit
+from scara_gym.dynamics import inverse_dynamics_of
+from scara_gym.kinematics import jacobian_dot_qd, jacobian_qd, pose_of, solve_jacobian
 from scara_gym.task import Task
-from scara_gym.tracking import error
+from scara_gym.tracking import wrap
+
+
+@jit
+def _os_inverse_dynamics(q, qd, ref, kp, ki, kd, integral, bound, dt, geom, k, out):
+    a1, a2, d0 = geom[0], geom[1], geom[2]
+    for i in range(q.shape[0]):
+        t1, t2 = q[i, 0], q[i, 1]
+        w = (qd[i, 0], qd[i, 1], qd[i, 2], qd[i, 3])
+        x = pose_of(t1, t2, q[i, 2], q[i, 3], a1, a2, d0)
+        e = (ref[i, 0] - x[0], ref[i, 1] - x[1], ref[i, 2] - x[2], wrap(ref[i, 3] - x[3]))
+        integ = integrate(integral, i, e, dt, bound)
+        xdot = jacobian_qd(t1, t2, w, a1, a2)
+        jdqd = jacobian_dot_qd(t1, t2, w[0], w[1], a1, a2)
+        r = (ref[i, 8] + kd[0] * (ref[i, 4] - xdot[0]) + kp[0] * e[0] + ki[0] * integ[0] - jdqd[0],
+             ref[i, 9] + kd[1] * (ref[i, 5] - xdot[1]) + kp[1] * e[1] + ki[1] * integ[1] - jdqd[1],
+             ref[i, 10] + kd[2] * (ref[i, 6] - xdot[2]) + kp[2] * e[2] + ki[2] * integ[2] - jdqd[2],
+             ref[i, 11] + kd[3] * (ref[i, 7] - xdot[3]) + kp[3] * e[3] + ki[3] * integ[3] - jdqd[3])
+        y = solve_jacobian(t1, t2, r, a1, a2)
+        out[i, 0], out[i, 1], out[i, 2], out[i, 3] = inverse_dynamics_of(t2, w, y, k[i])
+
 
 _PATH_TABLES: dict[tuple, tuple[object, np.ndarray]] = {}
 
@@ -43,21 +65,15 @@ class OperationalSpaceInverseDynamics(Controller):
         return path_table(task)
 
     def _allocate(self, n: int) -> None:
-        self._kp, self._ki, self._kd = (tuple(diag4(g, name).tolist()) for g, name in
+        self._kp, self._ki, self._kd = (diag4(g, name) for g, name in
                                         ((self.kp, "kp"), (self.ki, "ki"), (self.kd, "kd")))
         self.integral = np.zeros((n, 4))
+        self._unbounded = np.full((n, 4), np.inf)  # no anti-windup clamp
 
     def _reset_arms(self, arms: np.ndarray) -> None:
         self.integral[arms] = 0.0
 
-    def law(self, arm, q, qd, ref, xp):
-        p, k = self.params, self._model(arm)
-        e = error(ref, kinematics.pose_terms(q, p, xp.sin, xp.cos))
-        integ = integrate(self.integral, arm, e, self.dt)
-        xdot = kinematics.jacobian_qd_terms(q, qd, p, xp.sin, xp.cos)
-        jdqd = kinematics.jacobian_dot_qd_terms(q, qd, p, xp.sin, xp.cos)
-        kp, ki, kd = self._kp, self._ki, self._kd
-        r = [ref[8 + j] + kd[j] * (ref[4 + j] - xdot[j]) + kp[j] * e[j] + ki[j] * integ[j] - jdqd[j]
-             for j in range(4)]
-        y = kinematics.solve_jacobian_terms(q, r, p, xp.sin, xp.cos)
-        return dynamics.inverse_dynamics_terms(q[1], qd, y, k, xp.sin, xp.cos)
+    def law(self, q, qd, ref, out) -> None:
+        p = self.params
+        _os_inverse_dynamics(q, qd, ref, self._kp, self._ki, self._kd, self.integral, self._unbounded, self.dt,
+                             np.array([p.a1, p.a2, p.d0]), self.model, out)

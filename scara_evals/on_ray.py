@@ -15,8 +15,8 @@ from collections.abc import Callable, Iterator
 from typing import Any
 
 from scara_evals.faults import die_if_armed
-from scara_evals.ray_cluster import RETRIES, cluster_cpus
-from scara_evals.runner import Job, plan, run_unit, unit_cost
+from scara_evals.ray_cluster import RETRIES
+from scara_evals.runner import Job, plan, run_unit, unit_size
 
 
 def unit_task(index: int, unit: list[Job]) -> list[dict[str, Any]]:
@@ -38,9 +38,9 @@ def run_jobs_on_ray(jobs: list[Job], progress: Callable[[int], None] | None = No
     tasks not done are cancelled."""
     import ray
 
-    units = plan(jobs, cluster_cpus())
-    by_index = {i: _remote().remote(i, units[i])  # the slowest first, as the plan's makespan assumes
-                for i in sorted(range(len(units)), key=lambda i: -unit_cost(units[i]))}
+    units = plan(jobs)
+    by_index = {i: _remote().remote(i, units[i])  # the largest first, as the local pool takes them
+                for i in sorted(range(len(units)), key=lambda i: -unit_size(units[i]))}
     refs = [by_index[i] for i in range(len(units))]
     done = 0
     try:

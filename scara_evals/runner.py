@@ -13,7 +13,6 @@ from typing import Any
 
 import numpy as np
 
-from scara_baselines.controller import SMALL_BATCH
 from scara_policies.loading import load_policy
 
 PLOT_DECIMATION = 10  #: logs returned for plotting keep a min and a max per 10 rows (see :func:`envelope`)
@@ -69,11 +68,6 @@ class Job:
     @property
     def label(self) -> str:
         return Path(self.name).name.removesuffix(".zip") if self.kind == "policy" else self.name
-
-
-def run_job(job: Job) -> dict[str, Any]:
-    """Run one job in this process; returns {"job", "metrics", "log" (decimated arrays or None)}."""
-    return run_unit([job])[0]
 
 
 def run_unit(jobs: list[Job], nthread: int | None = None) -> list[dict[str, Any]]:
@@ -182,11 +176,10 @@ def robust_phase_plane(controller, arm: int, log) -> dict[str, Any]:
             "q_z": np.asarray(controller.q_diag[4:], dtype=float)}
 
 
-def plan(jobs: list[Job], workers: int = 1) -> list[list[Job]]:
-    """Jobs in units run together: controller jobs sharing a scenario, mode and env (but for the payload) form
-    one vector rollout, or one single-env run each where that costs less (:func:`unit_cost`); a rollout is split
-    (by controller, or into single-env runs) only while that shortens the longest of ``workers`` processes
-    (:func:`makespan`): every split rollout pays its own cost (:data:`BATCH_COST`) again."""
+def plan(jobs: list[Job]) -> list[list[Job]]:
+    """Jobs in units run together: one controller's jobs sharing a scenario, mode and env (but for the payload) form
+    one vector rollout (one job: a run in the single env, the N = 1 case of the same code); every other job is a
+    unit of its own. The units do not depend on the number of workers, so neither do the metrics."""
     groups: dict[tuple, list[Job]] = {}
     units: list[list[Job]] = []
     for job in jobs:
@@ -194,84 +187,19 @@ def plan(jobs: list[Job], workers: int = 1) -> list[list[Job]]:
             units.append([job])
             continue
         env = tuple(sorted((k, repr(v)) for k, v in job.env.items() if k != "payload_mass"))
-        groups.setdefault((job.scenario, job.mode, env), []).append(job)
-    for group in groups.values():
-        singles = [[j] for j in group]
-        units += singles if group[0].mode == "inner" and _total(singles) < unit_cost(group) else [group]
-    while workers > 1:
-        splittable = [i for i, u in enumerate(units) if _splits(u)]
-        if not splittable:
-            break
-        at = max(splittable, key=lambda i: unit_cost(units[i]))
-        # in place: Ray yields the results in the plan's order
-        split = min((units[:at] + parts + units[at + 1:] for parts in _splits(units[at])),
-                    key=lambda u: _span(u, workers))
-        # (longest process, processes that long): a tie of two longest units is undone one split at a time
-        if _span(split, workers) >= _span(units, workers):
-            break
-        units = split
-    return units
-
-
-def _splits(unit: list[Job]) -> list[list[list[Job]]]:
-    """The ways to split a controller rollout: in two halves by controller, a controller's arms together — so that
-    the number of arms each law runs on (its float or numpy form) does not depend on the number of workers."""
-    names = list(dict.fromkeys(j.name for j in unit))
-    if unit[0].kind != "controller" or len(names) < 2:
-        return []
-    return [[[j for j in unit if j.name in names[k::2]] for k in range(2)]]
-
-
-def _total(units: list[list[Job]]) -> float:
-    return sum(map(unit_cost, units))
-
-
-#: A vector rollout's own cost in :func:`_cost`'s units (seconds of one CPU for the report's 45 s at 1 ms), paid
-#: once per rollout whatever its number of arms: the env's observation, outcome and info and the log of every control
-#: step (measured here 2026-12-20 on 1c161e3, 1 MuJoCo thread: the 8 controllers of the report in one rollout
-#: 21.4 s, inverse dynamics alone 11.9 s).
-BATCH_COST = 10.5
-#: The single env's own cost for one arm in the same units (the same run: the 8 controllers one after the other in
-#: the single env 15.3 s, 1.3–2.3 s each).
-SINGLE_COST = 0.5
-#: A controller arm's cost in a rollout where its law runs on numpy columns, against its float form's (the same
-#: day: the sweep's 6 controllers × 7 payloads in one rollout 51.8 s = 10.5 + 42 × 1.0 against 1.4 per float arm).
-COLUMNS_SHARE = 0.7
+        groups.setdefault((job.scenario, job.mode, env, job.name), []).append(job)
+    return units + list(groups.values())
 
 
 def _single(unit: list[Job]) -> bool:
-    """Does the unit run in the single env? One controller arm as the inner controller (a vector rollout of one arm
-    would give the same log at five times the cost)."""
+    """Does the unit run in the single env? One controller arm as the inner controller."""
     return len(unit) == 1 and unit[0].kind == "controller" and unit[0].mode == "inner"
 
 
-def unit_cost(unit: list[Job]) -> float:
-    """The estimated cost of a unit: its jobs', and a controller rollout's own once (the single env's for one
-    arm)."""
-    if unit[0].kind != "controller":
-        return sum(_cost(j) for j in unit)
-    if _single(unit):
-        return SINGLE_COST * _length(unit[0]) + _cost(unit[0])
-    arms = Counter(j.name for j in unit)  # a law on more than SMALL_BATCH arms runs on numpy columns: cheaper per arm
-    return BATCH_COST * _length(unit[0]) + sum(_cost(j) * (COLUMNS_SHARE if arms[j.name] > SMALL_BATCH else 1.0)
-                                               for j in unit)
-
-
-def makespan(units: list[list[Job]], workers: int) -> float:
-    """The longest process of ``workers`` taking ``units`` slowest first (as :func:`run_jobs` submits them)."""
-    return max(_loads(units, workers))
-
-
-def _loads(units: list[list[Job]], workers: int) -> list[float]:
-    loads = [0.0] * workers
-    for cost in sorted(map(unit_cost, units), reverse=True):
-        loads[loads.index(min(loads))] += cost
-    return loads
-
-
-def _span(units: list[list[Job]], workers: int) -> tuple[float, int]:
-    loads = _loads(units, workers)
-    return max(loads), sum(load == max(loads) for load in loads)
+def unit_size(unit: list[Job]) -> float:
+    """A unit's arm-episodes, a random path's episode counted twice (it is about twice the report's): the order in
+    which workers take units (largest first, so that no long unit starts last)."""
+    return sum(2.0 if j.env.get("trajectory") == "random" else 1.0 for j in unit)
 
 
 def worker_pool(workers: int) -> ProcessPoolExecutor:
@@ -284,7 +212,7 @@ def worker_pool(workers: int) -> ProcessPoolExecutor:
 def run_jobs(jobs: list[Job], workers: int = 1, progress: Callable[[int], None] | None = None,
              pool: ProcessPoolExecutor | None = None) -> Iterator[dict]:
     """Results of ``jobs`` as they finish (``workers`` processes, those of ``pool`` if given; 1 runs them here)."""
-    units = plan(jobs, workers)
+    units = plan(jobs)
     if workers <= 1:
         for unit in units:
             yield from run_unit(unit)
@@ -299,8 +227,8 @@ def run_jobs(jobs: list[Job], workers: int = 1, progress: Callable[[int], None] 
 
 
 def _pooled(units: list[list[Job]], pool: ProcessPoolExecutor, progress) -> Iterator[dict]:
-    # the slowest units first, so that the pool does not wait on a long tail
-    order = sorted(units, key=unit_cost, reverse=True)
+    # the largest units first, so that the pool does not wait on a long tail
+    order = sorted(units, key=unit_size, reverse=True)
     futures = {pool.submit(run_unit, unit, 1): unit for unit in order}
     try:
         for fut in as_completed(futures):
@@ -311,23 +239,6 @@ def _pooled(units: list[list[Job]], pool: ProcessPoolExecutor, progress) -> Iter
         for fut in futures:
             fut.cancel()
         raise
-
-
-def _length(job: Job) -> float:
-    """A run's length relative to the report's path (a random path's episode is about twice as long)."""
-    return 2.0 if job.env.get("trajectory") == "random" else 1.0
-
-
-def _cost(job: Job) -> float:
-    """A job's estimated cost, about seconds of one CPU: an IK algorithm, a policy's run, or one arm of a
-    controller in a rollout (its own cost, :data:`BATCH_COST` or :data:`SINGLE_COST`, apart). Measured with them:
-    a shipped residual policy on the report's path 1.2–1.8 s, the pseudo-inverse CLIKs 1.25 s, second-order CLIK
-    0.7 s, the others 0.35 s."""
-    if job.kind == "ik":
-        return 1.25 if job.name.startswith("clik_pinv") else 0.7 if job.name == "clik_second_order" else 0.35
-    if job.kind == "controller":
-        return 1.4 * _length(job)
-    return 1.5 * _length(job)
 
 
 def summarise(results: list[dict], scenarios: Sequence[str] = ()) -> dict[str, Any]:

@@ -11,52 +11,80 @@ import math
 
 import numpy as np
 
-from scara_gym.tracking import Floats
+from scara_gym.compiled import jit
 
 
-def actions(action: object, n: int | None = None):
-    """``action`` checked: four finite Python floats for one arm (``n=None``), a finite float64 (n, 4) array for n
-    arms; else ``ValueError`` naming the shape or the entry."""
-    if n is None and type(action) is np.ndarray and action.shape == (4,) and action.dtype.kind == "f":
-        a = action.tolist()
-        if math.isfinite(a[0] + a[1] + a[2] + a[3]):  # a NaN or an inf anywhere makes the sum non-finite
-            return a
-    shape = (4,) if n is None else (n, 4)
-    if isinstance(action, str | bytes) or action is None:
-        raise ValueError(f"action must be real numbers of shape {shape}, got {action!r}")
-    try:
-        arr = np.asarray(action, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise ValueError(f"action must be real numbers of shape {shape}, got {action!r}") from None
-    if arr.shape != shape:
-        raise ValueError(f"action must have shape {shape}, got {arr.shape}")
-    if not np.isfinite(arr).all():
-        raise ValueError(f"action must be finite, got {arr.tolist()}")
-    return arr.tolist() if n is None else arr
+@jit
+def _clip_rows(action: np.ndarray, a: np.ndarray, outside: np.ndarray, at_limit: np.ndarray) -> bool:
+    """``action`` (N, 4) clipped to [−1, 1] into ``a``, the components outside counted per arm, a component at ±1
+    flagged; False (and nothing meaningful written) if an entry is not finite."""
+    for i in range(action.shape[0]):
+        count, limit = 0, False
+        for j in range(4):
+            v = float(action[i, j])
+            if not math.isfinite(v):
+                return False
+            if v > 1.0 or v < -1.0:
+                count += 1
+                v = 1.0 if v > 1.0 else -1.0
+            a[i, j] = v
+            limit = limit or v == 1.0 or v == -1.0
+        outside[i], at_limit[i] = count, limit
+    return True
 
 
-def clip(a, xp=Floats) -> tuple[object, object]:
-    """(the action clipped to [−1, 1], how many components were outside per arm): 4 floats for one arm, or an
-    (N, 4) array for N arms (``xp=Arrays``)."""
-    return xp.clip_unit(a)
+@jit
+def _saturate_rows(u: np.ndarray, residual: np.ndarray, effort: np.ndarray, tau: np.ndarray, hit: np.ndarray,
+                   bad: np.ndarray) -> None:
+    for i in range(u.shape[0]):
+        finite = True
+        for j in range(4):
+            tau[i, j] = u[i, j] + residual[i, j]
+            finite = finite and math.isfinite(tau[i, j])
+        bad[i], hit[i] = not finite, False
+        for j in range(4):
+            v = tau[i, j] if finite else 0.0
+            if v > effort[j] or v < -effort[j]:
+                hit[i] = True
+                v = effort[j] if v > effort[j] else -effort[j]
+            tau[i, j] = v
 
 
-def at_limit(a, xp=Floats) -> object:
-    """Per arm: a clipped action component at ±1, i.e. a torque τ = a·τ_max at its effort limit."""
-    return xp.at_unit(a)
+def clip(action: object, n: int, single: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``action`` of n arms ((n, 4); (4,) for the ``single`` env's one arm) checked — ``ValueError`` naming the
+    shape or the entry — and clipped: (a (n, 4) float64 in [−1, 1], components outside per arm (n,), a component at
+    ±1 per arm (n,), i.e. a torque τ = a·τ_max at its effort limit)."""
+    shape = (4,) if single else (n, 4)
+    if type(action) is np.ndarray and action.shape == shape and action.dtype.kind == "f":
+        rows = action.reshape(n, 4)
+    else:
+        if isinstance(action, str | bytes) or action is None:
+            raise ValueError(f"action must be real numbers of shape {shape}, got {action!r}")
+        try:
+            rows = np.asarray(action, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise ValueError(f"action must be real numbers of shape {shape}, got {action!r}") from None
+        if rows.shape != shape:
+            raise ValueError(f"action must have shape {shape}, got {rows.shape}")
+        rows = rows.reshape(n, 4)
+    a, outside, at_limit = np.empty((n, 4)), np.empty(n, dtype=np.int64), np.empty(n, dtype=bool)
+    if not _clip_rows(rows, a, outside, at_limit):
+        raise ValueError(f"action must be finite, got {np.asarray(action).tolist()}")
+    return a, outside, at_limit
 
 
-def inner_torque(u: object, residual, effort, n: int | None = None, xp=Floats) -> tuple:
-    """(τ = clip(u + residual, ±τ_max), hit a limit, not finite) for the inner controller's torques ``u``: one
-    arm (``n=None``: 4 floats, a bool, a bool) or N arms (``xp=Arrays``: (N, 4), (N,) bool, (N,) bool).
-    ``ValueError`` if ``u`` is not 4 (N × 4) real numbers; a non-finite arm gets τ = 0."""
-    if n is None and type(u) is list and len(u) == 4 and all(isinstance(v, float) for v in u):
-        return xp.saturate(u, residual, effort)  # four floats already (a controller's torque_floats)
-    shape = (4,) if n is None else (n, 4)
-    try:
-        arr = np.asarray(u, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise ValueError(f"inner controller must return real torques of shape {shape}, got {u!r}") from None
-    if arr.shape != shape and not (n is None and arr.shape == (1, 4)):
-        raise ValueError(f"inner controller must return torques of shape {shape}, got {arr.shape}")
-    return xp.saturate(arr.reshape(shape).tolist() if n is None else arr, residual, effort)
+def inner_torque(u: object, residual: np.ndarray, effort: np.ndarray, n: int) -> tuple:
+    """(τ = clip(u + residual, ±τ_max) (n, 4), a limit hit (n,), not finite (n,): τ = 0) for the inner
+    controller's torques ``u`` of n arms ((n, 4); (4,) also for one arm). ``ValueError`` if ``u`` is not n × 4 real
+    numbers."""
+    if not (type(u) is np.ndarray and u.shape == (n, 4) and u.dtype == np.float64):
+        try:
+            arr = np.asarray(u, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise ValueError(f"inner controller must return real torques of shape {(n, 4)}, got {u!r}") from None
+        if arr.shape != (n, 4) and not (n == 1 and arr.shape == (4,)):
+            raise ValueError(f"inner controller must return torques of shape {(n, 4)}, got {arr.shape}")
+        u = arr.reshape(n, 4)
+    tau, hit, bad = np.empty((n, 4)), np.empty(n, dtype=bool), np.empty(n, dtype=bool)
+    _saturate_rows(u, residual, effort, tau, hit, bad)
+    return tau, hit, bad

@@ -36,9 +36,10 @@ from scara_gym.tracking import (
     OBSERVATION_SLICES,
     REFERENCE_PARTS,
     Tracking,
+    info_of_one,
+    observation,
     observation_bounds,
-    outcome,
-    record,
+    observe,
 )
 from scara_gym.trajectory import Trajectory, load_path, report_trajectory
 from scara_gym.validation import positive
@@ -144,6 +145,7 @@ class ScaraTrackEnv(gym.Env):
         self.substeps = substeps(self.control_dt)
         self._noise = (_noise_std(position_noise, "position_noise"), _noise_std(velocity_noise, "velocity_noise"))
         self._noisy = self._noise != (0.0, 0.0)  # (a plain bool: read at every step)
+        self._measured = np.zeros((1, 8))  # the measured (q, q̇) of the last observation
         path = _trajectory(trajectory, self.params)
         self.disturbances = disturbances.check(torque_delay, torque_noise, param_randomization, force_pulse,
                                                pick_place, path)
@@ -159,7 +161,6 @@ class ScaraTrackEnv(gym.Env):
                                       max_position_error, max_orientation_error)
         self.inner_controller = _inner(inner_controller)
         self.residual_scale, self.residual = _residual(residual_scale, self.params)
-        self._residual, self._effort = self.residual.tolist(), self.params.effort.tolist()  # the float forms
         self.render_mode = _render_mode(render_mode, self.metadata["render_modes"])
         self.width, self.height = _image_size(width, "width"), _image_size(height, "height")
         self.model = mjcf.load_model(self.params)
@@ -261,7 +262,7 @@ class ScaraTrackEnv(gym.Env):
         self.episode, self.task = ep, ep.task
         self._bad_qacc = self._warnings()
         self._clip_count = 0
-        self._tau = [0.0, 0.0, 0.0, 0.0]
+        self._tau = np.zeros((1, 4))
         self._trace = [] if self.render_mode is not None else None
         self._n_steps = ep.n_steps
         obs, info = self._observe(None, 0, 0, 0)
@@ -274,10 +275,11 @@ class ScaraTrackEnv(gym.Env):
         if self._k >= self._n_steps:
             raise RuntimeError("call reset() before step()" if self.task is None else
                                "the episode is over (truncated/terminated): call reset()")
-        a, clipped = actuation.clip(actuation.actions(action))
+        a, outside, at_limit = actuation.clip(action, 1, single=True)
+        clipped = int(outside[0])
         self._clip_count += clipped
         if self.inner_controller is None:
-            failed, saturated = self._step_open(a)
+            failed, saturated = self._step_open(a, bool(at_limit[0]))
         else:
             failed, saturated = self._step_inner(a)
         self._k += 1
@@ -312,57 +314,53 @@ class ScaraTrackEnv(gym.Env):
         state itself): :data:`DIVERGENCE_WARNINGS`."""
         return sum(self._warning_counts.tolist())
 
-    def _step_open(self, a: tuple) -> tuple[int, int]:
+    def _step_open(self, a: np.ndarray, at_limit: bool) -> tuple[int, int]:
         """τ = a·τ_max held for the control period; returns (failure code, saturated physics steps)."""
-        effort = self.params.effort_limits
-        self._tau = tau = [a[0] * effort[0], a[1] * effort[1], a[2] * effort[2], a[3] * effort[3]]
+        self._tau = tau = a * self.params.effort
         if self._per_step:
             for _ in range(self.substeps):
                 self._tau = self._physics_step(tau)
         else:
-            self._ctrl[:] = tau
+            self._ctrl[:] = tau[0]
             mujoco.mj_step(self.model, self.data, self.substeps)
             self._step += self.substeps
-        return 0, self.substeps if actuation.at_limit(a) else 0
+        return 0, self.substeps if at_limit else 0
 
-    def _step_inner(self, a: list) -> tuple[int, int]:
+    def _step_inner(self, a: np.ndarray) -> tuple[int, int]:
         """The inner controller plus the residual at every physics step."""
-        residual = [a[i] * self._residual[i] for i in range(4)]
-        batched = _batched(self.inner_controller)
-        floats = getattr(self.inner_controller, "torque_floats", None)
+        residual, inner = a * self.residual, self.inner_controller
+        batched = _batched(inner)
         t0 = self.episode.start_time + self._k * self.control_dt
         saturated = 0
         for sub in range(self.substeps):
             t = t0 + sub * PHYSICS_DT
-            if floats is not None:
-                u = floats(t, self._qpos.tolist(), self._qvel.tolist())
-            elif batched:
-                u = self.inner_controller(np.array([t]), self._qpos.copy()[None], self._qvel.copy()[None])
+            if batched:
+                u = inner(np.array([t]), self._q_row.copy(), self._qd_row.copy())
             else:
-                u = self.inner_controller(t, self._qpos.copy(), self._qvel.copy())
-            tau, hit, bad = actuation.inner_torque(u, residual, self._effort)
+                u = inner(t, self._qpos.copy(), self._qvel.copy())
+            tau, hit, bad = actuation.inner_torque(u, residual, self.params.effort, 1)
             self._tau = tau
-            if bad:
+            if bad[0]:
                 return NONFINITE_TORQUE, saturated
-            saturated += hit
+            saturated += bool(hit[0])
             if self._per_step:
                 self._tau = self._physics_step(tau)
                 continue
-            self._ctrl[:] = tau
+            self._ctrl[:] = tau[0]
             mujoco.mj_step(self.model, self.data)
             self._step += 1
         return 0, saturated
 
-    def _physics_step(self, tau: list) -> list:
-        """One 1 ms physics step of the commanded torque ``tau`` through the disturbances (the drive, the force
-        pulse, the payload's pick or place after the step); returns the torque applied."""
+    def _physics_step(self, tau: np.ndarray) -> np.ndarray:
+        """One 1 ms physics step of the commanded torque ``tau`` (1, 4) through the disturbances (the drive, the
+        force pulse, the payload's pick or place after the step); returns the torque applied (1, 4)."""
         d, step = self.disturbances, self._step
         if self._drive is not None:
-            tau = self._drive(np.array([tau]))[0].tolist()
+            tau = self._drive(tau)
         if d.force_pulse is not None:
             on = disturbances.active(d.force_pulse.start, d.force_pulse.stop, step)
             self.data.xfrc_applied[self._wrist, :3] = d.force_pulse.force if on else (0.0, 0.0, 0.0)
-        self._ctrl[:] = tau
+        self._ctrl[:] = tau[0]
         mujoco.mj_step(self.model, self.data)
         self._step = step + 1
         if self.episode.carry is not None and self.episode.carrying(self._step) != self._carrying:
@@ -380,23 +378,16 @@ class ScaraTrackEnv(gym.Env):
         self._model_payload = payload
 
     def _observe(self, a, clipped: int, saturated: int, failed: int):
-        """(obs, info) of the current state: :mod:`scara_gym.tracking` on Python floats."""
-        q_true, qd_true = self._qpos.tolist(), self._qvel.tolist()
-        if self._warnings() != self._bad_qacc or not math.isfinite(sum(q_true) + sum(qd_true)):
-            failed = failed or 1  # MuJoCo resets a diverging state itself; never report non-finite numbers
-            q_true = [v if math.isfinite(v) else 0.0 for v in q_true]
-            qd_true = [v if math.isfinite(v) else 0.0 for v in qd_true]
-        q, qd = q_true, qd_true
-        if self._noisy:
-            n, (sq, sqd) = self.np_random.normal(0.0, 1.0, 8).tolist(), self._noise
-            q = [q_true[i] + sq * n[i] for i in range(4)]
-            qd = [qd_true[i] + sqd * n[4 + i] for i in range(4)]
+        """(obs, info) of the current state: :func:`scara_gym.tracking.observe` for N = 1."""
         ep, k = self.episode, self._k
-        ref = ep.reference[k].tolist()
-        out = outcome(self.tracking, q_true, qd_true, q, ref, a, failed)
-        obs, info = record(out, ep.start_time + k * self.control_dt, q, qd, q_true, qd_true, ref, self._tau, clipped,
-                           self._clip_count, saturated, ep.payload_mass, ep.friction_scale, self._carrying,
-                           self.obs_bounds)
+        warned = _TRUE if self._warnings() != self._bad_qacc else _FALSE
+        noise = self.np_random.normal(0.0, 1.0, (1, 8)) if self._noisy else None
+        out = observe(self.tracking, self._q_row, self._qd_row, ep.reference[k:k + 1], a,
+                      np.array([failed], dtype=np.int64), self._tau, warned, _TRUE, noise, self._noise,
+                      _TRUE, self._measured)
+        obs = observation(out, self.obs_bounds)[0]
+        info = info_of_one(out, ep.start_time + k * self.control_dt, (clipped, self._clip_count, saturated),
+                           (ep.payload_mass, ep.friction_scale, self._carrying))
         if self._trace is not None and k % self._trace_every == 0:
             self._trace.append(info["x"][:3])
         return obs, info
@@ -456,10 +447,12 @@ class ScaraTrackEnv(gym.Env):
         """The arrays of ``self.data`` read or written at every step, as views held once (:data:`_VIEWS`)."""
         d = self.data
         self._qpos, self._qvel, self._ctrl = d.qpos, d.qvel, d.ctrl
+        self._q_row, self._qd_row = d.qpos.reshape(1, 4), d.qvel.reshape(1, 4)  # views: one arm's (1, 4) rows
         self._warning_counts = d.warning.number[_DIVERGENCE]
 
 
-_VIEWS = ("_qpos", "_qvel", "_ctrl", "_warning_counts")
+_VIEWS = ("_qpos", "_qvel", "_ctrl", "_q_row", "_qd_row", "_warning_counts")
+_TRUE, _FALSE = np.ones(1, dtype=bool), np.zeros(1, dtype=bool)  # one arm's flags (read-only use)
 _ARM = np.zeros(1, dtype=np.int64)  # the single env's arm index for the (N = 1) drive
 
 

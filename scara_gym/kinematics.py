@@ -13,49 +13,112 @@ tool's yaw about the base z axis is φ = θ1 + θ2 − θ4. φ is not wrapped: i
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
 
 import numpy as np
 
+from scara_gym.compiled import jit
 from scara_gym.params import JOINT_NAMES, ScaraParams
 from scara_gym.validation import floats4, vec
 
 
-def _planar(t1, t2, a1: float, a2: float, sin, cos):
-    """(x, y, J11, J12, J21, J22) of the planar arm; works on floats (math) and on arrays (numpy)."""
-    s1, c1, s12, c12 = sin(t1), cos(t1), sin(t1 + t2), cos(t1 + t2)
+@jit
+def planar(t1: float, t2: float, a1: float, a2: float) -> tuple:
+    """(x, y, J11, J12, J21, J22) of the planar arm from θ1, θ2 [rad]."""
+    s1, c1, s12, c12 = math.sin(t1), math.cos(t1), math.sin(t1 + t2), math.cos(t1 + t2)
     return a1 * c1 + a2 * c12, a1 * s1 + a2 * s12, -a1 * s1 - a2 * s12, -a2 * s12, a1 * c1 + a2 * c12, a2 * c12
 
 
-def _planar_dot(t1, t2, w1, w2, a1: float, a2: float, sin, cos):
+@jit
+def planar_dot(t1: float, t2: float, w1: float, w2: float, a1: float, a2: float) -> tuple:
     """(J̇11, J̇12, J̇21, J̇22), the time derivative of the planar block along (θ̇1, θ̇2)."""
-    s1, c1, s12, c12 = sin(t1), cos(t1), sin(t1 + t2), cos(t1 + t2)
+    s1, c1, s12, c12 = math.sin(t1), math.cos(t1), math.sin(t1 + t2), math.cos(t1 + t2)
     w12 = w1 + w2
     return (-a1 * c1 * w1 - a2 * c12 * w12, -a2 * c12 * w12, -a1 * s1 * w1 - a2 * s12 * w12, -a2 * s12 * w12)
 
 
-def _pose(t1, t2, d3, t4, params: ScaraParams, sin, cos) -> tuple:
-    """k(q) = (x, y, z, φ) from the joint values — floats (math) or arrays (numpy): the one formula of k(q)."""
+@jit
+def pose_of(t1: float, t2: float, d3: float, t4: float, a1: float, a2: float, d0: float) -> tuple:
+    """k(q) = (x, y, z, φ) [m, m, m, rad] from the joint values: the one formula of k(q)."""
     t12 = t1 + t2
-    a1, a2 = params.a1, params.a2
-    return a1 * cos(t1) + a2 * cos(t12), a1 * sin(t1) + a2 * sin(t12), params.d0 - d3, t12 - t4
+    return a1 * math.cos(t1) + a2 * math.cos(t12), a1 * math.sin(t1) + a2 * math.sin(t12), d0 - d3, t12 - t4
 
 
-def forward_list(q: Sequence[float], params: ScaraParams) -> list[float]:
-    """k(q) on four plain floats, unchecked (the form of the CLIK loops)."""
-    return list(_pose(q[0], q[1], q[2], q[3], params, math.sin, math.cos))
+@jit
+def solve_jacobian(t1: float, t2: float, r: tuple, a1: float, a2: float) -> tuple:
+    """v with J_A(q) v = r (4 floats), in closed form (singular at sin θ2 = 0).
+
+    J_A's structure makes this cheap: the planar 2×2 block is inverted by hand (det = a1 a2 sin θ2), then
+    ḋ3 = −r3 and θ̇4 = θ̇1 + θ̇2 − r4.
+    """
+    _, _, j11, j12, j21, j22 = planar(t1, t2, a1, a2)
+    det = j11 * j22 - j12 * j21
+    v1 = (j22 * r[0] - j12 * r[1]) / det
+    v2 = (j11 * r[1] - j21 * r[0]) / det
+    return v1, v2, -r[2], v1 + v2 - r[3]
+
+
+@jit
+def jacobian_qd(t1: float, t2: float, qd: tuple, a1: float, a2: float) -> tuple:
+    """ẋ = J_A(q) q̇ (q̇: 4 floats)."""
+    _, _, j11, j12, j21, j22 = planar(t1, t2, a1, a2)
+    return j11 * qd[0] + j12 * qd[1], j21 * qd[0] + j22 * qd[1], -qd[2], qd[0] + qd[1] - qd[3]
+
+
+@jit
+def jacobian_transpose(t1: float, t2: float, r: tuple, a1: float, a2: float) -> tuple:
+    """J_A(q)ᵀ r (r: 4 floats)."""
+    _, _, j11, j12, j21, j22 = planar(t1, t2, a1, a2)
+    return j11 * r[0] + j21 * r[1] + r[3], j12 * r[0] + j22 * r[1] + r[3], -r[2], -r[3]
+
+
+@jit
+def jacobian_dot_qd(t1: float, t2: float, w1: float, w2: float, a1: float, a2: float) -> tuple:
+    """J̇_A(q, q̇) q̇: the centripetal part of ẍ = J_A q̈ + J̇_A q̇."""
+    t12, w12 = t1 + t2, w1 + w2
+    return (-a1 * math.cos(t1) * w1 * w1 - a2 * math.cos(t12) * w12 * w12,
+            -a1 * math.sin(t1) * w1 * w1 - a2 * math.sin(t12) * w12 * w12, 0.0, 0.0)
+
+
+@jit
+def _forward_rows(q: np.ndarray, a1: float, a2: float, d0: float, out: np.ndarray) -> None:
+    for i in range(q.shape[0]):
+        out[i, 0], out[i, 1], out[i, 2], out[i, 3] = pose_of(q[i, 0], q[i, 1], q[i, 2], q[i, 3], a1, a2, d0)
+
+
+@jit
+def _jacobian_rows(q: np.ndarray, qd: np.ndarray, a1: float, a2: float, jac: np.ndarray, jac_dot: np.ndarray) -> None:
+    for i in range(q.shape[0]):
+        _, _, jac[i, 0, 0], jac[i, 0, 1], jac[i, 1, 0], jac[i, 1, 1] = planar(q[i, 0], q[i, 1], a1, a2)
+        jac_dot[i, 0, 0], jac_dot[i, 0, 1], jac_dot[i, 1, 0], jac_dot[i, 1, 1] = planar_dot(
+            q[i, 0], q[i, 1], qd[i, 0], qd[i, 1], a1, a2)
+
+
+@jit
+def _jacobian_qd_rows(q: np.ndarray, qd: np.ndarray, a1: float, a2: float, out: np.ndarray) -> None:
+    for i in range(q.shape[0]):
+        out[i, 0], out[i, 1], out[i, 2], out[i, 3] = jacobian_qd(q[i, 0], q[i, 1], (qd[i, 0], qd[i, 1], qd[i, 2],
+                                                                                   qd[i, 3]), a1, a2)
+
+
+def jacobian_qd_rows(q: np.ndarray, qd: np.ndarray, params: ScaraParams) -> np.ndarray:
+    """ẋ = J_A(q) q̇ for the rows of float64 (N, 4) arrays, unchecked."""
+    out = np.empty((len(q), 4))
+    _jacobian_qd_rows(q, qd, params.a1, params.a2, out)
+    return out
 
 
 def forward_rows(q: np.ndarray, params: ScaraParams) -> np.ndarray:
-    """k(q) for the rows of a float64 (N, 4) array, unchecked (the form of the envs and batched controllers)."""
-    return _rows(_pose(q[:, 0], q[:, 1], q[:, 2], q[:, 3], params, np.sin, np.cos), len(q))
+    """k(q) for the rows of a float64 (N, 4) array, unchecked."""
+    out = np.empty((len(q), 4))
+    _forward_rows(q, params.a1, params.a2, params.d0, out)
+    return out
 
 
 def forward(q: np.ndarray, params: ScaraParams) -> np.ndarray:
     """x_e = k(q) = (x, y, z, φ) [m, m, m, rad]; ``q`` of shape (4,) or (N, 4)."""
     if np.ndim(q) == 2:
         return forward_rows(_batch(q, "q"), params)
-    return np.array(forward_list(floats4(q, "q"), params))
+    return forward_rows(np.array([floats4(q, "q")]), params)[0]
 
 
 def pose(q: np.ndarray, params: ScaraParams) -> np.ndarray:
@@ -67,31 +130,24 @@ def pose(q: np.ndarray, params: ScaraParams) -> np.ndarray:
 
 def jacobian(q: np.ndarray, params: ScaraParams) -> np.ndarray:
     """J_A(q) = ∂k/∂q (4×4, or N×4×4 for ``q`` of shape (N, 4)): rows (ẋ, ẏ, ż, φ̇), columns (θ̇1, θ̇2, ḋ3, θ̇4)."""
-    if np.ndim(q) == 2:
-        Q = _batch(q, "q")
-        J = np.zeros((len(Q), 4, 4))
-        _, _, J[:, 0, 0], J[:, 0, 1], J[:, 1, 0], J[:, 1, 1] = _planar(
-            Q[:, 0], Q[:, 1], params.a1, params.a2, np.sin, np.cos)
-        J[:, 2, 2] = -1.0
-        J[:, 3] = (1.0, 1.0, 0.0, -1.0)
-        return J
-    t1, t2, _, _ = floats4(q, "q")
-    _, _, j11, j12, j21, j22 = _planar(t1, t2, params.a1, params.a2, math.sin, math.cos)
-    return np.array([[j11, j12, 0.0, 0.0], [j21, j22, 0.0, 0.0], [0.0, 0.0, -1.0, 0.0], [1.0, 1.0, 0.0, -1.0]])
+    return _jacobians(q, None, params, rate=False)[0]
 
 
 def jacobian_dot(q: np.ndarray, qd: np.ndarray, params: ScaraParams) -> np.ndarray:
     """J̇_A(q, q̇) (4×4, or N×4×4), the time derivative of :func:`jacobian` along q̇."""
-    if np.ndim(q) == 2:
-        Q, W = _batch(q, "q"), _batch(qd, "qd", len(q))
-        Jd = np.zeros((len(Q), 4, 4))
-        Jd[:, 0, 0], Jd[:, 0, 1], Jd[:, 1, 0], Jd[:, 1, 1] = _planar_dot(
-            Q[:, 0], Q[:, 1], W[:, 0], W[:, 1], params.a1, params.a2, np.sin, np.cos)
-        return Jd
-    t1, t2, _, _ = floats4(q, "q")
-    w1, w2, _, _ = floats4(qd, "qd")
-    d11, d12, d21, d22 = _planar_dot(t1, t2, w1, w2, params.a1, params.a2, math.sin, math.cos)
-    return np.array([[d11, d12, 0.0, 0.0], [d21, d22, 0.0, 0.0], [0.0] * 4, [0.0] * 4])
+    return _jacobians(q, qd, params, rate=True)[1]
+
+
+def _jacobians(q, qd, params: ScaraParams, rate: bool) -> tuple[np.ndarray, np.ndarray]:
+    """(J_A, J̇_A) of one state ((4,) arrays) or of the rows of (N, 4) arrays (q̇ checked if ``rate``, else 0)."""
+    one = np.ndim(q) != 2
+    Q = np.array([floats4(q, "q")]) if one else _batch(q, "q")
+    W = np.zeros_like(Q) if not rate else np.array([floats4(qd, "qd")]) if one else _batch(qd, "qd", len(Q))
+    jac, jac_dot = np.zeros((len(Q), 4, 4)), np.zeros((len(Q), 4, 4))
+    jac[:, 2, 2] = -1.0
+    jac[:, 3] = (1.0, 1.0, 0.0, -1.0)
+    _jacobian_rows(Q, W, params.a1, params.a2, jac, jac_dot)
+    return (jac[0], jac_dot[0]) if one else (jac, jac_dot)
 
 
 def inverse(x: np.ndarray, params: ScaraParams, elbow: int = -1, check_limits: bool = True) -> np.ndarray:
@@ -149,71 +205,3 @@ def check_joint_limits(q: np.ndarray, params: ScaraParams, what: str = "q", tol:
     for i, (v, lo, hi) in enumerate(zip(q, params.joint_lower, params.joint_upper, strict=True)):
         if not lo - tol <= v <= hi + tol:
             raise ValueError(f"{what} needs {JOINT_NAMES[i]} = {v:.6g} outside its range [{lo:.6g}, {hi:.6g}]")
-
-
-def _solve_jacobian(q, r, params: ScaraParams, sin, cos) -> tuple:
-    _, _, j11, j12, j21, j22 = _planar(q[0], q[1], params.a1, params.a2, sin, cos)
-    det = j11 * j22 - j12 * j21
-    v1 = (j22 * r[0] - j12 * r[1]) / det
-    v2 = (j11 * r[1] - j21 * r[0]) / det
-    return v1, v2, -r[2], v1 + v2 - r[3]
-
-
-def _jacobian_qd(q, qd, params: ScaraParams, sin, cos) -> tuple:
-    _, _, j11, j12, j21, j22 = _planar(q[0], q[1], params.a1, params.a2, sin, cos)
-    return j11 * qd[0] + j12 * qd[1], j21 * qd[0] + j22 * qd[1], -qd[2], qd[0] + qd[1] - qd[3]
-
-
-def _jacobian_dot_qd(q, qd, params: ScaraParams, sin, cos) -> tuple:
-    t1, t12 = q[0], q[0] + q[1]
-    w1, w12 = qd[0], qd[0] + qd[1]
-    a1, a2 = params.a1, params.a2
-    return (-a1 * cos(t1) * w1 * w1 - a2 * cos(t12) * w12 * w12,
-            -a1 * sin(t1) * w1 * w1 - a2 * sin(t12) * w12 * w12, 0.0, 0.0)
-
-
-def _rows(columns: tuple, n: int) -> np.ndarray:
-    out = np.empty((n, 4))
-    out[:, 0], out[:, 1], out[:, 2], out[:, 3] = columns
-    return out
-
-
-def solve_jacobian_list(q: Sequence[float], r: Sequence[float], params: ScaraParams) -> list[float]:
-    """v with J_A(q) v = r, in closed form on plain floats (unchecked; singular at sin θ2 = 0).
-
-    J_A's structure makes this cheap: the planar 2×2 block is inverted by hand (det = a1 a2 sin θ2), then
-    ḋ3 = −r3 and θ̇4 = θ̇1 + θ̇2 − r4.
-    """
-    return list(_solve_jacobian(q, r, params, math.sin, math.cos))
-
-
-def jacobian_qd_list(q: Sequence[float], qd: Sequence[float], params: ScaraParams) -> list[float]:
-    """ẋ = J_A(q) q̇ on plain floats (unchecked)."""
-    return list(_jacobian_qd(q, qd, params, math.sin, math.cos))
-
-
-def jacobian_qd_rows(q: np.ndarray, qd: np.ndarray, params: ScaraParams) -> np.ndarray:
-    """:func:`jacobian_qd_list` for the rows of (N, 4) arrays."""
-    return _rows(_jacobian_qd(q.T, qd.T, params, np.sin, np.cos), len(q))
-
-
-def jacobian_transpose_list(q: Sequence[float], r: Sequence[float], params: ScaraParams) -> list[float]:
-    """J_A(q)ᵀ r on plain floats (unchecked)."""
-    _, _, j11, j12, j21, j22 = _planar(q[0], q[1], params.a1, params.a2, math.sin, math.cos)
-    return [j11 * r[0] + j21 * r[1] + r[3], j12 * r[0] + j22 * r[1] + r[3], -r[2], -r[3]]
-
-
-def jacobian_dot_qd_list(q: Sequence[float], qd: Sequence[float], params: ScaraParams) -> list[float]:
-    """J̇_A(q, q̇) q̇ on plain floats (unchecked): the centripetal part of ẍ = J_A q̈ + J̇_A q̇."""
-    return list(_jacobian_dot_qd(q, qd, params, math.sin, math.cos))
-
-
-def pose_terms(q, params: ScaraParams, sin, cos) -> tuple:
-    """k(q) as 4 columns from q's 4 columns (floats with math, or (N,) arrays with numpy)."""
-    return _pose(q[0], q[1], q[2], q[3], params, sin, cos)
-
-
-#: The generic forms (4 columns of floats or of (N,) arrays, with the matching sin/cos) for laws written once.
-solve_jacobian_terms = _solve_jacobian
-jacobian_qd_terms = _jacobian_qd
-jacobian_dot_qd_terms = _jacobian_dot_qd

@@ -42,9 +42,9 @@ class InnerController(Protocol):
 
     ``reset(task)`` is called at every env reset (with ``task.dt`` = the physics step); ``__call__(t, q, qd)``
     gets the time [s] and the exact joint state and returns the joint torques/forces (4,) [N m, N m, N, N m].
-    The env adds the agent's (residual) action and clips to the effort limits. A controller may also offer
-    ``torque_floats(t, q, qd)`` on Python floats (q, q̇ lists of 4, τ a list of 4): the single env then calls that
-    instead, with no arrays per physics step (the baselines do; it must equal ``__call__``).
+    The env adds the agent's (residual) action and clips to the effort limits. A controller with
+    ``batched = True`` (the baselines) is instead reset with a list of tasks and called with (N,) times and (N, 4)
+    states, N = 1 in the single env.
     """
 
     def reset(self, task: Task) -> None: ...

@@ -15,11 +15,13 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Any
 
 import numpy as np
 
-from scara_gym.kinematics import _pose
+from scara_gym.compiled import jit, ufunc
+from scara_gym.kinematics import pose_of
 from scara_gym.params import ScaraParams
 from scara_gym.trajectory import Trajectory
 from scara_gym.validation import positive
@@ -98,8 +100,9 @@ DEFAULT_REWARD_WEIGHTS: Mapping[str, float] = {"position": 1.0, "orientation": 0
 _MAX_WEIGHT = 1e6
 
 
-def wrap(angle):
-    """angle wrapped to [−π, π) — floats or arrays (the one wrapping of the project)."""
+@ufunc
+def wrap(angle: float) -> float:
+    """angle wrapped to [−π, π) — floats or arrays, and inside kernels (the one wrapping of the project)."""
     return (angle + math.pi) % (2.0 * math.pi) - math.pi
 
 
@@ -176,207 +179,187 @@ class Tracking:
     def reward_weights(self) -> dict[str, float]:
         return {"position": self.w_position, "orientation": self.w_orientation, "effort": self.w_effort}
 
-
-class Floats:
-    """The task's functions on Python floats (one arm: the single env)."""
-
-    sqrt, exp, sin, cos = math.sqrt, math.exp, math.sin, math.cos
-
-    @staticmethod
-    def clip_unit(a) -> tuple[list[float], int]:
-        """(the 4 components clipped to [−1, 1], how many were outside)."""
-        if -1.0 <= a[0] <= 1.0 and -1.0 <= a[1] <= 1.0 and -1.0 <= a[2] <= 1.0 and -1.0 <= a[3] <= 1.0:
-            return list(a), 0  # the common case, without counting
-        outside = sum(v > 1.0 or v < -1.0 for v in a)
-        return ([-1.0 if v < -1.0 else 1.0 if v > 1.0 else v for v in a] if outside else list(a)), outside
-
-    @staticmethod
-    def at_unit(a) -> bool:
-        """Is a component at ±1?"""
-        return 1.0 in a or -1.0 in a
-
-    @staticmethod
-    def saturate(u, residual, effort) -> tuple[list[float], bool, bool]:
-        """(clip(u + residual, ±effort), a limit hit, not finite: τ = 0) for 4 floats."""
-        tau = [u[i] + residual[i] for i in range(4)]
-        if not math.isfinite(tau[0] + tau[1] + tau[2] + tau[3]) and not all(math.isfinite(v) for v in tau):
-            return [0.0, 0.0, 0.0, 0.0], False, True
-        hit = any(tau[i] > effort[i] or tau[i] < -effort[i] for i in range(4))
-        if hit:
-            tau = [min(effort[i], max(-effort[i], tau[i])) for i in range(4)]
-        return tau, hit, False
-
-    @staticmethod
-    def select(conditions: list[bool], choices, default):
-        """The choice of the first true condition, else ``default``."""
-        return choices[conditions.index(True)] if True in conditions else default
-
-    any = bool
-
-    @staticmethod
-    def where(c: bool, a, b):
-        return a if c else b
-
-    @staticmethod
-    def sum_squares(v) -> float:
-        """v0² + v1² + v2² + v3², left to right."""
-        return v[0] * v[0] + v[1] * v[1] + v[2] * v[2] + v[3] * v[3]
-
-    @staticmethod
-    def any_beyond(v, limits) -> bool:
-        """Is a component past its limit in magnitude?"""
-        return abs(v[0]) > limits[0] or abs(v[1]) > limits[1] or abs(v[2]) > limits[2] or abs(v[3]) > limits[3]
-
-    @staticmethod
-    def row(columns: list, dtype=np.float64) -> np.ndarray:
-        """The columns as one vector."""
-        return np.fromiter(columns, dtype, len(columns))  # a fifth faster than np.array on a list of floats
-
-    @staticmethod
-    def names(code: int) -> str:
-        return TERMINATIONS[code]
+    @cached_property
+    def constants(self) -> np.ndarray:
+        """The task's numbers as the kernel reads them, laid out as :data:`_CONSTANTS` (read-only)."""
+        p = self.params
+        c = np.array([p.a1, p.a2, p.d0, self.w_position, self.w_orientation, self.w_effort,
+                      1.0 / self.position_scale, 1.0 / self.orientation_scale, self.max_position_error,
+                      self.max_orientation_error, *p.velocity_limits])
+        c.flags.writeable = False
+        return c
 
 
-class Arrays:
-    """The task's functions on (N,) numpy columns (N arms: the vector env)."""
-
-    sqrt, exp, sin, cos = np.sqrt, np.exp, np.sin, np.cos
-
-    @staticmethod
-    def clip_unit(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(the rows of (N, 4) clipped to [−1, 1], how many components of each were outside)."""
-        outside = (np.abs(a) > 1.0).sum(axis=1)
-        # np.clip's Python dispatch costs more than the arithmetic
-        return (np.minimum(np.maximum(a, -1.0), 1.0) if outside.any() else a.copy()), outside
-
-    @staticmethod
-    def at_unit(a: np.ndarray) -> np.ndarray:
-        """Per row of (N, 4): is a component at ±1?"""
-        return (np.abs(a) == 1.0).any(axis=1)
-
-    @staticmethod
-    def saturate(u: np.ndarray, residual: np.ndarray, effort) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Per row of (N, 4): (clip(u + residual, ±effort), a limit hit, not finite: τ = 0)."""
-        tau = u + residual
-        bad = ~np.isfinite(tau).all(axis=1)
-        if bad.any():
-            tau[bad] = 0.0
-        hit = ((tau > effort) | (tau < -effort)).any(axis=1)
-        return np.minimum(np.maximum(tau, -effort), effort), hit, bad
-
-    @staticmethod
-    def select(conditions, choices, default):
-        out = default
-        for c, v in zip(reversed(conditions), reversed(choices), strict=True):
-            out = np.where(c, v, out)
-        return out
-
-    any = staticmethod(np.any)
-    where = staticmethod(np.where)
-
-    @staticmethod
-    def sum_squares(v: np.ndarray) -> np.ndarray:
-        """Σ_i v_i² of the components (rows of a (4, N) array) per arm, added in order as :class:`Floats` adds."""
-        return (v * v).sum(axis=0)
-
-    @staticmethod
-    def any_beyond(v: np.ndarray, limits) -> np.ndarray:
-        return (np.abs(v) > np.asarray(limits)[:, None]).any(axis=0)
-
-    @staticmethod
-    def row(columns, dtype=np.float64) -> np.ndarray:
-        """The columns side by side: (N, len(columns))."""
-        return np.ascontiguousarray(np.array(columns, dtype=dtype).T)
-
-    @staticmethod
-    def names(code: np.ndarray) -> np.ndarray:
-        return _TERMINATION_NAMES[code]
+#: The columns of :attr:`Tracking.constants`.
+A1, A2, D0, W_POSITION, W_ORIENTATION, W_EFFORT, INV_POSITION_SCALE, INV_ORIENTATION_SCALE, MAX_POSITION, \
+    MAX_ORIENTATION, VELOCITY_LIMITS = range(11)
+#: The columns of :attr:`Observed.scalars`: ‖e_p‖ [m], |e_φ| [rad], the three reward terms.
+POSITION_ERROR, ORIENTATION_ERROR, REWARD_POSITION, REWARD_ORIENTATION, REWARD_EFFORT = range(5)
+_SCALARS = 5
+assert [n for n, _, _ in OBSERVATION_PARTS] == ["q", "qd", "x", *REFERENCE_NAMES, "error"]  # the buffer's order
+#: The float64 buffer of a step: the observation's parts (measured), then what only ``info`` holds (true state, τ).
+RECORD_SLICES: Mapping[str, slice] = _slices([(n, size) for n, size, _ in OBSERVATION_PARTS]
+                                             + [("q_true", 4), ("qd_true", 4), ("x_true", 4), ("error_true", 4),
+                                                ("tau", 4)])
+RECORD_SIZE = RECORD_SLICES["tau"].stop
+_Q, _QD, _X, _REF, _ERR = (RECORD_SLICES[n].start for n in ("q", "qd", "x", "x_ref", "error"))
+_Q_TRUE, _QD_TRUE, _X_TRUE, _ERR_TRUE, _TAU = (RECORD_SLICES[n].start for n in
+                                               ("q_true", "qd_true", "x_true", "error_true", "tau"))
 
 
-def error(reference, x) -> tuple:
-    """x_d − x with the φ component wrapped to [−π, π): 4 columns (``reference`` and ``x``: ≥ 4 columns each)."""
-    return reference[0] - x[0], reference[1] - x[1], reference[2] - x[2], wrap(reference[3] - x[3])
+@jit
+def _pose_error(q: np.ndarray, ref: np.ndarray, c: np.ndarray, row: np.ndarray, x_at: int, e_at: int) -> None:
+    """k(q) into row[x_at:x_at + 4] and x_d − k(q) (φ wrapped) into row[e_at:e_at + 4]."""
+    x = pose_of(q[0], q[1], q[2], q[3], c[A1], c[A2], c[D0])
+    for j in range(4):
+        row[x_at + j] = x[j]
+    row[e_at], row[e_at + 1], row[e_at + 2] = ref[0] - x[0], ref[1] - x[1], ref[2] - x[2]
+    row[e_at + 3] = wrap(ref[3] - x[3])
+
+
+@jit
+def _true_state(state: np.ndarray, row: np.ndarray, at: int) -> bool:
+    """The 4 entries of ``state`` into ``row[at:]``, a non-finite one as 0 (never reported); were all finite?"""
+    finite = True
+    for j in range(4):
+        v = state[j]
+        if math.isfinite(v):
+            row[at + j] = v
+        else:
+            row[at + j], finite = 0.0, False
+    return finite
+
+
+@jit
+def _observe_arm(i, q_true, qd_true, ref, action, failed, tau, warned, stepped, noise, stds, draw, memory, c, buf,
+                 scalars, code):
+    row = buf[i]
+    finite = _true_state(q_true[i], row, _Q_TRUE) & _true_state(qd_true[i], row, _QD_TRUE)
+    fail = failed[i]
+    if (warned[i] or not finite) and stepped[i] and fail == 0:
+        fail = 1  # MuJoCo reset a diverging state itself, or it is not finite
+    for j in range(4):
+        row[_TAU + j] = tau[i, j]
+    for j in range(ref.shape[1]):
+        row[_REF + j] = ref[i, j]
+    _pose_error(row[_Q_TRUE:_Q_TRUE + 4], ref[i], c, row, _X_TRUE, _ERR_TRUE)
+    e = row[_ERR_TRUE:_ERR_TRUE + 4]
+    pos = math.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2])
+    ori = abs(e[3])
+    s = scalars[i]
+    s[POSITION_ERROR], s[ORIENTATION_ERROR] = pos, ori
+    s[REWARD_POSITION] = c[W_POSITION] * math.exp(-pos * c[INV_POSITION_SCALE])
+    s[REWARD_ORIENTATION] = c[W_ORIENTATION] * math.exp(-ori * c[INV_ORIENTATION_SCALE])
+    if action.shape[0] == 0:  # at reset: no effort term
+        s[REWARD_EFFORT] = 0.0 * pos
+    else:
+        a = action[i]
+        s[REWARD_EFFORT] = -c[W_EFFORT] * 0.25 * (a[0] * a[0] + a[1] * a[1] + a[2] * a[2] + a[3] * a[3])
+    speeding = False
+    for j in range(4):
+        speeding = speeding or abs(row[_QD_TRUE + j]) > c[VELOCITY_LIMITS + j]
+    code[i] = fail if fail != 0 else 2 if pos > c[MAX_POSITION] else 3 if ori > c[MAX_ORIENTATION] else \
+        4 if speeding else 0
+    if noise.shape[0] == 0:  # measured = true
+        for j in range(4):
+            row[_Q + j], row[_QD + j] = row[_Q_TRUE + j], row[_QD_TRUE + j]
+            row[_X + j], row[_ERR + j] = row[_X_TRUE + j], row[_ERR_TRUE + j]
+        return
+    for j in range(4):
+        if draw[i]:
+            memory[i, j] = row[_Q_TRUE + j] + stds[0] * noise[i, j]
+            memory[i, 4 + j] = row[_QD_TRUE + j] + stds[1] * noise[i, 4 + j]
+        row[_Q + j], row[_QD + j] = memory[i, j], memory[i, 4 + j]
+    _pose_error(row[_Q:_Q + 4], ref[i], c, row, _X, _ERR)
+
+
+@jit
+def _observe(q_true, qd_true, ref, action, failed, tau, warned, stepped, noise, stds, draw, memory, c, buf, scalars,
+             code):
+    for i in range(q_true.shape[0]):
+        _observe_arm(i, q_true, qd_true, ref, action, failed, tau, warned, stepped, noise, stds, draw, memory, c,
+                     buf, scalars, code)
+
+
+_NONE = np.zeros((0, 8))  # "no action" / "no measurement noise" (a row count of 0)
 
 
 @dataclass
-class Outcome:
-    """What one step (or a reset) gives the agent, as columns: floats for one arm or (N,) arrays for N."""
+class Observed:
+    """What one step (or a reset) gives N arms: the float64 buffer (N, :data:`RECORD_SIZE`) laid out as
+    :data:`RECORD_SLICES`, the scalars (N, 5) (:data:`POSITION_ERROR` …) and the termination codes (N,)."""
 
-    x: tuple  #: true tool pose, 4 columns
-    error: tuple  #: true tracking error, 4 columns
-    x_measured: tuple  #: pose k(q) from the measured q, 4 columns (= x without noise)
-    error_measured: tuple  #: tracking error of x_measured, 4 columns (= error without noise)
-    position_error: Any
-    orientation_error: Any
-    reward_position: Any
-    reward_orientation: Any
-    reward_effort: Any
-    termination: Any  #: int codes into TERMINATIONS
+    buffer: np.ndarray
+    scalars: np.ndarray
+    code: np.ndarray
 
 
-def outcome(task: Tracking, q_true, qd_true, q, reference, action, failed, xp=Floats) -> Outcome:
-    """Reward terms and termination of arms at their true states, the pose and error of their measured q, against
-    their reference rows, after ``action`` (clipped to [−1, 1]; None at reset: no effort term). Every argument is
-    a sequence of columns — q_true, qd_true, q and action 4, reference ≥ 4 — of floats (``xp=Floats``) or the rows
-    of a (k, N) array (``xp=Arrays``: the transposed (N, k) arrays of N arms); ``failed`` holds the codes of
-    failures the simulation found itself (0: none). The one definition of the task's reward and termination."""
-    params = task.params
-    x = _pose(q_true[0], q_true[1], q_true[2], q_true[3], params, xp.sin, xp.cos)
-    e = error(reference, x)
-    pos = xp.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2])
-    ori = abs(e[3])
-    r_pos = task.w_position * xp.exp(-pos * (1.0 / task.position_scale))
-    r_ori = task.w_orientation * xp.exp(-ori * (1.0 / task.orientation_scale))
-    r_eff = 0.0 * pos if action is None else -task.w_effort * 0.25 * xp.sum_squares(action)
-    speeding = xp.any_beyond(qd_true, params.velocity_limits)
-    code = xp.select([failed != 0, pos > task.max_position_error, ori > task.max_orientation_error, speeding],
-                     [failed, 2, 3, 4], 0)
-    if q is q_true:  # no measurement noise: the measured pose and error are the true ones
-        xm, em = x, e
-    else:
-        xm = _pose(q[0], q[1], q[2], q[3], params, xp.sin, xp.cos)
-        em = error(reference, xm)
-    return Outcome(x, e, xm, em, pos, ori, r_pos, r_ori, r_eff, code)
+def observe(task: Tracking, q_true: np.ndarray, qd_true: np.ndarray, reference: np.ndarray,
+            action: np.ndarray | None, failed: np.ndarray, tau: np.ndarray, warned: np.ndarray,
+            stepped: np.ndarray, noise: np.ndarray | None = None, stds: tuple[float, float] = (0.0, 0.0),
+            draw: np.ndarray | None = None, memory: np.ndarray | None = None) -> Observed:
+    """Reward terms and termination of N arms at their true states (N, 4), the pose and error of their measured
+    (q, q̇) against their reference rows (N, 25), after ``action`` (N, 4) clipped to [−1, 1] (None at reset: no
+    effort term), with the torques ``tau`` (N, 4) applied. ``failed`` (N,) holds the codes of failures the
+    simulation found itself (0: none); an arm that ``stepped`` with MuJoCo ``warned`` or a non-finite state fails
+    with code 1 (its non-finite entries are reported as 0).
+
+    Measurement: without ``noise`` the measured state is the true one. With it, the arms that ``draw`` (N,) measure
+    the true state plus ``stds`` (σ_q, σ_q̇) times their standard normal draws ``noise`` (N, 8) and keep it in
+    ``memory`` (N, 8); the others report what ``memory`` holds. The one definition of the task's observation,
+    reward and termination."""
+    n = len(q_true)
+    out = Observed(np.empty((n, RECORD_SIZE)), np.empty((n, _SCALARS)), np.empty(n, dtype=np.int64))
+    if noise is None:
+        noise, draw, memory = _NONE, stepped, _NONE
+    _observe(q_true, qd_true, reference, _NONE if action is None else action, failed, tau, warned, stepped, noise,
+             np.array(stds), draw, memory, task.constants, out.buffer, out.scalars, out.code)
+    return out
+
+
+def observation(out: Observed, bounds: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
+    """The float32 observations (N, 41), clipped to ``bounds`` where the episode terminated (the last observation
+    of a diverged arm stays inside the box)."""
+    obs = out.buffer[:, :OBSERVATION_SIZE].astype(np.float32)
+    ended = out.code != 0
+    if ended.any():
+        obs[ended] = np.clip(obs[ended], bounds[0], bounds[1])
+    return obs
+
+
+#: info's arrays as slices of the buffer
+INFO_SLICES: Mapping[str, slice] = {key: RECORD_SLICES[part] for key, part in (
+    ("q", "q"), ("qd", "qd"), ("q_true", "q_true"), ("qd_true", "qd_true"), ("x", "x_true"), ("x_ref", "x_ref"),
+    ("error", "error_true"), ("tau", "tau"))} | {"reference": REFERENCE_SLICE}
+
+
+def info(out: Observed, t, counts: tuple, episode: tuple) -> dict[str, Any]:
+    """``info`` of N arms as :data:`INFO_KEYS` describes it, each key an (N, …) array (fresh: nothing aliases the
+    simulation or the observation): ``counts`` = (clipped, clip_count, saturated), ``episode`` = (payload_mass,
+    friction_scale, carrying), each (N,)."""
+    buf, s, code = out.buffer, out.scalars, out.code
+    return {
+        "t": t, **{key: buf[:, sl] for key, sl in INFO_SLICES.items()},
+        "position_error": s[:, POSITION_ERROR], "orientation_error": s[:, ORIENTATION_ERROR],
+        "reward_position": s[:, REWARD_POSITION], "reward_orientation": s[:, REWARD_ORIENTATION],
+        "reward_effort": s[:, REWARD_EFFORT], "clipped": counts[0], "clip_count": counts[1], "saturated": counts[2],
+        "payload_mass": episode[0], "friction_scale": episode[1], "carrying": episode[2],
+        "diverged": (code == 1) | (code == NONFINITE_TORQUE), "termination": _TERMINATION_NAMES[code],
+    }
+
+
+def info_of_one(out: Observed, t: float, counts: tuple, episode: tuple) -> dict[str, Any]:
+    """``info`` of a single arm (row 0): (4,)/(25,) arrays and Python scalars (what Gymnasium's and SB3's checkers
+    ask of a single env)."""
+    buf, code = out.buffer[0], int(out.code[0])
+    pos, ori, r_pos, r_ori, r_eff = out.scalars[0].tolist()
+    return {
+        "t": t, **{key: buf[sl] for key, sl in INFO_SLICES.items()},
+        "position_error": pos, "orientation_error": ori, "reward_position": r_pos, "reward_orientation": r_ori,
+        "reward_effort": r_eff, "clipped": counts[0], "clip_count": counts[1], "saturated": counts[2],
+        "payload_mass": episode[0], "friction_scale": episode[1], "carrying": episode[2],
+        "diverged": code == 1 or code == NONFINITE_TORQUE, "termination": TERMINATIONS[code],
+    }
 
 
 _TERMINATION_NAMES = np.array(TERMINATIONS, dtype=object)
-assert [n for n, _, _ in OBSERVATION_PARTS] == ["q", "qd", "x", *REFERENCE_NAMES, "error"]  # record()'s order
-#: record()'s float64 buffer: the observation's parts (measured), then what only ``info`` holds (true state, tau).
-_RECORD_SLICES = _slices([(n, size) for n, size, _ in OBSERVATION_PARTS]
-                         + [("q_true", 4), ("qd_true", 4), ("x_true", 4), ("error_true", 4), ("tau", 4)])
-#: info's arrays as indices into the buffer — (…, slice) tuples index one arm's (61,) and N arms' (N, 61) alike
-_INFO_INDEX = {key: (Ellipsis, _RECORD_SLICES[part]) for key, part in (
-    ("q", "q"), ("qd", "qd"), ("q_true", "q_true"), ("qd_true", "qd_true"), ("x", "x_true"), ("x_ref", "x_ref"),
-    ("error", "error_true"), ("tau", "tau"))}
-_INFO_INDEX["reference"] = (Ellipsis, REFERENCE_SLICE)
-_OBSERVATION_INDEX = (Ellipsis, slice(0, OBSERVATION_SIZE))
-
-
-def record(out: Outcome, t, q, qd, q_true, qd_true, reference, tau, clipped, clip_count, saturated, payload_mass,
-           friction_scale, carrying, bounds: tuple[np.ndarray, np.ndarray], xp=Floats) -> tuple[np.ndarray, dict]:
-    """(observation, ``info``) of arms: the float32 observation, parts in the order of :data:`OBSERVATION_PARTS`
-    ((41,) or (N, 41)), clipped to ``bounds`` where the episode terminated (the last observation of a diverged arm
-    stays inside the box); ``info`` as :data:`INFO_KEYS` describes it — (4,)/(25,) arrays and Python scalars for
-    one arm (``Floats``), (N, …) arrays for N arms (``Arrays``). Every array is fresh (nothing aliases the
-    simulation or the observation)."""
-    # one float64 buffer: the observation's 41 entries, then what only info holds; info's arrays are its slices
-    buf = xp.row([*q, *qd, *out.x_measured, *reference, *out.error_measured, *q_true, *qd_true, *out.x, *out.error,
-                  *tau])
-    obs = buf[_OBSERVATION_INDEX].astype(np.float32)
-    code = out.termination
-    ended = code != 0
-    if xp.any(ended):
-        if obs.ndim == 1:
-            np.clip(obs, bounds[0], bounds[1], out=obs)
-        else:
-            obs[ended] = np.clip(obs[ended], bounds[0], bounds[1])
-    ix = _INFO_INDEX
-    return obs, {
-        "t": t, "q": buf[ix["q"]], "qd": buf[ix["qd"]], "q_true": buf[ix["q_true"]], "qd_true": buf[ix["qd_true"]],
-        "x": buf[ix["x"]], "x_ref": buf[ix["x_ref"]], "reference": buf[ix["reference"]], "error": buf[ix["error"]],
-        "position_error": out.position_error, "orientation_error": out.orientation_error, "tau": buf[ix["tau"]],
-        "reward_position": out.reward_position, "reward_orientation": out.reward_orientation,
-        "reward_effort": out.reward_effort, "clipped": clipped, "clip_count": clip_count, "saturated": saturated,
-        "payload_mass": payload_mass, "friction_scale": friction_scale, "carrying": carrying,
-        "diverged": (code == 1) | (code == NONFINITE_TORQUE), "termination": xp.names(code),
-    }

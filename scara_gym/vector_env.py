@@ -33,7 +33,19 @@ from gymnasium.vector.utils import batch_space
 
 from scara_gym import actuation, disturbances, episode, mjcf
 from scara_gym.env import DIVERGENCE_WARNINGS, PHYSICS_DT, ScaraTrackEnv, _batched
-from scara_gym.tracking import INFO_KEYS, NONFINITE_TORQUE, Arrays, outcome, record
+from scara_gym.tracking import (
+    INFO_KEYS,
+    NONFINITE_TORQUE,
+    RECORD_SLICES,
+    REWARD_EFFORT,
+    REWARD_ORIENTATION,
+    REWARD_POSITION,
+    observation,
+    observe,
+)
+from scara_gym.tracking import info as tracking_info
+
+_TAU = RECORD_SLICES["tau"]
 
 MAX_ARMS = 65_536
 _AUTORESET = {"next_step": AutoresetMode.NEXT_STEP, "disabled": AutoresetMode.DISABLED}
@@ -234,7 +246,7 @@ class ScaraTrackVectorEnv(VectorEnv):
     def step(self, actions):
         if not self._started:
             raise RuntimeError("call reset() before step()")
-        a, clipped = actuation.clip(actuation.actions(actions, self.num_envs), Arrays)
+        a, clipped, at_limit = actuation.clip(actions, self.num_envs)
         ended = self._ended.any()
         resetting = self._ended.copy() if ended and self.autoreset_mode == AutoresetMode.NEXT_STEP else \
             np.zeros_like(self._ended)
@@ -245,7 +257,7 @@ class ScaraTrackVectorEnv(VectorEnv):
         self._clip_count += clipped
         failed = np.zeros(self.num_envs, np.int64)
         if self.inner_controller is None:
-            saturated = self._step_open(a, active)
+            saturated = self._step_open(a, active, at_limit)
         else:
             saturated = self._step_inner(a, active, failed)
         self._k += active
@@ -256,7 +268,7 @@ class ScaraTrackVectorEnv(VectorEnv):
         self._ended |= terminated | truncated
         return obs, reward, terminated, truncated, info
 
-    def _step_open(self, a: np.ndarray, active: np.ndarray) -> np.ndarray:
+    def _step_open(self, a: np.ndarray, active: np.ndarray, at_limit: np.ndarray) -> np.ndarray:
         tau = a * self.arm.params.effort
         self._tau[active] = tau[active]
         if self.arm._per_step:
@@ -267,7 +279,7 @@ class ScaraTrackVectorEnv(VectorEnv):
             self._ctrl[:] = np.where(active[:, None], tau, self._ctrl)
             self._simulate(active, self.arm.substeps)
             self._step += self.arm.substeps * active
-        return self.arm.substeps * (active & actuation.at_limit(a, Arrays))
+        return self.arm.substeps * (active & at_limit)
 
     def _step_inner(self, a: np.ndarray, active: np.ndarray, failed: np.ndarray) -> np.ndarray:
         residual, effort = a * self.arm.residual, self.arm.params.effort
@@ -276,7 +288,7 @@ class ScaraTrackVectorEnv(VectorEnv):
         running = active.copy()
         for sub in range(self.arm.substeps):
             u = self.inner_controller(t0 + sub * PHYSICS_DT, self._qpos.copy(), self._qvel.copy())
-            tau, hit, bad = actuation.inner_torque(u, residual, effort, self.num_envs, Arrays)
+            tau, hit, bad = actuation.inner_torque(u, residual, effort, self.num_envs)
             newly = running & bad
             failed[newly] = NONFINITE_TORQUE
             self._tau[running] = tau[running]
@@ -326,51 +338,39 @@ class ScaraTrackVectorEnv(VectorEnv):
         return obs, info
 
     def _outcome(self, a, clipped, saturated, failed, stepped: np.ndarray):
-        q_true, qd_true = self._qpos.copy(), self._qvel.copy()
+        arm, fresh = self.arm, self._fresh
         warned = self._warnings() != self._bad_qacc
-        if warned.any() or not np.isfinite(q_true.sum() + qd_true.sum()):  # sums: one check for the common case
-            broken = (warned | ~np.isfinite(q_true).all(axis=1) | ~np.isfinite(qd_true).all(axis=1)) & stepped
-            failed = np.where(broken & (failed == 0), 1, failed)
-            q_true = np.nan_to_num(q_true, nan=0.0, posinf=0.0, neginf=0.0)  # as the single env: 0 for non-finite
-            qd_true = np.nan_to_num(qd_true, nan=0.0, posinf=0.0, neginf=0.0)
-        fresh = self._fresh
-        (q, qd), q_true, qd_true = self._measure(q_true, qd_true, stepped | fresh), q_true.T, qd_true.T
-        if q is None:  # no measurement noise: the same objects, so that the task reuses the true pose
-            q, qd = q_true, qd_true
-        ref = self._reference_rows().T
-        out = outcome(self.arm.tracking, q_true, qd_true, q, ref, None if a is None else a.T, failed, Arrays)
-        arm = self._per_arm
-        tau = self._tau.T
-        reward = out.reward_position + out.reward_orientation + out.reward_effort
+        draw = stepped | fresh  # an arm standing still after its end keeps its last measurement
+        noise = self._noise(draw) if arm.noisy else None
+        out = observe(arm.tracking, self._qpos, self._qvel, self._reference_rows(), a, failed, self._tau, warned,
+                      stepped, noise, (arm.position_noise, arm.velocity_noise), draw, self._measured)
+        s, clip_count = out.scalars, self._clip_count.copy()
+        reward = s[:, REWARD_POSITION] + s[:, REWARD_ORIENTATION] + s[:, REWARD_EFFORT]
         if not stepped.all():  # arms that were reset or stand still: nothing applied, nothing earned
             still = ~stepped & ~fresh  # ended and not reset ("disabled" autoreset): they keep their last outcome
-            out.termination = np.where(still, self._last_code, out.termination)
-            for term in ("reward_position", "reward_orientation", "reward_effort"):
-                setattr(out, term, np.where(stepped | (fresh & (term != "reward_effort")), getattr(out, term), 0.0))
-            tau = np.where(stepped[:, None], self._tau, 0.0).T
-            clipped, saturated = np.where(stepped, clipped, 0), np.where(stepped, saturated, 0)
+            out.code[:] = np.where(still, self._last_code, out.code)
             reward = np.where(stepped, reward, 0.0)
-        self._last_code = out.termination
-        obs, info = record(out, arm["start"] + self._k * self.dt, q, qd, q_true, qd_true, ref, tau, clipped,
-                           self._clip_count.copy(), saturated, arm["payload"].copy(), arm["friction"].copy(),
-                           self._carrying.copy(), self.arm.obs_bounds, Arrays)
-        terminated = (out.termination != 0) & stepped
+            s[~(stepped | fresh), REWARD_POSITION:REWARD_EFFORT] = 0.0
+            s[~stepped, REWARD_EFFORT] = 0.0
+            out.buffer[~stepped, _TAU] = 0.0
+            clipped, saturated = np.where(stepped, clipped, 0), np.where(stepped, saturated, 0)
+        self._last_code = out.code
+        obs = observation(out, arm.obs_bounds)
+        per_arm = self._per_arm
+        info = tracking_info(out, per_arm["start"] + self._k * self.dt, (clipped, clip_count, saturated),
+                             (per_arm["payload"].copy(), per_arm["friction"].copy(), self._carrying.copy()))
+        terminated = (out.code != 0) & stepped
         truncated = ~terminated & stepped & (self._k >= self._n_steps)
         self._trace_arm0(info["x"])
         return obs, reward, terminated, truncated, {**info, **self._masks}
 
-    def _measure(self, q_true: np.ndarray, qd_true: np.ndarray, draw: np.ndarray) -> tuple:
-        """Columns of what the arms measure (None, None without noise): the true state plus a noise draw of each
-        arm that moved or was reset (as the single env draws it; an arm standing still after its end draws
-        nothing)."""
-        arm = self.arm
-        if not arm.noisy:
-            return None, None
-        for i in np.flatnonzero(draw).tolist():  # an arm standing still keeps its last measurement
-            n = self._rngs[i].normal(0.0, 1.0, 8)
-            self._measured[i, :4] = q_true[i] + arm.position_noise * n[:4]
-            self._measured[i, 4:] = qd_true[i] + arm.velocity_noise * n[4:]
-        return self._measured[:, :4].T.copy(), self._measured[:, 4:].T.copy()
+    def _noise(self, draw: np.ndarray) -> np.ndarray:
+        """Standard normal draws (N, 8) of the arms that ``draw`` (each from its own generator, as the single env
+        draws them; the other rows are not read)."""
+        noise = np.zeros((self.num_envs, 8))
+        for i in np.flatnonzero(draw).tolist():
+            noise[i] = self._rngs[i].normal(0.0, 1.0, 8)
+        return noise
 
     # ---- rendering ----
     def _trace_arm0(self, x: np.ndarray) -> None:

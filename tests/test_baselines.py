@@ -440,29 +440,28 @@ def test_pid_gravity_equals_its_closed_form():
 
 
 @pytest.mark.parametrize("name", scara_baselines.names())
-def test_the_float_entry_of_a_law_is_its_one_arm_torque_to_the_bit(name):
-    """torque_floats (the single env's form, Python floats) against torque() on (1, 4) arrays, over a run of calls
-    from random states (the stateful laws — integrators, π̂ — advance alike)."""
+def test_a_law_on_n_arms_is_each_arms_law_on_one_to_the_bit(name):
+    """torque() of 5 arms at once against 5 controllers of one arm each, over a run of calls from random states
+    (the stateful laws — integrators, π̂ — advance alike): one kernel for any N."""
     import gymnasium as gym
 
     env = gym.make("Scara-Track-v0", payload_mass=2.0).unwrapped
     env.reset(seed=1)
-    floats, arrays = scara_baselines.make(name), scara_baselines.make(name)
-    floats.reset(env.task)
-    arrays.reset(env.task)
+    many, ones = scara_baselines.make(name), [scara_baselines.make(name) for _ in range(5)]
+    many.reset([env.task] * 5)
+    for c in ones:
+        c.reset(env.task)
     rng = np.random.default_rng(7)
+    lo, hi = np.array(env.task.params.lower), np.array(env.task.params.upper)
     for k in range(50):
-        t = 0.013 * k
-        q = np.array(env.task.params.lower) + rng.uniform(0.2, 0.8, 4) * (np.array(env.task.params.upper)
-                                                                            - np.array(env.task.params.lower))
-        qd = rng.normal(0.0, 0.5, 4)
-        got = floats.torque_floats(t, q.tolist(), qd.tolist())
-        want = arrays.torque(np.array([t]), q[None], qd[None])[0]
-        assert type(got) is list and all(type(v) is float for v in got)
-        assert got == want.tolist(), (name, k)
+        t = np.full(5, 0.013 * k)
+        q = lo + rng.uniform(0.2, 0.8, (5, 4)) * (hi - lo)
+        qd = rng.normal(0.0, 0.5, (5, 4))
+        want = np.array([c.torque(t[:1], q[i:i + 1], qd[i:i + 1])[0] for i, c in enumerate(ones)])
+        assert np.array_equal(many.torque(t, q, qd), want), (name, k)
 
 
-def test_a_controller_with_its_own_torque_or_call_keeps_it_in_the_float_entry():
+def test_a_controller_with_its_own_torque_or_call_keeps_it_in_the_single_env():
     import gymnasium as gym
 
     from scara_baselines.controller import Controller, Group
@@ -473,19 +472,16 @@ def test_a_controller_with_its_own_torque_or_call_keeps_it_in_the_float_entry():
         def torque(self, t, q, qd):
             return 2.0 * q
 
-    class Halved(scara_baselines.joint_space.PDGravity):
-        def __call__(self, t, q, qd):
-            return 0.5 * super().__call__(t, q, qd)
-
     task = Task(report_trajectory(ScaraParams()), ScaraParams(), 0.001, 0.001, 1.0)
     c = Doubled()
     c.reset(task)
-    assert c.torque_floats(0.1, [1.0, 2.0, 3.0, 4.0], [0.0] * 4) == [2.0, 4.0, 6.0, 8.0]
-    halved, pd = Halved(), scara_baselines.make("pd_gravity")
-    halved.reset(task)
-    pd.reset(task)
-    q, qd = [0.1, 0.2, 0.5, 0.3], [0.0, 0.1, 0.0, 0.2]
-    assert halved.torque_floats(0.2, q, qd) == [0.5 * v for v in pd.torque_floats(0.2, q, qd)]
+    assert c(0.1, np.array([1.0, 2.0, 3.0, 4.0]), np.zeros(4)).tolist() == [2.0, 4.0, 6.0, 8.0]
+    env = gym.make("Scara-Track-v0", inner_controller=Doubled())
+    env.reset(seed=0)
+    q = env.unwrapped.data.qpos.copy()
+    _, _, _, _, info = env.step(np.zeros(4, dtype=np.float32))
+    effort = env.unwrapped.params.effort  # one 1 ms step: τ = clip(2 q(0)) was applied
+    assert np.array_equal(info["tau"], np.clip(2.0 * q, -effort, effort)) and not np.array_equal(2.0 * q, 0.0 * q)
 
     class Duck:  # a batched controller that is no Controller: a Group calls it with arrays in the single env
         batched = True

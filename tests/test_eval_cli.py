@@ -380,42 +380,26 @@ def test_seeds_set_the_runs_of_multi_seed_scenarios_only(tmp_path):
     assert runs == {"report": 1, "random": 4, "sweep": len(cli.SCENARIOS["sweep"]["payloads"])}
 
 
-def test_the_plan_runs_single_arms_in_the_single_env_and_splits_a_rollout_only_where_that_shortens_the_longest():
-    """A vector rollout pays its own cost once whatever its arms, the single env a fifth of it for one arm: the
-    report's controllers (one arm each) run in the single env, one unit each; a sweep's controllers (seven arms each)
-    stay one rollout on one worker and are split in two by controller when a second worker has nothing else to do."""
+def test_the_plan_is_one_rollout_per_controller_and_scenario_whatever_the_workers():
+    """A scenario's runs of one controller are one vector rollout (one run: the single env); every IK and policy job
+    a unit of its own; each job once; and nothing of it depends on a timed constant or the number of workers."""
     from scara_baselines.clik import ALGORITHMS
-    from scara_evals.runner import Job, makespan, plan, unit_cost
+    from scara_evals.runner import Job, plan, unit_size
 
     ctrl = [Job("controller", n, scenario="report", env={"payload_mass": 3.0}) for n in scara_baselines.names()]
     others = [Job("ik", n) for n in ALGORITHMS] + [Job("policy", str(p), scenario="report") for p in
                                                    scara_policies.shipped().values()]
-    assert plan(ctrl, 1) == [[j] for j in ctrl]
-    assert sum(map(unit_cost, plan(ctrl, 1))) < unit_cost(ctrl)
-    as_policy = [Job("controller", j.name, scenario="report", mode="policy", env=j.env) for j in ctrl]
-    assert plan(as_policy, 1) == [as_policy]  # the single env's rollout is the inner controller's only
+    assert plan(ctrl) == [[j] for j in ctrl]
     sweep = [Job("controller", n, scenario="sweep", env={"payload_mass": float(m)})
              for n in scara_baselines.names() for m in range(7)]
-    assert plan(sweep, 1) == [sweep]
-    halves = plan(sweep, 2)
-    assert sorted(len(u) for u in halves) == [28, 28] and makespan(halves, 2) < makespan([sweep], 2)
-    assert all(len({j.name for j in u}) == 4 for u in halves)  # split by controller, a controller's arms together
-    for jobs, units in ((ctrl, plan(ctrl, 2)), (ctrl + others, plan(ctrl + others, 2)), (sweep, halves),
-                        (sweep + others, plan(sweep + others, 8))):
-        assert sorted((j.name, j.env.get("payload_mass")) for u in units for j in u) == \
-            sorted((j.name, j.env.get("payload_mass")) for j in jobs)  # each job once
+    assert plan(sweep) == [[j for j in sweep if j.name == n] for n in scara_baselines.names()]
     random = [Job("controller", n, scenario="random", seed=s, env={"trajectory": "random"})
               for n in scara_baselines.names() for s in range(5)]
-    for jobs in (ctrl, sweep, random, ctrl + sweep + random + others):  # a law's form (floats or numpy columns)
-        arms = [{(j.scenario, j.name): sum(o.name == j.name for o in u) for u in plan(jobs, w) for j in u}
-                for w in (1, 2, 3, 8)]  # follows its number of arms: the same for any number of workers
-        assert all(a == arms[0] for a in arms)
-    # two scenarios' rollouts tie for the longest process on 4 workers: both are split, in place
-    heavy = [Job("controller", j.name, scenario="heavy", env={"payload_mass": 5.0 + j.env["payload_mass"]})
-             for j in sweep]
-    four = plan(sweep + heavy, 4)
-    assert [len(u) for u in four] == [28] * 4 and makespan(four, 4) < makespan([sweep, heavy], 4)
-    assert [j.scenario for u in four for j in u] == ["sweep"] * 56 + ["heavy"] * 56
+    jobs = ctrl + sweep + random + others
+    units = plan(jobs)
+    assert sorted(id(j) for u in units for j in u) == sorted(id(j) for j in jobs)  # each job once
+    assert all(len({(j.kind, j.name, j.scenario) for j in u}) == 1 for u in units)
+    assert unit_size(plan(random)[0]) == 10.0 and unit_size(plan(sweep)[0]) == 7.0
 
 
 def test_a_controller_in_the_single_env_logs_what_its_arm_of_a_vector_rollout_logs():

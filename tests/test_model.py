@@ -311,19 +311,28 @@ def test_manipulability_rejects_unknown_task():
         manip.measure(Q, ScaraParams(), task="xyz")
 
 
-def test_plain_float_jacobian_helpers_match_the_array_forms(params):
+def test_the_compiled_jacobian_helpers_match_the_matrices(params):
+    """The scalar kernels the CLIK loops and laws call (J_A⁻¹r, J̇_A q̇, J_A q̇, J_Aᵀr, k(q), diag B) against the
+    4×4 matrices of the public functions."""
     rng = np.random.default_rng(14)
+    a1, a2, d0 = params.a1, params.a2, params.d0
     for q, qd, _ in random_states(params, 30, seed=15):
         r = rng.normal(size=4)
-        np.testing.assert_allclose(kin.jacobian(q, params) @ kin.solve_jacobian_list(q, r, params), r, atol=1e-10)
-        np.testing.assert_allclose(kin.jacobian_dot_qd_list(q, qd, params), kin.jacobian_dot(q, qd, params) @ qd,
+        t1, t2 = q[0], q[1]
+        np.testing.assert_allclose(kin.jacobian(q, params) @ kin.solve_jacobian(t1, t2, tuple(r), a1, a2), r,
+                                   atol=1e-10)
+        np.testing.assert_allclose(kin.jacobian_dot_qd(t1, t2, qd[0], qd[1], a1, a2),
+                                   kin.jacobian_dot(q, qd, params) @ qd, atol=1e-12)
+        np.testing.assert_allclose(kin.jacobian_qd(t1, t2, tuple(qd), a1, a2), kin.jacobian(q, params) @ qd,
                                    atol=1e-12)
-        np.testing.assert_allclose(kin.jacobian_qd_list(q, qd, params), kin.jacobian(q, params) @ qd, atol=1e-12)
-        np.testing.assert_allclose(kin.jacobian_transpose_list(q, r, params), kin.jacobian(q, params).T @ r,
+        np.testing.assert_allclose(kin.jacobian_transpose(t1, t2, tuple(r), a1, a2), kin.jacobian(q, params).T @ r,
                                    atol=1e-12)
-        np.testing.assert_allclose(kin.forward_list(list(q), params), kin.forward(q, params), atol=0)
+        np.testing.assert_allclose(kin.pose_of(*q, a1, a2, d0), kin.forward(q, params), atol=0)
 
 
-def test_inertia_diagonal_list_is_the_diagonal(params):
+def test_inertia_diagonal_is_the_diagonal(params):
     for q, _, _ in random_states(params, 10, seed=16):
-        np.testing.assert_allclose(dyn.inertia_diagonal_list(q, params), np.diag(dyn.inertia(q, params)), atol=0)
+        np.testing.assert_allclose(dyn.inertia_diagonal_of(np.cos(q[1]), dyn.constants(params)),
+                                   np.diag(dyn.inertia(q, params)), atol=0)
+        np.testing.assert_allclose(dyn.inertia_diagonal_rows(q[None], dyn.constants(params)[None])[0],
+                                   np.diag(dyn.inertia(q, params)), atol=0)

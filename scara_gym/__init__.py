@@ -7,6 +7,7 @@ of it).
 
 import gymnasium as gym
 
+from scara_gym import compiled
 from scara_gym.params import ScaraParams, dynamic_parameters
 from scara_gym.task import InnerController, Task
 from scara_gym.trajectory import Trajectory, load_path, random_path, report_trajectory
@@ -15,6 +16,8 @@ __version__ = "0.1.0"
 
 ENV_ID = "Scara-Track-v0"
 RESIDUAL_ENV_ID = "Scara-Residual-v0"
+
+compiled.announce()  # the first import after install says that the kernels compile (once)
 
 if ENV_ID not in gym.registry:
     # The env enforces reset-before-step itself and is checked by tests with both env checkers, so gym.make

@@ -8,13 +8,23 @@ run (ratios; never absolute times in tests). Control period 1 ms, the report's p
 - vector: N arms, zero action, and the batched inverse dynamics as the 1 kHz inner controller;
 - ``mujoco.rollout`` and ``mujoco.batch`` stepped one step per call (N arms, zero torque, no task): the choice.
 
+- ``--against COMMIT``: the single env's step (zero action, and with inverse dynamics as the 1 kHz inner
+  controller) against the same env of COMMIT in the same run: one process per tree (COMMIT checked out in a
+  temporary git worktree, removed after), rounds interleaved, the fastest of each kept.
+
 Run: .venv/bin/python benchmarks/env_speed.py [--steps N] [--quick] [--rounds R] [--round-steps S]
+     [--against COMMIT]
 """
 
 import argparse
 import copy
 import math
+import os
+import subprocess
+import sys
+import tempfile
 import time
+from pathlib import Path
 
 import gymnasium as gym
 import mujoco
@@ -122,13 +132,68 @@ def batch_cost(n_arms: int, steps: int, nthread: int) -> float:
     return (time.perf_counter() - t0) / (steps * n_arms)
 
 
+def serve(steps: int) -> None:
+    """Answer one line per request on stdin: "open" or "inner" → one round of the single env (zero action, or with
+    inverse dynamics inside) and of its raw mj_step, "<env s> <raw s>" per step on stdout."""
+    envs = {"open": gym.make("Scara-Track-v0"),
+            "inner": gym.make("Scara-Track-v0", inner_controller=scara_baselines.make("inverse_dynamics"))}
+    for env in envs.values():
+        single_cost(env, steps // 10)
+    for line in sys.stdin:
+        env = envs[line.strip()]
+        t_env, lengths = single_cost(env, steps)
+        env.reset(seed=0)
+        print(f"{t_env} {raw_cost(env.unwrapped.model, env.unwrapped.data, lengths)}", flush=True)
+
+
+def against(commit: str, steps: int, rounds: int) -> None:
+    """The single env of this tree and of ``commit`` side by side, rounds interleaved, the fastest kept."""
+    root = Path(__file__).resolve().parent.parent
+    with tempfile.TemporaryDirectory() as tmp:
+        other = Path(tmp) / "tree"
+        subprocess.run(["git", "-C", str(root), "worktree", "add", "--detach", "-q", str(other), commit], check=True)
+        try:
+            trees = {"this tree": root, commit: other}
+            procs = {name: subprocess.Popen([sys.executable, __file__, "--serve", "--round-steps", str(steps)],
+                                            cwd=tree, env={**os.environ, "PYTHONPATH": str(tree)},
+                                            stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+                     for name, tree in trees.items()}
+            best = {(name, kind): (math.inf, math.inf) for name in trees for kind in ("open", "inner")}
+            for _ in range(rounds):
+                for kind in ("open", "inner"):
+                    for name, proc in procs.items():
+                        proc.stdin.write(kind + "\n")
+                        proc.stdin.flush()
+                        t_env, t_raw = map(float, proc.stdout.readline().split())
+                        old = best[name, kind]
+                        best[name, kind] = (min(old[0], t_env), min(old[1], t_raw))
+            for proc in procs.values():
+                proc.stdin.close()
+                proc.wait()
+        finally:
+            subprocess.run(["git", "-C", str(root), "worktree", "remove", "--force", str(other)], check=True)
+    print(f"{'single env, fastest of ' + str(rounds) + ' rounds':<44}{'µs / step':>10}{'÷ raw':>8}{'÷ ' + commit:>12}")
+    for kind, what in (("open", "zero action"), ("inner", "inverse dynamics inside")):
+        base = best[commit, kind][0]
+        for name in trees:
+            t_env, t_raw = best[name, kind]
+            print(f"{name + ', ' + what:<44}{t_env * 1e6:>10.2f}{t_env / t_raw:>8.2f}{t_env / base:>12.2f}")
+    print("target: this tree's zero-action step <= 1.25 x the commit's")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--steps", type=int, default=20000, help="sets the vector envs' step counts")
     parser.add_argument("--quick", action="store_true", help="fewer arm counts (N = 1, 64)")
     parser.add_argument("--rounds", type=int, default=20, help="interleaved rounds of the single envs (fastest kept)")
     parser.add_argument("--round-steps", type=int, default=2000, help="env steps of a round of the single envs")
+    parser.add_argument("--against", metavar="COMMIT", help="the single env against COMMIT's, side by side")
+    parser.add_argument("--serve", action="store_true", help=argparse.SUPPRESS)  # --against's worker
     args = parser.parse_args()
+    if args.serve:
+        return serve(args.round_steps)
+    if args.against:
+        return against(args.against, args.round_steps, args.rounds)
     t_single, t_raw, t_reacher, t_reacher_raw = single_costs(args.round_steps, args.rounds)
     print(f"raw mj_step of the SCARA: {t_raw * 1e6:.2f} µs\n")
     print(f"{'env':<52}{'µs / arm-step':>14}{'÷ raw':>8}")

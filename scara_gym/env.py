@@ -37,7 +37,6 @@ from scara_gym.tracking import (
     REFERENCE_PARTS,
     Tracking,
     info_of_one,
-    observation,
     observation_bounds,
     observe,
 )
@@ -146,6 +145,7 @@ class ScaraTrackEnv(gym.Env):
         self._noise = (_noise_std(position_noise, "position_noise"), _noise_std(velocity_noise, "velocity_noise"))
         self._noisy = self._noise != (0.0, 0.0)  # (a plain bool: read at every step)
         self._measured = np.zeros((1, 8))  # the measured (q, q̇) of the last observation
+        self._stds, self._failed = np.array(self._noise), np.zeros(1, dtype=np.int64)
         path = _trajectory(trajectory, self.params)
         self.disturbances = disturbances.check(torque_delay, torque_noise, param_randomization, force_pulse,
                                                pick_place, path)
@@ -161,6 +161,7 @@ class ScaraTrackEnv(gym.Env):
                                       max_position_error, max_orientation_error)
         self.inner_controller = _inner(inner_controller)
         self.residual_scale, self.residual = _residual(residual_scale, self.params)
+        self._effort = self.params.effort  # τ_max (4,), read at every step
         self.render_mode = _render_mode(render_mode, self.metadata["render_modes"])
         self.width, self.height = _image_size(width, "width"), _image_size(height, "height")
         self.model = mjcf.load_model(self.params)
@@ -316,7 +317,7 @@ class ScaraTrackEnv(gym.Env):
 
     def _step_open(self, a: np.ndarray, at_limit: bool) -> tuple[int, int]:
         """τ = a·τ_max held for the control period; returns (failure code, saturated physics steps)."""
-        self._tau = tau = a * self.params.effort
+        self._tau = tau = a * self._effort
         if self._per_step:
             for _ in range(self.substeps):
                 self._tau = self._physics_step(tau)
@@ -338,7 +339,7 @@ class ScaraTrackEnv(gym.Env):
                 u = inner(np.array([t]), self._q_row.copy(), self._qd_row.copy())
             else:
                 u = inner(t, self._qpos.copy(), self._qvel.copy())
-            tau, hit, bad = actuation.inner_torque(u, residual, self.params.effort, 1)
+            tau, hit, bad = actuation.inner_torque(u, residual, self._effort, 1)
             self._tau = tau
             if bad[0]:
                 return NONFINITE_TORQUE, saturated
@@ -382,10 +383,10 @@ class ScaraTrackEnv(gym.Env):
         ep, k = self.episode, self._k
         warned = _TRUE if self._warnings() != self._bad_qacc else _FALSE
         noise = self.np_random.normal(0.0, 1.0, (1, 8)) if self._noisy else None
-        out = observe(self.tracking, self._q_row, self._qd_row, ep.reference[k:k + 1], a,
-                      np.array([failed], dtype=np.int64), self._tau, warned, _TRUE, noise, self._noise,
-                      _TRUE, self._measured)
-        obs = observation(out, self.obs_bounds)[0]
+        self._failed[0] = failed
+        out = observe(self.tracking, self._q_row, self._qd_row, ep.reference[k:k + 1], a, self._failed, self._tau,
+                      warned, _TRUE, noise, self._stds, _TRUE, self._measured)
+        obs = out.obs[0]
         info = info_of_one(out, ep.start_time + k * self.control_dt, (clipped, self._clip_count, saturated),
                            (ep.payload_mass, ep.friction_scale, self._carrying))
         if self._trace is not None and k % self._trace_every == 0:

@@ -189,6 +189,11 @@ class Tracking:
         c.flags.writeable = False
         return c
 
+    @cached_property
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """(low, high) of the observation (float32, (41,)): :func:`observation_bounds` of the robot."""
+        return observation_bounds(self.params)
+
 
 #: The columns of :attr:`Tracking.constants`.
 A1, A2, D0, W_POSITION, W_ORIENTATION, W_EFFORT, INV_POSITION_SCALE, INV_ORIENTATION_SCALE, MAX_POSITION, \
@@ -275,28 +280,35 @@ def _observe_arm(i, q_true, qd_true, ref, action, failed, tau, warned, stepped, 
 
 @jit
 def _observe(q_true, qd_true, ref, action, failed, tau, warned, stepped, noise, stds, draw, memory, c, buf, scalars,
-             code):
+             code, obs, low, high):
     for i in range(q_true.shape[0]):
         _observe_arm(i, q_true, qd_true, ref, action, failed, tau, warned, stepped, noise, stds, draw, memory, c,
                      buf, scalars, code)
+        ended = code[i] != 0  # the last observation of a diverged arm stays inside the box
+        for j in range(obs.shape[1]):
+            v = np.float32(buf[i, j])
+            obs[i, j] = min(max(v, low[j]), high[j]) if ended else v
 
 
 _NONE = np.zeros((0, 8))  # "no action" / "no measurement noise" (a row count of 0)
+_NO_NOISE = np.zeros(2)
 
 
 @dataclass
 class Observed:
     """What one step (or a reset) gives N arms: the float64 buffer (N, :data:`RECORD_SIZE`) laid out as
-    :data:`RECORD_SLICES`, the scalars (N, 5) (:data:`POSITION_ERROR` …) and the termination codes (N,)."""
+    :data:`RECORD_SLICES`, the scalars (N, 5) (:data:`POSITION_ERROR` …), the termination codes (N,) and the
+    float32 observations (N, 41), clipped to the observation bounds where the episode terminated."""
 
     buffer: np.ndarray
     scalars: np.ndarray
     code: np.ndarray
+    obs: np.ndarray
 
 
 def observe(task: Tracking, q_true: np.ndarray, qd_true: np.ndarray, reference: np.ndarray,
             action: np.ndarray | None, failed: np.ndarray, tau: np.ndarray, warned: np.ndarray,
-            stepped: np.ndarray, noise: np.ndarray | None = None, stds: tuple[float, float] = (0.0, 0.0),
+            stepped: np.ndarray, noise: np.ndarray | None = None, stds: np.ndarray = _NO_NOISE,
             draw: np.ndarray | None = None, memory: np.ndarray | None = None) -> Observed:
     """Reward terms and termination of N arms at their true states (N, 4), the pose and error of their measured
     (q, q̇) against their reference rows (N, 25), after ``action`` (N, 4) clipped to [−1, 1] (None at reset: no
@@ -309,22 +321,14 @@ def observe(task: Tracking, q_true: np.ndarray, qd_true: np.ndarray, reference: 
     ``memory`` (N, 8); the others report what ``memory`` holds. The one definition of the task's observation,
     reward and termination."""
     n = len(q_true)
-    out = Observed(np.empty((n, RECORD_SIZE)), np.empty((n, _SCALARS)), np.empty(n, dtype=np.int64))
+    out = Observed(np.empty((n, RECORD_SIZE)), np.empty((n, _SCALARS)), np.empty(n, dtype=np.int64),
+                   np.empty((n, OBSERVATION_SIZE), dtype=np.float32))
     if noise is None:
         noise, draw, memory = _NONE, stepped, _NONE
+    low, high = task.bounds
     _observe(q_true, qd_true, reference, _NONE if action is None else action, failed, tau, warned, stepped, noise,
-             np.array(stds), draw, memory, task.constants, out.buffer, out.scalars, out.code)
+             stds, draw, memory, task.constants, out.buffer, out.scalars, out.code, out.obs, low, high)
     return out
-
-
-def observation(out: Observed, bounds: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
-    """The float32 observations (N, 41), clipped to ``bounds`` where the episode terminated (the last observation
-    of a diverged arm stays inside the box)."""
-    obs = out.buffer[:, :OBSERVATION_SIZE].astype(np.float32)
-    ended = out.code != 0
-    if ended.any():
-        obs[ended] = np.clip(obs[ended], bounds[0], bounds[1])
-    return obs
 
 
 #: info's arrays as slices of the buffer

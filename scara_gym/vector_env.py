@@ -40,7 +40,6 @@ from scara_gym.tracking import (
     REWARD_EFFORT,
     REWARD_ORIENTATION,
     REWARD_POSITION,
-    observation,
     observe,
 )
 from scara_gym.tracking import info as tracking_info
@@ -343,19 +342,22 @@ class ScaraTrackVectorEnv(VectorEnv):
         draw = stepped | fresh  # an arm standing still after its end keeps its last measurement
         noise = self._noise(draw) if arm.noisy else None
         out = observe(arm.tracking, self._qpos, self._qvel, self._reference_rows(), a, failed, self._tau, warned,
-                      stepped, noise, (arm.position_noise, arm.velocity_noise), draw, self._measured)
+                      stepped, noise, arm._stds, draw, self._measured)
         s, clip_count = out.scalars, self._clip_count.copy()
         reward = s[:, REWARD_POSITION] + s[:, REWARD_ORIENTATION] + s[:, REWARD_EFFORT]
         if not stepped.all():  # arms that were reset or stand still: nothing applied, nothing earned
             still = ~stepped & ~fresh  # ended and not reset ("disabled" autoreset): they keep their last outcome
             out.code[:] = np.where(still, self._last_code, out.code)
+            kept = still & (out.code != 0)  # their observation clipped as when they ended
+            if kept.any():
+                out.obs[kept] = np.clip(out.obs[kept], *arm.tracking.bounds)
             reward = np.where(stepped, reward, 0.0)
             s[~(stepped | fresh), REWARD_POSITION:REWARD_EFFORT] = 0.0
             s[~stepped, REWARD_EFFORT] = 0.0
             out.buffer[~stepped, _TAU] = 0.0
             clipped, saturated = np.where(stepped, clipped, 0), np.where(stepped, saturated, 0)
         self._last_code = out.code
-        obs = observation(out, arm.obs_bounds)
+        obs = out.obs
         per_arm = self._per_arm
         info = tracking_info(out, per_arm["start"] + self._k * self.dt, (clipped, clip_count, saturated),
                              (per_arm["payload"].copy(), per_arm["friction"].copy(), self._carrying.copy()))

@@ -16,7 +16,6 @@ parameters, a force pulse on the tool), all off by default: :mod:`scara_gym.dist
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -28,10 +27,10 @@ from gymnasium import spaces
 
 from scara_gym import actuation, disturbances, episode, mjcf
 from scara_gym.params import ScaraParams
+from scara_gym.plant import Plant
 from scara_gym.task import InnerController, Task
 from scara_gym.tracking import (
     INFO_KEYS,
-    NONFINITE_TORQUE,
     OBSERVATION_PARTS,
     OBSERVATION_SLICES,
     REFERENCE_PARTS,
@@ -49,12 +48,6 @@ MAX_IMAGE_SIZE = 4096  #: px, per side of a rendered image
 #: Largest std of the measurement noise on q [rad, m] and q̇ [rad/s, m/s]: 10 σ stays inside the observation box's
 #: margin around the joint and velocity limits (0.5 rad or m; half the slowest velocity limit, 0.75 m/s)
 MAX_MEASUREMENT_NOISE = 0.05
-#: MuJoCo's warnings that mean it reset or zeroed something of the simulation: the episode has diverged.
-DIVERGENCE_WARNINGS = (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL,
-                       mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADCTRL)
-_DIVERGENCE = slice(int(DIVERGENCE_WARNINGS[0]), int(DIVERGENCE_WARNINGS[-1]) + 1)
-assert list(range(64))[_DIVERGENCE] == [int(w) for w in DIVERGENCE_WARNINGS]  # one contiguous run of MjData.warning
-
 __all__ = ["INFO_KEYS", "KWARG_DOCS", "OBSERVATION_PARTS", "REFERENCE_PARTS", "ScaraTrackEnv"]
 
 #: Every constructor kwarg with its meaning (docs/env.md's table is generated from this and the signature).
@@ -164,19 +157,10 @@ class ScaraTrackEnv(gym.Env):
         self._effort = self.params.effort  # τ_max (4,), read at every step
         self.render_mode = _render_mode(render_mode, self.metadata["render_modes"])
         self.width, self.height = _image_size(width, "width"), _image_size(height, "height")
-        self.model = mjcf.load_model(self.params)
-        self.data = mujoco.MjData(self.model)
+        self.plant = Plant(self.params, self.disturbances, 1)
+        self._law = _law(self.inner_controller)
         self._bind_views()
         self.camera = _camera(camera, self.model)
-        self._model_payload, self._model_friction = self.payload_mass, 1.0  # what self.model holds now
-        self._drive = disturbances.Drive(1, self.disturbances.delay_steps,
-                                         disturbances.noise_std(self.disturbances, self.params),
-                                         self.params.effort) if self.disturbances.drive else None
-        self._wrist = self.model.body("wrist").id
-        self._per_step = self.disturbances.per_physics_step  # (a plain bool: read at every physics step)
-        self._scratch: mujoco.MjData | None = None  # mj_setConst's scratch space for a payload picked mid-episode
-        self._step = 0  # the physics step of the current state (path time / 1 ms)
-        self._carrying = True
         self.action_space = spaces.Box(-1.0, 1.0, shape=(4,), dtype=np.float32)
         self.observation_structure = {name: size for name, size, _ in OBSERVATION_PARTS}
         self.obs_bounds = observation_bounds(self.params)
@@ -248,20 +232,11 @@ class ScaraTrackEnv(gym.Env):
         options = episode.check_options(options, self.settings)
         super().reset(seed=seed)
         ep = episode.draw(self.settings, self.np_random, options, self._references)
-        self._step, self._carrying = ep.first_step, ep.carrying(ep.first_step)
-        self._set_model(ep)
-        mujoco.mj_resetData(self.model, self.data)
-        self.data.qpos[:] = ep.q0
-        self.data.qvel[:] = ep.qd0
-        self.data.time = ep.start_time
-        mujoco.mj_forward(self.model, self.data)
-        if self._drive is not None:
-            self._drive.reset(_ARM, [ep.noise_seed])
+        self.plant.reset(_ARM, [ep])
         if self.inner_controller is not None:
             self.inner_controller.reset([ep.controller_task] if _batched(self.inner_controller)
                                         else ep.controller_task)
         self.episode, self.task = ep, ep.task
-        self._bad_qacc = self._warnings()
         self._clip_count = 0
         self._tau = np.zeros((1, 4))
         self._trace = [] if self.render_mode is not None else None
@@ -295,100 +270,39 @@ class ScaraTrackEnv(gym.Env):
         return obs, reward, terminated, truncated, info
 
     # ---- simulation ----
-    def _set_model(self, ep: episode.Episode) -> None:
-        """Write the episode's payload (0 until a pick), friction factor and randomised robot into the compiled
-        model (the payload and friction only when they change)."""
-        payload, friction = ep.payload_mass if self._carrying else 0.0, ep.friction_scale
-        if ep.robot is not None:
-            mjcf.set_robot(self.model, ep.robot.with_payload(payload), friction, self.data)
-            self._model_payload, self._model_friction = payload, math.nan  # the damping is no longer nominal
-            return
-        if payload != self._model_payload:
-            mjcf.set_payload(self.model, self.params.with_payload(payload), self.data)
-            self._model_payload = payload
-        if friction != self._model_friction:
-            self.model.dof_damping[:] = self.params.viscous * friction
-            self._model_friction = friction
+    @property
+    def model(self) -> mujoco.MjModel:
+        """The MuJoCo model (the plant's: its payload and friction are this episode's)."""
+        return self.plant.model
 
-    def _warnings(self) -> int:
-        """MuJoCo's count of the warnings after which the simulation is no longer the robot's (it resets a bad
-        state itself): :data:`DIVERGENCE_WARNINGS`."""
-        return sum(self._warning_counts.tolist())
+    @property
+    def data(self) -> mujoco.MjData:
+        """The MuJoCo state of the arm."""
+        return self.plant.data
 
     def _step_open(self, a: np.ndarray, at_limit: bool) -> tuple[int, int]:
         """τ = a·τ_max held for the control period; returns (failure code, saturated physics steps)."""
-        self._tau = tau = a * self._effort
-        if self._per_step:
-            for _ in range(self.substeps):
-                self._tau = self._physics_step(tau)
-        else:
-            self._ctrl[:] = tau[0]
-            mujoco.mj_step(self.model, self.data, self.substeps)
-            self._step += self.substeps
+        self._tau = self.plant.hold(a * self._effort, self.substeps)
         return 0, self.substeps if at_limit else 0
 
     def _step_inner(self, a: np.ndarray) -> tuple[int, int]:
         """The inner controller plus the residual at every physics step."""
-        residual, inner = a * self.residual, self.inner_controller
-        batched = _batched(inner)
-        t0 = self.episode.start_time + self._k * self.control_dt
-        saturated = 0
-        for sub in range(self.substeps):
-            t = t0 + sub * PHYSICS_DT
-            if batched:
-                u = inner(np.array([t]), self._q_row.copy(), self._qd_row.copy())
-            else:
-                u = inner(t, self._qpos.copy(), self._qvel.copy())
-            tau, hit, bad = actuation.inner_torque(u, residual, self._effort, 1)
-            self._tau = tau
-            if bad[0]:
-                return NONFINITE_TORQUE, saturated
-            saturated += bool(hit[0])
-            if self._per_step:
-                self._tau = self._physics_step(tau)
-                continue
-            self._ctrl[:] = tau[0]
-            mujoco.mj_step(self.model, self.data)
-            self._step += 1
-        return 0, saturated
-
-    def _physics_step(self, tau: np.ndarray) -> np.ndarray:
-        """One 1 ms physics step of the commanded torque ``tau`` (1, 4) through the disturbances (the drive, the
-        force pulse, the payload's pick or place after the step); returns the torque applied (1, 4)."""
-        d, step = self.disturbances, self._step
-        if self._drive is not None:
-            tau = self._drive(tau)
-        if d.force_pulse is not None:
-            on = disturbances.active(d.force_pulse.start, d.force_pulse.stop, step)
-            self.data.xfrc_applied[self._wrist, :3] = d.force_pulse.force if on else (0.0, 0.0, 0.0)
-        self._ctrl[:] = tau[0]
-        mujoco.mj_step(self.model, self.data)
-        self._step = step + 1
-        if self.episode.carry is not None and self.episode.carrying(self._step) != self._carrying:
-            self._pick_or_place()
-        return tau
-
-    def _pick_or_place(self) -> None:
-        """The payload is picked up or put down: its mass and inertia into the model (MuJoCo's constants with
-        a scratch MjData, so the state is untouched)."""
-        self._carrying = not self._carrying
-        payload = self.episode.payload_mass if self._carrying else 0.0
-        if self._scratch is None:
-            self._scratch = mujoco.MjData(self.model)
-        mjcf.set_payload(self.model, self.params.with_payload(payload), self._scratch)
-        self._model_payload = payload
+        t0 = np.array([self.episode.start_time + self._k * self.control_dt])
+        self._failed[0] = 0
+        saturated = self.plant.run_law(self._law, a * self.residual, t0, self.substeps, None, self._failed, self._tau)
+        return int(self._failed[0]), int(saturated[0])
 
     def _observe(self, a, clipped: int, saturated: int, failed: int):
         """(obs, info) of the current state: :func:`scara_gym.tracking.observe` for N = 1."""
         ep, k = self.episode, self._k
-        warned = _TRUE if self._warnings() != self._bad_qacc else _FALSE
+        warned = self.plant.warned()
         noise = self.np_random.normal(0.0, 1.0, (1, 8)) if self._noisy else None
         self._failed[0] = failed
         out = observe(self.tracking, self._q_row, self._qd_row, ep.reference[k:k + 1], a, self._failed, self._tau,
                       warned, _TRUE, noise, self._stds, _TRUE, self._measured)
         obs = out.obs[0]
         info = info_of_one(out, ep.start_time + k * self.control_dt, (clipped, self._clip_count, saturated),
-                           (ep.payload_mass, ep.friction_scale, self._carrying))
+                           (ep.payload_mass, ep.friction_scale, bool(self.plant.carrying[0])))
         if self._trace is not None and k % self._trace_every == 0:
             self._trace.append(info["x"][:3])
         return obs, info
@@ -436,7 +350,7 @@ class ScaraTrackEnv(gym.Env):
     def __getstate__(self):
         state = self.__dict__.copy()
         state["_renderer"] = None  # GL contexts do not travel; rebuilt lazily (the viewer drops its window itself)
-        for name in _VIEWS:  # views of self.data: bound again to the unpickled data
+        for name in _VIEWS:  # views of the plant's state: bound again to the unpickled plant
             del state[name]
         return state
 
@@ -445,16 +359,14 @@ class ScaraTrackEnv(gym.Env):
         self._bind_views()
 
     def _bind_views(self) -> None:
-        """The arrays of ``self.data`` read or written at every step, as views held once (:data:`_VIEWS`)."""
-        d = self.data
-        self._qpos, self._qvel, self._ctrl = d.qpos, d.qvel, d.ctrl
-        self._q_row, self._qd_row = d.qpos.reshape(1, 4), d.qvel.reshape(1, 4)  # views: one arm's (1, 4) rows
-        self._warning_counts = d.warning.number[_DIVERGENCE]
+        """The plant's (1, 4) state rows read at every step, held once (:data:`_VIEWS`)."""
+        self._q_row, self._qd_row = self.plant.qpos, self.plant.qvel
+        self._tau = np.zeros((1, 4)) if not hasattr(self, "_tau") else self._tau
 
 
-_VIEWS = ("_qpos", "_qvel", "_ctrl", "_q_row", "_qd_row", "_warning_counts")
-_TRUE, _FALSE = np.ones(1, dtype=bool), np.zeros(1, dtype=bool)  # one arm's flags (read-only use)
-_ARM = np.zeros(1, dtype=np.int64)  # the single env's arm index for the (N = 1) drive
+_VIEWS = ("_q_row", "_qd_row")
+_ARM = np.zeros(1, dtype=np.int64)  # the single env's arm index in its plant (N = 1)
+_TRUE = np.ones(1, dtype=bool)  # its one arm stepped, and draws its measurement
 
 
 def substeps(control_dt: float) -> int:
@@ -504,6 +416,14 @@ def _inner(controller):
     if controller is not None and not isinstance(controller, InnerController):
         raise ValueError("inner_controller must have reset(task) and __call__(t, q, qd) -> tau")
     return controller
+
+
+def _law(controller):
+    """The inner controller as a law of N arms, τ(t (N,), q (N, 4), q̇ (N, 4)): itself when batched, else called
+    with arm 0's time and (4,) state (the single env's one arm)."""
+    if controller is None or _batched(controller):
+        return controller
+    return lambda t, q, qd: controller(float(t[0]), q[0], qd[0])
 
 
 def _residual(scale, params: ScaraParams) -> tuple[float | tuple, np.ndarray]:

@@ -25,17 +25,15 @@ from __future__ import annotations
 from typing import Any
 
 import gymnasium as gym
-import mujoco
-import mujoco.batch
 import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from scara_gym import actuation, disturbances, episode, mjcf
-from scara_gym.env import DIVERGENCE_WARNINGS, PHYSICS_DT, ScaraTrackEnv, _batched
+from scara_gym import actuation, episode
+from scara_gym.env import ScaraTrackEnv, _batched
+from scara_gym.plant import Plant
 from scara_gym.tracking import (
     INFO_KEYS,
-    NONFINITE_TORQUE,
     RECORD_SLICES,
     REWARD_EFFORT,
     REWARD_ORIENTATION,
@@ -83,7 +81,7 @@ class ScaraTrackVectorEnv(VectorEnv):
         self.single_action_space = self.arm.action_space
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
-        self._build_batch()
+        self.plant = Plant(self.arm.params, self.arm.disturbances, self.num_envs, self.nthread)
         n = self.num_envs
         self._rngs: list[np.random.Generator | None] = [None] * n
         self.episodes: list[episode.Episode | None] = [None] * n
@@ -91,18 +89,11 @@ class ScaraTrackVectorEnv(VectorEnv):
         self._n_steps = np.zeros(n, dtype=np.int64)
         self._clip_count = np.zeros(n, dtype=np.int64)
         self._tau = np.zeros((n, 4))
-        self._bad_qacc = np.zeros(n, dtype=np.int64)
         self._ended = np.ones(n, dtype=bool)
         self._last_code = np.zeros(n, dtype=np.int64)  # each arm's last termination code
         self._measured = np.zeros((n, 8))  # each arm's last measured (q, q̇), with measurement noise
         self._started = False
         self._masks = {"_" + k: np.ones(n, dtype=bool) for k, _ in INFO_KEYS}
-        d = self.arm.disturbances
-        self._drive = disturbances.Drive(n, d.delay_steps, disturbances.noise_std(d, self.arm.params),
-                                         self.arm.params.effort) if d.drive else None
-        self._step = np.zeros(n, dtype=np.int64)  # each arm's physics step (path time / 1 ms)
-        self._carrying = np.ones(n, dtype=bool)
-        self._carry = np.zeros((n, 2), dtype=np.int64)  # each arm's [pick, place) physics steps (pick_place)
         self._references = episode.ReferenceCache(size=max(8, min(n, 64)))
 
     @property
@@ -113,52 +104,6 @@ class ScaraTrackVectorEnv(VectorEnv):
     @property
     def inner_controller(self):
         return self.arm.inner_controller
-
-    # ---- MuJoCo's batch ----
-    def _build_batch(self) -> None:
-        model = self.arm.model
-        self.batch = mujoco.batch.Batch(model, self.num_envs, nthread=self.nthread)
-        self._qpos, self._qvel = self.batch.bind("qpos"), self.batch.bind("qvel")
-        self._ctrl, self._time = self.batch.bind("ctrl"), self.batch.bind("time")
-        self._body_mass, self._body_inertia = self.batch.expand("body_mass"), self.batch.expand("body_inertia")
-        self._damping = self.batch.expand("dof_damping")
-        d = self.arm.disturbances
-        self._armature = _per_arm_field(self.batch, "dof_armature", "param_randomization") \
-            if d.param_randomization > 0 else None
-        self._xfrc = _per_arm_field(self.batch, "xfrc_applied", "force_pulse") if d.force_pulse is not None else None
-        self._warning_numbers = [int(w) for w in DIVERGENCE_WARNINGS]
-
-    def _warnings(self) -> np.ndarray:
-        return self.batch.warning[:, self._warning_numbers, 1].sum(axis=1).astype(np.int64)
-
-    def _set_models(self, ids: np.ndarray) -> None:
-        """Each reset arm's payload (0 until a pick), friction factor and randomised robot into its own model
-        fields (the values :meth:`ScaraTrackEnv._set_model` writes)."""
-        params, model = self.arm.params, self.arm.model
-        for i in ids.tolist():
-            ep = self.episodes[i]
-            payload = ep.payload_mass if self._carrying[i] else 0.0
-            if ep.robot is not None:
-                robot = ep.robot.with_payload(payload)
-                bids, masses, inertias = mjcf.body_fields(model, robot)
-                self._body_mass[i, bids], self._body_inertia[i, bids] = masses, inertias
-                self._armature[i] = robot.armature
-                self._damping[i] = robot.viscous * ep.friction_scale
-                continue
-            bid, mass, inertia = mjcf.payload_fields(model, params.with_payload(payload))
-            self._body_mass[i, bid] = mass
-            self._body_inertia[i, bid] = inertia
-            self._damping[i] = params.viscous * ep.friction_scale
-        self.batch.set_const(ids)
-
-    def _set_payloads(self, ids: np.ndarray) -> None:
-        """Arms ``ids`` picked up or put down their payload (``self._carrying``): its mass into their models."""
-        for i in ids.tolist():
-            payload = self.episodes[i].payload_mass if self._carrying[i] else 0.0
-            bid, mass, inertia = mjcf.payload_fields(self.arm.model, self.arm.params.with_payload(payload))
-            self._body_mass[i, bid] = mass
-            self._body_inertia[i, bid] = inertia
-        self.batch.set_const(ids)
 
     # ---- reset ----
     def reset(self, *, seed: int | list[int] | None = None, options: dict[str, Any] | None = None):
@@ -199,24 +144,13 @@ class ScaraTrackVectorEnv(VectorEnv):
             return
         self._ended[ids] = True  # a reset that fails leaves these arms needing a reset
         for i in ids.tolist():
-            ep = self.episodes[i] = episode.draw(self.arm.settings, self._rngs[i], options[i], self._references)
-            self._step[i] = ep.first_step
-            self._carrying[i] = ep.carrying(ep.first_step)
-            self._carry[i] = ep.carry if ep.carry is not None else (0, 0)
-        self._set_models(ids)
-        if self._drive is not None:
-            self._drive.reset(ids, [self.episodes[i].noise_seed for i in ids.tolist()])
-        self.batch.reset(ids, stage=mujoco.mjtStage.mjSTAGE_NONE)
-        for i in ids.tolist():
-            ep = self.episodes[i]
-            self._qpos[i], self._qvel[i], self._time[i] = ep.q0, ep.qd0, ep.start_time
-        self.batch.forward(ids)
+            self.episodes[i] = episode.draw(self.arm.settings, self._rngs[i], options[i], self._references)
+        self.plant.reset(ids, [self.episodes[i] for i in ids.tolist()])
         inner = self.inner_controller
         if inner is not None:
             tasks = [self.episodes[i].controller_task for i in ids.tolist()]
             full = not self._started or len(ids) == self.num_envs
             inner.reset(tasks, arms=None if full else ids)
-        self._bad_qacc[ids] = self._warnings()[ids]
         self._k[ids] = 0
         self._clip_count[ids] = 0
         self._tau[ids] = 0.0
@@ -268,67 +202,14 @@ class ScaraTrackVectorEnv(VectorEnv):
         return obs, reward, terminated, truncated, info
 
     def _step_open(self, a: np.ndarray, active: np.ndarray, at_limit: np.ndarray) -> np.ndarray:
-        tau = a * self.arm.params.effort
-        self._tau[active] = tau[active]
-        if self.arm._per_step:
-            for _ in range(self.arm.substeps):
-                applied = self._physics_step(tau, active)
-            self._tau[active] = applied[active]
-        else:
-            self._ctrl[:] = np.where(active[:, None], tau, self._ctrl)
-            self._simulate(active, self.arm.substeps)
-            self._step += self.arm.substeps * active
+        applied = self.plant.hold(a * self.arm.params.effort, self.arm.substeps, None if active.all() else active)
+        self._tau[active] = applied[active]
         return self.arm.substeps * (active & at_limit)
 
     def _step_inner(self, a: np.ndarray, active: np.ndarray, failed: np.ndarray) -> np.ndarray:
-        residual, effort = a * self.arm.residual, self.arm.params.effort
         t0 = self._per_arm["start"] + self._k * self.dt
-        saturated = np.zeros(self.num_envs, np.int64)
-        running = active.copy()
-        for sub in range(self.arm.substeps):
-            u = self.inner_controller(t0 + sub * PHYSICS_DT, self._qpos.copy(), self._qvel.copy())
-            tau, hit, bad = actuation.inner_torque(u, residual, effort, self.num_envs)
-            newly = running & bad
-            failed[newly] = NONFINITE_TORQUE
-            self._tau[running] = tau[running]
-            running &= ~bad
-            saturated += running & hit
-            if self.arm._per_step:
-                self._tau[running] = self._physics_step(tau, running)[running]
-                continue
-            self._ctrl[running] = tau[running]
-            self._simulate(running, 1)
-            self._step += running
-        return saturated
-
-    def _physics_step(self, tau: np.ndarray, arms: np.ndarray) -> np.ndarray:
-        """One 1 ms physics step of ``arms`` with the commanded torques ``tau`` (N, 4) through the disturbances
-        (as :meth:`ScaraTrackEnv._physics_step`); returns the torques applied (N, 4)."""
-        d, ids = self.arm.disturbances, np.flatnonzero(arms)
-        if self._drive is not None:
-            tau = self._drive(tau, None if len(ids) == self.num_envs else ids)
-        if d.force_pulse is not None:
-            on = disturbances.active(d.force_pulse.start, d.force_pulse.stop, self._step[ids])
-            self._xfrc[ids, self.arm._wrist, :3] = np.where(on[:, None], d.force_pulse.force, 0.0)
-        self._ctrl[ids] = tau[ids]
-        self._simulate(arms, 1)
-        self._step[ids] += 1
-        if d.pick_place is not None:
-            now = disturbances.active(self._carry[ids, 0], self._carry[ids, 1], self._step[ids])
-            changed = ids[now != self._carrying[ids]]
-            if len(changed):
-                self._carrying[changed] = ~self._carrying[changed]
-                self._set_payloads(changed)
-        return tau
-
-    def _simulate(self, arms: np.ndarray, nstep: int) -> None:
-        ids = None if arms.all() else np.flatnonzero(arms)
-        if ids is not None and len(ids) == 0:
-            return
-        try:
-            self.batch.step(ids, nstep=nstep)
-        except mujoco.batch.SimulationError as exc:  # MuJoCo raised in some arms: they diverged
-            self._bad_qacc[exc.ids] = -1
+        return self.plant.run_law(self.inner_controller, a * self.arm.residual, t0, self.arm.substeps,
+                                  None if active.all() else active, failed, self._tau)
 
     # ---- observe ----
     def _observe(self, a, clipped, saturated, failed):
@@ -338,10 +219,11 @@ class ScaraTrackVectorEnv(VectorEnv):
 
     def _outcome(self, a, clipped, saturated, failed, stepped: np.ndarray):
         arm, fresh = self.arm, self._fresh
-        warned = self._warnings() != self._bad_qacc
+        warned = self.plant.warned()
         draw = stepped | fresh  # an arm standing still after its end keeps its last measurement
         noise = self._noise(draw) if arm.noisy else None
-        out = observe(arm.tracking, self._qpos, self._qvel, self._reference_rows(), a, failed, self._tau, warned,
+        out = observe(arm.tracking, self.plant.qpos, self.plant.qvel, self._reference_rows(), a, failed, self._tau,
+                      warned,
                       stepped, noise, arm._stds, draw, self._measured)
         s, clip_count = out.scalars, self._clip_count.copy()
         reward = s[:, REWARD_POSITION] + s[:, REWARD_ORIENTATION] + s[:, REWARD_EFFORT]
@@ -360,7 +242,7 @@ class ScaraTrackVectorEnv(VectorEnv):
         obs = out.obs
         per_arm = self._per_arm
         info = tracking_info(out, per_arm["start"] + self._k * self.dt, (clipped, clip_count, saturated),
-                             (per_arm["payload"].copy(), per_arm["friction"].copy(), self._carrying.copy()))
+                             (per_arm["payload"].copy(), per_arm["friction"].copy(), self.plant.carrying.copy()))
         terminated = (out.code != 0) & stepped
         truncated = ~terminated & stepped & (self._k >= self._n_steps)
         self._trace_arm0(info["x"])
@@ -385,45 +267,11 @@ class ScaraTrackVectorEnv(VectorEnv):
         if self.render_mode is None:
             gym.logger.warn("render() called with render_mode=None")
             return None
-        self.batch.get_data(0, self.arm.data)
-        mujoco.mj_forward(self.arm.model, self.arm.data)
+        self.plant.copy_arm(0, self.arm.data)
         return self.arm._render_rgb()
 
     def close(self, **kwargs: Any) -> None:
         self.arm.close()
-
-    # ---- pickling: MuJoCo's batch is rebuilt from its state rows and per-arm model fields ----
-    def __getstate__(self):
-        state = {k: v for k, v in self.__dict__.items() if not k.startswith(("batch", "_qpos", "_qvel", "_ctrl",
-                                                                             "_time", "_body", "_damping",
-                                                                             "_armature", "_xfrc"))}
-        state["_rows"] = (self.batch.state.copy(), self._body_mass.copy(), self._body_inertia.copy(),
-                          self._damping.copy(), None if self._armature is None else self._armature.copy())
-        return state
-
-    def __setstate__(self, state):
-        rows, mass, inertia, damping, armature = state.pop("_rows")
-        self.__dict__.update(state)
-        self._build_batch()
-        self._body_mass[:], self._body_inertia[:], self._damping[:] = mass, inertia, damping
-        if armature is not None:
-            self._armature[:] = armature
-        self.batch.set_const()
-        self.batch.state[:] = rows
-
-
-def _per_arm_field(batch: mujoco.batch.Batch, name: str, kwarg: str) -> np.ndarray:
-    """The live (N, …) per-arm values of a model field (``expand``) or a data field (``bind``) that ``kwarg``
-    needs per arm; ``ValueError`` naming both if this MuJoCo's batch cannot give it per simulation."""
-    if name in mujoco.batch.MODEL_FIELDS:
-        return batch.expand(name)
-    if name in mujoco.batch.DATA_FIELDS:
-        field = batch.bind(name)
-        if field.flags.writeable:
-            return field
-    raise ValueError(f"{kwarg} needs a per-arm {name}, which this MuJoCo's batch (mujoco.batch) cannot give per "
-                     "simulation; use the single env for it")
-
 
 def _threads(value) -> int:
     if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 0:

@@ -110,7 +110,7 @@ def test_defaults_off_leave_every_number_as_before_the_disturbances(case, kind, 
 
 def test_defaults_draw_nothing_and_carry_always():
     env = ScaraTrackEnv()
-    assert not env.disturbances.per_physics_step and env._drive is None
+    assert not env.disturbances.per_physics_step and env.plant.drive is None
     _, info = env.reset(seed=0)
     assert info["carrying"] is True and env.episode.carry is None and env.episode.robot is None
 
@@ -148,10 +148,10 @@ def test_a_reset_path_without_the_stop_points_is_refused_before_anything_changes
         env.reset(options={"trajectory": short_path()})
     venv = ScaraTrackVectorEnv(2, pick_place=(3, 13))
     venv.reset(seed=0)
-    before = venv.batch.state.copy()
+    before = venv.plant.batch.state.copy()
     with pytest.raises(ValueError, match="point 13 is not a stop point"):
         venv.reset(options={"trajectory": [None, short_path()]})
-    np.testing.assert_array_equal(venv.batch.state, before)
+    np.testing.assert_array_equal(venv.plant.batch.state, before)
 
 
 # ---- pick and place ----
@@ -351,7 +351,7 @@ def test_randomised_parameters_are_in_mujocos_model_within_20_percent_per_episod
     assert not np.array_equal(draws[0]["mass"], draws[1]["mass"])  # per episode
     venv = ScaraTrackVectorEnv(3, param_randomization=r)
     venv.reset(seed=0)
-    arms = [_model_arrays(venv.batch.get_model(i)) for i in range(3)]
+    arms = [_model_arrays(venv.plant.batch.get_model(i)) for i in range(3)]
     for k in nominal:
         np.testing.assert_array_equal(arms[0][k], draws[0][k])  # arm 0, seed 0 = the single env, seed 0
         np.testing.assert_array_equal(arms[1][k], draws[1][k])
@@ -408,7 +408,7 @@ def test_the_vector_env_pushes_every_arm_in_its_own_xfrc_applied_row():
     venv = ScaraTrackVectorEnv(2, force_pulse=(0.0, 0.002, (10.0, 0.0, 0.0)))
     obs, _ = venv.reset(seed=0)
     wrist = venv.arm.model.body("wrist").id
-    xfrc = venv.batch.bind("xfrc_applied")
+    xfrc = venv.plant.batch.bind("xfrc_applied")
     venv.step(pd(obs))
     np.testing.assert_array_equal(xfrc[:, wrist, 0], [10.0, 10.0])
     venv.reset(options={"reset_mask": np.array([False, True])})  # arm 1 starts over, its push is again ahead

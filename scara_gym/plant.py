@@ -1,0 +1,275 @@
+"""The plant: N arms of one MuJoCo model, what the robot is and meets, apart from the task (dm_control's Physics).
+
+One class for the single env (N = 1) and the vector env (N arms): the state views ((N, …) arrays bound once), each
+arm's model fields (its payload, friction factor and randomised robot), the per-step disturbances between the
+commanded and the applied torque (:mod:`scara_gym.disturbances`: the drive's delay and noise, the force pulse,
+the payload's pick and place), divergence, and pickling. N = 1 steps one ``MjData`` with ``mj_step``; N > 1 steps
+``mujoco.batch.Batch`` (state rows that persist between calls, per-simulation model fields, its own threads): the
+same MuJoCo step, the same bits arm for arm (tests/test_vector_env.py).
+
+A torque law run at every physics step (an inner controller) is called by :meth:`Plant.run_law` with the arms'
+times (N,) and states (N, 4); :mod:`scara_gym.actuation` adds the residual and clips.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+
+import mujoco
+import mujoco.batch
+import numpy as np
+
+from scara_gym import actuation, disturbances, mjcf
+from scara_gym.episode import Episode
+from scara_gym.mjcf import TIMESTEP as PHYSICS_DT
+from scara_gym.params import ScaraParams
+from scara_gym.tracking import NONFINITE_TORQUE
+
+#: MuJoCo's warnings that mean it reset or zeroed something of the simulation: the episode has diverged.
+DIVERGENCE_WARNINGS = (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL,
+                       mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADCTRL)
+_DIVERGENCE = slice(int(DIVERGENCE_WARNINGS[0]), int(DIVERGENCE_WARNINGS[-1]) + 1)
+assert list(range(64))[_DIVERGENCE] == [int(w) for w in DIVERGENCE_WARNINGS]  # one contiguous run of MjData.warning
+#: The live views of the MuJoCo state, bound again after unpickling.
+_VIEWS = ("data", "batch", "qpos", "qvel", "ctrl", "time", "body_mass", "body_inertia", "damping", "armature", "xfrc",
+          "_warning_counts", "_scratch")
+
+Law = Callable[[np.ndarray, np.ndarray, np.ndarray], object]  #: τ(t (N,), q (N, 4), q̇ (N, 4))
+
+
+class Plant:
+    """N SCARA arms of ``params``'s model with the disturbances ``disturbances`` (see the module docstring)."""
+
+    def __init__(self, params: ScaraParams, d: disturbances.Disturbances, n: int, nthread: int = 1) -> None:
+        self.params, self.disturbances, self.n, self.nthread = params, d, int(n), int(nthread)
+        self.model = mjcf.load_model(params)
+        self.wrist = self.model.body("wrist").id
+        self.drive = disturbances.Drive(n, d.delay_steps, disturbances.noise_std(d, params), params.effort) \
+            if d.drive else None
+        self.per_step = d.per_physics_step  #: must the plant act at every physics step (a plain bool)?
+        self.step_index = np.zeros(n, dtype=np.int64)  #: each arm's physics step (path time / 1 ms)
+        self.carrying = np.ones(n, dtype=bool)  #: is the payload on each arm's tool?
+        self.carry = np.zeros((n, 2), dtype=np.int64)  #: each arm's [pick, place) physics steps (pick_place)
+        self.payload = np.zeros(n)  #: each arm's payload mass while carried [kg]
+        self._baseline = np.zeros(n, dtype=np.int64)  # divergence warnings at reset (-1: MuJoCo raised)
+        self._bind()
+
+    # ---- MuJoCo's state and per-arm model fields ----
+    def _bind(self, data: mujoco.MjData | None = None) -> None:
+        """The (N, …) views of the state and of the per-arm model fields (N = 1: of ``data``, a new one if None)."""
+        m, d = self.model, self.disturbances
+        if self.n == 1:
+            self.batch, self.data = None, data if data is not None else mujoco.MjData(m)
+            self._scratch = mujoco.MjData(m)  # mj_setConst's workspace: the live state is never touched
+            self.qpos, self.qvel, self.ctrl = (x.reshape(1, -1) for x in (self.data.qpos, self.data.qvel,
+                                                                          self.data.ctrl))
+            self.time = None
+            self.body_mass, self.body_inertia = m.body_mass[None], m.body_inertia[None]
+            self.damping, self.armature = m.dof_damping[None], m.dof_armature[None]
+            self.xfrc = self.data.xfrc_applied[None]
+            self._warning_counts = self.data.warning.number[_DIVERGENCE]
+            return
+        self.data, self._scratch, self._warning_counts = None, None, None
+        self.batch = b = mujoco.batch.Batch(m, self.n, nthread=self.nthread)
+        self.qpos, self.qvel, self.ctrl, self.time = b.bind("qpos"), b.bind("qvel"), b.bind("ctrl"), b.bind("time")
+        self.body_mass, self.body_inertia, self.damping = b.expand("body_mass"), b.expand("body_inertia"), \
+            b.expand("dof_damping")
+        self.armature = _per_arm_field(b, "dof_armature", "param_randomization") if d.param_randomization > 0 \
+            else None
+        self.xfrc = _per_arm_field(b, "xfrc_applied", "force_pulse") if d.force_pulse is not None else None
+
+    def _set_const(self, ids: np.ndarray) -> None:
+        if self.batch is None:
+            mujoco.mj_setConst(self.model, self._scratch)
+        else:
+            self.batch.set_const(ids)
+
+    def _write_payloads(self, ids: Sequence[int]) -> None:
+        """The payload of arms ``ids`` (``payload`` while carried, else 0) into their model fields."""
+        for i in ids:
+            bid, mass, inertia = mjcf.payload_fields(self.model, self.params.with_payload(
+                float(self.payload[i]) if self.carrying[i] else 0.0))
+            self.body_mass[i, bid] = mass
+            self.body_inertia[i, bid] = inertia
+
+    # ---- episodes ----
+    def reset(self, ids: np.ndarray, episodes: Sequence[Episode]) -> None:
+        """Arms ``ids`` start ``episodes`` (one each): their model fields, drive, initial state and counters."""
+        id_list = ids.tolist()
+        for i, ep in zip(id_list, episodes, strict=True):
+            self.step_index[i] = ep.first_step
+            self.carrying[i] = ep.carrying(ep.first_step)
+            self.carry[i] = ep.carry if ep.carry is not None else (0, 0)
+            self.payload[i] = ep.payload_mass
+            self._write_robot(i, ep)
+        self._set_const(ids)
+        if self.drive is not None:
+            self.drive.reset(ids, [ep.noise_seed for ep in episodes])
+        if self.batch is None:
+            ep = episodes[0]
+            mujoco.mj_resetData(self.model, self.data)
+            self.data.qpos[:], self.data.qvel[:], self.data.time = ep.q0, ep.qd0, ep.start_time
+            mujoco.mj_forward(self.model, self.data)
+        else:
+            self.batch.reset(ids, stage=mujoco.mjtStage.mjSTAGE_NONE)
+            for i, ep in zip(id_list, episodes, strict=True):
+                self.qpos[i], self.qvel[i], self.time[i] = ep.q0, ep.qd0, ep.start_time
+            self.batch.forward(ids)
+        self._baseline[ids] = self.warnings()[ids]
+
+    def _write_robot(self, i: int, ep: Episode) -> None:
+        """Arm i's payload (0 until a pick), friction factor and randomised robot into its model fields."""
+        payload = ep.payload_mass if self.carrying[i] else 0.0
+        if ep.robot is not None:
+            robot = ep.robot.with_payload(payload)
+            bids, masses, inertias = mjcf.body_fields(self.model, robot)
+            self.body_mass[i, bids], self.body_inertia[i, bids] = masses, inertias
+            self.armature[i] = robot.armature
+            self.damping[i] = robot.viscous * ep.friction_scale
+            return
+        self._write_payloads([i])
+        self.damping[i] = self.params.viscous * ep.friction_scale
+
+    # ---- stepping ----
+    def hold(self, tau: np.ndarray, nstep: int, arms: np.ndarray | None = None) -> np.ndarray:
+        """The commanded torques ``tau`` (N, 4) held for ``nstep`` physics steps by ``arms`` (None: all); returns
+        the torques applied in the last physics step (N, 4)."""
+        if self.per_step:
+            for _ in range(nstep):
+                applied = self.physics_step(tau, arms)
+            return applied
+        if arms is None:
+            self.ctrl[:] = tau
+        else:
+            self.ctrl[arms] = tau[arms]
+        self._simulate(arms, nstep)
+        self.step_index += nstep if arms is None else nstep * arms
+        return tau
+
+    def run_law(self, law: Law, residual: np.ndarray, t0: np.ndarray, nstep: int, arms: np.ndarray | None,
+                failed: np.ndarray, applied: np.ndarray) -> np.ndarray:
+        """``nstep`` physics steps of τ = clip(u + residual, ±τ_max) with u = ``law(t, q, q̇)`` called at every one
+        (t = ``t0`` + k·1 ms), for ``arms`` (None: all). An arm whose τ is not finite stops with
+        ``failed[i] = NONFINITE_TORQUE``. The torques applied go into ``applied`` (N, 4); returns the physics steps
+        at which each arm's torque hit its limit (N,)."""
+        effort = self.params.effort
+        saturated = np.zeros(self.n, dtype=np.int64)
+        running = np.ones(self.n, dtype=bool) if arms is None else arms.copy()
+        for sub in range(nstep):
+            u = law(t0 + sub * PHYSICS_DT, self.qpos.copy(), self.qvel.copy())
+            tau, hit, bad = actuation.inner_torque(u, residual, effort, self.n)
+            if bad.any():
+                failed[running & bad] = NONFINITE_TORQUE
+                applied[running] = tau[running]
+                running &= ~bad
+            saturated += running & hit
+            if running.all():
+                applied[:] = self.hold(tau, 1)
+            elif running.any():
+                applied[running] = self.hold(tau, 1, running)[running]
+            else:
+                break
+        return saturated
+
+    def physics_step(self, tau: np.ndarray, arms: np.ndarray | None = None) -> np.ndarray:
+        """One 1 ms physics step of ``arms`` (None: all) with the commanded torques ``tau`` (N, 4) through the
+        disturbances (the drive, the force pulse; the payload's pick or place after the step); returns the torques
+        applied (N, 4)."""
+        d = self.disturbances
+        ids = None if arms is None else np.flatnonzero(arms)
+        if self.drive is not None:
+            tau = self.drive(tau, None if ids is None or len(ids) == self.n else ids)
+        every = slice(None) if ids is None else ids
+        if d.force_pulse is not None:
+            on = disturbances.active(d.force_pulse.start, d.force_pulse.stop, self.step_index[every])
+            self.xfrc[every, self.wrist, :3] = np.where(np.asarray(on)[:, None], d.force_pulse.force, 0.0)
+        self.ctrl[every] = tau[every]
+        self._simulate(arms, 1)
+        self.step_index[every] += 1
+        if d.pick_place is not None:
+            rows = np.arange(self.n) if ids is None else ids
+            now = disturbances.active(self.carry[rows, 0], self.carry[rows, 1], self.step_index[rows])
+            changed = rows[now != self.carrying[rows]]
+            if len(changed):
+                self.carrying[changed] = ~self.carrying[changed]
+                self._write_payloads(changed.tolist())
+                self._set_const(changed)
+        return tau
+
+    def _simulate(self, arms: np.ndarray | None, nstep: int) -> None:
+        if self.batch is None:
+            if arms is None or arms[0]:
+                mujoco.mj_step(self.model, self.data, nstep)
+            return
+        ids = None if arms is None or arms.all() else np.flatnonzero(arms)
+        if ids is not None and len(ids) == 0:
+            return
+        try:
+            self.batch.step(ids, nstep=nstep)
+        except mujoco.batch.SimulationError as exc:  # MuJoCo raised in some arms: they diverged
+            self._baseline[exc.ids] = -1
+
+    # ---- divergence ----
+    def warnings(self) -> np.ndarray:
+        """MuJoCo's count per arm (N,) of the warnings after which the simulation is no longer the robot's (it
+        resets a bad state itself): :data:`DIVERGENCE_WARNINGS`."""
+        if self.batch is None:
+            return np.array([sum(self._warning_counts.tolist())], dtype=np.int64)
+        return self.batch.warning[:, _DIVERGENCE, 1].sum(axis=1).astype(np.int64)
+
+    def warned(self) -> np.ndarray:
+        """Has MuJoCo warned of a divergence (or raised) in each arm since its reset? (N,) bool."""
+        if self.batch is None:
+            return _TRUE if sum(self._warning_counts.tolist()) != self._baseline[0] else _FALSE
+        return self.warnings() != self._baseline
+
+    def copy_arm(self, i: int, data: mujoco.MjData) -> None:
+        """Arm i's state into ``data`` (an MjData of :attr:`model`), its positions computed (for rendering)."""
+        if self.batch is None:
+            mujoco.mj_copyData(data, self.model, self.data)
+        else:
+            self.batch.get_data(i, data)
+        mujoco.mj_forward(self.model, data)
+
+    # ---- pickling: MuJoCo's objects are rebuilt from their state and per-arm model fields ----
+    def __getstate__(self) -> dict:
+        state = {k: v for k, v in self.__dict__.items() if k not in _VIEWS}
+        if self.batch is None:  # the model (its fields included) and the data pickle themselves
+            state["_rows"] = self.data
+        else:
+            state["_rows"] = (self.batch.state.copy(), self.body_mass.copy(), self.body_inertia.copy(),
+                              self.damping.copy(), None if self.armature is None else self.armature.copy(),
+                              None if self.xfrc is None else self.xfrc.copy())
+        return state
+
+    def __setstate__(self, state: dict) -> None:
+        rows = state.pop("_rows")
+        self.__dict__.update(state)
+        if self.n == 1:
+            self._bind(rows)
+            return
+        rows, mass, inertia, damping, armature, xfrc = rows
+        self._bind()
+        self.body_mass[:], self.body_inertia[:], self.damping[:] = mass, inertia, damping
+        if armature is not None:
+            self.armature[:] = armature
+        self.batch.set_const()
+        self.batch.state[:] = rows
+        if xfrc is not None:
+            self.xfrc[:] = xfrc
+
+
+_TRUE, _FALSE = np.ones(1, dtype=bool), np.zeros(1, dtype=bool)
+
+
+def _per_arm_field(batch: mujoco.batch.Batch, name: str, kwarg: str) -> np.ndarray:
+    """The live (N, …) per-arm values of a model field (``expand``) or a data field (``bind``) that ``kwarg``
+    needs per arm; ``ValueError`` naming both if this MuJoCo's batch cannot give it per simulation."""
+    if name in mujoco.batch.MODEL_FIELDS:
+        return batch.expand(name)
+    if name in mujoco.batch.DATA_FIELDS:
+        field = batch.bind(name)
+        if field.flags.writeable:
+            return field
+    raise ValueError(f"{kwarg} needs a per-arm {name}, which this MuJoCo's batch (mujoco.batch) cannot give per "
+                     "simulation; use the single env for it")

@@ -6,6 +6,8 @@ VecNormalize statistics). stable-baselines3 is imported only for the pickles, an
 
 from __future__ import annotations
 
+import importlib
+import io
 import json
 from pathlib import Path
 from typing import Any
@@ -20,6 +22,25 @@ from scara_policies.sidecar import Normalizer, PolicyEnv, is_zoo_run, read_zoo_r
 PICKLE_REFUSED = ("{what} is a pickle (a stable-baselines3 zip), which can run any code when it is loaded; pass "
                   "--trust-pickle to load it anyway (only a file you trust), or give a policy folder with "
                   "policy.json (python -m scara_training.export)")
+
+
+#: The stable-baselines3 algorithms a policy is trained with: name → class name in ``stable_baselines3``.
+ALGORITHMS = {"sac": "SAC", "td3": "TD3", "ppo": "PPO"}
+
+
+def algorithm(name: str) -> type:
+    """The SB3 class of the algorithm ``name`` (a key of :data:`ALGORITHMS`); ValueError naming it otherwise."""
+    if name not in ALGORITHMS:
+        raise ValueError(f"algo must be one of {', '.join(ALGORITHMS)}, got {name!r}")
+    try:
+        return getattr(importlib.import_module("stable_baselines3"), ALGORITHMS[name])
+    except ImportError as exc:  # pragma: no cover - depends on the installed extras
+        raise ValueError("loading an SB3 model needs stable-baselines3: pip install 'scara-gym[train]'") from exc
+
+
+def load_model(source: str | Path | io.BytesIO, algo: str, env: Any = None) -> Any:
+    """The SB3 model ``algo`` of a file or of its bytes, on the CPU (a pickle load: trusted files only)."""
+    return algorithm(algo).load(source if isinstance(source, io.BytesIO) else str(source), env=env, device="cpu")
 
 
 def needs_pickle(path: str | Path) -> bool:
@@ -68,16 +89,13 @@ def load_zoo_run(folder: Path) -> scara_policies.ResidualPolicy:
 
 def load_sb3_zip(path: Path):
     """An SB3 model file, by whichever of SAC, TD3, PPO reads it (a pickle load: trusted files only)."""
-    try:
-        from stable_baselines3 import PPO, SAC, TD3
-    except ImportError as exc:  # pragma: no cover - depends on the installed extras
-        raise ValueError("loading an SB3 .zip needs stable-baselines3: pip install 'scara-gym[train]'") from exc
+    algorithm("sac")  # a ValueError naming the extra if stable-baselines3 is not installed
     errors = []
-    for algo in (SAC, TD3, PPO):
+    for name in ALGORITHMS:
         try:
-            return algo.load(str(path), device="cpu")
+            return load_model(path, name)
         except Exception as exc:  # noqa: BLE001 - try the next algorithm, report all at the end
-            errors.append(f"{algo.__name__}: {type(exc).__name__}")
+            errors.append(f"{ALGORITHMS[name]}: {type(exc).__name__}")
     raise ValueError(f"policy file {str(path)!r} is not a readable stable-baselines3 model ({'; '.join(errors)})")
 
 
@@ -88,10 +106,8 @@ def load_sb3_run(folder: Path) -> tuple[scara_policies.ResidualPolicy, dict[str,
     if not cfg_path.is_file() or not model_path.is_file():
         raise ValueError(f"{folder} is not a training run folder (needs config.json and model.zip)")
     try:
-        from stable_baselines3 import PPO, SAC, TD3
-
         config = json.loads(cfg_path.read_text())
-        model = {"sac": SAC, "td3": TD3, "ppo": PPO}[config["algo"]].load(str(model_path), device="cpu")
+        model = load_model(model_path, config["algo"])
     except Exception as exc:  # noqa: BLE001 - any unreadable file is reported the same way
         raise ValueError(f"run folder {folder} cannot be loaded: {type(exc).__name__}: {exc}") from None
     policy = from_model(model, run_env(config), name=config.get("name", "residual-id"))

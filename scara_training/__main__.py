@@ -1,5 +1,5 @@
 import sys
 
-from scara_training.run import main
+from scara_training.cli import main
 
 sys.exit(main())

@@ -30,10 +30,11 @@ from scara_gym.disturbances import MAX_TORQUE_DELAY
 from scara_gym.env import substeps
 from scara_gym.mjcf import TIMESTEP
 from scara_policies.features import CONTROL_DT, MAX_HISTORY
+from scara_policies.loading import ALGORITHMS
 from scara_policies.residual_env import BASE_CONTROLLER, RESIDUAL_SCALE
 from scara_training.residual import NO_BASE, POSITION_SCALE
 
-ALGOS = ("sac", "td3", "ppo")
+ALGOS = tuple(ALGORITHMS)
 BASES = (*scara_baselines.names(), NO_BASE)
 
 

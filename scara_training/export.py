@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 
 from scara_evals.output import atomic_write_bytes, atomic_write_text
+from scara_policies.loading import ALGORITHMS, load_model, load_zoo_run
 from scara_policies.policy import FORMAT, JSON_FILE, VERSION, WEIGHTS_FILE
 from scara_policies.sidecar import Normalizer, PolicyEnv, is_zoo_run, read_zoo_run, run_env
 
@@ -107,11 +108,8 @@ def export(model, config: dict[str, Any], folder: str | Path, name: str | None =
     return folder
 
 
-
 def export_folder(folder: str | Path) -> Path:
     """Export ``folder/model.zip`` trained with ``folder/config.json`` beside them (loads the zip: a pickle)."""
-    from scara_training.run import load_model
-
     folder = Path(folder)
     if is_zoo_run(folder):
         return export_zoo_run(folder)
@@ -120,15 +118,13 @@ def export_folder(folder: str | Path) -> Path:
     if missing:
         raise ValueError(f"{folder} has no {' or '.join(missing)} (python -m scara_training.export needs both)")
     config = json.loads(config_path.read_text())
-    if not isinstance(config, dict) or config.get("algo") not in ("sac", "td3", "ppo"):
-        raise ValueError(f"{config_path} names no algo (sac, td3 or ppo)")
+    if not isinstance(config, dict) or config.get("algo") not in ALGORITHMS:
+        raise ValueError(f"{config_path} names no algo ({', '.join(ALGORITHMS)})")
     return export(load_model(model_path, config["algo"]), config, folder, source=model_path)
 
 
 def export_zoo_run(folder: Path) -> Path:
     """Export an RL Zoo run folder's model with its env and VecNormalize statistics (loads pickles)."""
-    from scara_policies.loading import load_zoo_run
-
     run, policy = read_zoo_run(folder), load_zoo_run(folder)
     model = policy.model
     algo = type(model).__name__.lower()

@@ -114,16 +114,16 @@ def test_the_residual_scale_setting_reaches_the_training_env_and_the_policy_file
     import json
 
     import scara_policies
-    from scara_training import run
+    from scara_training import train
     from scara_training.config import TrainConfig
 
     rho = (0.05, 0.04, 0.3, 0.03)
     cfg = TrainConfig(residual_scale=rho, history=2, steps=30, learning_starts=1000, eval_every=10_000,
                       checkpoint_every=10_000, quick_eval=True, n_train_paths=1, window=0.5, buffer_size=1000,
                       batch_size=16, net=[8])
-    env = run.train_env_factory(cfg, 0)()
+    env = train.train_env_factory(cfg, 0)()
     assert env.unwrapped.residual_scale == rho and env.observation_space.shape == (Features(history=2).size,)
-    run.train(cfg, tmp_path / "run", progress=False)
+    train.train(cfg, tmp_path / "run", progress=False)
     policy = scara_policies.load(tmp_path / "run")
     assert json.loads((tmp_path / "run" / "policy.json").read_text())["env"]["residual_scale"] == list(rho)
     assert policy.env_kwargs()["residual_scale"] == rho and policy.features.history == 2

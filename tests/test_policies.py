@@ -78,7 +78,7 @@ def test_the_exported_policy_acts_as_sb3_predict(algo, tmp_path):
 
 
 def test_the_shipped_residual_id_is_its_model_zip():
-    from scara_training.run import load_model
+    from scara_policies.loading import load_model
 
     folder = scara_policies.SHIPPED["residual-id"]
     meta = json.loads((folder / "policy.json").read_text())
@@ -96,7 +96,7 @@ def test_the_shipped_residual_id_is_its_model_zip():
 
 def test_the_shipped_residual_adaptive_is_its_model_zip():
     """The shipped method's seed 0: its safe files act as its SB3 model.zip, on the adaptive base with history."""
-    from scara_training.run import load_model
+    from scara_policies.loading import load_model
 
     folder = scara_policies.SHIPPED["residual-adaptive"]
     policy = scara_policies.load(folder)

@@ -12,7 +12,8 @@ import ray
 
 from scara_evals import cli
 from scara_evals.faults import FAULTS
-from scara_training import run
+from scara_training import cli as train_cli
+from scara_training import train
 from scara_training.seeds import parse_seeds
 
 #: a tiny training: two evaluations (and checkpoints), at steps 80 and 160
@@ -46,7 +47,7 @@ def plain(tmp_path_factory) -> Path:
     """The oracle: seeds 0 and 1 trained by plain ``scara-train --out .../seed-K --seed K`` in this process."""
     root = tmp_path_factory.mktemp("plain")
     for seed in (0, 1):
-        assert run.main(["--out", str(root / f"seed-{seed}"), "--seed", str(seed), *TINY]) == 0
+        assert train_cli.main(["--out", str(root / f"seed-{seed}"), "--seed", str(seed), *TINY]) == 0
     return root
 
 
@@ -88,7 +89,7 @@ def assert_same_run(a: Path, b: Path) -> None:
 
 
 def test_seeds_on_ray_are_the_runs_plain_scara_train_writes(faults, plain, tmp_path, capsys):
-    assert run.main(["--out", str(tmp_path / "x"), "--seeds", "0-1", "--ray", *TINY]) == 0
+    assert train_cli.main(["--out", str(tmp_path / "x"), "--seeds", "0-1", "--ray", *TINY]) == 0
     assert sorted(p.name for p in (tmp_path / "x").iterdir()) == ["seed-0", "seed-1"]
     for seed in (0, 1):
         assert_same_run(tmp_path / "x" / f"seed-{seed}", plain / f"seed-{seed}")
@@ -98,7 +99,7 @@ def test_seeds_on_ray_are_the_runs_plain_scara_train_writes(faults, plain, tmp_p
 
 def test_seeds_here_are_the_runs_plain_scara_train_writes_and_need_no_ray(plain, tmp_path, monkeypatch):
     monkeypatch.setitem(sys.modules, "ray", None)  # what an install without the ray extra has
-    assert run.main(["--out", str(tmp_path / "x"), "--seeds", "0,1", *TINY]) == 0
+    assert train_cli.main(["--out", str(tmp_path / "x"), "--seeds", "0,1", *TINY]) == 0
     for seed in (0, 1):
         assert_same_run(tmp_path / "x" / f"seed-{seed}", plain / f"seed-{seed}")
 
@@ -106,16 +107,16 @@ def test_seeds_here_are_the_runs_plain_scara_train_writes_and_need_no_ray(plain,
 def test_a_seed_whose_worker_dies_is_retried_from_its_last_checkpoint(faults, plain, tmp_path):
     (faults / "seed-0.die").write_text("")  # dies as it starts: nothing written yet
     (faults / "seed-1.die").write_text("80")  # dies once the checkpoint of step 80 is written
-    assert run.main(["--out", str(tmp_path / "x"), "--seeds", "0-1", "--ray", *TINY]) == 0
+    assert train_cli.main(["--out", str(tmp_path / "x"), "--seeds", "0-1", "--ray", *TINY]) == 0
     assert not list(faults.iterdir())  # both died once
     assert_same_run(tmp_path / "x" / "seed-0", plain / "seed-0")
     # the oracle of seed 1: a local run that ends abruptly once that checkpoint is written, then resumed
     oracle = tmp_path / "oracle" / "seed-1"  # (a run folder's name is its policy's)
-    config = run.new_config(run.parse_args(["--out", str(oracle), "--seed", "1", *TINY]))
+    config = train_cli.new_config(train_cli.parse_args(["--out", str(oracle), "--seed", "1", *TINY]))
     with pytest.raises(Killed):
-        run.train(config, oracle, progress=False, on_evaluation=_killed_at(80))
+        train.train(config, oracle, progress=False, on_evaluation=_killed_at(80))
     assert not (oracle / "summary.json").exists()
-    assert run.main(["--out", str(oracle), "--resume", "--no-progress"]) == 0
+    assert train_cli.main(["--out", str(oracle), "--resume", "--no-progress"]) == 0
     assert_same_run(tmp_path / "x" / "seed-1", oracle)
 
 
@@ -195,20 +196,20 @@ def test_seeds_syntax():
 ])
 def test_bad_seed_options_exit_2_before_anything_is_written(options, words, tmp_path, capsys):
     with pytest.raises(SystemExit) as exit_:
-        run.main(["--out", str(tmp_path / "r"), *options, *TINY])
+        train_cli.main(["--out", str(tmp_path / "r"), *options, *TINY])
     assert exit_.value.code == 2 and words in capsys.readouterr().err
     assert not list(tmp_path.iterdir())
 
 
 def test_seeds_into_a_taken_folder_are_refused_before_any_is_trained(plain, tmp_path, capsys):
-    assert run.main(["--out", str(plain), "--seeds", "1-2", *TINY]) == 1
+    assert train_cli.main(["--out", str(plain), "--seeds", "1-2", *TINY]) == 1
     assert f"{plain / 'seed-1'} already holds a run" in capsys.readouterr().err
     assert not (plain / "seed-2").exists()
 
 
 def test_a_ray_option_without_ray_names_the_extra(tmp_path, capsys, monkeypatch):
     monkeypatch.setitem(sys.modules, "ray", None)  # what an install without the ray extra has
-    for main, argv in [(run.main, ["--out", str(tmp_path / "r"), "--seeds", "0-1", "--ray", *TINY]),
+    for main, argv in [(train_cli.main, ["--out", str(tmp_path / "r"), "--seeds", "0-1", "--ray", *TINY]),
                        (cli.main, [*EVAL, "--ray", "--out", str(tmp_path / "e")])]:
         with pytest.raises(SystemExit) as exit_:
             main(argv)

@@ -9,8 +9,8 @@ from pathlib import Path
 
 import pytest
 
+from scara_training import cli
 from scara_training import config as settings
-from scara_training import run
 from scara_training.config import TrainConfig
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -46,7 +46,7 @@ def test_every_setting_reaches_the_config_from_its_option_and_from_a_file():
     argv = ["--out", "x"]
     for name, value in OTHER.items():
         argv += [settings.option(name)] if value is True else [settings.option(name), settings.text_form(value)]
-    assert settings.layered({}, settings.given_options(run.parse_args(argv))) == TrainConfig(**OTHER)
+    assert settings.layered({}, settings.given_options(cli.parse_args(argv))) == TrainConfig(**OTHER)
     toml = tomllib.loads(TrainConfig(**OTHER).to_toml())
     assert settings.layered(toml, {}) == TrainConfig(**OTHER)
     assert settings.layered(tomllib.loads(TrainConfig().to_toml()), {}) == TrainConfig()  # (init: none, a comment)
@@ -63,9 +63,9 @@ def test_options_beat_the_file_which_beats_the_defaults_and_init_starts_learning
 
 
 def test_print_config_writes_a_toml_file_of_the_settings(capsys):
-    assert run.main(["--print-config"]) == 0
+    assert cli.main(["--print-config"]) == 0
     assert TrainConfig.from_dict(tomllib.loads(capsys.readouterr().out)) == TrainConfig()
-    assert run.main(["--print-config", "--seed", "4", "--net", "8,8", "--no-quick-eval"]) == 0
+    assert cli.main(["--print-config", "--seed", "4", "--net", "8,8", "--no-quick-eval"]) == 0
     assert TrainConfig.from_dict(tomllib.loads(capsys.readouterr().out)) == TrainConfig(seed=4, net=(8, 8))
 
 
@@ -83,13 +83,13 @@ CONFIGS = {
 def test_a_config_file_reaches_the_run_config_whole_and_an_option_beats_it(kind, tmp_path, capsys):
     name, text = CONFIGS[kind]
     (tmp_path / name).write_text(text)
-    assert run.main(["--out", str(tmp_path / "run"), "--config", str(tmp_path / name), "--seed", "7",
+    assert cli.main(["--out", str(tmp_path / "run"), "--config", str(tmp_path / name), "--seed", "7",
                      "--no-progress"]) == 0, capsys.readouterr().err
     saved = json.loads((tmp_path / "run" / "config.json").read_text())
     expected = {**TrainConfig().to_dict(), **TINY, "learning_rate": 1e-4, "payload_range": [1.0, 4.0], "seed": 7}
     assert saved == expected and list(saved) == list(settings.NAMES)  # every setting, in the order of the fields
     # a resume takes the run's own settings: a config file is refused like any option
-    assert run.main(["--out", str(tmp_path / "run"), "--resume", "--steps", "40", "--config",
+    assert cli.main(["--out", str(tmp_path / "run"), "--resume", "--steps", "40", "--config",
                      str(tmp_path / name)]) == 1
     assert "--config cannot be given with it" in capsys.readouterr().err
 
@@ -111,14 +111,14 @@ def test_a_config_file_reaches_the_run_config_whole_and_an_option_beats_it(kind,
 def test_a_bad_config_file_is_refused_with_the_setting_and_its_bound_before_anything_is_created(
         name, text, message, tmp_path, capsys):
     (tmp_path / name).write_text(text)
-    assert run.main(["--out", str(tmp_path / "run"), "--config", str(tmp_path / name)]) == 1
+    assert cli.main(["--out", str(tmp_path / "run"), "--config", str(tmp_path / name)]) == 1
     err = capsys.readouterr().err
     assert err.startswith(f"scara-train: --config {tmp_path / name}: ") and message in err, err
     assert len(err.splitlines()) == 1 and [p.name for p in tmp_path.iterdir()] == [name]
 
 
 def test_a_missing_config_file_is_named(tmp_path, capsys):
-    assert run.main(["--out", str(tmp_path / "run"), "--config", str(tmp_path / "none.toml")]) == 1
+    assert cli.main(["--out", str(tmp_path / "run"), "--config", str(tmp_path / "none.toml")]) == 1
     assert f"--config {tmp_path / 'none.toml'}: No such file or directory" in capsys.readouterr().err
 
 

@@ -19,10 +19,12 @@ import scara_baselines
 import scara_policies
 from scara_evals.metrics import metrics
 from scara_evals.rollout import rollout
+from scara_policies.loading import load_model, load_sb3_run
 from scara_policies.residual_env import TASK_DEFAULTS
-from scara_training import run
+from scara_training import cli, train
 from scara_training.config import TrainConfig
 from scara_training.residual import N_FEATURES, ResidualPolicy, env_kwargs, make_env, zero_last_layer
+from scara_training.run_folder import where_it_stands
 
 TRACKING = ("pos_rms_mm", "pos_max_mm", "pos_rms_mm_x", "pos_rms_mm_y", "pos_rms_mm_z", "ori_rms_mrad",
             "ori_max_mrad", "steady_state_mm", "itae", "tau_rms_theta1", "tau_peak_d3", "tau_sq_integral",
@@ -34,7 +36,7 @@ def test_untrained_residual_policy_is_the_inverse_dynamics_baseline(algo):
     from stable_baselines3.common.vec_env import DummyVecEnv
 
     cfg = TrainConfig(algo=algo)
-    model = run.make_model(cfg, DummyVecEnv([lambda: make_env(window=1.0)]), None)
+    model = train.make_model(cfg, DummyVecEnv([lambda: make_env(window=1.0)]), None)
     residual = rollout(ResidualPolicy(model), seed=0, **env_kwargs(hold_time=0.5))
     base = rollout(scara_baselines.make("inverse_dynamics"), seed=0, control_dt=0.01, hold_time=0.5)
     m_res, m_base = metrics(residual), metrics(base)
@@ -84,7 +86,7 @@ def assert_tensorboard_has_the_evaluations(out):
 
 def test_smoke_train_save_resume_evaluate(tmp_path):
     out = tmp_path / "run"
-    summary = run.train(SMOKE, out, progress=False)
+    summary = train.train(SMOKE, out, progress=False)
     assert summary["steps"] == 300 and summary["complete"] and not summary["interrupted"]
     # where the wall time went: every part timed, their sum within the session's wall time
     profile = summary["profile_s"]
@@ -109,19 +111,19 @@ def test_smoke_train_save_resume_evaluate(tmp_path):
     # the SHA-256 of each pickle the run wrote; the safe files are the best model's (step 200), not the last one's
     assert state["sha256"] == {n: hashlib.sha256((out / state["checkpoint"] / n).read_bytes()).hexdigest()
                                for n in ("model.zip", "best.zip", "replay_buffer.pkl")}
-    assert acts_as(scara_policies.load(out), run.load_model(out / "model.zip", "sac"))
-    assert not acts_as(scara_policies.load(out), run.load_model(out / "final.zip", "sac"))
+    assert acts_as(scara_policies.load(out), load_model(out / "model.zip", "sac"))
+    assert not acts_as(scara_policies.load(out), load_model(out / "final.zip", "sac"))
     # resume continues from the checkpoint up to --steps, the total
     cfg2 = replace(TrainConfig.from_run(out / "config.json"), steps=500)
     for events in (out / "tb" / "eval").iterdir():  # as if killed between a commit and its evaluation's event file
         events.unlink()
-    summary2 = run.train(cfg2, out, resume=True, progress=False)
-    assert summary2["steps"] == 500 and run.load_model(out / "final.zip", "sac").num_timesteps == 500
+    summary2 = train.train(cfg2, out, resume=True, progress=False)
+    assert summary2["steps"] == 500 and load_model(out / "final.zip", "sac").num_timesteps == 500
     assert [h["steps"] for h in json.loads((out / "eval.json").read_text())] == [200, 400]
     assert_tensorboard_has_the_evaluations(out)  # (the resume wrote the one of step 200 again)
-    assert acts_as(scara_policies.load(out), run.load_model(out / "model.zip", "sac"))
+    assert acts_as(scara_policies.load(out), load_model(out / "model.zip", "sac"))
     # the run folder evaluates through the evals
-    policy, kw = run.load_run_policy(out)
+    policy, kw = load_sb3_run(out)
     log = rollout(policy, seed=0, **{**kw, "window": 0.5, "hold_time": 0.0})
     assert np.isfinite(metrics(log)["pos_rms_mm"])
 
@@ -129,16 +131,16 @@ def test_smoke_train_save_resume_evaluate(tmp_path):
 def test_cli_refuses_to_overwrite_and_bad_resume(tmp_path, capsys):
     (tmp_path / "r").mkdir()
     (tmp_path / "r" / "config.json").write_text("{}")
-    assert run.main(["--out", str(tmp_path / "r"), "--steps", "10"]) == 1
-    assert run.main(["--out", str(tmp_path / "r"), "--resume", "--steps", "10"]) == 1
-    assert run.main(["--out", str(tmp_path / "empty"), "--resume", "--steps", "10"]) == 1
+    assert cli.main(["--out", str(tmp_path / "r"), "--steps", "10"]) == 1
+    assert cli.main(["--out", str(tmp_path / "r"), "--resume", "--steps", "10"]) == 1
+    assert cli.main(["--out", str(tmp_path / "empty"), "--resume", "--steps", "10"]) == 1
     err = capsys.readouterr().err
     assert "exists and is not empty (it has a config.json but no state.json: nothing to resume)" in err
     assert "is not a resumable run folder: no state.json (it has a config.json" in err
     assert f"{tmp_path / 'empty'} is not a resumable run folder: no state.json" in err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["r"] and listing(tmp_path / "r") == ["config.json"]
     with pytest.raises(ValueError, match="not a training run folder"):
-        run.load_run_policy(tmp_path / "empty")
+        load_sb3_run(tmp_path / "empty")
 
 
 def acts_as(policy, model) -> bool:
@@ -164,7 +166,7 @@ def listing(folder):
 def test_every_numeric_option_names_its_bound_before_anything_is_created(option, value, bound, tmp_path, capsys):
     argv = ["--out", str(tmp_path / "r"), option, value] + (["--steps", "50"] if option != "--steps" else [])
     with pytest.raises(SystemExit) as exc:
-        run.main(argv + ["--no-progress"])
+        cli.main(argv + ["--no-progress"])
     assert exc.value.code == 2
     assert f"argument {option}: must be {bound}, got {value}" in capsys.readouterr().err
     assert list(tmp_path.iterdir()) == []
@@ -180,16 +182,16 @@ def test_every_numeric_option_names_its_bound_before_anything_is_created(option,
 ])
 def test_train_checks_its_config_before_anything_is_created(key, value, match, tmp_path):
     with pytest.raises(ValueError, match=match):
-        run.train(replace(SMOKE, **{key: value}), tmp_path / "r", progress=False)
+        train.train(replace(SMOKE, **{key: value}), tmp_path / "r", progress=False)
     assert list(tmp_path.iterdir()) == []
 
 
 def test_resume_keeps_the_run_settings_and_a_full_disk_keeps_the_last_checkpoint(tmp_path, capsys, monkeypatch):
     out = tmp_path / "run"
-    assert run.main(["--out", str(out), "--resume", "--steps", "400", "--seed", "3", "--eval-every", "5"]) == 1
+    assert cli.main(["--out", str(out), "--resume", "--steps", "400", "--seed", "3", "--eval-every", "5"]) == 1
     assert "--seed, --eval-every cannot be given with it" in capsys.readouterr().err
     # the disk fills up while the second checkpoint is written: the first one stands, nothing half-written
-    real, calls = run.Run._write_checkpoint, []
+    real, calls = train.Run._write_checkpoint, []
 
     def full_disk(self, folder, step):
         calls.append(step)
@@ -198,22 +200,22 @@ def test_resume_keeps_the_run_settings_and_a_full_disk_keeps_the_last_checkpoint
             raise OSError(28, "No space left on device")
         real(self, folder, step)
 
-    monkeypatch.setattr(run.Run, "_write_checkpoint", full_disk)
+    monkeypatch.setattr(train.Run, "_write_checkpoint", full_disk)
     with pytest.raises(OSError, match="No space left"):
-        run.train(SMOKE, out, progress=False)
-    assert "holds its checkpoint of step 0; --resume continues it" in run._where_it_stands(out)
+        train.train(SMOKE, out, progress=False)
+    assert "holds its checkpoint of step 0; --resume continues it" in where_it_stands(out)
     state = json.loads((out / "state.json").read_text())
     assert state["step"] == 0 and listing(out / "checkpoints") == ["step-000000000", *(
         f"step-000000000/{n}" for n in ("best.zip", "eval.json", "model.zip", "policy.json", "policy.safetensors"))]
-    monkeypatch.setattr(run.Run, "_write_checkpoint", real)
-    assert run.main(["--out", str(out), "--resume", "--no-progress"]) == 0  # to the run's own total, 300
+    monkeypatch.setattr(train.Run, "_write_checkpoint", real)
+    assert cli.main(["--out", str(out), "--resume", "--no-progress"]) == 0  # to the run's own total, 300
     assert json.loads((out / "state.json").read_text())["step"] == 300
 
 
 def test_parallel_envs_and_td3(tmp_path):
     cfg = TrainConfig(algo="td3", steps=120, n_envs=2, learning_starts=40, eval_every=10_000,
                       checkpoint_every=10_000, n_train_paths=1, window=0.5, buffer_size=1000, batch_size=16, net=[8])
-    summary = run.train(cfg, tmp_path / "run", progress=False)
+    summary = train.train(cfg, tmp_path / "run", progress=False)
     assert summary["steps"] >= 120 and (tmp_path / "run" / "model.zip").is_file()
 
 
@@ -222,26 +224,26 @@ def test_fine_tuning_starts_from_the_given_model(tmp_path, capsys):
 
     small = TrainConfig(steps=150, learning_starts=50, eval_every=10_000, checkpoint_every=10_000,
                         quick_eval=True, n_train_paths=1, window=0.5, buffer_size=1000, batch_size=16, net=[8])
-    run.train(small, tmp_path / "base", progress=False)
-    base = run.load_model(tmp_path / "base" / "model.zip", "sac")
+    train.train(small, tmp_path / "base", progress=False)
+    base = load_model(tmp_path / "base" / "model.zip", "sac")
 
     def actor(model):
         return torch.cat([p.detach().flatten() for p in model.policy.actor.parameters()])
 
     # no update yet (learning_starts > steps): the fine-tuned model is the base model, weight for weight
     frozen = replace(small, steps=40, learning_starts=1000, init=str(tmp_path / "base"), position_scale=2e-4)
-    run.train(frozen, tmp_path / "frozen", progress=False)
-    assert torch.equal(actor(run.load_model(tmp_path / "frozen" / "final.zip", "sac")), actor(base))
+    train.train(frozen, tmp_path / "frozen", progress=False)
+    assert torch.equal(actor(load_model(tmp_path / "frozen" / "final.zip", "sac")), actor(base))
     # its starting model is evaluated at step 0, before SB3's logger exists: TensorBoard has it all the same
     assert [h["steps"] for h in json.loads((tmp_path / "frozen" / "eval.json").read_text())] == [0]
     assert_tensorboard_has_the_evaluations(tmp_path / "frozen")
     # with updates it moves away from it, and the training env uses the new reward scale
     tuned = replace(frozen, steps=80, learning_starts=0)
-    run.train(tuned, tmp_path / "tuned", progress=False)
-    assert not torch.equal(actor(run.load_model(tmp_path / "tuned" / "final.zip", "sac")), actor(base))
-    assert run.train_env_factory(tuned, 0)().unwrapped.tracking.position_scale == 2e-4
+    train.train(tuned, tmp_path / "tuned", progress=False)
+    assert not torch.equal(actor(load_model(tmp_path / "tuned" / "final.zip", "sac")), actor(base))
+    assert train.train_env_factory(tuned, 0)().unwrapped.tracking.position_scale == 2e-4
     # the CLI checks what it is given
-    assert run.main(["--out", str(tmp_path / "x"), "--init", str(tmp_path / "nothing")]) == 1
+    assert cli.main(["--out", str(tmp_path / "x"), "--init", str(tmp_path / "nothing")]) == 1
     assert "--init " + str(tmp_path / "nothing") + " is neither a model .zip nor a run folder" in \
         capsys.readouterr().err
     assert not (tmp_path / "x").exists()
@@ -255,12 +257,12 @@ TINY = TrainConfig(steps=120, learning_starts=50, eval_every=10_000, checkpoint_
 def tiny_run(tmp_path_factory):
     """A complete tiny SAC run folder (model, replay buffer, best model, their SHA-256 in state.json)."""
     out = tmp_path_factory.mktemp("tiny") / "run"
-    run.train(TINY, out, progress=False)
+    train.train(TINY, out, progress=False)
     return out
 
 
 def _resume(out, *more):
-    return run.main(["--out", str(out), "--resume", "--steps", "160", "--no-progress", *more])
+    return cli.main(["--out", str(out), "--resume", "--steps", "160", "--no-progress", *more])
 
 
 def _damaged(tiny_run, tmp_path, damage):
@@ -317,8 +319,8 @@ def test_a_run_of_an_older_scara_train_resumes_only_with_trust_pickle(tiny_run, 
     assert state["version"] == 2 and state["step"] == 160 and set(state["sha256"]) == {
         "model.zip", "best.zip", "replay_buffer.pkl"}
     # the safe files: exported from the older checkpoint's best.zip (step 120), not from the model at 160
-    assert acts_as(scara_policies.load(out), run.load_model(out / "model.zip", "sac"))
-    assert not acts_as(scara_policies.load(out), run.load_model(out / "final.zip", "sac"))
+    assert acts_as(scara_policies.load(out), load_model(out / "model.zip", "sac"))
+    assert not acts_as(scara_policies.load(out), load_model(out / "final.zip", "sac"))
 
 
 def test_init_from_a_zip_needs_trust_pickle_and_from_a_run_its_own_best_model(tiny_run, tmp_path, capsys,
@@ -327,15 +329,15 @@ def test_init_from_a_zip_needs_trust_pickle_and_from_a_run_its_own_best_model(ti
     tampered = _damaged(tiny_run, tmp_path, lambda out, ckpt: shutil.copyfile(evil, ckpt / "best.zip"))
     small = ["--steps", "20", "--learning-starts", "1000", "--eval-every", "10000", "--checkpoint-every", "10000",
              "--quick-eval", "--no-progress"]
-    assert run.main(["--out", str(tmp_path / "a"), "--init", str(evil), *small]) == 1
+    assert cli.main(["--out", str(tmp_path / "a"), "--init", str(evil), *small]) == 1
     err = capsys.readouterr().err
     assert f"--init {evil} is an SB3 .zip: its model is a pickle" in err and "pass --trust-pickle" in err
-    assert run.main(["--out", str(tmp_path / "b"), "--init", str(tampered), *small]) == 1
+    assert cli.main(["--out", str(tmp_path / "b"), "--init", str(tampered), *small]) == 1
     assert "best.zip is not the file this run wrote" in capsys.readouterr().err
     assert not malicious.marker.exists() and not (tmp_path / "a").exists() and not (tmp_path / "b").exists()
     # with the flag the zip is loaded by SB3 (its payload runs: the code path the flag opens)
     with_flag = replace(TINY, steps=20, learning_starts=1000, init=str(evil))
-    assert run.train(with_flag, tmp_path / "c", progress=False, trust_pickle=True)["steps"] == 20
+    assert train.train(with_flag, tmp_path / "c", progress=False, trust_pickle=True)["steps"] == 20
     assert malicious.marker.exists() and scara_policies.load(tmp_path / "c")
 
 
@@ -345,13 +347,13 @@ def test_a_signal_during_an_evaluation_drops_it_and_a_second_signal_keeps_the_la
         time.sleep(5)
         pytest.fail("the evaluation went on after the signal")
 
-    monkeypatch.setattr(run, "evaluate", interrupted_evaluation)
-    summary = run.train(replace(SMOKE, steps=10_000), tmp_path / "a", progress=False)
+    monkeypatch.setattr(train, "evaluate", interrupted_evaluation)
+    summary = train.train(replace(SMOKE, steps=10_000), tmp_path / "a", progress=False)
     assert summary["interrupted"] and summary["signal"] == "SIGINT" and summary["steps"] == 200
     assert json.loads((tmp_path / "a" / "eval.json").read_text()) == []  # the dropped evaluation is not there
     assert tensorboard_evaluations(tmp_path / "a") == {}  # nor in TensorBoard
     # two signals: the steps since the last checkpoint (100) are dropped, that checkpoint stands
-    real = run.Run.periodic
+    real = train.Run.periodic
 
     def two_signals(self, step):
         real(self, step)
@@ -359,11 +361,11 @@ def test_a_signal_during_an_evaluation_drops_it_and_a_second_signal_keeps_the_la
             os.kill(os.getpid(), signal.SIGTERM)
             os.kill(os.getpid(), signal.SIGTERM)
 
-    monkeypatch.setattr(run.Run, "periodic", two_signals)
-    summary = run.train(replace(SMOKE, steps=10_000, eval_every=10_000), tmp_path / "b", progress=False)
+    monkeypatch.setattr(train.Run, "periodic", two_signals)
+    summary = train.train(replace(SMOKE, steps=10_000, eval_every=10_000), tmp_path / "b", progress=False)
     assert summary["signal"] == "SIGTERM" and summary["steps"] == 100 and summary["abandoned_steps"] == 50
     assert json.loads((tmp_path / "b" / "state.json").read_text())["step"] == 100
-    assert run.load_model(tmp_path / "b" / "final.zip", "sac").num_timesteps == 100
+    assert load_model(tmp_path / "b" / "final.zip", "sac").num_timesteps == 100
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # the handlers are put back
 
 
@@ -373,7 +375,7 @@ def test_plain_rl_trains_on_torques_and_its_policy_file_says_so(tmp_path):
     import dataclasses
 
     out = tmp_path / "plain"
-    summary = run.train(dataclasses.replace(TINY, base="none", eval_every=120), out, progress=False)
+    summary = train.train(dataclasses.replace(TINY, base="none", eval_every=120), out, progress=False)
     policy = scara_policies.load(out)
     meta = json.loads((out / "policy.json").read_text())
     assert meta["features"]["kind"] == "observation-v1" and "inner_controller" not in meta["env"]
@@ -391,7 +393,7 @@ def test_eval_at_start_measures_the_base_controller_itself(tmp_path):
     cfg = TrainConfig(base="adaptive", eval_at_start=True, steps=30, learning_starts=1000, eval_every=10_000,
                       checkpoint_every=10_000, quick_eval=True, n_train_paths=1, window=0.5, buffer_size=1000,
                       batch_size=16, net=[8])
-    run.train(cfg, tmp_path / "run", progress=False)
+    train.train(cfg, tmp_path / "run", progress=False)
     history = json.loads((tmp_path / "run" / "eval.json").read_text())
     assert [h["steps"] for h in history] == [0]
 
@@ -409,11 +411,11 @@ def test_the_same_seed_trains_the_same_weights(tmp_path):
     cfg = TrainConfig(steps=160, learning_starts=100, eval_every=10_000, checkpoint_every=10_000, quick_eval=True,
                       n_train_paths=1, window=0.5, buffer_size=1000, batch_size=16, net=[8], seed=3)
     for name in ("a", "b"):
-        run.train(cfg, tmp_path / name, progress=False)
+        train.train(cfg, tmp_path / name, progress=False)
     a, b = ((tmp_path / n / "policy.safetensors").read_bytes() for n in ("a", "b"))
     assert a == b
     c = replace(cfg, seed=4)
-    run.train(c, tmp_path / "c", progress=False)
+    train.train(c, tmp_path / "c", progress=False)
     assert (tmp_path / "c" / "policy.safetensors").read_bytes() != a
 
 
@@ -423,7 +425,7 @@ def test_eval_torque_delay_adds_the_delayed_report_run_to_what_keeps_the_best_mo
     cfg = TrainConfig(base="adaptive", eval_at_start=True, eval_torque_delay=0.003, steps=30, learning_starts=1000,
                       eval_every=10_000, checkpoint_every=10_000, quick_eval=True, n_train_paths=1, window=0.5,
                       buffer_size=1000, batch_size=16, net=[8])
-    run.train(cfg, tmp_path / "run", progress=False)
+    train.train(cfg, tmp_path / "run", progress=False)
     (entry,) = json.loads((tmp_path / "run" / "eval.json").read_text())
 
     def zero(obs, info):
@@ -444,7 +446,7 @@ def test_train_torque_delay_delays_the_training_envs_and_not_the_policy_file():
 
     for delay, steps in ((0.0, 0), (0.002, 2)):
         cfg = replace(SMOKE, base="adaptive", train_torque_delay=delay)
-        env = run.train_env_factory(cfg, 0)()
+        env = train.train_env_factory(cfg, 0)()
         assert env.unwrapped.disturbances.delay_steps == steps
         assert "torque_delay" not in run_env(cfg.to_dict()).kwargs
         env.close()

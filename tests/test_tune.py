@@ -7,8 +7,8 @@ from pathlib import Path
 
 import pytest
 
+from scara_training import cli as train_cli
 from scara_training import config as settings
-from scara_training import run
 from scara_training.tune import cli
 from scara_training.tune.space import read_space
 
@@ -80,7 +80,7 @@ def test_a_search_writes_the_best_trials_config_and_scara_train_reproduces_it(tm
     assert {Path(f): t["best"] for f, t in trials.items()} == best_of
     # scara-train --config best.toml trains the best trial again: its evaluations, number for number
     again = tmp_path / best.name
-    assert run.main(["--config", str(out / "best.toml"), "--out", str(again), "--no-progress"]) == 0
+    assert train_cli.main(["--config", str(out / "best.toml"), "--out", str(again), "--no-progress"]) == 0
     evaluations = _evaluations(best)
     assert _evaluations(again)[:len(evaluations)] == evaluations
 

@@ -1,5 +1,5 @@
-"""``scara-train`` (and ``python -m scara_training``): train a residual policy on top of a baseline (inverse dynamics
-by default, ``--base``), or with ``--base none`` a policy acting on torques directly.
+"""Training a policy into a run folder (the library of ``scara-train``, :mod:`scara_training.cli`): a residual on a
+base controller (``base``), or with ``base="none"`` a policy acting on torques directly.
 
 A run folder (what it guarantees after each kind of interruption: ``docs/reliability.md``):
 
@@ -14,8 +14,8 @@ A run folder (what it guarantees after each kind of interruption: ``docs/reliabi
 - ``summary.json`` (how the last session ended), ``tb/`` (TensorBoard: SB3's scalars, and in ``tb/eval/`` the
   evaluations of ``eval.json`` at their steps, :mod:`scara_training.eval_events`).
 
-The settings: :class:`scara_training.config.TrainConfig` (the defaults, ``--config FILE``, then the options).
-``--seeds 0-4 [--ray [ADDRESS]]``: one such run folder per seed, ``--out/seed-K`` (:mod:`scara_training.seeds`).
+The settings: :class:`scara_training.config.TrainConfig`; the manifest and its checks: :mod:`scara_training.run_folder`;
+several seeds, one such run folder each: :mod:`scara_training.seeds`.
 
 The folder appears only once its step-0 checkpoint is written (it is built beside its name and renamed), so it can
 always be resumed, and an interrupted set-up leaves nothing. Ctrl-C or SIGTERM stops at the next step with a last
@@ -25,10 +25,7 @@ checkpoint (exit code 130 / 143); a second one drops the steps since the previou
 
 from __future__ import annotations
 
-import argparse
 import contextlib
-import dataclasses
-import hashlib
 import io
 import json
 import math
@@ -53,25 +50,30 @@ from scara_evals.output import (
     make_parents,
     partial_dir,
     remove_if_empty,
-    require_extra,
 )
+from scara_policies.loading import algorithm, load_model
 from scara_policies.policy import JSON_FILE, WEIGHTS_FILE, from_model
 from scara_policies.sidecar import run_env
-from scara_training import config as settings
-from scara_training import seeds
-from scara_training.config import ALGOS, TrainConfig
+from scara_training.config import TrainConfig
 from scara_training.eval_events import write_evaluations
 from scara_training.export import export
 from scara_training.profile import Profile, instrumented
 from scara_training.residual import NO_BASE, TrainingPaths, make_env, zero_last_layer
-
-STATE, CHECKPOINTS, LOCK = "state.json", "checkpoints", ".scara-train.lock"
-STATE_VERSION = 2  #: 2: state.json records the SHA-256 of the checkpoint's pickles (1: none)
-#: (file of the checkpoint, its published copy in the run folder); policy.*: the best model in the safe format
-PUBLISHED = (("best.zip", "model.zip"), ("eval.json", "eval.json"), ("model.zip", "final.zip"),
-             (JSON_FILE, JSON_FILE), (WEIGHTS_FILE, WEIGHTS_FILE))
-#: the checkpoint's files that are pickles: loaded only when state.json holds their SHA-256 (or with --trust-pickle)
-PICKLES = ("model.zip", "best.zip", "replay_buffer.pkl")
+from scara_training.run_folder import (
+    CHECKPOINTS,
+    LOCK,
+    PICKLES,
+    PUBLISHED,
+    STATE,
+    STATE_VERSION,
+    check_checkpoint,
+    check_new_out,
+    check_resume,
+    init_source,
+    read_state,
+    sha256_file,
+    verified_bytes,
+)
 
 
 def _json(obj: Any) -> str:
@@ -149,157 +151,18 @@ def evaluate(model, config: TrainConfig, quick: bool = False) -> dict[str, Any]:
 
 def make_model(config: TrainConfig, env, tb: Path | None):
     """A new SB3 model of ``config`` on ``env``, its actor's output layer zero (the untrained residual is 0)."""
-    from stable_baselines3 import PPO, SAC, TD3
-
-    algo = config.algo
-    common = {"seed": config.seed, "device": "cpu", "verbose": 0, "learning_rate": config.learning_rate,
-              "tensorboard_log": str(tb) if tb else None, "gamma": config.gamma}
-    net = list(config.net)
-    off_policy = {"batch_size": config.batch_size, "buffer_size": config.buffer_size, "train_freq": config.train_freq,
-                  "gradient_steps": config.gradient_steps, "learning_starts": config.learning_starts,
-                  "policy_kwargs": {"net_arch": net}}
-    if algo == "sac":
-        model = SAC("MlpPolicy", env, **off_policy, **common)
-    elif algo == "td3":
-        model = TD3("MlpPolicy", env, **off_policy, **common)
-    elif algo == "ppo":
-        model = PPO("MlpPolicy", env, n_steps=1024, batch_size=64, policy_kwargs={"net_arch": net}, **common)
+    if config.algo == "ppo":
+        kwargs: dict[str, Any] = {"n_steps": 1024, "batch_size": 64}
     else:
-        raise ValueError(f"algo must be one of {ALGOS}, got {algo!r}")
+        kwargs = {"batch_size": config.batch_size, "buffer_size": config.buffer_size,
+                  "train_freq": config.train_freq, "gradient_steps": config.gradient_steps,
+                  "learning_starts": config.learning_starts}
+    model = algorithm(config.algo)("MlpPolicy", env, policy_kwargs={"net_arch": list(config.net)}, seed=config.seed,
+                                   device="cpu", verbose=0, learning_rate=config.learning_rate,
+                                   tensorboard_log=str(tb) if tb else None, gamma=config.gamma, **kwargs)
     if config.base != NO_BASE:
         zero_last_layer(model)
     return model
-
-
-def load_model(source: Path | io.BytesIO, algo: str, env=None):
-    """The SB3 model of a file or of its bytes (a pickle load: only files this run wrote, or trusted ones)."""
-    from stable_baselines3 import PPO, SAC, TD3
-
-    cls = {"sac": SAC, "td3": TD3, "ppo": PPO}[algo]
-    return cls.load(source if isinstance(source, io.BytesIO) else str(source), env=env, device="cpu")
-
-
-def sha256_file(path: Path) -> str:
-    """The SHA-256 of a file, in hex."""
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        for block in iter(lambda: f.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
-
-
-def verified_bytes(path: Path, expected: str | None, trust_pickle: bool, option: str) -> bytes:
-    """The bytes of the pickle ``path`` if their SHA-256 is ``expected`` (what state.json recorded when this
-    project wrote it); with ``trust_pickle`` any bytes. ValueError otherwise, before anything is unpickled."""
-    data = path.read_bytes()
-    if trust_pickle:
-        return data
-    if expected is None:
-        raise ValueError(f"{option}: {path} has no SHA-256 in its run's {STATE} (a file this scara-train did not "
-                         "write, or a run of an older one): it is a pickle, which can run any code when loaded; pass "
-                         "--trust-pickle to load it anyway (only a file you trust)")
-    if hashlib.sha256(data).hexdigest() != expected:
-        raise ValueError(f"{option}: {path} is not the file this run wrote (its SHA-256 differs from the one in "
-                         f"{STATE}); it is a pickle and is not loaded (--trust-pickle loads it anyway)")
-    return data
-
-
-def init_source(init: str | Path, trust_pickle: bool = False) -> tuple[Path, str | None]:
-    """(the model file to start from, its SHA-256 as recorded by this project or None) for ``--init``: a run folder
-    written by scara-train (its best model, checked against its state.json), or with ``trust_pickle`` any SB3
-    .zip or a folder with model.zip. ValueError naming --init otherwise (nothing is read but state.json)."""
-    path = Path(init)
-    if path.is_dir() and (path / STATE).is_file():
-        state = read_state(path, "--init")
-        ckpt = path / state["checkpoint"]
-        expected = state.get("sha256", {}).get("best.zip")
-        if expected is None and not trust_pickle:
-            raise ValueError(f"--init {init}: its {STATE} records no SHA-256 (a run of an older scara-train); its "
-                             "model is a pickle, which can run any code when loaded: pass --trust-pickle to start "
-                             "from it anyway (only a run you trust)")
-        return ckpt / "best.zip", expected
-    model = path / "model.zip" if path.is_dir() else path
-    if not model.is_file():
-        raise ValueError(f"--init {init} is neither a model .zip nor a run folder with model.zip")
-    if not trust_pickle:
-        what = "a folder that is not a scara-train run (no state.json)" if path.is_dir() else "an SB3 .zip"
-        raise ValueError(f"--init {init} is {what}: its model is a pickle, which can run any code when loaded; pass "
-                         "--trust-pickle to start from it anyway (only a file you trust), or --init a run folder "
-                         "scara-train wrote")
-    return model, None
-
-
-def load_run_policy(folder: Path):
-    """(policy, env kwargs) of a run folder's SB3 model.zip, for this project's own runs (a pickle load)."""
-    from scara_policies.loading import load_sb3_run
-
-    return load_sb3_run(Path(folder))
-
-
-def _inside(path: Path, folder: Path) -> bool:
-    """Whether ``path`` (its links followed) lies inside ``folder``."""
-    return path.resolve().is_relative_to(folder.resolve())
-
-
-def read_state(out: Path, option: str = "--resume") -> dict:
-    """The run folder's state.json, checked against the checkpoint it names (inside the folder's checkpoints/,
-    with every file it records); ValueError if it is not a run."""
-    path = Path(out) / STATE
-    if not path.is_file():
-        hint = " (it has a config.json: a run of an older scara-train, or one that never got to its first " \
-               "checkpoint; it cannot be resumed)" if (Path(out) / "config.json").is_file() else ""
-        raise ValueError(f"{out} is not a resumable run folder: no {STATE}{hint}")
-    try:
-        state = json.loads(path.read_text())
-        ckpt = Path(out) / state["checkpoint"]
-        sums = state.setdefault("sha256", {})
-        if not isinstance(sums, dict) or not set(sums) <= set(PICKLES) or \
-                not all(isinstance(v, str) for v in sums.values()):
-            raise ValueError(f"sha256 must map some of {', '.join(PICKLES)} to hex digests, got {sums!r}")
-        if not isinstance(state["step"], int):
-            raise ValueError(f"step must be an integer, got {state['step']!r}")
-    except (ValueError, KeyError, TypeError, AttributeError) as exc:
-        raise ValueError(f"{path} is damaged ({type(exc).__name__}: {exc})") from None
-    _check_checkpoint_files(out, ckpt, state, option)
-    return state
-
-
-def _check_checkpoint_files(out: Path, ckpt: Path, state: dict, option: str) -> None:
-    """ValueError unless ``ckpt`` is a folder of ``out/checkpoints`` holding every file it needs, none of them a
-    link leading out of it."""
-    if ckpt.resolve().parent != (Path(out) / CHECKPOINTS).resolve():
-        raise ValueError(f"{option}: {Path(out) / STATE} names a checkpoint outside {Path(out) / CHECKPOINTS} "
-                         f"({state['checkpoint']!r}); nothing is loaded from it")
-    needed = list(dict.fromkeys(("model.zip", "eval.json", "best.zip", *state["sha256"])))
-    missing = [n for n in needed if not (ckpt / n).is_file()]
-    if missing:
-        raise ValueError(f"{Path(out) / STATE} is damaged (ValueError: {ckpt} lacks {', '.join(missing)})")
-    outside = [n for n in needed + ["replay_buffer.pkl"] if (ckpt / n).exists() and not _inside(ckpt / n, ckpt)]
-    if outside:
-        raise ValueError(f"{option}: {', '.join(outside)} of {ckpt} lead outside the run folder; nothing is loaded "
-                         "from it")
-
-
-def check_checkpoint(out: Path, state: dict, trust_pickle: bool = False) -> None:
-    """ValueError unless the checkpoint's model and replay buffer are the files this run wrote (their SHA-256 in
-    state.json), or ``trust_pickle``; a replay buffer is never read from outside the run folder."""
-    ckpt = Path(out) / state["checkpoint"]
-    for name in ("model.zip", "replay_buffer.pkl"):
-        if (ckpt / name).is_file():
-            verified_bytes(ckpt / name, state["sha256"].get(name), trust_pickle, "--resume")
-
-
-def _check_new_out(out: Path) -> None:
-    """ValueError unless ``out`` is free for a new run (missing, or an empty folder)."""
-    if not os.path.lexists(out):
-        return
-    if not out.is_dir():
-        raise ValueError(f"--out {out} exists and is not a folder")
-    if (out / STATE).is_file():
-        raise ValueError(f"{out} already holds a run (use --resume to continue it, or another --out)")
-    if any(out.iterdir()):
-        hint = " (it has a config.json but no state.json: nothing to resume)" if (out / "config.json").exists() else ""
-        raise ValueError(f"--out {out} exists and is not empty{hint}; a new run needs a new or empty folder")
 
 
 class Run:
@@ -326,7 +189,7 @@ class Run:
     def create(cls, out: Path, config: TrainConfig, stop: StopSignals, trust_pickle: bool = False) -> Run:
         """Build a new run beside ``out`` (model, a first evaluation with --init, the step-0 checkpoint), then rename
         it to ``out``; anything that fails or is interrupted before leaves nothing behind."""
-        _check_new_out(out)
+        check_new_out(out)
         parents = make_parents(out)
         tmp, run = partial_dir(out), None
         lock = FileLock(tmp / LOCK, persistent=True)
@@ -358,7 +221,7 @@ class Run:
         """Lock the run folder ``out`` and load the checkpoint its state.json names, to train on to config.steps
         (its pickles only if they are the files this run wrote, or with ``trust_pickle``)."""
         state = read_state(out)
-        _check_resume(out, config, state)
+        check_resume(out, config, state)
         check_checkpoint(out, state, trust_pickle)  # before any work: the pickles are this run's own
         lock = FileLock(out / LOCK, persistent=True)
         if not lock.acquire():
@@ -366,7 +229,7 @@ class Run:
         run = None
         try:
             state = read_state(out)  # again, under the lock
-            _check_resume(out, config, state)
+            check_resume(out, config, state)
             run = cls(out, config, lock, stop, state, trust_pickle=trust_pickle)
             run.resumed = True
             run._load_checkpoint()
@@ -551,18 +414,6 @@ class Run:
         return out
 
 
-def _check_resume(out: Path, config: TrainConfig, state: dict) -> None:
-    """ValueError unless ``config`` is the run's config.json (but for steps) and its steps exceed the run's."""
-    saved = TrainConfig.from_run(Path(out) / "config.json")
-    differ = [k for k in settings.NAMES if k != "steps" and getattr(saved, k) != getattr(config, k)]
-    if differ:
-        raise ValueError(f"--resume: the settings differ from {out}/config.json in {', '.join(differ)}; a run keeps "
-                         "the settings it was created with")
-    if config.steps <= state["step"]:
-        raise ValueError(f"--steps {config.steps} must be > {state['step']}, the steps the run has done "
-                         "(--steps is the total)")
-
-
 def _periodic(run: Run):
     """The SB3 callback of a run. SB3 calls on_step after an env step but before it stores the transition, and
     on_rollout_end after storing it: an off-policy run evaluates and checkpoints there, so that the model's step
@@ -629,103 +480,3 @@ def torch_threads(n: int):
         yield
     finally:
         torch.set_num_threads(before)
-
-
-def parse_args(argv: list[str] | None) -> argparse.Namespace:
-    """The command line: the run's folder and how to train it, then one option per setting (TrainConfig's fields)."""
-    ap = argparse.ArgumentParser(prog="scara-train", description=__doc__.splitlines()[0])
-    ap.add_argument("--out", help="run folder (new, or with --resume an existing run); required but with "
-                    "--print-config")
-    ap.add_argument("--resume", action="store_true", help="continue the run in --out from its last checkpoint, with "
-                    "its own settings (only --steps, the new total, may be given)")
-    ap.add_argument("--config", metavar="FILE", help="settings from a TOML (.toml) or YAML (.yaml, .yml) file, the "
-                    "options' names with underscores as keys (scara-train --print-config writes one); an option given "
-                    "here overrides it")
-    ap.add_argument("--print-config", action="store_true", help="write the settings (the defaults, --config, the "
-                    "options) as a TOML config file to stdout, and do nothing else")
-    ap.add_argument("--trust-pickle", action="store_true",
-                    help="load pickles this project cannot vouch for (an --init .zip, a checkpoint without or with "
-                    "another SHA-256 than its state.json records): a pickle can run any code, so only files you trust")
-    ap.add_argument("--no-progress", dest="progress", action="store_false")
-    seeds.add_options(ap)
-    settings.add_options(ap)
-    args = ap.parse_args(argv)
-    if args.out is None and (args.resume or not args.print_config):
-        ap.error("the following arguments are required: --out")
-    seeds.check_options(ap, args)
-    return args
-
-
-def new_config(args: argparse.Namespace) -> TrainConfig:
-    """The settings of a new run: the defaults, under --config's file, under the options given; ValueError for a bad
-    setting in the file or a bad init."""
-    file_settings = settings.read_file(args.config) if args.config else {}
-    config = settings.layered(file_settings, settings.given_options(args), source=f"--config {args.config}")
-    if config.init:
-        init_source(config.init, args.trust_pickle)
-    return config
-
-
-def resume_config(args: argparse.Namespace) -> TrainConfig:
-    """The run's own settings with the new total --steps; ValueError for options that would change them."""
-    given = [settings.option(k) for k in settings.given_options(args) if k != "steps"]
-    given = (["--config"] if args.config else []) + given
-    if given:
-        raise ValueError(f"--resume continues a run with the settings of its config.json: {', '.join(given)} cannot "
-                         "be given with it (only --steps, the new total)")
-    out = Path(args.out)
-    state = read_state(out)
-    config = TrainConfig.from_run(out / "config.json")
-    if args.steps is None and state["complete"]:
-        raise ValueError(f"the run in {out} is complete ({state['step']} steps); pass a larger --steps (the total)")
-    # train() checks that --steps exceeds the steps done
-    return dataclasses.replace(config, steps=args.steps if args.steps is not None else state["target_steps"])
-
-
-def _where_it_stands(out: Path) -> str:
-    """After a failure: the checkpoint the run folder holds, if it is one."""
-    try:
-        return f" ({out} holds its checkpoint of step {read_state(out)['step']}; --resume continues it)"
-    except (ValueError, OSError):
-        return ""
-
-
-def main(argv: list[str] | None = None) -> int:
-    """Exit codes: 0 done; 1 bad input or a failed run; 2 a malformed option (argparse); 130 stopped by Ctrl-C
-    (SIGINT), 143 by SIGTERM, 129 by SIGHUP (the run folder then holds a checkpoint to resume)."""
-    args = parse_args(argv)
-    if args.seeds is not None:
-        return seeds.command(args)
-    try:
-        require_extra(("stable_baselines3", "torch", "tensorboard"), "train", "scara-train")
-        config = resume_config(args) if args.resume else new_config(args)
-    except ValueError as exc:
-        print(f"scara-train: {exc}", file=sys.stderr)
-        return 1
-    if args.print_config:
-        print(config.to_toml(), end="")
-        return 0
-    return _train_command(args, config)
-
-
-def _train_command(args: argparse.Namespace, config: TrainConfig) -> int:
-    """train() for the command line: the summary on stdout, a failure on stderr; the exit code (see main)."""
-    try:
-        summary = train(config, Path(args.out), resume=args.resume, progress=args.progress,
-                        trust_pickle=args.trust_pickle)
-    except Interrupted as exc:
-        where = "the run folder is as it was" if args.resume else "nothing was written"
-        print(f"scara-train: interrupted ({exc}) during set-up; {where}", file=sys.stderr)
-        return exc.exit_code
-    except ValueError as exc:
-        print(f"scara-train: {exc}", file=sys.stderr)
-        return 1
-    except OSError as exc:  # a full disk, a write error: the run folder keeps its last checkpoint
-        print(f"scara-train: {exc}{_where_it_stands(Path(args.out))}", file=sys.stderr)
-        return 1
-    print(json.dumps(summary, indent=1))
-    return 128 + signal.Signals[summary["signal"]] if summary["signal"] else 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -1,0 +1,158 @@
+"""A scara-train run folder on disk: its manifest ``state.json`` (written last at every checkpoint: the commit), the
+checkpoint it names, and the SHA-256 checks that let a run load only the pickles it wrote (``--resume``, ``--init``).
+The layout and its guarantees: :mod:`scara_training.train`, ``docs/reliability.md``."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+from pathlib import Path
+
+from scara_policies.policy import JSON_FILE, WEIGHTS_FILE
+from scara_training import config as settings
+from scara_training.config import TrainConfig
+
+STATE, CHECKPOINTS, LOCK = "state.json", "checkpoints", ".scara-train.lock"
+STATE_VERSION = 2  #: 2: state.json records the SHA-256 of the checkpoint's pickles (1: none)
+#: (file of the checkpoint, its published copy in the run folder); policy.*: the best model in the safe format
+PUBLISHED = (("best.zip", "model.zip"), ("eval.json", "eval.json"), ("model.zip", "final.zip"),
+             (JSON_FILE, JSON_FILE), (WEIGHTS_FILE, WEIGHTS_FILE))
+#: the checkpoint's files that are pickles: loaded only when state.json holds their SHA-256 (or with --trust-pickle)
+PICKLES = ("model.zip", "best.zip", "replay_buffer.pkl")
+
+
+def sha256_file(path: Path) -> str:
+    """The SHA-256 of a file, in hex."""
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def verified_bytes(path: Path, expected: str | None, trust_pickle: bool, option: str) -> bytes:
+    """The bytes of the pickle ``path`` if their SHA-256 is ``expected`` (what state.json recorded when this
+    project wrote it); with ``trust_pickle`` any bytes. ValueError otherwise, before anything is unpickled."""
+    data = path.read_bytes()
+    if trust_pickle:
+        return data
+    if expected is None:
+        raise ValueError(f"{option}: {path} has no SHA-256 in its run's {STATE} (a file this scara-train did not "
+                         "write, or a run of an older one): it is a pickle, which can run any code when loaded; pass "
+                         "--trust-pickle to load it anyway (only a file you trust)")
+    if hashlib.sha256(data).hexdigest() != expected:
+        raise ValueError(f"{option}: {path} is not the file this run wrote (its SHA-256 differs from the one in "
+                         f"{STATE}); it is a pickle and is not loaded (--trust-pickle loads it anyway)")
+    return data
+
+
+def init_source(init: str | Path, trust_pickle: bool = False) -> tuple[Path, str | None]:
+    """(the model file to start from, its SHA-256 as recorded by this project or None) for ``--init``: a run folder
+    written by scara-train (its best model, checked against its state.json), or with ``trust_pickle`` any SB3
+    .zip or a folder with model.zip. ValueError naming --init otherwise (nothing is read but state.json)."""
+    path = Path(init)
+    if path.is_dir() and (path / STATE).is_file():
+        state = read_state(path, "--init")
+        ckpt = path / state["checkpoint"]
+        expected = state.get("sha256", {}).get("best.zip")
+        if expected is None and not trust_pickle:
+            raise ValueError(f"--init {init}: its {STATE} records no SHA-256 (a run of an older scara-train); its "
+                             "model is a pickle, which can run any code when loaded: pass --trust-pickle to start "
+                             "from it anyway (only a run you trust)")
+        return ckpt / "best.zip", expected
+    model = path / "model.zip" if path.is_dir() else path
+    if not model.is_file():
+        raise ValueError(f"--init {init} is neither a model .zip nor a run folder with model.zip")
+    if not trust_pickle:
+        what = "a folder that is not a scara-train run (no state.json)" if path.is_dir() else "an SB3 .zip"
+        raise ValueError(f"--init {init} is {what}: its model is a pickle, which can run any code when loaded; pass "
+                         "--trust-pickle to start from it anyway (only a file you trust), or --init a run folder "
+                         "scara-train wrote")
+    return model, None
+
+
+def _inside(path: Path, folder: Path) -> bool:
+    """Whether ``path`` (its links followed) lies inside ``folder``."""
+    return path.resolve().is_relative_to(folder.resolve())
+
+
+def read_state(out: Path, option: str = "--resume") -> dict:
+    """The run folder's state.json, checked against the checkpoint it names (inside the folder's checkpoints/,
+    with every file it records); ValueError if it is not a run."""
+    path = Path(out) / STATE
+    if not path.is_file():
+        hint = " (it has a config.json: a run of an older scara-train, or one that never got to its first " \
+               "checkpoint; it cannot be resumed)" if (Path(out) / "config.json").is_file() else ""
+        raise ValueError(f"{out} is not a resumable run folder: no {STATE}{hint}")
+    try:
+        state = json.loads(path.read_text())
+        ckpt = Path(out) / state["checkpoint"]
+        sums = state.setdefault("sha256", {})
+        if not isinstance(sums, dict) or not set(sums) <= set(PICKLES) or \
+                not all(isinstance(v, str) for v in sums.values()):
+            raise ValueError(f"sha256 must map some of {', '.join(PICKLES)} to hex digests, got {sums!r}")
+        if not isinstance(state["step"], int):
+            raise ValueError(f"step must be an integer, got {state['step']!r}")
+    except (ValueError, KeyError, TypeError, AttributeError) as exc:
+        raise ValueError(f"{path} is damaged ({type(exc).__name__}: {exc})") from None
+    _check_files(out, ckpt, state, option)
+    return state
+
+
+def _check_files(out: Path, ckpt: Path, state: dict, option: str) -> None:
+    """ValueError unless ``ckpt`` is a folder of ``out/checkpoints`` holding every file it needs, none of them a
+    link leading out of it."""
+    if ckpt.resolve().parent != (Path(out) / CHECKPOINTS).resolve():
+        raise ValueError(f"{option}: {Path(out) / STATE} names a checkpoint outside {Path(out) / CHECKPOINTS} "
+                         f"({state['checkpoint']!r}); nothing is loaded from it")
+    needed = list(dict.fromkeys(("model.zip", "eval.json", "best.zip", *state["sha256"])))
+    missing = [n for n in needed if not (ckpt / n).is_file()]
+    if missing:
+        raise ValueError(f"{Path(out) / STATE} is damaged (ValueError: {ckpt} lacks {', '.join(missing)})")
+    outside = [n for n in needed + ["replay_buffer.pkl"] if (ckpt / n).exists() and not _inside(ckpt / n, ckpt)]
+    if outside:
+        raise ValueError(f"{option}: {', '.join(outside)} of {ckpt} lead outside the run folder; nothing is loaded "
+                         "from it")
+
+
+def check_checkpoint(out: Path, state: dict, trust_pickle: bool = False) -> None:
+    """ValueError unless the checkpoint's model and replay buffer are the files this run wrote (their SHA-256 in
+    state.json), or ``trust_pickle``; a replay buffer is never read from outside the run folder."""
+    ckpt = Path(out) / state["checkpoint"]
+    for name in ("model.zip", "replay_buffer.pkl"):
+        if (ckpt / name).is_file():
+            verified_bytes(ckpt / name, state["sha256"].get(name), trust_pickle, "--resume")
+
+
+def check_new_out(out: Path) -> None:
+    """ValueError unless ``out`` is free for a new run (missing, or an empty folder)."""
+    if not os.path.lexists(out):
+        return
+    if not out.is_dir():
+        raise ValueError(f"--out {out} exists and is not a folder")
+    if (out / STATE).is_file():
+        raise ValueError(f"{out} already holds a run (use --resume to continue it, or another --out)")
+    if any(out.iterdir()):
+        hint = " (it has a config.json but no state.json: nothing to resume)" if (out / "config.json").exists() else ""
+        raise ValueError(f"--out {out} exists and is not empty{hint}; a new run needs a new or empty folder")
+
+
+def check_resume(out: Path, config: TrainConfig, state: dict) -> None:
+    """ValueError unless ``config`` is the run's config.json (but for steps) and its steps exceed the run's."""
+    saved = TrainConfig.from_run(Path(out) / "config.json")
+    differ = [k for k in settings.NAMES if k != "steps" and getattr(saved, k) != getattr(config, k)]
+    if differ:
+        raise ValueError(f"--resume: the settings differ from {out}/config.json in {', '.join(differ)}; a run keeps "
+                         "the settings it was created with")
+    if config.steps <= state["step"]:
+        raise ValueError(f"--steps {config.steps} must be > {state['step']}, the steps the run has done "
+                         "(--steps is the total)")
+
+
+def where_it_stands(out: Path) -> str:
+    """After a failure: the checkpoint the run folder holds, if it is one."""
+    try:
+        return f" ({out} holds its checkpoint of step {read_state(out)['step']}; --resume continues it)"
+    except (ValueError, OSError):
+        return ""

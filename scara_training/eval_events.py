@@ -4,7 +4,8 @@ SB3's logger writes a value at its next dump (every few episodes), at the step c
 twice between dumps keeps only the last, and one recorded after the last dump (or before ``learn``, such as the
 step-0 evaluation of a fine-tuning run) is never written. So evaluations are not logged through it. Each evaluation a
 checkpoint has committed gets its own event file instead, ``RUN/tb/eval/events.out.tfevents.<i>.step-<N>`` for the
-run's evaluation ``i`` at env step ``N``, written whole (atomically) after the commit. TensorBoard shows it as the run
+run's evaluation ``i`` at env step ``N``, written by torch's ``SummaryWriter`` into a folder of its own beside it,
+then renamed into place (whole or not at all) after the commit. TensorBoard shows it as the run
 ``eval`` beside SB3's ``run_1``: ``eval/mean_pos_rms_mm`` and ``eval/<path>/<metric>`` for each path of the
 evaluation. An evaluation eval.json does not hold (one dropped by a stop) has no file; one a kill kept from its file
 (between the commit and the write) gets it when the run resumes.
@@ -12,9 +13,8 @@ evaluation. An evaluation eval.json does not hold (one dropped by a stop) has no
 
 from __future__ import annotations
 
-import io
 import os
-import time
+import shutil
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -33,18 +33,22 @@ def scalars(evaluation: Mapping[str, Any]) -> dict[str, float]:
     return out
 
 
-def event_file(step: int, values: Mapping[str, float], wall_time: float) -> bytes:
-    """An event file holding the scalars ``values`` at ``step`` (``wall_time``: seconds since the epoch)."""
-    from tensorboard.compat.proto import event_pb2, summary_pb2
-    from tensorboard.summary.writer.record_writer import RecordWriter
+def write_event_file(path: Path, step: int, values: Mapping[str, float]) -> None:
+    """Write the event file ``path`` holding the scalars ``values`` at ``step``, whole or not at all: torch's
+    SummaryWriter writes it into a hidden folder beside it, which is renamed into place and removed."""
+    from torch.utils.tensorboard import SummaryWriter
 
-    buffer = io.BytesIO()
-    records = RecordWriter(buffer)
-    records.write(event_pb2.Event(wall_time=wall_time, file_version="brain.Event:2").SerializeToString())
-    summary = summary_pb2.Summary(value=[summary_pb2.Summary.Value(tag=tag, simple_value=v) for tag, v in
-                                         values.items()])
-    records.write(event_pb2.Event(wall_time=wall_time, step=step, summary=summary).SerializeToString())
-    return buffer.getvalue()
+    tmp = path.parent / f".{path.name}.{os.getpid()}.partial"
+    try:
+        with SummaryWriter(str(tmp)) as writer:
+            for tag, value in values.items():
+                writer.add_scalar(tag, value, step)
+        (written,) = tmp.iterdir()
+        with open(written, "rb") as f:
+            os.fsync(f.fileno())
+        os.replace(written, path)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
 
 
 def file_name(index: int, step: int) -> str:
@@ -55,26 +59,17 @@ def file_name(index: int, step: int) -> str:
 
 def write_evaluations(run: Path, history: Sequence[Mapping[str, Any]]) -> int:
     """Write the event file of each evaluation of ``history`` (a committed eval.json) that has none yet in the run
-    folder ``run``; how many were written. Each appears whole or not at all (written apart, then renamed: its
-    partial name is no TensorBoard file)."""
+    folder ``run``; how many were written (:func:`write_event_file`: each whole or not at all)."""
     folder = Path(run) / FOLDER
+    for leftover in folder.glob(".*.partial"):  # of a session killed while writing one (the run's lock is ours)
+        shutil.rmtree(leftover, ignore_errors=True)
     written = 0
     for index, evaluation in enumerate(history):
         path = folder / file_name(index, int(evaluation["steps"]))
-        if path.is_file():
-            continue
-        folder.mkdir(parents=True, exist_ok=True)
-        tmp = folder / f".{index:06d}.{os.getpid()}.partial"
-        try:
-            with open(tmp, "wb") as f:
-                f.write(event_file(int(evaluation["steps"]), scalars(evaluation), time.time()))
-                f.flush()
-                os.fsync(f.fileno())
-            os.replace(tmp, path)
-        except BaseException:
-            tmp.unlink(missing_ok=True)
-            raise
-        written += 1
+        if not path.is_file():
+            folder.mkdir(parents=True, exist_ok=True)
+            write_event_file(path, int(evaluation["steps"]), scalars(evaluation))
+            written += 1
     if written:
         fsync_dir(folder)
     return written

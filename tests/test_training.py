@@ -84,6 +84,22 @@ def assert_tensorboard_has_the_evaluations(out):
     assert not [p for p in (out / "tb").rglob("*") if "partial" in p.name]
 
 
+def test_evaluations_reach_tensorboard_once_each_at_their_steps(tmp_path):
+    """eval_events through torch's SummaryWriter, read back by TensorBoard's own EventAccumulator; a second call
+    writes nothing new, and a partial folder a killed session left is removed."""
+    from scara_training.eval_events import FOLDER, write_evaluations
+
+    history = [{"steps": s, "mean_pos_rms_mm": m, "report": {"pos_rms_mm": m, "saturation_fraction": 0.5}}
+               for s, m in ((0, 2.0), (5000, 1.25))]
+    (tmp_path / FOLDER / ".events.out.tfevents.000001.step-5000.99.partial").mkdir(parents=True)
+    assert write_evaluations(tmp_path, history) == 2 and write_evaluations(tmp_path, history) == 0
+    assert sorted(p.name for p in (tmp_path / FOLDER).iterdir()) == [
+        "events.out.tfevents.000000.step-0", "events.out.tfevents.000001.step-5000"]
+    assert tensorboard_evaluations(tmp_path) == {
+        "eval/mean_pos_rms_mm": [(0, 2.0), (5000, 1.25)], "eval/report/pos_rms_mm": [(0, 2.0), (5000, 1.25)],
+        "eval/report/saturation_fraction": [(0, 0.5), (5000, 0.5)]}
+
+
 def test_smoke_train_save_resume_evaluate(tmp_path):
     out = tmp_path / "run"
     summary = train.train(SMOKE, out, progress=False)

@@ -10,45 +10,28 @@ them in.
 
 from __future__ import annotations
 
-import functools
+import contextlib
 from collections.abc import Callable, Iterator
 from typing import Any
 
-from scara_evals.faults import die_if_armed
-from scara_evals.ray_cluster import RETRIES, cluster_cpus
+from scara_evals.ray_cluster import cluster_cpus, gather, submit
 from scara_evals.runner import Job, plan, run_unit, unit_cost
 
 
 def unit_task(index: int, unit: list[Job]) -> list[dict[str, Any]]:
     """The body of a Ray task: run one unit of jobs (``index``: its place in the plan)."""
-    die_if_armed(f"unit-{index}")
     return run_unit(unit, nthread=1)  # a task holds one CPU
-
-
-@functools.cache
-def _remote():
-    import ray
-
-    return ray.remote(num_cpus=1, max_retries=RETRIES)(unit_task)
 
 
 def run_jobs_on_ray(jobs: list[Job], progress: Callable[[int], None] | None = None) -> Iterator[dict]:
     """Results of ``jobs`` run on the connected Ray cluster, in the plan's order. A task whose worker dies is
     retried (:data:`~scara_evals.ray_cluster.RETRIES`); if this generator is left early (an error, Ctrl-C) the
     tasks not done are cancelled."""
-    import ray
-
     units = plan(jobs, cluster_cpus())
-    by_index = {i: _remote().remote(i, units[i])  # the slowest first, as the plan's makespan assumes
-                for i in sorted(range(len(units)), key=lambda i: -unit_cost(units[i]))}
-    refs = [by_index[i] for i in range(len(units))]
-    done = 0
-    try:
-        for ref, unit in zip(refs, units, strict=True):
-            yield from ray.get(ref)
-            done += 1
+    first = sorted(range(len(units)), key=lambda i: -unit_cost(units[i]))  # the slowest first, as the plan assumes
+    by_index = dict(zip(first, submit(unit_task, [(i, units[i]) for i in first]), strict=True))
+    with contextlib.closing(gather([by_index[i] for i in range(len(units))])) as results:
+        for unit, result in zip(units, results, strict=True):
+            yield from result
             if progress:
                 progress(len(unit))
-    finally:
-        for ref in refs[done:]:
-            ray.cancel(ref, force=True)

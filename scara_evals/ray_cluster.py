@@ -1,5 +1,7 @@
-"""Ray, the optional engine of the commands' ``--ray [ADDRESS]``: the check that it is installed, and a connection to
-a cluster for the length of a command (docs/scale.md).
+"""Ray, the optional engine of the commands' ``--ray [ADDRESS]`` and of ``scara-tune``, the one module that starts
+it and runs tasks on it: the check that it is installed, a connection to a cluster for the length of a command, and
+the tasks (submitted, gathered, their failures said in words, cancelled) of ``scara-eval --ray``
+(:mod:`scara_evals.on_ray`) and ``scara-train --seeds --ray`` (:mod:`scara_training.seeds`); docs/scale.md.
 
 ``--ray`` with no address is ``ray.init()``: the cluster of ``RAY_ADDRESS`` or of a ``ray start --head`` on this
 machine if there is one, else a new local Ray that ends with the command. ``--ray ADDRESS`` joins that cluster
@@ -8,8 +10,9 @@ machine if there is one, else a new local Ray that ends with the command. ``--ra
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
+from typing import Any
 
 from scara_evals.output import require_extra
 
@@ -44,3 +47,50 @@ def cluster_cpus() -> int:
     import ray
 
     return max(1, int(ray.cluster_resources().get("CPU", 1)))
+
+
+def submit(fn: Callable[..., Any], calls: Sequence[tuple], num_cpus: float = 1.0) -> list:
+    """``fn(*args)`` for each ``args`` of ``calls`` as a Ray task that reserves ``num_cpus`` CPUs, submitted in that
+    order and retried :data:`RETRIES` times if its worker dies; their object refs."""
+    import ray
+
+    task = ray.remote(num_cpus=num_cpus, max_retries=RETRIES)(fn)
+    return [task.remote(*args) for args in calls]
+
+
+def gather(refs: list) -> Iterator[Any]:
+    """The results of the tasks ``refs``, in their order (a task's exception raised as Ray raises it: an instance
+    of its own class too). If the generator is left early (an error, Ctrl-C), the tasks not done are cancelled."""
+    import ray
+
+    done = 0
+    try:
+        for ref in refs:
+            yield ray.get(ref)
+            done += 1
+    finally:
+        for ref in refs[done:]:
+            ray.cancel(ref, force=True)
+
+
+def outcome(ref) -> tuple[Any, str | None]:
+    """(the result of a task, None), or (None, what went wrong): its exception (a ValueError or OSError in its own
+    words), or a worker that died past its retries."""
+    import ray
+
+    try:
+        return ray.get(ref), None
+    except ray.exceptions.RayTaskError as exc:
+        cause = exc.cause if isinstance(exc.cause, BaseException) else exc
+        return None, str(cause) if isinstance(cause, ValueError | OSError) else f"{type(cause).__name__}: {cause}"
+    except ray.exceptions.RayError as exc:
+        return None, f"its task failed after {RETRIES} retries: {type(exc).__name__}: {exc}"
+
+
+def stop(refs: list, wait_s: float) -> None:
+    """Ask the tasks ``refs`` to stop (a SIGINT in each: a task may end cleanly), and give them ``wait_s`` seconds."""
+    import ray
+
+    for ref in refs:
+        ray.cancel(ref)
+    ray.wait(refs, num_returns=len(refs), timeout=wait_s)

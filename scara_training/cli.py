@@ -199,10 +199,8 @@ def seeds_command(args: argparse.Namespace) -> int:
         print(f"scara-train: {exc}", file=sys.stderr)
         return 1
     if args.ray is not None:
-        from scara_training.on_ray import train_on_ray
-
         try:
-            results = train_on_ray(runs, args.ray, args.cpus_per_run or 1.0)
+            results = seeds.train_on_ray(runs, args.ray, args.cpus_per_run or 1.0)
         except (ConnectionError, ValueError) as exc:  # no cluster at that address, a malformed address
             print(f"scara-train: --ray {args.ray}: {exc}", file=sys.stderr)
             return 1

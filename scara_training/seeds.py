@@ -1,10 +1,17 @@
 """Several seeds (``scara-train --seeds 0-4``): one run per seed, each in its own run folder, one after another here
-or as Ray tasks (``--ray``, :mod:`scara_training.on_ray`).
+or as Ray tasks (``--ray``, :func:`train_on_ray`).
 
 The layout: ``--out runs/x --seeds 0-2`` trains ``runs/x/seed-0``, ``runs/x/seed-1`` and ``runs/x/seed-2``, each
 exactly the run folder that ``scara-train --out runs/x/seed-K --seed K`` (with the same other settings) writes:
 the same files, the same model bits. ``runs/x`` itself holds only them. ``--resume`` with ``--seeds`` continues
 every seed's folder (to ``--steps``, the total, or its own target).
+
+On Ray, a task reserves ``--cpus-per-run`` CPUs (default 1) and writes the folder at the absolute path the driver
+gives, on whichever node runs it: so the cluster needs a filesystem shared at the same path by every node (or the
+runs stay on one machine); the driver checks that each folder it asked for is there. A task whose worker dies is
+retried (:data:`~scara_evals.ray_cluster.RETRIES`) and resumes the folder from its last checkpoint, as
+``scara-train --resume`` does (not the bits of an uninterrupted run: docs/scale.md); one that died before its first
+checkpoint starts again, as if new. An exception (a bad setting, a full disk) is not retried.
 """
 
 from __future__ import annotations
@@ -12,10 +19,13 @@ from __future__ import annotations
 import dataclasses
 import json
 import signal
+import socket
 import sys
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
+from scara_evals import ray_cluster
 from scara_evals.output import Interrupted
 from scara_training.config import TrainConfig
 from scara_training.run_folder import STATE, read_state, where_it_stands
@@ -23,6 +33,7 @@ from scara_training.train import train
 
 SEED_MAX = 2**32 - 1  #: TrainConfig's bound of a seed
 MAX_SEEDS = 1000  #: more seeds than this in one command is taken for a typo (0-10000)
+WAIT_AFTER_CANCEL_S = 60.0  #: after Ctrl-C, how long the seeds' Ray tasks get to write their last checkpoint
 
 
 def parse_seeds(text: str) -> tuple[int, ...]:
@@ -103,6 +114,41 @@ def train_here(runs: list[SeedRun], progress: bool) -> dict[str, dict]:
         if summary["signal"]:
             break
     return out
+
+
+def seed_task(run: SeedRun, on_evaluation: Callable[[dict], None] | None = None) -> dict[str, Any]:
+    """The body of a seed's Ray task: {"summary", "node"} (the host that trained it)."""
+    return {"summary": train_or_resume(run.config, run.out, on_evaluation=on_evaluation),
+            "node": socket.gethostname()}
+
+
+def train_on_ray(runs: list[SeedRun], address: str | None, cpus_per_run: float = 1.0) -> dict[str, dict]:
+    """Train the runs as Ray tasks on the cluster at ``address`` ("" or None: ``ray.init()``'s); by folder name
+    its summary, or a :func:`failure`."""
+    runs = [dataclasses.replace(r, out=r.out.absolute()) for r in runs]  # a worker's directory is not ours
+    with ray_cluster.connected(address):
+        refs = ray_cluster.submit(seed_task, [(r,) for r in runs], num_cpus=cpus_per_run)
+        results: dict[str, dict] = {}
+        try:
+            for r, ref in zip(runs, refs, strict=True):
+                results[r.out.name] = _result(r, *ray_cluster.outcome(ref))
+        except KeyboardInterrupt:
+            ray_cluster.stop(refs, WAIT_AFTER_CANCEL_S)
+            for r in runs:
+                results.setdefault(r.out.name, failure("interrupted (SIGINT); the run folder keeps its last "
+                                                       "checkpoint: --resume continues it", 130))
+    return results
+
+
+def _result(run: SeedRun, got: Any, error: str | None) -> dict:
+    """The summary of a finished task, or its failure (an exception, a worker that died past its retries, a folder
+    written on another node's filesystem)."""
+    if error is not None:
+        return failure(error)
+    if not (run.out / STATE).is_file():
+        return failure(f"trained on node {got['node']}, but {run.out} is not on this machine: the nodes need a "
+                       "filesystem shared at the same path (docs/scale.md)")
+    return got["summary"]
 
 
 def exit_code(runs: list[SeedRun], results: dict[str, dict]) -> int:

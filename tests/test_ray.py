@@ -3,17 +3,18 @@ an evaluation on Ray writes the local metrics.json but for its timings, and a ta
 same results as its local counterpart; bad options are refused before anything is written."""
 
 import json
+import os
 import sys
 import zipfile
 from pathlib import Path
 
 import pytest
 import ray
+import ray_faults
 
-from scara_evals import cli
-from scara_evals.faults import FAULTS
+from scara_evals import cli, on_ray
 from scara_training import cli as train_cli
-from scara_training import train
+from scara_training import seeds, train
 from scara_training.seeds import parse_seeds
 
 #: a tiny training: two evaluations (and checkpoints), at steps 80 and 160
@@ -30,11 +31,14 @@ WHERE = {"out", "workers", "ray"}
 
 @pytest.fixture(scope="module")
 def faults(tmp_path_factory):
-    """A local Ray of 2 CPUs for the module; the folder where a test arms a task to die once (see
-    scara_evals.faults), set before Ray starts so that its workers inherit it."""
+    """A local Ray of 2 CPUs for the module, its tasks wrapped by ray_faults (the workers import it: this folder is
+    on the path they inherit); the folder where a test arms a task to die once."""
     folder = tmp_path_factory.mktemp("faults")
     with pytest.MonkeyPatch.context() as mp:
-        mp.setenv(FAULTS, str(folder))
+        mp.setenv("PYTHONPATH", os.pathsep.join(filter(None, [str(Path(__file__).parent),
+                                                              os.environ.get("PYTHONPATH")])))
+        mp.setattr(seeds, "seed_task", ray_faults.dying_seed_task(folder, seeds.seed_task))
+        mp.setattr(on_ray, "unit_task", ray_faults.dying_unit_task(folder, on_ray.unit_task))
         ray.init(num_cpus=2, include_dashboard=False)
         try:
             yield folder

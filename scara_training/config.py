@@ -31,8 +31,7 @@ from scara_gym.env import substeps
 from scara_gym.mjcf import TIMESTEP
 from scara_policies.features import CONTROL_DT, MAX_HISTORY
 from scara_policies.loading import ALGORITHMS
-from scara_policies.residual_env import BASE_CONTROLLER, RESIDUAL_SCALE
-from scara_training.residual import NO_BASE, POSITION_SCALE
+from scara_policies.residual_env import BASE_CONTROLLER, NO_BASE, POSITION_SCALE, RESIDUAL_SCALE
 
 ALGOS = tuple(ALGORITHMS)
 BASES = (*scara_baselines.names(), NO_BASE)
@@ -71,12 +70,13 @@ def setting(default: Any, doc: str, bound: Bound | None = None, metavar: str | N
 
 @dataclass(frozen=True)
 class TrainConfig:
-    """Every setting of a training run (config.json holds them all, in this order). Checked when it is made: a
-    ValueError names the first bad field, its option and its bound. An int is taken for a float, a list for a tuple."""
+    """Every setting of a training run (config.json holds them all, in this order). The defaults are the shipped
+    method's settings (configs/residual_adaptive.toml restates them). Checked when it is made: a ValueError names
+    the first bad field, its option and its bound. An int is taken for a float, a list for a tuple."""
 
     algo: str = setting("sac", "the stable-baselines3 algorithm",
                         Bound(lambda v: v in ALGOS, "one of " + ", ".join(ALGOS)), metavar="|".join(ALGOS))
-    steps: int = setting(120_000, "total env steps of the run (control_dt each); with --resume the new total "
+    steps: int = setting(20_000, "total env steps of the run (control_dt each); with --resume the new total "
                          "(default there: the run's own target)", AT_LEAST_1)
     seed: int = setting(0, "seed of the model and of the training envs (env r is reset with seed·1000 + r)",
                         Bound(lambda v: 0 <= v < 2**32, "in [0, 2**32 - 1]"))
@@ -90,11 +90,11 @@ class TrainConfig:
                                  "quarter of the episodes besides)", AT_LEAST_1)
     zero_payload_fraction: float = setting(0.25, "fraction of the training episodes without payload", FRACTION)
     train_path_seed: int = setting(1000, "seed of the training pool's random paths", AT_LEAST_0)
-    eval_every: int = setting(10_000, "env steps between evaluations (each one is checkpointed)", AT_LEAST_1)
+    eval_every: int = setting(5_000, "env steps between evaluations (each one is checkpointed)", AT_LEAST_1)
     eval_paths: int = setting(3, "held-out random paths of an evaluation besides the report scenario (whole paths, "
                               "payloads uniform in [1, 5] kg)", AT_LEAST_0)
     eval_path_seed: int = setting(5000, "seed of the held-out paths and their payloads", AT_LEAST_0)
-    checkpoint_every: int = setting(10_000, "env steps between checkpoints", AT_LEAST_1)
+    checkpoint_every: int = setting(5_000, "env steps between checkpoints", AT_LEAST_1)
     net: tuple[int, ...] = setting((64, 64), "hidden layer sizes of the actor and critic MLPs",
                                    Bound(lambda v: len(v) >= 1 and all(n >= 1 for n in v),
                                          "a non-empty list of layer sizes >= 1"), metavar="N,N,...")
@@ -106,17 +106,17 @@ class TrainConfig:
     buffer_size: int = setting(200_000, "replay buffer [transitions] (SAC, TD3)", AT_LEAST_1)
     control_dt: float = setting(CONTROL_DT, "the policy's period [s] (a whole multiple of the 1 ms physics step)",
                                 WHOLE_STEPS)
-    position_scale: float = setting(POSITION_SCALE, "σ_p of the training reward's position term exp(-‖e_p‖/σ_p) [m]",
+    position_scale: float = setting(0.0002, "σ_p of the training reward's position term exp(-‖e_p‖/σ_p) [m]",
                                     POSITIVE)
     init: str | None = setting(None, "start from this run folder's best model (fine-tuning; fresh replay buffer), "
                                "or from an SB3 .zip with --trust-pickle; unset: a new model (the zero residual)",
                                metavar="RUN")
-    eval_at_start: bool = setting(False, "evaluate the new model at step 0 too (for a residual: the base controller "
+    eval_at_start: bool = setting(True, "evaluate the new model at step 0 too (for a residual: the base controller "
                                   "itself), so that the best model is never worse than it on the evaluation paths")
-    train_torque_delay: float = setting(0.0, "transport delay on the torque in the training envs [s] (the "
+    train_torque_delay: float = setting(0.003, "transport delay on the torque in the training envs [s] (the "
                                         "policy file does not record it: it is the training's, not the task's)",
                                         DELAY)
-    eval_torque_delay: float = setting(0.0, "if > 0, every evaluation also runs the report scenario with this "
+    eval_torque_delay: float = setting(0.003, "if > 0, every evaluation also runs the report scenario with this "
                                        "transport delay on the torque [s] (`latency`), in the mean that keeps the "
                                        "best model: a model that breaks under the delay is not kept", DELAY)
     quick_eval: bool = setting(False, "evaluate on a 1 s window of the report scenario only (smoke tests)")
@@ -124,7 +124,7 @@ class TrainConfig:
         RESIDUAL_SCALE, "ρ: the torque a unit action adds, as a fraction of each joint's effort limit (the residual "
         "env's residual_scale; residual bases only)",
         Bound(lambda v: all(0 < x < math.inf for x in v), "four numbers > 0"), metavar="R1,R2,R3,R4")
-    history: int = setting(0, "past control periods the residual features hold (12 numbers each: the error, joint "
+    history: int = setting(4, "past control periods the residual features hold (12 numbers each: the error, joint "
                            "error and joint velocity error of that period); 0: none, as the first version",
                            Bound(lambda v: 0 <= v <= MAX_HISTORY, f"in [0, {MAX_HISTORY}]"))
     train_freq: int = setting(1, "env steps (of each env) between two updates (SAC, TD3)", AT_LEAST_1)
@@ -132,7 +132,7 @@ class TrainConfig:
                                   "update-to-data ratio, gradient_steps / (train_freq · n_envs)", AT_LEAST_1)
     torch_threads: int = setting(1, "torch's intra-op threads (1 measured fastest here for these small nets: "
                                  "docs/training.md#speed); 0: torch's own default", AT_LEAST_0)
-    base: str = setting(BASE_CONTROLLER, "the controller the policy's residual is added to (Scara-Residual-v0's "
+    base: str = setting("adaptive", "the controller the policy's residual is added to (Scara-Residual-v0's "
                         "base), or none: plain RL, torques directly (Scara-Track-v0 at control_dt)",
                         Bound(lambda v: v in BASES, "one of " + ", ".join(BASES)), metavar="NAME|none")
 
@@ -335,12 +335,15 @@ def read_file(path: str | Path) -> dict[str, Any]:
 
 def layered(file_settings: Mapping[str, Any], options: Mapping[str, Any], source: str = "--config") -> TrainConfig:
     """The defaults, a config file's settings over them, the command-line options over those. With ``init`` set by
-    either and ``learning_starts`` by neither, ``learning_starts`` is 0 (fine-tuning: no random warm-up).
+    either and ``learning_starts`` by neither, ``learning_starts`` is 0 (fine-tuning: no random warm-up); with
+    ``base`` none and ``history`` set by neither, ``history`` is 0 (plain RL has no residual features).
     ValueError for a bad file setting (the message starting with ``source``), before anything else is looked at."""
     TrainConfig.from_dict(file_settings, source)  # the file alone: its errors name it
     merged = {**file_settings, **options}
     if merged.get("init") and "learning_starts" not in merged:
         merged["learning_starts"] = 0
+    if merged.get("base") == NO_BASE and "history" not in merged:
+        merged["history"] = 0
     return TrainConfig.from_dict(merged, source="the command line")
 
 

@@ -1,16 +1,10 @@
-"""The residual-RL training set-up on ``Scara-Residual-v0`` (:mod:`scara_policies.residual_env`: the env, its
-features, reward and period).
+"""The training set-up around ``Scara-Residual-v0`` (:mod:`scara_policies.residual_env`: the env, its features,
+reward and period): the training env on a base controller (``scara-train --base``; the shipped method's is the
+adaptive controller), its episodes on a pool of random paths with payloads drawn per episode, and the zero start.
 
-- **Inner controller**: ``scara_baselines.make("inverse_dynamics")`` with the nominal model (no payload knowledge), at
-  every 1 ms physics step.
-- **Policy rate**: ``control_dt`` = 10 ms; the action a ∈ [−1, 1]⁴ adds the residual a · ρ · τ_max with
-  ρ = :data:`RESIDUAL_SCALE` = (0.02, 0.02, 0.2, 0.02): ±2 N m, ±1 N m, ±60 N, ±0.2 N m — room for the quill to
-  carry a 6 kg payload the model does not know, little room to disturb the rest.
-- **Features** (:class:`scara_policies.features.Features`): the env observation re-scaled so that millimetre errors
-  are O(1), plus the integral of the operational-space error over the episode, so that a memoryless network can
-  express integral action. The integral is part of the policy (reset with the episode), not of the env.
 - **Zero start**: the actor's last layer is zero-initialised, so the untrained deterministic policy outputs a = 0
-  and the residual env *is* the inverse-dynamics controller.
+  and the residual env *is* its base controller.
+- ``base="none"``: plain RL, ``Scara-Track-v0`` with the residual task's reward and period, torques directly.
 """
 
 from __future__ import annotations
@@ -20,34 +14,7 @@ from typing import Any
 import gymnasium as gym
 
 import scara_gym
-import scara_policies
-from scara_policies.features import CONTROL_DT, FEATURE_SCALES, INTEGRAL_CLIP, INTEGRAL_SCALE, N_FEATURES, Features
-from scara_policies.policy import make_env_kwargs
-from scara_policies.residual_env import (
-    BASE_CONTROLLER,
-    NO_BASE,
-    POSITION_SCALE,
-    RESIDUAL_SCALE,
-    TASK_DEFAULTS,
-    ResidualFeatures,
-)
-
-__all__ = ["CONTROL_DT", "FEATURE_SCALES", "INTEGRAL_CLIP", "INTEGRAL_SCALE", "N_FEATURES", "POSITION_SCALE",
-           "RESIDUAL_SCALE", "Features", "PathPool", "ResidualFeatures", "ResidualPolicy", "REWARD", "TrainingPaths",
-           "env_kwargs", "env_spec", "make_env", "zero_last_layer"]
-
-#: the training reward's settings
-REWARD = {k: TASK_DEFAULTS[k] for k in ("position_scale", "orientation_scale", "reward_weights")}
-
-
-def env_spec(**overrides: Any) -> dict[str, Any]:
-    """The residual env as JSON data (the inner controller by name): what a policy file records."""
-    return {**scara_policies.residual_env(CONTROL_DT, **REWARD), **overrides}
-
-
-def env_kwargs(**overrides: Any) -> dict[str, Any]:
-    """Scara-Track-v0 kwargs of the residual env (the inner controller is made fresh per env)."""
-    return make_env_kwargs(env_spec(**overrides))
+from scara_policies.residual_env import BASE_CONTROLLER, NO_BASE, TASK_DEFAULTS
 
 
 def make_env(base: str = BASE_CONTROLLER, **overrides: Any) -> gym.Env:
@@ -84,14 +51,6 @@ class TrainingPaths(gym.Wrapper):
         # a quarter of the episodes carry no payload: where the model is exact, the residual must learn to stay out
         payload = 0.0 if rng.random() < self.zero_payload_fraction else float(rng.uniform(*self.payload_range))
         return self.env.reset(options={"trajectory": traj, "payload_mass": payload, **(options or {})})
-
-
-class ResidualPolicy(scara_policies.ResidualPolicy):
-    """A trained SB3 model as a ``policy(obs, info)`` on the residual env's *base* observation (for ``scara_evals``)."""
-
-    def __init__(self, model, control_dt: float = CONTROL_DT, name: str = "residual-id") -> None:
-        super().__init__(scara_policies.predict_actor(model), Features(control_dt), name=name)
-        self.model = model
 
 
 def zero_last_layer(model) -> None:

@@ -53,12 +53,13 @@ from scara_evals.output import (
 )
 from scara_policies.loading import algorithm, load_model
 from scara_policies.policy import JSON_FILE, WEIGHTS_FILE, from_model
+from scara_policies.residual_env import NO_BASE
 from scara_policies.sidecar import run_env
 from scara_training.config import TrainConfig
 from scara_training.eval_events import write_evaluations
 from scara_training.export import export
 from scara_training.profile import Profile, instrumented
-from scara_training.residual import NO_BASE, TrainingPaths, make_env, zero_last_layer
+from scara_training.residual import TrainingPaths, make_env, zero_last_layer
 from scara_training.run_folder import (
     CHECKPOINTS,
     LOCK,

@@ -1,8 +1,11 @@
-"""Measure a trained residual policy against inverse dynamics alone (the claims of docs/training.md).
+"""Measure a trained residual policy against its base controller alone (the claims of docs/training.md).
 
-1. the report scenario (3 kg payload unknown): RMS position error and torque saturation, residual vs ID;
-2. no payload (where ID's model is exact): the residual's RMS error;
-3. held-out random paths (a seed no training run uses) with payloads drawn in [1, 5] kg: residual vs ID per path.
+1. the report scenario (3 kg payload unknown): RMS position error and torque saturation, residual vs base;
+2. no payload: the residual's RMS error;
+3. held-out random paths (a seed no training run uses) with payloads drawn in [1, 5] kg: residual vs base per path.
+
+verify.json holds each comparison's metrics under ``residual`` and under the base's name (``inverse_dynamics``,
+``adaptive``, ...), which ``base`` names too.
 
 Run: .venv/bin/python -m scara_training.verify FOLDER [--paths 20]   (writes FOLDER/verify.json)
 
@@ -27,19 +30,28 @@ from scara_evals.rollout import rollout
 HELD_OUT_SEED = 9000  #: the random paths and payloads of the verification; training uses 1000 and 5000
 
 
+def base_of(policy: scara_policies.ResidualPolicy) -> str:
+    """The name of the policy's base controller; ValueError for a policy that has none (plain RL)."""
+    base = policy.env.get("inner_controller")
+    if not isinstance(base, str):
+        raise ValueError(f"{policy.__name__} acts on torques directly (no base controller): nothing to compare it with")
+    return base
+
+
 def compare(policy: scara_policies.ResidualPolicy, payload: float, trajectory=None) -> dict:
-    """The residual policy and its base controller alone on one path and payload: their tracking metrics."""
+    """The residual policy and its base controller alone on one path and payload: their tracking metrics (the
+    base's under its name)."""
     opts = {"trajectory": trajectory} if trajectory is not None else None
-    kw = policy.env_kwargs()
+    kw, name = policy.env_kwargs(), base_of(policy)
     res = metrics(rollout(policy, seed=0, reset_options=opts, **kw, payload_mass=payload))
-    base = metrics(rollout(scara_baselines.make(policy.env["inner_controller"]), seed=0, reset_options=opts,
-                           control_dt=kw["control_dt"], payload_mass=payload))
+    base = metrics(rollout(scara_baselines.make(name), seed=0, reset_options=opts, control_dt=kw["control_dt"],
+                           payload_mass=payload))
     keys = ("pos_rms_mm", "pos_max_mm", "steady_state_mm", "saturation_fraction")
-    return {"payload_mass": payload, "residual": {k: res[k] for k in keys},
-            "inverse_dynamics": {k: base[k] for k in keys}}
+    return {"payload_mass": payload, "residual": {k: res[k] for k in keys}, name: {k: base[k] for k in keys}}
 
 
 def main(argv: list[str] | None = None) -> int:
+    """``python -m scara_training.verify FOLDER``: exit code 0, or 1 with a one-line message."""
     ap = argparse.ArgumentParser(prog="python -m scara_training.verify")
     ap.add_argument("run", help="a policy folder (policy.json + policy.safetensors)")
     ap.add_argument("--paths", type=int, default=20)
@@ -48,17 +60,18 @@ def main(argv: list[str] | None = None) -> int:
 
     try:
         policy = scara_policies.load(args.run)
+        name = base_of(policy)
     except ValueError as exc:
         print(f"python -m scara_training.verify: {exc}", file=sys.stderr)
         return 1
-    out = {"report": compare(policy, 3.0), "no_payload": compare(policy, 0.0), "held_out": []}
+    out = {"base": name, "report": compare(policy, 3.0), "no_payload": compare(policy, 0.0), "held_out": []}
     rng = np.random.default_rng(HELD_OUT_SEED)
     for _ in range(args.paths):
         traj = random_path(rng)
         out["held_out"].append(compare(policy, float(rng.uniform(1.0, 5.0)), traj))
-    r, b = out["report"]["residual"], out["report"]["inverse_dynamics"]
-    wins = sum(h["residual"]["pos_rms_mm"] < h["inverse_dynamics"]["pos_rms_mm"] for h in out["held_out"])
-    ratios = [h["residual"]["pos_rms_mm"] / h["inverse_dynamics"]["pos_rms_mm"] for h in out["held_out"]]
+    r, b = out["report"]["residual"], out["report"][name]
+    wins = sum(h["residual"]["pos_rms_mm"] < h[name]["pos_rms_mm"] for h in out["held_out"])
+    ratios = [h["residual"]["pos_rms_mm"] / h[name]["pos_rms_mm"] for h in out["held_out"]]
     out["summary"] = {
         "report_rms_ratio": r["pos_rms_mm"] / b["pos_rms_mm"],
         "report_saturation": [r["saturation_fraction"], b["saturation_fraction"]],
@@ -69,11 +82,11 @@ def main(argv: list[str] | None = None) -> int:
     }
     (Path(args.run) / "verify.json").write_text(json.dumps(out, indent=1))
     s = out["summary"]
-    print(f"report (3 kg unknown): RMS {r['pos_rms_mm']:.4f} mm vs inverse dynamics {b['pos_rms_mm']:.4f} mm "
+    print(f"report (3 kg unknown): RMS {r['pos_rms_mm']:.4f} mm vs {name} {b['pos_rms_mm']:.4f} mm "
           f"(ratio {s['report_rms_ratio']:.3f}, target <= 0.2); saturation {r['saturation_fraction']:.2%} vs "
           f"{b['saturation_fraction']:.2%}")
-    print(f"no payload: RMS {s['no_payload_rms_mm']:.4f} mm (target < 0.1; inverse dynamics "
-          f"{out['no_payload']['inverse_dynamics']['pos_rms_mm']:.4f} mm)")
+    print(f"no payload: RMS {s['no_payload_rms_mm']:.4f} mm (target < 0.1; {name} "
+          f"{out['no_payload'][name]['pos_rms_mm']:.4f} mm)")
     print(f"held-out random paths, payload in [1, 5] kg: residual better on {s['held_out_wins']}; RMS ratio median "
           f"{s['held_out_rms_ratio_median']:.3f}, worst {s['held_out_rms_ratio_worst']:.3f}")
     return 0

@@ -21,8 +21,8 @@ ROOT = Path(__file__).resolve().parents[1]
 #: one short baseline run (~4 s) and nothing else: enough for a run to be in progress when a test acts on it
 ONE_JOB = ["--controllers", "pd_gravity", "--ik", "none", "--no-figures", "--quiet", "--workers", "1"]
 #: a tiny training run that never evaluates on its own
-TINY_TRAIN = ["--eval-every", "100000", "--checkpoint-every", "100000", "--learning-starts", "100", "--no-progress",
-              "--quick-eval"]
+TINY_TRAIN = ["--no-eval-at-start", "--eval-every", "100000", "--checkpoint-every", "100000", "--learning-starts",
+              "100", "--no-progress", "--quick-eval"]
 
 
 def _env(**extra: str) -> dict[str, str]:

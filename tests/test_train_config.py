@@ -20,8 +20,8 @@ OTHER = {"algo": "td3", "steps": 77, "seed": 9, "n_envs": 3, "window": 1.5, "pay
          "n_train_paths": 4, "zero_payload_fraction": 0.5, "train_path_seed": 11, "eval_every": 123,
          "eval_paths": 2, "eval_path_seed": 12, "checkpoint_every": 456, "net": (32, 16, 8), "learning_rate": 1e-4,
          "batch_size": 64, "gamma": 0.9, "learning_starts": 10, "buffer_size": 5000, "control_dt": 0.02,
-         "position_scale": 2e-4, "init": "runs/base", "quick_eval": True, "base": "adaptive", "history": 2,
-         "train_freq": 2, "gradient_steps": 3, "torch_threads": 0, "eval_at_start": True, "eval_torque_delay": 0.002,
+         "position_scale": 5e-4, "init": "runs/base", "quick_eval": True, "base": "inverse_dynamics", "history": 2,
+         "train_freq": 2, "gradient_steps": 3, "torch_threads": 0, "eval_at_start": False, "eval_torque_delay": 0.002,
          "train_torque_delay": 0.001,
          "residual_scale": (0.05, 0.05, 0.3, 0.05)}
 
@@ -45,7 +45,9 @@ def test_every_setting_has_a_docstring_an_option_and_a_default_of_its_type():
 def test_every_setting_reaches_the_config_from_its_option_and_from_a_file():
     argv = ["--out", "x"]
     for name, value in OTHER.items():
-        argv += [settings.option(name)] if value is True else [settings.option(name), settings.text_form(value)]
+        option = settings.option(name)
+        argv += [option] if value is True else [f"--no-{option[2:]}"] if value is False else [option,
+                                                                                             settings.text_form(value)]
     assert settings.layered({}, settings.given_options(cli.parse_args(argv))) == TrainConfig(**OTHER)
     toml = tomllib.loads(TrainConfig(**OTHER).to_toml())
     assert settings.layered(toml, {}) == TrainConfig(**OTHER)
@@ -60,6 +62,16 @@ def test_options_beat_the_file_which_beats_the_defaults_and_init_starts_learning
     assert settings.layered({"learning_starts": 5}, {"init": "r"}).learning_starts == 5
     assert settings.layered({"init": "r"}, {"learning_starts": 6}).learning_starts == 6
     assert TrainConfig(init="r").learning_starts == 2000  # (the Python API takes what it is given)
+
+
+def test_the_defaults_are_the_shipped_method_and_plain_rl_drops_the_history():
+    shipped = TrainConfig.from_run(ROOT / "scara_policies" / "residual-adaptive" / "config.json")  # make train's
+    assert TrainConfig() == shipped
+    toml = settings.read_file(ROOT / "scara_training" / "configs" / "residual_adaptive.toml")  # make train's file
+    assert settings.layered(toml, {}) == shipped and toml  # (it restates the settings)
+    assert settings.layered({}, {"base": "none"}) == dataclasses.replace(shipped, base="none", history=0)
+    with pytest.raises(ValueError, match=r"history \(--history\) belongs to the residual features"):
+        settings.layered({"history": 2}, {"base": "none"})
 
 
 def test_print_config_writes_a_toml_file_of_the_settings(capsys):

@@ -11,6 +11,7 @@ import shutil
 import signal
 import time
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -19,16 +20,28 @@ import scara_baselines
 import scara_policies
 from scara_evals.metrics import metrics
 from scara_evals.rollout import rollout
+from scara_policies.features import CONTROL_DT, N_FEATURES, Features
 from scara_policies.loading import load_model, load_sb3_run
+from scara_policies.policy import make_env_kwargs
 from scara_policies.residual_env import TASK_DEFAULTS
 from scara_training import cli, train
 from scara_training.config import TrainConfig
-from scara_training.residual import N_FEATURES, ResidualPolicy, env_kwargs, make_env, zero_last_layer
+from scara_training.residual import make_env, zero_last_layer
 from scara_training.run_folder import where_it_stands
 
 TRACKING = ("pos_rms_mm", "pos_max_mm", "pos_rms_mm_x", "pos_rms_mm_y", "pos_rms_mm_z", "ori_rms_mrad",
             "ori_max_mrad", "steady_state_mm", "itae", "tau_rms_theta1", "tau_peak_d3", "tau_sq_integral",
             "energy_j", "saturation_fraction", "chattering_per_s")
+
+
+def sb3_policy(model) -> scara_policies.ResidualPolicy:
+    """An SB3 model as a ``policy(obs, info)`` on the residual env's base observation (inverse dynamics)."""
+    return scara_policies.ResidualPolicy(scara_policies.predict_actor(model), Features(CONTROL_DT))
+
+
+def residual_env_kwargs(**overrides) -> dict:
+    """Scara-Track-v0 kwargs of the residual env on inverse dynamics, at the residual task's period and reward."""
+    return make_env_kwargs({**scara_policies.residual_env(CONTROL_DT), **overrides})
 
 
 @pytest.mark.parametrize("algo", ["sac", "td3", "ppo"])
@@ -37,7 +50,7 @@ def test_untrained_residual_policy_is_the_inverse_dynamics_baseline(algo):
 
     cfg = TrainConfig(algo=algo)
     model = train.make_model(cfg, DummyVecEnv([lambda: make_env(window=1.0)]), None)
-    residual = rollout(ResidualPolicy(model), seed=0, **env_kwargs(hold_time=0.5))
+    residual = rollout(sb3_policy(model), seed=0, **residual_env_kwargs(hold_time=0.5))
     base = rollout(scara_baselines.make("inverse_dynamics"), seed=0, control_dt=0.01, hold_time=0.5)
     m_res, m_base = metrics(residual), metrics(base)
     for key in TRACKING:
@@ -53,8 +66,12 @@ def test_features_shape_and_zero_layer():
         zero_last_layer(type("M", (), {"policy": object()})())
 
 
-SMOKE = TrainConfig(steps=300, learning_starts=100, eval_every=200, checkpoint_every=100, quick_eval=True,
-                    n_train_paths=1, window=1.0, buffer_size=2000, batch_size=32, net=[16, 16])
+#: the first version's settings (the residual on inverse dynamics, no history, no delay, no step-0 evaluation), which
+#: the machinery tests below train with; TrainConfig's defaults are the shipped method's
+FIRST_VERSION = dict(base="inverse_dynamics", history=0, position_scale=0.001, eval_at_start=False,
+                     train_torque_delay=0.0, eval_torque_delay=0.0)
+SMOKE = TrainConfig(**FIRST_VERSION, steps=300, learning_starts=100, eval_every=200, checkpoint_every=100,
+                    quick_eval=True, n_train_paths=1, window=1.0, buffer_size=2000, batch_size=32, net=[16, 16])
 
 
 def tensorboard_evaluations(out) -> dict[str, list[tuple[int, float]]]:
@@ -82,6 +99,19 @@ def assert_tensorboard_has_the_evaluations(out):
         assert tb["eval/report/pos_rms_mm"] == [(h["steps"], pytest.approx(h["report"]["pos_rms_mm"], rel=1e-6))
                                                 for h in history]
     assert not [p for p in (out / "tb").rglob("*") if "partial" in p.name]
+
+
+def test_verify_names_the_base_it_compares_with(capsys):
+    """verify.json's comparisons hold the base's metrics under the base's name, the one the policy file records; a
+    policy on torques directly (no base) is refused."""
+    from scara_training import verify
+
+    shipped = Path(scara_policies.__file__).parent
+    for name, base in (("residual-adaptive", "adaptive"), ("residual-id", "inverse_dynamics")):
+        assert json.loads((shipped / name / "policy.json").read_text())["env"]["inner_controller"] == base
+        assert verify.base_of(scara_policies.load(shipped / name)) == base
+    assert verify.main([str(shipped / "scratch-sac"), "--paths", "0"]) == 1
+    assert "acts on torques directly (no base controller)" in capsys.readouterr().err
 
 
 def test_evaluations_reach_tensorboard_once_each_at_their_steps(tmp_path):
@@ -229,7 +259,7 @@ def test_resume_keeps_the_run_settings_and_a_full_disk_keeps_the_last_checkpoint
 
 
 def test_parallel_envs_and_td3(tmp_path):
-    cfg = TrainConfig(algo="td3", steps=120, n_envs=2, learning_starts=40, eval_every=10_000,
+    cfg = TrainConfig(**FIRST_VERSION, algo="td3", steps=120, n_envs=2, learning_starts=40, eval_every=10_000,
                       checkpoint_every=10_000, n_train_paths=1, window=0.5, buffer_size=1000, batch_size=16, net=[8])
     summary = train.train(cfg, tmp_path / "run", progress=False)
     assert summary["steps"] >= 120 and (tmp_path / "run" / "model.zip").is_file()
@@ -238,7 +268,7 @@ def test_parallel_envs_and_td3(tmp_path):
 def test_fine_tuning_starts_from_the_given_model(tmp_path, capsys):
     import torch
 
-    small = TrainConfig(steps=150, learning_starts=50, eval_every=10_000, checkpoint_every=10_000,
+    small = TrainConfig(**FIRST_VERSION, steps=150, learning_starts=50, eval_every=10_000, checkpoint_every=10_000,
                         quick_eval=True, n_train_paths=1, window=0.5, buffer_size=1000, batch_size=16, net=[8])
     train.train(small, tmp_path / "base", progress=False)
     base = load_model(tmp_path / "base" / "model.zip", "sac")
@@ -265,8 +295,8 @@ def test_fine_tuning_starts_from_the_given_model(tmp_path, capsys):
     assert not (tmp_path / "x").exists()
 
 
-TINY = TrainConfig(steps=120, learning_starts=50, eval_every=10_000, checkpoint_every=10_000, quick_eval=True,
-                   n_train_paths=1, window=0.5, buffer_size=1000, batch_size=16, net=[8])
+TINY = TrainConfig(**FIRST_VERSION, steps=120, learning_starts=50, eval_every=10_000, checkpoint_every=10_000,
+                   quick_eval=True, n_train_paths=1, window=0.5, buffer_size=1000, batch_size=16, net=[8])
 
 
 @pytest.fixture(scope="module")
@@ -424,8 +454,8 @@ def test_eval_at_start_measures_the_base_controller_itself(tmp_path):
 def test_the_same_seed_trains_the_same_weights(tmp_path):
     """Same config and seed, same machine: the exported policy is the same bytes (updates included: 60 of them).
     Across machines it is not (docs/training.md, reproducing the shipped weights)."""
-    cfg = TrainConfig(steps=160, learning_starts=100, eval_every=10_000, checkpoint_every=10_000, quick_eval=True,
-                      n_train_paths=1, window=0.5, buffer_size=1000, batch_size=16, net=[8], seed=3)
+    cfg = TrainConfig(**FIRST_VERSION, steps=160, learning_starts=100, eval_every=10_000, checkpoint_every=10_000,
+                      quick_eval=True, n_train_paths=1, window=0.5, buffer_size=1000, batch_size=16, net=[8], seed=3)
     for name in ("a", "b"):
         train.train(cfg, tmp_path / name, progress=False)
     a, b = ((tmp_path / n / "policy.safetensors").read_bytes() for n in ("a", "b"))

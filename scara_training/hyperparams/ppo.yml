@@ -1,6 +1,6 @@
 # RL Zoo hyper-parameters (rl_zoo3 format) for PPO on scara-gym's ids (see sac.yml for the command).
 Scara-Residual-v0: &residual
-  n_timesteps: 120000
+  n_timesteps: 20000
   policy: 'MlpPolicy'
   n_envs: 1
   n_steps: 1024

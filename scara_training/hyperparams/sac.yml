@@ -1,10 +1,13 @@
 # RL Zoo hyper-parameters (rl_zoo3 format) for SAC on scara-gym's ids:
 #   python -m rl_zoo3.train --algo sac --env Scara-Residual-v0 --gym-packages scara_gym \
 #       --conf-file scara_training/hyperparams/sac.yml
-# The settings of scara-train's defaults (scara_training.config); training paths and payloads through the same
-# wrapper scara-train uses (scara_training.residual.PathPool: a pool of random paths, payloads per episode).
+# The algorithm's settings and budget of scara-train's defaults (scara_training.config) on the env ids' own defaults
+# (Scara-Residual-v0: the residual on inverse dynamics, no history; scara-train's defaults add the shipped method's
+# adaptive base, history 4, sigma_p 0.2 mm and torque delay: env_kwargs base, history, position_scale, torque_delay);
+# training paths and payloads through the same wrapper scara-train uses (scara_training.residual.PathPool: a pool of
+# random paths, payloads per episode).
 Scara-Residual-v0: &residual
-  n_timesteps: 120000
+  n_timesteps: 20000
   policy: 'MlpPolicy'
   learning_rate: 0.0003
   buffer_size: 200000

@@ -1,6 +1,6 @@
 # RL Zoo hyper-parameters (rl_zoo3 format) for TD3 on scara-gym's ids (see sac.yml for the command).
 Scara-Residual-v0: &residual
-  n_timesteps: 120000
+  n_timesteps: 20000
   policy: 'MlpPolicy'
   learning_rate: 0.0003
   buffer_size: 200000

@@ -18,6 +18,7 @@ from typing import Any
 
 from scara_evals.output import InputError, atomic_write_text, require_extra
 from scara_evals.ray_cluster import connected, require_ray
+from scara_training.cli import TRAIN_EXTRA
 from scara_training.tune.space import METRIC, SearchSpace, read_space, tune_distribution
 from scara_training.tune.trial import run_trial, trial_folder
 
@@ -44,7 +45,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     out = Path(args.out).absolute()
     try:
-        require_extra(("stable_baselines3", "torch", "tensorboard"), "train", "scara-tune")
+        require_extra(TRAIN_EXTRA, "train", "scara-tune")
         space = read_space(args.space)
         if out.exists() and (not out.is_dir() or any(out.iterdir())):
             raise ValueError(f"--out {args.out} exists and is not an empty folder")

@@ -1,6 +1,8 @@
-"""``scara-train`` (and ``python -m scara_training``): the command line of :func:`scara_training.train.train` (one
-run folder, ``--out``) and of :mod:`scara_training.seeds` (``--seeds 0-4 [--ray [ADDRESS]]``: one run folder per
-seed, ``--out/seed-K``).
+"""scara-train: train a residual policy on a base controller (or on torques, --base none) into a run folder.
+
+``scara-train`` and ``python -m scara_training``: the command line of :func:`scara_training.train.train` (one run
+folder, ``--out``) and of :mod:`scara_training.seeds` (``--seeds 0-4 [--ray [ADDRESS]]``: one run folder per seed,
+``--out/seed-K``).
 
 The settings: :class:`scara_training.config.TrainConfig`, in three layers (the defaults, ``--config FILE``, then the
 options). Ctrl-C or SIGTERM stops at the next step with a last checkpoint (exit code 130 / 143); a second one drops

@@ -9,8 +9,8 @@ from pathlib import Path
 
 import pytest
 
+from scara_training import cli
 from scara_training import config as settings
-from scara_training import run
 from scara_training.config import TrainConfig
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -20,8 +20,8 @@ OTHER = {"algo": "td3", "steps": 77, "seed": 9, "n_envs": 3, "window": 1.5, "pay
          "n_train_paths": 4, "zero_payload_fraction": 0.5, "train_path_seed": 11, "eval_every": 123,
          "eval_paths": 2, "eval_path_seed": 12, "checkpoint_every": 456, "net": (32, 16, 8), "learning_rate": 1e-4,
          "batch_size": 64, "gamma": 0.9, "learning_starts": 10, "buffer_size": 5000, "control_dt": 0.02,
-         "position_scale": 2e-4, "init": "runs/base", "quick_eval": True, "base": "adaptive", "history": 2,
-         "train_freq": 2, "gradient_steps": 3, "torch_threads": 0, "eval_at_start": True, "eval_torque_delay": 0.002,
+         "position_scale": 5e-4, "init": "runs/base", "quick_eval": True, "base": "inverse_dynamics", "history": 2,
+         "train_freq": 2, "gradient_steps": 3, "torch_threads": 0, "eval_at_start": False, "eval_torque_delay": 0.002,
          "train_torque_delay": 0.001,
          "residual_scale": (0.05, 0.05, 0.3, 0.05)}
 
@@ -45,8 +45,10 @@ def test_every_setting_has_a_docstring_an_option_and_a_default_of_its_type():
 def test_every_setting_reaches_the_config_from_its_option_and_from_a_file():
     argv = ["--out", "x"]
     for name, value in OTHER.items():
-        argv += [settings.option(name)] if value is True else [settings.option(name), settings.text_form(value)]
-    assert settings.layered({}, settings.given_options(run.parse_args(argv))) == TrainConfig(**OTHER)
+        option = settings.option(name)
+        argv += [option] if value is True else [f"--no-{option[2:]}"] if value is False else [option,
+                                                                                             settings.text_form(value)]
+    assert settings.layered({}, settings.given_options(cli.parse_args(argv))) == TrainConfig(**OTHER)
     toml = tomllib.loads(TrainConfig(**OTHER).to_toml())
     assert settings.layered(toml, {}) == TrainConfig(**OTHER)
     assert settings.layered(tomllib.loads(TrainConfig().to_toml()), {}) == TrainConfig()  # (init: none, a comment)
@@ -62,10 +64,20 @@ def test_options_beat_the_file_which_beats_the_defaults_and_init_starts_learning
     assert TrainConfig(init="r").learning_starts == 2000  # (the Python API takes what it is given)
 
 
+def test_the_defaults_are_the_shipped_method_and_plain_rl_drops_the_history():
+    shipped = TrainConfig.from_run(ROOT / "scara_policies" / "residual-adaptive" / "config.json")  # make train's
+    assert TrainConfig() == shipped
+    toml = settings.read_file(ROOT / "scara_training" / "configs" / "residual_adaptive.toml")  # make train's file
+    assert settings.layered(toml, {}) == shipped and toml  # (it restates the settings)
+    assert settings.layered({}, {"base": "none"}) == dataclasses.replace(shipped, base="none", history=0)
+    with pytest.raises(ValueError, match=r"history \(--history\) belongs to the residual features"):
+        settings.layered({"history": 2}, {"base": "none"})
+
+
 def test_print_config_writes_a_toml_file_of_the_settings(capsys):
-    assert run.main(["--print-config"]) == 0
+    assert cli.main(["--print-config"]) == 0
     assert TrainConfig.from_dict(tomllib.loads(capsys.readouterr().out)) == TrainConfig()
-    assert run.main(["--print-config", "--seed", "4", "--net", "8,8", "--no-quick-eval"]) == 0
+    assert cli.main(["--print-config", "--seed", "4", "--net", "8,8", "--no-quick-eval"]) == 0
     assert TrainConfig.from_dict(tomllib.loads(capsys.readouterr().out)) == TrainConfig(seed=4, net=(8, 8))
 
 
@@ -83,13 +95,13 @@ CONFIGS = {
 def test_a_config_file_reaches_the_run_config_whole_and_an_option_beats_it(kind, tmp_path, capsys):
     name, text = CONFIGS[kind]
     (tmp_path / name).write_text(text)
-    assert run.main(["--out", str(tmp_path / "run"), "--config", str(tmp_path / name), "--seed", "7",
+    assert cli.main(["--out", str(tmp_path / "run"), "--config", str(tmp_path / name), "--seed", "7",
                      "--no-progress"]) == 0, capsys.readouterr().err
     saved = json.loads((tmp_path / "run" / "config.json").read_text())
     expected = {**TrainConfig().to_dict(), **TINY, "learning_rate": 1e-4, "payload_range": [1.0, 4.0], "seed": 7}
     assert saved == expected and list(saved) == list(settings.NAMES)  # every setting, in the order of the fields
     # a resume takes the run's own settings: a config file is refused like any option
-    assert run.main(["--out", str(tmp_path / "run"), "--resume", "--steps", "40", "--config",
+    assert cli.main(["--out", str(tmp_path / "run"), "--resume", "--steps", "40", "--config",
                      str(tmp_path / name)]) == 1
     assert "--config cannot be given with it" in capsys.readouterr().err
 
@@ -111,14 +123,14 @@ def test_a_config_file_reaches_the_run_config_whole_and_an_option_beats_it(kind,
 def test_a_bad_config_file_is_refused_with_the_setting_and_its_bound_before_anything_is_created(
         name, text, message, tmp_path, capsys):
     (tmp_path / name).write_text(text)
-    assert run.main(["--out", str(tmp_path / "run"), "--config", str(tmp_path / name)]) == 1
+    assert cli.main(["--out", str(tmp_path / "run"), "--config", str(tmp_path / name)]) == 1
     err = capsys.readouterr().err
     assert err.startswith(f"scara-train: --config {tmp_path / name}: ") and message in err, err
     assert len(err.splitlines()) == 1 and [p.name for p in tmp_path.iterdir()] == [name]
 
 
 def test_a_missing_config_file_is_named(tmp_path, capsys):
-    assert run.main(["--out", str(tmp_path / "run"), "--config", str(tmp_path / "none.toml")]) == 1
+    assert cli.main(["--out", str(tmp_path / "run"), "--config", str(tmp_path / "none.toml")]) == 1
     assert f"--config {tmp_path / 'none.toml'}: No such file or directory" in capsys.readouterr().err
 
 

@@ -10,7 +10,7 @@ import pytest
 
 import scara_baselines
 from scara_baselines.loop_margin import THETA2, loop_matrix, loop_radius
-from scara_evals.rollout import rollout_batch
+from scara_evals.rollout import rollout
 from scara_gym import dynamics
 from scara_gym.mjcf import home_qpos, load_model
 from scara_gym.params import ScaraParams
@@ -82,9 +82,11 @@ def test_the_shipped_gains_are_the_grids_largest_with_a_2_ms_margin():
 
 def test_what_the_criterion_predicts_happens_on_a_random_path_at_0_kg():
     """Random path 0 ends at θ2 = −1.17 rad, where the report's K_D at 0 kg is unstable: the hold chatters at the
-    torque limit. The shipped gains run it without saturating."""
+    torque limit. The shipped gains run it without saturating. (Each run in the single env: the vector env's arm
+    is the same bits, tests/test_vector_env.py, at a quarter of the cost for one arm.)"""
     ours, report = scara_baselines.make("adaptive"), scara_baselines.make("adaptive", kd=REPORT_KD)
-    new, old = rollout_batch([ours, report], [0, 0], ["ours", "report"], trajectory="random", payload_mass=0.0)
+    new = rollout(ours, 0, "ours", trajectory="random", payload_mass=0.0)
+    old = rollout(report, 0, "report", trajectory="random", payload_mass=0.0)
     assert new.termination == "" and new.saturated.sum() == 0
     assert old.saturated.sum() > 0.04 * len(old.t)
 
@@ -92,12 +94,12 @@ def test_what_the_criterion_predicts_happens_on_a_random_path_at_0_kg():
 def test_what_the_criterion_predicts_happens_with_a_torque_delay():
     """3 ms: the report's gains diverge at 3 kg; the shipped gains run the report's path at 3 kg (the loop is
     unstable there only for |θ2| < 0.31 rad, which the path does not visit) and diverge at 0 kg (unstable at every
-    pose); 2 ms at 0 kg runs."""
+    pose); 2 ms at 0 kg runs. (Single-env runs, as above.)"""
     ours, report = scara_baselines.make("adaptive"), scara_baselines.make("adaptive", kd=REPORT_KD)
-    at_3kg, old, at_0kg = rollout_batch([ours, report, ours], [0, 0, 0], ["3 kg", "report", "0 kg"],
-                                        [{"payload_mass": 3.0}, {"payload_mass": 3.0}, {"payload_mass": 0.0}],
-                                        torque_delay=0.003)
+    at_3kg = rollout(ours, 0, "3 kg", payload_mass=3.0, torque_delay=0.003)
+    old = rollout(report, 0, "report", payload_mass=3.0, torque_delay=0.003)
+    at_0kg = rollout(ours, 0, "0 kg", payload_mass=0.0, torque_delay=0.003)
     assert at_3kg.termination == "" and at_3kg.saturated.sum() == 0
     assert old.termination != "" and at_0kg.termination != ""
-    (two_ms,) = rollout_batch(ours, [0], "0 kg, 2 ms", payload_mass=0.0, torque_delay=0.002)
+    two_ms = rollout(ours, 0, "0 kg, 2 ms", payload_mass=0.0, torque_delay=0.002)
     assert two_ms.termination == "" and two_ms.saturated.sum() == 0

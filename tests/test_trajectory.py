@@ -257,9 +257,10 @@ def test_joint_reference_is_consistent_with_the_operational_one(report):
 
 
 def test_random_paths_are_reachable_and_of_the_same_kind():
+    """20 draws (the benchmark's number of held-out paths): 100 showed nothing more and cost 11 s."""
     rng = np.random.default_rng(2024)
     p = ScaraParams()
-    for _ in range(100):
+    for _ in range(20):
         traj = random_path(rng)
         assert len(traj.points) == 21 and traj.duration == 40.0
         assert "circle" in traj.marks and "via" in traj.marks

@@ -8,7 +8,7 @@ TORCH  ?= torch==2.13.0
 
 export MUJOCO_GL ?= egl
 
-.PHONY: test lint eval figures bench docs clean train train-profile train-seeds train-ablation train-scratch train-residual-id results \
+.PHONY: test test-all lint eval figures bench docs clean train train-profile train-seeds train-ablation train-scratch train-residual-id results \
         benchmark ablation
 
 # The shipped method (docs/training.md#the-shipped-method): a SAC residual on the adaptive controller, the settings of
@@ -82,11 +82,17 @@ lint: $(STAMP)
 	$(VENV)/bin/ruff check .
 
 # two workers (this machine's cores), a test file per worker (its module fixtures built once), torch on one thread
-# each; then, alone, the tests that send real signals and time them (they failed beside a loaded second worker)
+# each. `test`: every test but those marked slow (a wheel install, RL Zoo, Ray, real signals, real training:
+# pyproject.toml's markers). `test-all` (CI: .ci/run): every test; the files that send real signals and time them
+# run alone after the two-worker run (they failed beside a loaded second worker).
+PYTEST := OMP_NUM_THREADS=1 $(PY) -m pytest -q
 SERIAL_TESTS := tests/test_cli_safety.py tests/test_training.py
 test: lint
-	OMP_NUM_THREADS=1 $(PY) -m pytest -q -n 2 --dist loadfile $(foreach t,$(SERIAL_TESTS),--ignore=$(t))
-	OMP_NUM_THREADS=1 $(PY) -m pytest -q $(SERIAL_TESTS)
+	$(PYTEST) -n 2 --dist loadfile -m "not slow"
+
+test-all: lint
+	$(PYTEST) -n 2 --dist loadfile $(foreach t,$(SERIAL_TESTS),--ignore=$(t))
+	$(PYTEST) $(SERIAL_TESTS)
 
 eval: $(STAMP)
 	$(VENV)/bin/scara-eval --out results/latest --force

@@ -17,6 +17,8 @@ from pathlib import Path
 
 import pytest
 
+pytestmark = pytest.mark.slow  # real processes, real signals, timed
+
 ROOT = Path(__file__).resolve().parents[1]
 #: one short baseline run (~4 s) and nothing else: enough for a run to be in progress when a test acts on it
 ONE_JOB = ["--controllers", "pd_gravity", "--ik", "none", "--no-figures", "--quiet", "--workers", "1"]

@@ -48,12 +48,14 @@ def fresh_venv(tmp_path_factory, wheel) -> Path:
     return folder
 
 
+@pytest.mark.slow  # wheel install
 def test_the_distribution_claims_only_the_projects_own_import_names(wheel):
     top = {n.split("/")[0] for n in zipfile.ZipFile(wheel).namelist() if not n.split("/")[0].endswith(".dist-info")}
     assert top == {"scara_gym", "scara_baselines", "scara_evals", "scara_policies", "scara_training"}
     assert "scara_training/hyperparams/sac.yml" in zipfile.ZipFile(wheel).namelist()
 
 
+@pytest.mark.slow  # wheel install
 def test_a_core_install_evaluates_the_shipped_policy_and_names_the_extras_it_lacks(fresh_venv, tmp_path):
     bin_ = fresh_venv / "bin"
     check = _run([str(bin_ / "python"), "-c", "import scara_gym, sys; print(scara_gym.__file__); "
@@ -71,6 +73,7 @@ def test_a_core_install_evaluates_the_shipped_policy_and_names_the_extras_it_lac
     assert "Traceback" not in train.stderr and not (tmp_path / "run").exists()
 
 
+@pytest.mark.slow  # wheel install
 def test_with_the_train_extra_the_commands_work_from_the_installed_package(fresh_venv, wheel, tmp_path):
     py = str(fresh_venv / "bin" / "python")
     for spec in ([TORCH], [f"{wheel}[train]"]):

@@ -87,6 +87,7 @@ def assert_same_run(a: Path, b: Path) -> None:
     assert state_a == state_b
 
 
+@pytest.mark.slow  # Ray or real training
 def test_seeds_on_ray_are_the_runs_plain_scara_train_writes(faults, plain, tmp_path, capsys):
     assert run.main(["--out", str(tmp_path / "x"), "--seeds", "0-1", "--ray", *TINY]) == 0
     assert sorted(p.name for p in (tmp_path / "x").iterdir()) == ["seed-0", "seed-1"]
@@ -96,6 +97,7 @@ def test_seeds_on_ray_are_the_runs_plain_scara_train_writes(faults, plain, tmp_p
     assert sorted(summaries) == ["seed-0", "seed-1"] and all(s["complete"] for s in summaries.values())
 
 
+@pytest.mark.slow  # Ray or real training
 def test_seeds_here_are_the_runs_plain_scara_train_writes_and_need_no_ray(plain, tmp_path, monkeypatch):
     monkeypatch.setitem(sys.modules, "ray", None)  # what an install without the ray extra has
     assert run.main(["--out", str(tmp_path / "x"), "--seeds", "0,1", *TINY]) == 0
@@ -103,6 +105,7 @@ def test_seeds_here_are_the_runs_plain_scara_train_writes_and_need_no_ray(plain,
         assert_same_run(tmp_path / "x" / f"seed-{seed}", plain / f"seed-{seed}")
 
 
+@pytest.mark.slow  # Ray or real training
 def test_a_seed_whose_worker_dies_is_retried_from_its_last_checkpoint(faults, plain, tmp_path):
     (faults / "seed-0.die").write_text("")  # dies as it starts: nothing written yet
     (faults / "seed-1.die").write_text("80")  # dies once the checkpoint of step 80 is written
@@ -160,6 +163,7 @@ def _metrics_text(folder: Path) -> str:
     return json.dumps(data, indent=1)
 
 
+@pytest.mark.slow  # Ray or real training
 def test_an_evaluation_on_ray_writes_the_local_metrics(faults, tiny_sweep, local_eval, tmp_path):
     assert cli.main([*EVAL, "--ray", "--out", str(tmp_path / "ray")]) == 0
     assert _metrics_text(tmp_path / "ray") == _metrics_text(local_eval)
@@ -167,6 +171,7 @@ def test_an_evaluation_on_ray_writes_the_local_metrics(faults, tiny_sweep, local
     assert json.loads((tmp_path / "ray" / "metrics.json").read_text())["args"]["ray"] == ""
 
 
+@pytest.mark.slow  # Ray or real training
 def test_an_evaluation_task_that_dies_is_retried(faults, tiny_sweep, local_eval, tmp_path):
     (faults / "unit-0.die").write_text("")
     assert cli.main([*EVAL, "--ray", "--out", str(tmp_path / "ray")]) == 0
@@ -200,6 +205,7 @@ def test_bad_seed_options_exit_2_before_anything_is_written(options, words, tmp_
     assert not list(tmp_path.iterdir())
 
 
+@pytest.mark.slow  # Ray or real training
 def test_seeds_into_a_taken_folder_are_refused_before_any_is_trained(plain, tmp_path, capsys):
     assert run.main(["--out", str(plain), "--seeds", "1-2", *TINY]) == 1
     assert f"{plain / 'seed-1'} already holds a run" in capsys.readouterr().err

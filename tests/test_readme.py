@@ -9,6 +9,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parents[1]
 SECTION = (ROOT / "README.md").read_text().split("## Use it", 1)[1].split("\n## ", 1)[0]
 PYTHON_BLOCK = re.search(r"```python\n(.*?)```", SECTION, re.S).group(1)
@@ -45,6 +47,7 @@ def test_the_zoo_line_is_the_one_the_zoo_test_runs():
     assert [line for line in SHELL_LINES if line.startswith(ZOO)] == [README_ZOO]
 
 
+@pytest.mark.slow  # real training
 def test_every_shell_line_runs_in_order(tmp_path):
     """The lines share a folder, as a user's terminal does (the zoo's two lines: tests/test_zoo.py)."""
     for line in SHELL_LINES:

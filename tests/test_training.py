@@ -82,6 +82,7 @@ def assert_tensorboard_has_the_evaluations(out):
     assert not [p for p in (out / "tb").rglob("*") if "partial" in p.name]
 
 
+@pytest.mark.slow  # real training
 def test_smoke_train_save_resume_evaluate(tmp_path):
     out = tmp_path / "run"
     summary = run.train(SMOKE, out, progress=False)
@@ -184,6 +185,7 @@ def test_train_checks_its_config_before_anything_is_created(key, value, match, t
     assert list(tmp_path.iterdir()) == []
 
 
+@pytest.mark.slow  # real training
 def test_resume_keeps_the_run_settings_and_a_full_disk_keeps_the_last_checkpoint(tmp_path, capsys, monkeypatch):
     out = tmp_path / "run"
     assert run.main(["--out", str(out), "--resume", "--steps", "400", "--seed", "3", "--eval-every", "5"]) == 1
@@ -210,6 +212,7 @@ def test_resume_keeps_the_run_settings_and_a_full_disk_keeps_the_last_checkpoint
     assert json.loads((out / "state.json").read_text())["step"] == 300
 
 
+@pytest.mark.slow  # real training
 def test_parallel_envs_and_td3(tmp_path):
     cfg = TrainConfig(algo="td3", steps=120, n_envs=2, learning_starts=40, eval_every=10_000,
                       checkpoint_every=10_000, n_train_paths=1, window=0.5, buffer_size=1000, batch_size=16, net=[8])
@@ -217,6 +220,7 @@ def test_parallel_envs_and_td3(tmp_path):
     assert summary["steps"] >= 120 and (tmp_path / "run" / "model.zip").is_file()
 
 
+@pytest.mark.slow  # real training
 def test_fine_tuning_starts_from_the_given_model(tmp_path, capsys):
     import torch
 
@@ -321,6 +325,7 @@ def test_a_run_of_an_older_scara_train_resumes_only_with_trust_pickle(tiny_run, 
     assert not acts_as(scara_policies.load(out), run.load_model(out / "final.zip", "sac"))
 
 
+@pytest.mark.slow  # real training
 def test_init_from_a_zip_needs_trust_pickle_and_from_a_run_its_own_best_model(tiny_run, tmp_path, capsys,
                                                                              malicious):
     evil = malicious.sb3_zip(tiny_run / "model.zip", tmp_path / "evil.zip")
@@ -339,6 +344,7 @@ def test_init_from_a_zip_needs_trust_pickle_and_from_a_run_its_own_best_model(ti
     assert malicious.marker.exists() and scara_policies.load(tmp_path / "c")
 
 
+@pytest.mark.slow  # real training
 def test_a_signal_during_an_evaluation_drops_it_and_a_second_signal_keeps_the_last_checkpoint(tmp_path, monkeypatch):
     def interrupted_evaluation(model, config, quick=False):
         os.kill(os.getpid(), signal.SIGINT)  # a real Ctrl-C, in the middle of the evaluation
@@ -403,6 +409,7 @@ def test_eval_at_start_measures_the_base_controller_itself(tmp_path):
     assert history[0]["report"]["pos_rms_mm"] == metrics(log)["pos_rms_mm"]
 
 
+@pytest.mark.slow  # real training
 def test_the_same_seed_trains_the_same_weights(tmp_path):
     """Same config and seed, same machine: the exported policy is the same bytes (updates included: 60 of them).
     Across machines it is not (docs/training.md, reproducing the shipped weights)."""

@@ -64,6 +64,7 @@ def test_a_bad_search_file_is_refused_before_ray_starts(text, words, tmp_path, c
     assert not (tmp_path / "out").exists()
 
 
+@pytest.mark.slow  # Ray Tune
 def test_a_search_writes_the_best_trials_config_and_scara_train_reproduces_it(tmp_path, capsys):
     space = _space(tmp_path, TINY_TRAIN + SEARCH + "[tune]\nsamples = 2\ngrace_period = 80\nreduction_factor = 2\n")
     out = tmp_path / "tune"

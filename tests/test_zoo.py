@@ -69,6 +69,7 @@ def _independent_rms_mm(run: Path) -> float:
     return 1e3 * float(np.sqrt(np.mean(e ** 2)))
 
 
+@pytest.mark.slow  # RL Zoo
 def test_the_zoo_trains_on_the_residual_id_and_scara_eval_evaluates_what_it_saved(zoo_run, tmp_path):
     assert (zoo_run / "Scara-Residual-v0" / "vecnormalize.pkl").is_file()
     assert cli.main(["--policy", str(zoo_run), "--trust-pickle", *QUICK, "--out", str(tmp_path / "ev")]) == 0
@@ -77,6 +78,7 @@ def test_the_zoo_trains_on_the_residual_id_and_scara_eval_evaluates_what_it_save
     assert 0 < row["pos_rms_mm"] < 5.0  # the base controller keeps an untrained residual on the path
 
 
+@pytest.mark.slow  # RL Zoo
 def test_the_safe_export_of_a_zoo_run_carries_env_and_normalisation(zoo_run, tmp_path):
     folder = shutil.copytree(zoo_run, tmp_path / "exported")
     res = subprocess.run([sys.executable, "-m", "scara_training.export", str(folder)], env=_env(),
@@ -92,6 +94,7 @@ def test_the_safe_export_of_a_zoo_run_carries_env_and_normalisation(zoo_run, tmp
         assert safe[key] == pytest.approx(zoo[key], rel=1e-5), key  # float32 forward pass vs torch
 
 
+@pytest.mark.slow  # RL Zoo
 def test_a_plain_zip_runs_in_the_env_and_period_given_and_a_size_mismatch_says_what_to_pass(zoo_run, tmp_path,
                                                                                             capsys):
     plain = str(shutil.copy(zoo_run / "Scara-Residual-v0.zip", tmp_path / "residual.zip"))

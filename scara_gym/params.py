@@ -35,7 +35,7 @@ MAX_EFFORT = 1e6
 
 @dataclass(frozen=True)
 class ScaraParams:
-    """Geometry, inertia, drive and limit parameters of the SCARA (defaults: DESIGN.md's table).
+    """Geometry, inertia, drive and limit parameters of the SCARA (defaults: docs/model.md's parameter table).
 
     Inertias are principal moments (I_xx, I_yy, I_zz) about each body's centre of mass, in the body's axes
     (x along the link, z along the joint axes); only I_zz enters the dynamics because every joint axis is vertical,

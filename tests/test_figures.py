@@ -66,7 +66,7 @@ def test_manipulability_along_the_path_keeps_the_closed_form_extremes():
 
 
 def test_the_true_adapted_parameters_are_the_robots_not_the_controllers():
-    # DESIGN.md's table: quill 2 kg + wrist 1 kg + payload; I_zz wrist 1.25e-3 + payload 3e-3 (a 3 kg load)
+    # docs/model.md's table: quill 2 kg + wrist 1 kg + payload; I_zz wrist 1.25e-3 + payload 3e-3 (a 3 kg load)
     assert plots.true_parameters(3.0) == pytest.approx({"m_l3": 6.0, "I_l4": 4.25e-3}, rel=1e-12)
     assert plots.true_parameters(0.0) == pytest.approx({"m_l3": 3.0, "I_l4": 1.25e-3}, rel=1e-12)
 

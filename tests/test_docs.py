@@ -37,3 +37,24 @@ def test_the_results_readme_shows_are_in_the_repository():
                              capture_output=True).returncode == 0
     ignored = subprocess.run(["git", "check-ignore", "-q", str(rel)], cwd=doc_tables.ROOT).returncode == 0
     assert doc_tables.RESULTS.is_file() and not ignored and (tracked or not (doc_tables.ROOT / ".git").exists())
+
+
+def test_every_registered_env_id_has_a_version_history():
+    """CHANGELOG.md has a section per id that `import scara_gym` registers (what changed under it since v0)."""
+    import gymnasium as gym
+
+    import scara_gym  # noqa: F401
+
+    ids = sorted(i for i, spec in gym.registry.items() if str(spec.entry_point).startswith("scara_"))
+    changelog = (doc_tables.ROOT / "CHANGELOG.md").read_text()
+    assert ids and [i for i in ids if f"### `{i}`" not in changelog] == []
+    assert "CHANGELOG.md" in (doc_tables.ROOT / "README.md").read_text()
+
+
+def test_the_license_file_is_the_one_pyproject_names():
+    import tomllib
+
+    project = tomllib.loads((doc_tables.ROOT / "pyproject.toml").read_text())["project"]
+    text = (doc_tables.ROOT / "LICENSE").read_text()
+    assert project["license"] == {"text": "MIT"} and text.startswith("MIT License")
+    assert "Copyright (c) 2026 the scara-gym authors" in text

@@ -209,6 +209,8 @@ def test_interrupted_run_leaves_no_result_files(tmp_path, monkeypatch):
         raise KeyboardInterrupt
 
     monkeypatch.setattr(cli, "run_jobs", interrupted)
+    spec = cli.SCENARIOS["report"]
+    monkeypatch.setitem(spec, "env", {**spec["env"], "window": 1.0})  # what is left on disk, not tracking: 1 s
     out = tmp_path / "ev"
     code = cli.main(["--controllers", "pd_gravity,inverse_dynamics", "--ik", "none", "--out", str(out),
                      "--workers", "1", "--quiet", "--no-figures"])

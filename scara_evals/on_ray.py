@@ -3,8 +3,8 @@ in place of the local worker processes; the results come back to this process, w
 a local run does.
 
 The units are those of a local run (one per controller and scenario, whatever the CPUs), submitted largest first:
-metrics.json is a local run's but for the timings (see docs/scale.md). The results are yielded in the plan's order, the order ``--workers 1`` runs
-them in.
+metrics.json is a local run's but for the timings (see docs/scale.md). The results are yielded in the plan's
+order, the order ``--workers 1`` runs them in.
 """
 
 from __future__ import annotations

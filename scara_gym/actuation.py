@@ -15,11 +15,12 @@ from scara_gym.compiled import jit
 
 
 @jit
-def _clip_rows(action: np.ndarray, a: np.ndarray, outside: np.ndarray, at_limit: np.ndarray) -> bool:
-    """``action`` (N, 4) clipped to [−1, 1] into ``a``, the components outside counted per arm, a component at ±1
-    flagged; False (and nothing meaningful written) if an entry is not finite."""
+def _clip_rows(action: np.ndarray, effort: np.ndarray, out: np.ndarray, counts: np.ndarray) -> bool:
+    """``action`` (N, 4) clipped to [−1, 1] into ``out[0]`` and τ = a·τ_max into ``out[1]``; per arm in ``counts``
+    the components outside and whether one is at ±1; False (and nothing meaningful written) if an entry is not
+    finite."""
     for i in range(action.shape[0]):
-        count, limit = 0, False
+        count, limit = 0, 0
         for j in range(4):
             v = float(action[i, j])
             if not math.isfinite(v):
@@ -27,33 +28,46 @@ def _clip_rows(action: np.ndarray, a: np.ndarray, outside: np.ndarray, at_limit:
             if v > 1.0 or v < -1.0:
                 count += 1
                 v = 1.0 if v > 1.0 else -1.0
-            a[i, j] = v
-            limit = limit or v == 1.0 or v == -1.0
-        outside[i], at_limit[i] = count, limit
+            out[0, i, j], out[1, i, j] = v, v * effort[j]
+            if v == 1.0 or v == -1.0:
+                limit = 1
+        counts[i, 0], counts[i, 1] = count, limit
     return True
 
 
 @jit
-def _saturate_rows(u: np.ndarray, residual: np.ndarray, effort: np.ndarray, tau: np.ndarray, hit: np.ndarray,
-                   bad: np.ndarray) -> None:
+def _saturate_rows(u: np.ndarray, residual: np.ndarray, effort: np.ndarray, running: np.ndarray, tau: np.ndarray,
+                   applied: np.ndarray, saturated: np.ndarray, failed: np.ndarray, nonfinite: int) -> bool:
+    """τ = clip(u + residual, ±effort) into ``tau`` and ``applied`` for the ``running`` arms; an arm whose τ is not
+    finite gets τ = 0, stops running and fails with code ``nonfinite``; an arm at a limit counts one more
+    ``saturated`` step. Is every arm still running?"""
+    every = True
     for i in range(u.shape[0]):
+        if not running[i]:
+            every = False
+            continue
         finite = True
         for j in range(4):
             tau[i, j] = u[i, j] + residual[i, j]
             finite = finite and math.isfinite(tau[i, j])
-        bad[i], hit[i] = not finite, False
+        hit = False
         for j in range(4):
             v = tau[i, j] if finite else 0.0
             if v > effort[j] or v < -effort[j]:
-                hit[i] = True
+                hit = True
                 v = effort[j] if v > effort[j] else -effort[j]
-            tau[i, j] = v
+            tau[i, j], applied[i, j] = v, v
+        if not finite:
+            running[i], failed[i], every = False, nonfinite, False
+        elif hit:
+            saturated[i] += 1
+    return every
 
 
-def clip(action: object, n: int, single: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def clip(action: object, n: int, effort: np.ndarray, single: bool = False) -> tuple[np.ndarray, ...]:
     """``action`` of n arms ((n, 4); (4,) for the ``single`` env's one arm) checked — ``ValueError`` naming the
-    shape or the entry — and clipped: (a (n, 4) float64 in [−1, 1], components outside per arm (n,), a component at
-    ±1 per arm (n,), i.e. a torque τ = a·τ_max at its effort limit)."""
+    shape or the entry — and clipped: (a (n, 4) float64 in [−1, 1], τ = a·τ_max (n, 4) for the effort limits
+    ``effort`` (4,), components outside per arm (n,), a component at ±1 per arm (n,), i.e. τ at its limit)."""
     shape = (4,) if single else (n, 4)
     if type(action) is np.ndarray and action.shape == shape and action.dtype.kind == "f":
         rows = action.reshape(n, 4)
@@ -67,16 +81,19 @@ def clip(action: object, n: int, single: bool = False) -> tuple[np.ndarray, np.n
         if rows.shape != shape:
             raise ValueError(f"action must have shape {shape}, got {rows.shape}")
         rows = rows.reshape(n, 4)
-    a, outside, at_limit = np.empty((n, 4)), np.empty(n, dtype=np.int64), np.empty(n, dtype=bool)
-    if not _clip_rows(rows, a, outside, at_limit):
+    out, counts = np.empty((2, n, 4)), np.empty((n, 2), dtype=np.int64)
+    if not _clip_rows(rows, effort, out, counts):
         raise ValueError(f"action must be finite, got {np.asarray(action).tolist()}")
-    return a, outside, at_limit
+    return out[0], out[1], counts[:, 0], counts[:, 1] != 0
 
 
-def inner_torque(u: object, residual: np.ndarray, effort: np.ndarray, n: int) -> tuple:
-    """(τ = clip(u + residual, ±τ_max) (n, 4), a limit hit (n,), not finite (n,): τ = 0) for the inner
-    controller's torques ``u`` of n arms ((n, 4); (4,) also for one arm). ``ValueError`` if ``u`` is not n × 4 real
-    numbers."""
+def inner_torque(u: object, residual: np.ndarray, effort: np.ndarray, running: np.ndarray, applied: np.ndarray,
+                 saturated: np.ndarray, failed: np.ndarray, nonfinite: int) -> tuple[np.ndarray, bool]:
+    """(τ = clip(u + residual, ±τ_max) (n, 4), is every arm still running?) for the inner controller's torques
+    ``u`` of the ``running`` arms of n ((n, 4); (4,) also for one arm), τ also into their rows of ``applied``. An
+    arm whose τ is not finite gets τ = 0, stops running and fails with code ``nonfinite``; an arm at a limit counts
+    one more step in ``saturated``. ``ValueError`` if ``u`` is not n × 4 real numbers."""
+    n = len(running)
     if not (type(u) is np.ndarray and u.shape == (n, 4) and u.dtype == np.float64):
         try:
             arr = np.asarray(u, dtype=np.float64)
@@ -85,6 +102,5 @@ def inner_torque(u: object, residual: np.ndarray, effort: np.ndarray, n: int) ->
         if arr.shape != (n, 4) and not (n == 1 and arr.shape == (4,)):
             raise ValueError(f"inner controller must return torques of shape {(n, 4)}, got {arr.shape}")
         u = arr.reshape(n, 4)
-    tau, hit, bad = np.empty((n, 4)), np.empty(n, dtype=bool), np.empty(n, dtype=bool)
-    _saturate_rows(u, residual, effort, tau, hit, bad)
-    return tau, hit, bad
+    tau = np.empty((n, 4))
+    return tau, _saturate_rows(u, residual, effort, running, tau, applied, saturated, failed, nonfinite)

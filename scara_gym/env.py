@@ -251,11 +251,11 @@ class ScaraTrackEnv(gym.Env):
         if self._k >= self._n_steps:
             raise RuntimeError("call reset() before step()" if self.task is None else
                                "the episode is over (truncated/terminated): call reset()")
-        a, outside, at_limit = actuation.clip(action, 1, single=True)
+        a, tau, outside, at_limit = actuation.clip(action, 1, self._effort, single=True)
         clipped = int(outside[0])
         self._clip_count += clipped
         if self.inner_controller is None:
-            failed, saturated = self._step_open(a, bool(at_limit[0]))
+            failed, saturated = self._step_open(tau, bool(at_limit[0]))
         else:
             failed, saturated = self._step_inner(a)
         self._k += 1
@@ -280,9 +280,9 @@ class ScaraTrackEnv(gym.Env):
         """The MuJoCo state of the arm."""
         return self.plant.data
 
-    def _step_open(self, a: np.ndarray, at_limit: bool) -> tuple[int, int]:
+    def _step_open(self, tau: np.ndarray, at_limit: bool) -> tuple[int, int]:
         """τ = a·τ_max held for the control period; returns (failure code, saturated physics steps)."""
-        self._tau = self.plant.hold(a * self._effort, self.substeps)
+        self._tau = self.plant.hold(tau, self.substeps)
         return 0, self.substeps if at_limit else 0
 
     def _step_inner(self, a: np.ndarray) -> tuple[int, int]:

@@ -47,10 +47,12 @@ class Plant:
         self.drive = disturbances.Drive(n, d.delay_steps, disturbances.noise_std(d, params), params.effort) \
             if d.drive else None
         self.per_step = d.per_physics_step  #: must the plant act at every physics step (a plain bool)?
-        self.step_index = np.zeros(n, dtype=np.int64)  #: each arm's physics step (path time / 1 ms)
+        #: each arm's physics step (path time / 1 ms), counted where a per-step disturbance reads it (``per_step``)
+        self.step_index = np.zeros(n, dtype=np.int64)
         self.carrying = np.ones(n, dtype=bool)  #: is the payload on each arm's tool?
         self.carry = np.zeros((n, 2), dtype=np.int64)  #: each arm's [pick, place) physics steps (pick_place)
         self.payload = np.zeros(n)  #: each arm's payload mass while carried [kg]
+        self._effort = params.effort  # τ_max (4,)
         self._baseline = np.zeros(n, dtype=np.int64)  # divergence warnings at reset (-1: MuJoCo raised)
         self._bind()
 
@@ -142,8 +144,7 @@ class Plant:
             self.ctrl[:] = tau
         else:
             self.ctrl[arms] = tau[arms]
-        self._simulate(arms, nstep)
-        self.step_index += nstep if arms is None else nstep * arms
+        self._simulate(arms, nstep)  # (step_index counts only for the per-step disturbances, which read it)
         return tau
 
     def run_law(self, law: Law, residual: np.ndarray, t0: np.ndarray, nstep: int, arms: np.ndarray | None,
@@ -152,23 +153,19 @@ class Plant:
         (t = ``t0`` + k·1 ms), for ``arms`` (None: all). An arm whose τ is not finite stops with
         ``failed[i] = NONFINITE_TORQUE``. The torques applied go into ``applied`` (N, 4); returns the physics steps
         at which each arm's torque hit its limit (N,)."""
-        effort = self.params.effort
         saturated = np.zeros(self.n, dtype=np.int64)
         running = np.ones(self.n, dtype=bool) if arms is None else arms.copy()
+        every = arms is None
         for sub in range(nstep):
             u = law(t0 + sub * PHYSICS_DT, self.qpos.copy(), self.qvel.copy())
-            tau, hit, bad = actuation.inner_torque(u, residual, effort, self.n)
-            if bad.any():
-                failed[running & bad] = NONFINITE_TORQUE
-                applied[running] = tau[running]
-                running &= ~bad
-            saturated += running & hit
-            if running.all():
+            tau, every = actuation.inner_torque(u, residual, self._effort, running, applied, saturated, failed,
+                                                NONFINITE_TORQUE)
+            if every:
                 applied[:] = self.hold(tau, 1)
-            elif running.any():
-                applied[running] = self.hold(tau, 1, running)[running]
-            else:
+                continue
+            if not running.any():
                 break
+            applied[running] = self.hold(tau, 1, running)[running]
         return saturated
 
     def physics_step(self, tau: np.ndarray, arms: np.ndarray | None = None) -> np.ndarray:

@@ -183,9 +183,10 @@ class Tracking:
     def constants(self) -> np.ndarray:
         """The task's numbers as the kernel reads them, laid out as :data:`_CONSTANTS` (read-only)."""
         p = self.params
+        low, high = observation_bounds(p)
         c = np.array([p.a1, p.a2, p.d0, self.w_position, self.w_orientation, self.w_effort,
                       1.0 / self.position_scale, 1.0 / self.orientation_scale, self.max_position_error,
-                      self.max_orientation_error, *p.velocity_limits])
+                      self.max_orientation_error, *p.velocity_limits, *low.tolist(), *high.tolist()])
         c.flags.writeable = False
         return c
 
@@ -195,9 +196,12 @@ class Tracking:
         return observation_bounds(self.params)
 
 
-#: The columns of :attr:`Tracking.constants`.
+#: The columns of :attr:`Tracking.constants`: geometry, reward, termination bounds, then the observation's float32
+#: bounds (41 low, 41 high).
 A1, A2, D0, W_POSITION, W_ORIENTATION, W_EFFORT, INV_POSITION_SCALE, INV_ORIENTATION_SCALE, MAX_POSITION, \
     MAX_ORIENTATION, VELOCITY_LIMITS = range(11)
+OBS_LOW = VELOCITY_LIMITS + 4
+OBS_HIGH = OBS_LOW + OBSERVATION_SIZE
 #: The columns of :attr:`Observed.scalars`: ‖e_p‖ [m], |e_φ| [rad], the three reward terms.
 POSITION_ERROR, ORIENTATION_ERROR, REWARD_POSITION, REWARD_ORIENTATION, REWARD_EFFORT = range(5)
 _SCALARS = 5
@@ -207,6 +211,7 @@ RECORD_SLICES: Mapping[str, slice] = _slices([(n, size) for n, size, _ in OBSERV
                                              + [("q_true", 4), ("qd_true", 4), ("x_true", 4), ("error_true", 4),
                                                 ("tau", 4)])
 RECORD_SIZE = RECORD_SLICES["tau"].stop
+SCALARS_AT = RECORD_SIZE  #: the step buffer's scalars (:data:`POSITION_ERROR` …) follow the record
 _Q, _QD, _X, _REF, _ERR = (RECORD_SLICES[n].start for n in ("q", "qd", "x", "x_ref", "error"))
 _Q_TRUE, _QD_TRUE, _X_TRUE, _ERR_TRUE, _TAU = (RECORD_SLICES[n].start for n in
                                                ("q_true", "qd_true", "x_true", "error_true", "tau"))
@@ -237,7 +242,7 @@ def _true_state(state: np.ndarray, row: np.ndarray, at: int) -> bool:
 
 @jit
 def _observe_arm(i, q_true, qd_true, ref, action, failed, tau, warned, stepped, noise, stds, draw, memory, c, buf,
-                 scalars, code):
+                 code):
     row = buf[i]
     finite = _true_state(q_true[i], row, _Q_TRUE) & _true_state(qd_true[i], row, _QD_TRUE)
     fail = failed[i]
@@ -251,7 +256,7 @@ def _observe_arm(i, q_true, qd_true, ref, action, failed, tau, warned, stepped, 
     e = row[_ERR_TRUE:_ERR_TRUE + 4]
     pos = math.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2])
     ori = abs(e[3])
-    s = scalars[i]
+    s = row[SCALARS_AT:]
     s[POSITION_ERROR], s[ORIENTATION_ERROR] = pos, ori
     s[REWARD_POSITION] = c[W_POSITION] * math.exp(-pos * c[INV_POSITION_SCALE])
     s[REWARD_ORIENTATION] = c[W_ORIENTATION] * math.exp(-ori * c[INV_ORIENTATION_SCALE])
@@ -279,15 +284,15 @@ def _observe_arm(i, q_true, qd_true, ref, action, failed, tau, warned, stepped, 
 
 
 @jit
-def _observe(q_true, qd_true, ref, action, failed, tau, warned, stepped, noise, stds, draw, memory, c, buf, scalars,
-             code, obs, low, high):
+def _observe(q_true, qd_true, ref, action, failed, tau, warned, stepped, noise, stds, draw, memory, c, buf, code,
+             obs):
     for i in range(q_true.shape[0]):
         _observe_arm(i, q_true, qd_true, ref, action, failed, tau, warned, stepped, noise, stds, draw, memory, c,
-                     buf, scalars, code)
+                     buf, code)
         ended = code[i] != 0  # the last observation of a diverged arm stays inside the box
         for j in range(obs.shape[1]):
             v = np.float32(buf[i, j])
-            obs[i, j] = min(max(v, low[j]), high[j]) if ended else v
+            obs[i, j] = min(max(v, np.float32(c[OBS_LOW + j])), np.float32(c[OBS_HIGH + j])) if ended else v
 
 
 _NONE = np.zeros((0, 8))  # "no action" / "no measurement noise" (a row count of 0)
@@ -321,13 +326,13 @@ def observe(task: Tracking, q_true: np.ndarray, qd_true: np.ndarray, reference: 
     ``memory`` (N, 8); the others report what ``memory`` holds. The one definition of the task's observation,
     reward and termination."""
     n = len(q_true)
-    out = Observed(np.empty((n, RECORD_SIZE)), np.empty((n, _SCALARS)), np.empty(n, dtype=np.int64),
-                   np.empty((n, OBSERVATION_SIZE), dtype=np.float32))
+    buf = np.empty((n, RECORD_SIZE + _SCALARS))
+    out = Observed(buf, buf[:, SCALARS_AT:], np.empty(n, dtype=np.int64), np.empty((n, OBSERVATION_SIZE),
+                                                                                   dtype=np.float32))
     if noise is None:
         noise, draw, memory = _NONE, stepped, _NONE
-    low, high = task.bounds
     _observe(q_true, qd_true, reference, _NONE if action is None else action, failed, tau, warned, stepped, noise,
-             stds, draw, memory, task.constants, out.buffer, out.scalars, out.code, out.obs, low, high)
+             stds, draw, memory, task.constants, buf, out.code, out.obs)
     return out
 
 

@@ -179,7 +179,7 @@ class ScaraTrackVectorEnv(VectorEnv):
     def step(self, actions):
         if not self._started:
             raise RuntimeError("call reset() before step()")
-        a, clipped, at_limit = actuation.clip(actions, self.num_envs)
+        a, tau, clipped, at_limit = actuation.clip(actions, self.num_envs, self.arm.params.effort)
         ended = self._ended.any()
         resetting = self._ended.copy() if ended and self.autoreset_mode == AutoresetMode.NEXT_STEP else \
             np.zeros_like(self._ended)
@@ -190,7 +190,7 @@ class ScaraTrackVectorEnv(VectorEnv):
         self._clip_count += clipped
         failed = np.zeros(self.num_envs, np.int64)
         if self.inner_controller is None:
-            saturated = self._step_open(a, active, at_limit)
+            saturated = self._step_open(tau, active, at_limit)
         else:
             saturated = self._step_inner(a, active, failed)
         self._k += active
@@ -201,8 +201,8 @@ class ScaraTrackVectorEnv(VectorEnv):
         self._ended |= terminated | truncated
         return obs, reward, terminated, truncated, info
 
-    def _step_open(self, a: np.ndarray, active: np.ndarray, at_limit: np.ndarray) -> np.ndarray:
-        applied = self.plant.hold(a * self.arm.params.effort, self.arm.substeps, None if active.all() else active)
+    def _step_open(self, tau: np.ndarray, active: np.ndarray, at_limit: np.ndarray) -> np.ndarray:
+        applied = self.plant.hold(tau, self.arm.substeps, None if active.all() else active)
         self._tau[active] = applied[active]
         return self.arm.substeps * (active & at_limit)
 

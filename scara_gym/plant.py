@@ -140,6 +140,11 @@ class Plant:
             for _ in range(nstep):
                 applied = self.physics_step(tau, arms)
             return applied
+        if self.batch is None:  # one arm: it steps whenever it is asked to
+            if arms is None or arms[0]:
+                self.ctrl[:] = tau
+                mujoco.mj_step(self.model, self.data, nstep)
+            return tau
         if arms is None:
             self.ctrl[:] = tau
         else:

@@ -357,14 +357,20 @@ def info(out: Observed, t, counts: tuple, episode: tuple) -> dict[str, Any]:
     }
 
 
+_INFO_Q, _INFO_QD, _INFO_Q_TRUE, _INFO_QD_TRUE, _INFO_X, _INFO_X_REF, _INFO_ERROR, _INFO_TAU = (
+    INFO_SLICES[k] for k in ("q", "qd", "q_true", "qd_true", "x", "x_ref", "error", "tau"))
+
+
 def info_of_one(out: Observed, t: float, counts: tuple, episode: tuple) -> dict[str, Any]:
     """``info`` of a single arm (row 0): (4,)/(25,) arrays and Python scalars (what Gymnasium's and SB3's checkers
     ask of a single env)."""
     buf, code = out.buffer[0], int(out.code[0])
     pos, ori, r_pos, r_ori, r_eff = out.scalars[0].tolist()
     return {
-        "t": t, **{key: buf[sl] for key, sl in INFO_SLICES.items()},
-        "position_error": pos, "orientation_error": ori, "reward_position": r_pos, "reward_orientation": r_ori,
+        "t": t, "q": buf[_INFO_Q], "qd": buf[_INFO_QD], "q_true": buf[_INFO_Q_TRUE], "qd_true": buf[_INFO_QD_TRUE],
+        "x": buf[_INFO_X], "x_ref": buf[_INFO_X_REF], "error": buf[_INFO_ERROR], "tau": buf[_INFO_TAU],
+        "reference": buf[REFERENCE_SLICE], "position_error": pos, "orientation_error": ori,
+        "reward_position": r_pos, "reward_orientation": r_ori,
         "reward_effort": r_eff, "clipped": counts[0], "clip_count": counts[1], "saturated": counts[2],
         "payload_mass": episode[0], "friction_scale": episode[1], "carrying": episode[2],
         "diverged": code == 1 or code == NONFINITE_TORQUE, "termination": TERMINATIONS[code],

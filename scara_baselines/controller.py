@@ -30,6 +30,10 @@ from scara_gym.compiled import jit
 from scara_gym.params import ScaraParams
 from scara_gym.task import Task
 
+#: The columns of a reference row a law reads (:class:`ArmRows`): q_d, q̇_d, q̈_d of the joint-space laws (x_d, ẋ_d,
+#: ẍ_d of the operational-space one), 4 each.
+POSITION, VELOCITY, ACCELERATION = 0, 4, 8
+
 
 def diag4(value, name: str) -> np.ndarray:
     """A gain given as one number or four, as a (4,) array of non-negative floats."""
@@ -49,6 +53,18 @@ def integrate(integral: np.ndarray, i: int, e: tuple, dt: float, bound: np.ndarr
         b = bound[i, j]
         integral[i, j] = -b if v < -b else b if v > b else v
     return integral[i, 0], integral[i, 1], integral[i, 2], integral[i, 3]
+
+
+@jit
+def row4(a: np.ndarray, i: int, at: int) -> tuple:
+    """a[i, at:at + 4] as 4 floats."""
+    return a[i, at], a[i, at + 1], a[i, at + 2], a[i, at + 3]
+
+
+@jit
+def minus(ref: np.ndarray, i: int, at: int, x: tuple) -> tuple:
+    """ref[i, at:at + 4] − x (4 floats): a tracking error."""
+    return ref[i, at] - x[0], ref[i, at + 1] - x[1], ref[i, at + 2] - x[2], ref[i, at + 3] - x[3]
 
 
 class ArmRows:

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from scara_baselines.controller import Controller, diag4, integrate
+from scara_baselines.controller import ACCELERATION, POSITION, VELOCITY, Controller, diag4, integrate, minus, row4
 from scara_gym import dynamics
 from scara_gym.compiled import jit
 from scara_gym.dynamics import G0, M3, VISCOUS, inertia_diagonal_of, inverse_dynamics_of, regressor_into
@@ -28,58 +28,50 @@ def _start_inertia(ctrl: Controller, arms: np.ndarray) -> np.ndarray:
 
 
 @jit
-def _row(a: np.ndarray, i: int, at: int) -> tuple:
-    """a[i, at:at + 4] as 4 floats."""
-    return a[i, at], a[i, at + 1], a[i, at + 2], a[i, at + 3]
-
-
-@jit
 def _pd_gravity(q, qd, ref, kp, kd, k, out):
     for i in range(q.shape[0]):
         for j in range(4):
-            out[i, j] = kp[i, j] * (ref[i, j] - q[i, j]) + kd[i, j] * (ref[i, 4 + j] - qd[i, j])
+            out[i, j] = kp[i, j] * (ref[i, POSITION + j] - q[i, j]) + kd[i, j] * (ref[i, VELOCITY + j] - qd[i, j])
         out[i, 2] = out[i, 2] + -(k[i, M3] * k[i, G0])  # ĝ3 = −m̂_l3 g0
 
 
 @jit
 def _outer(q, qd, ref, i, kp, kd) -> tuple:
     """The outer loop's y = q̈_d + K_D q̃̇ + K_P q̃ [rad/s², m/s²] of arm i (4 floats)."""
-    return (ref[i, 8] + kd[0] * (ref[i, 4] - qd[i, 0]) + kp[0] * (ref[i, 0] - q[i, 0]),
-            ref[i, 9] + kd[1] * (ref[i, 5] - qd[i, 1]) + kp[1] * (ref[i, 1] - q[i, 1]),
-            ref[i, 10] + kd[2] * (ref[i, 6] - qd[i, 2]) + kp[2] * (ref[i, 2] - q[i, 2]),
-            ref[i, 11] + kd[3] * (ref[i, 7] - qd[i, 3]) + kp[3] * (ref[i, 3] - q[i, 3]))
+    a, ev, e = row4(ref, i, ACCELERATION), minus(ref, i, VELOCITY, row4(qd, i, 0)), minus(ref, i, POSITION,
+                                                                                          row4(q, i, 0))
+    return (a[0] + kd[0] * ev[0] + kp[0] * e[0], a[1] + kd[1] * ev[1] + kp[1] * e[1],
+            a[2] + kd[2] * ev[2] + kp[2] * e[2], a[3] + kd[3] * ev[3] + kp[3] * e[3])
 
 
 @jit
 def _inverse_dynamics(q, qd, ref, kp, kd, k, out):
     for i in range(q.shape[0]):
         out[i, 0], out[i, 1], out[i, 2], out[i, 3] = inverse_dynamics_of(
-            q[i, 1], _row(qd, i, 0), _outer(q, qd, ref, i, kp, kd), k[i])
+            q[i, 1], row4(qd, i, 0), _outer(q, qd, ref, i, kp, kd), k[i])
 
 
 @jit
 def _computed_torque_integral(q, qd, ref, kp, kd, ki, integral, bound, dt, k, out):
     for i in range(q.shape[0]):
         y = _outer(q, qd, ref, i, kp, kd)
-        integ = integrate(integral, i, (ref[i, 0] - q[i, 0], ref[i, 1] - q[i, 1], ref[i, 2] - q[i, 2],
-                                        ref[i, 3] - q[i, 3]), dt, bound)
+        integ = integrate(integral, i, minus(ref, i, POSITION, row4(q, i, 0)), dt, bound)
         out[i, 0], out[i, 1], out[i, 2], out[i, 3] = inverse_dynamics_of(
-            q[i, 1], _row(qd, i, 0), (y[0] + ki[0] * integ[0], y[1] + ki[1] * integ[1], y[2] + ki[2] * integ[2],
+            q[i, 1], row4(qd, i, 0), (y[0] + ki[0] * integ[0], y[1] + ki[1] * integ[1], y[2] + ki[2] * integ[2],
                                       y[3] + ki[3] * integ[3]), k[i])
 
 
 @jit
 def _robust(q, qd, ref, kp, kd, qz, rho, eps, k, out):
     for i in range(q.shape[0]):
-        ev = _row(ref, i, 4)
-        ev = (ev[0] - qd[i, 0], ev[1] - qd[i, 1], ev[2] - qd[i, 2], ev[3] - qd[i, 3])
+        ev, e, a = minus(ref, i, VELOCITY, row4(qd, i, 0)), minus(ref, i, POSITION, row4(q, i, 0)), \
+            row4(ref, i, ACCELERATION)
         z = (qz[0] * ev[0], qz[1] * ev[1], qz[2] * ev[2], qz[3] * ev[3])
         nz = math.sqrt(z[0] * z[0] + z[1] * z[1] + z[2] * z[2] + z[3] * z[3])
         gain = rho / (nz if nz >= eps else eps)
         b = inertia_diagonal_of(math.cos(q[i, 1]), k[i])
         for j in range(4):
-            out[i, j] = b[j] * (ref[i, 8 + j] + kd[j] * ev[j] + kp[j] * (ref[i, j] - q[i, j]) + gain * z[j]) \
-                + k[i, VISCOUS + j] * qd[i, j]
+            out[i, j] = b[j] * (a[j] + kd[j] * ev[j] + kp[j] * e[j] + gain * z[j]) + k[i, VISCOUS + j] * qd[i, j]
         out[i, 2] = out[i, 2] + -(k[i, M3] * k[i, G0])
 
 
@@ -87,24 +79,22 @@ def _robust(q, qd, ref, kp, kd, qz, rho, eps, k, out):
 def _pid_gravity(q, qd, ref, gains, integral, bound, dt, k, out):
     for i in range(q.shape[0]):
         g = gains[i]  # K_P,j = g[j], K_D,j = g[4 + j], K_I,j = g[8 + j]
-        e = (ref[i, 0] - q[i, 0], ref[i, 1] - q[i, 1], ref[i, 2] - q[i, 2], ref[i, 3] - q[i, 3])
+        e = minus(ref, i, POSITION, row4(q, i, 0))
         integ = integrate(integral, i, e, dt, bound)
-        ff = inverse_dynamics_of(ref[i, 1], (0.0, 0.0, 0.0, 0.0), _row(ref, i, 8), k[i])
+        ff = inverse_dynamics_of(ref[i, POSITION + 1], (0.0, 0.0, 0.0, 0.0), row4(ref, i, ACCELERATION), k[i])
         for j in range(4):
-            out[i, j] = ff[j] + g[j] * e[j] + g[4 + j] * (ref[i, 4 + j] - qd[i, j]) + g[8 + j] * integ[j]
+            out[i, j] = ff[j] + g[j] * e[j] + g[4 + j] * (ref[i, VELOCITY + j] - qd[i, j]) + g[8 + j] * integ[j]
 
 
 @jit
 def _adaptive(q, qd, ref, lam, kd, pi_hat, adapted, gain, geom, y, out):
     for i in range(q.shape[0]):
-        e = (ref[i, 0] - q[i, 0], ref[i, 1] - q[i, 1], ref[i, 2] - q[i, 2], ref[i, 3] - q[i, 3])
-        ev = (ref[i, 4] - qd[i, 0], ref[i, 5] - qd[i, 1], ref[i, 6] - qd[i, 2], ref[i, 7] - qd[i, 3])
+        e, ev = minus(ref, i, POSITION, row4(q, i, 0)), minus(ref, i, VELOCITY, row4(qd, i, 0))
+        v, a = row4(ref, i, VELOCITY), row4(ref, i, ACCELERATION)
         sigma = (ev[0] + lam[0] * e[0], ev[1] + lam[1] * e[1], ev[2] + lam[2] * e[2], ev[3] + lam[3] * e[3])
-        qd_r = (ref[i, 4] + lam[0] * e[0], ref[i, 5] + lam[1] * e[1], ref[i, 6] + lam[2] * e[2],
-                ref[i, 7] + lam[3] * e[3])
-        qdd_r = (ref[i, 8] + lam[0] * ev[0], ref[i, 9] + lam[1] * ev[1], ref[i, 10] + lam[2] * ev[2],
-                 ref[i, 11] + lam[3] * ev[3])
-        regressor_into(math.cos(q[i, 1]), math.sin(q[i, 1]), _row(qd, i, 0), qd_r, qdd_r, geom, y)
+        qd_r = (v[0] + lam[0] * e[0], v[1] + lam[1] * e[1], v[2] + lam[2] * e[2], v[3] + lam[3] * e[3])
+        qdd_r = (a[0] + lam[0] * ev[0], a[1] + lam[1] * ev[1], a[2] + lam[2] * ev[2], a[3] + lam[3] * ev[3])
+        regressor_into(math.cos(q[i, 1]), math.sin(q[i, 1]), row4(qd, i, 0), qd_r, qdd_r, geom, y)
         pi = pi_hat[i]
         for r in range(4):
             yp = 0.0  # Y π̂ in the order of π (a zero entry of Y adds nothing, to the bit)

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from scara_baselines.clik import DT as REF_DT
-from scara_baselines.controller import Controller, diag4, integrate
+from scara_baselines.controller import ACCELERATION, POSITION, VELOCITY, Controller, diag4, integrate, minus, row4
 from scara_gym.compiled import jit
 from scara_gym.dynamics import inverse_dynamics_of
 from scara_gym.kinematics import jacobian_dot_qd, jacobian_qd, pose_of, solve_jacobian
@@ -25,16 +25,18 @@ def _os_inverse_dynamics(q, qd, ref, kp, ki, kd, integral, bound, dt, geom, k, o
     a1, a2, d0 = geom[0], geom[1], geom[2]
     for i in range(q.shape[0]):
         t1, t2 = q[i, 0], q[i, 1]
-        w = (qd[i, 0], qd[i, 1], qd[i, 2], qd[i, 3])
+        w = row4(qd, i, 0)
         x = pose_of(t1, t2, q[i, 2], q[i, 3], a1, a2, d0)
-        e = (ref[i, 0] - x[0], ref[i, 1] - x[1], ref[i, 2] - x[2], wrap(ref[i, 3] - x[3]))
+        d = minus(ref, i, POSITION, x)
+        e = (d[0], d[1], d[2], wrap(d[3]))
         integ = integrate(integral, i, e, dt, bound)
         xdot = jacobian_qd(t1, t2, w, a1, a2)
         jdqd = jacobian_dot_qd(t1, t2, w[0], w[1], a1, a2)
-        r = (ref[i, 8] + kd[0] * (ref[i, 4] - xdot[0]) + kp[0] * e[0] + ki[0] * integ[0] - jdqd[0],
-             ref[i, 9] + kd[1] * (ref[i, 5] - xdot[1]) + kp[1] * e[1] + ki[1] * integ[1] - jdqd[1],
-             ref[i, 10] + kd[2] * (ref[i, 6] - xdot[2]) + kp[2] * e[2] + ki[2] * integ[2] - jdqd[2],
-             ref[i, 11] + kd[3] * (ref[i, 7] - xdot[3]) + kp[3] * e[3] + ki[3] * integ[3] - jdqd[3])
+        a, v = row4(ref, i, ACCELERATION), row4(ref, i, VELOCITY)
+        r = (a[0] + kd[0] * (v[0] - xdot[0]) + kp[0] * e[0] + ki[0] * integ[0] - jdqd[0],
+             a[1] + kd[1] * (v[1] - xdot[1]) + kp[1] * e[1] + ki[1] * integ[1] - jdqd[1],
+             a[2] + kd[2] * (v[2] - xdot[2]) + kp[2] * e[2] + ki[2] * integ[2] - jdqd[2],
+             a[3] + kd[3] * (v[3] - xdot[3]) + kp[3] * e[3] + ki[3] * integ[3] - jdqd[3])
         y = solve_jacobian(t1, t2, r, a1, a2)
         out[i, 0], out[i, 1], out[i, 2], out[i, 3] = inverse_dynamics_of(t2, w, y, k[i])
 

@@ -32,10 +32,11 @@ import numpy as np
 from scara_gym import kinematics
 from scara_gym.compiled import jit
 from scara_gym.kinematics import jacobian_dot_qd, jacobian_qd, jacobian_transpose, pose_of, solve_jacobian
+from scara_gym.mjcf import PHYSICS_DT
 from scara_gym.params import ScaraParams
 from scara_gym.trajectory import Trajectory
 
-DT = 0.001  #: the report's sampling period [s]
+DT = PHYSICS_DT  #: the CLIK's step and its reference grid [s]: the report's sampling period, the physics step
 AFTER_PATH = 10.0  #: the report runs its CLIK simulations 10 s past the 40 s path [s]
 
 

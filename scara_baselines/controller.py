@@ -23,10 +23,10 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from scara_baselines.clik import DT as CLIK_DT
 from scara_baselines.clik import cached_reference
 from scara_gym import dynamics
 from scara_gym.compiled import jit
+from scara_gym.mjcf import PHYSICS_DT
 from scara_gym.params import ScaraParams
 from scara_gym.task import Task
 
@@ -142,7 +142,7 @@ class Controller:
         if arms is None:
             self.tasks = list(tasks)
             self.dt = tasks[0].dt
-            self._rows = ArmRows(len(tasks), CLIK_DT)
+            self._rows = ArmRows(len(tasks), PHYSICS_DT)
         else:
             for i, t in zip(ids.tolist(), tasks, strict=True):
                 self.tasks[i] = t

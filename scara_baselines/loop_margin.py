@@ -21,7 +21,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from scara_gym import dynamics
-from scara_gym.mjcf import TIMESTEP
+from scara_gym.mjcf import PHYSICS_DT
 from scara_gym.params import ScaraParams
 
 #: the θ2 grid of the worst case [rad] (B depends on θ2 only), and the payloads [kg] of the benchmark's range
@@ -51,7 +51,7 @@ def loop_matrix(b: np.ndarray, b_hat: np.ndarray, kd: Sequence[float], lam: Sequ
     return a
 
 
-def loop_radius(kd: Sequence[float], lam: Sequence[float], delay_steps: int, dt: float = TIMESTEP,
+def loop_radius(kd: Sequence[float], lam: Sequence[float], delay_steps: int, dt: float = PHYSICS_DT,
                 params: ScaraParams | None = None, payloads: Sequence[float] = MARGIN_PAYLOADS) -> float:
     """The largest spectral radius of :func:`loop_matrix` over θ2 and ``payloads`` [kg] (B̂ = B: the adapted
     model, the worst case of the B̂Λ term): below 1, the loop is stable everywhere."""

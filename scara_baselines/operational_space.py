@@ -11,11 +11,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from scara_baselines.clik import DT as REF_DT
 from scara_baselines.controller import ACCELERATION, POSITION, VELOCITY, Controller, diag4, integrate, minus, row4
 from scara_gym.compiled import jit
 from scara_gym.dynamics import inverse_dynamics_of
 from scara_gym.kinematics import jacobian_dot_qd, jacobian_qd, pose_of, solve_jacobian
+from scara_gym.mjcf import PHYSICS_DT
 from scara_gym.task import Task
 from scara_gym.tracking import wrap
 
@@ -46,13 +46,13 @@ _PATH_TABLES: dict[tuple, tuple[object, np.ndarray]] = {}
 
 def path_table(task: Task) -> np.ndarray:
     """[x_d, ẋ_d, ẍ_d] (n, 12) of the task's path on the 1 ms grid over its duration (one table per path)."""
-    n = int(round(task.duration / REF_DT)) + 1
+    n = int(round(task.duration / PHYSICS_DT)) + 1
     key = (task.trajectory.key, n)
     hit = _PATH_TABLES.get(key)
     if hit is None:
         if len(_PATH_TABLES) > 16:
             _PATH_TABLES.clear()
-        hit = _PATH_TABLES[key] = (task.trajectory, np.hstack(task.trajectory.sample(REF_DT * np.arange(n))))
+        hit = _PATH_TABLES[key] = (task.trajectory, np.hstack(task.trajectory.sample(PHYSICS_DT * np.arange(n))))
     return hit[1]
 
 

@@ -59,7 +59,6 @@ class Job:
     seed: int = 0
     env: dict[str, Any] = field(default_factory=dict)
     mode: str = "inner"
-    payload: float | None = None
     keep_log: bool = False
     trust_pickle: bool = False  #: a policy job may unpickle its file (--trust-pickle)
     #: the env of a policy that is a plain SB3 .zip: {"env_id", "kwargs"} (--env-id / --env-kwargs)

@@ -36,7 +36,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from scara_gym.mjcf import TIMESTEP as PHYSICS_DT
+from scara_gym.mjcf import PHYSICS_DT, physics_steps
 from scara_gym.params import ScaraParams
 from scara_gym.trajectory import Trajectory
 from scara_gym.validation import positive, reals
@@ -104,17 +104,8 @@ def check(torque_delay: object = 0.0, torque_noise: object = 0.0, param_randomiz
     spread = positive(param_randomization, "param_randomization", allow_zero=True)
     if spread > MAX_PARAM_RANDOMIZATION:
         raise ValueError(f"param_randomization must be at most {MAX_PARAM_RANDOMIZATION:g} (±50 %), got {spread:g}")
-    return Disturbances(_steps(delay, "torque_delay", allow_zero=True), noise, spread, _pulse(force_pulse),
+    return Disturbances(physics_steps(delay, "torque_delay", allow_zero=True), noise, spread, _pulse(force_pulse),
                         _pick_place(pick_place, trajectory))
-
-
-def _steps(seconds: float, name: str, allow_zero: bool = False) -> int:
-    """``seconds`` as whole physics steps; ``ValueError`` unless it is a whole multiple of 1 ms."""
-    ratio = seconds / PHYSICS_DT
-    n = int(round(ratio))
-    if abs(ratio - n) > 1e-6 or (n == 0 and not allow_zero):
-        raise ValueError(f"{name} must be a whole multiple of the physics step {PHYSICS_DT:g} s, got {seconds:g} s")
-    return n
 
 
 def _pulse(value: object) -> ForcePulse | None:
@@ -132,8 +123,8 @@ def _pulse(value: object) -> ForcePulse | None:
     norm = float(np.linalg.norm(force))
     if norm > MAX_PULSE_FORCE:
         raise ValueError(f"force_pulse force must have ‖F‖ <= {MAX_PULSE_FORCE:g} N, got {norm:g} N")
-    start = _steps(t_start, "force_pulse t_start", allow_zero=True)
-    return ForcePulse(start, start + _steps(duration, "force_pulse duration"), tuple(force.tolist()))
+    start = physics_steps(t_start, "force_pulse t_start", allow_zero=True)
+    return ForcePulse(start, start + physics_steps(duration, "force_pulse duration"), tuple(force.tolist()))
 
 
 def _pick_place(value: object, trajectory: Trajectory | None) -> tuple[int, int] | str | None:

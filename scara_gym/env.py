@@ -43,7 +43,6 @@ from scara_gym.trajectory import Trajectory, load_path, report_trajectory
 from scara_gym.validation import positive
 from scara_gym.viewer import HumanViewer
 
-PHYSICS_DT = mjcf.TIMESTEP
 MAX_IMAGE_SIZE = 4096  #: px, per side of a rendered image
 #: Largest std of the measurement noise on q [rad, m] and q̇ [rad/s, m/s]: 10 σ stays inside the observation box's
 #: margin around the joint and velocity limits (0.5 rad or m; half the slowest velocity limit, 0.75 m/s)
@@ -371,11 +370,7 @@ _TRUE = np.ones(1, dtype=bool)  # its one arm stepped, and draws its measurement
 
 def substeps(control_dt: float) -> int:
     """Physics steps per control period; ``ValueError`` unless ``control_dt`` is a whole multiple of 1 ms."""
-    ratio = control_dt / PHYSICS_DT
-    n = int(round(ratio))
-    if n < 1 or abs(ratio - n) > 1e-9:
-        raise ValueError(f"control_dt must be a whole multiple of the physics step {PHYSICS_DT} s, got {control_dt}")
-    return n
+    return mjcf.physics_steps(control_dt, "control_dt")
 
 
 def _batched(controller) -> bool:

@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from scara_gym import disturbances
-from scara_gym.mjcf import TIMESTEP as PHYSICS_DT
+from scara_gym.mjcf import PHYSICS_DT
 from scara_gym.params import ScaraParams
 from scara_gym.task import Task
 from scara_gym.tracking import REFERENCE_SLICES, reference_table

@@ -21,7 +21,17 @@ import numpy as np
 from scara_gym.params import JOINT_NAMES, ScaraParams, Vec3
 from scara_gym.trajectory import REPORT_ELBOW
 
-TIMESTEP = 0.001  #: physics step [s]: the report's sampling period
+PHYSICS_DT = 0.001  #: physics step [s]: the report's sampling period
+
+
+def physics_steps(seconds: float, name: str, allow_zero: bool = False) -> int:
+    """``seconds`` [s] as whole physics steps; ``ValueError`` naming ``name`` unless it is a whole multiple of the
+    physics step (and, unless ``allow_zero``, at least one step)."""
+    ratio = seconds / PHYSICS_DT
+    n = int(round(ratio))
+    if abs(ratio - n) > 1e-9 or n < 0 or (n == 0 and not allow_zero):
+        raise ValueError(f"{name} must be a whole multiple of the physics step {PHYSICS_DT:g} s, got {seconds:g} s")
+    return n
 
 #: Name of the site at DH frame 4 and of the bodies, for lookups.
 TOOL_SITE = "tool"
@@ -152,7 +162,7 @@ def _set_physics(spec: mujoco.MjSpec, p: ScaraParams, integrator: str) -> None:
     spec.compiler.degree = False
     spec.compiler.autolimits = True
     spec.compiler.inertiafromgeom = mujoco.mjtInertiaFromGeom.mjINERTIAFROMGEOM_FALSE
-    spec.option.timestep = TIMESTEP
+    spec.option.timestep = PHYSICS_DT
     spec.option.integrator = INTEGRATORS[integrator]
     spec.option.gravity = (0.0, 0.0, -p.gravity)
     spec.option.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONTACT

@@ -21,7 +21,7 @@ import numpy as np
 
 from scara_gym import actuation, disturbances, mjcf
 from scara_gym.episode import Episode
-from scara_gym.mjcf import TIMESTEP as PHYSICS_DT
+from scara_gym.mjcf import PHYSICS_DT
 from scara_gym.params import ScaraParams
 from scara_gym.tracking import NONFINITE_TORQUE
 

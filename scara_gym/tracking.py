@@ -61,12 +61,13 @@ REFERENCE_SLICE = slice(OBSERVATION_SLICES["x_ref"].start, OBSERVATION_SLICES["p
 REFERENCE_PARTS: tuple[tuple[str, int, int], ...] = tuple(
     (n, OBSERVATION_SLICES[n].start - REFERENCE_SLICE.start, OBSERVATION_SLICES[n].stop - REFERENCE_SLICE.start)
     for n in REFERENCE_NAMES)
-REFERENCE_SIZE = REFERENCE_SLICE.stop - REFERENCE_SLICE.start
 REFERENCE_SLICES: Mapping[str, slice] = {n: slice(a, b) for n, a, b in REFERENCE_PARTS}
 
 #: Why an episode terminated, by code (0: it did not).
 TERMINATIONS = ("", "diverged", "position_error", "orientation_error", "velocity", "nonfinite_torque")
-NONFINITE_TORQUE = TERMINATIONS.index("nonfinite_torque")  #: the code of an inner controller's non-finite torque
+#: The codes of :data:`TERMINATIONS` (0: the episode goes on).
+DIVERGED, POSITION_BOUND, ORIENTATION_BOUND, SPEEDING, NONFINITE_TORQUE = range(1, len(TERMINATIONS))
+assert TERMINATIONS[NONFINITE_TORQUE] == "nonfinite_torque" and TERMINATIONS[DIVERGED] == "diverged"
 
 #: What ``info`` holds after every reset and step (the vector env: the same keys, one row per arm).
 INFO_KEYS: tuple[tuple[str, str], ...] = (
@@ -247,7 +248,7 @@ def _observe_arm(i, q_true, qd_true, ref, action, failed, tau, warned, stepped, 
     finite = _true_state(q_true[i], row, _Q_TRUE) & _true_state(qd_true[i], row, _QD_TRUE)
     fail = failed[i]
     if (warned[i] or not finite) and stepped[i] and fail == 0:
-        fail = 1  # MuJoCo reset a diverging state itself, or it is not finite
+        fail = DIVERGED  # MuJoCo reset a diverging state itself, or it is not finite
     for j in range(4):
         row[_TAU + j] = tau[i, j]
     for j in range(ref.shape[1]):
@@ -268,8 +269,8 @@ def _observe_arm(i, q_true, qd_true, ref, action, failed, tau, warned, stepped, 
     speeding = False
     for j in range(4):
         speeding = speeding or abs(row[_QD_TRUE + j]) > c[VELOCITY_LIMITS + j]
-    code[i] = fail if fail != 0 else 2 if pos > c[MAX_POSITION] else 3 if ori > c[MAX_ORIENTATION] else \
-        4 if speeding else 0
+    code[i] = fail if fail != 0 else POSITION_BOUND if pos > c[MAX_POSITION] else \
+        ORIENTATION_BOUND if ori > c[MAX_ORIENTATION] else SPEEDING if speeding else 0
     if noise.shape[0] == 0:  # measured = true
         for j in range(4):
             row[_Q + j], row[_QD + j] = row[_Q_TRUE + j], row[_QD_TRUE + j]
@@ -353,7 +354,7 @@ def info(out: Observed, t, counts: tuple, episode: tuple) -> dict[str, Any]:
         "reward_position": s[:, REWARD_POSITION], "reward_orientation": s[:, REWARD_ORIENTATION],
         "reward_effort": s[:, REWARD_EFFORT], "clipped": counts[0], "clip_count": counts[1], "saturated": counts[2],
         "payload_mass": episode[0], "friction_scale": episode[1], "carrying": episode[2],
-        "diverged": (code == 1) | (code == NONFINITE_TORQUE), "termination": _TERMINATION_NAMES[code],
+        "diverged": (code == DIVERGED) | (code == NONFINITE_TORQUE), "termination": _TERMINATION_NAMES[code],
     }
 
 
@@ -373,7 +374,7 @@ def info_of_one(out: Observed, t: float, counts: tuple, episode: tuple) -> dict[
         "reward_position": r_pos, "reward_orientation": r_ori,
         "reward_effort": r_eff, "clipped": counts[0], "clip_count": counts[1], "saturated": counts[2],
         "payload_mass": episode[0], "friction_scale": episode[1], "carrying": episode[2],
-        "diverged": code == 1 or code == NONFINITE_TORQUE, "termination": TERMINATIONS[code],
+        "diverged": code == DIVERGED or code == NONFINITE_TORQUE, "termination": TERMINATIONS[code],
     }
 
 

@@ -97,10 +97,8 @@ class _Segment:
     length: float
     t0: float  # window start [s]
     window: float  # window length W [s]
-    accel_time: float  # Δt'
     cruise: float  # v_c [m/s]
     accel: float  # v_c / Δt' [m/s²]
-    phi0: float
     dphi: float
     centre: np.ndarray | None = None  # arcs only
     radius: float = math.inf
@@ -172,8 +170,8 @@ class Trajectory:
             else:
                 length = float(np.linalg.norm(b - a))
             cruise = length / (window - dt)
-            segments.append(_Segment(start=a, end=b, length=length, t0=t0, window=window, accel_time=dt,
-                                     cruise=cruise, accel=cruise / dt, phi0=float(pts[j, 3]),
+            segments.append(_Segment(start=a, end=b, length=length, t0=t0, window=window, cruise=cruise,
+                                     accel=cruise / dt,
                                      dphi=float(pts[j + 1, 3] - pts[j, 3]), **geom))
         return segments
 

@@ -23,7 +23,7 @@ import numpy as np
 import scara_baselines
 import scara_gym
 from scara_gym.env import substeps
-from scara_gym.mjcf import TIMESTEP
+from scara_gym.mjcf import PHYSICS_DT
 from scara_policies.features import Features, RawObservation, check_history, finite_number
 from scara_policies.residual_env import BASE_CONTROLLER, NO_BASE, TASK_DEFAULTS
 
@@ -106,7 +106,7 @@ class PolicyEnv:
         """A policy file's ``env`` entry: the task's kwargs (:data:`POLICY_KEYS`), the base as ``inner_controller``."""
         kwargs = {k: v for k, v in (self.kwargs or {}).items() if k in POLICY_KEYS and k != "history"}
         if not self.residual:
-            return {"control_dt": TIMESTEP, **kwargs}
+            return {"control_dt": PHYSICS_DT, **kwargs}
         spec = {**TASK_DEFAULTS, "base": BASE_CONTROLLER, **kwargs}
         rho = spec["residual_scale"]
         spec["residual_scale"] = [float(rho)] * 4 if _positive(rho) else list(rho) if isinstance(rho, tuple) else rho

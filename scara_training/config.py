@@ -28,7 +28,7 @@ from typing import Any, get_args, get_origin, get_type_hints
 import scara_baselines
 from scara_gym.disturbances import MAX_TORQUE_DELAY
 from scara_gym.env import substeps
-from scara_gym.mjcf import TIMESTEP
+from scara_gym.mjcf import PHYSICS_DT
 from scara_policies.features import CONTROL_DT, MAX_HISTORY
 from scara_policies.loading import ALGORITHMS
 from scara_policies.residual_env import BASE_CONTROLLER, NO_BASE, POSITION_SCALE, RESIDUAL_SCALE
@@ -49,9 +49,9 @@ AT_LEAST_1 = Bound(lambda v: v >= 1, ">= 1")
 AT_LEAST_0 = Bound(lambda v: v >= 0, ">= 0")
 POSITIVE = Bound(lambda v: 0 < v < math.inf, "> 0 and finite")
 FRACTION = Bound(lambda v: 0 <= v <= 1, "in [0, 1]")
-WHOLE_STEPS = Bound(lambda v: _whole_steps(v), f"a positive whole multiple of the physics step {TIMESTEP} s")
+WHOLE_STEPS = Bound(lambda v: _whole_steps(v), f"a positive whole multiple of the physics step {PHYSICS_DT} s")
 DELAY = Bound(lambda v: v == 0 or (v <= MAX_TORQUE_DELAY and _whole_steps(v)),
-              f"0 or a whole multiple of the physics step {TIMESTEP} s up to {MAX_TORQUE_DELAY:g} s")
+              f"0 or a whole multiple of the physics step {PHYSICS_DT} s up to {MAX_TORQUE_DELAY:g} s")
 
 
 def _whole_steps(value: float) -> bool:

@@ -1,8 +1,8 @@
 """Wall time of ``scara-eval`` runs (the default evaluation and the payload sweep, one worker, no figures; and
 ``make-eval``: ``scara-eval`` exactly as ``make eval`` runs it, figures and default workers, on a fresh clone of
 HEAD, so with no compiled bytecode) with this checkout and, side by side in the same run, with an earlier commit
-(``--against REV``: checked out into a temporary git worktree that this script creates, builds in place if it has a
-C extension, and removes again).
+(``--against REV``: checked out into a temporary git worktree that this script creates, builds in place — its C
+extension, or its numba kernels' cache, as its install does — and removes again).
 
 Run: .venv/bin/python benchmarks/eval_speed.py [--against 6ac0478] [--runs default,sweep,make-eval]
 """
@@ -49,10 +49,16 @@ def checkout(rev: str, where: Path) -> Path:
 
 
 def _built(path: Path) -> Path:
-    """``path`` with its optional C extension (the first version's) built in place."""
+    """``path`` with its compiled code built in place, as its install does: the first version's C extension, or the
+    numba kernels' cache (``make``'s ``python -m scara_evals.warm``), the build's seconds printed on stderr."""
+    t0 = time.perf_counter()
     if (path / "setup.py").is_file():
         subprocess.run([sys.executable, "setup.py", "-q", "build_ext", "--inplace"], cwd=path, check=True,
                        stdout=subprocess.DEVNULL)
+    elif (path / "scara_evals" / "warm.py").is_file():
+        subprocess.run([sys.executable, "-m", "scara_evals.warm"], cwd=path, check=True, stderr=subprocess.DEVNULL,
+                       env=dict(os.environ, PYTHONPATH=str(path)))
+    print(f"(built {path.name} in {time.perf_counter() - t0:.1f} s)", file=sys.stderr)
     return path
 
 

@@ -58,4 +58,4 @@ def announce() -> None:
     folders = [_PACKAGE_ROOT / name for name in ("scara_gym", "scara_baselines")]
     if not all(cached(f) for f in folders):
         print("scara-gym: compiling the simulation kernels for this machine (numba, once after install: "
-              "about 10-30 s; later runs load them from the cache)", file=sys.stderr, flush=True)
+              "about 20-60 s; later runs load them from the cache)", file=sys.stderr, flush=True)

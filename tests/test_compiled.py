@@ -1,0 +1,68 @@
+"""The compiled form (scara_gym.compiled): it rounds as Python floats do, it is cached on disk, and a process that
+would compile says so."""
+
+import math
+
+import numpy as np
+import pytest
+
+from scara_gym import compiled, dynamics, kinematics
+from scara_gym.params import ScaraParams
+from scara_gym.tracking import wrap
+
+
+def test_kernels_round_every_operation_as_python_floats_do():
+    """k(q) and τ of the compiled scalar functions against the same expressions evaluated by CPython on floats (no
+    fused multiply-add, no reassociation): equal to the bit."""
+    p = ScaraParams().with_payload(2.0)
+    k = dynamics.constants(p)
+    rng = np.random.default_rng(3)
+    for q, qd, qdd in rng.uniform(-2.0, 2.0, (200, 3, 4)).tolist():
+        t1, t2, d3, t4 = q
+        t12 = t1 + t2
+        assert kinematics.pose_of(t1, t2, d3, t4, p.a1, p.a2, p.d0) == (
+            p.a1 * math.cos(t1) + p.a2 * math.cos(t12), p.a1 * math.sin(t1) + p.a2 * math.sin(t12), p.d0 - d3,
+            t12 - t4)
+        c2, h = math.cos(t2), k[1] * math.sin(t2)
+        b12 = k[2] + k[1] * c2
+        tau1 = (k[0] + 2.0 * k[1] * c2 + k[6]) * qdd[0] + b12 * qdd[1] - k[3] * qdd[3] \
+            - h * (2.0 * qd[0] + qd[1]) * qd[1] + k[10] * qd[0]
+        assert dynamics.inverse_dynamics_of(t2, tuple(qd), tuple(qdd), k)[0] == tau1
+
+
+def test_the_angle_wrapping_is_pythons_modulo_on_floats_and_arrays():
+    x = np.concatenate([np.random.default_rng(0).uniform(-40.0, 40.0, 5000), [math.pi, -math.pi, 0.0, -0.0]])
+    want = [(v + math.pi) % (2.0 * math.pi) - math.pi for v in x.tolist()]
+    assert wrap(x).tolist() == want
+    assert [float(wrap(v)) for v in x[:50].tolist()] == want[:50]
+    assert all(-math.pi <= v < math.pi for v in want)
+
+
+def test_a_process_without_the_cache_says_that_it_compiles(tmp_path, monkeypatch, capsys):
+    for name in ("scara_gym", "scara_baselines"):
+        (tmp_path / name / "__pycache__").mkdir(parents=True)
+    monkeypatch.setattr(compiled, "_PACKAGE_ROOT", tmp_path)
+    monkeypatch.setattr(compiled, "_announced", False)
+    monkeypatch.delenv("NUMBA_CACHE_DIR", raising=False)
+    compiled.announce()
+    assert "compiling the simulation kernels" in capsys.readouterr().err
+    compiled.announce()  # once per process
+    assert capsys.readouterr().err == ""
+    for name in ("scara_gym", "scara_baselines"):
+        (tmp_path / name / "__pycache__" / "tracking._observe-1.py311.nbi").write_bytes(b"")
+    monkeypatch.setattr(compiled, "_announced", False)
+    compiled.announce()
+    assert capsys.readouterr().err == ""
+
+
+@pytest.mark.parametrize("package", ["scara_gym", "scara_baselines"])
+def test_called_kernels_are_cached_beside_their_source(package):
+    """numba wrote the kernels this process ran into the package's __pycache__ (what announce() looks for)."""
+    import gymnasium as gym
+
+    import scara_baselines
+
+    env = gym.make("Scara-Track-v0", inner_controller=scara_baselines.make("pd_gravity"))
+    env.reset(seed=0)
+    env.step(np.zeros(4, dtype=np.float32))
+    assert compiled.cached(compiled._PACKAGE_ROOT / package)

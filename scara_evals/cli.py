@@ -249,11 +249,10 @@ def build_jobs(controllers: list[str], iks: list[str], scenarios: list[str], pat
         for run in jobs_for(scenario, seeds):
             keep = scenario == "report"
             for name in controllers:
-                jobs.append(Job("controller", name, scenario, run["seed"], run["env"], run["mode"], run["payload"],
-                                keep_log=keep))
+                jobs.append(Job("controller", name, scenario, run["seed"], run["env"], run["mode"], keep_log=keep))
             for p in paths:
-                jobs.append(Job("policy", p, scenario, run["seed"], run["env"], "policy", run["payload"],
-                                keep_log=keep, trust_pickle=trust_pickle, policy_env=env))
+                jobs.append(Job("policy", p, scenario, run["seed"], run["env"], "policy", keep_log=keep,
+                                trust_pickle=trust_pickle, policy_env=env))
     return jobs
 
 

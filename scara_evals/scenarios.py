@@ -74,7 +74,7 @@ def jobs_for(scenario: str, seeds: int | None = None) -> list[dict[str, Any]]:
         if payload is not None:
             env["payload_mass"] = payload
         for seed in range(n):
-            out.append({"scenario": scenario, "seed": seed, "env": env, "mode": spec["mode"], "payload": payload})
+            out.append({"scenario": scenario, "seed": seed, "env": env, "mode": spec["mode"]})
     return out
 
 

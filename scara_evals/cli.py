@@ -363,7 +363,7 @@ def report_lines(folder: Path, summary: dict, args: argparse.Namespace, elapsed:
     md = ["# scara-eval report", "", f"Wall time {elapsed:.1f} s, {where}.", ""]
     md += statistics_lines(summary.get("statistics", {}), folder)
     for scenario, ms in summary["scenarios"].items():
-        md += [f"## Scenario `{scenario}`", "", SCENARIOS[scenario]["description"] + ".", "", scenario_table(ms), ""]
+        md += [f"## Scenario `{scenario}`", "", SCENARIOS[scenario].description + ".", "", scenario_table(ms), ""]
     if summary["ik"]:
         md += ["## IK algorithms (report's path, 50 s)", "", table(summary["ik"], IK_COLUMNS), ""]
     if videos:
@@ -413,7 +413,7 @@ def add_statistics(summary: dict, plan: Plan) -> None:
 
 def statistics_figures(folder: Path, summary: dict) -> list[tuple[str, tuple]]:
     """The interval figure of each scenario with statistics into ``folder``, as :func:`draw` tasks."""
-    return [("interval_estimates", (stats, f"{scenario}: {SCENARIOS[scenario]['description']}",
+    return [("interval_estimates", (stats, f"{scenario}: {SCENARIOS[scenario].description}",
                                     folder / STATISTICS_FIGURE.format(scenario=scenario)))
             for scenario, stats in summary.get("statistics", {}).items()]
 
@@ -647,7 +647,7 @@ def execute(plan: Plan, args: argparse.Namespace, stop: StopSignals) -> tuple[di
 
 def print_tables(summary: dict) -> None:
     for scenario, ms in summary["scenarios"].items():
-        print(f"\n== {scenario}: {SCENARIOS[scenario]['description']}")
+        print(f"\n== {scenario}: {SCENARIOS[scenario].description}")
         print(scenario_table(ms, markdown=False))
         if scenario in summary.get("statistics", {}):
             print(f"\n{scenario}: {statistics.describe(summary['statistics'][scenario])}")

@@ -7,7 +7,8 @@
 from __future__ import annotations
 
 from collections.abc import Mapping
-from typing import Any
+from dataclasses import dataclass
+from typing import Any, Literal
 
 #: The tables' label of a condition's env kwarg: (column header, format); other kwargs show as ``name=value``.
 CONDITION_COLUMNS: dict[str, tuple[str, str]] = {"payload_mass": ("payload kg", "{:g}")}
@@ -16,46 +17,66 @@ CONDITION_COLUMNS: dict[str, tuple[str, str]] = {"payload_mass": ("payload kg", 
 #: down at point 14 (t = 26 s).
 PICK_PLACE_REPORT = (3, 13)
 
-#: name → {"description", "env" (Scara-Track-v0 kwargs), "seeds", "mode", optional "payloads" (a sweep)}
-SCENARIOS: dict[str, dict[str, Any]] = {
-    "report": {"description": "the report's path, 3 kg payload unknown to the controllers",
-               "env": {"payload_mass": 3.0}, "seeds": 1, "mode": "inner"},
-    "nominal": {"description": "the report's path, 3 kg payload known to the controllers' model",
-                "env": {"payload_mass": 3.0, "payload_known": True}, "seeds": 1, "mode": "inner"},
-    "heavy": {"description": "the report's path, 6 kg payload unknown (twice the report's)",
-              "env": {"payload_mass": 6.0}, "seeds": 1, "mode": "inner"},
-    "noisy": {"description": "the report's path, 3 kg unknown, encoder noise 1e-5 rad/m and velocity noise "
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A scenario as data: what it is, the ``Scara-Track-v0`` kwargs of its runs, how many seeds, how a baseline is
+    run (``"inner"``: the env's 1 kHz inner controller; ``"policy"``: a Gymnasium policy on the measured state), and
+    the payloads of a sweep (each a condition of its own)."""
+
+    description: str
+    env: Mapping[str, Any]
+    seeds: int = 1
+    mode: Literal["inner", "policy"] = "inner"
+    payloads: tuple[float, ...] | None = None
+
+    @property
+    def runs(self) -> int:
+        """Runs per controller: seeds × payloads."""
+        return self.seeds * len(self.payloads or (None,))
+
+
+#: name → its :class:`Scenario`.
+SCENARIOS: dict[str, Scenario] = {
+    "report": Scenario("the report's path, 3 kg payload unknown to the controllers",
+               env={"payload_mass": 3.0}, seeds=1, mode="inner"),
+    "nominal": Scenario("the report's path, 3 kg payload known to the controllers' model",
+                env={"payload_mass": 3.0, "payload_known": True}, seeds=1, mode="inner"),
+    "heavy": Scenario("the report's path, 6 kg payload unknown (twice the report's)",
+              env={"payload_mass": 6.0}, seeds=1, mode="inner"),
+    "noisy": Scenario("the report's path, 3 kg unknown, encoder noise 1e-5 rad/m and velocity noise "
                              "1e-3 rad/s on what the controllers measure",
-              "env": {"payload_mass": 3.0, "position_noise": 1e-5, "velocity_noise": 1e-3}, "seeds": 1,
-              "mode": "policy"},
-    "random": {"description": "seeded random paths with payloads drawn in [1, 5] kg, unknown",
-               "env": {"trajectory": "random", "payload_range": (1.0, 5.0)}, "seeds": 5, "mode": "inner"},
-    "random_empty": {"description": "the random scenario's paths without payload: the nominal model is exact (a "
+              env={"payload_mass": 3.0, "position_noise": 1e-5, "velocity_noise": 1e-3}, seeds=1,
+              mode="policy"),
+    "random": Scenario("seeded random paths with payloads drawn in [1, 5] kg, unknown",
+               env={"trajectory": "random", "payload_range": (1.0, 5.0)}, seeds=5, mode="inner"),
+    "random_empty": Scenario("the random scenario's paths without payload: the nominal model is exact (a "
                                     "learned residual must stay out of the way)",
-                     "env": {"trajectory": "random", "payload_mass": 0.0}, "seeds": 5, "mode": "inner"},
-    "sweep": {"description": "the report's path with payloads 0..6 kg, unknown (RMS error against payload)",
-              "env": {}, "seeds": 1, "mode": "inner", "payloads": (0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0)},
+                     env={"trajectory": "random", "payload_mass": 0.0}, seeds=5, mode="inner"),
+    "sweep": Scenario("the report's path with payloads 0..6 kg, unknown (RMS error against payload)",
+              env={}, seeds=1, mode="inner", payloads=(0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0)),
     # robustness (scara_gym.disturbances; not in scara-eval's default list)
-    "pick_place": {"description": "the report's path; a 3 kg payload, unknown, picked up at point 4 (0.7, -0.1, 0) m "
+    "pick_place": Scenario("the report's path; a 3 kg payload, unknown, picked up at point 4 (0.7, -0.1, 0) m "
                                   "at t = 6 s (the first point marked stop after the start) and put down at point "
                                   "14 (0.05, -0.3, 0.45) m at t = 26 s: no payload before and after",
-                   "env": {"payload_mass": 3.0, "pick_place": PICK_PLACE_REPORT}, "seeds": 1, "mode": "inner"},
-    "pick_place_random": {"description": "seeded random paths; a 3 kg payload, unknown, picked up and put down at "
+                   env={"payload_mass": 3.0, "pick_place": PICK_PLACE_REPORT}, seeds=1, mode="inner"),
+    "pick_place_random": Scenario("seeded random paths; a 3 kg payload, unknown, picked up and put down at "
                                          "two interior stop points drawn per path",
-                          "env": {"trajectory": "random", "payload_mass": 3.0, "pick_place": "random"}, "seeds": 5,
-                          "mode": "inner"},
-    "latency": {"description": "the report's path, 3 kg unknown, a 3 ms transport delay on the applied torque",
-                "env": {"payload_mass": 3.0, "torque_delay": 0.003}, "seeds": 1, "mode": "inner"},
-    "torque_noise": {"description": "the report's path, 3 kg unknown, Gaussian torque noise of 1 % of the effort "
+                          env={"trajectory": "random", "payload_mass": 3.0, "pick_place": "random"}, seeds=5,
+                          mode="inner"),
+    "latency": Scenario("the report's path, 3 kg unknown, a 3 ms transport delay on the applied torque",
+                env={"payload_mass": 3.0, "torque_delay": 0.003}, seeds=1, mode="inner"),
+    "torque_noise": Scenario("the report's path, 3 kg unknown, Gaussian torque noise of 1 % of the effort "
                                     "limit per joint and physics step",
-                     "env": {"payload_mass": 3.0, "torque_noise": 0.01}, "seeds": 1, "mode": "inner"},
-    "randomized": {"description": "the report's path, 3 kg unknown, link masses and inertias, rotor inertias and "
+                     env={"payload_mass": 3.0, "torque_noise": 0.01}, seeds=1, mode="inner"),
+    "randomized": Scenario("the report's path, 3 kg unknown, link masses and inertias, rotor inertias and "
                                   "motor friction each off by a uniform ±20 % per seed, unknown",
-                   "env": {"payload_mass": 3.0, "param_randomization": 0.2}, "seeds": 5, "mode": "inner"},
-    "force_pulse": {"description": "the report's path, 3 kg unknown, a push of (40, 0, -40) N on the tool for "
+                   env={"payload_mass": 3.0, "param_randomization": 0.2}, seeds=5, mode="inner"),
+    "force_pulse": Scenario("the report's path, 3 kg unknown, a push of (40, 0, -40) N on the tool for "
                                    "0.1 s from t = 11 s (mid-segment, between points 6 and 7)",
-                    "env": {"payload_mass": 3.0, "force_pulse": (11.0, 0.1, (40.0, 0.0, -40.0))}, "seeds": 1,
-                    "mode": "inner"},
+                    env={"payload_mass": 3.0, "force_pulse": (11.0, 0.1, (40.0, 0.0, -40.0))}, seeds=1,
+                    mode="inner"),
 }
 #: The robustness scenarios (kept out of scara-eval's default, ``report``).
 ROBUSTNESS_SCENARIOS = ("pick_place", "pick_place_random", "latency", "torque_noise", "randomized", "force_pulse")
@@ -67,14 +88,14 @@ def jobs_for(scenario: str, seeds: int | None = None) -> list[dict[str, Any]]:
     if scenario not in SCENARIOS:
         raise ValueError(f"unknown scenario {scenario!r}; the scenarios are {', '.join(SCENARIOS)}")
     spec = SCENARIOS[scenario]
-    n = spec["seeds"] if seeds is None or spec["seeds"] == 1 else seeds
+    n = spec.seeds if seeds is None or spec.seeds == 1 else seeds
     out = []
-    for payload in spec.get("payloads", (None,)):
-        env = dict(spec["env"])
+    for payload in spec.payloads or (None,):
+        env = dict(spec.env)
         if payload is not None:
             env["payload_mass"] = payload
         for seed in range(n):
-            out.append({"scenario": scenario, "seed": seed, "env": env, "mode": spec["mode"]})
+            out.append({"scenario": scenario, "seed": seed, "env": env, "mode": spec.mode})
     return out
 
 
@@ -82,7 +103,7 @@ def condition(scenario: str, env: Mapping[str, Any]) -> dict[str, Any]:
     """What sets a run's condition apart from the other runs of its scenario, its seed aside: the env kwargs it sets
     beyond or unlike the scenario's common ``env`` (a sweep's ``payload_mass``); ``{}`` when the scenario has one
     condition (``random``: every seed is a path of the same condition, whatever payload it draws)."""
-    base = SCENARIOS[scenario]["env"] if scenario in SCENARIOS else {}
+    base = SCENARIOS[scenario].env if scenario in SCENARIOS else {}
     return {k: v for k, v in env.items() if k not in base or base[k] != v}
 
 

@@ -28,7 +28,7 @@ def test_the_record_is_of_the_shipped_weights(k):
     """Each seed's report-scenario row of the record is what the shipped folder gives now, run afresh."""
     policy, extra = load_policy(str(scara_policies.SEEDS[k]))
     row = next(m for m in RECORD["report"] if m["name"] == SEEDS[k])
-    log = rollout(policy, seed=row["seed"], name=SEEDS[k], mode="inner", **{**SCENARIOS["report"]["env"], **extra})
+    log = rollout(policy, seed=row["seed"], name=SEEDS[k], mode="inner", **{**SCENARIOS["report"].env, **extra})
     assert metrics(log)["pos_rms_mm"] == pytest.approx(row["pos_rms_mm"], rel=1e-9)
 
 

@@ -167,7 +167,7 @@ def test_the_pick_place_scenario_changes_mujocos_mass_and_quill_gravity_at_the_s
     """SCENARIOS['pick_place']: 3 kg from point 4 (t = 6 s) to point 14 (t = 26 s). MuJoCo's own body_mass of the
     payload body and its gravity force on the quill joint (qfrc_bias[d3] = −m_tip·g: the slide points down, and
     d3's row of B is constant, so no velocity term) follow the schedule, with a jump of m·g at each change."""
-    spec = SCENARIOS["pick_place"]["env"]
+    spec = SCENARIOS["pick_place"].env
     assert spec["pick_place"] == (3, 13) and spec["payload_mass"] == 3.0
     env = ScaraTrackEnv(**spec, control_dt=0.01)
     p, g = env.params, env.params.gravity
@@ -426,11 +426,11 @@ def test_the_robustness_scenarios_are_described_data_outside_the_default():
     assert cli.parse_args([]).scenarios == "report"
     for name in ROBUSTNESS_SCENARIOS:
         spec = SCENARIOS[name]
-        assert spec["description"] and spec["mode"] == "inner"
-        ScaraTrackEnv(**spec["env"])  # valid kwargs
-    assert SCENARIOS["latency"]["env"]["torque_delay"] == 0.003
-    assert SCENARIOS["randomized"]["env"]["param_randomization"] == 0.2 and SCENARIOS["randomized"]["seeds"] > 1
-    assert SCENARIOS["pick_place_random"]["env"]["trajectory"] == "random"
+        assert spec.description and spec.mode == "inner"
+        ScaraTrackEnv(**spec.env)  # valid kwargs
+    assert SCENARIOS["latency"].env["torque_delay"] == 0.003
+    assert SCENARIOS["randomized"].env["param_randomization"] == 0.2 and SCENARIOS["randomized"].seeds > 1
+    assert SCENARIOS["pick_place_random"].env["trajectory"] == "random"
 
 
 def test_a_disturbed_env_passes_both_env_checkers_and_goes_on_with_the_same_bits_after_pickle():

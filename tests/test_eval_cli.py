@@ -4,6 +4,7 @@ import json
 import shutil
 import subprocess
 import sys
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -13,6 +14,7 @@ import scara_policies
 from scara_evals import cli
 from scara_evals.metrics import metrics
 from scara_evals.rollout import rollout
+from scara_evals.scenarios import Scenario
 
 
 def _tiny_sb3_model(path):
@@ -210,7 +212,8 @@ def test_interrupted_run_leaves_no_result_files(tmp_path, monkeypatch):
 
     monkeypatch.setattr(cli, "run_jobs", interrupted)
     spec = cli.SCENARIOS["report"]
-    monkeypatch.setitem(spec, "env", {**spec["env"], "window": 1.0})  # what is left on disk, not tracking: 1 s
+    # what is left on disk, not tracking: 1 s
+    monkeypatch.setitem(cli.SCENARIOS, "report", replace(spec, env={**spec.env, "window": 1.0}))
     out = tmp_path / "ev"
     code = cli.main(["--controllers", "pd_gravity,inverse_dynamics", "--ik", "none", "--out", str(out),
                      "--workers", "1", "--quiet", "--no-figures"])
@@ -226,8 +229,8 @@ def _table_lines(printed: str, scenario: str) -> list[str]:
 
 
 #: A short scenario in which inverse dynamics leaves a 0.5 mm error bound within its first 0.3 s, adaptive does not.
-TIGHT = {"description": "2 s of the report's path, terminated past 0.5 mm", "seeds": 1, "mode": "inner",
-         "env": {"payload_mass": 3.0, "max_position_error": 5e-4, "window": 2.0}}
+TIGHT = Scenario("2 s of the report's path, terminated past 0.5 mm",
+                 env={"payload_mass": 3.0, "max_position_error": 5e-4, "window": 2.0})
 
 
 def test_a_run_that_ends_early_shows_why_when_and_starred_metrics(tmp_path, capsys, monkeypatch):
@@ -256,7 +259,8 @@ def test_a_run_that_ends_early_shows_why_when_and_starred_metrics(tmp_path, caps
 
 def test_random_gives_one_row_per_controller_the_mean_of_its_paths(tmp_path, capsys, monkeypatch):
     spec = cli.SCENARIOS["random"]
-    monkeypatch.setitem(spec, "env", {**spec["env"], "window": 1.0})  # the same paths and payloads, 1 s of each
+    # the same paths and payloads, 1 s of each
+    monkeypatch.setitem(cli.SCENARIOS, "random", replace(spec, env={**spec.env, "window": 1.0}))
     out = tmp_path / "ev"
     assert cli.main(["--controllers", "pd_gravity,inverse_dynamics", "--ik", "none", "--scenarios", "random",
                      "--seeds", "3", "--out", str(out), "--workers", "1", "--quiet", "--no-figures"]) == 0
@@ -283,7 +287,8 @@ def test_video_prints_its_playing_and_simulated_time_and_report_links_it(tmp_pat
     import imageio.v3 as iio
 
     monkeypatch.setitem(cli.VIDEO, "env", {**cli.VIDEO["env"], "width": 160, "height": 128, "window": 1.0})
-    monkeypatch.setitem(cli.SCENARIOS["report"], "env", {**cli.SCENARIOS["report"]["env"], "window": 1.0})
+    monkeypatch.setitem(cli.SCENARIOS, "report", replace(cli.SCENARIOS["report"], env={**cli.SCENARIOS["report"].env,
+                                                                                   "window": 1.0}))
     out = tmp_path / "ev"
     assert cli.main(["--controllers", "pd_gravity", "--ik", "none", "--video", "--out", str(out), "--workers", "1",
                      "--quiet", "--no-figures"]) == 0
@@ -314,7 +319,7 @@ def test_every_scenario_condition_is_one_row_and_a_sweeps_payloads_stay_apart():
     from scara_evals.tables import FOOTNOTE, scenario_table
 
     assert {repr(condition("sweep", r["env"])) for r in jobs_for("sweep", 2)} == \
-        {f"{{'payload_mass': {p}}}" for p in cli.SCENARIOS["sweep"]["payloads"]}
+        {f"{{'payload_mass': {p}}}" for p in cli.SCENARIOS["sweep"].payloads}
     assert all(condition(s, r["env"]) == {} for s in ("random", "report", "noisy") for r in jobs_for(s, 3))
     sweep = [_row(n, s, 1.0 + p + s, {"payload_mass": p}) for n in ("a", "b") for p in (0.0, 2.0) for s in (0, 1)]
     lines = scenario_table(sweep, markdown=False).splitlines()
@@ -379,7 +384,7 @@ def test_seeds_set_the_runs_of_multi_seed_scenarios_only(tmp_path):
     runs = {}
     for job in cli.prepare(args).jobs:
         runs[job.scenario] = runs.get(job.scenario, 0) + 1
-    assert runs == {"report": 1, "random": 4, "sweep": len(cli.SCENARIOS["sweep"]["payloads"])}
+    assert runs == {"report": 1, "random": 4, "sweep": len(cli.SCENARIOS["sweep"].payloads)}
 
 
 def test_the_plan_is_one_rollout_per_controller_and_scenario_whatever_the_workers():

@@ -3,6 +3,7 @@ exactly; and ``scara-eval --method`` putting them in metrics.json, report.md and
 
 import json
 import shutil
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -122,7 +123,8 @@ def test_scenario_rows_become_runs_by_tasks_matrices_and_pairs():
 @pytest.fixture
 def short_random(monkeypatch):
     spec = cli.SCENARIOS["random"]
-    monkeypatch.setitem(spec, "env", {**spec["env"], "window": 1.0})  # the same paths and payloads, 1 s of each
+    # the same paths and payloads, 1 s of each
+    monkeypatch.setitem(cli.SCENARIOS, "random", replace(spec, env={**spec.env, "window": 1.0}))
 
 
 def test_cli_method_of_two_runs_beside_a_controller_writes_statistics_table_and_figure(tmp_path, short_random):

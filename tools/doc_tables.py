@@ -121,12 +121,12 @@ def _scenarios() -> str:
 
     rows = ["| scenario | runs | mode | env kwargs | what |", "| --- | --- | --- | --- | --- |"]
     for name, spec in SCENARIOS.items():
-        runs = spec["seeds"] * len(spec.get("payloads", (None,)))
-        env = dict(spec["env"])
-        if spec.get("payloads"):
-            env["payload_mass"] = list(spec["payloads"])
+        runs = spec.runs
+        env = dict(spec.env)
+        if spec.payloads:
+            env["payload_mass"] = list(spec.payloads)
         kw = ", ".join(f"{k}={v!r}" for k, v in env.items()) or "(defaults)"
-        rows.append(f"| `{name}` | {runs} | {spec['mode']} | `{kw}` | {spec['description']} |")
+        rows.append(f"| `{name}` | {runs} | {spec.mode} | `{kw}` | {spec.description} |")
     return "\n".join(rows)
 
 

@@ -19,7 +19,7 @@ def main() -> None:
     parser.add_argument("--controller", default="adaptive")
     args = parser.parse_args()
     logs = rollout_batch(scara_baselines.make(args.controller), list(range(args.seeds)), args.controller,
-                         **SCENARIOS["random"]["env"])
+                         **SCENARIOS["random"].env)
     below, first, last = [], [], []
     for log in logs:
         e = log.error[1:, :3]

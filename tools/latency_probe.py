@@ -26,7 +26,7 @@ def main() -> None:
     parser.add_argument("runs", nargs="*", default=["adaptive", *map(str, scara_policies.SEEDS)])
     args = parser.parse_args()
     delays = [int(d) for d in args.delays_ms.split(",")]
-    scenario = {k: v for k, v in SCENARIOS["latency"]["env"].items() if k != "torque_delay"}
+    scenario = {k: v for k, v in SCENARIOS["latency"].env.items() if k != "torque_delay"}
     for name in args.runs:
         runner, kwargs = _runner(name)
         for d in delays:

@@ -144,7 +144,7 @@ def draw(settings: Settings, rng: np.random.Generator, options: Mapping[str, Any
         traj = random_path(rng, params=s.params) if s.trajectory is None else s.trajectory
     payload = options.get("payload_mass")
     if payload is None:
-        payload = float(rng.uniform(*s.payload_range)) if s.payload_range else s.payload_mass
+        payload = draw_payload(rng, s.payload_range) if s.payload_range else s.payload_mass
     friction = float(rng.uniform(*s.friction_range)) if s.friction_range else 1.0
     total = traj.duration + s.hold_time
     t0, n_steps = _window(total, s, rng)
@@ -159,6 +159,16 @@ def draw(settings: Settings, rng: np.random.Generator, options: Mapping[str, Any
     extra = disturbances.draw(s.disturbances, rng, traj, s.params)
     return Episode(traj, t0, n_steps, float(payload), friction, reference, q0,
                    reference[0, REFERENCE_SLICES["qd_ref"]].copy(), task, extra.robot, extra.carry, extra.noise_seed)
+
+
+def draw_payload(rng: np.random.Generator, payload_range: tuple[float, float],
+                 zero_fraction: float | None = None) -> float:
+    """An episode's payload [kg]: uniform in ``payload_range``; with ``zero_fraction``, none (0 kg) in that share of
+    the episodes (a uniform draw first, and the payload's only when it is not 0). The one payload randomiser: the
+    env's ``payload_range`` and the training's episodes draw through it."""
+    if zero_fraction is not None and rng.random() < zero_fraction:
+        return 0.0
+    return float(rng.uniform(*payload_range))
 
 
 def _window(total: float, s: Settings, rng: np.random.Generator) -> tuple[float, int]:

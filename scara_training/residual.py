@@ -14,6 +14,7 @@ from typing import Any
 import gymnasium as gym
 
 import scara_gym
+from scara_gym.episode import draw_payload
 from scara_policies.residual_env import BASE_CONTROLLER, NO_BASE, TASK_DEFAULTS
 
 
@@ -49,7 +50,7 @@ class TrainingPaths(gym.Wrapper):
         rng = self.env.unwrapped.np_random
         traj = self.report if rng.random() < self.report_weight else self.paths[int(rng.integers(len(self.paths)))]
         # a quarter of the episodes carry no payload: where the model is exact, the residual must learn to stay out
-        payload = 0.0 if rng.random() < self.zero_payload_fraction else float(rng.uniform(*self.payload_range))
+        payload = draw_payload(rng, self.payload_range, self.zero_payload_fraction)
         return self.env.reset(options={"trajectory": traj, "payload_mass": payload, **(options or {})})
 
 

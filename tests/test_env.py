@@ -515,3 +515,20 @@ def test_measurement_noise_is_bounded_so_the_measured_state_stays_in_the_observa
             assert env.observation_space.contains(obs)
             if term or trunc:
                 break
+
+
+def test_payloads_are_drawn_by_one_randomiser_with_the_training_episodes_share_of_empty_ones():
+    """episode.draw_payload: uniform in the range (the env's payload_range), and with a zero fraction f that share
+    of 0 kg episodes — over 2000 draws within 4 σ of the binomial f, the others inside the range with the uniform's
+    mean; without f no draw of its own (the stream of payload_range users is as before)."""
+    from scara_gym.episode import draw_payload
+
+    rng = np.random.default_rng(5)
+    draws = np.array([draw_payload(rng, (1.0, 5.0), 0.25) for _ in range(2000)])
+    zeros = np.mean(draws == 0.0)
+    assert abs(zeros - 0.25) < 4 * np.sqrt(0.25 * 0.75 / 2000)
+    rest = draws[draws != 0.0]
+    assert rest.min() >= 1.0 and rest.max() <= 5.0 and abs(rest.mean() - 3.0) < 4 * (4 / np.sqrt(12)) / np.sqrt(
+        len(rest))
+    a, b = np.random.default_rng(9), np.random.default_rng(9)
+    assert [draw_payload(a, (0.0, 6.0)) for _ in range(5)] == [float(b.uniform(0.0, 6.0)) for _ in range(5)]

@@ -24,6 +24,7 @@ from pathlib import Path
 from typing import Any, TypeVar
 
 import numba
+import numpy as np
 
 F = TypeVar("F", bound=Callable[..., Any])
 
@@ -36,16 +37,16 @@ def jit(fn: F) -> F:
     return numba.njit(cache=True, nogil=True)(fn)  # type: ignore[return-value]
 
 
-def ufunc(fn: F) -> F:
+def ufunc(fn: Callable[[float], float]) -> np.ufunc:
     """A scalar float64 → float64 ``fn`` as a numpy ufunc (floats and arrays from Python, scalars in kernels)."""
-    return numba.vectorize(["float64(float64)"], cache=True)(fn)  # type: ignore[return-value]
+    return numba.vectorize(["float64(float64)"], cache=True)(fn)
 
 
 def cached(folder: Path) -> bool:
     """Is there a numba cache index for the kernels of ``folder``'s modules (in-tree or in numba's cache dir)?"""
     if any((folder / "__pycache__").glob("*.nbi")):
         return True
-    cache_dir = os.environ.get("NUMBA_CACHE_DIR")
+    cache_dir = os.environ.get("NUMBA_CACHE_DIR", "")
     return bool(cache_dir) and any(Path(cache_dir).rglob(f"*{folder.name}*.nbi"))
 
 

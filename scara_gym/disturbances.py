@@ -33,6 +33,7 @@ pick and place points (``"random"``), the seed of the episode's torque-noise str
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any, cast
 
 import numpy as np
 
@@ -108,7 +109,7 @@ def check(torque_delay: object = 0.0, torque_noise: object = 0.0, param_randomiz
                         _pick_place(pick_place, trajectory))
 
 
-def _pulse(value: object) -> ForcePulse | None:
+def _pulse(value: Any) -> ForcePulse | None:
     """``(t_start [s], duration [s], (fx, fy, fz) [N])`` checked."""
     if value is None:
         return None
@@ -127,7 +128,7 @@ def _pulse(value: object) -> ForcePulse | None:
     return ForcePulse(start, start + physics_steps(duration, "force_pulse duration"), tuple(force.tolist()))
 
 
-def _pick_place(value: object, trajectory: Trajectory | None) -> tuple[int, int] | str | None:
+def _pick_place(value: Any, trajectory: Trajectory | None) -> tuple[int, int] | str | None:
     """None, ``"random"`` or two point indices (checked against ``trajectory`` when the path is fixed)."""
     if value is None or (isinstance(value, str) and value == "random"):
         return value
@@ -178,7 +179,7 @@ def draw(d: Disturbances, rng: np.random.Generator, trajectory: Trajectory, para
                                                len(FACTOR_NAMES)))
     carry = None
     if d.pick_place is not None:
-        points = _random_points(rng, trajectory) if d.pick_place == "random" else d.pick_place
+        points = _random_points(rng, trajectory) if d.pick_place == "random" else cast(tuple[int, int], d.pick_place)
         carry = (knot_step(trajectory, points[0]), knot_step(trajectory, points[1]))
     seed = int(rng.integers(0, 2**63)) if d.torque_noise > 0.0 else None
     return Draw(robot, carry, seed)
@@ -295,6 +296,7 @@ class Drive:
 
     def _refill(self, ids: np.ndarray) -> None:
         """The next :data:`NOISE_BLOCK` standard normal rows (4,) of arms ``ids``' streams."""
+        assert self._noise is not None, "refilled only with torque noise on"
         for i in ids.tolist():
             self._noise[i] = self._rngs[i].standard_normal((NOISE_BLOCK, 4))
 

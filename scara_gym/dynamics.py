@@ -25,6 +25,7 @@ import math
 from collections.abc import Sequence
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from scara_gym.compiled import jit
 from scara_gym.params import DYNAMIC_PARAMETER_NAMES, ScaraParams, dynamic_parameters
@@ -108,7 +109,7 @@ def nonlinear(q: np.ndarray, qd: np.ndarray, params: ScaraParams) -> np.ndarray:
     return inverse_dynamics(q, qd, (0.0, 0.0, 0.0, 0.0), params)
 
 
-def inverse_dynamics(q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, params: ScaraParams) -> np.ndarray:
+def inverse_dynamics(q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, params: ScaraParams) -> np.ndarray:
     """τ = B(q)q̈ + C(q, q̇)q̇ + F_v q̇ + g(q)."""
     q, qd, qdd = (np.array([floats4(v, name)]) for v, name in ((q, "q"), (qd, "qd"), (qdd, "qdd")))
     return inverse_dynamics_rows(q, qd, qdd, constants(params)[None])[0]
@@ -171,8 +172,9 @@ def regressor(q: np.ndarray, qd: np.ndarray, qd_r: np.ndarray, qdd_r: np.ndarray
     π is :func:`scara_gym.params.dynamic_parameters` (the report's order); the geometry (a1, a2, l1, l2),
     the gear ratios and g0 are known constants that sit in Y.
     """
-    rows = [np.array([floats4(v, name)]) for v, name in ((q, "q"), (qd, "qd"), (qd_r, "qd_r"), (qdd_r, "qdd_r"))]
-    return regressor_rows(*rows, params)[0]
+    q1, qd1, qd_r1, qdd_r1 = (np.array([floats4(v, name)])
+                              for v, name in ((q, "q"), (qd, "qd"), (qd_r, "qd_r"), (qdd_r, "qdd_r")))
+    return regressor_rows(q1, qd1, qd_r1, qdd_r1, params)[0]
 
 
 @jit

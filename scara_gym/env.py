@@ -98,6 +98,7 @@ class ScaraTrackEnv(gym.Env):
     """Track a path with the MuJoCo SCARA. See the module docstring and ``docs/env.md``."""
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 1000}
+    observation_space: spaces.Box
 
     def __init__(
         self,
@@ -286,7 +287,9 @@ class ScaraTrackEnv(gym.Env):
 
     def _step_inner(self, a: np.ndarray) -> tuple[int, int]:
         """The inner controller plus the residual at every physics step."""
-        t0 = np.array([self.episode.start_time + self._k * self.control_dt])
+        ep = self.episode
+        assert ep is not None, "step() after reset()"
+        t0 = np.array([ep.start_time + self._k * self.control_dt])
         self._failed[0] = 0
         saturated = self.plant.run_law(self._law, a * self.residual, t0, self.substeps, None, self._failed, self._tau)
         return int(self._failed[0]), int(saturated[0])
@@ -294,6 +297,7 @@ class ScaraTrackEnv(gym.Env):
     def _observe(self, a, clipped: int, saturated: int, failed: int):
         """(obs, info) of the current state: :func:`scara_gym.tracking.observe` for N = 1."""
         ep, k = self.episode, self._k
+        assert ep is not None, "step() after reset()"
         warned = self.plant.warned()
         noise = self.np_random.normal(0.0, 1.0, (1, 8)) if self._noisy else None
         self._failed[0] = failed
@@ -328,6 +332,7 @@ class ScaraTrackEnv(gym.Env):
         return self._renderer.render().copy()
 
     def _path_points(self) -> np.ndarray:
+        assert self.episode is not None, "render() after reset()"
         traj = self.episode.trajectory
         if self._path_cache[0] is not traj:
             self._path_cache = (traj, traj.sample(np.linspace(0.0, traj.duration, 400))[0][:, :3])
@@ -336,6 +341,7 @@ class ScaraTrackEnv(gym.Env):
     def _render_human(self) -> None:
         """Show the state in the viewer at its real time, k·dt [s] after the episode start (a ``RuntimeError``
         naming MUJOCO_GL and DISPLAY if no window can open)."""
+        assert self.viewer is not None, "render_mode='human' has a viewer"
         self.viewer.show(self._k * self.control_dt)
 
     def close(self) -> None:

@@ -15,6 +15,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from scara_gym.compiled import jit
 from scara_gym.params import JOINT_NAMES, ScaraParams
@@ -114,7 +115,7 @@ def forward_rows(q: np.ndarray, params: ScaraParams) -> np.ndarray:
     return out
 
 
-def forward(q: np.ndarray, params: ScaraParams) -> np.ndarray:
+def forward(q: ArrayLike, params: ScaraParams) -> np.ndarray:
     """x_e = k(q) = (x, y, z, φ) [m, m, m, rad]; ``q`` of shape (4,) or (N, 4)."""
     if np.ndim(q) == 2:
         return forward_rows(_batch(q, "q"), params)
@@ -128,7 +129,7 @@ def pose(q: np.ndarray, params: ScaraParams) -> np.ndarray:
     return np.array([[c, s, 0.0, x], [s, -c, 0.0, y], [0.0, 0.0, -1.0, z], [0.0, 0.0, 0.0, 1.0]])
 
 
-def jacobian(q: np.ndarray, params: ScaraParams) -> np.ndarray:
+def jacobian(q: ArrayLike, params: ScaraParams) -> np.ndarray:
     """J_A(q) = ∂k/∂q (4×4, or N×4×4 for ``q`` of shape (N, 4)): rows (ẋ, ẏ, ż, φ̇), columns (θ̇1, θ̇2, ḋ3, θ̇4)."""
     return _jacobians(q, None, params, rate=False)[0]
 

@@ -14,6 +14,7 @@ import math
 from typing import Literal, NamedTuple
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from scara_gym.kinematics import jacobian
 from scara_gym.params import ScaraParams
@@ -38,7 +39,7 @@ class Ellipsoid(NamedTuple):
     semi_axes: np.ndarray
 
 
-def task_jacobian(q: np.ndarray, params: ScaraParams, task: Task = "planar") -> np.ndarray:
+def task_jacobian(q: ArrayLike, params: ScaraParams, task: Task = "planar") -> np.ndarray:
     """J for the chosen task: the (x, y)×(θ1, θ2) block of J_A, or J_A itself (stacked for ``q`` of shape (N, 4))."""
     J = jacobian(q, params)
     if task == "planar":
@@ -48,20 +49,20 @@ def task_jacobian(q: np.ndarray, params: ScaraParams, task: Task = "planar") -> 
     raise ValueError(f"task must be 'planar' or 'full', got {task!r}")
 
 
-def measure(q: np.ndarray, params: ScaraParams, task: Task = "planar") -> float | np.ndarray:
+def measure(q: ArrayLike, params: ScaraParams, task: Task = "planar") -> float | np.ndarray:
     """w(q) = √det(J J^T) (for the SCARA = a1 a2 |sin θ2| on either task); for ``q`` of shape (N, 4) the N values."""
     J = task_jacobian(q, params, task)
     w = np.sqrt(np.maximum(0.0, np.linalg.det(J @ np.swapaxes(J, -1, -2))))
     return w if np.ndim(q) == 2 else float(w)
 
 
-def velocity_ellipsoid(q: np.ndarray, params: ScaraParams, task: Task = "planar") -> Ellipsoid:
+def velocity_ellipsoid(q: ArrayLike, params: ScaraParams, task: Task = "planar") -> Ellipsoid:
     """Velocity manipulability ellipsoid: axes u_i, semi-axes σ_i (decreasing)."""
     u, s, _ = np.linalg.svd(task_jacobian(q, params, task))
     return Ellipsoid(u, s)
 
 
-def force_ellipsoid(q: np.ndarray, params: ScaraParams, task: Task = "planar") -> Ellipsoid:
+def force_ellipsoid(q: ArrayLike, params: ScaraParams, task: Task = "planar") -> Ellipsoid:
     """Force manipulability ellipsoid: the same axes, semi-axes 1/σ_i (``inf`` along a singular direction)."""
     u, s = velocity_ellipsoid(q, params, task)
     with np.errstate(divide="ignore"):

@@ -10,6 +10,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -147,11 +148,11 @@ class ScaraParams:
         mass = float(mass)
         if not (math.isfinite(mass) and mass >= 0.0):
             raise ValueError(f"mass must be a finite non-negative number, got {mass}")
-        if inertia is None:
-            inertia = tuple(mass * k2 for k2 in PAYLOAD_GYRATION_SQ)  # type: ignore[assignment]
-        return dataclasses.replace(self, payload_mass=mass, payload_inertia=tuple(inertia))
+        moments = tuple(mass * k2 for k2 in PAYLOAD_GYRATION_SQ) if inertia is None else tuple(inertia)
+        # a tuple of any length: __post_init__ checks that it holds 3 moments
+        return dataclasses.replace(self, payload_mass=mass, payload_inertia=moments)  # type: ignore[arg-type]
 
-    def replace(self, **changes: object) -> ScaraParams:
+    def replace(self, **changes: Any) -> ScaraParams:
         """A validated copy with some fields changed."""
         return dataclasses.replace(self, **changes)
 
@@ -175,13 +176,13 @@ def _require(ok: bool, name: str, why: str) -> None:
         raise ValueError(f"ScaraParams.{name} {why}")
 
 
-def _check_vec4(name: str, value: object) -> None:
+def _check_vec4(name: str, value: Any) -> None:
     _require(isinstance(value, tuple) and len(value) == 4, name, f"must be a tuple of 4 numbers, got {value!r}")
     _require(all(isinstance(v, int | float) and math.isfinite(v) for v in value), name,
              f"must hold finite numbers, got {value!r}")
 
 
-def _check_inertia(name: str, value: object) -> None:
+def _check_inertia(name: str, value: Any) -> None:
     _require(isinstance(value, tuple) and len(value) == 3, name, f"must be a tuple (Ixx, Iyy, Izz), got {value!r}")
     _require(all(isinstance(v, int | float) and math.isfinite(v) and v >= 0 for v in value), name,
              f"must hold finite non-negative moments, got {value!r}")

@@ -14,6 +14,7 @@ times (N,) and states (N, 4); :mod:`scara_gym.actuation` adds the residual and c
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from typing import Any
 
 import mujoco
 import mujoco.batch
@@ -39,6 +40,10 @@ Law = Callable[[np.ndarray, np.ndarray, np.ndarray], object]  #: τ(t (N,), q (N
 
 class Plant:
     """N SCARA arms of ``params``'s model with the disturbances ``disturbances`` (see the module docstring)."""
+
+    # MuJoCo's objects (untyped bindings), bound by _bind: None at N = 1
+    batch: Any  #: mujoco.batch.Batch
+    time: Any  #: the arms' times (N,)
 
     def __init__(self, params: ScaraParams, d: disturbances.Disturbances, n: int, nthread: int = 1) -> None:
         self.params, self.disturbances, self.n, self.nthread = params, d, int(n), int(nthread)

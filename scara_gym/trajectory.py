@@ -57,6 +57,7 @@ import tomllib
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -360,12 +361,12 @@ def _check_points(points: object) -> np.ndarray:
     return np.column_stack([pts, np.zeros(len(pts))]) if pts.shape[1] == 3 else pts
 
 
-def _check_marks(marks: object, n: int) -> tuple[str, ...]:
+def _check_marks(marks: Any, n: int) -> tuple[str, ...]:
     """``marks`` as a tuple of ``n`` strings from ``MARKS``, starting and ending with ``"stop"``."""
     try:
         if isinstance(marks, str | bytes):
             raise TypeError("a string")
-        marks = tuple(marks)  # type: ignore[arg-type]
+        marks = tuple(marks)
     except TypeError:
         raise ValueError(f"marks must be a sequence of one mark per point, got {marks!r}") from None
     if len(marks) != n:
@@ -618,8 +619,11 @@ def random_path(rng: np.random.Generator, n_points: int = 21, segment_time: floa
         marks[0] = marks[-1] = "stop"
         k = int(rng.integers(1, n_points - 1))
         marks[k] = "circle"
-        if needs_via and (marks := _timeable_marks(marks, k)) is None:
-            continue
+        if needs_via:
+            timeable = _timeable_marks(marks, k)
+            if timeable is None:
+                continue
+            marks = timeable
         try:
             traj = Trajectory(pts, marks, segment_time, blend_time, params=params)
         except ValueError:

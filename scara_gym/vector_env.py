@@ -84,7 +84,8 @@ class ScaraTrackVectorEnv(VectorEnv):
         self.plant = Plant(self.arm.params, self.arm.disturbances, self.num_envs, self.nthread)
         n = self.num_envs
         self._rngs: list[np.random.Generator | None] = [None] * n
-        self.episodes: list[episode.Episode | None] = [None] * n
+        # every arm's episode is drawn at its reset, before anything reads it
+        self.episodes: list[episode.Episode] = [None] * n  # type: ignore[list-item]
         self._k = np.zeros(n, dtype=np.int64)
         self._n_steps = np.zeros(n, dtype=np.int64)
         self._clip_count = np.zeros(n, dtype=np.int64)
@@ -127,7 +128,7 @@ class ScaraTrackVectorEnv(VectorEnv):
     def _arm_options(self, options: dict[str, Any]) -> list[dict[str, Any]]:
         """Reset options per arm (a list of N values is one per arm), each checked before anything changes."""
         n = self.num_envs
-        out = [{} for _ in range(n)]
+        out: list[dict[str, Any]] = [{} for _ in range(n)]
         for key, value in options.items():
             if isinstance(value, list | tuple) and key in episode.RESET_OPTIONS:
                 if len(value) != n:
@@ -253,7 +254,7 @@ class ScaraTrackVectorEnv(VectorEnv):
         draws them; the other rows are not read)."""
         noise = np.zeros((self.num_envs, 8))
         for i in np.flatnonzero(draw).tolist():
-            noise[i] = self._rngs[i].normal(0.0, 1.0, 8)
+            noise[i] = self._rngs[i].normal(0.0, 1.0, 8)  # type: ignore[union-attr]  # every arm's is seeded at reset
         return noise
 
     # ---- rendering ----
@@ -262,7 +263,7 @@ class ScaraTrackVectorEnv(VectorEnv):
         if arm._trace is not None and self._k[0] % arm._trace_every == 0:
             arm._trace.append(x[0, :3].copy())
 
-    def render(self) -> np.ndarray | None:
+    def render(self) -> np.ndarray | None:  # type: ignore[override]  # arm 0's image, not a tuple of the N arms
         """An RGB image of arm 0 (``render_mode="rgb_array"``), its path and its trace."""
         if self.render_mode is None:
             gym.logger.warn("render() called with render_mode=None")
@@ -280,7 +281,7 @@ def _threads(value) -> int:
 
 
 def _seed(value) -> bool:
-    return isinstance(value, int | np.integer) and not isinstance(value, bool) and value >= 0
+    return isinstance(value, int | np.integer) and not isinstance(value, bool) and bool(value >= 0)
 
 
 def _seeds(seed, n: int) -> list[int | None]:

@@ -61,7 +61,7 @@ def _check_glfw() -> None:
         try:
             ok = bool(glfw.init())
         except glfw.GLFWError as err:  # glfw.ERROR_REPORTING = "raise"
-            ok, caught = False, [err]
+            ok, caught = False, [err]  # type: ignore[list-item]  # the reason reads .message or str() of either
     if not ok:
         reason = "; ".join(str(getattr(w, "message", w)) for w in caught) or "glfw.init() failed"
         env = os.environ
@@ -125,7 +125,7 @@ class HumanViewer:
         self.model, self.data = model, data
         self.real_time = RealTime(clock, sleep)
         self.launch = launch
-        self.handle = None
+        self.handle: Any = None  # the launcher's viewer handle (mujoco.viewer.Handle: untyped)
         self._threads: list[threading.Thread] = []
 
     def start(self) -> None:

@@ -71,7 +71,8 @@ class ArmRows:
     """One table per arm (rows on the grid t = k·dt from 0), gathered row by row for the arms' times."""
 
     def __init__(self, n: int, dt: float) -> None:
-        self.tables: list[np.ndarray | None] = [None] * n
+        # every arm's table is set before a row is read
+        self.tables: list[np.ndarray] = [None] * n  # type: ignore[list-item]
         self.last = np.zeros(n, dtype=np.int64)
         self._shared: bool | None = None
         self.dt = dt
@@ -94,8 +95,8 @@ class ArmRows:
         """Rows at (or nearest to) the times ``t`` (N,) [s], clamped to each table: (N, width)."""
         first = self.tables[0]
         if len(self.tables) == 1:
-            k = self._first(float(t[0]))
-            return first[k:k + 1]
+            k0 = self._first(float(t[0]))
+            return first[k0:k0 + 1]
         # np.minimum/np.maximum: np.clip's Python dispatch costs more than the arithmetic at a few arms
         k = np.minimum(np.maximum(np.rint(np.asarray(t, dtype=np.float64) / self.dt).astype(np.int64), 0), self.last)
         if self._shared is None:

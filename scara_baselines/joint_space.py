@@ -270,8 +270,9 @@ class ComputedTorqueIntegral(InverseDynamics):
     """
 
     name = "computed_torque_integral"
-    kp: tuple | None = None
-    kd: tuple | None = None
+    # None: the pole-placement gains of _allocate (InverseDynamics has fixed defaults)
+    kp: tuple | None = None  # type: ignore[assignment]
+    kd: tuple | None = None  # type: ignore[assignment]
     ki: tuple | None = None
     omega: float | None = None  #: rad/s; None: bandwidth(dt)
     i_max: tuple | None = None  #: bound on |∫q̃| [rad s, rad s, m s, rad s]

@@ -28,7 +28,7 @@ PICKLE_REFUSED = ("{what} is a pickle (a stable-baselines3 zip), which can run a
 ALGORITHMS = {"sac": "SAC", "td3": "TD3", "ppo": "PPO"}
 
 
-def algorithm(name: str) -> type:
+def algorithm(name: str) -> type[Any]:
     """The SB3 class of the algorithm ``name`` (a key of :data:`ALGORITHMS`); ValueError naming it otherwise."""
     if name not in ALGORITHMS:
         raise ValueError(f"algo must be one of {', '.join(ALGORITHMS)}, got {name!r}")

@@ -65,6 +65,8 @@ class ResidualPolicy:
     """``policy(obs, info) -> action`` on the residual env's base observation: the features (with their episode
     state, reset when ``info["t"]`` does not advance) fed to ``actor``; :meth:`env_kwargs` is the env to run it in."""
 
+    model: Any  #: the SB3 model of a policy made by :func:`from_model` (no such attribute otherwise)
+
     def __init__(self, actor: Callable[[np.ndarray], np.ndarray], features: Features | RawObservation | None = None,
                  env: dict[str, Any] | None = None, name: str = "residual-id",
                  normalizer: Normalizer | None = None) -> None:
@@ -185,7 +187,7 @@ def _mlp(arch: Any, tensors: dict[str, np.ndarray], n_in: int) -> MLP:
     if arch.get("output") not in OUTPUTS:
         raise ValueError(f"architecture.output must be one of {', '.join(OUTPUTS)}, got {arch.get('output')!r}")
     low, high = _bounds(arch.get("action_low"), arch.get("action_high"))
-    expected = {}
+    expected: dict[str, tuple[int, ...]] = {}
     for i, (n_from, n_to) in enumerate(zip(layers[:-1], layers[1:], strict=True)):
         expected[f"layers.{i}.weight"], expected[f"layers.{i}.bias"] = (n_to, n_from), (n_to,)
     if sorted(tensors) != sorted(expected):

@@ -42,7 +42,7 @@ class ResidualFeatures(gym.ObservationWrapper):
 
     def __init__(self, env: gym.Env, history: int = 0) -> None:
         super().__init__(env)
-        self.features = Features(env.unwrapped.control_dt, history=history)
+        self.features = Features(env.unwrapped.control_dt, history=history)  # type: ignore[attr-defined]  # a Scara env
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, (self.features.size,), np.float32)
 
     def reset(self, **kwargs):

@@ -55,12 +55,15 @@ class Normalizer:
         """The normaliser of :meth:`spec` data for observations of ``size``; ValueError naming the field."""
         if not isinstance(spec, dict):
             raise ValueError("normalize must be an object with mean, var, epsilon, clip")
+        mean: Any
+        var: Any
         mean, var = (spec.get(k) for k in ("mean", "var"))
         numbers = all(isinstance(v, list) and len(v) == size and all(finite_number(x) for x in v) for v in (mean, var))
         if not numbers or min(var) < 0:
             raise ValueError(f"normalize.mean and normalize.var must be lists of {size} finite numbers (var >= 0)")
         mean, var = np.array(mean, dtype=np.float64), np.array(var, dtype=np.float64)
-        eps, clip = spec.get("epsilon"), spec.get("clip")
+        eps: Any = spec.get("epsilon")
+        clip: Any = spec.get("clip")
         if not all(_positive(v) for v in (eps, clip)):
             raise ValueError(f"normalize.epsilon and normalize.clip must be positive numbers, got {eps!r}, {clip!r}")
         return cls(mean, var, float(eps), float(clip))
@@ -189,7 +192,9 @@ def read_zoo_run(path: str | Path) -> ZooRun:
     vecnormalize = params[0] / "vecnormalize.pkl" if config.get("normalize") else None
     if vecnormalize is not None and not vecnormalize.is_file():
         raise ValueError(f"{folder}: its config.yml says normalize but {vecnormalize} is missing")
-    return ZooRun(model, PolicyEnv(args.get("env"), {k: v for d in kwargs for k, v in d.items()}), vecnormalize)
+    # args.yml's env: the env id rl_zoo3 writes there
+    env = PolicyEnv(args.get("env"), {k: v for d in kwargs for k, v in d.items()})  # type: ignore[arg-type]
+    return ZooRun(model, env, vecnormalize)
 
 
 def _safe_yaml(path: Path) -> dict[str, Any]:

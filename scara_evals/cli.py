@@ -19,7 +19,7 @@ import sys
 import time
 from collections import Counter
 from collections.abc import Callable, Iterator, Sequence
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import Future, ProcessPoolExecutor
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -453,7 +453,8 @@ class Figures:
     Without a pool they are drawn here."""
 
     def __init__(self, folder: Path, pool: ProcessPoolExecutor | None) -> None:
-        self.folder, self.pool, self.pending = folder, pool, []
+        self.folder, self.pool = folder, pool
+        self.pending: list[Future] = []
 
     def add(self, key: tuple[str, str], log: dict) -> None:
         """The figures of one run's log (``key``: (scenario or "ik", row label))."""
@@ -526,7 +527,7 @@ def ik_comparisons(folder: Path, ik_logs: dict[str, dict]) -> list[tuple[str, tu
 
 
 #: The env and file settings of ``--video``: 25 fps at a 40 ms control period, a frame per step (real time).
-VIDEO = {"env": {"control_dt": 0.04, "width": 640, "height": 480}, "fps": 25, "max_frames": 2000}
+VIDEO: dict[str, Any] = {"env": {"control_dt": 0.04, "width": 640, "height": 480}, "fps": 25, "max_frames": 2000}
 
 
 def make_videos(folder: Path, controllers: list[str]) -> list[Recording]:
@@ -625,6 +626,7 @@ def execute(plan: Plan, args: argparse.Namespace, stop: StopSignals) -> tuple[di
         print(f"scara-eval: note: {p} was left by a run that was killed (SIGKILL, power loss); no run uses it, "
               "remove it", file=sys.stderr)
     tmp = plan.folder.tmp
+    assert tmp is not None, "made by claim()"
     with _pool(args.workers if args.ray is None else 1) as pool:
         # with a pool, each run's figures are drawn as its log arrives, beside the runs still going
         figures = Figures(tmp, pool) if args.figures and pool else None

@@ -95,8 +95,8 @@ def metrics(log: RolloutLog) -> dict[str, float | list[float] | str]:
     out["chattering_per_s"] = float(np.abs(np.diff(tau, axis=0)).sum() / span) if span > 0 and len(tau) > 1 else 0.0
     ct = np.asarray(log.compute_time, dtype=float)[1:]
     out["compute_mean_us"] = 1e6 * float(ct.mean()) if len(ct) else math.nan
-    out["compute_p99_us"] = 1e6 * float(np.percentile(ct, 99)) if len(ct) else math.nan
-    out["compute_budget_fraction"] = out["compute_p99_us"] * 1e-6 / log.control_dt
+    out["compute_p99_us"] = p99_us = 1e6 * float(np.percentile(ct, 99)) if len(ct) else math.nan
+    out["compute_budget_fraction"] = p99_us * 1e-6 / log.control_dt
     out["diverged"] = float(log.diverged)
     out["duration_s"] = float(span)
     out["planned_duration_s"] = float(log.episode_duration)

@@ -28,7 +28,7 @@ from typing import Any
 try:
     import fcntl
 except ImportError:  # pragma: no cover - Windows: an O_EXCL lock file instead
-    fcntl = None
+    fcntl = None  # type: ignore[assignment]  # no fcntl module here: FileLock checks for None
 
 #: The file that makes a folder a scara-eval result (JSON: tool, pid, time, arguments); --force needs it.
 MARKER = ".scara-eval-result"
@@ -146,7 +146,8 @@ class FileLock:
     """
 
     def __init__(self, path: Path, persistent: bool = False) -> None:
-        self.path, self.persistent, self.fd = Path(path), persistent, None
+        self.path, self.persistent = Path(path), persistent
+        self.fd: int | None = None
 
     def acquire(self) -> bool:
         """True if this process now holds the lock, False if another one does."""
@@ -177,6 +178,7 @@ class FileLock:
         return (held.st_dev, held.st_ino) == (now.st_dev, now.st_ino)
 
     def _note_owner(self) -> bool:
+        assert self.fd is not None, "called once the lock file is open"
         os.ftruncate(self.fd, 0)
         os.write(self.fd, f"{os.getpid()}\n".encode())
         return True
@@ -277,6 +279,7 @@ class ResultFolder:
 
     def commit(self, marker: dict[str, Any]) -> Path:
         """Mark the partial folder and rename it to the final name; returns that name."""
+        assert self.tmp is not None, "commit() after claim()"
         atomic_write_text(self.tmp / MARKER, json.dumps(marker, indent=1, default=str))
         fsync_tree(self.tmp)
         old = None

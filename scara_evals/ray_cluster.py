@@ -10,7 +10,7 @@ machine if there is one, else a new local Ray that ends with the command. ``--ra
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Generator, Iterator, Sequence
 from contextlib import contextmanager
 from typing import Any
 
@@ -58,7 +58,7 @@ def submit(fn: Callable[..., Any], calls: Sequence[tuple], num_cpus: float = 1.0
     return [task.remote(*args) for args in calls]
 
 
-def gather(refs: list) -> Iterator[Any]:
+def gather(refs: list) -> Generator[Any, None, None]:
     """The results of the tasks ``refs``, in their order (a task's exception raised as Ray raises it: an instance
     of its own class too). If the generator is left early (an error, Ctrl-C), the tasks not done are cancelled."""
     import ray

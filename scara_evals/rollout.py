@@ -126,13 +126,13 @@ def _episode(env: gym.Env, act, label: str, seed: int, reset_options: dict | Non
         obs, r, term, trunc, info = env.step(a)
         times.append(elapsed if group is None else float(group.elapsed.sum()))
         rows.append(info)
-        rewards.append(r)
+        rewards.append(float(r))
         if internal is not None:
             internal.sample()
         if term or trunc:
             break
     log = _log(label, {k: np.array([row[k] for row in rows]) for k in _LOGGED}, info, env.unwrapped,
-               env.unwrapped.episode, np.array(times), np.array(rewards),
+               env.unwrapped.episode, np.array(times), np.array(rewards),  # type: ignore[attr-defined]  # a Scara env
                internal.per_arm(1)[0] if internal is not None else None)
     env.close()
     return log
@@ -168,7 +168,7 @@ def rollout_batch(controllers, seeds: list[int], names: list[str] | str | None =
     history = {k: [info[k]] for k in _LOGGED}
     internal = _Internal(group)
     times, rewards, last = [np.full(n, np.nan)], [np.zeros(n)], np.full(n, -1)
-    finals: list[dict | None] = [None] * n
+    finals: list[dict] = [None] * n  # type: ignore[list-item]  # each set when its arm ends: the loop runs until all have
     zero = np.zeros((n, 4), dtype=np.float32)
     while (last < 0).any():
         group.elapsed[:] = 0.0

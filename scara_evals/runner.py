@@ -133,7 +133,7 @@ def ik_log(result, traj, params) -> dict[str, Any]:
         "error": result.error, "error_dot": error_dot,
         "pos_error": np.linalg.norm(result.error[:, tracked], axis=1),
         "pos_error_dot": np.linalg.norm(error_dot[:, tracked], axis=1),
-        "manipulability": measure(result.q, params),
+        "manipulability": measure(result.q, params),  # type: ignore[dict-item]  # q (N, 4): the N values
     })
     kept.update(algorithm=result.name, task=result.task, path_duration=result.path_duration)
     return kept
@@ -143,7 +143,7 @@ def _result(job: Job, log) -> dict[str, Any]:
     from scara_evals.metrics import metrics
     from scara_evals.scenarios import condition
 
-    m = metrics(log)
+    m: dict[str, Any] = metrics(log)
     m.update(scenario=job.scenario, condition=condition(job.scenario, job.env), seed=job.seed,
              payload_mass=log.payload_mass)
     return {"job": job, "metrics": m, "log": controller_log(log) if job.keep_log else None}
@@ -153,8 +153,9 @@ def controller_log(log) -> dict[str, Any]:
     """What the figures of a controller need, enveloped (see :func:`envelope`): t [s], q, q̇, x, x_ref, e, the
     position error norm ‖e_p‖ [m], τ [N m, N m, N, N m] (from row 1, the first step that applied one; times
     ``t_tau``) and, under ``internal``, the controller's logged state (the adaptive controller's ``pi_hat``)."""
-    kept = _enveloped(log.t, {"q": log.q, "qd": log.qd, "x": log.x, "x_ref": log.x_ref, "error": log.error,
-                              "pos_error": np.linalg.norm(log.error[:, :3], axis=1)})
+    kept: dict[str, Any] = _enveloped(log.t, {"q": log.q, "qd": log.qd, "x": log.x, "x_ref": log.x_ref,
+                                              "error": log.error,
+                                              "pos_error": np.linalg.norm(log.error[:, :3], axis=1)})
     kept["t_tau"], kept["tau"] = envelope(log.t[1:], log.tau[1:])
     kept["internal"] = {name: envelope(log.t, v)[1] for name, v in log.internal.items()}
     kept.update(path_duration=log.path_duration, effort_limits=log.effort_limits, payload_mass=log.payload_mass)

@@ -34,7 +34,7 @@ import itertools
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from contextlib import contextmanager
 from importlib.util import find_spec
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -161,8 +161,9 @@ def score_matrices(rows: Sequence[dict], metric: str = METRIC) -> tuple[dict[str
         missing = [task_label(t) for line in grid for t, c in zip(tasks, line, strict=True) if c is None]
         if missing:
             raise ValueError(f"method {method}: no run on {', '.join(sorted(set(missing)))}")
-        matrices[method] = np.array([[float(c[metric]) for c in line] for line in grid])
-        cells_of[method] = grid
+        full = cast(list[list[dict]], grid)  # every cell is there (checked just above)
+        matrices[method] = np.array([[float(c[metric]) for c in line] for line in full])
+        cells_of[method] = full
     return matrices, tasks, cells_of
 
 

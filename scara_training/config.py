@@ -317,7 +317,8 @@ def read_file(path: str | Path) -> dict[str, Any]:
     ValueError naming ``--config FILE`` if it cannot be read, is malformed or is not a table."""
     path = Path(path)
     where = f"--config {path}"
-    parse = {".toml": tomllib.loads, ".yaml": _yaml_load, ".yml": _yaml_load}.get(path.suffix.lower())
+    parsers: dict[str, Callable[[str], Any]] = {".toml": tomllib.loads, ".yaml": _yaml_load, ".yml": _yaml_load}
+    parse = parsers.get(path.suffix.lower())
     if parse is None:
         raise ValueError(f"{where}: a config file is .toml, .yaml or .yml")
     try:

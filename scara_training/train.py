@@ -131,12 +131,12 @@ def evaluate(model, config: TrainConfig, quick: bool = False) -> dict[str, Any]:
 
     rng = np.random.default_rng(config.eval_path_seed)
     policy = from_model(model, run_env(config.to_dict()))
-    runs = [("report", None, 3.0, 0.0)]
+    runs: list[tuple[str, Any, float, float]] = [("report", None, 3.0, 0.0)]
     for i in range(0 if quick else config.eval_paths):
         runs.append((f"heldout{i}", random_path(rng), float(rng.uniform(1.0, 5.0)), 0.0))
     if config.eval_torque_delay:
         runs.append(("report_delayed", None, 3.0, config.eval_torque_delay))
-    out = {}
+    out: dict[str, Any] = {}
     for label, traj, payload, delay in runs:
         kw = {**policy.env_kwargs(), "payload_mass": payload, "hold_time": 0.5 if quick else 5.0,
               "torque_delay": delay}
@@ -171,10 +171,12 @@ class Run:
 
     def __init__(self, out: Path, config: TrainConfig, lock: FileLock, stop: StopSignals, state: dict | None = None,
                  trust_pickle: bool = False, name: str | None = None):
-        self.out, self.config, self.lock, self.stop, self.state = out, config, lock, stop, state
+        self.out, self.config, self.lock, self.stop = out, config, lock, stop
+        self.state: Any = state  #: state.json's data (None until a run's first commit)
         self.trust_pickle = trust_pickle  #: load pickles without their SHA-256 check (--trust-pickle)
         self.name = name or Path(out).name  #: the run's name, as its exported policy carries it
-        self.venv, self.model = None, None
+        self.venv = None
+        self.model: Any = None  #: the SB3 model, made or loaded by the session
         self.history: list[dict] = []
         #: called with each periodic evaluation once its checkpoint is committed (scara-tune reports it there)
         self.on_evaluation: Callable[[dict], None] | None = None

@@ -19,6 +19,7 @@ import argparse
 import json
 import sys
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -64,7 +65,8 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as exc:
         print(f"python -m scara_training.verify: {exc}", file=sys.stderr)
         return 1
-    out = {"base": name, "report": compare(policy, 3.0), "no_payload": compare(policy, 0.0), "held_out": []}
+    out: dict[str, Any] = {"base": name, "report": compare(policy, 3.0), "no_payload": compare(policy, 0.0),
+                           "held_out": []}
     rng = np.random.default_rng(HELD_OUT_SEED)
     for _ in range(args.paths):
         traj = random_path(rng)

@@ -81,6 +81,7 @@ $(STAMP): pyproject.toml Makefile
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .
+	$(VENV)/bin/mypy
 
 # two workers (this machine's cores), a test file per worker (its module fixtures built once), torch on one thread
 # each. `test`: every test but those marked slow (a wheel install, RL Zoo, Ray, real signals, real training:

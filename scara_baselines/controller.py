@@ -269,8 +269,14 @@ class Group:
                 c.reset([where[int(ids[j])] for j in local], arms=local)
 
     def __call__(self, t, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+        if not (type(t) is np.ndarray and t.shape == (self.n,)):  # the envs pass (N,) times already
+            t = np.broadcast_to(np.asarray(t, dtype=np.float64), (self.n,))
+        if len(self.controllers) == 1:  # one controller drives every arm: its torques are the Group's
+            start = time.perf_counter()
+            tau = self.controllers[0](t, q, qd)
+            self.elapsed[0] += time.perf_counter() - start
+            return tau
         out = np.empty((self.n, 4))
-        t = np.broadcast_to(np.asarray(t, dtype=np.float64), (self.n,))
         for j, (c, ids) in enumerate(zip(self.controllers, self._index, strict=True)):
             start = time.perf_counter()
             out[ids] = c(t[ids], q[ids], qd[ids])

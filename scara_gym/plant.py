@@ -58,6 +58,7 @@ class Plant:
         self.carry = np.zeros((n, 2), dtype=np.int64)  #: each arm's [pick, place) physics steps (pick_place)
         self.payload = np.zeros(n)  #: each arm's payload mass while carried [kg]
         self._effort = params.effort  # τ_max (4,)
+        self._all_arms = np.ones(n, dtype=bool)
         self._baseline = np.zeros(n, dtype=np.int64)  # divergence warnings at reset (-1: MuJoCo raised)
         self._bind()
 
@@ -164,7 +165,7 @@ class Plant:
         ``failed[i] = NONFINITE_TORQUE``. The torques applied go into ``applied`` (N, 4); returns the physics steps
         at which each arm's torque hit its limit (N,)."""
         saturated = np.zeros(self.n, dtype=np.int64)
-        running = np.ones(self.n, dtype=bool) if arms is None else arms.copy()
+        running = self._all_arms.copy() if arms is None else arms.copy()
         every = arms is None
         for sub in range(nstep):
             u = law(t0 + sub * PHYSICS_DT, self.qpos.copy(), self.qvel.copy())

@@ -211,6 +211,8 @@ class Controller:
 
     def __call__(self, t, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
         """Joint torques/forces τ at time(s) t [s] for the state(s) (q, q̇): (N, 4), or (4,) for one state."""
+        if type(t) is np.ndarray and type(q) is np.ndarray and q.ndim == 2:  # the envs' (N,) and (N, 4) arrays
+            return self.torque(t, q, qd)
         q, qd = np.asarray(q, dtype=np.float64), np.asarray(qd, dtype=np.float64)
         if q.ndim == 1:
             return self.torque(np.array([t], dtype=np.float64).reshape(1), q[None], qd[None])[0]

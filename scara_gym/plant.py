@@ -168,7 +168,7 @@ class Plant:
         running = self._all_arms.copy() if arms is None else arms.copy()
         every = arms is None
         for sub in range(nstep):
-            u = law(t0 + sub * PHYSICS_DT, self.qpos.copy(), self.qvel.copy())
+            u = law(t0 if sub == 0 else t0 + sub * PHYSICS_DT, self.qpos.copy(), self.qvel.copy())
             tau, every = actuation.inner_torque(u, residual, self._effort, running, applied, saturated, failed,
                                                 NONFINITE_TORQUE)
             if every:

@@ -197,9 +197,10 @@ def _single(unit: list[Job]) -> bool:
 
 
 def unit_size(unit: list[Job]) -> float:
-    """A unit's arm-episodes, a random path's episode counted twice (it is about twice the report's): the order in
-    which workers take units (largest first, so that no long unit starts last)."""
-    return sum(2.0 if j.env.get("trajectory") == "random" else 1.0 for j in unit)
+    """A unit's simulated arm-episodes, a random path's episode counted twice (it is about twice the report's), an IK
+    algorithm's none (it simulates no arm): the order in which workers take units, largest first, so that no long
+    unit starts last and the IK algorithms fill the tail."""
+    return sum(0.0 if j.kind == "ik" else 2.0 if j.env.get("trajectory") == "random" else 1.0 for j in unit)
 
 
 def worker_pool(workers: int) -> ProcessPoolExecutor:

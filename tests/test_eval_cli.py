@@ -407,6 +407,7 @@ def test_the_plan_is_one_rollout_per_controller_and_scenario_whatever_the_worker
     assert sorted(id(j) for u in units for j in u) == sorted(id(j) for j in jobs)  # each job once
     assert all(len({(j.kind, j.name, j.scenario) for j in u}) == 1 for u in units)
     assert unit_size(plan(random)[0]) == 10.0 and unit_size(plan(sweep)[0]) == 7.0
+    assert unit_size([others[0]]) == 0.0 < unit_size([others[-1]])  # an IK simulates no arm: it fills the tail
 
 
 def test_a_controller_in_the_single_env_logs_what_its_arm_of_a_vector_rollout_logs():

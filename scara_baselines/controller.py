@@ -200,7 +200,11 @@ class Controller:
 
     def torque(self, t: np.ndarray, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
         """τ (N, 4) for times t (N,) [s] and states q, q̇ (N, 4): :meth:`law` with each arm's reference row."""
-        out = np.empty((len(q), 4))
+        n = self.n
+        if not (q.shape == qd.shape == (n, 4) and t.shape == (n,)):  # the compiled law reads n rows of each
+            raise ValueError(f"t, q and qd must have shapes ({n},), ({n}, 4), ({n}, 4) for the {n} arm(s) this "
+                             f"controller was reset for, got {t.shape}, {q.shape}, {qd.shape}")
+        out = np.empty((n, 4))
         self.law(q, qd, self._rows(t), out)
         return out
 
@@ -211,7 +215,8 @@ class Controller:
 
     def __call__(self, t, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
         """Joint torques/forces τ at time(s) t [s] for the state(s) (q, q̇): (N, 4), or (4,) for one state."""
-        if type(t) is np.ndarray and type(q) is np.ndarray and q.ndim == 2:  # the envs' (N,) and (N, 4) arrays
+        if type(t) is type(q) is type(qd) is np.ndarray and t.dtype == q.dtype == qd.dtype == np.float64 \
+                and q.ndim == 2:  # the envs' (N,) and (N, 4) float64 arrays
             return self.torque(t, q, qd)
         q, qd = np.asarray(q, dtype=np.float64), np.asarray(qd, dtype=np.float64)
         if q.ndim == 1:

@@ -7,7 +7,7 @@ import os
 from collections import Counter
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
-from dataclasses import dataclass, field
+from dataclasses import KW_ONLY, dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -59,6 +59,7 @@ class Job:
     seed: int = 0
     env: dict[str, Any] = field(default_factory=dict)
     mode: str = "inner"
+    _: KW_ONLY  # the rest by name only
     keep_log: bool = False
     trust_pickle: bool = False  #: a policy job may unpickle its file (--trust-pickle)
     #: the env of a policy that is a plain SB3 .zip: {"env_id", "kwargs"} (--env-id / --env-kwargs)

@@ -64,12 +64,15 @@ def _saturate_rows(u: np.ndarray, residual: np.ndarray, effort: np.ndarray, runn
     return every
 
 
+_NATIVE_FLOATS = (np.dtype(np.float64), np.dtype(np.float32))  # what the clip kernel is compiled for
+
+
 def clip(action: object, n: int, effort: np.ndarray, single: bool = False) -> tuple[np.ndarray, ...]:
     """``action`` of n arms ((n, 4); (4,) for the ``single`` env's one arm) checked — ``ValueError`` naming the
     shape or the entry — and clipped: (a (n, 4) float64 in [−1, 1], τ = a·τ_max (n, 4) for the effort limits
     ``effort`` (4,), components outside per arm (n,), a component at ±1 per arm (n,), i.e. τ at its limit)."""
     shape = (4,) if single else (n, 4)
-    if type(action) is np.ndarray and action.shape == shape and action.dtype.kind == "f":
+    if type(action) is np.ndarray and action.shape == shape and action.dtype in _NATIVE_FLOATS:
         rows = action.reshape(n, 4)
     else:
         if isinstance(action, str | bytes) or action is None:
@@ -100,7 +103,8 @@ def inner_torque(u: object, residual: np.ndarray, effort: np.ndarray, running: n
         except (TypeError, ValueError):
             raise ValueError(f"inner controller must return real torques of shape {(n, 4)}, got {u!r}") from None
         if arr.shape != (n, 4) and not (n == 1 and arr.shape == (4,)):
-            raise ValueError(f"inner controller must return torques of shape {(n, 4)}, got {arr.shape}")
+            want = "(4,)" if n == 1 else f"({n}, 4)"
+            raise ValueError(f"inner controller must return torques of shape {want}, got {arr.shape}")
         u = arr.reshape(n, 4)
     tau = np.empty((n, 4))
     return tau, _saturate_rows(u, residual, effort, running, tau, applied, saturated, failed, nonfinite)

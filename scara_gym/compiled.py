@@ -10,13 +10,17 @@ Same bits: the kernels are compiled without fast-math (no reassociation, no fuse
 expression rounds as the same expression on Python floats; ``math.sin``/``cos``/``exp`` are the C library's, as
 CPython's ``math`` module uses.
 
-Compilation: on the first call of each kernel after install, numba compiles it for this machine (a few seconds in
-all) and caches the result beside the source (``__pycache__``, or numba's user cache if that is read-only); later
+Compilation: on the first call of each kernel after install, numba compiles it for this machine (≈ 20 s in all)
+and caches the result beside the source (``__pycache__``, or numba's user cache if that is read-only); later
 processes load it from there. :func:`announce` says so on stderr once per process while the cache is missing.
+numba checks a cached kernel against its own source file only, not against the kernels it calls from other modules:
+so at import :func:`refresh` keeps one digest of every source file of the kernels' packages beside their cache and
+removes the packages' cached kernels when it changed (an edit, a ``git pull``), before any of them is loaded.
 """
 
 from __future__ import annotations
 
+import hashlib
 import os
 import sys
 from collections.abc import Callable
@@ -29,7 +33,42 @@ import numpy as np
 F = TypeVar("F", bound=Callable[..., Any])
 
 _PACKAGE_ROOT = Path(__file__).resolve().parent.parent
+_KERNEL_PACKAGES = ("scara_gym", "scara_baselines")  #: the packages whose modules hold kernels
+_DIGEST = "scara-kernels.digest"
 _announced = False
+
+
+def sources_digest(root: Path = _PACKAGE_ROOT) -> str:
+    """SHA-256 of every source file of the kernels' packages (name and content), in a fixed order."""
+    h = hashlib.sha256()
+    for name in _KERNEL_PACKAGES:
+        for path in sorted((root / name).glob("*.py")):
+            h.update(f"{name}/{path.name}".encode())
+            h.update(path.read_bytes())
+    return h.hexdigest()
+
+
+def refresh(root: Path = _PACKAGE_ROOT) -> None:
+    """Remove the packages' cached kernels (``*.nbi``/``*.nbc`` of their modules in ``__pycache__``) when their
+    sources' digest differs from the one recorded beside them, then record it; nothing if it cannot write there
+    (a read-only install: numba then caches elsewhere)."""
+    digest = sources_digest(root)
+    for name in _KERNEL_PACKAGES:
+        cache = root / name / "__pycache__"
+        stamp = cache / _DIGEST
+        try:
+            if stamp.is_file() and stamp.read_text() == digest:
+                continue
+            modules = {p.stem for p in (root / name).glob("*.py")}
+            for path in [*cache.glob("*.nbi"), *cache.glob("*.nbc")]:
+                if path.name.split(".", 1)[0] in modules:
+                    path.unlink(missing_ok=True)
+            cache.mkdir(exist_ok=True)
+            tmp = cache / f"{_DIGEST}.{os.getpid()}.tmp"
+            tmp.write_text(digest)
+            tmp.replace(stamp)
+        except OSError:
+            continue
 
 
 def jit(fn: F) -> F:
@@ -50,13 +89,15 @@ def cached(folder: Path) -> bool:
     return bool(cache_dir) and any(Path(cache_dir).rglob(f"*{folder.name}*.nbi"))
 
 
+refresh()  # before any kernel module decorates (and may load) a kernel
+
+
 def announce() -> None:
     """Say once per process, on stderr, that the kernels are being compiled, when no cache of them exists yet."""
     global _announced
     if _announced:
         return
     _announced = True
-    folders = [_PACKAGE_ROOT / name for name in ("scara_gym", "scara_baselines")]
-    if not all(cached(f) for f in folders):
+    if not cached(_PACKAGE_ROOT / "scara_gym"):  # (an env-only user never runs the baselines' kernels)
         print("scara-gym: compiling the simulation kernels for this machine (numba, once after install: "
               "about 20-60 s; later runs load them from the cache)", file=sys.stderr, flush=True)

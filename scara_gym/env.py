@@ -420,11 +420,22 @@ def _inner(controller):
 
 
 def _law(controller):
-    """The inner controller as a law of N arms, τ(t (N,), q (N, 4), q̇ (N, 4)): itself when batched, else called
-    with arm 0's time and (4,) state (the single env's one arm)."""
+    """The inner controller as a law of N arms, τ(t (N,), q (N, 4), q̇ (N, 4)): itself when batched, else
+    :class:`_OneArm` around it."""
     if controller is None or _batched(controller):
         return controller
-    return lambda t, q, qd: controller(float(t[0]), q[0], qd[0])
+    return _OneArm(controller)
+
+
+class _OneArm:
+    """A per-arm inner controller called with arm 0's time and (4,) state (the single env's one arm); pickled and
+    copied with the env, as the controller it holds."""
+
+    def __init__(self, controller) -> None:
+        self.controller = controller
+
+    def __call__(self, t: np.ndarray, q: np.ndarray, qd: np.ndarray):
+        return self.controller(float(t[0]), q[0], qd[0])
 
 
 def _residual(scale, params: ScaraParams) -> tuple[float | tuple, np.ndarray]:

@@ -29,8 +29,8 @@ def physics_steps(seconds: float, name: str, allow_zero: bool = False) -> int:
     physics step (and, unless ``allow_zero``, at least one step)."""
     ratio = seconds / PHYSICS_DT
     n = int(round(ratio))
-    if abs(ratio - n) > 1e-9 or n < 0 or (n == 0 and not allow_zero):
-        raise ValueError(f"{name} must be a whole multiple of the physics step {PHYSICS_DT:g} s, got {seconds:g} s")
+    if abs(ratio - n) > 1e-6 or n < 0 or (n == 0 and not allow_zero):
+        raise ValueError(f"{name} must be a whole multiple of the physics step {PHYSICS_DT:g} s, got {seconds!r} s")
     return n
 
 #: Name of the site at DH frame 4 and of the bodies, for lookups.

@@ -502,3 +502,27 @@ def test_a_controller_with_its_own_torque_or_call_keeps_it_in_the_single_env():
     for _ in range(20):
         a, b = (env.step(np.zeros(4, dtype=np.float32))[0] for env in (plain, ducked))
         assert np.array_equal(a, b)
+
+
+@pytest.mark.parametrize("name", ["adaptive", "pid_gravity", "pd_gravity"])
+def test_a_law_called_with_more_states_than_its_arms_is_a_value_error(name):
+    """The compiled laws read and write one row per arm they were reset for: any other shape is refused before."""
+    c = scara_baselines.make(name)
+    c.reset(Task(report_trajectory(ScaraParams()), ScaraParams(), 0.001, 0.001, 1.0))
+    for t, q in ((np.zeros(50), np.zeros((50, 4))), (np.zeros(1), np.zeros((1, 3))), (np.zeros(3), np.zeros((1, 4)))):
+        with pytest.raises(ValueError, match="shapes"):
+            c.torque(t, q, np.zeros_like(q))
+    with pytest.raises(ValueError, match="shapes"):
+        c(np.zeros(2), np.zeros((2, 4)), np.zeros((2, 4)))
+
+
+@pytest.mark.parametrize("name", scara_baselines.names())
+def test_float32_or_list_states_give_the_float64_torques(name):
+    task = Task(report_trajectory(ScaraParams()), ScaraParams(), 0.001, 0.001, 1.0)
+    a, b = scara_baselines.make(name), scara_baselines.make(name)
+    a.reset([task, task])
+    b.reset([task, task])
+    q = (np.array(ScaraParams().lower) + 0.3 * (np.array(ScaraParams().upper) - np.array(ScaraParams().lower)))
+    q32, qd32 = np.tile(q, (2, 1)).astype(np.float32), np.full((2, 4), 0.1, dtype=np.float32)
+    want = a(np.array([0.1, 0.1]), q32.astype(np.float64), qd32.astype(np.float64))
+    assert np.array_equal(b(np.array([0.1, 0.1], dtype=np.float32).astype(np.float64), q32, qd32.tolist()), want)

@@ -66,3 +66,26 @@ def test_called_kernels_are_cached_beside_their_source(package):
     env.reset(seed=0)
     env.step(np.zeros(4, dtype=np.float32))
     assert compiled.cached(compiled._PACKAGE_ROOT / package)
+
+
+def test_an_edit_to_any_kernel_source_retires_every_cached_kernel_of_the_packages(tmp_path):
+    """numba checks a cached kernel against its own file only; refresh() keeps one digest of all the kernels'
+    sources: an edit of kinematics.py retires tracking's cached kernels too, and nothing else of __pycache__."""
+    for name in ("scara_gym", "scara_baselines"):
+        (tmp_path / name / "__pycache__").mkdir(parents=True)
+        for src in (compiled._PACKAGE_ROOT / name).glob("*.py"):
+            (tmp_path / name / src.name).write_bytes(src.read_bytes())
+    cache = tmp_path / "scara_gym" / "__pycache__"
+    kernel, other = cache / "tracking._observe-287.py311.nbi", cache / "tracking.cpython-311.pyc"
+    for path in (kernel, other, cache / "notours.f-1.py311.nbi"):
+        path.write_bytes(b"x")
+    compiled.refresh(tmp_path)  # no digest yet: the cache may be of any source
+    assert not kernel.exists() and other.exists() and (cache / "notours.f-1.py311.nbi").exists()
+    kernel.write_bytes(b"x")
+    compiled.refresh(tmp_path)  # the same sources: kept
+    assert kernel.exists()
+    (tmp_path / "scara_gym" / "kinematics.py").write_text((tmp_path / "scara_gym" / "kinematics.py").read_text()
+                                                          + "\n# an edit\n")
+    compiled.refresh(tmp_path)
+    assert not kernel.exists() and other.exists()
+    assert (cache / "scara-kernels.digest").read_text() == compiled.sources_digest(tmp_path)

@@ -532,3 +532,52 @@ def test_payloads_are_drawn_by_one_randomiser_with_the_training_episodes_share_o
         len(rest))
     a, b = np.random.default_rng(9), np.random.default_rng(9)
     assert [draw_payload(a, (0.0, 6.0)) for _ in range(5)] == [float(b.uniform(0.0, 6.0)) for _ in range(5)]
+
+
+def test_a_per_arm_inner_controller_pickles_and_copies_with_the_env():
+    """A plain (not batched) inner controller travels with the env: a deepcopy steps its own copy, a pickle round
+    trip continues bit-identically."""
+    import copy
+    import pickle
+
+    env = gym.make("Scara-Track-v0", inner_controller=_Counting()).unwrapped
+    env.reset(seed=0)
+    for _ in range(3):
+        env.step(np.zeros(4, dtype=np.float32))
+    clone, thawed = copy.deepcopy(env), pickle.loads(pickle.dumps(env))
+    calls = env.inner_controller.calls
+    outs = [e.step(np.zeros(4, dtype=np.float32))[0] for e in (env, clone, thawed)]
+    assert env.inner_controller.calls == calls + 1 and clone.inner_controller.calls == calls + 1
+    assert np.array_equal(outs[0], outs[1]) and np.array_equal(outs[0], outs[2])
+
+
+class _Counting:
+    """A per-arm inner controller (gravity compensation of the quill) that counts its calls."""
+
+    def __init__(self):
+        self.calls = 0
+
+    def reset(self, task):
+        self.weight = task.params.tip_mass * task.params.gravity
+
+    def __call__(self, t, q, qd):
+        self.calls += 1
+        return np.array([0.0, 0.0, -self.weight, 0.0])
+
+
+@pytest.mark.parametrize("dtype", [np.float16, np.longdouble, np.dtype(">f8"), np.int64])
+def test_actions_of_any_real_dtype_are_taken_as_float64(dtype):
+    env = gym.make("Scara-Track-v0")
+    env.reset(seed=0)
+    a = np.array([0.5, -0.25, 0.0, 1.0]).astype(dtype) if dtype is not np.int64 else np.array([1, 0, 0, -1])
+    ref = gym.make("Scara-Track-v0")
+    ref.reset(seed=0)
+    assert np.array_equal(env.step(a)[0], ref.step(np.asarray(a, dtype=np.float64))[0])
+
+
+def test_times_given_as_float32_are_whole_multiples_of_the_physics_step():
+    env = gym.make("Scara-Track-v0", torque_delay=np.float32(0.003), control_dt=np.float32(0.002))
+    assert env.unwrapped.substeps == 2 and env.unwrapped.disturbances.delay_steps == 3
+    with pytest.raises(ValueError, match="control_dt must be a whole multiple of the physics step 0.001 s, got "
+                                         "0.0015"):
+        gym.make("Scara-Track-v0", control_dt=0.0015)

@@ -36,7 +36,6 @@ from scara_gym.tracking import (
     REFERENCE_PARTS,
     Tracking,
     info_of_one,
-    observation_bounds,
     observe,
 )
 from scara_gym.trajectory import Trajectory, load_path, report_trajectory
@@ -160,10 +159,11 @@ class ScaraTrackEnv(gym.Env):
         self.plant = Plant(self.params, self.disturbances, 1)
         self._law = _law(self.inner_controller)
         self._bind_views()
+        self._tau = np.zeros((1, 4))  # the torques applied in the last physics step
         self.camera = _camera(camera, self.model)
         self.action_space = spaces.Box(-1.0, 1.0, shape=(4,), dtype=np.float32)
         self.observation_structure = {name: size for name, size, _ in OBSERVATION_PARTS}
-        self.obs_bounds = observation_bounds(self.params)
+        self.obs_bounds = self.tracking.bounds
         self.observation_space = spaces.Box(*self.obs_bounds, dtype=np.float32)
         self.metadata = dict(self.metadata, render_fps=int(round(1.0 / self.control_dt)))
         self._references = episode.ReferenceCache()
@@ -366,7 +366,6 @@ class ScaraTrackEnv(gym.Env):
     def _bind_views(self) -> None:
         """The plant's (1, 4) state rows read at every step, held once (:data:`_VIEWS`)."""
         self._q_row, self._qd_row = self.plant.qpos, self.plant.qvel
-        self._tau = np.zeros((1, 4)) if not hasattr(self, "_tau") else self._tau
 
 
 _VIEWS = ("_q_row", "_qd_row")

@@ -184,7 +184,7 @@ class Tracking:
     def constants(self) -> np.ndarray:
         """The task's numbers as the kernel reads them, laid out as :data:`_CONSTANTS` (read-only)."""
         p = self.params
-        low, high = observation_bounds(p)
+        low, high = self.bounds
         c = np.array([p.a1, p.a2, p.d0, self.w_position, self.w_orientation, self.w_effort,
                       1.0 / self.position_scale, 1.0 / self.orientation_scale, self.max_position_error,
                       self.max_orientation_error, *p.velocity_limits, *low.tolist(), *high.tolist()])

@@ -35,6 +35,7 @@ def warm() -> float:
     start = time.perf_counter()
     zero = np.zeros(4, dtype=np.float32)
     _steps(gym.make("Scara-Track-v0"), zero)
+    _steps(gym.make("Scara-Track-v0"), zero.astype(np.float64))  # the compiled step's second action type
     _steps(gym.make("Scara-Track-v0", position_noise=1e-3, velocity_noise=1e-3, torque_delay=0.002,
                     torque_noise=0.01, param_randomization=0.1, force_pulse=(0.0, 0.01, (1.0, 0.0, 0.0)),
                     pick_place="random", trajectory="random"), zero)

@@ -15,7 +15,7 @@ from scara_gym.compiled import jit
 
 
 @jit
-def _clip_rows(action: np.ndarray, effort: np.ndarray, out: np.ndarray, counts: np.ndarray) -> bool:
+def clip_rows(action: np.ndarray, effort: np.ndarray, out: np.ndarray, counts: np.ndarray) -> bool:
     """``action`` (N, 4) clipped to [−1, 1] into ``out[0]`` and τ = a·τ_max into ``out[1]``; per arm in ``counts``
     the components outside and whether one is at ±1; False (and nothing meaningful written) if an entry is not
     finite."""
@@ -36,7 +36,7 @@ def _clip_rows(action: np.ndarray, effort: np.ndarray, out: np.ndarray, counts: 
 
 
 @jit
-def _saturate_rows(u: np.ndarray, residual: np.ndarray, effort: np.ndarray, running: np.ndarray, tau: np.ndarray,
+def saturate_rows(u: np.ndarray, residual: np.ndarray, effort: np.ndarray, running: np.ndarray, tau: np.ndarray,
                    applied: np.ndarray, saturated: np.ndarray, failed: np.ndarray, nonfinite: int) -> bool:
     """τ = clip(u + residual, ±effort) into ``tau`` and ``applied`` for the ``running`` arms; an arm whose τ is not
     finite gets τ = 0, stops running and fails with code ``nonfinite``; an arm at a limit counts one more
@@ -85,26 +85,32 @@ def clip(action: object, n: int, effort: np.ndarray, single: bool = False) -> tu
             raise ValueError(f"action must have shape {shape}, got {rows.shape}")
         rows = rows.reshape(n, 4)
     out, counts = np.empty((2, n, 4)), np.empty((n, 2), dtype=np.int64)
-    if not _clip_rows(rows, effort, out, counts):
+    if not clip_rows(rows, effort, out, counts):
         raise ValueError(f"action must be finite, got {np.asarray(action).tolist()}")
     return out[0], out[1], counts[:, 0], counts[:, 1] != 0
+
+
+def torques(u: object, n: int) -> np.ndarray:
+    """An inner controller's torques ``u`` for n arms as an (n, 4) float64 array ((4,) also for one arm);
+    ``ValueError`` if they are not n × 4 real numbers."""
+    if type(u) is np.ndarray and u.shape == (n, 4) and u.dtype == np.float64:
+        return u
+    try:
+        arr = np.asarray(u, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ValueError(f"inner controller must return real torques of shape {(n, 4)}, got {u!r}") from None
+    if arr.shape != (n, 4) and not (n == 1 and arr.shape == (4,)):
+        want = "(4,)" if n == 1 else f"({n}, 4)"
+        raise ValueError(f"inner controller must return torques of shape {want}, got {arr.shape}")
+    return arr.reshape(n, 4)
 
 
 def inner_torque(u: object, residual: np.ndarray, effort: np.ndarray, running: np.ndarray, applied: np.ndarray,
                  saturated: np.ndarray, failed: np.ndarray, nonfinite: int) -> tuple[np.ndarray, bool]:
     """(τ = clip(u + residual, ±τ_max) (n, 4), is every arm still running?) for the inner controller's torques
-    ``u`` of the ``running`` arms of n ((n, 4); (4,) also for one arm), τ also into their rows of ``applied``. An
-    arm whose τ is not finite gets τ = 0, stops running and fails with code ``nonfinite``; an arm at a limit counts
-    one more step in ``saturated``. ``ValueError`` if ``u`` is not n × 4 real numbers."""
+    ``u`` of the ``running`` arms of n (:func:`torques`), τ also into their rows of ``applied``. An arm whose τ is
+    not finite gets τ = 0, stops running and fails with code ``nonfinite``; an arm at a limit counts one more step
+    in ``saturated``."""
     n = len(running)
-    if not (type(u) is np.ndarray and u.shape == (n, 4) and u.dtype == np.float64):
-        try:
-            arr = np.asarray(u, dtype=np.float64)
-        except (TypeError, ValueError):
-            raise ValueError(f"inner controller must return real torques of shape {(n, 4)}, got {u!r}") from None
-        if arr.shape != (n, 4) and not (n == 1 and arr.shape == (4,)):
-            want = "(4,)" if n == 1 else f"({n}, 4)"
-            raise ValueError(f"inner controller must return torques of shape {want}, got {arr.shape}")
-        u = arr.reshape(n, 4)
     tau = np.empty((n, 4))
-    return tau, _saturate_rows(u, residual, effort, running, tau, applied, saturated, failed, nonfinite)
+    return tau, saturate_rows(torques(u, n), residual, effort, running, tau, applied, saturated, failed, nonfinite)

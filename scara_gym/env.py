@@ -26,17 +26,23 @@ import numpy as np
 from gymnasium import spaces
 
 from scara_gym import actuation, disturbances, episode, mjcf
+from scara_gym.actuation import clip_rows
+from scara_gym.compiled import jit
+from scara_gym.native_step import mj_step
 from scara_gym.params import ScaraParams
 from scara_gym.plant import Plant
 from scara_gym.task import InnerController, Task
 from scara_gym.tracking import (
     INFO_KEYS,
     OBSERVATION_PARTS,
+    OBSERVATION_SIZE,
     OBSERVATION_SLICES,
+    RECORD_WIDTH,
     REFERENCE_PARTS,
     Tracking,
     info_of_one,
     observe,
+    observe_rows,
 )
 from scara_gym.trajectory import Trajectory, load_path, report_trajectory
 from scara_gym.validation import positive
@@ -158,6 +164,11 @@ class ScaraTrackEnv(gym.Env):
         self.width, self.height = _image_size(width, "width"), _image_size(height, "height")
         self.plant = Plant(self.params, self.disturbances, 1)
         self._law = _law(self.inner_controller)
+        #: one compiled call a step (:meth:`_step_native`): no inner controller, measurement noise or per-step
+        #: disturbance
+        self._native = self.inner_controller is None and not self._noisy and not self.plant.per_step
+        self._clipped, self._counts = np.empty((2, 1, 4)), np.empty((1, 2), dtype=np.int64)
+        self._warned = np.zeros(1, dtype=bool)
         self._bind_views()
         self._tau = np.zeros((1, 4))  # the torques applied in the last physics step
         self.camera = _camera(camera, self.model)
@@ -251,6 +262,8 @@ class ScaraTrackEnv(gym.Env):
         if self._k >= self._n_steps:
             raise RuntimeError("call reset() before step()" if self.task is None else
                                "the episode is over (truncated/terminated): call reset()")
+        if self._native and type(action) is np.ndarray and action.shape == (4,) and action.dtype in _NATIVE_FLOATS:
+            return self._step_native(action)
         a, tau, outside, at_limit = actuation.clip(action, 1, self._effort, single=True)
         clipped = int(outside[0])
         self._clip_count += clipped
@@ -268,6 +281,36 @@ class ScaraTrackEnv(gym.Env):
             self.render()
         reward = info["reward_position"] + info["reward_orientation"] + info["reward_effort"]
         return obs, reward, terminated, truncated, info
+
+    def _step_native(self, action: np.ndarray):
+        """:meth:`step` without an inner controller or per-step disturbances, in one compiled call
+        (:func:`_open_step`): the same bits as the general path."""
+        ep, k, native = self.episode, self._k + 1, self.plant.native
+        assert ep is not None and native is not None, "step() after reset(), on the one-arm plant"
+        buf, code, obs = np.empty((1, RECORD_WIDTH)), np.empty(1, dtype=np.int64), np.empty((1, OBSERVATION_SIZE),
+                                                                                            dtype=np.float32)
+        self._failed[0] = 0
+        if not _open_step(action.reshape(1, 4), self._effort, self._clipped, self._counts, self.substeps,
+                          *native, self.plant.ctrl, self.plant._warning_counts, self.plant._baseline,
+                          self._warned, self._q_row, self._qd_row, ep.reference[k:k + 1], self._failed, self._tau,
+                          _TRUE, self.tracking.constants, buf, code, obs):
+            actuation.clip(action, 1, self._effort, single=True)  # raises the ValueError naming the entry
+        self._k = k
+        clipped = int(self._counts[0, 0])
+        self._clip_count += clipped
+        info = info_of_one(buf[0], int(code[0]), ep.start_time + k * self.control_dt,
+                           (clipped, self._clip_count, self.substeps if self._counts[0, 1] else 0),
+                           (ep.payload_mass, ep.friction_scale, bool(self.plant.carrying[0])))
+        if self._trace is not None and k % self._trace_every == 0:
+            self._trace.append(info["x"][:3])
+        terminated = info["termination"] != ""
+        truncated = not terminated and k >= self._n_steps
+        if terminated:
+            self._n_steps = k  # no step after a termination
+        if self.render_mode == "human":
+            self.render()
+        reward = info["reward_position"] + info["reward_orientation"] + info["reward_effort"]
+        return obs[0], reward, terminated, truncated, info
 
     # ---- simulation ----
     @property
@@ -304,7 +347,8 @@ class ScaraTrackEnv(gym.Env):
         out = observe(self.tracking, self._q_row, self._qd_row, ep.reference[k:k + 1], a, self._failed, self._tau,
                       warned, _TRUE, noise, self._stds, _TRUE, self._measured)
         obs = out.obs[0]
-        info = info_of_one(out, ep.start_time + k * self.control_dt, (clipped, self._clip_count, saturated),
+        info = info_of_one(out.buffer[0], int(out.code[0]), ep.start_time + k * self.control_dt,
+                           (clipped, self._clip_count, saturated),
                            (ep.payload_mass, ep.friction_scale, bool(self.plant.carrying[0])))
         if self._trace is not None and k % self._trace_every == 0:
             self._trace.append(info["x"][:3])
@@ -371,6 +415,31 @@ class ScaraTrackEnv(gym.Env):
 _VIEWS = ("_q_row", "_qd_row")
 _ARM = np.zeros(1, dtype=np.int64)  # the single env's arm index in its plant (N = 1)
 _TRUE = np.ones(1, dtype=bool)  # its one arm stepped, and draws its measurement
+_NATIVE_FLOATS = (np.dtype(np.float64), np.dtype(np.float32))  # actions the compiled step takes as they are
+
+
+@jit
+def _open_step(action, effort, clipped, counts, nstep, function, model, data, ctrl, warnings, baseline, warned,
+               q, qd, ref, failed, tau, one, constants, buf, code, obs) -> bool:
+    """One arm's step in one call: ``action`` (1, 4) checked and clipped (:func:`actuation.clip_rows`; False and
+    nothing stepped if an entry is not finite), τ = a·τ_max held for ``nstep`` physics steps (``function``,
+    ``model``, ``data``: :attr:`Plant.native`), MuJoCo's divergence ``warnings`` counted against ``baseline``, the
+    observation (:func:`tracking.observe_rows` without noise)."""
+    if not clip_rows(action, effort, clipped, counts):
+        return False
+    for j in range(4):
+        ctrl[0, j] = clipped[1, 0, j]
+        tau[0, j] = clipped[1, 0, j]
+    for _ in range(nstep):
+        mj_step(function, model, data)
+    total = 0
+    for w in range(warnings.shape[0]):
+        total += warnings[w]
+    warned[0] = total != baseline[0]
+    none = np.zeros((0, 8))  # no noise and no memory (tracking's NO_ROWS would be a read-only global here)
+    observe_rows(q, qd, ref, clipped[0], failed, tau, warned, one, none, np.zeros(2), one, none, constants, buf, code,
+                 obs)
+    return True
 
 
 def substeps(control_dt: float) -> int:

@@ -21,8 +21,11 @@ import mujoco.batch
 import numpy as np
 
 from scara_gym import actuation, disturbances, mjcf
+from scara_gym.actuation import saturate_rows
+from scara_gym.compiled import jit
 from scara_gym.episode import Episode
 from scara_gym.mjcf import PHYSICS_DT
+from scara_gym.native_step import MJ_STEP, mj_step
 from scara_gym.params import ScaraParams
 from scara_gym.tracking import NONFINITE_TORQUE
 
@@ -33,7 +36,7 @@ _DIVERGENCE = slice(int(DIVERGENCE_WARNINGS[0]), int(DIVERGENCE_WARNINGS[-1]) + 
 assert list(range(64))[_DIVERGENCE] == [int(w) for w in DIVERGENCE_WARNINGS]  # one contiguous run of MjData.warning
 #: The live views of the MuJoCo state, bound again after unpickling.
 _VIEWS = ("data", "batch", "qpos", "qvel", "ctrl", "time", "body_mass", "body_inertia", "damping", "armature", "xfrc",
-          "_warning_counts", "_scratch")
+          "_warning_counts", "_scratch", "native")
 
 Law = Callable[[np.ndarray, np.ndarray, np.ndarray], object]  #: τ(t (N,), q (N, 4), q̇ (N, 4))
 
@@ -44,6 +47,7 @@ class Plant:
     # MuJoCo's objects (untyped bindings), bound by _bind: None at N = 1
     batch: Any  #: mujoco.batch.Batch
     time: Any  #: the arms' times (N,)
+    native: tuple[int, int, int] | None
 
     def __init__(self, params: ScaraParams, d: disturbances.Disturbances, n: int, nthread: int = 1) -> None:
         self.params, self.disturbances, self.n, self.nthread = params, d, int(n), int(nthread)
@@ -76,8 +80,10 @@ class Plant:
             self.damping, self.armature = m.dof_damping[None], m.dof_armature[None]
             self.xfrc = self.data.xfrc_applied[None]
             self._warning_counts = self.data.warning.number[_DIVERGENCE]
+            #: (mj_step, model, data) addresses for compiled steps (:mod:`scara_gym.native_step`); None at N > 1
+            self.native = (MJ_STEP, m._address, self.data._address)
             return
-        self.data, self._scratch, self._warning_counts = None, None, None
+        self.data, self._scratch, self._warning_counts, self.native = None, None, None, None
         self.batch = b = mujoco.batch.Batch(m, self.n, nthread=self.nthread)
         self.qpos, self.qvel, self.ctrl, self.time = b.bind("qpos"), b.bind("qvel"), b.bind("ctrl"), b.bind("time")
         self.body_mass, self.body_inertia, self.damping = b.expand("body_mass"), b.expand("body_inertia"), \
@@ -166,6 +172,14 @@ class Plant:
         at which each arm's torque hit its limit (N,)."""
         saturated = np.zeros(self.n, dtype=np.int64)
         running = self._all_arms.copy() if arms is None else arms.copy()
+        if self.native is not None and not self.per_step:  # one arm: τ and its step in one compiled call
+            tau, native = np.empty((1, 4)), self.native
+            for sub in range(nstep):
+                u = law(t0 if sub == 0 else t0 + sub * PHYSICS_DT, self.qpos.copy(), self.qvel.copy())
+                if not _step_one(actuation.torques(u, 1), residual, self._effort, running, tau, applied, saturated,
+                                 failed, NONFINITE_TORQUE, *native, self.ctrl):
+                    break
+            return saturated
         every = arms is None
         for sub in range(nstep):
             u = law(t0 if sub == 0 else t0 + sub * PHYSICS_DT, self.qpos.copy(), self.qvel.copy())
@@ -268,6 +282,20 @@ class Plant:
 
 
 _TRUE, _FALSE = np.ones(1, dtype=bool), np.zeros(1, dtype=bool)
+
+
+@jit
+def _step_one(u, residual, effort, running, tau, applied, saturated, failed, nonfinite, function, model, data,
+              ctrl) -> bool:
+    """One physics step of one arm (N = 1) under τ = clip(u + residual) (:func:`actuation.saturate_rows`), unless
+    its τ is not finite: then it stops (False). ``function``, ``model``, ``data``: :attr:`Plant.native`."""
+    saturate_rows(u, residual, effort, running, tau, applied, saturated, failed, nonfinite)
+    if not running[0]:
+        return False
+    for j in range(4):
+        ctrl[0, j] = tau[0, j]
+    mj_step(function, model, data)
+    return True
 
 
 def _per_arm_field(batch: mujoco.batch.Batch, name: str, kwarg: str) -> np.ndarray:

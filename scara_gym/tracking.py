@@ -213,6 +213,7 @@ RECORD_SLICES: Mapping[str, slice] = _slices([(n, size) for n, size, _ in OBSERV
                                                 ("tau", 4)])
 RECORD_SIZE = RECORD_SLICES["tau"].stop
 SCALARS_AT = RECORD_SIZE  #: the step buffer's scalars (:data:`POSITION_ERROR` …) follow the record
+RECORD_WIDTH = RECORD_SIZE + _SCALARS  #: a step buffer's row: the record and the scalars
 _Q, _QD, _X, _REF, _ERR = (RECORD_SLICES[n].start for n in ("q", "qd", "x", "x_ref", "error"))
 _Q_TRUE, _QD_TRUE, _X_TRUE, _ERR_TRUE, _TAU = (RECORD_SLICES[n].start for n in
                                                ("q_true", "qd_true", "x_true", "error_true", "tau"))
@@ -285,8 +286,10 @@ def _observe_arm(i, q_true, qd_true, ref, action, failed, tau, warned, stepped, 
 
 
 @jit
-def _observe(q_true, qd_true, ref, action, failed, tau, warned, stepped, noise, stds, draw, memory, c, buf, code,
-             obs):
+def observe_rows(q_true, qd_true, ref, action, failed, tau, warned, stepped, noise, stds, draw, memory, c, buf,
+                 code, obs):
+    """:func:`observe`'s kernel, its arrays given (``noise`` and ``action`` of no rows: none), its output into
+    ``buf``, ``code`` and ``obs``."""
     for i in range(q_true.shape[0]):
         _observe_arm(i, q_true, qd_true, ref, action, failed, tau, warned, stepped, noise, stds, draw, memory, c,
                      buf, code)
@@ -296,8 +299,8 @@ def _observe(q_true, qd_true, ref, action, failed, tau, warned, stepped, noise, 
             obs[i, j] = min(max(v, np.float32(c[OBS_LOW + j])), np.float32(c[OBS_HIGH + j])) if ended else v
 
 
-_NONE = np.zeros((0, 8))  # "no action" / "no measurement noise" (a row count of 0)
-_NO_NOISE = np.zeros(2)
+NO_ROWS = np.zeros((0, 8))  #: "no action" / "no measurement noise" (a row count of 0)
+NO_STDS = np.zeros(2)  #: (σ_q, σ_q̇) of no measurement noise
 
 
 @dataclass
@@ -314,7 +317,7 @@ class Observed:
 
 def observe(task: Tracking, q_true: np.ndarray, qd_true: np.ndarray, reference: np.ndarray,
             action: np.ndarray | None, failed: np.ndarray, tau: np.ndarray, warned: np.ndarray,
-            stepped: np.ndarray, noise: np.ndarray | None = None, stds: np.ndarray = _NO_NOISE,
+            stepped: np.ndarray, noise: np.ndarray | None = None, stds: np.ndarray = NO_STDS,
             draw: np.ndarray | None = None, memory: np.ndarray | None = None) -> Observed:
     """Reward terms and termination of N arms at their true states (N, 4), the pose and error of their measured
     (q, q̇) against their reference rows (N, 25), after ``action`` (N, 4) clipped to [−1, 1] (None at reset: no
@@ -327,13 +330,13 @@ def observe(task: Tracking, q_true: np.ndarray, qd_true: np.ndarray, reference: 
     ``memory`` (N, 8); the others report what ``memory`` holds. The one definition of the task's observation,
     reward and termination."""
     n = len(q_true)
-    buf = np.empty((n, RECORD_SIZE + _SCALARS))
+    buf = np.empty((n, RECORD_WIDTH))
     out = Observed(buf, buf[:, SCALARS_AT:], np.empty(n, dtype=np.int64), np.empty((n, OBSERVATION_SIZE),
                                                                                    dtype=np.float32))
     if noise is None:
-        noise, draw, memory = _NONE, stepped, _NONE
-    _observe(q_true, qd_true, reference, _NONE if action is None else action, failed, tau, warned, stepped, noise,
-             stds, draw, memory, task.constants, buf, out.code, out.obs)
+        noise, draw, memory = NO_ROWS, stepped, NO_ROWS
+    observe_rows(q_true, qd_true, reference, NO_ROWS if action is None else action, failed, tau, warned, stepped,
+                 noise, stds, draw, memory, task.constants, buf, out.code, out.obs)
     return out
 
 
@@ -362,11 +365,10 @@ _INFO_Q, _INFO_QD, _INFO_Q_TRUE, _INFO_QD_TRUE, _INFO_X, _INFO_X_REF, _INFO_ERRO
     INFO_SLICES[k] for k in ("q", "qd", "q_true", "qd_true", "x", "x_ref", "error", "tau"))
 
 
-def info_of_one(out: Observed, t: float, counts: tuple, episode: tuple) -> dict[str, Any]:
-    """``info`` of a single arm (row 0): (4,)/(25,) arrays and Python scalars (what Gymnasium's and SB3's checkers
-    ask of a single env)."""
-    buf, code = out.buffer[0], int(out.code[0])
-    pos, ori, r_pos, r_ori, r_eff = out.scalars[0].tolist()
+def info_of_one(buf: np.ndarray, code: int, t: float, counts: tuple, episode: tuple) -> dict[str, Any]:
+    """``info`` of a single arm from its step buffer's row ``buf`` (:data:`RECORD_WIDTH`,) and termination
+    ``code``: (4,)/(25,) arrays and Python scalars (what Gymnasium's and SB3's checkers ask of a single env)."""
+    pos, ori, r_pos, r_ori, r_eff = buf[SCALARS_AT:].tolist()
     return {
         "t": t, "q": buf[_INFO_Q], "qd": buf[_INFO_QD], "q_true": buf[_INFO_Q_TRUE], "qd_true": buf[_INFO_QD_TRUE],
         "x": buf[_INFO_X], "x_ref": buf[_INFO_X_REF], "error": buf[_INFO_ERROR], "tau": buf[_INFO_TAU],

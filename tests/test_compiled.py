@@ -89,3 +89,35 @@ def test_an_edit_to_any_kernel_source_retires_every_cached_kernel_of_the_package
     compiled.refresh(tmp_path)
     assert not kernel.exists() and other.exists()
     assert (cache / "scara-kernels.digest").read_text() == compiled.sources_digest(tmp_path)
+
+
+def test_mj_step_from_a_kernel_is_the_bindings_mj_step():
+    """A kernel stepping through mj_step's C address gives the state the Python binding's mj_step gives, to the
+    bit (the same C function, the same model and data), with a warning counter reached the same way."""
+    import mujoco
+    from numba import njit
+
+    from scara_gym import mjcf
+    from scara_gym.native_step import MJ_STEP, mj_step
+
+    @njit
+    def steps(function, model, data, n):
+        for _ in range(n):
+            mj_step(function, model, data)
+
+    model = mjcf.load_model(ScaraParams())
+    ours, theirs = mujoco.MjData(model), mujoco.MjData(model)
+    for d in (ours, theirs):
+        d.ctrl[:] = (40.0, -20.0, 150.0, 3.0)
+    mujoco.mj_step(model, theirs, 700)
+    steps(MJ_STEP, model._address, ours._address, 700)
+    assert ours.time == theirs.time == pytest.approx(0.7)
+    np.testing.assert_array_equal(ours.qpos, theirs.qpos)
+    np.testing.assert_array_equal(ours.qvel, theirs.qvel)
+    assert not np.array_equal(ours.qpos, model.qpos0)  # it moved
+    for d in (ours, theirs):
+        d.qvel[0] = np.nan  # MuJoCo resets the state and counts a warning
+    mujoco.mj_step(model, theirs)
+    steps(MJ_STEP, model._address, ours._address, 1)
+    bad = int(mujoco.mjtWarning.mjWARN_BADQVEL)
+    assert ours.warning[bad].number == theirs.warning[bad].number == 1

@@ -581,3 +581,27 @@ def test_times_given_as_float32_are_whole_multiples_of_the_physics_step():
     with pytest.raises(ValueError, match="control_dt must be a whole multiple of the physics step 0.001 s, got "
                                          "0.0015"):
         gym.make("Scara-Track-v0", control_dt=0.0015)
+
+
+def test_compiled_step_equals_the_general_step_to_the_bit():
+    """The one-call step (no inner controller, no noise) and the general path give the same bits, and a
+    non-finite action raises before anything is simulated."""
+    fast, slow = gym.make("Scara-Track-v0"), gym.make("Scara-Track-v0")
+    assert fast.unwrapped._native
+    slow.unwrapped._native = False
+    rng = np.random.default_rng(5)
+    for env in (fast, slow):
+        env.reset(seed=3)
+    for k in range(300):
+        a = rng.uniform(-1.5, 1.5, 4)
+        a = a.astype(np.float32) if k % 2 else a
+        out_fast, out_slow = fast.step(a), slow.step(a)
+        np.testing.assert_array_equal(out_fast[0], out_slow[0])
+        assert out_fast[1:4] == out_slow[1:4]
+        assert out_fast[4].keys() == out_slow[4].keys()
+        for key, value in out_fast[4].items():
+            np.testing.assert_array_equal(value, out_slow[4][key], err_msg=key)
+    time_before = fast.unwrapped.data.time
+    with pytest.raises(ValueError, match="finite"):
+        fast.step(np.array([0.0, np.nan, 0.0, 0.0]))
+    assert fast.unwrapped.data.time == time_before

@@ -437,8 +437,8 @@ def _open_step(action, effort, clipped, counts, nstep, function, model, data, ct
         total += warnings[w]
     warned[0] = total != baseline[0]
     none = np.zeros((0, 8))  # no noise and no memory (tracking's NO_ROWS would be a read-only global here)
-    observe_rows(q, qd, ref, clipped[0], failed, tau, warned, one, none, np.zeros(2), one, none, constants, buf, code,
-                 obs)
+    observe_rows(q, qd, ref, clipped[0], failed, tau, warned, one, none, np.zeros(2), one, none, none, constants, buf,
+                 code, obs)
     return True
 
 

@@ -243,8 +243,8 @@ def _true_state(state: np.ndarray, row: np.ndarray, at: int) -> bool:
 
 
 @jit
-def _observe_arm(i, q_true, qd_true, ref, action, failed, tau, warned, stepped, noise, stds, draw, memory, c, buf,
-                 code):
+def _observe_arm(i, q_true, qd_true, ref, action, failed, tau, warned, stepped, noise, stds, draw, memory, seen, c,
+                 buf, code):
     row = buf[i]
     finite = _true_state(q_true[i], row, _Q_TRUE) & _true_state(qd_true[i], row, _QD_TRUE)
     fail = failed[i]
@@ -272,27 +272,31 @@ def _observe_arm(i, q_true, qd_true, ref, action, failed, tau, warned, stepped, 
         speeding = speeding or abs(row[_QD_TRUE + j]) > c[VELOCITY_LIMITS + j]
     code[i] = fail if fail != 0 else POSITION_BOUND if pos > c[MAX_POSITION] else \
         ORIENTATION_BOUND if ori > c[MAX_ORIENTATION] else SPEEDING if speeding else 0
-    if noise.shape[0] == 0:  # measured = true
+    if noise.shape[0] == 0 and seen.shape[0] == 0:  # measured = true
         for j in range(4):
             row[_Q + j], row[_QD + j] = row[_Q_TRUE + j], row[_QD_TRUE + j]
             row[_X + j], row[_ERR + j] = row[_X_TRUE + j], row[_ERR_TRUE + j]
         return
     for j in range(4):
+        q, qd = (seen[i, j], seen[i, 4 + j]) if seen.shape[0] else (row[_Q_TRUE + j], row[_QD_TRUE + j])
+        if noise.shape[0] == 0:
+            row[_Q + j], row[_QD + j] = q, qd
+            continue
         if draw[i]:
-            memory[i, j] = row[_Q_TRUE + j] + stds[0] * noise[i, j]
-            memory[i, 4 + j] = row[_QD_TRUE + j] + stds[1] * noise[i, 4 + j]
+            memory[i, j] = q + stds[0] * noise[i, j]
+            memory[i, 4 + j] = qd + stds[1] * noise[i, 4 + j]
         row[_Q + j], row[_QD + j] = memory[i, j], memory[i, 4 + j]
     _pose_error(row[_Q:_Q + 4], ref[i], c, row, _X, _ERR)
 
 
 @jit
-def observe_rows(q_true, qd_true, ref, action, failed, tau, warned, stepped, noise, stds, draw, memory, c, buf,
-                 code, obs):
+def observe_rows(q_true, qd_true, ref, action, failed, tau, warned, stepped, noise, stds, draw, memory, seen, c,
+                 buf, code, obs):
     """:func:`observe`'s kernel, its arrays given (``noise`` and ``action`` of no rows: none), its output into
     ``buf``, ``code`` and ``obs``."""
     for i in range(q_true.shape[0]):
-        _observe_arm(i, q_true, qd_true, ref, action, failed, tau, warned, stepped, noise, stds, draw, memory, c,
-                     buf, code)
+        _observe_arm(i, q_true, qd_true, ref, action, failed, tau, warned, stepped, noise, stds, draw, memory, seen,
+                     c, buf, code)
         ended = code[i] != 0  # the last observation of a diverged arm stays inside the box
         for j in range(obs.shape[1]):
             v = np.float32(buf[i, j])
@@ -318,16 +322,18 @@ class Observed:
 def observe(task: Tracking, q_true: np.ndarray, qd_true: np.ndarray, reference: np.ndarray,
             action: np.ndarray | None, failed: np.ndarray, tau: np.ndarray, warned: np.ndarray,
             stepped: np.ndarray, noise: np.ndarray | None = None, stds: np.ndarray = NO_STDS,
-            draw: np.ndarray | None = None, memory: np.ndarray | None = None) -> Observed:
+            draw: np.ndarray | None = None, memory: np.ndarray | None = None,
+            seen: np.ndarray | None = None) -> Observed:
     """Reward terms and termination of N arms at their true states (N, 4), the pose and error of their measured
     (q, q̇) against their reference rows (N, 25), after ``action`` (N, 4) clipped to [−1, 1] (None at reset: no
     effort term), with the torques ``tau`` (N, 4) applied. ``failed`` (N,) holds the codes of failures the
     simulation found itself (0: none); an arm that ``stepped`` with MuJoCo ``warned`` or a non-finite state fails
     with code 1 (its non-finite entries are reported as 0).
 
-    Measurement: without ``noise`` the measured state is the true one. With it, the arms that ``draw`` (N,) measure
-    the true state plus ``stds`` (σ_q, σ_q̇) times their standard normal draws ``noise`` (N, 8) and keep it in
-    ``memory`` (N, 8); the others report what ``memory`` holds. The one definition of the task's observation,
+    Measurement: what the sensors give is ``seen`` (N, 8: q, q̇ as the drive's encoders measure them), or the true
+    state if None. Without ``noise`` it is the measured state. With it, the arms that ``draw`` (N,) measure it plus
+    ``stds`` (σ_q, σ_q̇) times their standard normal draws ``noise`` (N, 8) and keep that in ``memory`` (N, 8); the
+    others report what ``memory`` holds. The one definition of the task's observation,
     reward and termination."""
     n = len(q_true)
     buf = np.empty((n, RECORD_WIDTH))
@@ -336,7 +342,8 @@ def observe(task: Tracking, q_true: np.ndarray, qd_true: np.ndarray, reference: 
     if noise is None:
         noise, draw, memory = NO_ROWS, stepped, NO_ROWS
     observe_rows(q_true, qd_true, reference, NO_ROWS if action is None else action, failed, tau, warned, stepped,
-                 noise, stds, draw, memory, task.constants, buf, out.code, out.obs)
+                 noise, stds, draw, memory, NO_ROWS if seen is None else seen, task.constants, buf, out.code,
+                 out.obs)
     return out
 
 

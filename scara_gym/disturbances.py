@@ -78,14 +78,14 @@ class Disturbances:
     pick_place: tuple[int, int] | str | None = None  #: point indices, "random", or None (the payload always on)
 
     @property
-    def drive(self) -> bool:
+    def torque_channel(self) -> bool:
         """Is there anything between the commanded and the applied torque (delay or noise)?"""
         return self.delay_steps > 0 or self.torque_noise > 0.0
 
     @property
     def per_physics_step(self) -> bool:
         """Must the env act at every physics step (not only once per control period)?"""
-        return self.drive or self.force_pulse is not None or self.pick_place is not None
+        return self.torque_channel or self.force_pulse is not None or self.pick_place is not None
 
 
 # ---- validation ----
@@ -218,10 +218,10 @@ def active(start, stop, n):
     return (start <= n) & (n < stop)
 
 
-# ---- the drive: commanded → applied torque ----
+# ---- the torque channel: commanded → applied torque ----
 
-class Drive:
-    """The actuators of N arms between the commanded and the applied torque: a FIFO of ``delay`` physics steps,
+class TorqueChannel:
+    """The torque channel of N arms between the commanded and the applied torque: a FIFO of ``delay`` physics steps,
     then Gaussian noise of std ``noise_std`` (4,) [N m, N m, N, N m], clipped to ±``effort``.
 
     Each arm counts the physics steps it has driven since its reset; its noise stream is read in blocks of
@@ -249,7 +249,7 @@ class Drive:
             self._rngs[i] = None if seed is None else np.random.Generator(np.random.PCG64(seed))
 
     def __call__(self, command: np.ndarray, ids: np.ndarray | None = None) -> np.ndarray:
-        """The torques (N, 4) applied in this physics step: arms ``ids`` (None: all) through the drive, the others
+        """The torques (N, 4) applied in this physics step: arms ``ids`` (None: all) through the channel, the others
         ``command`` (N, 4)."""
         if ids is None and self._together is not None:
             return self._all(command, self._together)

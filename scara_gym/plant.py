@@ -53,8 +53,8 @@ class Plant:
         self.params, self.disturbances, self.n, self.nthread = params, d, int(n), int(nthread)
         self.model = mjcf.load_model(params)
         self.wrist = self.model.body("wrist").id
-        self.drive = disturbances.Drive(n, d.delay_steps, disturbances.noise_std(d, params), params.effort) \
-            if d.drive else None
+        self.channel = disturbances.TorqueChannel(n, d.delay_steps, disturbances.noise_std(d, params),
+                                                  params.effort) if d.torque_channel else None
         self.per_step = d.per_physics_step  #: must the plant act at every physics step (a plain bool)?
         #: each arm's physics step (path time / 1 ms), counted where a per-step disturbance reads it (``per_step``)
         self.step_index = np.zeros(n, dtype=np.int64)
@@ -117,8 +117,8 @@ class Plant:
             self.payload[i] = ep.payload_mass
             self._write_robot(i, ep)
         self._set_const(ids)
-        if self.drive is not None:
-            self.drive.reset(ids, [ep.noise_seed for ep in episodes])
+        if self.channel is not None:
+            self.channel.reset(ids, [ep.noise_seed for ep in episodes])
         if self.batch is None:
             ep = episodes[0]
             mujoco.mj_resetData(self.model, self.data)
@@ -199,8 +199,8 @@ class Plant:
         applied (N, 4)."""
         d = self.disturbances
         ids = None if arms is None else np.flatnonzero(arms)
-        if self.drive is not None:
-            tau = self.drive(tau, None if ids is None or len(ids) == self.n else ids)
+        if self.channel is not None:
+            tau = self.channel(tau, None if ids is None or len(ids) == self.n else ids)
         every = slice(None) if ids is None else ids
         if d.force_pulse is not None:
             on = disturbances.active(d.force_pulse.start, d.force_pulse.stop, self.step_index[every])

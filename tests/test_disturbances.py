@@ -110,7 +110,7 @@ def test_defaults_off_leave_every_number_as_before_the_disturbances(case, kind, 
 
 def test_defaults_draw_nothing_and_carry_always():
     env = ScaraTrackEnv()
-    assert not env.disturbances.per_physics_step and env.plant.drive is None
+    assert not env.disturbances.per_physics_step and env.plant.channel is None
     _, info = env.reset(seed=0)
     assert info["carrying"] is True and env.episode.carry is None and env.episode.robot is None
 
@@ -299,8 +299,8 @@ def test_the_drive_of_arms_apart_equals_each_arm_alone():
     one arm: the vector env's drive after an autoreset or an ended arm."""
     n, rng = 4, np.random.default_rng(3)
     std = 0.05 * EFFORT
-    many = disturbances.Drive(n, 2, std, EFFORT)
-    alone = [disturbances.Drive(1, 2, std, EFFORT) for _ in range(n)]
+    many = disturbances.TorqueChannel(n, 2, std, EFFORT)
+    alone = [disturbances.TorqueChannel(1, 2, std, EFFORT) for _ in range(n)]
     many.reset(np.arange(n), [10, 11, 12, 13])
     for i in range(n):
         alone[i].reset(np.zeros(1, np.int64), [10 + i])

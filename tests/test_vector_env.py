@@ -363,7 +363,7 @@ def test_an_arm_reset_alone_under_disturbances_equals_the_single_env_reset_then(
             s_obs[i], _, _, _, s_info = env.step(_pd_actions(s_obs[i])[0])
             np.testing.assert_array_equal(obs[i], s_obs[i], err_msg=f"arm {i} step {k}")
             np.testing.assert_array_equal(info["tau"][i], s_info["tau"])
-    assert venv.plant.drive._together is None
+    assert venv.plant.channel._together is None
 
 
 def test_a_disturbed_vector_env_goes_on_with_the_same_bits_after_pickle():

@@ -9,17 +9,31 @@ at run time through ``model.body_mass``. The ``tool`` site equals DH frame 4 (z 
 explicit inertial; geoms are visual only (no contacts), so MuJoCo integrates exactly the rigid-body model of
 :mod:`scara_gym.dynamics`. Joint ``armature`` = k_r² I_m and ``damping`` = k_r² F_m; actuators are direct torque
 /force motors whose ``ctrlrange`` is the effort limit.
+
+A :class:`~scara_gym.drive.Drive` (``drive=``; ``None`` or an ideal drive: the model above, bit for bit) changes the
+drives (docs/model.md#drives): friction as ``frictionloss`` on the joint that carries the actuator; an elastic joint
+i (θ1 or θ2) becomes two coincident hinges in link i's body, the motor hinge named as the rigid joint (its range,
+armature, viscous damping, friction and actuator) then the flex hinge ``<name>_flex`` (unlimited, polynomial
+stiffness "K1 0 c", transmission damping); link angle = motor angle + flex angle, so ``nq = nv = 4 + the number of
+elastic joints`` and :func:`drive_layout` gives the addresses. A current-loop lag makes the joint's actuator a first-
+order filter (``dyntype="filterexact"``, ``dynprm[0]`` = τ_i, ``actearly``); the drive-gain error is the actuator's
+``gainprm[0]`` = 1 + ε (``actuator_gainprm[:, 0]``, writable per arm and episode), ``ctrlrange`` stays the effort limit.
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import mujoco
 import numpy as np
 
 from scara_gym.params import JOINT_NAMES, ScaraParams, Vec3
 from scara_gym.trajectory import REPORT_ELBOW
+
+if TYPE_CHECKING:
+    from scara_gym.drive import Drive
 
 PHYSICS_DT = 0.001  #: physics step [s]: the report's sampling period
 
@@ -37,6 +51,14 @@ def physics_steps(seconds: float, name: str, allow_zero: bool = False) -> int:
 TOOL_SITE = "tool"
 PAYLOAD_BODY = "payload"
 HOME_KEY = "home"  #: the keyframe of :func:`home_qpos`
+FLEX_SUFFIX = "_flex"  #: an elastic joint's flex hinge is named ``theta1_flex``, ``theta2_flex``
+#: ``solreffriction`` of a joint with friction: the shortest time constant MuJoCo's refsafe keeps at the 1 ms step
+#: (2 dt), so that a held joint creeps least
+FRICTION_SOLREF = (2 * PHYSICS_DT, 1.0)
+#: ``solimpfriction``: impedance 0.999 (MuJoCo's default 0.9) makes the friction constraint 100× less soft, so the
+#: creep under a held torque below breakaway is 100× slower (docs/model.md#drives); width, midpoint and power as
+#: MuJoCo's defaults
+FRICTION_SOLIMP = (0.999, 0.999, 0.001, 0.5, 2.0)
 
 #: MJCF's integrator names (``<option integrator=...>``).
 INTEGRATORS: dict[str, mujoco.mjtIntegrator] = {
@@ -63,37 +85,88 @@ def home_qpos(params: ScaraParams) -> np.ndarray:
     return q
 
 
-def robot_spec(params: ScaraParams | None = None, integrator: str = "implicitfast") -> mujoco.MjSpec:
-    """The robot alone (no floor, light or camera), with its physics options and ``home`` keyframe."""
+def robot_spec(params: ScaraParams | None = None, integrator: str = "implicitfast",
+               drive: str | Drive | None = None) -> mujoco.MjSpec:
+    """The robot alone (no floor, light or camera), with its physics options, ``drive`` and ``home`` keyframe."""
+    p = params if params is not None else ScaraParams()
     spec = mujoco.MjSpec()
-    _add_robot(spec, params if params is not None else ScaraParams(), integrator)
+    _add_robot(spec, p, integrator, _drive_for(drive, p))
     return spec
 
 
-def scene_spec(params: ScaraParams | None = None, integrator: str = "implicitfast") -> mujoco.MjSpec:
+def scene_spec(params: ScaraParams | None = None, integrator: str = "implicitfast",
+               drive: str | Drive | None = None) -> mujoco.MjSpec:
     """The robot in its scene: skybox, floor, light and two cameras, then the robot's elements in the same spec.
 
     The robot is added like an MJCF ``<include>`` (one namespace), not ``MjSpec.attach``: attach renames every
     element by its prefix, and with an empty one MuJoCo warns at each compile (and writes MUJOCO_LOG.TXT).
     """
     p = params if params is not None else ScaraParams()
+    d = _drive_for(drive, p)  # refused before anything is built
     spec = mujoco.MjSpec()
     _add_scene(spec, p)
-    _add_robot(spec, p, integrator)
+    _add_robot(spec, p, integrator, d)
     return spec
 
 
-def to_xml(params: ScaraParams, integrator: str = "implicitfast") -> str:
+def to_xml(params: ScaraParams, integrator: str = "implicitfast", drive: str | Drive | None = None) -> str:
     """The MJCF text of the robot in its scene (written by MuJoCo from :func:`scene_spec`)."""
-    spec = scene_spec(params, integrator)
+    spec = scene_spec(params, integrator, drive)
     spec.compiler.savecompiled = False  # every number exactly as in the spec (compiled values get 6 digits)
     spec.compiler.savecanonical = False  # fromto and xyaxes as written, not as quaternions
     return spec.to_xml()
 
 
-def load_model(params: ScaraParams | None = None, integrator: str = "implicitfast") -> mujoco.MjModel:
-    """Compile the robot of ``params`` (default :class:`ScaraParams()`) in its scene into a ``mujoco.MjModel``."""
-    return scene_spec(params, integrator).compile()
+def load_model(params: ScaraParams | None = None, integrator: str = "implicitfast",
+               drive: str | Drive | None = None) -> mujoco.MjModel:
+    """Compile the robot of ``params`` (default :class:`ScaraParams()`) with ``drive`` (a preset name, a
+    :class:`~scara_gym.drive.Drive` or ``None``: ideal) in its scene into a ``mujoco.MjModel``."""
+    return scene_spec(params, integrator, drive).compile()
+
+
+def _drive_for(drive: str | Drive | None, params: ScaraParams) -> Drive:
+    """``drive`` resolved and checked against ``params`` (``ValueError`` naming the field)."""
+    from scara_gym import drive as drives  # (drive.py imports this module's PHYSICS_DT)
+
+    d = drives.resolve(drive)
+    drives.check_for(d, params)
+    return d
+
+
+@dataclass(frozen=True)
+class DriveLayout:
+    """Where a model built with a drive keeps each joint: link position q_i = ``qpos[motor_qpos[i]]`` (+
+    ``qpos[flex_qpos[k]]`` for the k-th elastic joint ``elastic[k]``); velocities alike with the dofs. Actuator i
+    drives joint i's motor hinge."""
+
+    motor_qpos: np.ndarray  #: (4,) qpos address of each joint's motor (or only) coordinate
+    motor_dof: np.ndarray  #: (4,) its dof address (qvel, dof_frictionloss, qfrc_applied)
+    elastic: np.ndarray  #: (k,) the elastic joints (0 = θ1, 1 = θ2)
+    flex_qpos: np.ndarray  #: (k,) their flex hinges' qpos addresses
+    flex_dof: np.ndarray  #: (k,) their flex hinges' dof addresses
+
+    def link_qpos(self, qpos: np.ndarray) -> np.ndarray:
+        """Link-side q (N, 4) [rad, m] from MuJoCo's qpos rows (N, nq): motor + flex angle."""
+        q = qpos[:, self.motor_qpos].copy()
+        q[:, self.elastic] += qpos[:, self.flex_qpos]
+        return q
+
+    def link_qvel(self, qvel: np.ndarray) -> np.ndarray:
+        """Link-side q̇ (N, 4) from MuJoCo's qvel rows (N, nv)."""
+        v = qvel[:, self.motor_dof].copy()
+        v[:, self.elastic] += qvel[:, self.flex_dof]
+        return v
+
+
+def drive_layout(model: mujoco.MjModel) -> DriveLayout:
+    """The :class:`DriveLayout` of a model from :func:`load_model` (with or without a drive)."""
+    motor = [model.joint(name).id for name in JOINT_NAMES]
+    elastic = [i for i, name in enumerate(JOINT_NAMES) if mujoco.mj_name2id(
+        model, mujoco.mjtObj.mjOBJ_JOINT, name + FLEX_SUFFIX) >= 0]
+    flex = [model.joint(JOINT_NAMES[i] + FLEX_SUFFIX).id for i in elastic]
+    return DriveLayout(np.array(model.jnt_qposadr[motor]), np.array(model.jnt_dofadr[motor]),
+                       np.array(elastic, dtype=np.int64), np.array(model.jnt_qposadr[flex], dtype=np.int64),
+                       np.array(model.jnt_dofadr[flex], dtype=np.int64))
 
 
 def payload_fields(model: mujoco.MjModel, params: ScaraParams) -> tuple[int, float, tuple[float, float, float]]:
@@ -115,15 +188,17 @@ def body_fields(model: mujoco.MjModel, params: ScaraParams) -> tuple[list[int], 
     return ids, masses, inertias
 
 
-def set_robot(model: mujoco.MjModel, params: ScaraParams, friction: float = 1.0,
+def set_robot(model: mujoco.MjModel, params: ScaraParams, friction: float | np.ndarray = 1.0,
               data: mujoco.MjData | None = None) -> None:
-    """Write every mass, inertia, armature (k_r² I_m) and damping (``friction`` · k_r² F_m) of ``params`` into a
-    compiled ``model``, then ``mj_setConst`` (with ``data`` as scratch space, as :func:`set_payload`)."""
+    """Write every mass, inertia, armature (k_r² I_m) and damping (``friction`` · k_r² F_m; ``friction`` a number
+    or (4,) factors) of ``params`` into a compiled ``model``'s bodies and motor dofs (a flex hinge keeps its own),
+    then ``mj_setConst`` (with ``data`` as scratch space, as :func:`set_payload`)."""
     ids, masses, inertias = body_fields(model, params)
     model.body_mass[ids] = masses
     model.body_inertia[ids] = inertias
-    model.dof_armature[:] = params.armature
-    model.dof_damping[:] = params.viscous * friction
+    dofs = drive_layout(model).motor_dof
+    model.dof_armature[dofs] = params.armature
+    model.dof_damping[dofs] = params.viscous * friction
     mujoco.mj_setConst(model, data if data is not None else mujoco.MjData(model))
 
 
@@ -141,18 +216,25 @@ def set_payload(model: mujoco.MjModel, params: ScaraParams, data: mujoco.MjData 
 
 # ---- the robot part ----
 
-def _add_robot(spec: mujoco.MjSpec, p: ScaraParams, integrator: str) -> None:
+def _add_robot(spec: mujoco.MjSpec, p: ScaraParams, integrator: str, drive: Drive) -> None:
     """The robot's options, classes, materials, bodies, motors and ``home`` keyframe, added to ``spec``."""
     spec.modelname = "scara"
     _set_physics(spec, p, integrator)
     _add_classes(spec)
     for name, rgba in _ROBOT_COLOURS.items():
         spec.add_material(name=name, rgba=rgba)
-    _add_arm(spec, p)
+    _add_arm(spec, p, drive)
     for i, name in enumerate(JOINT_NAMES):
-        spec.add_actuator(name=name, target=name, trntype=mujoco.mjtTrn.mjTRN_JOINT,
-                          ctrlrange=(-p.effort_limits[i], p.effort_limits[i]))
-    spec.add_key(name=HOME_KEY, qpos=home_qpos(p))
+        actuator = spec.add_actuator(name=name, target=name, trntype=mujoco.mjtTrn.mjTRN_JOINT,
+                                     ctrlrange=(-p.effort_limits[i], p.effort_limits[i]))
+        if drive.gain_error[i] != 0.0:
+            actuator.gainprm[0] = 1.0 + drive.gain_error[i]
+        if drive.current_lag[i] > 0.0:
+            actuator.dyntype = mujoco.mjtDyn.mjDYN_FILTEREXACT
+            actuator.dynprm[0] = drive.current_lag[i]
+            actuator.actearly = True  # the force of step k uses the filter state after it: no extra step of delay
+    key = home_qpos(p)
+    spec.add_key(name=HOME_KEY, qpos=np.insert(key, [i + 1 for i in drive.elastic], 0.0))
 
 
 def _set_physics(spec: mujoco.MjSpec, p: ScaraParams, integrator: str) -> None:
@@ -180,22 +262,23 @@ def _add_classes(spec: mujoco.MjSpec) -> None:
         cls.joint.type, cls.joint.limited = kind, mujoco.mjtLimited.mjLIMITED_TRUE
 
 
-def _add_arm(spec: mujoco.MjSpec, p: ScaraParams) -> None:
+def _add_arm(spec: mujoco.MjSpec, p: ScaraParams, drive: Drive) -> None:
     """Base, links 1 and 2, quill, wrist with the tool site, payload: the report's DH frames."""
     scara = spec.find_default("scara")
     base = spec.worldbody.add_body(name="base", childclass="scara")
     base.add_geom(scara, name="pedestal", type=_GEOM.mjGEOM_CYLINDER, size=(0.09, p.d0 / 2, 0), pos=(0, 0, p.d0 / 2),
                   material="grey")
-    link1 = _add_link(spec, base, p, 0, "link1", (0, 0, p.d0), p.link1_mass, (p.l1, 0, 0), p.link1_inertia)
+    link1 = _add_link(spec, base, p, 0, "link1", (0, 0, p.d0), p.link1_mass, (p.l1, 0, 0), p.link1_inertia, drive)
     link1.add_geom(scara, name="link1", fromto=(0, 0, 0.04, p.a1, 0, 0.04), size=(0.06, 0, 0))
-    link2 = _add_link(spec, link1, p, 1, "link2", (p.a1, 0, 0), p.link2_mass, (p.l2, 0, 0), p.link2_inertia)
+    link2 = _add_link(spec, link1, p, 1, "link2", (p.a1, 0, 0), p.link2_mass, (p.l2, 0, 0), p.link2_inertia,
+                      drive)
     link2.add_geom(scara, name="link2", fromto=(0, 0, 0.12, p.a2, 0, 0.12), size=(0.05, 0, 0))
     link2.add_geom(scara, name="joint2", type=_GEOM.mjGEOM_CYLINDER, size=(0.065, 0.06, 0), pos=(0, 0, 0.08),
                    material="grey")
-    quill = _add_link(spec, link2, p, 2, "quill", (p.a2, 0, 0), p.quill_mass, (0, 0, 0), p.quill_inertia)
+    quill = _add_link(spec, link2, p, 2, "quill", (p.a2, 0, 0), p.quill_mass, (0, 0, 0), p.quill_inertia, drive)
     quill.add_geom(scara, name="quill", type=_GEOM.mjGEOM_CYLINDER, fromto=(0, 0, 0.02, 0, 0, p.joint_upper[2] + 0.2),
                    size=(0.015, 0, 0), material="steel")
-    wrist = _add_link(spec, quill, p, 3, "wrist", (0, 0, 0), p.wrist_mass, (0, 0, 0), p.wrist_inertia)
+    wrist = _add_link(spec, quill, p, 3, "wrist", (0, 0, 0), p.wrist_mass, (0, 0, 0), p.wrist_inertia, drive)
     wrist.add_geom(scara, name="flange", type=_GEOM.mjGEOM_BOX, size=(0.05, 0.02, 0.01), pos=(0, 0, 0.03),
                    material="grey")
     wrist.add_site(scara, name=TOOL_SITE, quat=(0, 1, 0, 0))
@@ -207,13 +290,27 @@ def _add_arm(spec: mujoco.MjSpec, p: ScaraParams) -> None:
 
 
 def _add_link(spec: mujoco.MjSpec, parent: mujoco.MjsBody, p: ScaraParams, i: int, name: str, pos: Vec3,
-              mass: float, com: Vec3, inertia: Vec3) -> mujoco.MjsBody:
+              mass: float, com: Vec3, inertia: Vec3, drive: Drive) -> mujoco.MjsBody:
     """A body at ``pos`` [m] in ``parent`` with its inertial (mass [kg], COM [m], principal moments [kg m²]) and
-    joint i: range, armature k_r² I_m and damping k_r² F_m from ``p``."""
+    joint i: range, armature k_r² I_m and damping k_r² F_m × the drive's viscous scale from ``p``, the drive's
+    friction at rest (F_s) and, for an elastic joint, its flex hinge."""
     body = parent.add_body(name=name, pos=pos, mass=mass, ipos=com, inertia=inertia, explicitinertial=True)
     kind, axis = _JOINTS[i]
-    body.add_joint(spec.find_default(kind), name=JOINT_NAMES[i], axis=axis,
-                   range=(p.joint_lower[i], p.joint_upper[i]), armature=p.armature[i], damping=(p.viscous[i], 0, 0))
+    damping = p.viscous[i] * drive.viscous_scale[i]  # (× 1.0: the same bits)
+    joint = body.add_joint(spec.find_default(kind), name=JOINT_NAMES[i], axis=axis,
+                           range=(p.joint_lower[i], p.joint_upper[i]), armature=p.armature[i], damping=(damping, 0, 0))
+    assert drive.static is not None
+    if drive.static[i] > 0.0:
+        joint.frictionloss = drive.static[i]  # the level at rest; the per-step Stribeck kernel writes it after
+        joint.solref_friction = FRICTION_SOLREF
+        joint.solimp_friction = FRICTION_SOLIMP
+    if i in drive.elastic:
+        from scara_gym.drive import elastic_damping  # (drive.py imports this module's PHYSICS_DT)
+
+        body.add_joint(name=JOINT_NAMES[i] + FLEX_SUFFIX, type=mujoco.mjtJoint.mjJNT_HINGE, axis=axis,
+                       limited=mujoco.mjtLimited.mjLIMITED_FALSE,
+                       stiffness=(drive.stiffness[i], 0.0, drive.hardening[i]),
+                       damping=(elastic_damping(drive, p)[i], 0.0, 0.0))
     return body
 
 

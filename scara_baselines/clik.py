@@ -30,8 +30,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from scara_gym import kinematics
-from scara_gym.compiled import jit
-from scara_gym.kinematics import jacobian_dot_qd, jacobian_qd, jacobian_transpose, pose_of, solve_jacobian
+from scara_gym.compiled import fma, jit
+from scara_gym.kinematics import jacobian_dot_qd, jacobian_qd, jacobian_transpose, planar, pose_of, solve_jacobian
 from scara_gym.mjcf import PHYSICS_DT
 from scara_gym.params import ScaraParams
 from scara_gym.trajectory import Trajectory
@@ -145,6 +145,51 @@ def _clik_second_order(x, xd, xdd, kp, kd, q0, v0, dt, geom, qs, qds, qdds):
         q, v = _step(q, v, dt), _step(v, a, dt)
 
 
+@jit
+def _clik_pinv(x, xd, k, k0, q0, dt, geom, qs, qds):
+    """The J† loop on the relaxed task r = (x, z, φ): v = J_r†(ẋ_r + K e_r) + (I − J_r†J_r) k0 (∂w/∂q)ᵀ.
+
+    J_r = [[J11, J12, 0, 0], [0, 0, −1, 0], [1, 1, 0, −1]], so J_r J_rᵀ = [[m, 0, c], [0, 1, 0], [c, 0, 3]] with
+    m = J11² + J12², c = J11 + J12, and ∂w/∂q = (0, sin 2θ2, 0, 0). Only the entries that are not structural zeros
+    are computed, each with the operations (and the rounding order) numpy's float64 loop had: the products of
+    ``J @ J.T`` and ``J_r† @ r`` as BLAS's fused chains (:func:`fma`); (J_r J_rᵀ)⁻¹ as LAPACK's gesv with the identity
+    (LU with partial pivoting on column 0, multiplier and back substitution by the pivots' reciprocals); J_r†, J_r†J_r
+    and (I − J_r†J_r) q̇0 in plain arithmetic (their other terms are exact zeros and ones).
+    """
+    a1, a2, d0 = geom[0], geom[1], geom[2]
+    q = (q0[0], q0[1], q0[2], q0[3])
+    for i in range(x.shape[0]):
+        _, _, j11, j12, _, _ = planar(q[0], q[1], a1, a2)
+        m, c = fma(j12, j12, j11 * j11), j11 + j12
+        # (J_r J_rᵀ)⁻¹ = [[i00, 0, i02], [0, 1, 0], [i20, 0, i22]]
+        if abs(m) >= abs(c):
+            lm = c * (1.0 / m)  # L's multiplier
+            iu = 1.0 / (3.0 - lm * c)  # 1/U22
+            i20, i22 = -lm * iu, iu
+            i00, i02 = (1.0 - c * i20) * (1.0 / m), -(c * iu) * (1.0 / m)
+        else:  # rows 0 and 2 swapped
+            lm = m * (1.0 / c)
+            iu = 1.0 / (c - lm * 3.0)
+            i20, i22 = iu, -lm * iu
+            i00, i02 = -(3.0 * iu) * (1.0 / c), (1.0 - 3.0 * i22) * (1.0 / c)
+        # J_r† = J_rᵀ (J_r J_rᵀ)⁻¹ = [[p00, 0, p02], [p10, 0, p12], [0, −1, 0], [−i20, 0, −i22]]
+        p00, p02 = j11 * i00 + i20, j11 * i02 + i22
+        p10, p12 = j12 * i00 + i20, j12 * i02 + i22
+        xe = pose_of(q[0], q[1], q[2], q[3], a1, a2, d0)
+        r0 = xd[i, 0] + k[0] * (x[i, 0] - xe[0])
+        r1 = xd[i, 2] + k[1] * (x[i, 2] - xe[2])
+        r2 = xd[i, 3] + k[2] * (x[i, 3] - xe[3])
+        # q̇0 = (0, g, 0, 0); (I − J_r†J_r) q̇0 is g times its column 1: −(p_j0 J12 + p_j2) for j = 0, 3, 1 − … for j = 1
+        g = k0 * math.sin(2.0 * q[1])
+        v = (fma(p02, r2, p00 * r0) + (0.0 - (p00 * j12 + p02)) * g,
+             fma(p12, r2, p10 * r0) + (1.0 - (p10 * j12 + p12)) * g,
+             -r1,
+             fma(-i22, r2, -i20 * r0) + (0.0 - (-i20 * j12 + -i22)) * g)
+        for j in range(4):
+            qs[i, j], qds[i, j] = q[j], v[j]
+        q = _step(q, v, dt)
+
+
 def _geometry(params: ScaraParams) -> np.ndarray:
     return np.array([params.a1, params.a2, params.d0])
 
@@ -191,18 +236,8 @@ def pseudo_inverse(traj: Trajectory, params: ScaraParams, gains: Sequence[float]
     K = np.asarray(gains, dtype=float)
     if K.shape != (3,):
         raise ValueError(f"gains must hold 3 numbers (x, z, φ), got {gains!r}")
-    rows = list(RELAXED_TASK)
-    xr, xdr = x[:, rows], xd[:, rows]
     qs, qds = np.empty((len(t), 4)), np.empty((len(t), 4))
-    eye = np.eye(4)
-    for i in range(len(t)):
-        J = kinematics.jacobian(q, params)[rows]
-        Jp = J.T @ np.linalg.inv(J @ J.T)
-        e = xr[i] - np.array(pose_of(q[0], q[1], q[2], q[3], params.a1, params.a2, params.d0))[rows]
-        grad = np.array([0.0, math.sin(2.0 * q[1]), 0.0, 0.0])  # ∂(sin²θ2)/∂q
-        v = Jp @ (xdr[i] + K * e) + (eye - Jp @ J) @ (k0 * grad)
-        qs[i], qds[i] = q, v
-        q = q + dt * v
+    _clik_pinv(x, xd, K, float(k0), np.asarray(q, dtype=np.float64), dt, _geometry(params), qs, qds)
     return _result(f"clik_pinv(k0={k0:g})", t, x, qs, qds, _backward_difference(qds, dt), params, traj,
                    RELAXED_TASK)
 

@@ -8,7 +8,8 @@ one kernel call at N = 1 costs ≈ 0.3–0.8 µs whatever its length (docs/env.m
 
 Same bits: the kernels are compiled without fast-math (no reassociation, no fused multiply-add), so each
 expression rounds as the same expression on Python floats; ``math.sin``/``cos``/``exp`` are the C library's, as
-CPython's ``math`` module uses.
+CPython's ``math`` module uses. The one fused operation is the explicit :func:`fma` (a·b + c rounded once, as
+``math.fma`` of Python ≥ 3.13), for a kernel that reproduces a BLAS product bit for bit (the J† CLIK).
 
 Compilation: on the first call of each kernel after install, numba compiles it for this machine (≈ 20 s in all)
 and caches the result beside the source (``__pycache__``, or numba's user cache if that is read-only); later
@@ -28,6 +29,7 @@ from pathlib import Path
 from typing import Any, TypeVar
 
 import numba
+import numba.extending
 import numpy as np
 
 F = TypeVar("F", bound=Callable[..., Any])
@@ -74,6 +76,23 @@ def refresh(root: Path = _PACKAGE_ROOT) -> None:
 def jit(fn: F) -> F:
     """``fn`` compiled in nopython mode, cached on disk, without fast-math (IEEE rounding of every operation)."""
     return numba.njit(cache=True, nogil=True)(fn)  # type: ignore[return-value]
+
+
+@numba.extending.intrinsic
+def _fma(typingctx, a, b, c):
+    sig = numba.types.float64(numba.types.float64, numba.types.float64, numba.types.float64)
+
+    def codegen(context, builder, signature, args):
+        return builder.fma(*args)  # llvm.fma.f64: the hardware instruction, or libm's fma without one
+
+    return sig, codegen
+
+
+@jit
+def fma(a: float, b: float, c: float) -> float:
+    """a·b + c rounded once (IEEE 754 fusedMultiplyAdd), on every machine: how numpy's OpenBLAS rounds a small product
+    on x86-64 with FMA (its kernels sum a0·b0 + a1·b1 + a2·b2 as ``fma(a2, b2, fma(a1, b1, a0 * b0))``)."""
+    return _fma(float(a), float(b), float(c))  # type: ignore[call-arg]  # an intrinsic: typed as its typer
 
 
 def ufunc(fn: Callable[[float], float]) -> np.ufunc:

@@ -1,5 +1,7 @@
 """The report's IK algorithms and controllers on the report's path (Chapters 5 and 6)."""
 
+import math
+
 import numpy as np
 import pytest
 
@@ -8,10 +10,10 @@ from scara_baselines import clik
 from scara_baselines.joint_space import REPORT_K_PI, Adaptive, adapted_indices, bandwidth
 from scara_evals.metrics import metrics
 from scara_evals.rollout import rollout, rollout_batch
-from scara_gym import dynamics, manipulability
+from scara_gym import dynamics, kinematics, manipulability
 from scara_gym.params import ScaraParams, dynamic_parameters
 from scara_gym.task import Task
-from scara_gym.trajectory import Trajectory, report_trajectory
+from scara_gym.trajectory import Trajectory, random_path, report_trajectory
 
 P = ScaraParams()
 
@@ -49,6 +51,77 @@ def test_clik_pseudo_inverse_and_dexterity(ik):
     w0 = np.array([manipulability.measure(q, P) for q in r0.q[::50]])
     assert w10.mean() >= w0.mean() and w10.min() >= w0.min()
     assert (w10 >= w0 - 1e-9).mean() > 0.95  # at least that of k0 = 0 along (nearly) the whole path
+
+
+def _pinv_reference(traj, params, gains, k0, q0, t_end, dt=clik.DT):
+    """The J† CLIK as a plain numpy loop (the formulas of the loop the kernel replaced): q, q̇ of each step."""
+    t = dt * np.arange(int(round(t_end / dt)) + 1)
+    x = traj.sample(t)[0]
+    xd = (traj.sample(t + dt)[0] - x) / dt  # the discrete feed-forward
+    rows = [0, 2, 3]
+    K, q, eye = np.asarray(gains, dtype=float), np.array(q0, dtype=float), np.eye(4)
+    qs, qds = np.empty((len(t), 4)), np.empty((len(t), 4))
+    for i in range(len(t)):
+        J = kinematics.jacobian(q, params)[rows]
+        Jp = J.T @ np.linalg.inv(J @ J.T)
+        e = x[i, rows] - kinematics.forward(q, params)[rows]
+        grad = np.array([0.0, math.sin(2.0 * q[1]), 0.0, 0.0])  # ∂(sin²θ2)/∂q
+        v = Jp @ (xd[i, rows] + K * e) + (eye - Jp @ J) @ (k0 * grad)
+        qs[i], qds[i] = q, v
+        q = q + dt * v
+    return t, x, qs, qds
+
+
+def _close(actual, desired, rel=1e-12):
+    """Equal to ``rel`` relative to the array's scale (bitwise where numpy's BLAS fuses as the kernel does)."""
+    scale = np.abs(desired).max()
+    assert np.abs(actual - desired).max() <= rel * scale, np.abs(actual - desired).max() / scale
+
+
+@pytest.mark.parametrize("gains, k0, offset", [
+    ((100.0, 100.0, 50.0), 10.0, None),  # the defaults, from the dexterous start
+    ((60.0, 150.0, 20.0), 25.0, (0.02, -0.05, 0.01, 0.03)),  # from off the task: a transient, every gain at work
+])
+def test_clik_pseudo_inverse_equals_a_numpy_reference_loop(gains, k0, offset):
+    traj = random_path(np.random.default_rng(9), n_points=5, params=P)
+    x0 = traj.sample(0.0)[0]
+    closed = kinematics.inverse(x0, P, elbow=traj.elbow)
+    kw = {} if offset is None else {"gains": gains, "k0": k0, "q0": closed + np.array(offset)}
+    q0 = clik.dexterous_start(x0, P, traj.elbow, closed) if offset is None else kw["q0"]
+    t_end = 6.0
+    r = clik.pseudo_inverse(traj, P, t_end=t_end, **kw)
+    t, x, q, qd = _pinv_reference(traj, P, gains, k0, q0, t_end)
+    J = kinematics.jacobian(q, P)
+    m, c = J[:, 0, 0] ** 2 + J[:, 0, 1] ** 2, J[:, 0, 0] + J[:, 0, 1]  # J_r J_rᵀ's column 0: (m, 0, c)
+    assert 0 < (np.abs(m) >= np.abs(c)).sum() < len(t)  # the path meets both pivots of the 3×3 inverse
+    np.testing.assert_array_equal(r.t, t)
+    np.testing.assert_array_equal(r.q[0], q0)
+    _close(r.q, q)
+    _close(r.qd, qd)
+    assert (r.qdd[0] == 0).all()
+    assert np.abs(r.qdd[1:] * clik.DT - np.diff(qd, axis=0)).max() <= 2e-12 * np.abs(qd).max()  # backward difference
+    _close(r.error, x - kinematics.forward(q, P))
+    assert r.task == clik.RELAXED_TASK and r.name == f"clik_pinv(k0={k0:g})"
+
+
+def test_clik_pseudo_inverse_null_space_term_raises_dexterity(path):
+    """From θ2 = ∓0.3 rad (sin²θ2 ≈ 0.09) on the relaxed task, k0 = 10 takes θ2 to ±π/2 while the task is held."""
+    x0 = path.sample(0.0)[0]
+    t2 = path.elbow * 0.3  # a non-dexterous start that meets (x, z, φ) at t = 0
+    ca, sa = P.a1 + P.a2 * np.cos(t2), -P.a2 * np.sin(t2)
+    t1 = np.arctan2(sa, ca) + np.arccos(x0[0] / np.hypot(ca, sa))
+    q0 = np.array([t1, t2, P.d0 - x0[2], t1 + t2 - x0[3]])
+    assert np.abs((x0 - kinematics.forward(q0, P))[list(clik.RELAXED_TASK)]).max() < 1e-12
+    r10 = clik.pseudo_inverse(path, P, q0=q0, t_end=3.0)
+    r0 = clik.pseudo_inverse(path, P, k0=0.0, q0=q0, t_end=3.0)
+    w10, w0 = np.sin(r10.q[:, 1]) ** 2, np.sin(r0.q[:, 1]) ** 2
+    assert w10[0] == w0[0] == pytest.approx(np.sin(0.3) ** 2)
+    rise = slice(0, r10.index(0.3))
+    assert (np.diff(w10[rise]) > 0).all()  # the gradient term climbs w from the start
+    assert w10[r10.index(0.5):].min() > 0.99  # and keeps the arm at the most dexterous θ2 = ±π/2
+    assert w0.max() < 0.1  # without it θ2 only follows the task
+    for r in (r10, r0):  # the null-space motion leaves the relaxed task alone
+        assert np.linalg.norm(r.error[:, list(clik.RELAXED_TASK)], axis=1).max() <= 2e-5
 
 
 def test_clik_second_order(ik):

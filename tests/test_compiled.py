@@ -2,6 +2,7 @@
 would compile says so."""
 
 import math
+from fractions import Fraction
 
 import numpy as np
 import pytest
@@ -29,6 +30,18 @@ def test_kernels_round_every_operation_as_python_floats_do():
             - h * (2.0 * qd[0] + qd[1]) * qd[1] + k[10] * qd[0]
         assert dynamics.inverse_dynamics_of(t2, tuple(qd), tuple(qdd), k)[0] == tau1
 
+
+
+def test_fma_rounds_a_product_and_a_sum_once():
+    """compiled.fma(a, b, c) is a·b + c exact, then rounded (what numpy's BLAS does on x86-64 with FMA)."""
+    rng = np.random.default_rng(5)
+    fused = 0
+    for a, b, c in rng.normal(size=(2000, 3)).tolist():
+        exact = float(Fraction(a) * Fraction(b) + Fraction(c))
+        assert compiled.fma(a, b, c) == exact
+        fused += exact != a * b + c
+    assert fused > 100  # it is not the two roundings of a * b + c
+    assert compiled.fma(1.0 + 2.0 ** -30, 1.0 - 2.0 ** -30, -1.0) == -(2.0 ** -60)  # a * b + c gives 0.0
 
 def test_the_angle_wrapping_is_pythons_modulo_on_floats_and_arrays():
     x = np.concatenate([np.random.default_rng(0).uniform(-40.0, 40.0, 5000), [math.pi, -math.pi, 0.0, -0.0]])

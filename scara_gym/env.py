@@ -26,8 +26,10 @@ import numpy as np
 from gymnasium import spaces
 
 from scara_gym import actuation, disturbances, episode, mjcf
+from scara_gym import drive as drives
 from scara_gym.actuation import clip_rows
 from scara_gym.compiled import jit
+from scara_gym.drive import Drive, DriveRange
 from scara_gym.native_step import mj_step
 from scara_gym.params import ScaraParams
 from scara_gym.plant import Plant
@@ -96,6 +98,12 @@ KWARG_DOCS: Mapping[str, str] = {
     "pick_place": "(pick, place): 0-based indices of two stop points of the path; the payload is on the tool "
                   "only from the pick's knot time to the place's (mass 0 before and after). 'random': two "
                   "interior stop points drawn per episode",
+    "drive": "the robot's drive trains: 'ideal' (None: the controllers' model, rigid and viscous), 'industrial', "
+             "'worn', or a `scara_gym.drive.Drive` (friction, elastic joints 1-2, current lag, gain error, "
+             "cogging, encoders, delays: docs/model.md#drives); unknown to the controllers, which are given the "
+             "encoders' motor-side reading",
+    "drive_range": "(low, high) drives (names or `Drive`s of one structure) or a `DriveRange`: each episode's "
+                   "drive drawn between them, every number uniform; instead of `drive`",
 }
 
 
@@ -135,6 +143,8 @@ class ScaraTrackEnv(gym.Env):
         param_randomization: float = 0.0,
         force_pulse: tuple[float, float, tuple[float, float, float]] | None = None,
         pick_place: tuple[int, int] | str | None = None,
+        drive: str | Drive | DriveRange | None = None,
+        drive_range: tuple[str | Drive, str | Drive] | DriveRange | None = None,
     ) -> None:
         self.params = _robot(params, payload_mass)
         self.payload_mass = self.params.payload_mass
@@ -147,6 +157,7 @@ class ScaraTrackEnv(gym.Env):
         path = _trajectory(trajectory, self.params)
         self.disturbances = disturbances.check(torque_delay, torque_noise, param_randomization, force_pulse,
                                                pick_place, path)
+        self.drive = _drive(drive, drive_range, self.params)
         self.settings = episode.check_settings(episode.Settings(
             params=self.params, trajectory=path,
             payload_mass=self.payload_mass, payload_range=_range(payload_range, "payload_range", allow_zero=True),
@@ -154,7 +165,7 @@ class ScaraTrackEnv(gym.Env):
             hold_time=positive(hold_time, "hold_time", allow_zero=True),
             window=None if window is None else positive(window, "window"), control_dt=self.control_dt,
             init_noise=positive(init_noise, "init_noise", allow_zero=True),
-            payload_known=_flag(payload_known, "payload_known"), disturbances=self.disturbances))
+            payload_known=_flag(payload_known, "payload_known"), disturbances=self.disturbances, drive=self.drive))
         self.tracking = Tracking.make(self.params, reward_weights, position_scale, orientation_scale,
                                       max_position_error, max_orientation_error)
         self.inner_controller = _inner(inner_controller)
@@ -162,7 +173,7 @@ class ScaraTrackEnv(gym.Env):
         self._effort = self.params.effort  # τ_max (4,), read at every step
         self.render_mode = _render_mode(render_mode, self.metadata["render_modes"])
         self.width, self.height = _image_size(width, "width"), _image_size(height, "height")
-        self.plant = Plant(self.params, self.disturbances, 1)
+        self.plant = Plant(self.params, self.disturbances, 1, drive=self.drive)
         self._law = _law(self.inner_controller)
         #: one compiled call a step (:meth:`_step_native`): no inner controller, measurement noise or per-step
         #: disturbance
@@ -345,11 +356,13 @@ class ScaraTrackEnv(gym.Env):
         noise = self.np_random.normal(0.0, 1.0, (1, 8)) if self._noisy else None
         self._failed[0] = failed
         out = observe(self.tracking, self._q_row, self._qd_row, ep.reference[k:k + 1], a, self._failed, self._tau,
-                      warned, _TRUE, noise, self._stds, _TRUE, self._measured)
+                      warned, _TRUE, noise, self._stds, _TRUE, self._measured, self.plant.seen)
         obs = out.obs[0]
         info = info_of_one(out.buffer[0], int(out.code[0]), ep.start_time + k * self.control_dt,
                            (clipped, self._clip_count, saturated),
                            (ep.payload_mass, ep.friction_scale, bool(self.plant.carrying[0])))
+        if ep.drive is not None:
+            info["drive_friction"], info["drive_gain_error"] = ep.drive.friction_factor, ep.drive.gain_error.copy()
         if self._trace is not None and k % self._trace_every == 0:
             self._trace.append(info["x"][:3])
         return obs, info
@@ -409,7 +422,7 @@ class ScaraTrackEnv(gym.Env):
 
     def _bind_views(self) -> None:
         """The plant's (1, 4) state rows read at every step, held once (:data:`_VIEWS`)."""
-        self._q_row, self._qd_row = self.plant.qpos, self.plant.qvel
+        self._q_row, self._qd_row = self.plant.q_true, self.plant.qd_true
 
 
 _VIEWS = ("_q_row", "_qd_row")
@@ -552,6 +565,26 @@ def _camera(camera, model: mujoco.MjModel) -> str:
     if camera not in names:
         raise ValueError(f"camera must be one of the model's cameras {names}, got {camera!r}")
     return camera
+
+
+def _drive(drive, drive_range, params: ScaraParams) -> Drive | DriveRange | None:
+    """The drive of every episode (a ``Drive``), the range each episode's is drawn from, or None (ideal), each
+    checked against the robot (``ValueError`` naming the field)."""
+    if drive is not None and drive_range is not None:
+        raise ValueError("give drive or drive_range, not both")
+    if drive_range is not None:
+        if isinstance(drive_range, DriveRange):
+            result: Drive | DriveRange = drive_range
+        elif isinstance(drive_range, tuple | list) and len(drive_range) == 2:
+            result = DriveRange(drives.resolve(drive_range[0]), drives.resolve(drive_range[1]))
+        else:
+            raise ValueError(f"drive_range must be (low, high) drives or a DriveRange, got {drive_range!r}")
+    else:
+        result = drive if isinstance(drive, DriveRange) else drives.resolve(drive)
+    ends = (result.low, result.high) if isinstance(result, DriveRange) else (result,)
+    for d in ends:
+        drives.check_for(d, params.with_payload(0.0))  # the lightest arm has the highest modes
+    return None if isinstance(result, Drive) and result.is_ideal else result
 
 
 def _range(value, name: str, allow_zero: bool = False) -> tuple[float, float] | None:

@@ -18,6 +18,8 @@ from typing import Any
 import numpy as np
 
 from scara_gym import disturbances
+from scara_gym import drive as drives
+from scara_gym.drive import DrawnDrive, Drive, DriveRange
 from scara_gym.mjcf import PHYSICS_DT
 from scara_gym.params import ScaraParams
 from scara_gym.task import Task
@@ -45,6 +47,8 @@ class Settings:
     init_noise: float
     payload_known: bool
     disturbances: disturbances.Disturbances = disturbances.Disturbances()
+    #: the robot's drives (None: ideal); a :class:`~scara_gym.drive.DriveRange` draws one per episode
+    drive: Drive | DriveRange | None = None
 
 
 @dataclass(frozen=True)
@@ -63,6 +67,7 @@ class Episode:
     #: physics steps [pick, place) of path time while the payload is on the tool (``pick_place``), else None
     carry: tuple[int, int] | None = None
     noise_seed: int | None = None  #: seed of the torque-noise stream (``torque_noise``), else None
+    drive: DrawnDrive | None = None  #: this episode's drive (its draws), None for ideal drives
 
     @property
     def first_step(self) -> int:
@@ -157,8 +162,10 @@ def draw(settings: Settings, rng: np.random.Generator, options: Mapping[str, Any
     task = Task(trajectory=traj, params=nominal, dt=s.control_dt, physics_dt=PHYSICS_DT, duration=total,
                 start_time=t0)
     extra = disturbances.draw(s.disturbances, rng, traj, s.params)
+    drawn = None if s.drive is None else drives.draw(s.drive, rng)  # (the last draw: the others' streams as before)
     return Episode(traj, t0, n_steps, float(payload), friction, reference, q0,
-                   reference[0, REFERENCE_SLICES["qd_ref"]].copy(), task, extra.robot, extra.carry, extra.noise_seed)
+                   reference[0, REFERENCE_SLICES["qd_ref"]].copy(), task, extra.robot, extra.carry, extra.noise_seed,
+                   drawn)
 
 
 def draw_payload(rng: np.random.Generator, payload_range: tuple[float, float],

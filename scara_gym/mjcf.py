@@ -144,6 +144,7 @@ class DriveLayout:
     elastic: np.ndarray  #: (k,) the elastic joints (0 = θ1, 1 = θ2)
     flex_qpos: np.ndarray  #: (k,) their flex hinges' qpos addresses
     flex_dof: np.ndarray  #: (k,) their flex hinges' dof addresses
+    flex_joint: np.ndarray  #: (k,) their flex hinges' joint ids (jnt_stiffness)
 
     def link_qpos(self, qpos: np.ndarray) -> np.ndarray:
         """Link-side q (N, 4) [rad, m] from MuJoCo's qpos rows (N, nq): motor + flex angle."""
@@ -166,7 +167,7 @@ def drive_layout(model: mujoco.MjModel) -> DriveLayout:
     flex = [model.joint(JOINT_NAMES[i] + FLEX_SUFFIX).id for i in elastic]
     return DriveLayout(np.array(model.jnt_qposadr[motor]), np.array(model.jnt_dofadr[motor]),
                        np.array(elastic, dtype=np.int64), np.array(model.jnt_qposadr[flex], dtype=np.int64),
-                       np.array(model.jnt_dofadr[flex], dtype=np.int64))
+                       np.array(model.jnt_dofadr[flex], dtype=np.int64), np.array(flex, dtype=np.int64))
 
 
 def payload_fields(model: mujoco.MjModel, params: ScaraParams) -> tuple[int, float, tuple[float, float, float]]:

@@ -23,6 +23,8 @@ import numpy as np
 from scara_gym import actuation, disturbances, mjcf
 from scara_gym.actuation import saturate_rows
 from scara_gym.compiled import jit
+from scara_gym.drive import Drive, DriveRange
+from scara_gym.drivetrain import DriveTrain
 from scara_gym.episode import Episode
 from scara_gym.mjcf import PHYSICS_DT
 from scara_gym.native_step import MJ_STEP, mj_step
@@ -36,7 +38,10 @@ _DIVERGENCE = slice(int(DIVERGENCE_WARNINGS[0]), int(DIVERGENCE_WARNINGS[-1]) + 
 assert list(range(64))[_DIVERGENCE] == [int(w) for w in DIVERGENCE_WARNINGS]  # one contiguous run of MjData.warning
 #: The live views of the MuJoCo state, bound again after unpickling.
 _VIEWS = ("data", "batch", "qpos", "qvel", "ctrl", "time", "body_mass", "body_inertia", "damping", "armature", "xfrc",
-          "_warning_counts", "_scratch", "native")
+          "_warning_counts", "_scratch", "native", "fields", "q_true", "qd_true", "q_law", "qd_law", "seen")
+#: the per-arm model fields a drive writes at each reset (and pickling keeps), and the data fields it writes at
+#: every step
+_DRIVE_FIELDS = ("actuator_gainprm", "actuator_dynprm", "jnt_stiffness", "jnt_stiffnesspoly", "dof_frictionloss")
 
 Law = Callable[[np.ndarray, np.ndarray, np.ndarray], object]  #: τ(t (N,), q (N, 4), q̇ (N, 4))
 
@@ -48,14 +53,25 @@ class Plant:
     batch: Any  #: mujoco.batch.Batch
     time: Any  #: the arms' times (N,)
     native: tuple[int, int, int] | None
+    fields: dict[str, np.ndarray]  #: the per-arm fields a drive writes (empty for ideal drives)
 
-    def __init__(self, params: ScaraParams, d: disturbances.Disturbances, n: int, nthread: int = 1) -> None:
+    def __init__(self, params: ScaraParams, d: disturbances.Disturbances, n: int, nthread: int = 1,
+                 drive: Drive | DriveRange | None = None) -> None:
         self.params, self.disturbances, self.n, self.nthread = params, d, int(n), int(nthread)
-        self.model = mjcf.load_model(params)
+        if isinstance(drive, Drive) and drive.is_ideal:
+            drive = None  # today's robot: nothing of the drive code runs
+        self.model = mjcf.load_model(params, drive=drive.low if isinstance(drive, DriveRange) else drive)
+        self.layout = mjcf.drive_layout(self.model)
+        self._motor_dof = self.layout.motor_dof
         self.wrist = self.model.body("wrist").id
-        self.channel = disturbances.TorqueChannel(n, d.delay_steps, disturbances.noise_std(d, params),
-                                                  params.effort) if d.torque_channel else None
-        self.per_step = d.per_physics_step  #: must the plant act at every physics step (a plain bool)?
+        #: the drive trains of the arms (None: ideal drives)
+        self.train = None if drive is None else DriveTrain(drive, self.layout, params, n)
+        delay = d.delay_steps + (0 if self.train is None else self.train.action_delay)
+        noise = disturbances.noise_std(d, params)
+        self.channel = disturbances.TorqueChannel(n, delay, noise, params.effort) \
+            if delay > 0 or noise is not None else None
+        #: must the plant act at every physics step (a plain bool)?
+        self.per_step = d.per_physics_step or self.train is not None
         #: each arm's physics step (path time / 1 ms), counted where a per-step disturbance reads it (``per_step``)
         self.step_index = np.zeros(n, dtype=np.int64)
         self.carrying = np.ones(n, dtype=bool)  #: is the payload on each arm's tool?
@@ -82,6 +98,9 @@ class Plant:
             self._warning_counts = self.data.warning.number[_DIVERGENCE]
             #: (mj_step, model, data) addresses for compiled steps (:mod:`scara_gym.native_step`); None at N > 1
             self.native = (MJ_STEP, m._address, self.data._address)
+            self.fields = {} if self.train is None else {name: getattr(m, name)[None] for name in _DRIVE_FIELDS} | {
+                "dof_damping": self.damping, "qfrc_applied": self.data.qfrc_applied[None]}
+            self._bind_state()
             return
         self.data, self._scratch, self._warning_counts, self.native = None, None, None, None
         self.batch = b = mujoco.batch.Batch(m, self.n, nthread=self.nthread)
@@ -91,6 +110,22 @@ class Plant:
         self.armature = _per_arm_field(b, "dof_armature", "param_randomization") if d.param_randomization > 0 \
             else None
         self.xfrc = _per_arm_field(b, "xfrc_applied", "force_pulse") if d.force_pulse is not None else None
+        self.fields = {} if self.train is None else {
+            name: _per_arm_field(b, name, "drive") for name in _DRIVE_FIELDS} | {
+            "dof_damping": self.damping, "qfrc_applied": _per_arm_field(b, "qfrc_applied", "drive")}
+        self._bind_state()
+
+    def _bind_state(self) -> None:
+        """The arms' true (link-side) state :attr:`q_true`, :attr:`qd_true` (N, 4), what their controllers are
+        given :attr:`q_law`, :attr:`qd_law` (N, 4) and :attr:`seen` (N, 8, or None: the true state): views of
+        MuJoCo's state for ideal drives, the drive trains' arrays otherwise."""
+        t = self.train
+        if t is None:
+            self.q_true, self.qd_true, self.q_law, self.qd_law, self.seen = self.qpos, self.qvel, self.qpos, \
+                self.qvel, None
+        else:
+            self.q_true, self.qd_true, self.seen = t.q_true, t.qd_true, t.seen
+            self.q_law, self.qd_law = t.seen[:, :4], t.seen[:, 4:]
 
     def _set_const(self, ids: np.ndarray) -> None:
         if self.batch is None:
@@ -115,6 +150,9 @@ class Plant:
             self.carrying[i] = ep.carrying(ep.first_step)
             self.carry[i] = ep.carry if ep.carry is not None else (0, 0)
             self.payload[i] = ep.payload_mass
+            if self.train is not None:
+                assert ep.drive is not None, "an episode of a plant with drives draws its drive"
+                self.train.reset(i, ep.drive, self.fields)
             self._write_robot(i, ep)
         self._set_const(ids)
         if self.channel is not None:
@@ -122,14 +160,26 @@ class Plant:
         if self.batch is None:
             ep = episodes[0]
             mujoco.mj_resetData(self.model, self.data)
-            self.data.qpos[:], self.data.qvel[:], self.data.time = ep.q0, ep.qd0, ep.start_time
+            self._set_state(0, ep)
+            self.data.time = ep.start_time
             mujoco.mj_forward(self.model, self.data)
         else:
             self.batch.reset(ids, stage=mujoco.mjtStage.mjSTAGE_NONE)
             for i, ep in zip(id_list, episodes, strict=True):
-                self.qpos[i], self.qvel[i], self.time[i] = ep.q0, ep.qd0, ep.start_time
+                self._set_state(i, ep)
+                self.time[i] = ep.start_time
             self.batch.forward(ids)
+        if self.train is not None:
+            self.train.start(ids, self.qpos, self.qvel)
         self._baseline[ids] = self.warnings()[ids]
+
+    def _set_state(self, i: int, ep: Episode) -> None:
+        """Arm i at the episode's q0, q̇0: on the motor coordinates, every flex hinge at rest (undeflected)."""
+        if self.train is None:
+            self.qpos[i], self.qvel[i] = ep.q0, ep.qd0
+            return
+        self.qpos[i], self.qvel[i] = 0.0, 0.0
+        self.qpos[i, self.layout.motor_qpos], self.qvel[i, self._motor_dof] = ep.q0, ep.qd0
 
     def _write_robot(self, i: int, ep: Episode) -> None:
         """Arm i's payload (0 until a pick), friction factor and randomised robot into its model fields."""
@@ -138,11 +188,15 @@ class Plant:
             robot = ep.robot.with_payload(payload)
             bids, masses, inertias = mjcf.body_fields(self.model, robot)
             self.body_mass[i, bids], self.body_inertia[i, bids] = masses, inertias
-            self.armature[i] = robot.armature
-            self.damping[i] = robot.viscous * ep.friction_scale
+            self.armature[i, self._motor_dof] = robot.armature
+            self._write_damping(i, robot.viscous * ep.friction_scale)
             return
         self._write_payloads([i])
-        self.damping[i] = self.params.viscous * ep.friction_scale
+        self._write_damping(i, self.params.viscous * ep.friction_scale)
+
+    def _write_damping(self, i: int, viscous: np.ndarray) -> None:
+        """Arm i's motor dofs' damping: ``viscous`` (4,), times its drive's viscous factor."""
+        self.damping[i, self._motor_dof] = viscous if self.train is None else viscous * self.train.viscous[i]
 
     # ---- stepping ----
     def hold(self, tau: np.ndarray, nstep: int, arms: np.ndarray | None = None) -> np.ndarray:
@@ -175,14 +229,14 @@ class Plant:
         if self.native is not None and not self.per_step:  # one arm: τ and its step in one compiled call
             tau, native = np.empty((1, 4)), self.native
             for sub in range(nstep):
-                u = law(t0 if sub == 0 else t0 + sub * PHYSICS_DT, self.qpos.copy(), self.qvel.copy())
+                u = law(t0 if sub == 0 else t0 + sub * PHYSICS_DT, self.q_law.copy(), self.qd_law.copy())
                 if not _step_one(actuation.torques(u, 1), residual, self._effort, running, tau, applied, saturated,
                                  failed, NONFINITE_TORQUE, *native, self.ctrl):
                     break
             return saturated
         every = arms is None
         for sub in range(nstep):
-            u = law(t0 if sub == 0 else t0 + sub * PHYSICS_DT, self.qpos.copy(), self.qvel.copy())
+            u = law(t0 if sub == 0 else t0 + sub * PHYSICS_DT, self.q_law.copy(), self.qd_law.copy())
             tau, every = actuation.inner_torque(u, residual, self._effort, running, applied, saturated, failed,
                                                 NONFINITE_TORQUE)
             if every:
@@ -202,11 +256,17 @@ class Plant:
         if self.channel is not None:
             tau = self.channel(tau, None if ids is None or len(ids) == self.n else ids)
         every = slice(None) if ids is None else ids
+        mask = self._all_arms if arms is None else arms
+        if self.train is not None:
+            self.train.before(self.qpos, self.qvel, mask, self.fields["dof_frictionloss"],
+                              self.fields["qfrc_applied"])
         if d.force_pulse is not None:
             on = disturbances.active(d.force_pulse.start, d.force_pulse.stop, self.step_index[every])
             self.xfrc[every, self.wrist, :3] = np.where(np.asarray(on)[:, None], d.force_pulse.force, 0.0)
         self.ctrl[every] = tau[every]
         self._simulate(arms, 1)
+        if self.train is not None:
+            self.train.after(self.qpos, self.qvel, mask)
         self.step_index[every] += 1
         if d.pick_place is not None:
             rows = np.arange(self.n) if ids is None else ids
@@ -261,7 +321,8 @@ class Plant:
         else:
             state["_rows"] = (self.batch.state.copy(), self.body_mass.copy(), self.body_inertia.copy(),
                               self.damping.copy(), None if self.armature is None else self.armature.copy(),
-                              None if self.xfrc is None else self.xfrc.copy())
+                              None if self.xfrc is None else self.xfrc.copy(),
+                              None if self.train is None else {k: self.fields[k].copy() for k in _DRIVE_FIELDS})
         return state
 
     def __setstate__(self, state: dict) -> None:
@@ -270,11 +331,13 @@ class Plant:
         if self.n == 1:
             self._bind(rows)
             return
-        rows, mass, inertia, damping, armature, xfrc = rows
+        rows, mass, inertia, damping, armature, xfrc, drive_fields = rows
         self._bind()
         self.body_mass[:], self.body_inertia[:], self.damping[:] = mass, inertia, damping
         if armature is not None:
             self.armature[:] = armature
+        for name, values in (drive_fields or {}).items():
+            self.fields[name][:] = values
         self.batch.set_const()
         self.batch.state[:] = rows
         if xfrc is not None:

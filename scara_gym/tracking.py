@@ -72,7 +72,8 @@ assert TERMINATIONS[NONFINITE_TORQUE] == "nonfinite_torque" and TERMINATIONS[DIV
 #: What ``info`` holds after every reset and step (the vector env: the same keys, one row per arm).
 INFO_KEYS: tuple[tuple[str, str], ...] = (
     ("t", "time of the returned state [s]"),
-    ("q", "measured joint positions (4,) — what a controller may use; = q_true without measurement noise"),
+    ("q", "measured joint positions (4,) — what a controller may use; = q_true without measurement noise and "
+          "drive (with one: the motor encoders' reading, delayed)"),
     ("qd", "measured joint velocities (4,)"),
     ("q_true", "true joint positions (4,)"),
     ("qd_true", "true joint velocities (4,)"),
@@ -96,6 +97,11 @@ INFO_KEYS: tuple[tuple[str, str], ...] = (
     ("diverged", "True when the simulation became non-finite (the episode is terminated)"),
     ("termination", "why the episode terminated: " + ", ".join(repr(t) for t in TERMINATIONS)),
 )
+#: What ``info`` holds besides under a drive other than the ideal one (``drive=``, ``drive_range=``).
+DRIVE_INFO_KEYS: Mapping[str, str] = {
+    "drive_friction": "this episode's friction factor on F_c, F_s and F_v (the drive's temperature drift)",
+    "drive_gain_error": "this episode's drive-gain errors ε (4,): applied = (1 + ε) · commanded",
+}
 
 DEFAULT_REWARD_WEIGHTS: Mapping[str, float] = {"position": 1.0, "orientation": 0.3, "effort": 0.05}
 _MAX_WEIGHT = 1e6

@@ -33,6 +33,7 @@ from scara_gym import actuation, episode
 from scara_gym.env import ScaraTrackEnv, _batched
 from scara_gym.plant import Plant
 from scara_gym.tracking import (
+    DRIVE_INFO_KEYS,
     INFO_KEYS,
     RECORD_SLICES,
     REWARD_EFFORT,
@@ -81,7 +82,7 @@ class ScaraTrackVectorEnv(VectorEnv):
         self.single_action_space = self.arm.action_space
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
-        self.plant = Plant(self.arm.params, self.arm.disturbances, self.num_envs, self.nthread)
+        self.plant = Plant(self.arm.params, self.arm.disturbances, self.num_envs, self.nthread, drive=self.arm.drive)
         n = self.num_envs
         self._rngs: list[np.random.Generator | None] = [None] * n
         # every arm's episode is drawn at its reset, before anything reads it
@@ -94,7 +95,8 @@ class ScaraTrackVectorEnv(VectorEnv):
         self._last_code = np.zeros(n, dtype=np.int64)  # each arm's last termination code
         self._measured = np.zeros((n, 8))  # each arm's last measured (q, q̇), with measurement noise
         self._started = False
-        self._masks = {"_" + k: np.ones(n, dtype=bool) for k, _ in INFO_KEYS}
+        keys = [k for k, _ in INFO_KEYS] + (list(DRIVE_INFO_KEYS) if self.arm.drive is not None else [])
+        self._masks = {"_" + k: np.ones(n, dtype=bool) for k in keys}
         self._references = episode.ReferenceCache(size=max(8, min(n, 64)))
 
     @property
@@ -223,9 +225,8 @@ class ScaraTrackVectorEnv(VectorEnv):
         warned = self.plant.warned()
         draw = stepped | fresh  # an arm standing still after its end keeps its last measurement
         noise = self._noise(draw) if arm.noisy else None
-        out = observe(arm.tracking, self.plant.qpos, self.plant.qvel, self._reference_rows(), a, failed, self._tau,
-                      warned,
-                      stepped, noise, arm._stds, draw, self._measured)
+        out = observe(arm.tracking, self.plant.q_true, self.plant.qd_true, self._reference_rows(), a, failed,
+                      self._tau, warned, stepped, noise, arm._stds, draw, self._measured, self.plant.seen)
         s, clip_count = out.scalars, self._clip_count.copy()
         reward = s[:, REWARD_POSITION] + s[:, REWARD_ORIENTATION] + s[:, REWARD_EFFORT]
         if not stepped.all():  # arms that were reset or stand still: nothing applied, nothing earned
@@ -244,6 +245,10 @@ class ScaraTrackVectorEnv(VectorEnv):
         per_arm = self._per_arm
         info = tracking_info(out, per_arm["start"] + self._k * self.dt, (clipped, clip_count, saturated),
                              (per_arm["payload"].copy(), per_arm["friction"].copy(), self.plant.carrying.copy()))
+        if self.plant.train is not None:
+            drawn = [ep.drive for ep in self.episodes]
+            info["drive_friction"] = np.array([d.friction_factor for d in drawn if d is not None])
+            info["drive_gain_error"] = np.stack([d.gain_error for d in drawn if d is not None])
         terminated = (out.code != 0) & stepped
         truncated = ~terminated & stepped & (self._k >= self._n_steps)
         self._trace_arm0(info["x"])

@@ -381,7 +381,7 @@ def _numeric_pairs(lo: Drive, hi: Drive) -> list[tuple[str, Any, Any]]:
     return out
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class DrawnDrive:
     """One arm's drive for one episode: the drive (drawn from a :class:`DriveRange`, or the one given), the
     friction factor drawn from its ``friction_drift`` and each joint's total gain error ε + U(gain_error_range)."""
@@ -412,8 +412,9 @@ class DrawnDrive:
 
 def draw(drive: Drive | DriveRange, rng: np.random.Generator) -> DrawnDrive:
     """One episode's drive from ``rng``. Order of the draws: a :class:`DriveRange`'s fields in declaration order,
-    each element that differs between low and high; then the friction factor, then the four gain errors. A range
-    with low == high draws nothing, so an ideal drive consumes no random numbers."""
+    one number per element that differs between low and high (a uniform, an integer for the whole-number fields;
+    none for ``static`` where ``coulomb``'s was drawn); then the friction factor, then the four gain errors. A
+    range with low == high draws nothing, so an ideal drive consumes no random numbers."""
     d = _draw_drive(drive, rng) if isinstance(drive, DriveRange) else drive
     lo, hi = d.friction_drift
     factor = float(rng.uniform(lo, hi)) if lo < hi else lo

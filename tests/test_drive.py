@@ -200,6 +200,25 @@ def test_the_free_two_mass_mode_has_the_closed_form_frequency(joint, k):
     assert 20.0 < expected < 60.0 and crossing_frequency(phi) == pytest.approx(expected, rel=0.02)
 
 
+def test_the_transmission_damping_gives_its_ratio_where_the_link_is_heaviest():
+    zeta = 0.05
+    grid = np.linspace(P.joint_lower[1], P.joint_upper[1], 91)
+    q = max((np.array([0.0, t2, 0.6, 0.0]) for t2 in grid), key=lambda q: link_inertia(0, q)[0])
+    model, data = model_for(Drive(stiffness=(2.5e4, 0.0), elastic_damping_ratio=(zeta, 0.0),
+                                  viscous_scale=(0.0, 0.0, 0.0, 0.0)))
+    layout = drive_layout(model)
+    data.qpos[layout.motor_qpos] = q
+    data.qpos[layout.flex_qpos[0]] = 1e-4
+    phi = np.empty(300)
+    for n in range(phi.size):
+        mujoco.mj_step(model, data)
+        phi[n] = data.qpos[layout.flex_qpos[0]]
+    peaks = np.flatnonzero((phi[1:-1] > phi[:-2]) & (phi[1:-1] >= phi[2:])) + 1
+    decay = -np.polyfit(peaks * PHYSICS_DT, np.log(phi[peaks]), 1)[0]  # ζω_n [1/s]
+    omega_d = 2.0 * math.pi * crossing_frequency(phi)
+    assert len(peaks) >= 5 and decay / math.hypot(decay, omega_d) == pytest.approx(zeta, rel=0.03)
+
+
 @pytest.mark.parametrize(("tau", "k1", "c"), [(6.1, 2.5e4, 0.0), (60.0, 2.5e4, 2.4e9), (30.0, 5.7e3, 6.8e7)])
 def test_a_held_torque_deflects_the_link_by_the_secant_of_the_hardening_curve(tau, k1, c):
     joint = 0 if tau != 30.0 else 1

@@ -248,12 +248,13 @@ def resolve(drive: str | Drive | None) -> Drive:
 # ---- what a drive means for a given robot ----
 
 def deflection_at(torque: float, k1: float, c: float) -> float:
-    """The deflection φ ≥ 0 [rad] with K1 φ + c φ³ = ``torque`` ≥ 0 (Cardano's real root; K1 > 0)."""
+    """The deflection φ ≥ 0 [rad] with K1 φ + c φ³ = ``torque`` ≥ 0 (K1 > 0): the one real root of
+    φ³ + pφ − q = 0 (p = K1/c, q = τ/c) in its hyperbolic form 2√(p/3) sinh(asinh(3q/(2p) √(3/p))/3), which does
+    not cancel as Cardano's sum of cube roots does when the cubic term is small."""
     if c == 0.0:
         return torque / k1
-    p, q = k1 / c, torque / c  # φ³ + p φ − q = 0, p > 0: one real root
-    r = math.sqrt(q * q / 4.0 + p * p * p / 27.0)
-    return math.cbrt(q / 2.0 + r) + math.cbrt(q / 2.0 - r)
+    p, q = k1 / c, torque / c
+    return 2.0 * math.sqrt(p / 3.0) * math.sinh(math.asinh(1.5 * q / p * math.sqrt(3.0 / p)) / 3.0)
 
 
 def tangent_stiffness(phi: float, k1: float, c: float) -> float:

@@ -15,9 +15,10 @@ drives (docs/model.md#drives): friction as ``frictionloss`` on the joint that ca
 i (θ1 or θ2) becomes two coincident hinges in link i's body, the motor hinge named as the rigid joint (its range,
 armature, viscous damping, friction and actuator) then the flex hinge ``<name>_flex`` (unlimited, polynomial
 stiffness "K1 0 c", transmission damping); link angle = motor angle + flex angle, so ``nq = nv = 4 + the number of
-elastic joints`` and :func:`drive_layout` gives the addresses. A current-loop lag makes the joint's actuator a first-
-order filter (``dyntype="filterexact"``, ``dynprm[0]`` = τ_i, ``actearly``); the drive-gain error is the actuator's
-``gainprm[0]`` = 1 + ε (``actuator_gainprm[:, 0]``, writable per arm and episode), ``ctrlrange`` stays the effort limit.
+elastic joints`` and :func:`drive_layout` gives the addresses. A current-loop lag makes the joint's actuator a
+first-order filter (``dyntype="filterexact"``, ``dynprm[0]`` = τ_i, ``actearly``); the drive-gain error is the
+actuator's ``gainprm[0]`` = 1 + ε (``actuator_gainprm[:, 0]``, writable per arm and episode); ``ctrlrange`` stays the
+effort limit.
 """
 
 from __future__ import annotations
@@ -133,7 +134,7 @@ def _drive_for(drive: str | Drive | None, params: ScaraParams) -> Drive:
     return d
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class DriveLayout:
     """Where a model built with a drive keeps each joint: link position q_i = ``qpos[motor_qpos[i]]`` (+
     ``qpos[flex_qpos[k]]`` for the k-th elastic joint ``elastic[k]``); velocities alike with the dofs. Actuator i
@@ -164,9 +165,11 @@ def drive_layout(model: mujoco.MjModel) -> DriveLayout:
     elastic = [i for i, name in enumerate(JOINT_NAMES) if mujoco.mj_name2id(
         model, mujoco.mjtObj.mjOBJ_JOINT, name + FLEX_SUFFIX) >= 0]
     flex = [model.joint(JOINT_NAMES[i] + FLEX_SUFFIX).id for i in elastic]
-    return DriveLayout(np.array(model.jnt_qposadr[motor]), np.array(model.jnt_dofadr[motor]),
-                       np.array(elastic, dtype=np.int64), np.array(model.jnt_qposadr[flex], dtype=np.int64),
-                       np.array(model.jnt_dofadr[flex], dtype=np.int64))
+    def ints(values: object) -> np.ndarray:
+        return np.array(values, dtype=np.int64)
+
+    return DriveLayout(ints(model.jnt_qposadr[motor]), ints(model.jnt_dofadr[motor]), ints(elastic),
+                       ints(model.jnt_qposadr[flex]), ints(model.jnt_dofadr[flex]))
 
 
 def payload_fields(model: mujoco.MjModel, params: ScaraParams) -> tuple[int, float, tuple[float, float, float]]:

@@ -241,6 +241,14 @@ def test_a_held_torque_deflects_the_link_by_the_secant_of_the_hardening_curve(ta
     assert tau / phi == pytest.approx(k1 + c * expected ** 2, rel=0.02)  # the secant stiffness
 
 
+@pytest.mark.parametrize("c", [1e-3, 1.0, 6.8e7, 2.4e9, 1e14])
+def test_the_deflection_under_a_torque_is_the_real_root_of_the_cubic(c):
+    for tau in (1e-3, 6.1, 100.0):
+        roots = np.roots([c, 0.0, 2.5e4, -tau])
+        real = float(roots[np.abs(roots.imag) <= 1e-9 * np.abs(roots).max()].real.max())
+        assert dr.deflection_at(tau, 2.5e4, c) == pytest.approx(real, rel=1e-9)
+
+
 # ---- torque generation ----
 
 @pytest.mark.parametrize("lag", [2e-3, 2e-4, 1e-3])

@@ -431,3 +431,36 @@ def test_the_layout_gives_the_link_pose_mujoco_computes():
 def test_an_elastic_joint_needs_a_rotor_inertia():
     with pytest.raises(ValueError, match=r"Drive\.stiffness of theta1 needs a rotor inertia"):
         load_model(P.replace(rotor_inertias=(0.0, 1e-4, 2.18e-4, 2e-5)), drive=Drive(stiffness=(2.5e4, 0.0)))
+
+
+@pytest.mark.parametrize("name", ["industrial", "worn"])
+def test_every_effect_at_once_steps_stably_under_a_motor_side_pd(name):
+    """The presets' models with the per-step kernels, 2 s of a stiff PD on the quantised motor positions."""
+    drive = PRESETS[name]
+    model, data = model_for(drive, gravity=True)
+    layout = drive_layout(model)
+    start = data.qpos[layout.motor_qpos].copy()
+    fc, fs, vs = (np.array([getattr(drive, f)]) for f in ("coulomb", "static", "stribeck_velocity"))
+    wave = np.array([[n * k for n, k in zip(drive.cogging_periods, P.gear_ratios, strict=True)]])
+    quantum, alpha = dr.encoder_quantum(drive, P), dr.filter_coefficient(drive.velocity_filter_hz)
+    kp, kd = np.array([2000.0, 1000.0, 2e4, 100.0]), np.array([100.0, 30.0, 2000.0, 3.0])
+    level, cog, measured = np.zeros((1, 4)), np.zeros((1, 4)), np.zeros((1, 4))
+    dr.quantise_rows(start[None], quantum, measured)
+    previous, velocity = measured.copy(), np.zeros((1, 4))
+    peak, saturated = np.zeros(2), np.zeros(4, dtype=bool)
+    for k in range(2000):
+        dr.stribeck_rows(data.qvel[None, layout.motor_dof], fc, fs, vs, level)
+        model.dof_frictionloss[layout.motor_dof] = level[0]
+        dr.cogging_rows(data.qpos[None, layout.motor_qpos], np.array([drive.cogging]), wave, cog)
+        data.qfrc_applied[layout.motor_dof] = cog[0]
+        dr.quantise_rows(data.qpos[None, layout.motor_qpos], quantum, measured)
+        dr.velocity_filter_rows(measured, previous, velocity, alpha, PHYSICS_DT)
+        target = start + 0.05 * np.sin(2.0 * math.pi * k * PHYSICS_DT) * np.array([1.0, 1.0, 0.1, 1.0])
+        gravity = np.array([0.0, 0.0, -P.tip_mass * P.gravity, 0.0])
+        data.ctrl[:] = np.clip(kp * (target - measured[0]) - kd * velocity[0] + gravity, -P.effort, P.effort)
+        mujoco.mj_step(model, data)
+        peak = np.maximum(peak, np.abs(data.qpos[layout.flex_qpos]))
+        saturated |= np.abs(data.ctrl) >= P.effort
+    assert np.isfinite(data.qpos).all() and not data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number
+    limit = [dr.deflection_at(P.effort_limits[i], drive.stiffness[i], drive.hardening[i]) for i in drive.elastic]
+    assert np.all(0.0 < peak) and np.all(peak < limit) and not saturated.any()

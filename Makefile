@@ -8,7 +8,7 @@ TORCH  ?= torch==2.13.0
 
 export MUJOCO_GL ?= egl
 
-.PHONY: test test-all lint eval figures bench docs clean train train-profile train-seeds train-ablation train-scratch train-residual-id results \
+.PHONY: test test-all lint eval figures bench docs clean benchmark-ideal benchmark-drives train train-profile train-seeds train-ablation train-scratch train-residual-id results \
         benchmark ablation
 
 # The shipped method (docs/training.md#the-shipped-method): a SAC residual on the adaptive controller, the settings of
@@ -127,10 +127,22 @@ BENCH_SEEDS ?= 20
 BENCH_SCENARIOS ?= report,nominal,heavy,random,random_empty,sweep,pick_place,pick_place_random,latency,torque_noise,randomized,force_pulse
 BENCH_CONTROLLERS ?= pd_gravity,pid_gravity,inverse_dynamics,computed_torque_integral,robust,robust_eps0.001,os_inverse_dynamics,adaptive,residual-id,scratch-sac
 SEED_FOLDERS := scara_policies/residual-adaptive,scara_policies/residual-adaptive-seeds/seed-1,scara_policies/residual-adaptive-seeds/seed-2,scara_policies/residual-adaptive-seeds/seed-3,scara_policies/residual-adaptive-seeds/seed-4
-benchmark: $(STAMP)
+benchmark: benchmark-ideal benchmark-drives
+benchmark-ideal: $(STAMP)
 	$(VENV)/bin/scara-eval --scenarios $(BENCH_SCENARIOS) --seeds $(BENCH_SEEDS) --ik none --no-figures --quiet \
 	   --controllers $(BENCH_CONTROLLERS) --method residual-adaptive=$(SEED_FOLDERS) --out results/benchmark --force
 	cp results/benchmark/metrics.json docs/benchmark_metrics.json
+	$(PY) tools/doc_tables.py
+
+# The same controllers and policies on the real drives (docs/model.md#drives, docs/evals.md#on-real-drives): the
+# report path, the random paths with payloads and pick-and-place on the industrial and worn presets (~12 min
+# here); metrics kept in docs/drive_metrics.json.
+DRIVE_SCENARIOS ?= industrial,worn,random_industrial,random_worn,pick_place_industrial
+benchmark-drives: $(STAMP)
+	$(VENV)/bin/scara-eval --scenarios $(DRIVE_SCENARIOS) --seeds $(BENCH_SEEDS) --ik none --no-figures --quiet \
+	   --controllers $(BENCH_CONTROLLERS) --method residual-adaptive=$(SEED_FOLDERS) --out results/benchmark-drives \
+	   --force
+	cp results/benchmark-drives/metrics.json docs/drive_metrics.json
 	$(PY) tools/doc_tables.py
 
 # The ablation's policies on the held-out paths (the benchmark has the others): docs/training.md#ablation.

@@ -37,6 +37,7 @@ from scara_evals.ray_cluster import connected, require_ray
 from scara_evals.runner import Job, mean_over_seeds, run_jobs, summarise, worker_pool
 from scara_evals.scenarios import SCENARIOS, condition_label, jobs_for
 from scara_evals.tables import IK_COLUMNS, scenario_table, table
+from scara_gym.drive import PRESETS
 from scara_policies.loading import load_policy, needs_pickle
 from scara_policies.sidecar import ENV_IDS, PolicyEnv, is_zoo_run, parse_env_kwargs
 
@@ -76,6 +77,9 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument("--trust-pickle", action="store_true",
                     help="also load --policy files that are pickles (SB3 .zip, a run folder without policy.json): "
                     "a pickle can run any code when it is loaded, so only files you trust")
+    ap.add_argument("--drive", default=None, choices=sorted(PRESETS),
+                    help="run every scenario on these drives (scara_gym.drive presets; 'ideal': none), replacing a "
+                         "scenario's own")
     ap.add_argument("--seeds", type=_at_least_one, default=None,
                     help="seeds per multi-seed scenario, >= 1 (default: the scenario's)")
     ap.add_argument("--out", default=None, help="output folder (default: results/eval-<time>); must not exist")
@@ -243,10 +247,11 @@ class Plan:
 
 
 def build_jobs(controllers: list[str], iks: list[str], scenarios: list[str], paths: list[str],
-               seeds: int | None, trust_pickle: bool = False, env: dict[str, Any] | None = None) -> list[Job]:
+               seeds: int | None, trust_pickle: bool = False, env: dict[str, Any] | None = None,
+               drive: str | None = None) -> list[Job]:
     jobs = [Job("ik", name, keep_log=True) for name in iks]
     for scenario in scenarios:
-        for run in jobs_for(scenario, seeds):
+        for run in jobs_for(scenario, seeds, drive):
             keep = scenario == "report"
             for name in controllers:
                 jobs.append(Job("controller", name, scenario, run["seed"], run["env"], run["mode"], keep_log=keep))
@@ -287,7 +292,7 @@ def prepare(args: argparse.Namespace) -> Plan:
         raise InputError("--env-id / --env-kwargs are for SB3 .zip policies, and no --policy is one (a policy or run "
                          "folder records its own env)")
     controllers = [c for c in controllers if c not in shipped]
-    jobs = build_jobs(controllers, iks, scenarios, paths + runs, args.seeds, args.trust_pickle, env)
+    jobs = build_jobs(controllers, iks, scenarios, paths + runs, args.seeds, args.trust_pickle, env, args.drive)
     if not jobs:
         raise InputError("nothing to run (no controller, IK algorithm or policy selected)")
     labels = policy_labels(paths, set(scara_baselines.names()) | set(methods))

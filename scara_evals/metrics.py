@@ -10,12 +10,16 @@ import math
 import numpy as np
 
 from scara_evals.rollout import RolloutLog
+from scara_gym.kinematics import forward_rows
 from scara_gym.tracking import wrap  # the one angle wrapping, [−π, π)
 
 AXES = ("x", "y", "z")
 SETTLE_MM = 0.1  #: the band of the settling time after a pick or a place [mm]
 TRANSIENT_WINDOW_S = 0.5  #: the window after a pick or a place in which the peak error is taken [s]
 JOINTS = ("theta1", "theta2", "d3", "theta4")
+REVERSAL_WINDOW_S = 0.05  #: half-width of the window around a velocity reversal [s]
+REVERSAL_JOINTS = (0, 1)  #: the joints whose reversals show friction at the tool: θ1, θ2
+VIBRATION_BAND_HZ = (5.0, 60.0)  #: the band of the tool acceleration taken as vibration [Hz]
 
 #: name → meaning, for the report's legend (per-axis and per-joint variants are suffixed _x.., _theta1..).
 METRIC_DOCS: dict[str, str] = {
@@ -43,6 +47,19 @@ METRIC_DOCS: dict[str, str] = {
     "termination": "why the episode ended early (diverged, position_error, ...; scara_gym.tracking.TERMINATIONS); "
                    "empty when it ran to its end",
     "ended_early": "1 if the episode ended early (its metrics cover only duration_s: not comparable with a full run)",
+    # what the drives make meaningful (defined on every run)
+    "reversal_rms_mm": f"RMS of ‖e_p‖ within ±{REVERSAL_WINDOW_S * 1e3:g} ms of each velocity reversal of θ1 or θ2 "
+                       "(a sign change of q̇_d: friction's quadrant glitches) [mm]; NaN if the path has none",
+    "reversal_max_mm": "max of ‖e_p‖ in the same windows [mm]",
+    "vibration_rms_m_s2": f"RMS of the tool's acceleration (x, y, z) in the {VIBRATION_BAND_HZ[0]:g}–"
+                          f"{VIBRATION_BAND_HZ[1]:g} Hz band (second differences of x, Hann-windowed "
+                          "periodogram) [m/s²]; NaN if the run is shorter than a period of the band's low end or "
+                          "its sampling cannot see the high end",
+    "measured_pos_rms_mm": "RMS of ‖x_d − k(q_measured)‖: the tool error the controllers' measurement shows (motor "
+                           "side under a drive) [mm]",
+    "unseen_rms_mm": "RMS of ‖k(q_measured) − x‖: the tool error the measurement does not see (the joints' "
+                     "deflection, the encoders' quantum and delay) [mm]",
+    "unseen_max_mm": "max of ‖k(q_measured) − x‖ [mm]",
     # pick-and-place runs only (a log with carry_times)
     "pos_rms_mm_before": "pick_place: RMS ‖e_p‖ before the pick (no payload) [mm]",
     "pos_rms_mm_carrying": "pick_place: RMS ‖e_p‖ while the payload is carried [mm]",
@@ -104,7 +121,59 @@ def metrics(log: RolloutLog) -> dict[str, float | list[float] | str]:
     out["ended_early"] = float(log.termination != "")
     if log.carry_times is not None:
         out.update(carrying_metrics(t, ep, np.asarray(log.carrying, dtype=bool)))
+    out.update(drive_metrics(log, ep))
     return out
+
+
+def drive_metrics(log: RolloutLog, ep: np.ndarray) -> dict[str, float]:
+    """Velocity-reversal error, vibration and measured-against-true tool error of a run (see
+    :data:`METRIC_DOCS`), ``ep`` its ‖e_p‖ per row [m]."""
+    t = log.t
+    out: dict[str, float] = {}
+    near = reversal_windows(t, np.asarray(log.qd_ref, dtype=float)) if len(log.qd_ref) else np.zeros(len(t), bool)
+    out["reversal_rms_mm"] = 1e3 * _rms(ep[near])
+    out["reversal_max_mm"] = 1e3 * float(ep[near].max()) if near.any() else math.nan
+    out["vibration_rms_m_s2"] = band_rms(np.asarray(log.x, dtype=float)[:, :3], log.control_dt, VIBRATION_BAND_HZ)
+    if len(log.q_measured) and log.params is not None:
+        seen = forward_rows(np.ascontiguousarray(log.q_measured, dtype=float), log.params)[:, :3]
+        x, x_ref = np.asarray(log.x, dtype=float)[:, :3], np.asarray(log.x_ref, dtype=float)[:, :3]
+        unseen = np.linalg.norm(seen - x, axis=1)
+        out["measured_pos_rms_mm"] = 1e3 * _rms(np.linalg.norm(x_ref - seen, axis=1))
+        out["unseen_rms_mm"], out["unseen_max_mm"] = 1e3 * _rms(unseen), 1e3 * float(unseen.max())
+    else:
+        out["measured_pos_rms_mm"] = out["unseen_rms_mm"] = out["unseen_max_mm"] = math.nan
+    return out
+
+
+def reversal_windows(t: np.ndarray, qd_ref: np.ndarray) -> np.ndarray:
+    """Rows (T,) within ±:data:`REVERSAL_WINDOW_S` of a velocity reversal of a joint of :data:`REVERSAL_JOINTS`: a
+    row where q̇_d,j changes sign from the last non-zero value before it (a pause at rest between them counts)."""
+    near = np.zeros(len(t), dtype=bool)
+    for j in REVERSAL_JOINTS:
+        moving = np.flatnonzero(qd_ref[:, j] != 0.0)
+        if len(moving) < 2:
+            continue
+        sign = np.sign(qd_ref[moving, j])
+        for k in moving[1:][sign[1:] != sign[:-1]].tolist():
+            near |= np.abs(t - t[k]) <= REVERSAL_WINDOW_S + 1e-9  # (the grid's rounding: both ends in)
+    return near
+
+
+def band_rms(x: np.ndarray, dt: float, band: tuple[float, float]) -> float:
+    """RMS [units/s²] of the acceleration of the rows ``x`` (T, k) sampled every ``dt`` [s], in ``band`` [Hz]
+    (Parseval on the Hann-windowed periodogram of the second differences, the mean removed); NaN where the run
+    cannot resolve the band."""
+    n = len(x) - 2
+    if n < 2 or n * dt < 1.0 / band[0] or 0.5 / dt < band[1]:
+        return math.nan
+    a = np.diff(x, n=2, axis=0) / (dt * dt)
+    window = np.hanning(n)[:, None]  # (the slow motion of the path would leak into the band through a plain cut)
+    spectrum = np.fft.rfft((a - a.mean(axis=0)) * window, axis=0)
+    f = np.fft.rfftfreq(n, dt)
+    inside = (f >= band[0]) & (f <= band[1])
+    # one-sided (the band holds no DC or Nyquist bin), the window's power mean(w²) divided out
+    power = 2.0 * np.sum(np.abs(spectrum[inside]) ** 2) / (n * n * float(np.mean(window**2)))
+    return float(math.sqrt(power))
 
 
 def carrying_metrics(t: np.ndarray, ep: np.ndarray, carrying: np.ndarray) -> dict[str, float]:

@@ -23,6 +23,8 @@ import gymnasium as gym
 import numpy as np
 
 import scara_gym  # noqa: F401  (registers the env)
+from scara_gym.params import ScaraParams
+from scara_gym.tracking import REFERENCE_SLICES
 
 
 @dataclass
@@ -57,6 +59,13 @@ class RolloutLog:
     carrying: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
     #: (pick, place) times of path time [s] of a ``pick_place`` episode, else None
     carry_times: tuple[float, float] | None = None
+    #: the joint positions the controllers measured (``info["q"]``: the encoders' motor-side reading under a
+    #: drive, else the true ones but for measurement noise) (T, 4); empty if not logged
+    q_measured: np.ndarray = field(default_factory=lambda: np.zeros((0, 4)))
+    #: the reference's joint velocities q̇_d (T, 4); empty if not logged
+    qd_ref: np.ndarray = field(default_factory=lambda: np.zeros((0, 4)))
+    #: the simulated robot (its geometry gives the measured tool pose k(q_measured)); None if not logged
+    params: ScaraParams | None = None
 
 
 def _as_policy(policy) -> Callable[[np.ndarray, dict], np.ndarray]:
@@ -72,8 +81,14 @@ def is_controller(policy) -> bool:
     return all(hasattr(policy, a) for a in ("reset", "torque", "policy")) and getattr(policy, "batched", False)
 
 
-#: info keys a log keeps, per row
-_LOGGED = ("t", "q_true", "qd_true", "x", "x_ref", "error", "tau", "clipped", "saturated", "carrying")
+#: info keys a log keeps, per row (``qd_ref``: q̇_d of ``info["reference"]``)
+_LOGGED = ("t", "q", "q_true", "qd_true", "x", "x_ref", "error", "tau", "clipped", "saturated", "carrying", "qd_ref")
+_QD_REF = REFERENCE_SLICES["qd_ref"]
+
+
+def _entry(info: dict, key: str) -> np.ndarray:
+    """One logged entry of ``info`` (one arm's or N arms')."""
+    return info["reference"][..., _QD_REF].copy() if key == "qd_ref" else info[key]
 
 
 def rollout(policy, seed: int = 0, name: str | None = None, env: gym.Env | None = None,
@@ -131,7 +146,7 @@ def _episode(env: gym.Env, act, label: str, seed: int, reset_options: dict | Non
             internal.sample()
         if term or trunc:
             break
-    log = _log(label, {k: np.array([row[k] for row in rows]) for k in _LOGGED}, info, env.unwrapped,
+    log = _log(label, {k: np.array([_entry(row, k) for row in rows]) for k in _LOGGED}, info, env.unwrapped,
                env.unwrapped.episode, np.array(times), np.array(rewards),  # type: ignore[attr-defined]  # a Scara env
                internal.per_arm(1)[0] if internal is not None else None)
     env.close()
@@ -165,7 +180,7 @@ def rollout_batch(controllers, seeds: list[int], names: list[str] | str | None =
     obs, info = env.reset(seed=list(seeds), options=_per_arm(options, n))
     if mode == "policy":
         group.reset([ep.task for ep in env.episodes])
-    history = {k: [info[k]] for k in _LOGGED}
+    history = {k: [_entry(info, k)] for k in _LOGGED}
     internal = _Internal(group)
     times, rewards, last = [np.full(n, np.nan)], [np.zeros(n)], np.full(n, -1)
     finals: list[dict] = [None] * n  # type: ignore[list-item]  # each set when its arm ends: the loop runs until all have
@@ -175,7 +190,7 @@ def rollout_batch(controllers, seeds: list[int], names: list[str] | str | None =
         action = group.policy(obs, info) if mode == "policy" else zero
         obs, r, term, trunc, info = env.step(action)
         for k in _LOGGED:
-            history[k].append(info[k])
+            history[k].append(_entry(info, k))
         internal.sample()
         times.append(group.elapsed[owner] * share)
         rewards.append(r)
@@ -246,4 +261,5 @@ def _log(label: str, rows: dict[str, np.ndarray], final: dict, env, ep, times: n
         termination=str(final["termination"]), episode_duration=ep.n_steps * env.control_dt, reward=rewards,
         internal=internal or {}, carrying=rows["carrying"].astype(bool),
         carry_times=None if ep.carry is None else (ep.carry[0] * ep.task.physics_dt, ep.carry[1] * ep.task.physics_dt),
+        q_measured=rows["q"], qd_ref=rows["qd_ref"], params=env.params,
     )

@@ -438,3 +438,16 @@ def test_the_summary_keeps_the_scenarios_in_the_order_asked_not_the_order_they_f
                for s in ("heavy", "report", "nominal")]
     assert list(summarise(arrived, ["report", "nominal", "heavy"])["scenarios"]) == ["report", "nominal", "heavy"]
     assert list(summarise(arrived)["scenarios"]) == ["heavy", "report", "nominal"]
+
+
+def test_drive_option_sets_every_run_on_a_preset():
+    """--drive puts every run of every scenario on a preset ('ideal': none at all, so the runs are today's) and
+    replaces a drive scenario's own; an unknown preset is refused by the parser."""
+    from scara_evals.scenarios import jobs_for
+
+    assert all(r["env"]["drive"] == "worn" for r in jobs_for("random", 3, "worn"))
+    assert jobs_for("report", None, "ideal") == jobs_for("report")
+    assert "drive" not in jobs_for("industrial", None, "ideal")[0]["env"]
+    assert jobs_for("industrial", None, "worn")[0]["env"]["drive"] == "worn"
+    with pytest.raises(SystemExit):
+        cli.parse_args(["--drive", "rusty"])

@@ -145,3 +145,49 @@ def test_a_rollout_logs_the_carrying_flag_and_the_pick_place_times():
     for key in ("pos_rms_mm_before", "pos_rms_mm_carrying", "pos_rms_mm_after", "pick_peak_mm", "place_peak_mm"):
         assert np.isfinite(m[key]) and m[key] > 0.0, key
     assert m["pick_peak_mm"] <= m["pos_max_mm"]
+
+
+def test_band_rms_of_a_sinusoid_inside_and_outside_the_band():
+    """A 20 Hz tool oscillation of amplitude A: its acceleration's RMS is A·ω̃²/√2, ω̃ = 2 sin(ω dt/2)/dt (the
+    second difference's gain, exactly); a 1 Hz motion and a 100 Hz one lie outside the 5–60 Hz band."""
+    from scara_evals.metrics import VIBRATION_BAND_HZ, band_rms
+
+    dt, amplitude = 0.001, 1e-4
+    t = np.arange(0.0, 2.0, dt)
+    w = 2 * np.pi * 20.0
+    x = np.stack([amplitude * np.sin(w * t), 0 * t, 0 * t], axis=1)
+    w_tilde = 2 * np.sin(w * dt / 2) / dt
+    assert band_rms(x, dt, VIBRATION_BAND_HZ) == pytest.approx(amplitude * w_tilde**2 / np.sqrt(2), rel=2e-3)
+    for f in (1.0, 100.0):
+        slow = np.stack([np.sin(2 * np.pi * f * t)] * 3, axis=1)
+        assert band_rms(slow, dt, VIBRATION_BAND_HZ) < 1e-3 * (2 * np.pi * f) ** 2
+    assert np.isnan(band_rms(x[:100], dt, VIBRATION_BAND_HZ))  # 0.1 s: shorter than a 5 Hz period
+    assert np.isnan(band_rms(x[::10], 0.01, VIBRATION_BAND_HZ))  # 100 Hz sampling cannot see 60 Hz
+
+
+def test_reversal_windows_mark_sign_changes_across_a_pause():
+    from scara_evals.metrics import REVERSAL_WINDOW_S, reversal_windows
+
+    t = np.arange(0.0, 3.0, 0.001)
+    qd = np.zeros((len(t), 4))
+    qd[:, 0] = np.where(t < 1.0, 0.5, np.where(t < 1.2, 0.0, -0.5))  # θ1 reverses across a 0.2 s pause
+    qd[:, 1] = 0.3  # θ2 never reverses
+    qd[:, 2] = np.sign(np.sin(2 * np.pi * t))  # d3's reversals do not count
+    near = reversal_windows(t, qd)
+    k = int(np.flatnonzero(t >= 1.2)[0])
+    assert near[k] and near[np.abs(t - (t[k] - REVERSAL_WINDOW_S)) < 1e-9].all()
+    assert near.sum() == 2 * int(round(REVERSAL_WINDOW_S / 0.001)) + 1
+    assert not reversal_windows(t, np.ones((len(t), 4))).any()
+
+
+def test_measured_and_unseen_errors_of_a_drive_run():
+    """On the industrial drives the encoders' tool pose differs from the true one (deflection, delay): unseen > 0;
+    on the ideal robot the measurement is the truth: unseen = 0 and the measured error is the true one."""
+    import scara_baselines
+    from scara_evals.rollout import rollout
+
+    kw = {"trajectory": "report", "hold_time": 0.0, "window": 0.6}
+    ideal = metrics(rollout(scara_baselines.make("pd_gravity"), **kw))
+    assert ideal["unseen_max_mm"] == 0.0 and ideal["measured_pos_rms_mm"] == pytest.approx(ideal["pos_rms_mm"])
+    drive = metrics(rollout(scara_baselines.make("pd_gravity"), drive="industrial", **kw))
+    assert drive["unseen_rms_mm"] > 1e-4

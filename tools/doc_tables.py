@@ -452,6 +452,76 @@ def _robustness_cell(scenario: str, runs: list[dict]) -> str:
     return text + (f"; saturated {sat:.2%} of the steps" if sat > 0 else "")
 
 
+#: The controllers and policies on the real drives (written by `make benchmark-drives`).
+DRIVES = ROOT / "docs" / "drive_metrics.json"
+#: per path kind: (the ideal scenario in benchmark_metrics.json, its industrial and worn twins in drive_metrics.json)
+_DRIVE_COLUMNS = {"report path, 3 kg unknown": ("report", "industrial", "worn"),
+                  "random paths, 1-5 kg unknown": ("random", "random_industrial", "random_worn")}
+
+
+def _drive_tables() -> str:
+    """Every controller and policy on ideal / industrial / worn drives, one table per path kind: the mean RMS and
+    max ‖e_p‖ [mm] over the runs, the saturated share of the physics steps, the runs that ended early."""
+    import json
+
+    if not DRIVES.is_file() or not BENCHMARK.is_file():
+        return "(no drive benchmark: run `make benchmark`)"
+    ideal = json.loads(BENCHMARK.read_text())["scenarios"]
+    drives = json.loads(DRIVES.read_text())
+    data = {**ideal, **drives["scenarios"]}
+    out = [f"(`scara-eval --scenarios {drives.get('args', {}).get('scenarios')} --seeds "
+           f"{drives.get('args', {}).get('seeds')}`; the ideal columns from the benchmark above; a cell: mean RMS / "
+           "mean max ‖e_p‖ mm, saturated steps, runs ended early of all)\n"]
+    for title, (base, industrial, worn) in _DRIVE_COLUMNS.items():
+        names = [n for n in _ORDER if any(_method(m) == n for m in data.get(industrial, []))]
+        names += sorted({_method(m) for m in data.get(industrial, [])} - set(names))
+        out += [f"**{title}**\n", "| controller | ideal | industrial | worn |", "|---|---|---|---|"]
+        for name in names:
+            cells = [_drive_cell([m for m in data.get(s, []) if _method(m) == name]) for s in (base, industrial, worn)]
+            label = _METHOD_LABELS.get(name, _LABELS.get(name, name))
+            out.append(f"| {label} | " + " | ".join(cells) + " |")
+        out.append("")
+    return "\n".join(out)
+
+
+def _drive_cell(runs: list[dict]) -> str:
+    import numpy as np
+
+    if not runs:
+        return "—"
+    rms, peak = np.mean([m["pos_rms_mm"] for m in runs]), np.mean([m["pos_max_mm"] for m in runs])
+    sat = np.mean([m["saturation_fraction"] for m in runs])
+    ended = sum(1 for m in runs if m.get("termination"))
+    return f"{rms:.4f} / {peak:.3f}; sat {sat:.1%}; ended {ended}/{len(runs)}"
+
+
+def _drive_presets() -> str:
+    from scara_gym.drive import preset_table
+
+    return preset_table()
+
+
+def _drive_observation() -> str:
+    """What the controllers are given under each preset (from the presets and the robot's gears)."""
+    from scara_gym.drive import PRESETS, encoder_quantum
+    from scara_gym.params import ScaraParams
+
+    p = ScaraParams()
+    out = ["| preset | positions q (`info[\"q\"]`, an inner controller's q) | quantum at the link (θ1, θ2, d3, θ4) | "
+           "velocities q̇ | delay (observation + action) |", "|---|---|---|---|---|"]
+    for name, d in PRESETS.items():
+        side = "motor side (link − deflection)" if d.elastic else "the joints (= link side)"
+        quantum = encoder_quantum(d, p)
+        q_text = "exact" if d.encoder_bits is None else ", ".join(
+            f"{v * 1e6:.3g} {'µm' if i == 2 else 'µrad'}" for i, v in enumerate(quantum))
+        bits = "" if d.encoder_bits is None else f" ({d.encoder_bits[0]}-bit motor encoders)"
+        v_text = "exact" if d.velocity_filter_hz is None else (
+            f"backward difference of q through a {d.velocity_filter_hz:g} Hz first-order filter")
+        delay = f"{d.observation_delay} + {d.action_delay} ms" if d.observation_delay or d.action_delay else "none"
+        out.append(f"| `{name}` | {side}{bits} | {q_text} | {v_text} | {delay} |")
+    return "\n".join(out)
+
+
 def _train_profile() -> str:
     """A quiet `make train` on a fresh clone: the session's wall time per part and the make's own
     (docs/train_profile.json, written by tools/train_profile.py; kept apart from the shipped run's summary.json,
@@ -496,6 +566,9 @@ GENERATORS: dict[str, Callable[[], str]] = {
     "benchmark-table": _benchmark_table,
     "headline": _headline,
     "robustness-table": _robustness_table,
+    "drive-tables": _drive_tables,
+    "drive-presets": _drive_presets,
+    "drive-observation": _drive_observation,
     "manipulability-table": _manipulability,
     "via-table": _via_table,
     "effort-table": _effort_table,

@@ -8,7 +8,7 @@ TORCH  ?= torch==2.13.0
 
 export MUJOCO_GL ?= egl
 
-.PHONY: test test-all lint eval figures bench docs clean benchmark-ideal benchmark-drives train train-profile train-seeds train-ablation train-scratch train-residual-id results \
+.PHONY: test test-all lint eval figures bench docs clean benchmark-ideal benchmark-drives drive-figures train train-profile train-seeds train-ablation train-scratch train-residual-id results \
         benchmark ablation
 
 # The shipped method (docs/training.md#the-shipped-method): a SAC residual on the adaptive controller, the settings of
@@ -144,6 +144,10 @@ benchmark-drives: $(STAMP)
 	   --force
 	cp results/benchmark-drives/metrics.json docs/drive_metrics.json
 	$(PY) tools/doc_tables.py
+
+# The figures of docs/evals.md#on-real-drives (one controller on the three presets, ~30 s): docs/img/drive_*.png.
+drive-figures: $(STAMP)
+	$(PY) tools/drive_figures.py
 
 # The ablation's policies on the held-out paths (the benchmark has the others): docs/training.md#ablation.
 ablation: $(STAMP)

@@ -85,10 +85,10 @@ def single_costs(steps: int, rounds: int) -> tuple[float, float, float, float]:
     return tuple(best)
 
 
-def vector_cost(n_arms: int, steps: int, nthread: int | None, inner: bool) -> float:
-    """Seconds per arm-step of the vector env (autoreset on, every arm the report's path)."""
+def vector_cost(n_arms: int, steps: int, nthread: int | None, inner: bool, drive: str | None = None) -> float:
+    """Seconds per arm-step of the vector env (autoreset on, every arm the report's path) on ``drive``."""
     kwargs = {"inner_controller": scara_baselines.make("inverse_dynamics")} if inner else {}
-    venv = ScaraTrackVectorEnv(n_arms, nthread=nthread, **kwargs)
+    venv = ScaraTrackVectorEnv(n_arms, nthread=nthread, drive=drive, **kwargs)
     zero = np.zeros((n_arms, 4), dtype=np.float32)
     venv.reset(seed=0)
     for _ in range(max(10, steps // 10)):
@@ -97,6 +97,18 @@ def vector_cost(n_arms: int, steps: int, nthread: int | None, inner: bool) -> fl
     for _ in range(steps):
         venv.step(zero)
     return (time.perf_counter() - t0) / (steps * n_arms)
+
+
+def drive_costs(n_arms: int, steps: int, rounds: int) -> dict[tuple[str, bool], float]:
+    """Seconds per arm-step of the vector env at ``n_arms`` on the ideal and the industrial drives, zero action and
+    batched inverse dynamics inside, every thread: the fastest of ``rounds`` interleaved rounds."""
+    best: dict[tuple[str, bool], float] = {}
+    for _ in range(rounds):
+        for inner in (False, True):
+            for drive in ("ideal", "industrial"):
+                t = vector_cost(n_arms, steps, 0, inner, drive)
+                best[drive, inner] = min(best.get((drive, inner), t), t)
+    return best
 
 
 def rollout_cost(n_arms: int, steps: int, nthread: int) -> float:
@@ -189,9 +201,12 @@ def main() -> None:
     parser.add_argument("--round-steps", type=int, default=2000, help="env steps of a round of the single envs")
     parser.add_argument("--against", metavar="COMMIT", help="the single env against COMMIT's, side by side")
     parser.add_argument("--serve", action="store_true", help=argparse.SUPPRESS)  # --against's worker
+    parser.add_argument("--drives", action="store_true", help="only the industrial drives against the ideal, N = 64")
     args = parser.parse_args()
     if args.serve:
         return serve(args.round_steps)
+    if args.drives:
+        return print_drives(args.steps)
     if args.against:
         return against(args.against, args.round_steps, args.rounds)
     t_single, t_raw, t_reacher, t_reacher_raw = single_costs(args.round_steps, args.rounds)
@@ -215,6 +230,19 @@ def main() -> None:
         t = batch_cost(n, max(100, 20 * args.steps // (10 * n)), 2 if n >= 8 else 1)
         print(f"{f'mujoco.batch N={n:<4} one step per call':<52}{t * 1e6:>14.2f}{t / t_raw:>8.2f}")
     print("\ntargets at N = 64, 1 ms, zero action: <= 1.5 x raw; with batched inverse dynamics inside: <= 2 x raw")
+    print_drives(args.steps)
+
+
+def print_drives(steps: int, n_arms: int = 64) -> None:
+    best = drive_costs(n_arms, max(200, 40 * steps // (10 * n_arms)), 3)
+    print(f"\n{'vector N=' + str(n_arms) + ', every thread, fastest of 3 rounds':<52}{'µs / arm-step':>14}"
+          f"{'÷ ideal':>9}")
+    for inner in (False, True):
+        what = "inverse dynamics inside" if inner else "zero action"
+        for drive in ("ideal", "industrial"):
+            t = best[drive, inner]
+            print(f"{f'{drive}, {what}':<52}{t * 1e6:>14.2f}{t / best['ideal', inner]:>9.2f}")
+    print("target: industrial <= 1.5 x ideal")
 
 
 if __name__ == "__main__":

@@ -1,5 +1,5 @@
-"""The native vector env (vector_entry_point): identity with the single env arm by arm, determinism, autoreset,
-seeding, spaces, per-arm options, rendering, pickling and bad input."""
+"""The native vector env (vector_entry_point): identity with the single env arm by arm (under disturbances and
+drives too), determinism, autoreset, seeding, spaces, per-arm options, rendering, pickling and bad input."""
 
 import os
 import pickle
@@ -12,8 +12,9 @@ import pytest  # noqa: E402
 
 import scara_baselines  # noqa: E402
 import scara_gym  # noqa: E402, F401
+from scara_gym.drive import INDUSTRIAL, DriveRange  # noqa: E402
 from scara_gym.env import ScaraTrackEnv  # noqa: E402
-from scara_gym.tracking import INFO_KEYS, OBSERVATION_SLICES  # noqa: E402
+from scara_gym.tracking import DRIVE_INFO_KEYS, INFO_KEYS, OBSERVATION_SLICES  # noqa: E402
 from scara_gym.vector_env import ScaraTrackVectorEnv  # noqa: E402
 
 ENV_ID = "Scara-Track-v0"
@@ -379,3 +380,77 @@ def test_a_disturbed_vector_env_goes_on_with_the_same_bits_after_pickle():
         np.testing.assert_array_equal(o1, o2)
         np.testing.assert_array_equal(i1["carrying"], i2["carrying"])
     np.testing.assert_array_equal(venv.plant.batch.expanded("dof_armature"), clone.plant.batch.expanded("dof_armature"))
+
+
+# ---- drives (issue 26): every preset and a drive_range, arm for arm ----
+
+#: Two drives of industrial's structure apart in friction, stiffness, encoder bits and observation delay.
+DRIVE_RANGE = DriveRange(
+    INDUSTRIAL.replace(coulomb=(1.5, 0.8, 5.0, 0.15), static=(2.0, 1.0, 6.5, 0.2), stiffness=(2.0e4, 5.0e3),
+                       encoder_bits=(16, 16, 16, 16), observation_delay=0),
+    INDUSTRIAL.replace(encoder_bits=(20, 20, 20, 20), observation_delay=3))
+DRIVES = {"industrial": {"drive": "industrial"}, "worn": {"drive": "worn"}, "range": {"drive_range": DRIVE_RANGE}}
+#: the inner controller of the drive cases (gains a motor-side loop keeps stable on the elastic joints)
+DRIVE_GAINS = {"kd": (30, 30, 250, 100), "kp": (225, 225, 2000, 1250)}
+
+
+def _assert_drive_infos_equal(single, vector, arm: int) -> None:
+    """The drawn drive of the single run (info["drive_friction"], ["drive_gain_error"]) is arm ``arm``'s."""
+    for k, ((*_, i1), (*_, i2)) in enumerate(zip(single, vector, strict=False)):
+        for key in DRIVE_INFO_KEYS:
+            np.testing.assert_array_equal(i1[key], i2[key][arm], err_msg=f"{key} at step {k}")
+
+
+@pytest.mark.parametrize("case", DRIVES)
+def test_each_arm_is_the_single_env_with_its_seed_under_a_drive(case):
+    """A stiff PD on the observation (the encoders' delayed motor-side reading) at 1 ms: obs, rewards and infos
+    (the drawn drive's too) bit for bit, arm i seeded s + i; each arm draws its own drive."""
+    kwargs, n, seed, steps = {**DRIVES[case], "hold_time": 0.0, "window": 0.4}, 3, 21, 400
+    vector = _vector_run(kwargs, n, seed, steps)
+    assert len({float(f) for f in vector[0][4]["drive_friction"]}) == n  # each arm drew its own drive
+    for arm in range(n):
+        single = _single_run(kwargs, seed + arm, steps)
+        assert len(single) == steps + 1 and not single[-1][2]  # it ran whole, no termination
+        _assert_arm_equals(single, vector, arm, rtol=1e-12)
+        _assert_drive_infos_equal(single, vector, arm)
+
+
+@pytest.mark.parametrize("case", DRIVES)
+def test_each_arm_equals_the_single_env_under_a_drive_with_an_inner_controller(case):
+    """inverse_dynamics at every physics step (2 ms control) on the encoders' delayed motor-side reading, random
+    residuals: obs and infos bit for bit, arm i seeded s + i."""
+    kwargs = {**DRIVES[case], "hold_time": 0.0, "window": 0.6, "control_dt": 0.002, "residual_scale": 0.02}
+    n, seed, steps = 3, 13, 300
+    venv = ScaraTrackVectorEnv(n, inner_controller=scara_baselines.make("inverse_dynamics", **DRIVE_GAINS), **kwargs)
+    obs, info = venv.reset(seed=seed)
+    actions = np.random.default_rng(2).uniform(-1, 1, (steps, n, 4)).astype(np.float32)
+    vector = [(obs, np.zeros(n), np.zeros(n, bool), np.zeros(n, bool), info)] + [venv.step(a) for a in actions]
+    for arm in range(n):
+        env = ScaraTrackEnv(inner_controller=scara_baselines.make("inverse_dynamics", **DRIVE_GAINS), **kwargs)
+        obs, info = env.reset(seed=seed + arm)
+        single = [(obs, 0.0, False, False, info)]
+        for k in range(steps):
+            single.append(env.step(actions[k, arm]))
+            if single[-1][2] or single[-1][3]:
+                break
+        # (under the range, arm 0 draws a 3 ms observation delay and loses the path at step 174, position_error:
+        # the identity then covers its termination too)
+        assert len(single) > 150, single[-1][4]["termination"]
+        _assert_arm_equals(single, vector, arm, rtol=1e-12)
+        _assert_drive_infos_equal(single, vector, arm)
+
+
+def test_a_vector_env_under_a_preset_goes_on_with_the_same_bits_after_pickle():
+    venv = ScaraTrackVectorEnv(2, drive="industrial")
+    obs, _ = venv.reset(seed=3)
+    for _ in range(60):
+        obs, *_ = venv.step(_pd_actions(obs))
+    clone = pickle.loads(pickle.dumps(venv))
+    o1, o2 = obs, obs.copy()
+    for k in range(150):
+        o1, r1, *_, i1 = venv.step(_pd_actions(o1))
+        o2, r2, *_, i2 = clone.step(_pd_actions(o2))
+        np.testing.assert_array_equal(o1, o2, err_msg=f"obs at step {k}")
+        np.testing.assert_array_equal(r1, r2)
+        for key in ("q_true", "qd_true", "tau", *DRIVE_INFO_KEYS):
+            np.testing.assert_array_equal(i1[key], i2[key], err_msg=f"{key} at step {k}")

@@ -226,7 +226,7 @@ def test_a_held_torque_deflects_the_link_by_the_secant_of_the_hardening_curve(jo
 def test_the_current_loops_step_response_has_the_lags_time_constant(lag):
     """A torque step through ``env.step`` (1 ms control); MuJoCo's ``actuator_force`` after the n-th step is
     u (1 − exp(−n dt/τ_i)) (actearly: the n-th step applies the filter's state after it): τ_i fitted from the log
-    of 1 − f/u over the steps where it is above rounding."""
+    of 1 − f/u over the steps where it is above rounding, and the first step's force exactly (no extra delay)."""
     env = make(Drive(current_lag=(lag, lag, lag, lag)))
     env.reset(seed=0)
     u = np.array([20.0, -10.0, 150.0, 2.0])
@@ -238,6 +238,8 @@ def test_the_current_loops_step_response_has_the_lags_time_constant(lag):
     commanded = info["tau"]
     assert commanded == pytest.approx(u, rel=1e-6)
     force = np.array(force)
+    # no step of delay beyond the filter's own: the first step already applies u (1 − exp(−dt/τ_i))
+    assert force[0] == pytest.approx(commanded * (1.0 - math.exp(-PHYSICS_DT / lag)), rel=1e-9)
     t = (np.arange(len(force)) + 1) * PHYSICS_DT
     for j in range(4):
         rest = 1.0 - force[:, j] / commanded[j]
@@ -376,17 +378,25 @@ def test_the_measured_position_is_a_whole_number_of_encoder_counts(bits):
 
 
 def test_the_measured_position_is_quantised_at_the_motor_under_a_preset():
-    """Under ``industrial`` (elastic θ1, θ2, delays, 20-bit encoders) every reading is still a whole number of
-    counts of the motor encoder at the link: the reading is the motor side's, not the link's."""
+    """Under ``industrial`` (elastic θ1, θ2, 1-step observation delay, 20-bit encoders) every reading is a whole
+    number of counts of the motor encoder at the link, within Δ/2 of the motor hinges' MuJoCo qpos one step before
+    (by joint name), and not of the link side: the elastic joints' deflections are many quanta."""
     quantum = np.array([2.0 * math.pi / (2.0 ** 20 * k) for k in P.gear_ratios])
     env = make("industrial")
     obs, info = env.reset(seed=0)
+    model = env.unwrapped.model
+    motor = [int(model.jnt_qposadr[model.joint(name).id]) for name in JOINT_NAMES]
+    before = env.unwrapped.data.qpos[motor].copy()
+    deflection = 0.0
     for _ in range(300):
-        counts = info["q"] / quantum
-        assert np.abs(counts - np.rint(counts)).max() < 1e-6
         obs, _, term, _, info = env.step(pd_action(obs))
         assert not term
-    assert not np.array_equal(info["q"], info["q_true"])
+        counts = info["q"] / quantum
+        assert np.abs(counts - np.rint(counts)).max() < 1e-6
+        assert np.all(np.abs(info["q"] - before) <= 0.5 * quantum * (1.0 + 1e-9))
+        before = env.unwrapped.data.qpos[motor].copy()
+        deflection = max(deflection, float(np.abs(info["q_true"][:2] - before[:2]).min()))
+    assert deflection > 100 * quantum[:2].max()
 
 
 # ---- bad input ----

@@ -143,7 +143,7 @@ def test_the_wrist_slides_at_the_coulomb_level(tau):
     qd = velocities[-1]
     assert abs(velocities[-1] - velocities[-50]) < 1e-6 * abs(qd)  # steady
     sliding = info["tau"][3] - P.viscous[3] * qd
-    print(f"sliding {sliding:.4f} vs F_c {WRIST_COULOMB} N m at {qd:.3f} rad/s")
+    print(f"sliding {sliding:.6f} vs F_c {WRIST_COULOMB} N m at {qd:.3f} rad/s")
     assert sliding == pytest.approx(WRIST_COULOMB, rel=0.02)
 
 

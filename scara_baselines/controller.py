@@ -9,6 +9,10 @@ which it is called) and is then a function of its state and of (t, q, q̇) for N
 - as a Gymnasium policy: ``action = controller.policy(obs, info)`` with ``controller.reset(task)`` after each
   ``env.reset`` (``scara_evals`` does this); the action is τ / τ_max, clipped to [−1, 1].
 
+Every baseline is told the nominal model only (``task.params``: rigid, viscous friction, the payload if the task
+says so) and nothing of the simulated drives (nothing in :mod:`scara_baselines` reads ``scara_gym.drive``); on real
+drives it is called with the motor encoders' reading, which it takes for the joints' true state.
+
 ``reset(tasks)`` starts every arm (a list of tasks, one per arm; one Task is one arm); ``reset(tasks, arms=ids)``
 restarts only the arms ``ids`` (the vector env's autoreset). Arms share the robot's geometry; the nominal payload
 may differ per arm. Controllers with an internal state (integrators, parameter estimates) advance it by

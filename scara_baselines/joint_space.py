@@ -115,6 +115,10 @@ class PDGravity(Controller):
 
     Default gains: each joint a critically damped loop of bandwidth ``omega`` on the nominal b̂_ii at the start:
     K_P,i = b̂_ii ω², K_D,i = 2 b̂_ii ω.
+
+    Assumes: ĝ of the nominal model, and b̂_ii at the start for its gains; otherwise nothing of the model, a rigid
+    robot with viscous friction only — no Coulomb friction, elastic joint, torque lag, gain error, cogging or delay
+    (a drive's; scara_gym.drive) — and that the state it is given is the joints' true one.
     """
 
     name = "pd_gravity"
@@ -139,6 +143,10 @@ class InverseDynamics(Controller):
     """Computed torque (Sect. 6.1.1): u = B̂(q) y + n̂(q, q̇), y = q̈_d + K_D q̃̇ + K_P q̃ (nominal B̂, n̂).
 
     The report gives no gains of its own for this law; the defaults are those of its robust controller.
+
+    Assumes: the nominal model exact (B̂, n̂ of ``task.params``), a rigid robot with viscous friction only — no
+    Coulomb friction, elastic joint, torque lag, gain error, cogging or delay (a drive's; scara_gym.drive) — and
+    that the state it is given is the joints' true one.
     """
 
     name = "inverse_dynamics"
@@ -158,6 +166,10 @@ class Robust(Controller):
 
     u = B̂ y + n̂ with B̂ = diag B(q) and n̂ = F_v q̇ + g(q) (no C q̇), y = q̈_d + K_D q̃̇ + K_P q̃ + w,
     z = Dᵀ Q ξ (ξ = [q̃; q̃̇], D = [0; I]), w = ρ z/‖z‖ if ‖z‖ ≥ ε else ρ z/ε.
+
+    Assumes: the model's error bounded by what ρ covers (diag B̂, F̂_v, ĝ of the nominal model), a rigid robot with
+    viscous friction only — no Coulomb friction, elastic joint, torque lag, gain error, cogging or delay (a drive's;
+    scara_gym.drive) — and that the state it is given is the joints' true one.
     """
 
     name = "robust"
@@ -227,6 +239,10 @@ class PIDGravity(Controller):
     ω = :func:`bandwidth` of the call period (57.1 rad/s at 1 kHz) unless ``omega`` is given.
     Anti-windup: after every step each ∫q̃_i is clamped to ±``i_max``; by default the bound at which K_I ∫q̃ alone
     reaches :data:`INTEGRAL_SHARE` (25 %) of the joint's effort limit. The integral is per arm, zero at reset.
+
+    Assumes: B̂(q_d), ĝ of the nominal model; the integral takes up a constant torque error, a rigid robot with
+    viscous friction only — no Coulomb friction, elastic joint, torque lag, gain error, cogging or delay (a drive's;
+    scara_gym.drive) — and that the state it is given is the joints' true one.
     """
 
     name = "pid_gravity"
@@ -267,6 +283,10 @@ class ComputedTorqueIntegral(InverseDynamics):
     call period (57.1 rad/s at 1 kHz) unless ``omega`` is given. Anti-windup: each ∫q̃_i is clamped to ±``i_max``
     after every step; by default the bound at which b̂_ii K_I ∫q̃ (b̂_ii = B̂_ii(q_d(0))) reaches
     :data:`INTEGRAL_SHARE` (25 %) of the joint's effort limit. The integral is per arm, zero at reset.
+
+    Assumes: the nominal model (B̂, Ĉ, F̂_v, ĝ); the integral takes up a constant torque error, a rigid robot with
+    viscous friction only — no Coulomb friction, elastic joint, torque lag, gain error, cogging or delay (a drive's;
+    scara_gym.drive) — and that the state it is given is the joints' true one.
     """
 
     name = "computed_torque_integral"
@@ -341,6 +361,10 @@ class Adaptive(Controller):
     coarse grid for which the linearised sampled 1 kHz loop (K_D σ + B̂Λq̃̇, applied up to 2 ms late) stays stable
     over the whole workspace and payloads of 0–5 kg (:mod:`scara_baselines.loop_margin`); not 3 ms at 0 kg. With
     1500 the loop is unstable without any delay at 0 kg wherever |θ2| < 1.18 rad: it chatters at the torque limit.
+
+    Assumes: the dynamics linear in the 14 parameters of Y (the rigid model's), only those in ``adapted`` unknown, a
+    rigid robot with viscous friction only — no Coulomb friction, elastic joint, torque lag, gain error, cogging or
+    delay (a drive's; scara_gym.drive) — and that the state it is given is the joints' true one.
     """
 
     name = "adaptive"

@@ -58,6 +58,14 @@ def path_table(task: Task) -> np.ndarray:
 
 @dataclass
 class OperationalSpaceInverseDynamics(Controller):
+    """The law of the module docstring (report Sect. 6.2.1).
+
+    Assumes: the nominal model (B̂, n̂) and the rigid kinematics k(q), J_A(q) of ``task.params``; the integral takes
+    up a constant task-space error; a rigid robot with viscous friction only — no Coulomb friction, elastic joint,
+    torque lag, gain error, cogging or delay (a drive's; scara_gym.drive) — and that the state it is given is the
+    joints' true one.
+    """
+
     name = "os_inverse_dynamics"
     kp: tuple = (1000.0, 1000.0, 8000.0, 200.0)
     ki: tuple = (500.0, 500.0, 1000.0, 100.0)

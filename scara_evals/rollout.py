@@ -14,6 +14,7 @@ computes every figure from those arrays only, so training logs and the evaluatio
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from collections.abc import Callable
@@ -66,6 +67,8 @@ class RolloutLog:
     qd_ref: np.ndarray = field(default_factory=lambda: np.zeros((0, 4)))
     #: the simulated robot (its geometry gives the measured tool pose k(q_measured)); None if not logged
     params: ScaraParams | None = None
+    #: the episode's drawn drive (:func:`drive_record`), None for ideal drives
+    drive: dict | None = None
 
 
 def _as_policy(policy) -> Callable[[np.ndarray, dict], np.ndarray]:
@@ -261,5 +264,14 @@ def _log(label: str, rows: dict[str, np.ndarray], final: dict, env, ep, times: n
         termination=str(final["termination"]), episode_duration=ep.n_steps * env.control_dt, reward=rewards,
         internal=internal or {}, carrying=rows["carrying"].astype(bool),
         carry_times=None if ep.carry is None else (ep.carry[0] * ep.task.physics_dt, ep.carry[1] * ep.task.physics_dt),
-        q_measured=rows["q"], qd_ref=rows["qd_ref"], params=env.params,
+        q_measured=rows["q"], qd_ref=rows["qd_ref"], params=env.params, drive=drive_record(ep.drive),
     )
+
+
+def drive_record(drawn) -> dict | None:
+    """An episode's drawn drive as plain data: the friction factor and the total gain errors ε drawn for it, and
+    every field of its ``Drive`` (under ``"drive"``)."""
+    if drawn is None:
+        return None
+    return {"friction_factor": drawn.friction_factor, "gain_error": drawn.gain_error.tolist(),
+            "drive": dataclasses.asdict(drawn.drive)}

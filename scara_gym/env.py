@@ -177,7 +177,8 @@ class ScaraTrackEnv(gym.Env):
         self._law = _law(self.inner_controller)
         #: one compiled call a step (:meth:`_step_native`): no inner controller, measurement noise or per-step
         #: disturbance
-        self._native = self.inner_controller is None and not self._noisy and not self.plant.per_step
+        self._native = self.inner_controller is None and not self._noisy and not self.plant.per_step and \
+            self.plant.native is not None
         self._clipped, self._counts = np.empty((2, 1, 4)), np.empty((1, 2), dtype=np.int64)
         self._warned = np.zeros(1, dtype=bool)
         self._bind_views()

@@ -8,7 +8,9 @@ function the Python binding ``mujoco.mj_step`` calls: the same state to the bit 
 
 The caller keeps the model and the data alive for the call (the plant holds them). A MuJoCo error inside
 ``mj_step`` (``mju_error``: its arena exhausted, which this model's size never reaches) would end the process
-instead of raising ``mujoco.FatalError`` as the binding does.
+instead of raising ``mujoco.FatalError`` as the binding does. This module is the one place of the project that
+takes MuJoCo's addresses (tests/test_packaging.py); if the library file is not found, :data:`MJ_STEP` is 0 and the
+envs step through the binding (the same bits, slower).
 """
 
 from __future__ import annotations
@@ -23,18 +25,25 @@ from numba import types
 from numba.extending import intrinsic
 
 
-def _library() -> ctypes.CDLL:
-    """The ``libmujoco`` beside the ``mujoco`` module (already loaded by it: dlopen returns that copy)."""
-    found = sorted(Path(mujoco.__file__).parent.glob("libmujoco.so*")) or \
-        sorted(Path(mujoco.__file__).parent.glob("libmujoco*.dylib"))
-    if not found:
-        raise ImportError("scara_gym needs the libmujoco shared library of the mujoco package; none was found in "
-                          f"{Path(mujoco.__file__).parent}")
-    return ctypes.CDLL(str(found[0]))
+def _address() -> int:
+    """The address of ``mj_step`` in the ``libmujoco`` beside the ``mujoco`` module (already loaded by it: dlopen
+    returns that copy), or 0 if this install has no such file (then the envs step through the binding)."""
+    folder = Path(mujoco.__file__).parent
+    found = sorted(folder.glob("libmujoco.so*")) + sorted(folder.glob("libmujoco*.dylib")) + \
+        sorted(folder.glob("mujoco*.dll"))
+    try:
+        return ctypes.cast(ctypes.CDLL(str(found[0])).mj_step, ctypes.c_void_p).value or 0
+    except (IndexError, OSError, AttributeError):
+        return 0
 
 
-#: The address of ``void mj_step(const mjModel*, mjData*)`` in this process.
-MJ_STEP: int = ctypes.cast(_library().mj_step, ctypes.c_void_p).value or 0
+#: The address of ``void mj_step(const mjModel*, mjData*)`` in this process (0: not found).
+MJ_STEP: int = _address()
+
+
+def addresses(model: mujoco.MjModel, data: mujoco.MjData) -> tuple[int, int, int] | None:
+    """(mj_step, ``model``, ``data``) as the kernels take them; None without :data:`MJ_STEP`."""
+    return (MJ_STEP, model._address, data._address) if MJ_STEP else None
 
 
 def _mj_step(typingctx, function, model, data):

@@ -20,14 +20,14 @@ import mujoco
 import mujoco.batch
 import numpy as np
 
-from scara_gym import actuation, disturbances, mjcf
+from scara_gym import actuation, disturbances, mjcf, native_step
 from scara_gym.actuation import saturate_rows
 from scara_gym.compiled import jit
 from scara_gym.drive import Drive, DriveRange
 from scara_gym.drivetrain import DriveTrain
 from scara_gym.episode import Episode
 from scara_gym.mjcf import PHYSICS_DT
-from scara_gym.native_step import MJ_STEP, mj_step
+from scara_gym.native_step import mj_step
 from scara_gym.params import ScaraParams
 from scara_gym.tracking import NONFINITE_TORQUE
 
@@ -97,7 +97,7 @@ class Plant:
             self.xfrc = self.data.xfrc_applied[None]
             self._warning_counts = self.data.warning.number[_DIVERGENCE]
             #: (mj_step, model, data) addresses for compiled steps (:mod:`scara_gym.native_step`); None at N > 1
-            self.native = (MJ_STEP, m._address, self.data._address)
+            self.native = native_step.addresses(m, self.data)
             self.fields = {} if self.train is None else {name: getattr(m, name)[None] for name in _DRIVE_FIELDS} | {
                 "dof_damping": self.damping, "qfrc_applied": self.data.qfrc_applied[None]}
             self._bind_state()

@@ -111,7 +111,7 @@ def test_mj_step_from_a_kernel_is_the_bindings_mj_step():
     from numba import njit
 
     from scara_gym import mjcf
-    from scara_gym.native_step import MJ_STEP, mj_step
+    from scara_gym.native_step import addresses, mj_step
 
     @njit
     def steps(function, model, data, n):
@@ -123,7 +123,7 @@ def test_mj_step_from_a_kernel_is_the_bindings_mj_step():
     for d in (ours, theirs):
         d.ctrl[:] = (40.0, -20.0, 150.0, 3.0)
     mujoco.mj_step(model, theirs, 700)
-    steps(MJ_STEP, model._address, ours._address, 700)
+    steps(*addresses(model, ours), 700)
     assert ours.time == theirs.time == pytest.approx(0.7)
     np.testing.assert_array_equal(ours.qpos, theirs.qpos)
     np.testing.assert_array_equal(ours.qvel, theirs.qvel)
@@ -131,6 +131,6 @@ def test_mj_step_from_a_kernel_is_the_bindings_mj_step():
     for d in (ours, theirs):
         d.qvel[0] = np.nan  # MuJoCo resets the state and counts a warning
     mujoco.mj_step(model, theirs)
-    steps(MJ_STEP, model._address, ours._address, 1)
+    steps(*addresses(model, ours), 1)
     bad = int(mujoco.mjtWarning.mjWARN_BADQVEL)
     assert ours.warning[bad].number == theirs.warning[bad].number == 1

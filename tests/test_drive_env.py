@@ -532,3 +532,19 @@ def test_worn_is_not_the_ideal_robot():
     """(A guard for the tests above: the presets reach the simulation.)"""
     ideal, worn = drive_run(make(None), 0, 50), drive_run(make(WORN), 0, 50)
     assert not np.array_equal(ideal[-1][2]["q_true"], worn[-1][2]["q_true"])
+
+
+def test_the_rollout_log_records_the_drawn_drive():
+    """A rollout on a drive keeps the episode's drawn friction factor, gain errors and drive (what info reports);
+    on the ideal robot it keeps none."""
+    import scara_baselines
+    from scara_evals.rollout import rollout
+
+    kw = {"window": 0.02, "hold_time": 0.0}
+    log = rollout(scara_baselines.make("pd_gravity"), seed=4, drive="industrial", **kw)
+    env = gym.make("Scara-Track-v0", drive="industrial", **kw)
+    _, info = env.reset(seed=4)
+    assert log.drive["friction_factor"] == info["drive_friction"]
+    assert log.drive["gain_error"] == info["drive_gain_error"].tolist()
+    assert log.drive["drive"]["stiffness"] == INDUSTRIAL.stiffness
+    assert rollout(scara_baselines.make("pd_gravity"), **kw).drive is None

@@ -18,3 +18,15 @@ def test_every_run_has_a_recorded_digest():
 @pytest.mark.parametrize("name", sorted(frozen_runs.RUNS))
 def test_run_gives_the_recorded_digest(name):
     assert frozen_runs.RUNS[name]() == RECORDED[name]
+
+
+@pytest.mark.parametrize("name, run", [
+    ("open_report", lambda: frozen_runs.single(1500, 0.05, drive="ideal")),
+    ("inner_adaptive_5ms", lambda: frozen_runs.single(400, 0.5, control_dt=0.005, drive="ideal",
+                                                      **frozen_runs._inner("adaptive"))),
+    ("vector_inner", lambda: frozen_runs.vector(600, 3, 0.5, seed=9, window=0.25, drive="ideal",
+                                                **frozen_runs._inner("inverse_dynamics"))),
+])
+def test_the_ideal_drive_named_is_the_robot_before_drives(name, run):
+    """drive="ideal" (and a Drive() of every effect off) is today's robot: the digests recorded before drives."""
+    assert run() == RECORDED[name]

@@ -1,5 +1,5 @@
-"""The install is pure Python: the wheel needs no C compiler, and nothing in the project reaches MuJoCo's memory
-around its bindings."""
+"""The install is pure Python: the wheel needs no C compiler, and nothing in the project but the compiled step
+(scara_gym/native_step.py) reaches MuJoCo's memory around its bindings."""
 
 import shutil
 import subprocess
@@ -40,10 +40,29 @@ def test_the_wheel_is_pure_python_and_builds_without_a_c_compiler(tmp_path):
 
 
 def test_no_raw_addresses_or_ctypes_in_the_project():
+    """MuJoCo's addresses are taken in one module (scara_gym/native_step.py: mj_step's, handed to the kernels);
+    nothing else reaches around the bindings."""
     hits = []
+    allowed = {ROOT / "scara_gym" / "native_step.py"}
     for path in ROOT.rglob("*.py"):
-        if ".venv" in path.parts or path.name == Path(__file__).name:
+        if ".venv" in path.parts or path.name == Path(__file__).name or path in allowed:
             continue
         text = path.read_text()
         hits += [f"{path.relative_to(ROOT)}: {w}" for w in ("_address", "ctypes") if w in text]
+    assert not hits
+
+
+def test_the_baselines_are_not_told_the_drive():
+    """Nothing in scara_baselines imports the drive (scara_gym.drive, drivetrain) or the plant that runs it: the
+    controllers keep their nominal model."""
+    import ast
+
+    hits = []
+    for path in (ROOT / "scara_baselines").glob("*.py"):
+        for node in ast.walk(ast.parse(path.read_text())):
+            names = [a.name for a in node.names] if isinstance(node, ast.Import) else \
+                [f"{node.module}.{a.name}" for a in node.names] if isinstance(node, ast.ImportFrom) and node.module \
+                else []
+            hits += [f"{path.name}: {n}" for n in names if n.startswith(("scara_gym.drive", "scara_gym.plant"))
+                     or n in ("scara_gym.drive", "scara_gym.drivetrain")]
     assert not hits

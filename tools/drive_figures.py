@@ -66,7 +66,8 @@ def tool_error(logs: dict[str, dict]) -> None:
     fig, ax = plt.subplots(figsize=(9, 3.2))
     for name, log in logs.items():
         ax.semilogy(log["t"], 1e3 * log["e"], color=COLOURS[name], lw=0.8, label=f"{name} (to {log['t'][-1]:.1f} s)")
-    ax.set(xlabel="t [s]", ylabel="‖e_p‖ [mm]", title=f"tool error on the report path, inverse dynamics (K_D = {KD:g} s⁻¹)")
+    ax.set(xlabel="t [s]", ylabel="‖e_p‖ [mm]",
+           title=f"tool error on the report path, inverse dynamics (K_D = {KD:g} s⁻¹)")
     ax.legend(fontsize=8)
     _save(fig, "drive_tool_error.png")
 

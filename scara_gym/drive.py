@@ -28,6 +28,7 @@ Per-episode draws: :func:`draw` turns a :class:`Drive` (its drift and gain-error
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import numbers
 from collections.abc import Mapping
@@ -272,14 +273,22 @@ def link_inertia_bounds(drive: Drive, params: ScaraParams, samples: int = 721) -
 
     J_l,i = 1/[(B_l(q)⁻¹)]_ii: the inertia joint i's link hinge sees with every other joint free (the linearised
     two-mass mode is ω² = K (1/J_l + 1/J_m) exactly), B_l = B(q) (``dynamics.inertia``) less the armature of every
-    elastic joint's motor hinge. B depends on θ2 only; ``samples`` points of its range, ends included.
+    elastic joint's motor hinge. B depends on θ2 only; ``samples`` points of its range, ends included. (Computed once
+    per robot and set of elastic joints: every episode's reset asks for it.)
     """
+    low, high = _link_inertia_bounds(drive.elastic, params, samples)
+    return low.copy(), high.copy()
+
+
+@functools.lru_cache(maxsize=64)
+def _link_inertia_bounds(elastic: tuple[int, ...], params: ScaraParams, samples: int) -> tuple[np.ndarray,
+                                                                                                 np.ndarray]:
     armature = motor_inertia(params)
     theta2 = np.linspace(params.joint_lower[1], params.joint_upper[1], samples)
     values = np.empty((samples, 2))
     for k, t2 in enumerate(theta2):
         b = dynamics.inertia(np.array([0.0, t2, 0.0, 0.0]), params)
-        for i in drive.elastic:
+        for i in elastic:
             b[i, i] -= armature[i]
         values[k] = 1.0 / np.diag(np.linalg.inv(b))[:2]
     return values.min(axis=0), values.max(axis=0)

@@ -168,9 +168,14 @@ class ScaraTrackVectorEnv(VectorEnv):
         """What the episodes give every step: start times, payloads, friction factors, one shared reference."""
         eps = self.episodes
         tables = [ep.reference for ep in eps]
-        return {"start": np.array([ep.start_time for ep in eps]), "payload": np.array([ep.payload_mass for ep in eps]),
-                "friction": np.array([ep.friction_scale for ep in eps]), "tables": tables,
-                "shared": tables[0] if all(t is tables[0] for t in tables) else None}
+        out = {"start": np.array([ep.start_time for ep in eps]), "payload": np.array([ep.payload_mass for ep in eps]),
+               "friction": np.array([ep.friction_scale for ep in eps]), "tables": tables,
+               "shared": tables[0] if all(t is tables[0] for t in tables) else None}
+        drawn = [ep.drive for ep in eps if ep.drive is not None]
+        if len(drawn) == len(eps):  # under a drive: its draws, reported at every step
+            out["drive_friction"] = np.array([d.friction_factor for d in drawn])
+            out["drive_gain_error"] = np.stack([d.gain_error for d in drawn])
+        return out
 
     def _reference_rows(self) -> np.ndarray:
         shared = self._per_arm["shared"]
@@ -246,9 +251,8 @@ class ScaraTrackVectorEnv(VectorEnv):
         info = tracking_info(out, per_arm["start"] + self._k * self.dt, (clipped, clip_count, saturated),
                              (per_arm["payload"].copy(), per_arm["friction"].copy(), self.plant.carrying.copy()))
         if self.plant.train is not None:
-            drawn = [ep.drive for ep in self.episodes]
-            info["drive_friction"] = np.array([d.friction_factor for d in drawn if d is not None])
-            info["drive_gain_error"] = np.stack([d.gain_error for d in drawn if d is not None])
+            info["drive_friction"] = per_arm["drive_friction"].copy()
+            info["drive_gain_error"] = per_arm["drive_gain_error"].copy()
         terminated = (out.code != 0) & stepped
         truncated = ~terminated & stepped & (self._k >= self._n_steps)
         self._trace_arm0(info["x"])

@@ -180,7 +180,6 @@ class ScaraTrackEnv(gym.Env):
         self._native = self.inner_controller is None and not self._noisy and not self.plant.per_step and \
             self.plant.native is not None
         self._clipped, self._counts = np.empty((2, 1, 4)), np.empty((1, 2), dtype=np.int64)
-        self._warned = np.zeros(1, dtype=bool)
         self._bind_views()
         self._tau = np.zeros((1, 4))  # the torques applied in the last physics step
         self.camera = _camera(camera, self.model)
@@ -297,20 +296,19 @@ class ScaraTrackEnv(gym.Env):
     def _step_native(self, action: np.ndarray):
         """:meth:`step` without an inner controller or per-step disturbances, in one compiled call
         (:func:`_open_step`): the same bits as the general path."""
-        ep, k, native = self.episode, self._k + 1, self.plant.native
-        assert ep is not None and native is not None, "step() after reset(), on the one-arm plant"
-        buf, code, obs = np.empty((1, RECORD_WIDTH)), np.empty(1, dtype=np.int64), np.empty((1, OBSERVATION_SIZE),
-                                                                                            dtype=np.float32)
+        ep, k = self.episode, self._k + 1
+        assert ep is not None, "step() after reset()"
+        buf, obs = np.empty((1, RECORD_WIDTH)), np.empty((1, OBSERVATION_SIZE), dtype=np.float32)
         self._failed[0] = 0
-        if not _open_step(action.reshape(1, 4), self._effort, self._clipped, self._counts, self.substeps,
-                          *native, self.plant.ctrl, self.plant._warning_counts, self.plant._baseline,
-                          self._warned, self._q_row, self._qd_row, ep.reference[k:k + 1], self._failed, self._tau,
-                          _TRUE, self.tracking.constants, buf, code, obs):
+        code = _open_step(  # type: ignore[call-arg]  # (mypy counts the eight views of the star as too many)
+            action, self._effort, self._clipped, self._counts, self.substeps, *self._native_views, ep.reference, k,
+            self._failed, self._tau, self.tracking.constants, buf, obs)
+        if code < 0:
             actuation.clip(action, 1, self._effort, single=True)  # raises the ValueError naming the entry
         self._k = k
         clipped = int(self._counts[0, 0])
         self._clip_count += clipped
-        info = info_of_one(buf[0], int(code[0]), ep.start_time + k * self.control_dt,
+        info = info_of_one(buf[0], code, ep.start_time + k * self.control_dt,
                            (clipped, self._clip_count, self.substeps if self._counts[0, 1] else 0),
                            (ep.payload_mass, ep.friction_scale, bool(self.plant.carrying[0])))
         if self._trace is not None and k % self._trace_every == 0:
@@ -424,23 +422,28 @@ class ScaraTrackEnv(gym.Env):
     def _bind_views(self) -> None:
         """The plant's (1, 4) state rows read at every step, held once (:data:`_VIEWS`)."""
         self._q_row, self._qd_row = self.plant.q_true, self.plant.qd_true
+        plant = self.plant
+        #: what :func:`_open_step` reads of MuJoCo and the plant, bound once
+        views = (plant.ctrl, plant._warning_counts, plant._baseline, self._q_row, self._qd_row)
+        self._native_views: tuple[Any, ...] = () if plant.native is None else (*plant.native, *views)
 
 
-_VIEWS = ("_q_row", "_qd_row")
+_VIEWS = ("_q_row", "_qd_row", "_native_views")
 _ARM = np.zeros(1, dtype=np.int64)  # the single env's arm index in its plant (N = 1)
 _TRUE = np.ones(1, dtype=bool)  # its one arm stepped, and draws its measurement
 _NATIVE_FLOATS = (np.dtype(np.float64), np.dtype(np.float32))  # actions the compiled step takes as they are
 
 
 @jit
-def _open_step(action, effort, clipped, counts, nstep, function, model, data, ctrl, warnings, baseline, warned,
-               q, qd, ref, failed, tau, one, constants, buf, code, obs) -> bool:
-    """One arm's step in one call: ``action`` (1, 4) checked and clipped (:func:`actuation.clip_rows`; False and
-    nothing stepped if an entry is not finite), τ = a·τ_max held for ``nstep`` physics steps (``function``,
-    ``model``, ``data``: :attr:`Plant.native`), MuJoCo's divergence ``warnings`` counted against ``baseline``, the
-    observation (:func:`tracking.observe_rows` without noise)."""
-    if not clip_rows(action, effort, clipped, counts):
-        return False
+def _open_step(action, effort, clipped, counts, nstep, function, model, data, ctrl, warnings, baseline, q, qd,
+               reference, k, failed, tau, constants, buf, obs) -> int:
+    """One arm's step in one call: ``action`` (4,) checked and clipped (:func:`actuation.clip_rows`), τ = a·τ_max
+    held for ``nstep`` physics steps (``function``, ``model``, ``data``: :attr:`Plant.native`), MuJoCo's divergence
+    ``warnings`` counted against ``baseline``, the observation against ``reference`` row ``k``
+    (:func:`tracking.observe_rows` without noise). Returns the termination code, −1 (and nothing stepped) if an
+    entry of the action is not finite."""
+    if not clip_rows(action.reshape((1, 4)), effort, clipped, counts):
+        return -1
     for j in range(4):
         ctrl[0, j] = clipped[1, 0, j]
         tau[0, j] = clipped[1, 0, j]
@@ -449,11 +452,12 @@ def _open_step(action, effort, clipped, counts, nstep, function, model, data, ct
     total = 0
     for w in range(warnings.shape[0]):
         total += warnings[w]
+    warned, one, code = np.empty(1, dtype=np.bool_), np.ones(1, dtype=np.bool_), np.empty(1, dtype=np.int64)
     warned[0] = total != baseline[0]
     none = np.zeros((0, 8))  # no noise and no memory (tracking's NO_ROWS would be a read-only global here)
-    observe_rows(q, qd, ref, clipped[0], failed, tau, warned, one, none, np.zeros(2), one, none, none, constants, buf,
-                 code, obs)
-    return True
+    observe_rows(q, qd, reference[k:k + 1], clipped[0], failed, tau, warned, one, none, np.zeros(2), one, none, none,
+                 constants, buf, code, obs)
+    return code[0]
 
 
 def substeps(control_dt: float) -> int:

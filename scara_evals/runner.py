@@ -205,9 +205,13 @@ def unit_size(unit: list[Job]) -> float:
 
 
 def worker_pool(workers: int) -> ProcessPoolExecutor:
-    """``workers`` processes (forkserver on POSIX: no forked copy of the caller's threads) for run units and the
+    """``workers`` processes (forkserver on POSIX: no forked copy of the caller's threads; the forkserver loads the
+    compiled kernels once, :mod:`scara_evals.kernels_loaded`, and its workers start with them) for run units and the
     figures drawn beside them."""
-    ctx = multiprocessing.get_context("forkserver" if os.name == "posix" else "spawn")
+    if os.name != "posix":
+        return ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"))
+    ctx = multiprocessing.get_context("forkserver")
+    ctx.set_forkserver_preload(["scara_evals.kernels_loaded"])
     return ProcessPoolExecutor(max_workers=workers, mp_context=ctx)
 
 

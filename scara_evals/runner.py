@@ -205,13 +205,9 @@ def unit_size(unit: list[Job]) -> float:
 
 
 def worker_pool(workers: int) -> ProcessPoolExecutor:
-    """``workers`` processes (forkserver on POSIX: no forked copy of the caller's threads; the forkserver loads the
-    compiled kernels once, :mod:`scara_evals.kernels_loaded`, and its workers start with them) for run units and the
+    """``workers`` processes (forkserver on POSIX: no forked copy of the caller's threads) for run units and the
     figures drawn beside them."""
-    if os.name != "posix":
-        return ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"))
-    ctx = multiprocessing.get_context("forkserver")
-    ctx.set_forkserver_preload(["scara_evals.kernels_loaded"])
+    ctx = multiprocessing.get_context("forkserver" if os.name == "posix" else "spawn")
     return ProcessPoolExecutor(max_workers=workers, mp_context=ctx)
 
 

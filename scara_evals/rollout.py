@@ -94,6 +94,13 @@ def _entry(info: dict, key: str) -> np.ndarray:
     return info["reference"][..., _QD_REF].copy() if key == "qd_ref" else info[key]
 
 
+def _columns(rows: list[dict]) -> dict[str, np.ndarray]:
+    """The logged entries of a single env's infos, one array per key (rows stacked)."""
+    out = {k: np.array([row[k] for row in rows]) for k in _LOGGED if k != "qd_ref"}
+    out["qd_ref"] = np.array([row["reference"] for row in rows])[:, _QD_REF]
+    return out
+
+
 def rollout(policy, seed: int = 0, name: str | None = None, env: gym.Env | None = None,
             reset_options: dict | None = None, mode: str = "inner", **env_kwargs) -> RolloutLog:
     """Run one whole episode of ``policy`` on ``Scara-Track-v0`` (made with ``env_kwargs``) and log it.
@@ -149,7 +156,7 @@ def _episode(env: gym.Env, act, label: str, seed: int, reset_options: dict | Non
             internal.sample()
         if term or trunc:
             break
-    log = _log(label, {k: np.array([_entry(row, k) for row in rows]) for k in _LOGGED}, info, env.unwrapped,
+    log = _log(label, _columns(rows), info, env.unwrapped,
                env.unwrapped.episode, np.array(times), np.array(rewards),  # type: ignore[attr-defined]  # a Scara env
                internal.per_arm(1)[0] if internal is not None else None)
     env.close()

@@ -129,17 +129,24 @@ def test_same_seed_same_bits_and_after_pickle():
         np.testing.assert_array_equal(o1, o2)
         np.testing.assert_array_equal(r1, r2)
     assert not np.array_equal(a[-1][0][0], a[-1][0][1])  # the arms got different seeds
-    venv = ScaraTrackVectorEnv(2, **kwargs)
-    obs, _ = venv.reset(seed=9)
-    for _ in range(50):
+    _assert_goes_on_after_pickle(ScaraTrackVectorEnv(2, **kwargs), 9, 50, 100, ())
+
+
+def _assert_goes_on_after_pickle(venv, seed: int, before: int, after: int, keys) -> None:
+    """``venv`` and its pickled copy, taken after ``before`` PD steps, give the same bits for ``after`` more steps
+    (observations, rewards and the info ``keys``)."""
+    obs, _ = venv.reset(seed=seed)
+    for _ in range(before):
         obs, *_ = venv.step(_pd_actions(obs))
     clone = pickle.loads(pickle.dumps(venv))
     o1, o2 = obs, obs.copy()
-    for _ in range(100):
-        o1, r1, *_ = venv.step(_pd_actions(o1))
-        o2, r2, *_ = clone.step(_pd_actions(o2))
-        np.testing.assert_array_equal(o1, o2)
+    for k in range(after):
+        o1, r1, *_, i1 = venv.step(_pd_actions(o1))
+        o2, r2, *_, i2 = clone.step(_pd_actions(o2))
+        np.testing.assert_array_equal(o1, o2, err_msg=f"obs at step {k}")
         np.testing.assert_array_equal(r1, r2)
+        for key in keys:
+            np.testing.assert_array_equal(i1[key], i2[key], err_msg=f"{key} at step {k}")
 
 
 def test_make_vec_uses_the_vector_entry_point_and_passes_every_kwarg():
@@ -441,16 +448,5 @@ def test_each_arm_equals_the_single_env_under_a_drive_with_an_inner_controller(c
 
 
 def test_a_vector_env_under_a_preset_goes_on_with_the_same_bits_after_pickle():
-    venv = ScaraTrackVectorEnv(2, drive="industrial")
-    obs, _ = venv.reset(seed=3)
-    for _ in range(60):
-        obs, *_ = venv.step(_pd_actions(obs))
-    clone = pickle.loads(pickle.dumps(venv))
-    o1, o2 = obs, obs.copy()
-    for k in range(150):
-        o1, r1, *_, i1 = venv.step(_pd_actions(o1))
-        o2, r2, *_, i2 = clone.step(_pd_actions(o2))
-        np.testing.assert_array_equal(o1, o2, err_msg=f"obs at step {k}")
-        np.testing.assert_array_equal(r1, r2)
-        for key in ("q_true", "qd_true", "tau", *DRIVE_INFO_KEYS):
-            np.testing.assert_array_equal(i1[key], i2[key], err_msg=f"{key} at step {k}")
+    _assert_goes_on_after_pickle(ScaraTrackVectorEnv(2, drive="industrial"), 3, 60, 150,
+                                 ("q_true", "qd_true", "tau", *DRIVE_INFO_KEYS))

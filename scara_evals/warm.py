@@ -2,8 +2,9 @@
 
 numba compiles a kernel at its first call with each combination of argument types and caches the machine code on
 disk (:mod:`scara_gym.compiled`). This runs what an evaluation runs, briefly: every baseline as the single env's
-inner controller and in a vector env of two arms, a policy-mode step, a disturbed env, and every IK algorithm on a
-short path — so that later processes (``scara-eval``'s workers among them) load the kernels instead of compiling.
+inner controller and in a vector env of two arms, a policy-mode step, a disturbed env, the drive presets, and every
+IK algorithm on a short path — so that later processes (``scara-eval``'s workers among them) load the kernels
+instead of compiling.
 """
 
 from __future__ import annotations
@@ -44,6 +45,10 @@ def warm() -> float:
         _steps(ScaraTrackVectorEnv(2, inner_controller=scara_baselines.make(name), autoreset_mode="disabled"),
                np.zeros((2, 4)))
     _steps(ScaraTrackVectorEnv(2, position_noise=1e-3), np.zeros((2, 4), dtype=np.float32))
+    for drive in ("industrial", "worn"):  # the drive trains' kernels (worn: a one-step-longer delay line)
+        _steps(gym.make("Scara-Track-v0", drive=drive, inner_controller=scara_baselines.make("inverse_dynamics")),
+               zero)
+        _steps(ScaraTrackVectorEnv(2, drive=drive), np.zeros((2, 4), dtype=np.float32))
     params = ScaraParams()
     for algorithm in clik.ALGORITHMS.values():
         algorithm(report_trajectory(params), params, t_end=0.01)

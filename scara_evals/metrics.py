@@ -161,8 +161,8 @@ def reversal_windows(t: np.ndarray, qd_ref: np.ndarray) -> np.ndarray:
 
 def band_rms(x: np.ndarray, dt: float, band: tuple[float, float]) -> float:
     """RMS [units/s²] of the acceleration of the rows ``x`` (T, k) sampled every ``dt`` [s], in ``band`` [Hz]
-    (Parseval on the Hann-windowed periodogram of the second differences, the mean removed); NaN where the run
-    cannot resolve the band."""
+    (Parseval on the Hann-windowed periodogram of the second differences, the mean removed, each bin divided by the
+    second difference's gain); NaN where the run cannot resolve the band."""
     n = len(x) - 2
     if n < 2 or n * dt < 1.0 / band[0] or 0.5 / dt < band[1]:
         return math.nan
@@ -171,8 +171,11 @@ def band_rms(x: np.ndarray, dt: float, band: tuple[float, float]) -> float:
     spectrum = np.fft.rfft((a - a.mean(axis=0)) * window, axis=0)
     f = np.fft.rfftfreq(n, dt)
     inside = (f >= band[0]) & (f <= band[1])
+    w = 2.0 * math.pi * f[inside]
+    # the second difference's gain (2 sin(ω dt/2)/dt)² / ω² divided out: the acceleration's own spectrum
+    gain = (2.0 * np.sin(w * dt / 2.0) / dt) ** 2 / w**2
     # one-sided (the band holds no DC or Nyquist bin), the window's power mean(w²) divided out
-    power = 2.0 * np.sum(np.abs(spectrum[inside]) ** 2) / (n * n * float(np.mean(window**2)))
+    power = 2.0 * np.sum((np.abs(spectrum[inside]) / gain[:, None]) ** 2) / (n * n * float(np.mean(window**2)))
     return float(math.sqrt(power))
 
 

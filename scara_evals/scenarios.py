@@ -77,14 +77,15 @@ SCENARIOS: dict[str, Scenario] = {
                                    "0.1 s from t = 11 s (mid-segment, between points 6 and 7)",
                     env={"payload_mass": 3.0, "force_pulse": (11.0, 0.1, (40.0, 0.0, -40.0))}, seeds=1,
                     mode="inner"),
-    # real drives (scara_gym.drive; docs/model.md#drives): the controllers keep their rigid, viscous model
+    # real drives (scara_gym.drive; docs/model.md#drives): the controllers keep their rigid, viscous model; each seed
+    # draws the drive's friction drift and gain errors, so even the report's path has several runs
     "industrial": Scenario("the report's path, 3 kg unknown, on the industrial drives (Stribeck friction, elastic "
                            "joints 1-2, 0.2 ms current lag, ±2 % gain error, cogging, 20-bit motor encoders, 1 ms "
                            "delays), unknown to the controllers, which are given the encoders' motor-side reading",
-                   env={"payload_mass": 3.0, "drive": "industrial"}, seeds=1, mode="inner"),
+                   env={"payload_mass": 3.0, "drive": "industrial"}, seeds=5, mode="inner"),
     "worn": Scenario("the report's path, 3 kg unknown, on the worn drives (twice the friction, softer joints, 1 ms "
                      "lag, -5 % gain, 13-bit encoders, 2 ms delays), unknown to the controllers",
-             env={"payload_mass": 3.0, "drive": "worn"}, seeds=1, mode="inner"),
+             env={"payload_mass": 3.0, "drive": "worn"}, seeds=5, mode="inner"),
     "random_industrial": Scenario("the random scenario's paths and payloads on the industrial drives",
                           env={"trajectory": "random", "payload_range": (1.0, 5.0), "drive": "industrial"},
                           seeds=5, mode="inner"),
@@ -93,7 +94,7 @@ SCENARIOS: dict[str, Scenario] = {
                     mode="inner"),
     "pick_place_industrial": Scenario("the pick_place scenario on the industrial drives",
                               env={"payload_mass": 3.0, "pick_place": PICK_PLACE_REPORT, "drive": "industrial"},
-                              seeds=1, mode="inner"),
+                              seeds=5, mode="inner"),
 }
 #: The robustness scenarios (kept out of scara-eval's default, ``report``).
 ROBUSTNESS_SCENARIOS = ("pick_place", "pick_place_random", "latency", "torque_noise", "randomized", "force_pulse")
@@ -104,18 +105,21 @@ DRIVE_SCENARIOS = ("industrial", "worn", "random_industrial", "random_worn", "pi
 def jobs_for(scenario: str, seeds: int | None = None, drive: str | None = None) -> list[dict[str, Any]]:
     """The runs of a scenario: one dict of env kwargs, seed and mode per run; ``seeds`` overrides the count of a
     multi-seed scenario (a single-seed one is deterministic: its seeds would repeat one run); ``drive`` (a preset
-    name) replaces the scenario's drive ("ideal": the scenario's kwargs without one)."""
+    name) replaces the scenario's drive ("ideal": the scenario's kwargs without one). A scenario on a drive is
+    drawn per seed (the drive's friction drift and gain errors): ``seeds`` sets its count, one seed or many."""
     if scenario not in SCENARIOS:
         raise ValueError(f"unknown scenario {scenario!r}; the scenarios are {', '.join(SCENARIOS)}")
     spec = SCENARIOS[scenario]
-    n = spec.seeds if seeds is None or spec.seeds == 1 else seeds
+    base = dict(spec.env)
+    if drive is not None:
+        base.pop("drive", None)
+        if drive != "ideal":
+            base["drive"] = drive
+    drawn = spec.seeds > 1 or "drive" in base
+    n = spec.seeds if seeds is None and spec.seeds > 1 else (seeds or 1) if drawn else 1
     out = []
     for payload in spec.payloads or (None,):
-        env = dict(spec.env)
-        if drive is not None:
-            env.pop("drive", None)
-            if drive != "ideal":
-                env["drive"] = drive
+        env = dict(base)
         if payload is not None:
             env["payload_mass"] = payload
         for seed in range(n):

@@ -442,12 +442,15 @@ def test_the_summary_keeps_the_scenarios_in_the_order_asked_not_the_order_they_f
 
 def test_drive_option_sets_every_run_on_a_preset():
     """--drive puts every run of every scenario on a preset ('ideal': none at all, so the runs are today's) and
-    replaces a drive scenario's own; an unknown preset is refused by the parser."""
+    replaces a drive scenario's own; an unknown preset is refused by the parser; --seeds counts under a drive."""
     from scara_evals.scenarios import jobs_for
 
     assert all(r["env"]["drive"] == "worn" for r in jobs_for("random", 3, "worn"))
     assert jobs_for("report", None, "ideal") == jobs_for("report")
     assert "drive" not in jobs_for("industrial", None, "ideal")[0]["env"]
     assert jobs_for("industrial", None, "worn")[0]["env"]["drive"] == "worn"
+    # a drive draws per seed: --seeds counts even on a single-seed scenario
+    assert [r["seed"] for r in jobs_for("report", 4, "industrial")] == [0, 1, 2, 3]
+    assert len(jobs_for("report", 4)) == 1
     with pytest.raises(SystemExit):
         cli.parse_args(["--drive", "rusty"])

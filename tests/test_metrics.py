@@ -148,16 +148,19 @@ def test_a_rollout_logs_the_carrying_flag_and_the_pick_place_times():
 
 
 def test_band_rms_of_a_sinusoid_inside_and_outside_the_band():
-    """A 20 Hz tool oscillation of amplitude A: its acceleration's RMS is A·ω̃²/√2, ω̃ = 2 sin(ω dt/2)/dt (the
-    second difference's gain, exactly); a 1 Hz motion and a 100 Hz one lie outside the 5–60 Hz band."""
+    """A 20 Hz tool oscillation of amplitude A: its acceleration's RMS is A·ω²/√2, at 1 ms and at 8 ms sampling
+    (where the second difference alone would give 20 % less); a 1 Hz motion and a 100 Hz one lie outside the 5–60 Hz
+    band."""
     from scara_evals.metrics import VIBRATION_BAND_HZ, band_rms
 
     dt, amplitude = 0.001, 1e-4
     t = np.arange(0.0, 2.0, dt)
     w = 2 * np.pi * 20.0
     x = np.stack([amplitude * np.sin(w * t), 0 * t, 0 * t], axis=1)
-    w_tilde = 2 * np.sin(w * dt / 2) / dt
-    assert band_rms(x, dt, VIBRATION_BAND_HZ) == pytest.approx(amplitude * w_tilde**2 / np.sqrt(2), rel=2e-3)
+    assert band_rms(x, dt, VIBRATION_BAND_HZ) == pytest.approx(amplitude * w**2 / np.sqrt(2), rel=2e-3)
+    coarse = np.arange(0.0, 4.0, 0.008)
+    x8 = np.stack([amplitude * np.sin(w * coarse), 0 * coarse, 0 * coarse], axis=1)
+    assert band_rms(x8, 0.008, VIBRATION_BAND_HZ) == pytest.approx(amplitude * w**2 / np.sqrt(2), rel=5e-3)
     for f in (1.0, 100.0):
         slow = np.stack([np.sin(2 * np.pi * f * t)] * 3, axis=1)
         assert band_rms(slow, dt, VIBRATION_BAND_HZ) < 1e-3 * (2 * np.pi * f) ** 2

@@ -1,6 +1,7 @@
 """Scenarios are data: env kwargs, how many seeds, and how the policy is run.
 
-``mode="inner"`` runs a baseline as the env's 1 kHz inner controller (it sees the exact state);
+``mode="inner"`` runs a baseline as the env's 1 kHz inner controller (it sees the true state; on a drive, the motor
+encoders' reading);
 ``mode="policy"`` runs it as a Gymnasium policy on the measured state in ``info`` (needed for measurement noise).
 """
 

@@ -49,6 +49,7 @@ Bits4 = tuple[int, int, int, int]
 
 ELASTIC_JOINTS = (0, 1)  #: the joints that may be elastic: θ1 and θ2 (harmonic drives)
 ENCODER_BITS = (8, 32)  #: the accepted counts per motor revolution, as powers of two [bits]
+MAX_DELAY_STEPS = 50  #: the longest observation or action delay [physics steps]: torque_delay's bound, 50 ms
 _ZERO4: Vec4 = (0.0, 0.0, 0.0, 0.0)
 _ONE4: Vec4 = (1.0, 1.0, 1.0, 1.0)
 
@@ -118,7 +119,10 @@ class Drive:
         return self == IDEAL
 
     def replace(self, **changes: Any) -> Drive:
-        """A validated copy with some fields changed."""
+        """A validated copy with some fields changed (a new ``coulomb`` without ``static`` keeps F_s = F_c if this
+        drive had it: no Stribeck peak appears by the change)."""
+        if "coulomb" in changes and "static" not in changes and self.static == self.coulomb:
+            changes["static"] = None
         return dataclasses.replace(self, **changes)
 
 
@@ -191,8 +195,8 @@ def _check(d: Drive) -> None:
             _fail("velocity_filter_hz", f"must be None or a positive number [Hz], got {hz!r}")
     for name in ("observation_delay", "action_delay"):
         steps = getattr(d, name)
-        if not (_whole(steps) and steps >= 0):
-            _fail(name, f"must be a whole number of physics steps >= 0 (an int), got {steps!r}")
+        if not (_whole(steps) and 0 <= steps <= MAX_DELAY_STEPS):
+            _fail(name, f"must be a whole number of physics steps in [0, {MAX_DELAY_STEPS}] (an int), got {steps!r}")
 
 
 # ---- presets (research note §6.2; joints θ1, θ2, d3, θ4) ----
@@ -360,8 +364,9 @@ class DriveRange:
     """Two drives, ``low`` and ``high``: an episode's drive has every numeric field drawn U(low, high), per
     element (ints: uniformly among the whole numbers between; F_s with the same uniform number as F_c, so that
     F_s ≥ F_c); ``friction_drift`` and ``gain_error_range`` must be equal in both (they are ranges already, drawn
-    after by :func:`draw`). Both must have the same structure: the same elastic joints, encoders on or off alike, the
-    velocity filter on or off alike (the MuJoCo model depends on it)."""
+    after by :func:`draw`). Both must have the same structure: the same elastic joints and lagged joints, encoders on
+    or off alike, the velocity filter on or off alike (the MuJoCo model depends on them), the same action delay (the
+    arms share one delay line)."""
 
     low: Drive
     high: Drive
@@ -377,6 +382,12 @@ class DriveRange:
         for name in ("friction_drift", "gain_error_range"):
             if getattr(lo, name) != getattr(hi, name):
                 raise ValueError(f"DriveRange.{name}: must be the same in low and high (it is a range already)")
+        if [t > 0 for t in lo.current_lag] != [t > 0 for t in hi.current_lag]:
+            raise ValueError("DriveRange.current_lag: low and high must lag the same joints (0 in both or neither: "
+                             "the actuators' dynamics are the model's)")
+        if lo.action_delay != hi.action_delay:
+            raise ValueError(f"DriveRange.action_delay: must be the same in low and high (one torque delay line for "
+                             f"every arm), got {lo.action_delay} and {hi.action_delay}")
         for name, a, b in _numeric_pairs(lo, hi):
             if np.any(np.asarray(a) > np.asarray(b)):
                 raise ValueError(f"DriveRange.{name}: low must not exceed high, got {a!r} and {b!r}")

@@ -89,8 +89,6 @@ class DriveTrain:
 
     def __init__(self, drive: Drive | DriveRange, layout: DriveLayout, params: ScaraParams, n: int) -> None:
         structure = drive.low if isinstance(drive, DriveRange) else drive
-        if isinstance(drive, DriveRange):
-            _check_range(drive)
         self.drive, self.layout, self.params, self.n = drive, layout, params, n
         self.action_delay = structure.action_delay  #: [physics steps], the same for every arm
         longest = max(drive.low.observation_delay, drive.high.observation_delay) if isinstance(drive, DriveRange) \
@@ -152,15 +150,4 @@ class DriveTrain:
         after_rows(qpos, qvel, lay.motor_qpos, lay.motor_dof, lay.elastic, lay.flex_qpos, lay.flex_dof, self.numbers,
                    self.alpha, self.delay, arms, start, self.q_true, self.qd_true, self.previous, self.velocity,
                    self.line, self.count, self.seen)
-
-
-def _check_range(r: DriveRange) -> None:
-    """What the plant needs of a range beyond its own checks: the same lagged joints and action delay in both
-    ends (the model's actuator dynamics and the one torque FIFO are shared by the arms)."""
-    lo, hi = r.low, r.high
-    if [t > 0 for t in lo.current_lag] != [t > 0 for t in hi.current_lag]:
-        raise ValueError("DriveRange.current_lag: low and high must lag the same joints (0 in both or in neither)")
-    if lo.action_delay != hi.action_delay:
-        raise ValueError(f"DriveRange.action_delay: must be the same in low and high (one torque delay line for "
-                         f"every arm), got {lo.action_delay} and {hi.action_delay}")
 

@@ -158,6 +158,7 @@ class ScaraTrackEnv(gym.Env):
         self.disturbances = disturbances.check(torque_delay, torque_noise, param_randomization, force_pulse,
                                                pick_place, path)
         self.drive = _drive(drive, drive_range, self.params)
+        _check_delays(self.disturbances, self.drive)
         self.settings = episode.check_settings(episode.Settings(
             params=self.params, trajectory=path,
             payload_mass=self.payload_mass, payload_range=_range(payload_range, "payload_range", allow_zero=True),
@@ -175,10 +176,6 @@ class ScaraTrackEnv(gym.Env):
         self.width, self.height = _image_size(width, "width"), _image_size(height, "height")
         self.plant = Plant(self.params, self.disturbances, 1, drive=self.drive)
         self._law = _law(self.inner_controller)
-        #: one compiled call a step (:meth:`_step_native`): no inner controller, measurement noise or per-step
-        #: disturbance
-        self._native = self.inner_controller is None and not self._noisy and not self.plant.per_step and \
-            self.plant.native is not None
         self._clipped, self._counts = np.empty((2, 1, 4)), np.empty((1, 2), dtype=np.int64)
         self._bind_views()
         self._tau = np.zeros((1, 4))  # the torques applied in the last physics step
@@ -273,7 +270,8 @@ class ScaraTrackEnv(gym.Env):
         if self._k >= self._n_steps:
             raise RuntimeError("call reset() before step()" if self.task is None else
                                "the episode is over (truncated/terminated): call reset()")
-        if self._native and type(action) is np.ndarray and action.shape == (4,) and action.dtype in _NATIVE_FLOATS:
+        if self._native and type(action) is np.ndarray and action.shape == (4,) and action.dtype in _NATIVE_FLOATS \
+                and action.flags.c_contiguous:
             return self._step_native(action)
         a, tau, outside, at_limit = actuation.clip(action, 1, self._effort, single=True)
         clipped = int(outside[0])
@@ -424,11 +422,15 @@ class ScaraTrackEnv(gym.Env):
         self._q_row, self._qd_row = self.plant.q_true, self.plant.qd_true
         plant = self.plant
         #: what :func:`_open_step` reads of MuJoCo and the plant, bound once
-        views = (plant.ctrl, plant._warning_counts, plant._baseline, self._q_row, self._qd_row)
+        views = (plant.ctrl, plant.warning_counts, plant.warning_baseline, self._q_row, self._qd_row)
         self._native_views: tuple[Any, ...] = () if plant.native is None else (*plant.native, *views)
+        #: one compiled call a step (:meth:`_step_native`): no inner controller, measurement noise or per-step
+        #: disturbance, and mj_step's address found in this process
+        self._native = self.inner_controller is None and not self._noisy and not plant.per_step and \
+            plant.native is not None
 
 
-_VIEWS = ("_q_row", "_qd_row", "_native_views")
+_VIEWS = ("_q_row", "_qd_row", "_native_views", "_native")
 _ARM = np.zeros(1, dtype=np.int64)  # the single env's arm index in its plant (N = 1)
 _TRUE = np.ones(1, dtype=bool)  # its one arm stepped, and draws its measurement
 _NATIVE_FLOATS = (np.dtype(np.float64), np.dtype(np.float32))  # actions the compiled step takes as they are
@@ -590,6 +592,15 @@ def _drive(drive, drive_range, params: ScaraParams) -> Drive | DriveRange | None
     for d in ends:
         drives.check_for(d, params.with_payload(0.0))  # the lightest arm has the highest modes
     return None if isinstance(result, Drive) and result.is_ideal else result
+
+
+def _check_delays(d: disturbances.Disturbances, drive: Drive | DriveRange | None) -> None:
+    """``torque_delay`` and a drive's ``action_delay`` share one delay line: their sum at most torque_delay's bound."""
+    action = 0 if drive is None else (drive.low if isinstance(drive, DriveRange) else drive).action_delay
+    longest = int(round(disturbances.MAX_TORQUE_DELAY / mjcf.PHYSICS_DT))
+    if d.delay_steps + action > longest:
+        raise ValueError(f"torque_delay ({d.delay_steps} steps) plus the drive's action_delay ({action}) must be at "
+                         f"most {longest} physics steps")
 
 
 def _range(value, name: str, allow_zero: bool = False) -> tuple[float, float] | None:

@@ -306,6 +306,7 @@ def _add_link(spec: mujoco.MjSpec, parent: mujoco.MjsBody, p: ScaraParams, i: in
     assert drive.static is not None
     if drive.static[i] > 0.0:
         joint.frictionloss = drive.static[i]  # the level at rest; the per-step Stribeck kernel writes it after
+    if not drive.is_ideal:  # every drive's friction constraint alike (a range may draw friction its low end lacks)
         joint.solref_friction = FRICTION_SOLREF
         joint.solimp_friction = FRICTION_SOLIMP
     if i in drive.elastic:

@@ -38,7 +38,7 @@ _DIVERGENCE = slice(int(DIVERGENCE_WARNINGS[0]), int(DIVERGENCE_WARNINGS[-1]) + 
 assert list(range(64))[_DIVERGENCE] == [int(w) for w in DIVERGENCE_WARNINGS]  # one contiguous run of MjData.warning
 #: The live views of the MuJoCo state, bound again after unpickling.
 _VIEWS = ("data", "batch", "qpos", "qvel", "ctrl", "time", "body_mass", "body_inertia", "damping", "armature", "xfrc",
-          "_warning_counts", "_scratch", "native", "fields", "q_true", "qd_true", "q_law", "qd_law", "seen")
+          "warning_counts", "_scratch", "native", "fields", "q_true", "qd_true", "q_law", "qd_law", "seen")
 #: the per-arm model fields a drive writes at each reset (and pickling keeps), and the data fields it writes at
 #: every step
 _DRIVE_FIELDS = ("actuator_gainprm", "actuator_dynprm", "jnt_stiffness", "jnt_stiffnesspoly", "dof_frictionloss")
@@ -52,6 +52,7 @@ class Plant:
     # MuJoCo's objects (untyped bindings), bound by _bind: None at N = 1
     batch: Any  #: mujoco.batch.Batch
     time: Any  #: the arms' times (N,)
+    warning_counts: Any  #: N = 1: a view of MjData's counts of :data:`DIVERGENCE_WARNINGS` (None at N > 1)
     native: tuple[int, int, int] | None
     fields: dict[str, np.ndarray]  #: the per-arm fields a drive writes (empty for ideal drives)
 
@@ -60,7 +61,9 @@ class Plant:
         self.params, self.disturbances, self.n, self.nthread = params, d, int(n), int(nthread)
         if isinstance(drive, Drive) and drive.is_ideal:
             drive = None  # today's robot: nothing of the drive code runs
-        self.model = mjcf.load_model(params, drive=drive.low if isinstance(drive, DriveRange) else drive)
+        # a range's model from its high end: the same structure as its low end, and its friction constraint if any
+        # end has friction (every per-arm number is written at each reset)
+        self.model = mjcf.load_model(params, drive=drive.high if isinstance(drive, DriveRange) else drive)
         self.layout = mjcf.drive_layout(self.model)
         self._motor_dof = self.layout.motor_dof
         self.wrist = self.model.body("wrist").id
@@ -79,7 +82,8 @@ class Plant:
         self.payload = np.zeros(n)  #: each arm's payload mass while carried [kg]
         self._effort = params.effort  # τ_max (4,)
         self._all_arms = np.ones(n, dtype=bool)
-        self._baseline = np.zeros(n, dtype=np.int64)  # divergence warnings at reset (-1: MuJoCo raised)
+        #: each arm's count of divergence warnings at its reset (-1: MuJoCo raised)
+        self.warning_baseline = np.zeros(n, dtype=np.int64)
         self._bind()
 
     # ---- MuJoCo's state and per-arm model fields ----
@@ -95,14 +99,14 @@ class Plant:
             self.body_mass, self.body_inertia = m.body_mass[None], m.body_inertia[None]
             self.damping, self.armature = m.dof_damping[None], m.dof_armature[None]
             self.xfrc = self.data.xfrc_applied[None]
-            self._warning_counts = self.data.warning.number[_DIVERGENCE]
+            self.warning_counts = self.data.warning.number[_DIVERGENCE]
             #: (mj_step, model, data) addresses for compiled steps (:mod:`scara_gym.native_step`); None at N > 1
             self.native = native_step.addresses(m, self.data)
             self.fields = {} if self.train is None else {name: getattr(m, name)[None] for name in _DRIVE_FIELDS} | {
                 "dof_damping": self.damping, "qfrc_applied": self.data.qfrc_applied[None]}
             self._bind_state()
             return
-        self.data, self._scratch, self._warning_counts, self.native = None, None, None, None
+        self.data, self._scratch, self.warning_counts, self.native = None, None, None, None
         self.batch = b = mujoco.batch.Batch(m, self.n, nthread=self.nthread)
         self.qpos, self.qvel, self.ctrl, self.time = b.bind("qpos"), b.bind("qvel"), b.bind("ctrl"), b.bind("time")
         self.body_mass, self.body_inertia, self.damping = b.expand("body_mass"), b.expand("body_inertia"), \
@@ -171,7 +175,7 @@ class Plant:
             self.batch.forward(ids)
         if self.train is not None:
             self.train.start(ids, self.qpos, self.qvel)
-        self._baseline[ids] = self.warnings()[ids]
+        self.warning_baseline[ids] = self.warnings()[ids]
 
     def _set_state(self, i: int, ep: Episode) -> None:
         """Arm i at the episode's q0, q̇0: on the motor coordinates, every flex hinge at rest (undeflected)."""
@@ -289,21 +293,21 @@ class Plant:
         try:
             self.batch.step(ids, nstep=nstep)
         except mujoco.batch.SimulationError as exc:  # MuJoCo raised in some arms: they diverged
-            self._baseline[exc.ids] = -1
+            self.warning_baseline[exc.ids] = -1
 
     # ---- divergence ----
     def warnings(self) -> np.ndarray:
         """MuJoCo's count per arm (N,) of the warnings after which the simulation is no longer the robot's (it
         resets a bad state itself): :data:`DIVERGENCE_WARNINGS`."""
         if self.batch is None:
-            return np.array([sum(self._warning_counts.tolist())], dtype=np.int64)
+            return np.array([sum(self.warning_counts.tolist())], dtype=np.int64)
         return self.batch.warning[:, _DIVERGENCE, 1].sum(axis=1).astype(np.int64)
 
     def warned(self) -> np.ndarray:
         """Has MuJoCo warned of a divergence (or raised) in each arm since its reset? (N,) bool."""
         if self.batch is None:
-            return _TRUE if sum(self._warning_counts.tolist()) != self._baseline[0] else _FALSE
-        return self.warnings() != self._baseline
+            return _TRUE if sum(self.warning_counts.tolist()) != self.warning_baseline[0] else _FALSE
+        return self.warnings() != self.warning_baseline
 
     def copy_arm(self, i: int, data: mujoco.MjData) -> None:
         """Arm i's state into ``data`` (an MjData of :attr:`model`), its positions computed (for rendering)."""

@@ -83,7 +83,8 @@ INFO_KEYS: tuple[tuple[str, str], ...] = (
     ("error", "true tracking error x_d − x, φ wrapped to [−π, π) (4,)"),
     ("position_error", "‖x_d − x‖ over (x, y, z) [m]"),
     ("orientation_error", "|φ_d − φ| wrapped [rad]"),
-    ("tau", "torques/forces applied during the last physics step (4,) [N m, N m, N, N m]"),
+    ("tau", "torques/forces handed to the actuators in the last physics step (4,) [N m, N m, N, N m]: after "
+            "clipping, `torque_delay` and `torque_noise`; a drive's lag, gain error and cogging come after"),
     ("reward_position", "weighted position tracking term"),
     ("reward_orientation", "weighted orientation tracking term"),
     ("reward_effort", "weighted effort term; the three terms sum to the reward exactly"),

@@ -464,3 +464,39 @@ def test_every_effect_at_once_steps_stably_under_a_motor_side_pd(name):
     assert np.isfinite(data.qpos).all() and not data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number
     limit = [dr.deflection_at(P.effort_limits[i], drive.stiffness[i], drive.hardening[i]) for i in drive.elastic]
     assert np.all(0.0 < peak) and np.all(peak < limit) and not saturated.any()
+
+
+def test_a_range_needs_one_lag_pattern_and_one_action_delay():
+    """The arms of a range share the model's actuator dynamics and one torque delay line."""
+    from scara_gym.drive import INDUSTRIAL, DriveRange
+
+    with pytest.raises(ValueError, match="DriveRange.current_lag"):
+        DriveRange(INDUSTRIAL, INDUSTRIAL.replace(current_lag=(2e-4, 0.0, 2e-4, 2e-4)))
+    with pytest.raises(ValueError, match="DriveRange.action_delay"):
+        DriveRange(INDUSTRIAL, INDUSTRIAL.replace(action_delay=2, observation_delay=2))
+    DriveRange(INDUSTRIAL, INDUSTRIAL.replace(observation_delay=3))  # the observation delay may differ per arm
+
+
+def test_replacing_the_coulomb_level_keeps_no_stribeck_peak():
+    from scara_gym.drive import Drive
+
+    d = Drive(coulomb=(1.0, 1.0, 1.0, 1.0)).replace(coulomb=(0.5, 0.5, 0.5, 0.5))
+    assert d.static == d.coulomb == (0.5, 0.5, 0.5, 0.5)
+    peaked = Drive(coulomb=(1.0,) * 4, static=(2.0,) * 4).replace(coulomb=(0.5,) * 4)
+    assert peaked.static == (2.0,) * 4
+
+
+def test_a_range_without_friction_at_its_low_end_gets_the_stiff_friction_constraint():
+    """The friction constraint's softness is the model's: a range whose low end has no friction draws friction on
+    the same constraint as a drive with it (review finding: it was MuJoCo's default, 100x softer)."""
+    import gymnasium as gym
+
+    import scara_gym  # noqa: F401
+    from scara_gym.drive import Drive
+
+    friction = Drive(coulomb=(2.0, 1.0, 6.0, 0.2))
+    ranged = gym.make("Scara-Track-v0", drive_range=(Drive(), friction)).unwrapped.model
+    direct = gym.make("Scara-Track-v0", drive=friction).unwrapped.model
+    np.testing.assert_array_equal(ranged.dof_solref, direct.dof_solref)
+    np.testing.assert_array_equal(ranged.dof_solimp, direct.dof_solimp)
+    assert ranged.dof_solref[0, 0] == 0.002

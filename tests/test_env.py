@@ -605,3 +605,17 @@ def test_compiled_step_equals_the_general_step_to_the_bit():
     with pytest.raises(ValueError, match="finite"):
         fast.step(np.array([0.0, np.nan, 0.0, 0.0]))
     assert fast.unwrapped.data.time == time_before
+
+
+def test_a_strided_action_takes_the_general_step_with_the_same_bits():
+    """An action that is a view with strides (a column of a matrix, every other entry) is not handed to the
+    compiled step, which reads contiguous rows: the same numbers as its contiguous copy."""
+    strided, plain = gym.make("Scara-Track-v0"), gym.make("Scara-Track-v0")
+    for env in (strided, plain):
+        env.reset(seed=1)
+    rng = np.random.default_rng(2)
+    for _ in range(20):
+        rows = rng.uniform(-1.2, 1.2, (4, 3))
+        a, b = strided.step(rows[:, 1]), plain.step(np.ascontiguousarray(rows[:, 1]))
+        np.testing.assert_array_equal(a[0], b[0])
+        assert a[1] == b[1]

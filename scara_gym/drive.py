@@ -12,14 +12,14 @@ What is where:
 
 - friction: ``coulomb`` F_c, ``static`` F_s and ``stribeck_velocity`` v_s, as MuJoCo's ``frictionloss`` (a
   constraint that sticks) at the level F(q̇) = F_c + (F_s − F_c) exp(−(q̇/v_s)²), written into the motor dofs'
-  ``dof_frictionloss`` before each step (:func:`stribeck_rows`); viscous friction is the model's k_r²F_m ×
+  ``dof_frictionloss`` before each step (:func:`stribeck_of`); viscous friction is the model's k_r²F_m ×
   ``viscous_scale``; ``friction_drift`` scales F_c, F_s and the viscous friction by one factor per episode;
 - elasticity of joints 1 and 2 (two-mass model): ``stiffness`` K1 and ``hardening`` c, τ_spring = K1 φ + c φ³ on
   the deflection φ = link − motor angle, damped by ``elastic_damping_ratio``;
 - torque generation: ``current_lag`` (first order), ``gain_error`` ε (applied = (1 + ε) · commanded) and its
-  per-episode spread ``gain_error_range``; ``cogging`` A sin(N_p k_r q_motor) (:func:`cogging_rows`);
-- measurement: ``encoder_bits`` per motor revolution (:func:`quantise_rows`) and ``velocity_filter_hz``
-  (:func:`velocity_filter_rows`); ``observation_delay`` and ``action_delay`` in physics steps.
+  per-episode spread ``gain_error_range``; ``cogging`` A sin(N_p k_r q_motor) (:func:`cogging_of`);
+- measurement: ``encoder_bits`` per motor revolution (:func:`quantise_of`) and ``velocity_filter_hz``
+  (:func:`filtered_velocity_of`); ``observation_delay`` and ``action_delay`` in physics steps.
 
 Per-episode draws: :func:`draw` turns a :class:`Drive` (its drift and gain-error ranges) or a :class:`DriveRange`
 (every numeric field uniform between two drives) into a :class:`DrawnDrive` from a ``numpy.random.Generator``.
@@ -93,7 +93,7 @@ class Drive:
     #: motor encoder counts per MOTOR revolution as bits (ints in [8, 32]), or ``None``: the exact position.
     encoder_bits: Bits4 | None = None
     #: cut-off [Hz] > 0 of the first-order low-pass on the backward difference of the measured position at each
-    #: physics step, or ``None``: the exact velocity (:func:`velocity_filter_rows`).
+    #: physics step, or ``None``: the exact velocity (:func:`filtered_velocity_of`).
     velocity_filter_hz: float | None = None
     #: delay of the observation [whole physics steps] ≥ 0.
     observation_delay: int = 0
@@ -469,64 +469,38 @@ def _draw_drive(r: DriveRange, rng: np.random.Generator) -> Drive:
     return dataclasses.replace(r.low, **changes)
 
 
-# ---- per-step kernels over N arms ((N, 4) arrays; write into ``out``) ----
+# ---- the per-step formulas, one scalar each (the plant's kernels, scara_gym.drivetrain, loop them over arms) ----
 
 @jit
 def stribeck_of(qd: float, coulomb: float, static: float, v_s: float) -> float:
-    """F(q̇) = F_c + (F_s − F_c) exp(−(q̇/v_s)²) [N m or N]: the friction level at velocity ``qd``."""
+    """F(q̇) = F_c + (F_s − F_c) exp(−(q̇/v_s)²) [N m or N]: the friction level at velocity ``qd``, written into the
+    motor dof's ``dof_frictionloss`` before each step."""
     x = qd / v_s
     return coulomb + (static - coulomb) * math.exp(-x * x)
 
 
 @jit
-def stribeck_rows(qd: np.ndarray, coulomb: np.ndarray, static: np.ndarray, v_s: np.ndarray,
-                  out: np.ndarray) -> None:
-    """The friction levels (N, 4) at the motor velocities ``qd`` (N, 4) [rad/s, m/s] into ``out``: write them
-    into the motor dofs' ``dof_frictionloss`` before the step."""
-    for n in range(qd.shape[0]):
-        for j in range(4):
-            out[n, j] = stribeck_of(qd[n, j], coulomb[n, j], static[n, j], v_s[n, j])
-
-
-@jit
-def cogging_rows(q_motor: np.ndarray, amplitude: np.ndarray, wavenumber: np.ndarray, out: np.ndarray) -> None:
-    """τ_cog = A sin(N_p k_r q_motor) (N, 4) [N m or N] into ``out``, from the motor hinges' link-side positions
-    ``q_motor`` (N, 4) [rad, m], A (N, 4) and the wave numbers N_p k_r (N, 4) [1/rad, 1/m]: add it to the motor
-    dofs' ``qfrc_applied``."""
-    for n in range(q_motor.shape[0]):
-        for j in range(4):
-            out[n, j] = amplitude[n, j] * math.sin(wavenumber[n, j] * q_motor[n, j])
+def cogging_of(q_motor: float, amplitude: float, wavenumber: float) -> float:
+    """τ_cog = A sin(N_p k_r q_motor) [N m or N] at the motor hinge's link-side position ``q_motor`` [rad, m], the
+    wave number N_p k_r [1/rad, 1/m]: the motor dof's ``qfrc_applied``."""
+    return amplitude * math.sin(wavenumber * q_motor)
 
 
 @jit
 def quantise_of(q: float, quantum: float) -> float:
-    """q̂ = Δ·round(q/Δ), halves to the even count (IEEE round-half-even, as ``numpy.rint``); q for Δ = 0."""
-    if quantum == 0.0:
-        return q
-    return quantum * np.rint(q / quantum)
+    """q̂ = Δ·round(q/Δ), halves to the even count (IEEE round-half-even, as ``numpy.rint``); q for Δ = 0 (the
+    quantum of :func:`encoder_quantum`)."""
+    exact = quantum == 0.0
+    # (one division, by a divisor that is never 0: behind a branch, the compiled code divided by 0 ahead of it)
+    reading = quantum * np.rint(q / (1.0 if exact else quantum))
+    return q if exact else reading
 
 
 @jit
-def quantise_rows(q: np.ndarray, quantum: np.ndarray, out: np.ndarray) -> None:
-    """The encoders' readings q̂ (N, 4) of the motor positions ``q`` (N, 4) [rad, m] into ``out``, each joint's
-    quantum Δ (4,) from :func:`encoder_quantum` (0: exact)."""
-    for n in range(q.shape[0]):
-        for j in range(4):
-            out[n, j] = quantise_of(q[n, j], quantum[j])
-
-
-@jit
-def velocity_filter_rows(q_measured: np.ndarray, previous: np.ndarray, velocity: np.ndarray, alpha: float,
-                         dt: float) -> None:
-    """One step of the velocity estimate, in place: v_k = v_{k−1} + α ((q̂_k − q̂_{k−1})/dt − v_{k−1}), then
-    q̂_{k−1} ← q̂_k. ``q_measured`` q̂_k (N, 4), ``previous`` q̂_{k−1} (N, 4) and ``velocity`` v (N, 4) [rad/s, m/s]
-    (the filter's state: at reset, ``previous`` = the first reading and ``velocity`` = 0 for an arm at rest),
-    α from :func:`filter_coefficient`, dt the physics step [s]."""
-    for n in range(q_measured.shape[0]):
-        for j in range(4):
-            rate = (q_measured[n, j] - previous[n, j]) / dt
-            velocity[n, j] += alpha * (rate - velocity[n, j])
-            previous[n, j] = q_measured[n, j]
+def filtered_velocity_of(velocity: float, q_hat: float, previous: float, alpha: float, dt: float) -> float:
+    """One step of the velocity estimate: v_k = v_{k−1} + α ((q̂_k − q̂_{k−1})/dt − v_{k−1}) [rad/s, m/s], from the
+    readings q̂_k, q̂_{k−1}, α from :func:`filter_coefficient` and the physics step dt [s]."""
+    return velocity + alpha * ((q_hat - previous) / dt - velocity)
 
 
 # ---- the presets as a table (docs/model.md#drives) ----

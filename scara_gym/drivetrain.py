@@ -16,13 +16,11 @@ pickles as it is.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from scara_gym import drive as drives
 from scara_gym.compiled import jit
-from scara_gym.drive import DrawnDrive, Drive, DriveRange, quantise_of, stribeck_of
+from scara_gym.drive import DrawnDrive, Drive, DriveRange, cogging_of, filtered_velocity_of, quantise_of, stribeck_of
 from scara_gym.mjcf import PHYSICS_DT, DriveLayout
 from scara_gym.params import ScaraParams
 
@@ -42,7 +40,7 @@ def before_rows(qpos, qvel, motor_qpos, motor_dof, numbers, arms, frictionloss, 
         for j in range(4):
             dof = motor_dof[j]
             frictionloss[n, dof] = stribeck_of(qvel[n, dof], k[COULOMB, j], k[STATIC, j], k[STRIBECK, j])
-            qfrc[n, dof] = k[COGGING, j] * math.sin(k[WAVENUMBER, j] * qpos[n, motor_qpos[j]])
+            qfrc[n, dof] = cogging_of(qpos[n, motor_qpos[j]], k[COGGING, j], k[WAVENUMBER, j])
 
 
 @jit
@@ -69,7 +67,7 @@ def after_rows(qpos, qvel, motor_qpos, motor_dof, elastic, flex_qpos, flex_dof, 
             if start or alpha[n] == 1.0:
                 velocity[n, j] = exact
             else:
-                velocity[n, j] += alpha[n] * ((q_hat - previous[n, j]) / PHYSICS_DT - velocity[n, j])
+                velocity[n, j] = filtered_velocity_of(velocity[n, j], q_hat, previous[n, j], alpha[n], PHYSICS_DT)
             previous[n, j] = q_hat
             line[n, slot, j], line[n, slot, 4 + j] = q_hat, velocity[n, j]
         if start:

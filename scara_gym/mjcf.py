@@ -147,18 +147,6 @@ class DriveLayout:
     flex_dof: np.ndarray  #: (k,) their flex hinges' dof addresses
     flex_joint: np.ndarray  #: (k,) their flex hinges' joint ids (jnt_stiffness)
 
-    def link_qpos(self, qpos: np.ndarray) -> np.ndarray:
-        """Link-side q (N, 4) [rad, m] from MuJoCo's qpos rows (N, nq): motor + flex angle."""
-        q = qpos[:, self.motor_qpos].copy()
-        q[:, self.elastic] += qpos[:, self.flex_qpos]
-        return q
-
-    def link_qvel(self, qvel: np.ndarray) -> np.ndarray:
-        """Link-side q̇ (N, 4) from MuJoCo's qvel rows (N, nv)."""
-        v = qvel[:, self.motor_dof].copy()
-        v[:, self.elastic] += qvel[:, self.flex_dof]
-        return v
-
 
 def drive_layout(model: mujoco.MjModel) -> DriveLayout:
     """The :class:`DriveLayout` of a model from :func:`load_model` (with or without a drive)."""

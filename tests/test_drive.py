@@ -113,6 +113,10 @@ def test_the_docs_show_the_presets_table_the_code_prints():
 
 # ---- friction: breakaway at F_s, sliding at F_c (θ4: a gravity-free axis of small inertia) ----
 
+# the drive's scalar formulas over arrays (the plant's kernels loop them over arms and joints)
+stribeck, cogging = np.vectorize(dr.stribeck_of), np.vectorize(dr.cogging_of)
+quantise, filtered = np.vectorize(dr.quantise_of), np.vectorize(dr.filtered_velocity_of)
+
 FRICTION = Drive(coulomb=(0.0, 0.0, 0.0, 0.2), static=(0.0, 0.0, 0.0, 0.26))
 
 
@@ -123,7 +127,7 @@ def run_friction(drive: Drive, joint: int, torque, steps: int) -> np.ndarray:
     fc, fs, vs = (np.array([getattr(drive, name)]) for name in ("coulomb", "static", "stribeck_velocity"))
     level, out = np.zeros((1, 4)), np.zeros((steps, 2))
     for k in range(steps):
-        dr.stribeck_rows(data.qvel[None, layout.motor_dof], fc, fs, vs, level)
+        level[:] = stribeck(data.qvel[None, layout.motor_dof], fc, fs, vs)
         model.dof_frictionloss[layout.motor_dof] = level[0]
         data.ctrl[joint] = torque(k * PHYSICS_DT)
         mujoco.mj_step(model, data)
@@ -283,9 +287,8 @@ def test_the_drive_gain_error_scales_the_applied_torque_and_is_writable_per_epis
 
 def test_cogging_repeats_n_p_times_per_motor_revolution():
     q = np.linspace(0.001, 0.999, 100001)[:, None] * (2.0 * math.pi / np.array([P.gear_ratios]))  # one motor turn
-    out = np.empty_like(q)
     wave = np.array([[36.0 * k for k in P.gear_ratios]]) * np.ones_like(q)
-    dr.cogging_rows(q, np.full_like(q, 0.4), wave, out)
+    out = cogging(q, np.full_like(q, 0.4), wave)
     crossings = (np.sign(out[:-1]) != np.sign(out[1:])).sum(axis=0)
     assert crossings.tolist() == [2 * 36 - 1] * 4 and np.abs(out).max() == pytest.approx(0.4, rel=1e-6)
 
@@ -298,8 +301,7 @@ def test_the_encoder_quantum_at_the_link_is_two_pi_over_counts_times_gear(bits):
     expected = np.array([2.0 * math.pi / (2 ** bits * k) for k in P.gear_ratios])
     assert quantum == pytest.approx(expected, rel=1e-15)
     q = np.linspace(0.3, 0.3 + 20.0 * expected, 4001)  # (4001, 4): 20 quanta per joint
-    out = np.empty_like(q)
-    dr.quantise_rows(q, quantum, out)
+    out = quantise(q, quantum)
     for j in range(4):
         steps = np.diff(np.unique(out[:, j]))
         assert steps == pytest.approx(expected[j], rel=1e-6) and 19 <= len(steps) <= 21
@@ -309,11 +311,8 @@ def test_the_encoder_quantum_at_the_link_is_two_pi_over_counts_times_gear(bits):
 def test_quantisation_rounds_halves_to_the_even_count_and_is_exact_without_an_encoder():
     d = 0.25  # a power of two: the halves are exact
     q = np.array([[0.5 * d, 1.5 * d, -0.5 * d, 2.5 * d]])
-    out = np.empty_like(q)
-    dr.quantise_rows(q, np.full(4, d), out)
-    assert out.tolist() == [[0.0, 2 * d, 0.0, 2 * d]]
-    dr.quantise_rows(q, np.zeros(4), out)
-    assert out.tolist() == q.tolist()
+    assert quantise(q, np.full(4, d)).tolist() == [[0.0, 2 * d, 0.0, 2 * d]]
+    assert quantise(q, np.zeros(4)).tolist() == q.tolist()
 
 
 @pytest.mark.parametrize("hz", [300.0, 1000.0])
@@ -322,7 +321,8 @@ def test_the_velocity_filter_is_a_first_order_low_pass_of_the_difference(hz):
     alpha = 1.0 - math.exp(-2.0 * math.pi * hz * PHYSICS_DT)  # ZOH discretisation of 1/(1 + s/(2π f_c))
     previous, velocity = np.zeros((1, 4)), np.zeros((1, 4))
     for k in range(1, 30):
-        dr.velocity_filter_rows(v * k * PHYSICS_DT, previous, velocity, dr.filter_coefficient(hz), PHYSICS_DT)
+        velocity = filtered(velocity, v * k * PHYSICS_DT, previous, dr.filter_coefficient(hz), PHYSICS_DT)
+        previous = v * k * PHYSICS_DT
         assert velocity == pytest.approx(v * (1.0 - (1.0 - alpha) ** k), rel=1e-9)
 
 
@@ -419,8 +419,9 @@ def test_the_layout_gives_the_link_pose_mujoco_computes():
     rd, ed = mujoco.MjData(rigid), mujoco.MjData(elastic)
     ed.qpos[:] = [0.3, 0.01, -1.2, -0.02, 0.6, 0.4]
     ed.qvel[:] = [0.1, 0.2, -0.3, 0.4, 0.05, 0.6]
-    rd.qpos[:] = layout.link_qpos(ed.qpos[None])[0]
-    rd.qvel[:] = layout.link_qvel(ed.qvel[None])[0]
+    rd.qpos[:], rd.qvel[:] = ed.qpos[layout.motor_qpos], ed.qvel[layout.motor_dof]
+    rd.qpos[layout.elastic] += ed.qpos[layout.flex_qpos]  # link angle = motor + flex
+    rd.qvel[layout.elastic] += ed.qvel[layout.flex_dof]
     assert rd.qpos.tolist() == pytest.approx([0.31, -1.22, 0.6, 0.4]) and rd.qvel[0] == pytest.approx(0.3)
     for m, d in ((rigid, rd), (elastic, ed)):
         mujoco.mj_forward(m, d)
@@ -444,17 +445,17 @@ def test_every_effect_at_once_steps_stably_under_a_motor_side_pd(name):
     wave = np.array([[n * k for n, k in zip(drive.cogging_periods, P.gear_ratios, strict=True)]])
     quantum, alpha = dr.encoder_quantum(drive, P), dr.filter_coefficient(drive.velocity_filter_hz)
     kp, kd = np.array([2000.0, 1000.0, 2e4, 100.0]), np.array([100.0, 30.0, 2000.0, 3.0])
-    level, cog, measured = np.zeros((1, 4)), np.zeros((1, 4)), np.zeros((1, 4))
-    dr.quantise_rows(start[None], quantum, measured)
+    level = np.zeros((1, 4))
+    measured = quantise(start[None], quantum)
     previous, velocity = measured.copy(), np.zeros((1, 4))
     peak, saturated = np.zeros(2), np.zeros(4, dtype=bool)
     for k in range(2000):
-        dr.stribeck_rows(data.qvel[None, layout.motor_dof], fc, fs, vs, level)
+        level[:] = stribeck(data.qvel[None, layout.motor_dof], fc, fs, vs)
         model.dof_frictionloss[layout.motor_dof] = level[0]
-        dr.cogging_rows(data.qpos[None, layout.motor_qpos], np.array([drive.cogging]), wave, cog)
-        data.qfrc_applied[layout.motor_dof] = cog[0]
-        dr.quantise_rows(data.qpos[None, layout.motor_qpos], quantum, measured)
-        dr.velocity_filter_rows(measured, previous, velocity, alpha, PHYSICS_DT)
+        data.qfrc_applied[layout.motor_dof] = cogging(data.qpos[None, layout.motor_qpos], np.array([drive.cogging]),
+                                                      wave)[0]
+        measured = quantise(data.qpos[None, layout.motor_qpos], quantum)
+        velocity, previous = filtered(velocity, measured, previous, alpha, PHYSICS_DT), measured
         target = start + 0.05 * np.sin(2.0 * math.pi * k * PHYSICS_DT) * np.array([1.0, 1.0, 0.1, 1.0])
         gravity = np.array([0.0, 0.0, -P.tip_mass * P.gravity, 0.0])
         data.ctrl[:] = np.clip(kp * (target - measured[0]) - kd * velocity[0] + gravity, -P.effort, P.effort)

@@ -7,8 +7,10 @@ compiled code, so the kernels cache on disk like every other (:mod:`scara_gym.co
 function the Python binding ``mujoco.mj_step`` calls: the same state to the bit (tests/test_compiled.py).
 
 The caller keeps the model and the data alive for the call (the plant holds them). A MuJoCo error inside
-``mj_step`` (``mju_error``: its arena exhausted, which this model's size never reaches) would end the process
-instead of raising ``mujoco.FatalError`` as the binding does. This module is the one place of the project that
+``mj_step`` (``mju_error``: its arena exhausted, which this model's size never reaches, or a model option made
+invalid by hand, e.g. ``model.opt.integrator = 99``) ends the process with MuJoCo's message instead of raising
+``mujoco.FatalError`` as the binding does. Setting :data:`MJ_STEP` to 0 before an env is made (or unpickled) makes
+it step through the binding. This module is the one place of the project that
 takes MuJoCo's addresses (tests/test_packaging.py); if the library file is not found, :data:`MJ_STEP` is 0 and the
 envs step through the binding (the same bits, slower).
 """

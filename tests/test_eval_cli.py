@@ -454,3 +454,15 @@ def test_drive_option_sets_every_run_on_a_preset():
     assert len(jobs_for("report", 4)) == 1
     with pytest.raises(SystemExit):
         cli.parse_args(["--drive", "rusty"])
+
+
+def test_the_makefiles_drive_scenarios_are_the_packages():
+    """make benchmark-drives runs scara_evals.scenarios.DRIVE_SCENARIOS, each a scenario on a preset."""
+    from pathlib import Path
+
+    from scara_evals.scenarios import DRIVE_SCENARIOS, SCENARIOS
+
+    makefile = (Path(__file__).resolve().parents[1] / "Makefile").read_text()
+    (line,) = [x for x in makefile.splitlines() if x.startswith("DRIVE_SCENARIOS ?=")]
+    assert tuple(line.split("=", 1)[1].strip().split(",")) == DRIVE_SCENARIOS
+    assert all(SCENARIOS[s].env["drive"] in ("industrial", "worn") for s in DRIVE_SCENARIOS)

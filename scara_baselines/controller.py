@@ -34,6 +34,8 @@ from scara_gym.mjcf import PHYSICS_DT
 from scara_gym.params import ScaraParams
 from scara_gym.task import Task
 
+_FLOAT64 = np.dtype(np.float64)  # (numpy's dtype of float64 arrays is this one object: an identity test)
+
 #: The columns of a reference row a law reads (:class:`ArmRows`): q_d, q̇_d, q̈_d of the joint-space laws (x_d, ẋ_d,
 #: ẍ_d of the operational-space one), 4 each.
 POSITION, VELOCITY, ACCELERATION = 0, 4, 8
@@ -219,8 +221,8 @@ class Controller:
 
     def __call__(self, t, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
         """Joint torques/forces τ at time(s) t [s] for the state(s) (q, q̇): (N, 4), or (4,) for one state."""
-        if type(t) is type(q) is type(qd) is np.ndarray and t.dtype == q.dtype == qd.dtype == np.float64 \
-                and q.ndim == 2:  # the envs' (N,) and (N, 4) float64 arrays
+        if type(t) is type(q) is type(qd) is np.ndarray and t.dtype is _FLOAT64 and q.dtype is _FLOAT64 \
+                and qd.dtype is _FLOAT64 and q.ndim == 2:  # the envs' (N,) and (N, 4) float64 arrays
             return self.torque(t, q, qd)
         q, qd = np.asarray(q, dtype=np.float64), np.asarray(qd, dtype=np.float64)
         if q.ndim == 1:
@@ -283,9 +285,10 @@ class Group:
         if not (type(t) is np.ndarray and t.shape == (self.n,)):  # the envs pass (N,) times already
             t = np.broadcast_to(np.asarray(t, dtype=np.float64), (self.n,))
         if len(self.controllers) == 1:  # one controller drives every arm: its torques are the Group's
-            start = time.perf_counter()
+            clock = time.perf_counter
+            start = clock()
             tau = self.controllers[0](t, q, qd)
-            self.elapsed[0] += time.perf_counter() - start
+            self.elapsed[0] += clock() - start
             return tau
         out = np.empty((self.n, 4))
         for j, (c, ids) in enumerate(zip(self.controllers, self._index, strict=True)):

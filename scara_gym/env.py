@@ -281,7 +281,10 @@ class ScaraTrackEnv(gym.Env):
         else:
             failed, saturated = self._step_inner(a)
         self._k += 1
-        obs, info = self._observe(a, clipped, saturated, failed)
+        return self._outcome(*self._observe(a, clipped, saturated, failed))
+
+    def _outcome(self, obs: np.ndarray, info: dict[str, Any]):
+        """The step's (obs, reward, terminated, truncated, info) from the observation at step ``_k``."""
         terminated = info["termination"] != ""
         truncated = not terminated and self._k >= self._n_steps
         if terminated:
@@ -306,19 +309,7 @@ class ScaraTrackEnv(gym.Env):
         self._k = k
         clipped = int(self._counts[0, 0])
         self._clip_count += clipped
-        info = info_of_one(buf[0], code, ep.start_time + k * self.control_dt,
-                           (clipped, self._clip_count, self.substeps if self._counts[0, 1] else 0),
-                           (ep.payload_mass, ep.friction_scale, bool(self.plant.carrying[0])))
-        if self._trace is not None and k % self._trace_every == 0:
-            self._trace.append(info["x"][:3])
-        terminated = info["termination"] != ""
-        truncated = not terminated and k >= self._n_steps
-        if terminated:
-            self._n_steps = k  # no step after a termination
-        if self.render_mode == "human":
-            self.render()
-        reward = info["reward_position"] + info["reward_orientation"] + info["reward_effort"]
-        return obs[0], reward, terminated, truncated, info
+        return self._outcome(obs[0], self._info(buf[0], code, clipped, self.substeps if self._counts[0, 1] else 0))
 
     # ---- simulation ----
     @property
@@ -354,15 +345,19 @@ class ScaraTrackEnv(gym.Env):
         self._failed[0] = failed
         out = observe(self.tracking, self._q_row, self._qd_row, ep.reference[k:k + 1], a, self._failed, self._tau,
                       warned, _TRUE, noise, self._stds, _TRUE, self._measured, self.plant.seen)
-        obs = out.obs[0]
-        info = info_of_one(out.buffer[0], int(out.code[0]), ep.start_time + k * self.control_dt,
-                           (clipped, self._clip_count, saturated),
+        return out.obs[0], self._info(out.buffer[0], int(out.code[0]), clipped, saturated)
+
+    def _info(self, row: np.ndarray, code: int, clipped: int, saturated: int) -> dict[str, Any]:
+        """``info`` at step ``_k`` from its step buffer ``row`` and termination ``code``; the drawn trace's point."""
+        ep, k = self.episode, self._k
+        assert ep is not None, "step() after reset()"
+        info = info_of_one(row, code, ep.start_time + k * self.control_dt, (clipped, self._clip_count, saturated),
                            (ep.payload_mass, ep.friction_scale, bool(self.plant.carrying[0])))
         if ep.drive is not None:
             info["drive_friction"], info["drive_gain_error"] = ep.drive.friction_factor, ep.drive.gain_error.copy()
         if self._trace is not None and k % self._trace_every == 0:
             self._trace.append(info["x"][:3])
-        return obs, info
+        return info
 
     # ---- rendering ----
     def render(self):

@@ -159,23 +159,32 @@ def reversal_windows(t: np.ndarray, qd_ref: np.ndarray) -> np.ndarray:
     return near
 
 
+def acceleration_spectrum(x: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """(frequencies f [Hz], one-sided amplitudes (F, k) [units/s²]) of the acceleration of the rows ``x`` (T, k)
+    sampled every ``dt`` [s]: the Hann-windowed spectrum of the second differences, the mean removed, each bin
+    divided by the second difference's gain (2 sin(ω dt/2)/dt)²/ω² and scaled so that a sine of amplitude A reads A
+    at its bin."""
+    a = np.diff(x, n=2, axis=0) / (dt * dt)
+    n = len(a)
+    window = np.hanning(n)[:, None]  # (the slow motion of the path would leak into the band through a plain cut)
+    spectrum = np.abs(np.fft.rfft((a - a.mean(axis=0)) * window, axis=0))
+    f = np.fft.rfftfreq(n, dt)
+    w = 2.0 * math.pi * f[1:]
+    spectrum[1:] /= ((2.0 * np.sin(w * dt / 2.0) / dt) ** 2 / w**2)[:, None]
+    return f, spectrum * (2.0 / (n * float(window.mean())))
+
+
 def band_rms(x: np.ndarray, dt: float, band: tuple[float, float]) -> float:
     """RMS [units/s²] of the acceleration of the rows ``x`` (T, k) sampled every ``dt`` [s], in ``band`` [Hz]
-    (Parseval on the Hann-windowed periodogram of the second differences, the mean removed, each bin divided by the
-    second difference's gain); NaN where the run cannot resolve the band."""
+    (Parseval on :func:`acceleration_spectrum`); NaN where the run cannot resolve the band."""
     n = len(x) - 2
     if n < 2 or n * dt < 1.0 / band[0] or 0.5 / dt < band[1]:
         return math.nan
-    a = np.diff(x, n=2, axis=0) / (dt * dt)
-    window = np.hanning(n)[:, None]  # (the slow motion of the path would leak into the band through a plain cut)
-    spectrum = np.fft.rfft((a - a.mean(axis=0)) * window, axis=0)
-    f = np.fft.rfftfreq(n, dt)
+    f, amplitude = acceleration_spectrum(x, dt)
     inside = (f >= band[0]) & (f <= band[1])
-    w = 2.0 * math.pi * f[inside]
-    # the second difference's gain (2 sin(ω dt/2)/dt)² / ω² divided out: the acceleration's own spectrum
-    gain = (2.0 * np.sin(w * dt / 2.0) / dt) ** 2 / w**2
-    # one-sided (the band holds no DC or Nyquist bin), the window's power mean(w²) divided out
-    power = 2.0 * np.sum((np.abs(spectrum[inside]) / gain[:, None]) ** 2) / (n * n * float(np.mean(window**2)))
+    window = np.hanning(n)
+    # a bin's amplitude A holds A²/2 of power; the window spreads a sine over bins by mean(w²)/mean(w)²
+    power = np.sum(amplitude[inside] ** 2) / 2.0 * float(np.mean(window)) ** 2 / float(np.mean(window**2))
     return float(math.sqrt(power))
 
 

@@ -24,7 +24,7 @@ import numpy as np  # noqa: E402
 
 import scara_baselines  # noqa: E402
 import scara_gym  # noqa: E402, F401  (registers the env)
-from scara_evals.metrics import VIBRATION_BAND_HZ, reversal_windows  # noqa: E402
+from scara_evals.metrics import VIBRATION_BAND_HZ, acceleration_spectrum, reversal_windows  # noqa: E402
 from scara_gym import drive as drives  # noqa: E402
 from scara_gym.mjcf import PHYSICS_DT  # noqa: E402
 from scara_gym.tracking import REFERENCE_SLICES  # noqa: E402
@@ -107,15 +107,11 @@ def deflection(logs: dict[str, dict]) -> None:
 
 def spectrum(logs: dict[str, dict]) -> None:
     fig, ax = plt.subplots(figsize=(6, 3.2))
-    dt = PHYSICS_DT  # (the runs' control period)
     for name, log in logs.items():
-        a = np.diff(log["x"], n=2, axis=0) / (dt * dt)
-        if len(a) < 1000:
+        if len(log["x"]) < 1000:
             continue
-        window = np.hanning(len(a))[:, None]
-        spectrum = np.fft.rfft((a - a.mean(axis=0)) * window, axis=0)
-        amp = np.sqrt((np.abs(spectrum) ** 2).sum(axis=1)) * 2 / (len(a) * float(window.mean()))  # a sine's amplitude
-        f = np.fft.rfftfreq(len(a), dt)
+        f, amplitude = acceleration_spectrum(log["x"], PHYSICS_DT)  # (the runs' control period)
+        amp = np.sqrt((amplitude**2).sum(axis=1))  # over x, y, z
         ax.loglog(f[1:], amp[1:], color=COLOURS[name], lw=0.7, label=f"{name} ({log['t'][-1]:.1f} s)")
     ax.axvspan(*VIBRATION_BAND_HZ, color="0.9", zorder=0)
     ax.set(xlabel="f [Hz]", ylabel="|a(f)| [m/s²]", title="tool acceleration spectrum (band of vibration_rms shaded)")

@@ -9,6 +9,7 @@ from __future__ import annotations
 from collections.abc import Callable
 
 from scara_baselines.controller import Controller
+from scara_baselines.identified import AdaptiveIdentified, ComputedTorqueIntegralIdentified, ComputedTorqueIntegralTuned
 from scara_baselines.joint_space import Adaptive, ComputedTorqueIntegral, InverseDynamics, PDGravity, PIDGravity, Robust
 from scara_baselines.operational_space import OperationalSpaceInverseDynamics
 
@@ -23,6 +24,14 @@ REGISTRY: dict[str, Callable[..., Controller]] = {
     "pid_gravity": PIDGravity,
     "computed_torque_integral": ComputedTorqueIntegral,
 }
+#: The baselines that use what an engineer learns of the robot (scara_baselines.identified): a datasheet's gains
+#: and an identified model, given as keywords (``datasheet=``, ``identified=``); ``scara-eval`` supplies both on the
+#: drive scenarios (and leaves them out of ``--controllers all``).
+LEARNED: dict[str, Callable[..., Controller]] = {
+    "computed_torque_integral_tuned": ComputedTorqueIntegralTuned,
+    "computed_torque_integral_identified": ComputedTorqueIntegralIdentified,
+    "adaptive_identified": AdaptiveIdentified,
+}
 
 
 def names() -> list[str]:
@@ -34,9 +43,10 @@ def make(name: str, **gains) -> Controller:
     """A controller by registry name, or by import path ``"package.module:Factory"`` (a user's own
     :class:`Controller` subclass or a function returning one: importing it runs that module, the user's own code);
     keyword arguments override its gains."""
-    factory = _imported(name) if ":" in name else REGISTRY.get(name)
+    factory = _imported(name) if ":" in name else REGISTRY.get(name) or LEARNED.get(name)
     if factory is None:
-        raise ValueError(f"unknown controller {name!r}; the controllers are {', '.join(REGISTRY)}, or an import path "
+        raise ValueError(f"unknown controller {name!r}; the controllers are {', '.join([*REGISTRY, *LEARNED])}, or "
+                         "an import path "
                          "package.module:ControllerClass")
     try:
         controller = factory(**gains)
@@ -65,5 +75,6 @@ def _imported(path: str) -> Callable[..., Controller]:
     return factory
 
 
-__all__ = ["REGISTRY", "Adaptive", "ComputedTorqueIntegral", "Controller", "InverseDynamics",
+__all__ = ["LEARNED", "REGISTRY", "Adaptive", "AdaptiveIdentified", "ComputedTorqueIntegralIdentified",
+           "ComputedTorqueIntegralTuned", "ComputedTorqueIntegral", "Controller", "InverseDynamics",
            "OperationalSpaceInverseDynamics", "PDGravity", "PIDGravity", "Robust", "make", "names"]

@@ -39,6 +39,9 @@ _FLOAT64 = np.dtype(np.float64)  # (numpy's dtype of float64 arrays is this one 
 #: The columns of a reference row a law reads (:class:`ArmRows`): q_d, q̇_d, q̈_d of the joint-space laws (x_d, ẋ_d,
 #: ẍ_d of the operational-space one), 4 each.
 POSITION, VELOCITY, ACCELERATION = 0, 4, 8
+#: The first column of an optional feed-forward torque (4) in a reference row, after q_d, q̇_d, q̈_d: the laws that
+#: take one add it to their torque when the row is that wide (the ``*_identified`` baselines' friction terms).
+FEED_FORWARD = 12
 
 
 def diag4(value, name: str) -> np.ndarray:
@@ -156,7 +159,7 @@ class Controller:
         for i in ids.tolist():
             self._rows.set(i, self._reference_table(self.tasks[i]))
         #: the nominal models' lumped constants, (N, dynamics.N_CONSTANTS)
-        self.model = dynamics.constants_rows([t.params for t in self.tasks])
+        self.model = dynamics.constants_rows([self._nominal(t) for t in self.tasks])
         self._effort = self.tasks[0].params.effort
         if arms is None:
             self._allocate(len(tasks))
@@ -197,6 +200,11 @@ class Controller:
 
     def _reference_table(self, task: Task) -> np.ndarray:
         return joint_reference(self.reference, task)
+
+    def _nominal(self, task: Task) -> ScaraParams:
+        """The model this controller uses for an arm's task: the task's nominal one (an identified model in the
+        ``*_identified`` baselines)."""
+        return task.params
 
     def _allocate(self, n: int) -> None:
         """Create the per-arm state for n arms (stateless controllers have none)."""

@@ -13,7 +13,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from scara_baselines.controller import ACCELERATION, POSITION, VELOCITY, Controller, diag4, integrate, minus, row4
+from scara_baselines.controller import (
+    ACCELERATION,
+    FEED_FORWARD,
+    POSITION,
+    VELOCITY,
+    Controller,
+    diag4,
+    integrate,
+    minus,
+    row4,
+)
 from scara_gym import dynamics
 from scara_gym.compiled import jit
 from scara_gym.dynamics import G0, M3, VISCOUS, inertia_diagonal_of, inverse_dynamics_of, regressor_into
@@ -59,6 +69,9 @@ def _computed_torque_integral(q, qd, ref, kp, kd, ki, integral, bound, dt, k, ou
         out[i, 0], out[i, 1], out[i, 2], out[i, 3] = inverse_dynamics_of(
             q[i, 1], row4(qd, i, 0), (y[0] + ki[0] * integ[0], y[1] + ki[1] * integ[1], y[2] + ki[2] * integ[2],
                                       y[3] + ki[3] * integ[3]), k[i])
+        if ref.shape[1] > FEED_FORWARD:
+            for j in range(4):
+                out[i, j] = out[i, j] + ref[i, FEED_FORWARD + j]
 
 
 @jit
@@ -101,6 +114,8 @@ def _adaptive(q, qd, ref, lam, kd, pi_hat, adapted, gain, geom, y, out):
             for j in range(pi.shape[0]):
                 yp = yp + y[r, j] * pi[j]
             out[i, r] = yp + kd[r] * sigma[r]
+            if ref.shape[1] > FEED_FORWARD:
+                out[i, r] = out[i, r] + ref[i, FEED_FORWARD + r]
         for a in range(adapted.shape[0]):  # π̂̇_s = K_π,s⁻¹ Y_sᵀ σ, after τ used π̂
             s = adapted[a]
             rate = 0.0
@@ -208,13 +223,20 @@ def bandwidth(dt: float) -> float:
     return 2.0 * HOLD_PHASE_LAG / (CROSSOVER_RATIO * dt)
 
 
-def _omega(omega: float | None, dt: float) -> float:
-    """The pole ω [rad/s] of a controller: ``omega`` if given (> 0), else :func:`bandwidth` of its period ``dt``."""
+def _omega(omega: float | Sequence[float] | None, dt: float) -> float | np.ndarray:
+    """The pole ω [rad/s] of a controller: ``omega`` if given (> 0; one number, or one per joint (4,)), else
+    :func:`bandwidth` of its period ``dt``."""
     if omega is None:
         return bandwidth(dt)
-    if not (np.isfinite(omega) and omega > 0):
-        raise ValueError(f"omega must be a positive number of rad/s, got {omega!r}")
-    return float(omega)
+    if np.ndim(omega) == 1:
+        w = diag4(omega, "omega")
+        if not (w > 0).all():
+            raise ValueError(f"omega must be positive numbers of rad/s, got {omega!r}")
+        return w
+    w0 = float(omega)  # type: ignore[arg-type]  # (one number here: np.ndim(omega) == 0)
+    if not (np.isfinite(w0) and w0 > 0):
+        raise ValueError(f"omega must be a positive number of rad/s (or four), got {omega!r}")
+    return w0
 
 
 def _integral_bound(i_max, ki: np.ndarray, torque_per_unit: np.ndarray, effort: np.ndarray) -> np.ndarray:
@@ -246,7 +268,7 @@ class PIDGravity(Controller):
     """
 
     name = "pid_gravity"
-    omega: float | None = None  #: rad/s; None: bandwidth(dt)
+    omega: float | tuple | None = None  #: rad/s, one or one per joint; None: bandwidth(dt)
     kp: tuple | None = None
     kd: tuple | None = None
     ki: tuple | None = None
@@ -294,7 +316,7 @@ class ComputedTorqueIntegral(InverseDynamics):
     kp: tuple | None = None  # type: ignore[assignment]
     kd: tuple | None = None  # type: ignore[assignment]
     ki: tuple | None = None
-    omega: float | None = None  #: rad/s; None: bandwidth(dt)
+    omega: float | tuple | None = None  #: rad/s, one or one per joint; None: bandwidth(dt)
     i_max: tuple | None = None  #: bound on |∫q̃| [rad s, rad s, m s, rad s]
 
     def _allocate(self, n: int) -> None:
@@ -387,7 +409,7 @@ class Adaptive(Controller):
         self._y = np.zeros((4, len(kpi)))  # Y's scratch: its zero entries stay zero
 
     def _reset_arms(self, arms: np.ndarray) -> None:
-        self.pi_hat[arms] = [dynamic_parameters(self.tasks[i].params) for i in arms.tolist()]
+        self.pi_hat[arms] = [dynamic_parameters(self._nominal(self.tasks[i])) for i in arms.tolist()]
 
     def law(self, q, qd, ref, out) -> None:
         _adaptive(q, qd, ref, self._lam, self._kd, self.pi_hat, self._adapted, self._gain,

@@ -1,0 +1,80 @@
+"""What an engineer knows of the drives from their datasheets, and the gains it leads to (issue 27).
+
+A :class:`Datasheet` holds the catalogue stiffness of each joint's transmission (``inf``: rigid) and the servo
+loop's delay T_d [s] from measurement to applied torque (encoder and command cycles, half the hold, the current
+loop). It is not the simulated drive (:mod:`scara_gym.drive`, which no baseline reads): a worn drive is softer than
+its catalogue says, and the controllers are told the catalogue.
+
+The tuning rule (:func:`bandwidths`): on an elastic joint driven from its motor encoder, the feedback's velocity
+gain K_v = 3ω b̂_jj (computed torque + integral: K_D = 3ω on the decoupled b̂_jj) acts, above the transmission's mode,
+on the rotor's reflected inertia J_j = k_rj² I_mj alone; its crossover K_v / J_j must leave a phase margin φ_m
+against the loop delay: (K_v / J_j) T_d ≤ π/2 − φ_m, so ω_j ≤ (π/2 − φ_m) J_j / (3 b̂_jj T_d). A rigid joint's
+inertia is b̂_jj itself. b̂_jj is its largest over the θ2 range (the stretched arm for joint 1; the gains do not
+depend on the path), and ω_j the smaller of the rule's and the hold's bound
+(:func:`scara_baselines.joint_space.bandwidth`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from scara_gym import dynamics
+from scara_gym.params import ScaraParams
+from scara_gym.validation import positive
+
+PHASE_MARGIN = math.radians(30.0)  #: φ_m of the rule: the usual least margin of a servo loop
+RIGID = math.inf
+
+
+@dataclass(frozen=True)
+class Datasheet:
+    """Catalogue stiffness per joint [N m/rad, N m/rad, N/m, N m/rad] (``inf``: rigid) and the loop delay T_d [s]."""
+
+    stiffness: tuple[float, float, float, float] = (RIGID, RIGID, RIGID, RIGID)
+    loop_delay: float = 0.0
+
+    def __post_init__(self) -> None:
+        k = np.asarray(self.stiffness, dtype=float)
+        if k.shape != (4,) or np.isnan(k).any() or (k <= 0).any():
+            raise ValueError(f"stiffness must hold 4 positive numbers (inf: rigid), got {self.stiffness!r}")
+        delay = positive(self.loop_delay, "loop_delay", allow_zero=True)
+        if delay > 0.1:
+            raise ValueError(f"loop_delay must be at most 0.1 s (a servo loop's), got {delay}")
+
+    @property
+    def elastic(self) -> tuple[int, ...]:
+        """The joints with a finite catalogue stiffness."""
+        return tuple(j for j, k in enumerate(self.stiffness) if math.isfinite(k))
+
+
+def largest_inertia(params: ScaraParams) -> np.ndarray:
+    """max over θ2 in its range of the nominal B̂_jj (4,) [kg m², kg m², kg, kg m²] (B̂ depends on θ2 only)."""
+    q = np.zeros((181, 4))
+    q[:, 1] = np.linspace(params.joint_lower[1], params.joint_upper[1], len(q))
+    return dynamics.inertia_diagonal_rows(q, np.broadcast_to(dynamics.constants(params), (len(q),
+                                                                                           dynamics.N_CONSTANTS))).max(0)
+
+
+def bandwidths(sheet: Datasheet, params: ScaraParams, hold_bound: float) -> np.ndarray:
+    """ω (4,) [rad/s] of the rule (module docstring) for the nominal model ``params``; ``hold_bound`` the ω the
+    control period allows."""
+    b = largest_inertia(params)
+    inertia = np.where(np.isfinite(sheet.stiffness), params.armature, b)
+    omega = np.full(4, float(hold_bound))
+    if sheet.loop_delay > 0.0:
+        omega = np.minimum(omega, (0.5 * math.pi - PHASE_MARGIN) * inertia / (3.0 * b * sheet.loop_delay))
+    return omega
+
+
+def flexible_reference(q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, spring_torque: np.ndarray,
+                       sheet: Datasheet, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The motor reference of the flexible-joint feed-forward: θ_m,d = q_d + K⁻¹ τ_s (n, 4) with the catalogue K and
+    the spring torque τ_s the link needs (its rigid-body inverse dynamics without the rotors), and its first two
+    time derivatives by central differences on the grid ``dt`` [s]; rigid joints keep q_d."""
+    k = np.asarray(sheet.stiffness, dtype=float)
+    deflection = np.where(np.isfinite(k), spring_torque / np.where(np.isfinite(k), k, 1.0), 0.0)
+    d1 = np.gradient(deflection, dt, axis=0)
+    return q + deflection, qd + d1, qdd + np.gradient(d1, dt, axis=0)

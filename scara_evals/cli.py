@@ -63,7 +63,8 @@ _at_least_one.__name__ = "int"  # argparse: "invalid int value: 'x'"
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap = argparse.ArgumentParser(prog="scara-eval", description=__doc__.splitlines()[0])
     ap.add_argument("--controllers", default="all", help="comma list or 'all'/'none' "
-                    f"({', '.join(scara_baselines.names() + list(scara_policies.shipped()))}), or your own "
+                    f"({', '.join(scara_baselines.names() + list(scara_policies.shipped()))}; not in 'all', the "
+                    f"learned baselines: {', '.join(scara_baselines.LEARNED)}), or your own "
                     "scara_baselines.Controller by import path: package.module:ClassName (importing runs it)")
     ap.add_argument("--ik", default="all", help=f"comma list or 'all'/'none' ({', '.join(ALGORITHMS)})")
     ap.add_argument("--scenarios", default="report", help=f"comma list or 'all' ({', '.join(SCENARIOS)})")
@@ -112,16 +113,17 @@ def add_method_option(ap: argparse.ArgumentParser) -> None:
                     f"improvement over runs x tasks (needs {statistics.INSTALL}); repeatable")
 
 
-def _select(value: str, valid: list[str], what: str, option: str) -> list[str]:
-    """The names of a comma list ``value``, each in ``valid`` ('all': every one)."""
+def _select(value: str, valid: list[str], what: str, option: str, also: Sequence[str] = ()) -> list[str]:
+    """The names of a comma list ``value``, each in ``valid`` or ``also`` ('all': every one of ``valid``)."""
     if value == "all":
         return list(valid)
     if value in ("none", ""):
         return []
     names = [_name(v) for v in value.split(",") if v.strip()]
-    bad = [n for n in names if n not in valid]
+    bad = [n for n in names if n not in valid and n not in also]
     if bad:
-        raise InputError(f"{option}: unknown {what} {', '.join(map(repr, bad))}; valid: {', '.join(valid)}")
+        raise InputError(f"{option}: unknown {what} {', '.join(map(repr, bad))}; valid: "
+                         f"{', '.join([*valid, *also])}")
     twice = sorted({n for n in names if names.count(n) > 1})
     if twice:
         raise InputError(f"{option}: {', '.join(twice)} given twice")
@@ -277,7 +279,7 @@ def prepare(args: argparse.Namespace) -> Plan:
         except ValueError as exc:
             raise InputError(f"--controllers: {exc}") from None
     controllers = _select(args.controllers, scara_baselines.names() + list(shipped) + imported, "controller",
-                          "--controllers")
+                          "--controllers", also=list(scara_baselines.LEARNED))
     iks = _select(args.ik, list(ALGORITHMS), "IK algorithm", "--ik")
     scenarios = _select(args.scenarios, list(SCENARIOS), "scenario", "--scenarios")
     folder.check()

@@ -87,7 +87,10 @@ def run_unit(jobs: list[Job], nthread: int | None = None) -> list[dict[str, Any]
         return [_result(first, log)]
     if first.kind != "controller":
         raise ValueError(f"unknown job kind {first.kind!r}")
-    made = {name: scara_baselines.make(name) for name in dict.fromkeys(j.name for j in jobs)}
+    from scara_evals.learned import gains_for
+
+    made = {name: scara_baselines.make(name, **gains_for(name, first.env))
+            for name in dict.fromkeys(j.name for j in jobs)}
     env = {k: v for k, v in first.env.items() if k != "payload_mass"}
     options = [{"payload_mass": j.env["payload_mass"]} if "payload_mass" in j.env else {} for j in jobs]
     threads = {} if nthread is None else {"nthread": nthread}
@@ -147,6 +150,12 @@ def _result(job: Job, log) -> dict[str, Any]:
     m: dict[str, Any] = metrics(log)
     m.update(scenario=job.scenario, condition=condition(job.scenario, job.env), seed=job.seed,
              payload_mass=log.payload_mass)
+    from scara_baselines import LEARNED
+
+    if job.kind == "controller" and job.name in LEARNED:
+        from scara_evals.learned import robot_seconds
+
+        m["learning_robot_s"] = robot_seconds(job.name, job.env)  # before the run: the identification's
     return {"job": job, "metrics": m, "log": controller_log(log) if job.keep_log else None}
 
 

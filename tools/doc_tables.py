@@ -495,6 +495,63 @@ def _drive_cell(runs: list[dict]) -> str:
     return f"{rms:.4f} / {peak:.3f}; sat {sat:.1%}; ended {ended}/{len(runs)}"
 
 
+#: The learned baselines on the real drives (written by `make benchmark-learned`), and identification's reports
+#: (`make identification`: docs/identification_<drive>.json).
+LEARNED = ROOT / "docs" / "learned_metrics.json"
+_LEARNED_SCENARIOS = {"industrial": "report path, industrial", "worn": "report path, worn",
+                      "random_industrial": "random paths, industrial", "random_worn": "random paths, worn"}
+
+
+def _learned_tables() -> str:
+    """Computed torque + integral as shipped, tuned from the datasheet, and on the identified model; the adaptive
+    controller on the identified model: mean RMS / max ‖e_p‖ [mm] per scenario, with the robot time learned."""
+    import json
+
+    if not LEARNED.is_file():
+        return "(no learned-baseline benchmark: run `make benchmark-learned`)"
+    data = json.loads(LEARNED.read_text())
+    scenarios = [s for s in _LEARNED_SCENARIOS if s in data["scenarios"]]
+    names = sorted({_method(m) for s in scenarios for m in data["scenarios"][s]},
+                   key=lambda n: (n != "computed_torque_integral", "tuned" not in n, n))
+    out = [f"(`scara-eval --scenarios {data.get('args', {}).get('scenarios')} --seeds "
+           f"{data.get('args', {}).get('seeds')}`; a cell: mean RMS / mean max ‖e_p‖ mm, saturated steps, runs "
+           "ended early of all; robot time: the identification's excitation and held-out runs)\n",
+           "| controller | robot time s | " + " | ".join(_LEARNED_SCENARIOS[s] for s in scenarios) + " |",
+           "|---|---|" + "---|" * len(scenarios)]
+    for name in names:
+        runs = {s: [m for m in data["scenarios"][s] if _method(m) == name] for s in scenarios}
+        seconds = max((m.get("learning_robot_s", 0.0) for r in runs.values() for m in r), default=0.0)
+        out.append(f"| {name} | {seconds:g} | " + " | ".join(_drive_cell(runs[s]) for s in scenarios) + " |")
+    return "\n".join(out)
+
+
+def _identification_tables() -> str:
+    """Per drive: held-out relative torque error per joint, the condition number; the base parameters (WLS ± 95 %)
+    beside the simulated robot's."""
+    import json
+
+    reports = {d: ROOT / "docs" / f"identification_{d}.json" for d in ("ideal", "industrial", "worn")}
+    if not all(p.is_file() for p in reports.values()):
+        return "(no identification reports: run `make identification`)"
+    data = {d: json.loads(p.read_text()) for d, p in reports.items()}
+    out = ["| drive | held-out error τ1 | τ2 | f3 | τ4 | condition number | robot time s |", "|---|---|---|---|---|---|---|"]
+    for d, r in data.items():
+        e = r["held_out_error"]
+        out.append(f"| {d} | " + " | ".join(f"{x:.1%}" for x in e) + f" | {r['condition_number']:.3g} | "
+                   f"{r['robot_seconds']:g} |")
+    out += ["", "| base parameter | truth | " + " | ".join(f"{d} (WLS ± 95 %)" for d in data) + " |",
+            "|---|---|" + "---|" * len(data)]
+    rows = data["ideal"]["base_parameters"]
+    for i, row in enumerate(rows):
+        cells = [f"{data[d]['base_parameters'][i]['wls']:.4g} ± {data[d]['base_parameters'][i]['ci95']:.2g}"
+                 for d in data]
+        truth = data["industrial"]["base_parameters"][i].get("truth", row.get("truth", float("nan")))
+        out.append(f"| {row['parameter']} | {truth:.4g} | " + " | ".join(cells) + " |")
+    out.append("\n(truth: the simulated robot's rigid parameters and the industrial draw's Coulomb friction; the "
+               "worn drive's friction is twice that, its viscous friction twice the model's)")
+    return "\n".join(out)
+
+
 def _drive_presets() -> str:
     from scara_gym.drive import preset_table
 
@@ -568,6 +625,8 @@ GENERATORS: dict[str, Callable[[], str]] = {
     "robustness-table": _robustness_table,
     "drive-tables": _drive_tables,
     "drive-presets": _drive_presets,
+    "learned-tables": _learned_tables,
+    "identification-tables": _identification_tables,
     "drive-observation": _drive_observation,
     "manipulability-table": _manipulability,
     "via-table": _via_table,

@@ -80,7 +80,10 @@ def collect(excitation: Excitation, env_kwargs: dict[str, Any] | None = None, se
             raise RuntimeError(f"the excitation run ended at t = {info['t']:.3f} s ({info['termination'] or 'time'})")
         q[i + 1], qd_m = info["q"], info["qd"]
     env.close()
-    meta = {"seed": seed, "env": {k: repr(v) for k, v in kwargs.items()}, "excitation": excitation.to_dict()}
+    meta = {"seed": seed, "env": {k: repr(v) for k, v in kwargs.items()}, "excitation": excitation.to_dict(),
+            # the drive's draw of this run (the truth beside the estimate; the identification never reads it)
+            "drive_friction": float(info.get("drive_friction", 1.0)),
+            "drive_gain_error": np.asarray(info.get("drive_gain_error", np.zeros(4)), dtype=float).tolist()}
     return Record(q, tau, PHYSICS_DT, meta)
 
 

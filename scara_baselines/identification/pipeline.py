@@ -29,6 +29,8 @@ class Identification:
     model: IdentifiedModel
     robot_seconds: float  #: of the identification run and the held-out run
     meta: dict[str, Any] = field(default_factory=dict)
+    #: the held-out run's torques: commanded and predicted (n, 4) [N m, N m, N, N m] (the figure's)
+    held_out_torques: tuple[np.ndarray, np.ndarray] | None = None
 
     def report(self, truth: np.ndarray | None = None) -> dict[str, Any]:
         """A JSON-ready account: parameters, condition number, residuals, held-out errors, robot time."""
@@ -65,9 +67,12 @@ def identify(env_kwargs: dict[str, Any] | None = None, seed: int = 0, periods: i
     est = estimate.fit(*samples, nominal)
     seconds = run.seconds + check.seconds
     model = IdentifiedModel.from_theta(est.theta, nominal, seconds)
+    predicted = (regressor.rows(*held_samples[:4], nominal) @ est.theta).reshape(-1, 4)
     return Identification(exc, est, estimate.prediction_error(est.theta, *held_samples, nominal),
                           estimate.prediction_error(est.theta, *samples, nominal), model, seconds,
-                          {"env": {k: repr(v) for k, v in kwargs.items()}, "seed": seed, "cutoff": cutoff})
+                          {"env": {k: repr(v) for k, v in kwargs.items()}, "seed": seed, "cutoff": cutoff,
+                           "drive_friction": run.meta["drive_friction"],
+                           "drive_gain_error": run.meta["drive_gain_error"]}, (held_samples[4], predicted))
 
 
 def true_theta(params: ScaraParams) -> np.ndarray:

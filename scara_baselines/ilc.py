@@ -127,7 +127,7 @@ def closed_loop(freq: np.ndarray, kp: float, kd: float, ki: float, loop_delay: f
 def convergence(alpha: float, cutoff: float, kp: float, kd: float, ki: float, loop_delay: float,
                 output_delay: float | None = None, lead: int = 0, dt: float = PHYSICS_DT,
                 order: int = DEFAULT_ORDER, n_freq: int = 4000) -> float:
-    """sup over 0 < f ≤ 1/(2 dt) of |Q(f)| · |1 − α e^{j2πf λ dt} T̂(j2πf)|, λ = ``lead`` steps: below 1 the
+    """sup over 0 ≤ f ≤ 1/(2 dt) of |Q(f)| · |1 − α e^{j2πf λ dt} T̂(j2πf)|, λ = ``lead`` steps: below 1 the
     correction converges monotonically (in the 2-norm, to the model T̂). Arguments of :func:`closed_loop`."""
     alpha = check_alpha(alpha)
     check_cutoff(cutoff, dt)
@@ -135,7 +135,7 @@ def convergence(alpha: float, cutoff: float, kp: float, kd: float, ki: float, lo
     learn = alpha * np.exp(2j * np.pi * freq * lead * dt)
     value = q_gain(freq, cutoff, dt, order) * np.abs(1.0 - learn * closed_loop(freq, kp, kd, ki, loop_delay,
                                                                                 output_delay))
-    return float(value.max())
+    return float(max(value.max(), abs(1.0 - alpha)))  # f = 0: Q = 1 and T̂ = 1 (every loop here has T̂(0) = 1)
 
 
 def choose_cutoff(alpha: float, kp, kd, ki, loop_delay: float, output_delay: float | None = None, lead: int = 0,

@@ -12,9 +12,10 @@ no phase), λ a lead of whole 1 ms steps by the loop's known delay (the error of
 at time t caused: a causal shift in the trial domain, a look-ahead in time).
 
 Two measurements y (``measurement=``): ``"motor"`` — the motor encoders' reading the controller runs on
-(``info["q"]``; an elastic joint's deflection is invisible to it), ``"tool"`` — the link-side joint positions, as
-a laser tracker's tool pose converted by inverse kinematics gives them in a cell (the simulation's stand-in:
-``info["q_true"]``).
+(``info["q"]``; an elastic joint's deflection is invisible to it; a reading ``measurement_delay`` steps old is
+aligned to the time it was taken before e is formed, else ILC would make the motor run that delay ahead), and
+``"tool"`` — the link-side joint positions, as a laser tracker's tool pose converted by inverse kinematics gives
+them in a cell (the simulation's stand-in: ``info["q_true"]``).
 
 α and f_Q follow a stated rule (:func:`choose_cutoff`): α fixed, f_Q the largest cut-off of a grid for which the
 monotonic-convergence criterion sup_ω |Q(jω)(1 − α e^{jωλ} T̂(jω))| ≤ margin holds per joint
@@ -173,6 +174,8 @@ class IterativeLearning(ComputedTorqueIntegral):
     alpha: float = DEFAULT_ALPHA
     cutoff: float | tuple = 2.0  #: Hz, one or per joint
     lead: int = 0  #: physics steps
+    #: age of the measurement y [physics steps]: y(t) was taken at t − measurement_delay·dt (the encoders' delay)
+    measurement_delay: int = 0
     measurement: str = "tool"
     order: int = DEFAULT_ORDER
     omega4: tuple | None = None  #: rad/s per joint of the base gains; None: base_omega()
@@ -185,8 +188,10 @@ class IterativeLearning(ComputedTorqueIntegral):
         if self.measurement not in MEASUREMENTS:
             raise ValueError(f"measurement must be one of {', '.join(map(repr, MEASUREMENTS))}, got "
                              f"{self.measurement!r}")
-        if isinstance(self.lead, bool) or not isinstance(self.lead, int) or self.lead < 0:
-            raise ValueError(f"lead must be a whole number of physics steps >= 0, got {self.lead!r}")
+        for name in ("lead", "measurement_delay"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+                raise ValueError(f"{name} must be a whole number of physics steps >= 0, got {value!r}")
         if isinstance(self.order, bool) or not isinstance(self.order, int) or not 1 <= self.order <= 8:
             raise ValueError(f"order must be a whole number in [1, 8], got {self.order!r}")
         placed = pole_gains(base_omega() if self.omega4 is None else self.omega4)
@@ -217,11 +222,11 @@ class IterativeLearning(ComputedTorqueIntegral):
         return table
 
     def learning_error(self, t: np.ndarray, y: np.ndarray) -> np.ndarray:
-        """e = q_d − y (n, 4) on the 1 ms grid of the task, y (k, 4) measured at the times ``t`` (k,) [s] and
-        linearly interpolated between them; zero outside [t_0, t_k−1]."""
+        """e = q_d − y (n, 4) on the 1 ms grid of the task, y (k, 4) returned at the times ``t`` (k,) [s] (taken
+        ``measurement_delay`` steps earlier) and linearly interpolated between them; zero outside their span."""
         q_d = self.path_reference(self.task)[:, 0:4]
         grid = np.arange(len(q_d)) * PHYSICS_DT
-        t = np.asarray(t, dtype=float)
+        t = np.asarray(t, dtype=float) - self.measurement_delay * PHYSICS_DT
         y = np.asarray(y, dtype=float)
         inside = (grid >= t[0] - 1e-12) & (grid <= t[-1] + 1e-12)
         e = np.zeros_like(q_d)

@@ -21,6 +21,7 @@ import argparse
 import json
 import math
 from dataclasses import asdict, dataclass, field
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
@@ -28,6 +29,7 @@ import numpy as np
 import scara_gym  # noqa: F401  (registers the env)
 from scara_baselines import ilc
 from scara_gym import drive as drives
+from scara_gym.kinematics import forward_rows
 from scara_gym.mjcf import PHYSICS_DT
 
 DEFAULT_CONTROL_DT = 0.005  #: env step of a trial [s] (the inner law runs at 1 ms regardless)
@@ -36,21 +38,23 @@ DEFAULT_CONTROL_DT = 0.005  #: env step of a trial [s] (the inner law runs at 1 
 @dataclass(frozen=True)
 class Delays:
     """The known delays of a drive's loop [s]: T_d (measurement + action delays + half the 1 ms hold + the
-    current loop's time constant) and T_out (reference to the learning measurement)."""
+    current loop's time constant) and T_out (reference to the learning measurement once aligned to the time it was
+    taken: T_d minus the observation delay, the motor encoders' and the link side's alike)."""
 
     loop: float
     output: float
     lead: int  #: λ = T_out in whole physics steps
+    measurement_delay: int  #: the age of the reading [physics steps]: the observation delay for "motor", else 0
 
 
 def delays(drive: str | drives.Drive | None, measurement: str) -> Delays:
     """The loop delays of ``drive`` (a preset name, a Drive, or None: ideal) for ``measurement``: the motor
-    encoders' reading lags by the observation delay, the link side (``"tool"``) does not."""
+    encoders' reading comes the observation delay late (the learning aligns it), the link side (``"tool"``) not."""
     d = drives.resolve(drive)
     observe = d.observation_delay * PHYSICS_DT
     loop = observe + d.action_delay * PHYSICS_DT + 0.5 * PHYSICS_DT + max(d.current_lag)
-    out = loop if measurement == "motor" else loop - observe
-    return Delays(loop, out, int(round(out / PHYSICS_DT)))
+    out = loop - observe
+    return Delays(loop, out, int(round(out / PHYSICS_DT)), d.observation_delay if measurement == "motor" else 0)
 
 
 def rule(drive, measurement: str, alpha: float = ilc.DEFAULT_ALPHA, omega=None,
@@ -62,8 +66,8 @@ def rule(drive, measurement: str, alpha: float = ilc.DEFAULT_ALPHA, omega=None,
     cut = ilc.choose_cutoff(alpha, g["kp"], g["kd"], g["ki"], dl.loop, dl.output, dl.lead, margin=margin)
     crit = [ilc.convergence(alpha, cut[j], g["kp"][j], g["kd"][j], g["ki"][j], dl.loop, dl.output, dl.lead)
             for j in range(4)]
-    return {"alpha": alpha, "lead": dl.lead, "cutoff": cut, "criterion": tuple(crit), "loop_delay": dl.loop,
-            "output_delay": dl.output}
+    return {"alpha": alpha, "lead": dl.lead, "measurement_delay": dl.measurement_delay, "cutoff": cut,
+            "criterion": tuple(crit), "loop_delay": dl.loop, "output_delay": dl.output}
 
 
 @dataclass
@@ -77,6 +81,9 @@ class Trial:
     saturated: int  #: physics steps at which a joint torque hit its limit
     saturated_fraction: float  #: of the episode's physics steps
     robot_time_s: float  #: robot time used up to and including this trial [s]
+    #: RMS of ‖x_d − k(y)‖ [mm]: the tool error the learning measurement y shows (motor side: not the deflection)
+    seen_rms_mm: float = math.nan
+    termination: str = ""  #: why the trial ended early (scara_gym.tracking.TERMINATIONS); "" if it ran to its end
 
 
 @dataclass
@@ -100,8 +107,10 @@ def _check_trials(trials) -> int:
     return int(trials)
 
 
-def run_episode(env: gym.Env, seed: int, key: str) -> dict[str, np.ndarray]:
-    """One whole episode with a zero residual: per control step t, y = info[key], ‖e_p‖, saturated."""
+def run_episode(env: gym.Env, seed: int, key: str, age: int = 0) -> dict[str, np.ndarray]:
+    """One whole episode with a zero residual: per control step t, y = info[key], ‖e_p‖, saturated, and the tool
+    position error ‖x_d − k(y)‖ [m] the measurement y shows (k the forward kinematics of the robot's geometry; x_d
+    at the time y was taken, ``age`` physics steps before it was returned)."""
     zero = np.zeros(4, dtype=np.float32)
     _, info = env.reset(seed=seed)
     rows = [info]
@@ -110,9 +119,13 @@ def run_episode(env: gym.Env, seed: int, key: str) -> dict[str, np.ndarray]:
         rows.append(info)
         if terminated or truncated:
             break
-    return {"t": np.array([r["t"] for r in rows]), "y": np.array([r[key] for r in rows]),
+    t, y = np.array([r["t"] for r in rows]), np.array([r[key] for r in rows])
+    x_ref = np.array([r["x_ref"][:3] for r in rows])
+    taken = np.column_stack([np.interp(t - age * PHYSICS_DT, t, x_ref[:, i]) for i in range(3)])
+    seen = taken - forward_rows(y, env.unwrapped.params)[:, :3]
+    return {"t": t, "y": y, "seen": np.linalg.norm(seen, axis=1),
             "e_p": np.array([r["position_error"] for r in rows]),
-            "saturated": np.array([r["saturated"] for r in rows[1:]])}
+            "saturated": np.array([r["saturated"] for r in rows[1:]]), "termination": rows[-1]["termination"]}
 
 
 def run_trials(trials: int = 10, measurement: str = "tool", drive: str | drives.Drive = "industrial", seed: int = 0,
@@ -134,7 +147,8 @@ def run_trials(trials: int = 10, measurement: str = "tool", drive: str | drives.
         chosen = rule(drive, measurement, alpha, omega) if cutoff is None or lead is None else {}
         controller = ilc.IterativeLearning(
             alpha=alpha, measurement=measurement, omega4=None if omega is None else tuple(np.broadcast_to(omega, 4)),
-            cutoff=chosen["cutoff"] if cutoff is None else cutoff, lead=chosen["lead"] if lead is None else lead)
+            cutoff=chosen["cutoff"] if cutoff is None else cutoff, lead=chosen["lead"] if lead is None else lead,
+            measurement_delay=delays(drive, measurement).measurement_delay)
     env = gym.make("Scara-Track-v0", inner_controller=controller, payload_mass=payload_mass, drive=drive,
                    hold_time=hold_time, control_dt=control_dt, **env_kwargs)
     result = TrialsResult(controller.measurement, drive if isinstance(drive, str) else "custom", controller.alpha,
@@ -143,13 +157,14 @@ def run_trials(trials: int = 10, measurement: str = "tool", drive: str | drives.
     used = 0.0
     try:
         for j in range(n):
-            run = run_episode(env, seed, controller.key)
+            run = run_episode(env, seed, controller.key, controller.measurement_delay)
             used += float(run["t"][-1] - run["t"][0])
             e = controller.learning_error(run["t"], run["y"]) if j == n - 1 else controller.learn(run["t"], run["y"])
             steps = len(run["saturated"]) * int(round(control_dt / PHYSICS_DT))
             result.trials.append(Trial(j, 1e3 * math.sqrt(float(np.mean(run["e_p"] ** 2))),
                                        1e3 * float(run["e_p"].max()), math.sqrt(float(np.mean(e**2))),
-                                       int(run["saturated"].sum()), float(run["saturated"].sum()) / steps, used))
+                                       int(run["saturated"].sum()), float(run["saturated"].sum()) / steps, used,
+                                       1e3 * math.sqrt(float(np.mean(run["seen"] ** 2))), run["termination"]))
             if j == 0:
                 result.t, result.first_error = run["t"], run["e_p"]
             result.last_error = run["e_p"]
@@ -181,15 +196,60 @@ def on_other_path(controller: ilc.IterativeLearning, seed: int = 0, trajectory="
     return out
 
 
+def default_controller_run(drive: str | drives.Drive = "industrial", seed: int = 0, payload_mass: float = 3.0,
+                           hold_time: float = 1.0, control_dt: float = DEFAULT_CONTROL_DT, **env_kwargs) -> dict:
+    """The registry's ``computed_torque_integral`` (ω = 57.1 rad/s on every joint) on the same episode: link-side
+    RMS and max [mm], the saturated share of the physics steps, why and when it ended (the 1/10 target's
+    reference)."""
+    from scara_baselines import ComputedTorqueIntegral
+
+    env = gym.make("Scara-Track-v0", inner_controller=ComputedTorqueIntegral(), payload_mass=payload_mass,
+                   drive=drive, hold_time=hold_time, control_dt=control_dt, **env_kwargs)
+    try:
+        run = run_episode(env, seed, "q")
+    finally:
+        env.close()
+    steps = len(run["saturated"]) * int(round(control_dt / PHYSICS_DT))
+    return {"rms_mm": 1e3 * math.sqrt(float(np.mean(run["e_p"] ** 2))), "max_mm": 1e3 * float(run["e_p"].max()),
+            "saturated_fraction": float(run["saturated"].sum()) / steps, "termination": run["termination"],
+            "duration_s": float(run["t"][-1] - run["t"][0])}
+
+
+def measure(n_trials: int = 11, drive: str = "industrial", seed: int = 0, omega=None, every: float = 0.05) -> dict:
+    """The documented measurement on ``drive``: both measurements' trials (trial 0 unlearned), the default
+    controller, the learned r of each on a random path; the first and last trial's ‖e_p‖ [mm] every ``every`` s.
+    ``omega``: the base poles [rad/s] per joint (None: :func:`~scara_baselines.ilc.base_omega`)."""
+    base = ilc.base_omega() if omega is None else tuple(float(w) for w in np.broadcast_to(omega, 4))
+    out: dict = {"drive": drive, "seed": seed, "trials": n_trials, "omega": base,
+                 "default": default_controller_run(drive, seed)}
+    for m in ilc.MEASUREMENTS:
+        res = run_trials(n_trials, m, drive, seed, omega=base)
+        stride = max(1, int(round(every / DEFAULT_CONTROL_DT)))
+        out[m] = {"rule": rule(drive, m, omega=base), "trials": [asdict(tr) for tr in res.trials],
+                  "ratio_to_default": res.trials[-1].rms_mm / out["default"]["rms_mm"],
+                  "other_path": on_other_path(res.controller, seed, drive=drive),
+                  "t": res.t[::stride].round(4).tolist(),
+                  "first_error_mm": (1e3 * res.first_error[::stride]).round(5).tolist(),
+                  "last_error_mm": (1e3 * res.last_error[::stride]).round(5).tolist()}
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m scara_evals.trials", description=__doc__.splitlines()[0])
     ap.add_argument("--trials", type=int, default=11, help="runs of the path (trial 0: no learning)")
     ap.add_argument("--measurement", default="tool", choices=sorted(ilc.MEASUREMENTS))
     ap.add_argument("--drive", default="industrial", choices=sorted(drives.PRESETS))
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--omega", type=float, nargs=4, default=None, metavar="W",
+                    help="the base poles per joint [rad/s] (default 8 8 57.1 57.1)")
     ap.add_argument("--other-path", action="store_true", help="then run the learned r on a random path")
+    ap.add_argument("--measure", metavar="JSON", help="run measure() for --drive and write it to JSON")
     args = ap.parse_args(argv)
-    res = run_trials(args.trials, args.measurement, args.drive, args.seed)
+    if args.measure:
+        found = measure(args.trials, args.drive, args.seed, args.omega)
+        Path(args.measure).write_text(json.dumps(found, indent=1) + "\n")
+        return 0
+    res = run_trials(args.trials, args.measurement, args.drive, args.seed, omega=args.omega)
     print(json.dumps({"measurement": res.measurement, "drive": res.drive, "alpha": res.alpha,
                       "cutoff": res.cutoff, "lead": res.lead}))
     for tr in res.trials:

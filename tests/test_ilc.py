@@ -83,10 +83,11 @@ def test_the_rule_picks_the_largest_cutoff_that_passes():
 
 
 def test_delays_of_the_presets():
-    d = trials.delays("industrial", "motor")
-    assert d.loop == pytest.approx(0.0027) and d.output == pytest.approx(0.0027) and d.lead == 3
+    d = trials.delays("industrial", "motor")  # the reading aligned by its 1 ms: 2.7 ms − 1 ms to the learning
+    assert d.loop == pytest.approx(0.0027) and d.output == pytest.approx(0.0017) and d.lead == 2
+    assert d.measurement_delay == 1
     d = trials.delays("industrial", "tool")
-    assert d.output == pytest.approx(0.0017) and d.lead == 2
+    assert d.output == pytest.approx(0.0017) and d.lead == 2 and d.measurement_delay == 0
     assert trials.delays("worn", "tool").loop == pytest.approx(0.0055)
 
 
@@ -150,8 +151,9 @@ def test_learning_error_decreases_monotonically(short_runs, measurement):
     assert all(b < a for a, b in zip(norms, norms[1:], strict=False)), norms
     assert norms[-1] < 0.5 * norms[0]
     assert res.trials[-1].robot_time_s == pytest.approx(4 * 6.5)
-    if measurement == "tool":  # the link-side error falls with the error it learns from
+    if measurement == "tool":  # the link-side error falls with the error it learns from, and is the one it sees
         assert res.trials[-1].rms_mm < 0.5 * res.trials[0].rms_mm
+        assert [tr.seen_rms_mm for tr in res.trials] == pytest.approx([tr.rms_mm for tr in res.trials], rel=1e-9)
 
 
 def test_same_seed_same_bits(short_path, short_runs):

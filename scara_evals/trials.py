@@ -175,9 +175,10 @@ def run_trials(trials: int = 10, measurement: str = "tool", drive: str | drives.
 
 def on_other_path(controller: ilc.IterativeLearning, seed: int = 0, trajectory="random",
                   drive: str | drives.Drive = "industrial", payload_mass: float = 3.0, hold_time: float = 1.0,
-                  control_dt: float = DEFAULT_CONTROL_DT, **env_kwargs) -> dict[str, float]:
+                  control_dt: float = DEFAULT_CONTROL_DT, **env_kwargs) -> dict:
     """The learned correction r(t) on a path it did not learn (``trajectory``, drawn by ``seed``) against r = 0 on
-    that path: link-side RMS and max [mm] of each. The controller's correction is restored afterwards."""
+    that path: link-side RMS and max [mm] of each, why and when it ended. The controller's correction is restored
+    afterwards."""
     learned = controller.correction
     out = {}
     try:
@@ -191,6 +192,8 @@ def on_other_path(controller: ilc.IterativeLearning, seed: int = 0, trajectory="
                 env.close()
             out[f"{label}_rms_mm"] = 1e3 * math.sqrt(float(np.mean(run["e_p"] ** 2)))
             out[f"{label}_max_mm"] = 1e3 * float(run["e_p"].max())
+            out[f"{label}_termination"] = run["termination"]
+            out[f"{label}_duration_s"] = float(run["t"][-1] - run["t"][0])
     finally:
         controller.correction = learned
     return out

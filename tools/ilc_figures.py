@@ -35,15 +35,17 @@ def main() -> None:
     for drive, m in found.items():
         for meas, (colour, marker, label) in STYLE.items():
             rows = m[meas]["trials"]
+            worn = drive != "industrial"
             ax.semilogy([r["trial"] for r in rows], [r["rms_mm"] for r in rows], marker=marker, color=colour,
-                        ls="-" if drive == "industrial" else "--", label=f"{label}, {drive}")
+                        ls="--" if worn else "-", mfc="none" if worn else colour, label=f"{label}, {drive}")
         default = m["default"]
         if not default["termination"]:
             ax.axhline(default["rms_mm"], color="0.4", lw=0.8, ls=":")
             ax.axhline(default["rms_mm"] / 10, color="0.4", lw=0.8, ls="-.")
     ax.set_xlabel("trial (0: no learning)")
     ax.set_ylabel("link-side RMS ‖x_d − x‖ [mm]")
-    ax.set_title("ILC, report path, 3 kg unknown (dotted: default CT+I, dash-dot: 1/10)", fontsize=9)
+    ax.set_title("ILC, report path, 3 kg unknown (industrial: dotted the default CT+I, dash-dot 1/10 of it)",
+                 fontsize=9)
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8)
     ax = axes[1]

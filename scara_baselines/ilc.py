@@ -29,7 +29,7 @@ same r). SciPy is imported when a filter is built (it is not a dependency of the
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -81,7 +81,7 @@ def check_cutoff(cutoff, dt: float = PHYSICS_DT) -> np.ndarray:
 
 
 def _butter(cutoff: float, dt: float, order: int):
-    from scipy.signal import butter
+    from scipy.signal import butter  # type: ignore[import-untyped]  # (SciPy ships no stubs)
 
     return butter(order, cutoff, fs=1.0 / dt)
 
@@ -156,6 +156,11 @@ def choose_cutoff(alpha: float, kp, kd, ki, loop_delay: float, output_delay: flo
     return tuple(chosen)  # type: ignore[return-value]
 
 
+def _fit(r: np.ndarray, n: int) -> np.ndarray:
+    """r (m, 4) cut or zero-padded to n rows (a correction learned on a path of another length)."""
+    return r[:n] if len(r) >= n else np.vstack([r, np.zeros((n - len(r), r.shape[1]))])
+
+
 def differences(r: np.ndarray, dt: float = PHYSICS_DT) -> tuple[np.ndarray, np.ndarray]:
     """(ṙ, r̈) of rows r (n, 4) on the grid ``dt`` [s]: central differences (one-sided at the ends)."""
     rd = np.gradient(r, dt, axis=0)
@@ -179,10 +184,11 @@ class IterativeLearning(ComputedTorqueIntegral):
     measurement: str = "tool"
     order: int = DEFAULT_ORDER
     omega4: tuple | None = None  #: rad/s per joint of the base gains; None: base_omega()
-    #: r (n, 4) on the 1 ms grid from t = 0 [rad, rad, m, rad]; None: zero (the first trial)
-    correction: np.ndarray | None = field(default=None, repr=False)
 
     def __post_init__(self) -> None:
+        #: r (n, 4) on the 1 ms grid from t = 0 [rad, rad, m, rad]; None: zero (the first trial). Not a gain: kept
+        #: out of the dataclass fields (gains()); set it to carry a correction over.
+        self.correction: np.ndarray | None = None
         check_alpha(self.alpha)
         check_cutoff(self.cutoff, PHYSICS_DT)
         if self.measurement not in MEASUREMENTS:
@@ -239,6 +245,6 @@ class IterativeLearning(ComputedTorqueIntegral):
         key): r ← Q(r + α e(· + λ)). Returns that trial's e (n, 4) on the 1 ms grid."""
         e = self.learning_error(t, y)
         shifted = np.vstack([e[self.lead:], np.repeat(e[-1:], self.lead, axis=0)]) if self.lead else e
-        r = np.zeros_like(e) if self.correction is None else self.correction[:len(e)]
+        r = np.zeros_like(e) if self.correction is None else _fit(self.correction, len(e))
         self.correction = zero_phase(r + self.alpha * shifted, check_cutoff(self.cutoff), PHYSICS_DT, self.order)
         return e

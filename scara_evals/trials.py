@@ -22,6 +22,7 @@ import json
 import math
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -107,7 +108,7 @@ def _check_trials(trials) -> int:
     return int(trials)
 
 
-def run_episode(env: gym.Env, seed: int, key: str, age: int = 0) -> dict[str, np.ndarray]:
+def run_episode(env: gym.Env, seed: int, key: str, age: int = 0) -> dict[str, Any]:
     """One whole episode with a zero residual: per control step t, y = info[key], ‖e_p‖, saturated, and the tool
     position error ‖x_d − k(y)‖ [m] the measurement y shows (k the forward kinematics of the robot's geometry; x_d
     at the time y was taken, ``age`` physics steps before it was returned)."""
@@ -122,7 +123,7 @@ def run_episode(env: gym.Env, seed: int, key: str, age: int = 0) -> dict[str, np
     t, y = np.array([r["t"] for r in rows]), np.array([r[key] for r in rows])
     x_ref = np.array([r["x_ref"][:3] for r in rows])
     taken = np.column_stack([np.interp(t - age * PHYSICS_DT, t, x_ref[:, i]) for i in range(3)])
-    seen = taken - forward_rows(y, env.unwrapped.params)[:, :3]
+    seen = taken - forward_rows(y, env.unwrapped.params)[:, :3]  # type: ignore[attr-defined]  # a Scara env
     return {"t": t, "y": y, "seen": np.linalg.norm(seen, axis=1),
             "e_p": np.array([r["position_error"] for r in rows]),
             "saturated": np.array([r["saturated"] for r in rows[1:]]), "termination": rows[-1]["termination"]}
@@ -227,6 +228,7 @@ def measure(n_trials: int = 11, drive: str = "industrial", seed: int = 0, omega=
                  "default": default_controller_run(drive, seed)}
     for m in ilc.MEASUREMENTS:
         res = run_trials(n_trials, m, drive, seed, omega=base)
+        assert res.controller is not None  # (run_trials sets it)
         stride = max(1, int(round(every / DEFAULT_CONTROL_DT)))
         out[m] = {"rule": rule(drive, m, omega=base), "trials": [asdict(tr) for tr in res.trials],
                   "ratio_to_default": res.trials[-1].rms_mm / out["default"]["rms_mm"],
@@ -257,7 +259,7 @@ def main(argv: list[str] | None = None) -> int:
                       "cutoff": res.cutoff, "lead": res.lead}))
     for tr in res.trials:
         print(json.dumps(asdict(tr)))
-    if args.other_path and res.controller is not None:
+    if args.other_path and res.controller is not None:  # (run_trials always sets it)
         print(json.dumps({"other_path": on_other_path(res.controller, args.seed, drive=args.drive)}))
     return 0
 

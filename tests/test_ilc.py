@@ -138,6 +138,34 @@ def test_learn_of_a_constant_error_is_alpha_times_it(short_path):
     np.testing.assert_allclose(c.correction, np.broadcast_to(0.5 * offset, e.shape), atol=1e-12)
 
 
+def test_an_old_reading_is_aligned_to_the_time_it_was_taken(short_path):
+    """y(t) = q_d(t − d) read d steps late is no error once aligned; unaligned it is q_d(t) − q_d(t − d)."""
+    task = Task(short_path, P, DT, DT, short_path.duration + 0.5)
+    aligned, naive = ilc.IterativeLearning(measurement="motor", measurement_delay=3), ilc.IterativeLearning()
+    for c in (aligned, naive):
+        c.reset(task)
+    q_d = aligned.path_reference(task)[:, 0:4]
+    t = np.arange(len(q_d)) * DT
+    y = np.vstack([np.repeat(q_d[:1], 3, axis=0), q_d[:-3]])  # the reading of time t − 3 ms, returned at t
+    e = aligned.learning_error(t, y)
+    assert np.abs(e[:-3]).max() < 1e-12 and not e[-3:].any()  # the last 3 ms were not read yet: zero
+    np.testing.assert_allclose(naive.learning_error(t, y)[3:], q_d[3:] - q_d[:-3], atol=1e-15)
+
+
+def test_a_correction_of_another_length_is_cut_or_padded(short_path):
+    c = ilc.IterativeLearning(cutoff=5.0)
+    task = Task(short_path, P, DT, DT, short_path.duration + 0.5)
+    c.reset(task)
+    n = len(c.path_reference(task))
+    q_d = c.path_reference(task)[:, 0:4]
+    t = np.arange(n) * DT
+    for m in (n // 2, 2 * n):
+        c.correction = np.full((m, 4), 1e-3)
+        c.reset(task)  # the table takes the rows it has
+        assert c.learn(t, q_d).shape == (n, 4) and c.correction.shape == (n, 4)
+    assert "correction" not in c.gains()
+
+
 @pytest.fixture(scope="module")
 def short_runs(short_path):
     return {m: trials.run_trials(4, m, "industrial", seed=0, hold_time=0.5, trajectory=short_path)

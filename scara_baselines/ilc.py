@@ -204,6 +204,9 @@ class IterativeLearning(ComputedTorqueIntegral):
         self.kp = placed["kp"] if self.kp is None else self.kp
         self.kd = placed["kd"] if self.kd is None else self.kd
         self.ki = placed["ki"] if self.ki is None else self.ki
+        parent = getattr(super(), "__post_init__", None)  # (a base class's own checks, should it grow some)
+        if parent is not None:
+            parent()
 
     @property
     def key(self) -> str:

@@ -9,7 +9,7 @@ TORCH  ?= torch==2.13.0
 export MUJOCO_GL ?= egl
 
 .PHONY: test test-all lint eval figures bench docs clean benchmark-ideal benchmark-drives benchmark-learned \
-        identification drive-figures train train-profile train-seeds train-ablation train-scratch train-residual-id results \
+        identification ilc drive-figures train train-profile train-seeds train-ablation train-scratch train-residual-id results \
         benchmark ablation
 
 # The shipped method (docs/training.md#the-shipped-method): a SAC residual on the adaptive controller, the settings of
@@ -128,7 +128,7 @@ BENCH_SEEDS ?= 20
 BENCH_SCENARIOS ?= report,nominal,heavy,random,random_empty,sweep,pick_place,pick_place_random,latency,torque_noise,randomized,force_pulse
 BENCH_CONTROLLERS ?= pd_gravity,pid_gravity,inverse_dynamics,computed_torque_integral,robust,robust_eps0.001,os_inverse_dynamics,adaptive,residual-id,scratch-sac
 SEED_FOLDERS := scara_policies/residual-adaptive,scara_policies/residual-adaptive-seeds/seed-1,scara_policies/residual-adaptive-seeds/seed-2,scara_policies/residual-adaptive-seeds/seed-3,scara_policies/residual-adaptive-seeds/seed-4
-benchmark: benchmark-ideal benchmark-drives benchmark-learned identification
+benchmark: benchmark-ideal benchmark-drives benchmark-learned identification ilc
 benchmark-ideal: $(STAMP)
 	$(VENV)/bin/scara-eval --scenarios $(BENCH_SCENARIOS) --seeds $(BENCH_SEEDS) --ik none --no-figures --quiet \
 	   --controllers $(BENCH_CONTROLLERS) --method residual-adaptive=$(SEED_FOLDERS) --out results/benchmark --force
@@ -154,6 +154,7 @@ benchmark-learned: $(STAMP)
 	$(VENV)/bin/scara-eval --scenarios industrial,worn,random_industrial,random_worn --seeds 20 --ik none --no-figures \
 	   --quiet --controllers $(LEARNED_CONTROLLERS) --out results/benchmark-learned --force
 	cp results/benchmark-learned/metrics.json docs/learned_metrics.json
+	$(PY) tools/robot_time_figure.py
 	$(PY) tools/doc_tables.py
 
 # Identification on each drive preset (scara-identify): results/identify-<drive>/, the reports in docs/.
@@ -161,6 +162,14 @@ identification: $(STAMP)
 	for d in ideal industrial worn; do $(VENV)/bin/scara-identify --drive $$d --out results/identify-$$d --force && \
 	  cp results/identify-$$d/report.json docs/identification_$$d.json || exit 1; done
 	cp results/identify-industrial/identification.png docs/img/identification_industrial.png
+	$(PY) tools/doc_tables.py
+
+# Iterative learning control on the report path, 11 trials of each measurement per drive (scara-ilc, docs/ilc.md):
+# docs/ilc_<drive>.json and docs/img/ilc_trials.png.
+ilc: $(STAMP)
+	for d in industrial worn; do $(VENV)/bin/scara-ilc --drive $$d --measure docs/ilc_$$d.json || exit 1; done
+	$(PY) tools/ilc_figures.py
+	$(PY) tools/robot_time_figure.py
 	$(PY) tools/doc_tables.py
 
 # The figures of docs/evals.md#on-real-drives (one controller on the three presets, ~30 s): docs/img/drive_*.png.

@@ -42,12 +42,17 @@ def names() -> list[str]:
 def make(name: str, **gains) -> Controller:
     """A controller by registry name, or by import path ``"package.module:Factory"`` (a user's own
     :class:`Controller` subclass or a function returning one: importing it runs that module, the user's own code);
-    keyword arguments override its gains."""
+    keyword arguments override its gains. ``identified=`` (an identified model) and ``datasheet=`` give any
+    joint-space baseline the identified model and its feed-forward (:func:`scara_baselines.identified.on_model`)."""
     factory = _imported(name) if ":" in name else REGISTRY.get(name) or LEARNED.get(name)
     if factory is None:
         raise ValueError(f"unknown controller {name!r}; the controllers are {', '.join([*REGISTRY, *LEARNED])}, or "
                          "an import path "
                          "package.module:ControllerClass")
+    if ("identified" in gains or "datasheet" in gains) and isinstance(factory, type):
+        from scara_baselines.identified import on_model
+
+        factory = on_model(factory)
     try:
         controller = factory(**gains)
     except ValueError:

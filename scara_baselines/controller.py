@@ -9,8 +9,9 @@ which it is called) and is then a function of its state and of (t, q, q̇) for N
 - as a Gymnasium policy: ``action = controller.policy(obs, info)`` with ``controller.reset(task)`` after each
   ``env.reset`` (``scara_evals`` does this); the action is τ / τ_max, clipped to [−1, 1].
 
-Every baseline is told the nominal model only (``task.params``: rigid, viscous friction, the payload if the task
-says so) and nothing of the simulated drives (nothing in :mod:`scara_baselines` reads ``scara_gym.drive``); on real
+Every baseline is told the nominal model (``task.params``: rigid, viscous friction, the payload if the task says
+so), or, given one (:mod:`scara_baselines.identified`), a model identified from the robot's data and a drive's
+datasheet; nothing of the simulated drives (nothing in :mod:`scara_baselines` reads ``scara_gym.drive``). On real
 drives it is called with the motor encoders' reading, which it takes for the joints' true state.
 
 ``reset(tasks)`` starts every arm (a list of tasks, one per arm; one Task is one arm); ``reset(tasks, arms=ids)``
@@ -62,6 +63,14 @@ def integrate(integral: np.ndarray, i: int, e: tuple, dt: float, bound: np.ndarr
         b = bound[i, j]
         integral[i, j] = -b if v < -b else b if v > b else v
     return integral[i, 0], integral[i, 1], integral[i, 2], integral[i, 3]
+
+
+@jit
+def add_feed_forward(ref: np.ndarray, i: int, out: np.ndarray) -> None:
+    """out[i] += the feed-forward torque of arm i's reference row, if the row has one (:data:`FEED_FORWARD`)."""
+    if ref.shape[1] > FEED_FORWARD:
+        for j in range(4):
+            out[i, j] = out[i, j] + ref[i, FEED_FORWARD + j]
 
 
 @jit

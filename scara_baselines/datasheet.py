@@ -37,6 +37,9 @@ class Datasheet:
     loop_delay: float = 0.0
 
     def __post_init__(self) -> None:
+        if not (isinstance(self.stiffness, tuple) and len(self.stiffness) == 4
+                and all(isinstance(k, int | float) and not isinstance(k, bool) for k in self.stiffness)):
+            raise ValueError(f"stiffness must be a tuple of 4 numbers (inf: rigid), got {self.stiffness!r}")
         k = np.asarray(self.stiffness, dtype=float)
         if k.shape != (4,) or np.isnan(k).any() or (k <= 0).any():
             raise ValueError(f"stiffness must hold 4 positive numbers (inf: rigid), got {self.stiffness!r}")
@@ -58,23 +61,35 @@ def largest_inertia(params: ScaraParams) -> np.ndarray:
                                                                                            dynamics.N_CONSTANTS))).max(0)
 
 
-def bandwidths(sheet: Datasheet, params: ScaraParams, hold_bound: float) -> np.ndarray:
-    """ω (4,) [rad/s] of the rule (module docstring) for the nominal model ``params``; ``hold_bound`` the ω the
-    control period allows."""
+def bandwidths(sheet: Datasheet, params: ScaraParams, hold_bound: float,
+               catalogue: ScaraParams | None = None) -> np.ndarray:
+    """ω (4,) [rad/s] of the rule (module docstring) for a law on the model ``params`` (its b̂_jj scales the
+    gain); ``hold_bound`` the ω the control period allows; ``catalogue``: whose rotor inertias J_j are the
+    catalogue's (default ``params``: an identified model's are estimates, the motor's datasheet knows them)."""
     b = largest_inertia(params)
-    inertia = np.where(np.isfinite(sheet.stiffness), params.armature, b)
+    inertia = np.where(np.isfinite(sheet.stiffness), (catalogue or params).armature, b)
     omega = np.full(4, float(hold_bound))
     if sheet.loop_delay > 0.0:
         omega = np.minimum(omega, (0.5 * math.pi - PHASE_MARGIN) * inertia / (3.0 * b * sheet.loop_delay))
     return omega
 
 
+#: [Hz] of the zero-phase low-pass on the feed-forward deflection K⁻¹τ_s before it is differentiated: τ_s jumps
+#: with q̈_d at the path's segment joins, and its raw second difference asked several times the effort limits there;
+#: well below the transmissions' modes (37-41 Hz), above the path's content.
+DEFLECTION_CUTOFF = 5.0
+
+
 def flexible_reference(q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, spring_torque: np.ndarray,
                        sheet: Datasheet, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The motor reference of the flexible-joint feed-forward: θ_m,d = q_d + K⁻¹ τ_s (n, 4) with the catalogue K and
-    the spring torque τ_s the link needs (its rigid-body inverse dynamics without the rotors), and its first two
-    time derivatives by central differences on the grid ``dt`` [s]; rigid joints keep q_d."""
+    the spring torque τ_s the link needs, low-passed with zero phase at :data:`DEFLECTION_CUTOFF`, and its first
+    two time derivatives by central differences on the grid ``dt`` [s]; rigid joints keep q_d."""
+    from scara_baselines.filters import zero_phase
+
     k = np.asarray(sheet.stiffness, dtype=float)
     deflection = np.where(np.isfinite(k), spring_torque / np.where(np.isfinite(k), k, 1.0), 0.0)
+    if len(deflection) > 12:  # (filtfilt's padding needs a few samples; a shorter table keeps the raw one)
+        deflection = zero_phase(deflection, DEFLECTION_CUTOFF, dt)
     d1 = np.gradient(deflection, dt, axis=0)
     return q + deflection, qd + d1, qdd + np.gradient(d1, dt, axis=0)

@@ -15,13 +15,14 @@ stays written once.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from scara_baselines.controller import ACCELERATION, POSITION, VELOCITY, joint_reference
+from scara_baselines.controller import ACCELERATION, POSITION, VELOCITY, Controller, joint_reference
 from scara_baselines.datasheet import PHASE_MARGIN, Datasheet, bandwidths, flexible_reference, largest_inertia
 from scara_baselines.identification.model import IdentifiedModel
 from scara_baselines.joint_space import Adaptive, ComputedTorqueIntegral, bandwidth
@@ -51,37 +52,85 @@ def _sheet(datasheet: Datasheet | None) -> Datasheet:
 
 class _Learned:
     """The shared part: the identified model with the task's known payload, and the reference table with the
-    feed-forward terms."""
+    feed-forward terms. ``identified`` and ``datasheet`` are checked (a model file read) at construction."""
 
     identified: IdentifiedModel | str | Path | None
     datasheet: Datasheet | None
     friction_feed_forward: bool
     flexible_feed_forward: bool
     reference: str
+    _identified: IdentifiedModel | None
+    _sheet: Datasheet
+
+    def __post_init__(self) -> None:
+        self._identified, self._sheet = _model(self.identified), _sheet(self.datasheet)
+        for name in ("friction_feed_forward", "flexible_feed_forward"):
+            if not isinstance(getattr(self, name), bool):
+                raise ValueError(f"{name} must be True or False, got {getattr(self, name)!r}")
+        parent = getattr(super(), "__post_init__", None)
+        if parent is not None:
+            parent()
 
     def _nominal(self, task: Task) -> ScaraParams:
-        model = _model(self.identified)
+        model, p = self._identified, task.params
         if model is None:
-            return task.params
-        p = task.params
+            return p
+        model.check_robot(p)
         return model.params.with_payload(p.payload_mass, p.payload_inertia)
 
     def _reference_table(self, task: Task) -> np.ndarray:
         table = joint_reference(self.reference, task)
-        model, sheet = _model(self.identified), _sheet(self.datasheet)
+        model, sheet = self._identified, self._sheet
         q, qd, qdd = (table[:, POSITION:POSITION + 4], table[:, VELOCITY:VELOCITY + 4],
                       table[:, ACCELERATION:ACCELERATION + 4])
         flexible = self.flexible_feed_forward and bool(sheet.elastic)
         if flexible:
-            links = self._nominal(task).replace(rotor_inertias=(0.0,) * 4, motor_viscous=(0.0,) * 4)
-            k = np.broadcast_to(dynamics.constants(links), (len(table), dynamics.N_CONSTANTS))
-            q, qd, qdd = flexible_reference(q, qd, qdd, dynamics.inverse_dynamics_rows(q, qd, qdd, k), sheet,
-                                            PHYSICS_DT)
+            q, qd, qdd = flexible_reference(q, qd, qdd, self._spring_torque(task, q, qd, qdd), sheet, PHYSICS_DT)
         ff = model.feed_forward(table[:, VELOCITY:VELOCITY + 4]) if model is not None and \
             self.friction_feed_forward else None
         if ff is None and not flexible:
             return table
         return np.hstack([q, qd, qdd] + ([ff] if ff is not None else []))
+
+    def _spring_torque(self, task: Task, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
+        """τ_s (n, 4) the transmissions carry along the reference: the model's inverse dynamics less the rotors'
+        share (the catalogue's k_r²I_m q̈: the identified split of joint 1's rotor and link is the prior's) and the
+        motor-side viscous friction."""
+        p = self._nominal(task)
+        k = np.broadcast_to(dynamics.constants(p), (len(q), dynamics.N_CONSTANTS))
+        return dynamics.inverse_dynamics_rows(q, qd, qdd, k) - task.params.armature * qdd - p.viscous * qd
+
+    def _poles(self) -> float | np.ndarray:
+        """ω per joint: ``omega`` if given, else the datasheet's rule on this law's model (its b̂ scales the gain)
+        with the catalogue's rotor inertias (the nominal model's)."""
+        if self.omega is not None:  # type: ignore[attr-defined]
+            return super()._poles()  # type: ignore[misc]
+        p, nominal = self._nominal(self.tasks[0]).with_payload(0.0), self.tasks[0].params.with_payload(0.0)  # type: ignore[attr-defined]
+        return bandwidths(self._sheet, p, bandwidth(self.dt), nominal)  # type: ignore[attr-defined]
+
+
+_VARIANTS: dict[type, type] = {}
+
+
+def on_model(cls: type) -> type:
+    """The joint-space baseline ``cls`` with the keywords ``identified=``, ``datasheet=``,
+    ``friction_feed_forward=`` and ``flexible_feed_forward=`` (its law unchanged, on the identified model, the
+    feed-forward terms in its reference table): how ``scara_baselines.make(name, identified=...)`` gives any
+    joint-space baseline an identified model."""
+    if issubclass(cls, _Learned):
+        return cls
+    if not issubclass(cls, Controller) or cls.__module__ != "scara_baselines.joint_space":
+        raise ValueError(f"identified= and datasheet= apply to the joint-space baselines, not {cls.__name__}")
+    hit = _VARIANTS.get(cls)
+    if hit is None:
+        name = f"{cls.__name__}OnModel"
+        hit = _VARIANTS[cls] = dataclasses.make_dataclass(
+            name, [("identified", IdentifiedModel | str | Path | None, None), ("datasheet", Datasheet | None, None),
+                   ("friction_feed_forward", bool, True), ("flexible_feed_forward", bool, True)],
+            bases=(_Learned, cls), namespace={"name": f"{cls.name}_on_model", "__module__": __name__,
+                                              "__qualname__": name})
+        globals()[name] = hit  # (pickle finds it by module and name)
+    return hit
 
 
 @dataclass
@@ -100,11 +149,6 @@ class ComputedTorqueIntegralIdentified(_Learned, ComputedTorqueIntegral):
     friction_feed_forward: bool = True
     flexible_feed_forward: bool = True
 
-    def _allocate(self, n: int) -> None:
-        if self.omega is None and self.kp is None:
-            p = self._nominal(self.tasks[0]).with_payload(0.0)
-            self.omega = tuple(bandwidths(_sheet(self.datasheet), p, bandwidth(self.dt)).tolist())
-        super()._allocate(n)
 
 
 @dataclass
@@ -135,11 +179,11 @@ class AdaptiveIdentified(_Learned, Adaptive):
 
     def _allocate(self, n: int) -> None:
         super()._allocate(n)
-        sheet = _sheet(self.datasheet)
+        sheet = self._sheet
         if sheet.loop_delay > 0.0:
             p = self._nominal(self.tasks[0]).with_payload(0.0)
-            b = largest_inertia(p)
-            inertia = np.where(np.isfinite(sheet.stiffness), p.armature, b)
+            b = largest_inertia(p)  # the law's b̂; the rotors' J from the catalogue (the nominal model)
+            inertia = np.where(np.isfinite(sheet.stiffness), self.tasks[0].params.armature, b)
             bound = (0.5 * math.pi - PHASE_MARGIN) * inertia / sheet.loop_delay
             gain = self._kd + b * self._lam
             scale = np.minimum(1.0, bound / gain)

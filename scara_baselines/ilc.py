@@ -23,7 +23,7 @@ monotonic-convergence criterion sup_ω |Q(jω)(1 − α e^{jωλ} T̂(jω))| ≤
 loop delay (:func:`closed_loop`). T̂ holds no elastic mode (joints 1–2's ≈ 38/41 Hz): the grid stops well below it.
 
 The controller keeps one correction for the arm (N = 1: the single env's inner controller; several arms all get the
-same r). SciPy is imported when a filter is built (it is not a dependency of the rest of the package).
+same r).
 """
 
 from __future__ import annotations
@@ -34,8 +34,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from scara_baselines.controller import diag4, joint_reference
+from scara_baselines.datasheet import Datasheet, bandwidths
+from scara_baselines.filters import butterworth, zero_phase
+from scara_baselines.identified import ComputedTorqueIntegralIdentified
 from scara_baselines.joint_space import ComputedTorqueIntegral, bandwidth
 from scara_gym.mjcf import PHYSICS_DT
+from scara_gym.params import ScaraParams
 from scara_gym.task import Task
 
 #: measurement name → the info key of the joint positions the learning error is taken from
@@ -47,11 +51,14 @@ DEFAULT_MARGIN = 0.9  #: the bound the criterion's supremum must stay under
 CUTOFF_GRID = (0.5, 1.0, 1.5, 2.0, 3.0, 4.0, 5.0, 6.0, 8.0, 10.0, 12.0, 15.0)
 
 
-def base_omega(dt: float = PHYSICS_DT) -> tuple[float, float, float, float]:
-    """The base loop's poles ω [rad/s] per joint: 8 on the elastic θ1, θ2 (no saturation on the industrial drive),
-    :func:`bandwidth` of ``dt`` on d3, θ4 (57.1 rad/s at 1 kHz)."""
-    w = bandwidth(dt)
-    return (8.0, 8.0, w, w)
+def base_omega(sheet: Datasheet | None = None, params: ScaraParams | None = None,
+               dt: float = PHYSICS_DT) -> tuple[float, float, float, float]:
+    """The base loop's poles ω [rad/s] per joint: the datasheet's rule (:func:`scara_baselines.datasheet.bandwidths`)
+    for the nominal model ``params`` (default the bare robot); without a datasheet :func:`bandwidth` of ``dt`` on
+    every joint (57.1 rad/s at 1 kHz)."""
+    w = bandwidths(sheet or Datasheet(), params or ScaraParams().with_payload(0.0), bandwidth(dt))
+    a, b, c, d = (float(x) for x in w)
+    return a, b, c, d
 
 
 def pole_gains(omega) -> dict[str, tuple]:
@@ -80,32 +87,11 @@ def check_cutoff(cutoff, dt: float = PHYSICS_DT) -> np.ndarray:
     return f.copy()
 
 
-def _butter(cutoff: float, dt: float, order: int):
-    from scipy.signal import butter  # type: ignore[import-untyped]  # (SciPy ships no stubs)
-
-    return butter(order, cutoff, fs=1.0 / dt)
-
-
-def zero_phase(x: np.ndarray, cutoff, dt: float = PHYSICS_DT, order: int = DEFAULT_ORDER) -> np.ndarray:
-    """Q x: each column of ``x`` (n,) or (n, k) filtered forward and backward by a Butterworth of ``order`` and
-    cut-off ``cutoff`` [Hz] (one, or one per column) sampled every ``dt`` [s] (``filtfilt``, odd padding)."""
-    from scipy.signal import filtfilt
-
-    x = np.asarray(x, dtype=float)
-    cols = x.reshape(len(x), -1)
-    f = np.broadcast_to(np.asarray(cutoff, dtype=float), (cols.shape[1],))
-    out = np.empty_like(cols)
-    for i in range(cols.shape[1]):
-        b, a = _butter(float(f[i]), dt, order)
-        out[:, i] = filtfilt(b, a, cols[:, i])
-    return out.reshape(x.shape)
-
-
 def q_gain(freq: np.ndarray, cutoff: float, dt: float = PHYSICS_DT, order: int = DEFAULT_ORDER) -> np.ndarray:
     """|Q| at the frequencies ``freq`` [Hz]: the squared magnitude of the digital Butterworth (zero phase)."""
     from scipy.signal import freqz
 
-    b, a = _butter(cutoff, dt, order)
+    b, a = butterworth(cutoff, dt, order)
     _, h = freqz(b, a, worN=np.asarray(freq, dtype=float), fs=1.0 / dt)
     return np.abs(h) ** 2
 
@@ -171,7 +157,8 @@ def differences(r: np.ndarray, dt: float = PHYSICS_DT) -> tuple[np.ndarray, np.n
 class IterativeLearning(ComputedTorqueIntegral):
     """Computed torque + integral on q_d + r (:mod:`scara_baselines.ilc`); :meth:`learn` after each trial.
 
-    Base gains: ``kp``/``kd``/``ki`` if given, else the (s + ω)³ poles of ``omega4`` (default :func:`base_omega`).
+    Base gains: ``kp``/``kd``/``ki`` if given, else the (s + ω)³ poles of ``omega4`` (default :func:`base_omega` of
+    the ``datasheet``).
     ``cutoff`` f_Q [Hz] (one or four), ``alpha`` α, ``lead`` λ [physics steps], ``measurement`` "motor" or "tool".
     """
 
@@ -183,7 +170,8 @@ class IterativeLearning(ComputedTorqueIntegral):
     measurement_delay: int = 0
     measurement: str = "tool"
     order: int = DEFAULT_ORDER
-    omega4: tuple | None = None  #: rad/s per joint of the base gains; None: base_omega()
+    omega4: tuple | None = None  #: rad/s per joint of the base gains; None: base_omega(datasheet)
+    datasheet: Datasheet | None = None  #: the drives' datasheet of the base gains' rule (None: rigid, no delay)
 
     def __post_init__(self) -> None:
         #: r (n, 4) on the 1 ms grid from t = 0 [rad, rad, m, rad]; None: zero (the first trial). Not a gain: kept
@@ -200,13 +188,15 @@ class IterativeLearning(ComputedTorqueIntegral):
                 raise ValueError(f"{name} must be a whole number of physics steps >= 0, got {value!r}")
         if isinstance(self.order, bool) or not isinstance(self.order, int) or not 1 <= self.order <= 8:
             raise ValueError(f"order must be a whole number in [1, 8], got {self.order!r}")
-        placed = pole_gains(base_omega() if self.omega4 is None else self.omega4)
-        self.kp = placed["kp"] if self.kp is None else self.kp
-        self.kd = placed["kd"] if self.kd is None else self.kd
-        self.ki = placed["ki"] if self.ki is None else self.ki
+        if self.omega4 is not None:
+            pole_gains(self.omega4)  # (checks it)
         parent = getattr(super(), "__post_init__", None)  # (a base class's own checks, should it grow some)
         if parent is not None:
             parent()
+
+    def _poles(self) -> float | np.ndarray:
+        """The base gains' poles: ``omega4``, else :func:`base_omega` of the datasheet (the nominal model)."""
+        return np.array(self.omega4 if self.omega4 is not None else base_omega(self.datasheet), dtype=float)
 
     @property
     def key(self) -> str:
@@ -218,7 +208,8 @@ class IterativeLearning(ComputedTorqueIntegral):
         return joint_reference(self.reference, task)
 
     def _reference_table(self, task: Task) -> np.ndarray:
-        table = self.path_reference(task)
+        """The base law's table (the path's, or with the feed-forward columns of an identified base) plus r."""
+        table = super()._reference_table(task)
         if self.correction is None:
             return table
         table = table.copy()  # (the path's table is shared)
@@ -247,7 +238,29 @@ class IterativeLearning(ComputedTorqueIntegral):
         """One ILC update from a trial's measurement y (k, 4) at the times ``t`` [s] (the ``measurement``'s info
         key): r ← Q(r + α e(· + λ)). Returns that trial's e (n, 4) on the 1 ms grid."""
         e = self.learning_error(t, y)
+        if self.lead >= len(e):
+            raise ValueError(f"lead must be shorter than the path ({len(e)} steps), got {self.lead}")
         shifted = np.vstack([e[self.lead:], np.repeat(e[-1:], self.lead, axis=0)]) if self.lead else e
         r = np.zeros_like(e) if self.correction is None else _fit(self.correction, len(e))
         self.correction = zero_phase(r + self.alpha * shifted, check_cutoff(self.cutoff), PHYSICS_DT, self.order)
         return e
+
+
+@dataclass
+class IterativeLearningIdentified(IterativeLearning, ComputedTorqueIntegralIdentified):
+    """:class:`IterativeLearning` on :class:`~scara_baselines.identified.ComputedTorqueIntegralIdentified`: the
+    identified model with its friction and flexible-joint feed-forward under the learned reference."""
+
+    name = "ilc_identified"
+
+    def __post_init__(self) -> None:
+        if self.measurement == "motor" and self.flexible_feed_forward:
+            raise ValueError("measurement='motor' on the identified base would learn to undo its flexible-joint "
+                             "feed-forward (the motor tracks q_d + K⁻¹τ_s, the error is taken against q_d): use "
+                             "measurement='tool', or flexible_feed_forward=False")
+        super().__post_init__()
+
+    def _poles(self) -> float | np.ndarray:
+        """``omega4``, else the datasheet's rule on the identified model (as the base law's own)."""
+        return np.array(self.omega4, dtype=float) if self.omega4 is not None else \
+            ComputedTorqueIntegralIdentified._poles(self)

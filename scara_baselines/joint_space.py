@@ -15,10 +15,10 @@ import numpy as np
 
 from scara_baselines.controller import (
     ACCELERATION,
-    FEED_FORWARD,
     POSITION,
     VELOCITY,
     Controller,
+    add_feed_forward,
     diag4,
     integrate,
     minus,
@@ -43,6 +43,7 @@ def _pd_gravity(q, qd, ref, kp, kd, k, out):
         for j in range(4):
             out[i, j] = kp[i, j] * (ref[i, POSITION + j] - q[i, j]) + kd[i, j] * (ref[i, VELOCITY + j] - qd[i, j])
         out[i, 2] = out[i, 2] + -(k[i, M3] * k[i, G0])  # ĝ3 = −m̂_l3 g0
+        add_feed_forward(ref, i, out)
 
 
 @jit
@@ -59,6 +60,7 @@ def _inverse_dynamics(q, qd, ref, kp, kd, k, out):
     for i in range(q.shape[0]):
         out[i, 0], out[i, 1], out[i, 2], out[i, 3] = inverse_dynamics_of(
             q[i, 1], row4(qd, i, 0), _outer(q, qd, ref, i, kp, kd), k[i])
+        add_feed_forward(ref, i, out)
 
 
 @jit
@@ -69,9 +71,7 @@ def _computed_torque_integral(q, qd, ref, kp, kd, ki, integral, bound, dt, k, ou
         out[i, 0], out[i, 1], out[i, 2], out[i, 3] = inverse_dynamics_of(
             q[i, 1], row4(qd, i, 0), (y[0] + ki[0] * integ[0], y[1] + ki[1] * integ[1], y[2] + ki[2] * integ[2],
                                       y[3] + ki[3] * integ[3]), k[i])
-        if ref.shape[1] > FEED_FORWARD:
-            for j in range(4):
-                out[i, j] = out[i, j] + ref[i, FEED_FORWARD + j]
+        add_feed_forward(ref, i, out)
 
 
 @jit
@@ -86,6 +86,7 @@ def _robust(q, qd, ref, kp, kd, qz, rho, eps, k, out):
         for j in range(4):
             out[i, j] = b[j] * (a[j] + kd[j] * ev[j] + kp[j] * e[j] + gain * z[j]) + k[i, VISCOUS + j] * qd[i, j]
         out[i, 2] = out[i, 2] + -(k[i, M3] * k[i, G0])
+        add_feed_forward(ref, i, out)
 
 
 @jit
@@ -97,6 +98,7 @@ def _pid_gravity(q, qd, ref, gains, integral, bound, dt, k, out):
         ff = inverse_dynamics_of(ref[i, POSITION + 1], (0.0, 0.0, 0.0, 0.0), row4(ref, i, ACCELERATION), k[i])
         for j in range(4):
             out[i, j] = ff[j] + g[j] * e[j] + g[4 + j] * (ref[i, VELOCITY + j] - qd[i, j]) + g[8 + j] * integ[j]
+        add_feed_forward(ref, i, out)
 
 
 @jit
@@ -114,8 +116,7 @@ def _adaptive(q, qd, ref, lam, kd, pi_hat, adapted, gain, geom, y, out):
             for j in range(pi.shape[0]):
                 yp = yp + y[r, j] * pi[j]
             out[i, r] = yp + kd[r] * sigma[r]
-            if ref.shape[1] > FEED_FORWARD:
-                out[i, r] = out[i, r] + ref[i, FEED_FORWARD + r]
+        add_feed_forward(ref, i, out)
         for a in range(adapted.shape[0]):  # π̂̇_s = K_π,s⁻¹ Y_sᵀ σ, after τ used π̂
             s = adapted[a]
             rate = 0.0
@@ -228,6 +229,8 @@ def _omega(omega: float | Sequence[float] | None, dt: float) -> float | np.ndarr
     :func:`bandwidth` of its period ``dt``."""
     if omega is None:
         return bandwidth(dt)
+    if isinstance(omega, bool | str | bytes):
+        raise ValueError(f"omega must be a positive number of rad/s (or four), got {omega!r}")
     if np.ndim(omega) == 1:
         w = diag4(omega, "omega")
         if not (w > 0).all():
@@ -320,11 +323,15 @@ class ComputedTorqueIntegral(InverseDynamics):
     i_max: tuple | None = None  #: bound on |∫q̃| [rad s, rad s, m s, rad s]
 
     def _allocate(self, n: int) -> None:
-        w = _omega(self.omega, self.dt)
+        w = self._poles()
         self._kp, self._kd, self._ki = (diag4(given if given is not None else placed, name) for given, name, placed
                                         in ((self.kp, "kp", 3.0 * w**2), (self.kd, "kd", 3.0 * w),
                                             (self.ki, "ki", w**3)))
         self._bound, self.integral = np.zeros((n, 4)), np.zeros((n, 4))
+
+    def _poles(self) -> float | np.ndarray:
+        """ω [rad/s] (one, or per joint) of the pole-placed gains: ``omega`` or the call period's bandwidth."""
+        return _omega(self.omega, self.dt)
 
     def _reset_arms(self, arms: np.ndarray) -> None:
         ki = np.broadcast_to(self._ki, (len(arms), 4))

@@ -24,22 +24,29 @@ from scara_gym.mjcf import PHYSICS_DT
 SEED = 0  #: the identification run's seed (its excitation's design and its drive's draw)
 
 
-def datasheet_of(drive: str | None) -> Datasheet:
-    """The datasheet of a drive preset (None: the ideal drive)."""
-    preset = drives.resolve(drive)
+def datasheet_of(drive: str | drives.Drive | None) -> Datasheet:
+    """The datasheet of a drive preset or :class:`~scara_gym.drive.Drive` (None: the ideal drive)."""
+    preset = drives.resolve(None if drive == "ideal" else drive)
     catalogue = drives.INDUSTRIAL.stiffness
     stiffness = tuple(catalogue[j] if j in preset.elastic else RIGID for j in range(4))
     delay = (preset.observation_delay + preset.action_delay + 0.5) * PHYSICS_DT + max(preset.current_lag)
     return Datasheet(stiffness, delay)  # type: ignore[arg-type]
 
 
+def identify_kwargs(drive: str | None, position_noise: float = 0.0) -> dict[str, Any]:
+    """The env kwargs of an identification run on a drive preset: the robot without payload."""
+    kwargs: dict[str, Any] = {"payload_mass": 0.0}
+    if position_noise:
+        kwargs["position_noise"] = position_noise
+    if drive not in (None, "ideal"):
+        kwargs["drive"] = drive
+    return kwargs
+
+
 @functools.lru_cache(maxsize=8)
 def identified_on(drive: str | None) -> Identification:
     """The identification of the robot on a drive preset (cached per process)."""
-    kwargs: dict[str, Any] = {"payload_mass": 0.0}
-    if drive not in (None, "ideal"):
-        kwargs["drive"] = drive
-    return identify(kwargs, seed=SEED)
+    return identify(identify_kwargs(drive), seed=SEED, datasheet=datasheet_of(drive if drive != "ideal" else None))
 
 
 def gains_for(name: str, env: dict[str, Any]) -> dict[str, Any]:

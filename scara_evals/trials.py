@@ -12,7 +12,8 @@ The rule for α and f_Q (:func:`rule`): α = :data:`~scara_baselines.ilc.DEFAULT
 in whole ms, f_Q per joint by :func:`~scara_baselines.ilc.choose_cutoff` with the delays of the drive (known to the
 cell's engineer, not to the controller: the runner reads them from the preset).
 
-``python -m scara_evals.trials --trials 11 --measurement tool`` prints the table as JSON lines.
+``scara-ilc --trials 11 --measurement tool`` (``python -m scara_evals.trials``) prints the table as JSON lines;
+``scara-ilc --drive industrial --measure docs/ilc_industrial.json`` writes both variants' measurement (``make ilc``).
 """
 
 from __future__ import annotations
@@ -29,6 +30,7 @@ import numpy as np
 
 import scara_gym  # noqa: F401  (registers the env)
 from scara_baselines import ilc
+from scara_evals.learned import datasheet_of, identified_on
 from scara_gym import drive as drives
 from scara_gym.kinematics import forward_rows
 from scara_gym.mjcf import PHYSICS_DT
@@ -53,7 +55,7 @@ def delays(drive: str | drives.Drive | None, measurement: str) -> Delays:
     encoders' reading comes the observation delay late (the learning aligns it), the link side (``"tool"``) not."""
     d = drives.resolve(drive)
     observe = d.observation_delay * PHYSICS_DT
-    loop = observe + d.action_delay * PHYSICS_DT + 0.5 * PHYSICS_DT + max(d.current_lag)
+    loop = datasheet_of(d).loop_delay
     out = loop - observe
     return Delays(loop, out, int(round(out / PHYSICS_DT)), d.observation_delay if measurement == "motor" else 0)
 
@@ -62,7 +64,7 @@ def rule(drive, measurement: str, alpha: float = ilc.DEFAULT_ALPHA, omega=None,
          margin: float = ilc.DEFAULT_MARGIN) -> dict:
     """α, λ and the per-joint f_Q [Hz] of the rule for ``drive`` and ``measurement``, with the criterion's value
     at the chosen cut-offs."""
-    g = ilc.pole_gains(ilc.base_omega() if omega is None else omega)
+    g = ilc.pole_gains(ilc.base_omega(datasheet_of(drive)) if omega is None else omega)
     dl = delays(drive, measurement)
     cut = ilc.choose_cutoff(alpha, g["kp"], g["kd"], g["ki"], dl.loop, dl.output, dl.lead, margin=margin)
     crit = [ilc.convergence(alpha, cut[j], g["kp"][j], g["kd"][j], g["ki"][j], dl.loop, dl.output, dl.lead)
@@ -132,9 +134,14 @@ def run_episode(env: gym.Env, seed: int, key: str, age: int = 0) -> dict[str, An
 def run_trials(trials: int = 10, measurement: str = "tool", drive: str | drives.Drive = "industrial", seed: int = 0,
                payload_mass: float = 3.0, hold_time: float = 1.0, control_dt: float = DEFAULT_CONTROL_DT,
                alpha: float = ilc.DEFAULT_ALPHA, cutoff=None, lead: int | None = None, omega=None,
-               controller: ilc.IterativeLearning | None = None, **env_kwargs) -> TrialsResult:
+               controller: ilc.IterativeLearning | None = None, identified: bool = False,
+               **env_kwargs) -> TrialsResult:
     """``trials`` runs of one episode with learning between them (module docstring). ``cutoff``/``lead`` None:
-    the :func:`rule`'s; ``omega``: the base poles per joint (None: :func:`~scara_baselines.ilc.base_omega`);
+    the :func:`rule`'s; ``omega``: the base poles per joint (None: :func:`~scara_baselines.ilc.base_omega` of the
+    drive's datasheet);
+    ``identified``: on computed torque + integral with the model identified on the drive and its feed-forward
+    (:class:`~scara_baselines.ilc.IterativeLearningIdentified`, the identification of
+    :func:`scara_evals.learned.identified_on`; its robot time is not in the trials');
     ``controller``: continue from a controller's learned correction (its own α, f_Q, λ); ``env_kwargs`` go to
     ``gym.make("Scara-Track-v0", ...)``."""
     n = _check_trials(trials)
@@ -146,10 +153,15 @@ def run_trials(trials: int = 10, measurement: str = "tool", drive: str | drives.
         if cutoff is not None:
             ilc.check_cutoff(cutoff)
         chosen = rule(drive, measurement, alpha, omega) if cutoff is None or lead is None else {}
-        controller = ilc.IterativeLearning(
+        if identified and not isinstance(drive, str):
+            raise ValueError(f"identified=True needs a drive preset's name, got {drive!r}")
+        common: dict[str, Any] = dict(
             alpha=alpha, measurement=measurement, omega4=None if omega is None else tuple(np.broadcast_to(omega, 4)),
-            cutoff=chosen["cutoff"] if cutoff is None else cutoff, lead=chosen["lead"] if lead is None else lead,
+            datasheet=datasheet_of(drive), cutoff=chosen["cutoff"] if cutoff is None else cutoff,
+            lead=chosen["lead"] if lead is None else lead,
             measurement_delay=delays(drive, measurement).measurement_delay)
+        controller = ilc.IterativeLearningIdentified(identified=identified_on(drive).model, **common) if identified \
+            else ilc.IterativeLearning(**common)
     env = gym.make("Scara-Track-v0", inner_controller=controller, payload_mass=payload_mass, drive=drive,
                    hold_time=hold_time, control_dt=control_dt, **env_kwargs)
     result = TrialsResult(controller.measurement, drive if isinstance(drive, str) else "custom", controller.alpha,
@@ -220,17 +232,22 @@ def default_controller_run(drive: str | drives.Drive = "industrial", seed: int =
 
 
 def measure(n_trials: int = 11, drive: str = "industrial", seed: int = 0, omega=None, every: float = 0.05) -> dict:
-    """The documented measurement on ``drive``: both measurements' trials (trial 0 unlearned), the default
+    """The documented measurement on ``drive``: both measurements' trials (trial 0 unlearned; the tool's also on
+    the identified model, key ``tool_identified``), the default
     controller, the learned r of each on a random path; the first and last trial's ‖e_p‖ [mm] every ``every`` s.
-    ``omega``: the base poles [rad/s] per joint (None: :func:`~scara_baselines.ilc.base_omega`)."""
-    base = ilc.base_omega() if omega is None else tuple(float(w) for w in np.broadcast_to(omega, 4))
+    ``omega``: the base poles [rad/s] per joint (None: :func:`~scara_baselines.ilc.base_omega` of the drive's
+    datasheet)."""
+    base = ilc.base_omega(datasheet_of(drive)) if omega is None else \
+        tuple(float(w) for w in np.broadcast_to(omega, 4))
     out: dict = {"drive": drive, "seed": seed, "trials": n_trials, "omega": base,
                  "default": default_controller_run(drive, seed)}
-    for m in ilc.MEASUREMENTS:
-        res = run_trials(n_trials, m, drive, seed, omega=base)
+    # both measurements on the nominal model, and the tool one on the identified model with its feed-forward
+    for m, identified in [(m, False) for m in ilc.MEASUREMENTS] + [("tool", True)]:
+        res = run_trials(n_trials, m, drive, seed, omega=base, identified=identified)
         assert res.controller is not None  # (run_trials sets it)
         stride = max(1, int(round(every / DEFAULT_CONTROL_DT)))
-        out[m] = {"rule": rule(drive, m, omega=base), "trials": [asdict(tr) for tr in res.trials],
+        out[m + ("_identified" if identified else "")] = {
+                  "rule": rule(drive, m, omega=base), "trials": [asdict(tr) for tr in res.trials],
                   "ratio_to_default": res.trials[-1].rms_mm / out["default"]["rms_mm"],
                   "other_path": on_other_path(res.controller, seed, drive=drive),
                   "t": res.t[::stride].round(4).tolist(),
@@ -240,19 +257,22 @@ def measure(n_trials: int = 11, drive: str = "industrial", seed: int = 0, omega=
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m scara_evals.trials", description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(prog="scara-ilc", description=__doc__.splitlines()[0])
     ap.add_argument("--trials", type=int, default=11, help="runs of the path (trial 0: no learning)")
     ap.add_argument("--measurement", default="tool", choices=sorted(ilc.MEASUREMENTS))
     ap.add_argument("--drive", default="industrial", choices=sorted(drives.PRESETS))
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--omega", type=float, nargs=4, default=None, metavar="W",
-                    help="the base poles per joint [rad/s] (default 8 8 57.1 57.1)")
+                    help="the base poles per joint [rad/s] (default: the datasheet rule's)")
     ap.add_argument("--other-path", action="store_true", help="then run the learned r on a random path")
     ap.add_argument("--measure", metavar="JSON", help="run measure() for --drive and write it to JSON")
     args = ap.parse_args(argv)
     if args.measure:
         found = measure(args.trials, args.drive, args.seed, args.omega)
-        Path(args.measure).write_text(json.dumps(found, indent=1) + "\n")
+        out = Path(args.measure)
+        tmp = out.with_name(f".{out.name}.tmp")
+        tmp.write_text(json.dumps(found, indent=1) + "\n")
+        tmp.replace(out)  # (never a half-written file)
         return 0
     res = run_trials(args.trials, args.measurement, args.drive, args.seed, omega=args.omega)
     print(json.dumps({"measurement": res.measurement, "drive": res.drive, "alpha": res.alpha,

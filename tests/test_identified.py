@@ -81,18 +81,89 @@ def test_flexible_reference_adds_the_static_deflection():
     q, qd, qdd = np.zeros((n, 4)), np.zeros((n, 4)), np.zeros((n, 4))
     spring = np.tile([30.0, 12.0, 5.0, 1.0], (n, 1))
     m, md, mdd = flexible_reference(q, qd, qdd, spring, SHEET, dt)
-    np.testing.assert_allclose(m[:, :2], [[30.0 / 2.5e4, 12.0 / 5.7e3]] * n, rtol=1e-15)
+    np.testing.assert_allclose(m[:, :2], [[30.0 / 2.5e4, 12.0 / 5.7e3]] * n, rtol=1e-12)
     assert np.array_equal(m[:, 2:], q[:, 2:])  # rigid joints keep q_d
     np.testing.assert_allclose(md, 0.0, atol=1e-12)
     np.testing.assert_allclose(mdd, 0.0, atol=1e-9)
 
 
-def test_bad_input():
+def test_bad_input(tmp_path):
     with pytest.raises(ValueError, match="stiffness"):
         Datasheet((0.0, 1.0, RIGID, RIGID))
+    with pytest.raises(ValueError, match="stiffness"):
+        Datasheet(("1", 1.0, RIGID, RIGID))  # type: ignore[arg-type]
     with pytest.raises(ValueError, match="loop_delay"):
         Datasheet(loop_delay=1.0)
-    with pytest.raises(ValueError, match="identified"):
-        scara_baselines.make("computed_torque_integral_identified", identified=3).reset(_task())
-    with pytest.raises(ValueError, match="omega"):
-        scara_baselines.make("computed_torque_integral", omega=(1.0, -1.0, 1.0, 1.0)).reset(_task())
+    with pytest.raises(ValueError, match="identified"):  # at construction, before any reset
+        scara_baselines.make("computed_torque_integral_identified", identified=3)
+    with pytest.raises(ValueError, match="not an identified model"):
+        scara_baselines.make("computed_torque_integral_identified", identified=tmp_path / "none.json")
+    with pytest.raises(ValueError, match="datasheet"):
+        scara_baselines.make("computed_torque_integral_tuned", datasheet="industrial")
+    for omega in ((1.0, -1.0, 1.0, 1.0), True, "x"):
+        with pytest.raises(ValueError, match="omega"):
+            scara_baselines.make("computed_torque_integral", omega=omega).reset(_task())
+
+
+def test_a_model_of_another_robot_is_refused():
+    exact = IdentifiedModel.from_theta(regressor.truth(BARE), BARE)
+    other = Task(trajectory=report_trajectory(), params=BARE.replace(a2=0.45), dt=0.001, physics_dt=0.001,
+                 duration=5.0)
+    with pytest.raises(ValueError, match="another robot.*a2"):
+        scara_baselines.make("computed_torque_integral_identified", identified=exact).reset(other)
+
+
+def test_gains_are_derived_not_written_into_the_fields():
+    import dataclasses
+
+    ctl = scara_baselines.make("computed_torque_integral_tuned", datasheet=SHEET)
+    ctl.reset(_task())
+    assert ctl.omega is None and ctl.gains()["omega"] is None
+    plain = dataclasses.replace(ctl, datasheet=Datasheet())
+    plain.reset(_task())
+    np.testing.assert_allclose(plain._kd, 3 * bandwidth(0.001))
+
+
+def test_variants_pickle():
+    import pickle
+
+    ctl = scara_baselines.make("pid_gravity", identified=IdentifiedModel(BARE))
+    ctl.reset(_task())
+    back = pickle.loads(pickle.dumps(ctl))
+    fresh = scara_baselines.make("pid_gravity", identified=IdentifiedModel(BARE))
+    np.testing.assert_array_equal(_torques(back, 20), _torques(fresh, 20))
+
+
+def test_flexible_reference_of_a_path_stays_within_the_effort():
+    """The motor reference's extra acceleration on the report path stays small: the deflection is smoothed before
+    it is differentiated (its raw second difference spiked at the segment joins)."""
+    exact = IdentifiedModel.from_theta(regressor.truth(BARE), BARE)
+    flex = scara_baselines.make("computed_torque_integral_identified", identified=exact, datasheet=SHEET,
+                                friction_feed_forward=False)
+    task = Task(trajectory=report_trajectory(), params=BARE, dt=0.001, physics_dt=0.001, duration=40.0)
+    flex.reset(task)
+    table, path = flex._rows.tables[0], scara_baselines.controller.joint_reference("clik2", task)
+    extra = np.abs(table[:, 8:12] - path[:, 8:12]).max(axis=0)
+    b = np.array([9.0, 1.6, 24.5, 0.01])  # about the largest b̂_jj [kg m², kg m², kg, kg m²]
+    assert (b * extra < 0.1 * BARE.effort).all(), extra  # the feed-forward it adds: under 10 % of the effort
+    # and the deflection itself is the static K⁻¹τ_s (closed form at a point of the path, within the smoothing)
+    assert np.abs(table[:, :2] - path[:, :2]).max() < 60.0 / 5.7e3
+
+
+@pytest.mark.parametrize("name", ["pd_gravity", "inverse_dynamics", "robust", "pid_gravity", "adaptive"])
+def test_every_joint_space_baseline_takes_an_identified_model(name):
+    exact = IdentifiedModel.from_theta(regressor.truth(BARE), BARE)
+    np.testing.assert_allclose(_torques(scara_baselines.make(name, identified=exact), 100),
+                               _torques(scara_baselines.make(name), 100), rtol=1e-12, atol=1e-9)
+    coulomb, offset = (1.0, 0.5, 3.0, 0.1), (0.2, -0.1, 0.0, 0.05)
+    rough = IdentifiedModel.from_theta(np.concatenate([regressor.truth(BARE)[:14], coulomb, offset]), BARE)
+    with_ff = scara_baselines.make(name, identified=rough)
+    without = scara_baselines.make(name, identified=rough, friction_feed_forward=False)
+    diff = _torques(with_ff, 100) - _torques(without, 100)
+    qd_ref = with_ff._rows.tables[0][:100, 4:8]
+    np.testing.assert_allclose(diff, np.array(coulomb) * np.sign(qd_ref) + np.array(offset), atol=1e-9)
+
+
+def test_operational_space_refuses_an_identified_model():
+    with pytest.raises(ValueError, match="joint-space"):
+        scara_baselines.make("os_inverse_dynamics", identified=IdentifiedModel(BARE))

@@ -53,16 +53,17 @@ def test_no_raw_addresses_or_ctypes_in_the_project():
 
 
 def test_the_baselines_are_not_told_the_drive():
-    """Nothing in scara_baselines imports the drive (scara_gym.drive, drivetrain) or the plant that runs it: the
-    controllers keep their nominal model."""
+    """Nothing in scara_baselines (its subpackages too) imports the drive (scara_gym.drive, drivetrain), the plant
+    that runs it, or a package above it (scara_evals, scara_training): the controllers keep their nominal model."""
     import ast
 
     hits = []
-    for path in (ROOT / "scara_baselines").glob("*.py"):
+    for path in (ROOT / "scara_baselines").rglob("*.py"):
         for node in ast.walk(ast.parse(path.read_text())):
             names = [a.name for a in node.names] if isinstance(node, ast.Import) else \
                 [f"{node.module}.{a.name}" for a in node.names] if isinstance(node, ast.ImportFrom) and node.module \
                 else []
-            hits += [f"{path.name}: {n}" for n in names if n.startswith(("scara_gym.drive", "scara_gym.plant"))
+            hits += [f"{path.name}: {n}" for n in names if n.startswith(("scara_gym.drive", "scara_gym.plant",
+                                                                          "scara_evals", "scara_training"))
                      or n in ("scara_gym.drive", "scara_gym.drivetrain")]
     assert not hits

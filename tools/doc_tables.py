@@ -511,8 +511,10 @@ def _learned_tables() -> str:
         return "(no learned-baseline benchmark: run `make benchmark-learned`)"
     data = json.loads(LEARNED.read_text())
     scenarios = [s for s in _LEARNED_SCENARIOS if s in data["scenarios"]]
+    order = ["computed_torque_integral", "computed_torque_integral_tuned", "computed_torque_integral_identified",
+             "adaptive_identified"]
     names = sorted({_method(m) for s in scenarios for m in data["scenarios"][s]},
-                   key=lambda n: (n != "computed_torque_integral", "tuned" not in n, n))
+                   key=lambda n: (order.index(n) if n in order else len(order), n))
     out = [f"(`scara-eval --scenarios {data.get('args', {}).get('scenarios')} --seeds "
            f"{data.get('args', {}).get('seeds')}`; a cell: mean RMS / mean max ‖e_p‖ mm, saturated steps, runs "
            "ended early of all; robot time: the identification's excitation and held-out runs)\n",
@@ -534,7 +536,8 @@ def _identification_tables() -> str:
     if not all(p.is_file() for p in reports.values()):
         return "(no identification reports: run `make identification`)"
     data = {d: json.loads(p.read_text()) for d, p in reports.items()}
-    out = ["| drive | held-out error τ1 | τ2 | f3 | τ4 | condition number | robot time s |", "|---|---|---|---|---|---|---|"]
+    out = ["| drive | held-out error τ1 | τ2 | f3 | τ4 | condition number | robot time s |",
+           "|---|---|---|---|---|---|---|"]
     for d, r in data.items():
         e = r["held_out_error"]
         out.append(f"| {d} | " + " | ".join(f"{x:.1%}" for x in e) + f" | {r['condition_number']:.3g} | "
@@ -549,6 +552,49 @@ def _identification_tables() -> str:
         out.append(f"| {row['parameter']} | {truth:.4g} | " + " | ".join(cells) + " |")
     out.append("\n(truth: the simulated robot's rigid parameters and the industrial draw's Coulomb friction; the "
                "worn drive's friction is twice that, its viscous friction twice the model's)")
+    return "\n".join(out)
+
+
+def _ilc_tables() -> str:
+    """Per drive (docs/ilc_<drive>.json, `make ilc`): the rule's choices, link-side RMS / max per trial of both
+    measurements, the ratio to the shipped computed torque + integral, and the learned r on another path."""
+    import json
+
+    out = []
+    for drive in ("industrial", "worn"):
+        path = ROOT / "docs" / f"ilc_{drive}.json"
+        if not path.is_file():
+            return "(no ILC measurement: run `make ilc`)"
+        d = json.loads(path.read_text())
+        tool, motor, default = d["tool"], d["motor"], d["default"]
+        rule = tool["rule"]
+        omega = ", ".join(f"{w:.3g}" for w in d["omega"])
+        out += [f"**{drive}** (report path, 3 kg unknown, seed {d['seed']}; base poles ω = ({omega}) rad/s; α = "
+                f"{rule['alpha']:g}, λ = {rule['lead']} ms, f_Q = {rule['cutoff'][0]:g} Hz, loop delay "
+                f"{1e3 * rule['loop_delay']:.3g} ms)\n",
+                "| trial | robot time s | tool: RMS / max mm | motor: RMS / max mm | tool, identified base: RMS / max "
+                "mm | saturated steps (tool, motor, identified) |", "|---|---|---|---|---|---|"]
+        ident = d.get("tool_identified", {"trials": [None] * len(tool["trials"])})["trials"]
+
+        def cell(tr: dict | None) -> str:
+            if tr is None:
+                return "—"
+            return f"{tr['rms_mm']:.4f} / {tr['max_mm']:.3f}" + (f" (ended: {tr['termination']})"
+                                                                  if tr["termination"] else "")
+
+        for a, b, c in zip(tool["trials"], motor["trials"], ident, strict=True):
+            sat = f"{a['saturated']}, {b['saturated']}, {c['saturated'] if c else '—'}"
+            out.append(f"| {a['trial']} | {a['robot_time_s']:g} | {cell(a)} | {cell(b)} | {cell(c)} | {sat} |")
+        last_t, last_m = tool["trials"][-1]["rms_mm"], motor["trials"][-1]["rms_mm"]
+        ended = f", ended early ({default['termination']} at {default['duration_s']:.3g} s)" \
+            if default["termination"] else ""
+        other = tool["other_path"]
+        out += ["", f"`computed_torque_integral` as shipped on the same episode: {default['rms_mm']:.4f} mm RMS, "
+                f"{default['max_mm']:.3f} max, saturated {default['saturated_fraction']:.1%}{ended}. Last trial / "
+                f"that: tool {last_t / default['rms_mm']:.4f}, motor {last_m / default['rms_mm']:.4f}. On a random "
+                f"path it did not learn (seed {d['seed']}): {other['without_rms_mm']:.3f} mm RMS without r, "
+                f"{other['with_rms_mm']:.3f} with the tool-learned r"
+                + (f" (ended: {other['with_termination']})" if other["with_termination"] else "") + ".", ""]
     return "\n".join(out)
 
 
@@ -626,6 +672,7 @@ GENERATORS: dict[str, Callable[[], str]] = {
     "drive-tables": _drive_tables,
     "drive-presets": _drive_presets,
     "learned-tables": _learned_tables,
+    "ilc-tables": _ilc_tables,
     "identification-tables": _identification_tables,
     "drive-observation": _drive_observation,
     "manipulability-table": _manipulability,

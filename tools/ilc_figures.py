@@ -1,6 +1,6 @@
 """The ILC figure of docs/ilc.md: link-side RMS tool error per trial, both measurements (log y), and the error
 over time of trial 0 against the last trial, from the measurement files of ``python -m scara_evals.trials
---measure`` (docs/measurements/ilc_<drive>.json; run first).
+--measure`` (docs/ilc_<drive>.json: ``make ilc``).
 
 ``python tools/ilc_figures.py`` → docs/img/ilc_trials.png.
 """
@@ -22,7 +22,7 @@ STYLE = {"tool": ("tab:blue", "o", "tool (link side)"), "motor": ("tab:red", "s"
 
 
 def load(drive: str) -> dict | None:
-    path = ROOT / "docs" / "measurements" / f"ilc_{drive}.json"
+    path = ROOT / "docs" / f"ilc_{drive}.json"
     return json.loads(path.read_text()) if path.exists() else None
 
 

@@ -3,7 +3,7 @@ through the measurements a controller gets, base parameters, OLS / WLS / physica
 validation, and the identified model the ``*_identified`` baselines use.
 
 ``identify(env_kwargs)`` runs the whole pipeline (:func:`~scara_baselines.identification.pipeline.identify`);
-``scara-identify`` is its command line.
+``scara-identify`` (:mod:`scara_evals.identify`) is its command line.
 """
 
 from scara_baselines.identification.excitation import Excitation, Limits, design

@@ -17,8 +17,8 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
-from scipy import signal
 
+from scara_baselines.filters import zero_phase
 from scara_baselines.identification.excitation import Excitation
 from scara_gym import dynamics
 from scara_gym.mjcf import PHYSICS_DT
@@ -45,10 +45,11 @@ class Record:
         return len(self.tau) * self.dt
 
 
-def collect(excitation: Excitation, env_kwargs: dict[str, Any] | None = None, seed: int = 0) -> Record:
+def collect(excitation: Excitation, env_kwargs: dict[str, Any] | None = None, seed: int = 0,
+            omega: np.ndarray | float = TRACKING_OMEGA) -> Record:
     """Run ``excitation`` once in ``Scara-Track-v0(**env_kwargs)`` (its path ignored: the episode is made long and
-    its error bounds wide) from the env's start, which must be the excitation's q0. RuntimeError if the episode ends
-    early (the run left the env's limits)."""
+    its error bounds wide) from the env's start, which must be the excitation's q0, under a PD loop of poles
+    ``omega`` [rad/s] (one or per joint). RuntimeError if the episode ends early (the run left the env's limits)."""
     kwargs = dict(env_kwargs or {})
     for key in ("control_dt", "inner_controller", "window", "hold_time", "max_position_error",
                 "max_orientation_error"):
@@ -66,7 +67,8 @@ def collect(excitation: Excitation, env_kwargs: dict[str, Any] | None = None, se
     k = np.broadcast_to(dynamics.constants(nominal), (n + 1, dynamics.N_CONSTANTS))
     feed_forward = dynamics.inverse_dynamics_rows(q_d, qd_d, qdd_d, k)
     b = dynamics.inertia_diagonal_rows(excitation.q0[None], k[:1])[0]
-    kp, kd = b * TRACKING_OMEGA**2, 2.0 * b * TRACKING_OMEGA
+    w = np.broadcast_to(np.asarray(omega, dtype=float), (4,))
+    kp, kd = b * w**2, 2.0 * b * w
     effort = nominal.effort
     q, tau = np.empty((n + 1, 4)), np.empty((n, 4))
     q[0] = info["q"]
@@ -80,10 +82,7 @@ def collect(excitation: Excitation, env_kwargs: dict[str, Any] | None = None, se
             raise RuntimeError(f"the excitation run ended at t = {info['t']:.3f} s ({info['termination'] or 'time'})")
         q[i + 1], qd_m = info["q"], info["qd"]
     env.close()
-    meta = {"seed": seed, "env": {k: repr(v) for k, v in kwargs.items()}, "excitation": excitation.to_dict(),
-            # the drive's draw of this run (the truth beside the estimate; the identification never reads it)
-            "drive_friction": float(info.get("drive_friction", 1.0)),
-            "drive_gain_error": np.asarray(info.get("drive_gain_error", np.zeros(4)), dtype=float).tolist()}
+    meta = {"seed": seed, "env": {k: repr(v) for k, v in kwargs.items()}, "excitation": excitation.to_dict()}
     return Record(q, tau, PHYSICS_DT, meta)
 
 
@@ -93,8 +92,7 @@ def lowpass(x: np.ndarray, cutoff: float, dt: float) -> np.ndarray:
     nyquist = 0.5 / dt
     if not (0.0 < cutoff < nyquist):
         raise ValueError(f"cutoff must lie in (0, {nyquist:g}) Hz (the Nyquist frequency), got {cutoff!r}")
-    b, a = signal.butter(FILTER_ORDER, cutoff / nyquist)
-    return signal.filtfilt(b, a, x, axis=0)
+    return zero_phase(x, cutoff, dt, FILTER_ORDER)
 
 
 def states(record: Record, cutoff: float | None = None, decimate: int | None = None

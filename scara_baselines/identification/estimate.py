@@ -6,8 +6,11 @@
   and 95 % intervals (1.96 standard errors; valid when the residuals are white: hence the decimation of
   :func:`~scara_baselines.identification.data.states`);
 - physically consistent: the full θ (22) within bounds — masses > 0, moments I_zz ≥ 0, rotor inertias, viscous
-  and Coulomb friction ≥ 0 — fitting the same weighted data, the unidentifiable split set by a faint pull towards
-  the nominal model (:func:`consistent`). For this robot the pseudo-inertia LMI of Wensing, Kim & Slotine (RA-L
+  and Coulomb friction ≥ 0 — fitting the same weighted data with the nominal (CAD) model as a prior
+  (:func:`consistent`): it sets the split of the unidentifiable combinations, and holds near the CAD value a
+  parameter whose column carries little of the excitation's energy next to what the rigid model cannot explain
+  (on the worn drive, the wrist's inertia: without the prior it came out 40× too large, with friction ten times the
+  wrist's inertial torque). For this robot the pseudo-inertia LMI of Wensing, Kim & Slotine (RA-L
   2017) reduces to these bounds: every axis is vertical, the centres of mass lie at the known l1, l2 and on the tip
   axis, and for any I_zz ≥ 0 there are I_xx, I_yy meeting the triangle inequalities; a bounded least squares
   (``scipy.optimize.lsq_linear``) is therefore the exact problem and no SDP solver is needed (a decision).
@@ -26,9 +29,10 @@ from scara_gym.params import ScaraParams
 
 #: Largest condition number of the equilibrated base regressor accepted for an estimate.
 MAX_CONDITION = 1e8
-#: Weight of the pull towards the nominal θ in :func:`consistent`, relative to the data's (per parameter, each
-#: scaled by its nominal magnitude): small enough to leave the identifiable combinations to the data.
-PRIOR_WEIGHT = 1e-10
+#: Weight of the nominal (CAD) prior in :func:`consistent`, relative to the weighted data's mean column energy (each
+#: parameter in units of its nominal magnitude): 1 %, a decision (docs/identification.md). A parameter whose column
+#: carries far less than 1 % of the mean energy stays near its CAD value; the well-excited ones follow the data.
+PRIOR_WEIGHT = 1e-2
 #: Magnitudes below which a parameter's scale is this floor [SI] (the Coulomb and offset terms are nominally 0).
 SCALE_FLOOR = np.array([1.0, 0.1, 1e-4, 1e-4, 1.0, 0.1, 1e-4, 1e-4, 1.0, 1e-4, 1e-4, 1e-3, 1e-5, 1e-4,
                         1.0, 1.0, 1.0, 0.1, 1.0, 1.0, 1.0, 0.1])
@@ -110,7 +114,7 @@ def bounds() -> tuple[np.ndarray, np.ndarray]:
 
 def consistent(y: np.ndarray, t: np.ndarray, prior: np.ndarray) -> np.ndarray:
     """The full θ within :func:`bounds` minimising ‖Y θ − t‖² + λ‖D(θ − θ_prior)‖² (D: 1/scale of each
-    parameter, λ = :data:`PRIOR_WEIGHT` × the data's mean column energy): rows already weighted."""
+    parameter, λ = :data:`PRIOR_WEIGHT` × the data's mean column energy in those units): rows already weighted."""
     scale = np.maximum(np.abs(prior), SCALE_FLOOR)
     ys = y * scale  # in units of each parameter's scale
     lam = PRIOR_WEIGHT * float(np.sum(ys**2)) / N_PARAMETERS
@@ -118,6 +122,8 @@ def consistent(y: np.ndarray, t: np.ndarray, prior: np.ndarray) -> np.ndarray:
     b = np.concatenate([t, np.sqrt(lam) * prior / scale])
     lower, upper = bounds()
     res = optimize.lsq_linear(a, b, bounds=(lower / scale, upper / scale), method="bvls", tol=1e-14)
+    if res.status < 0 or not np.isfinite(res.x).all():
+        raise ValueError(f"the physically consistent fit failed: {res.message}")
     return res.x * scale
 
 

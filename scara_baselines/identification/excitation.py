@@ -162,7 +162,10 @@ def design(params: ScaraParams, q0: np.ndarray, seed: int = 0, base_frequency: f
     limits = limits or Limits()
     q0 = vec(q0, "q0")
     base_frequency = positive(base_frequency, "base_frequency")
-    harmonics = _count(harmonics, "harmonics", 2)
+    harmonics, iterations = _count(harmonics, "harmonics"), _count(iterations, "iterations")
+    periods = _count(periods, "periods")
+    if not isinstance(limits, Limits):
+        raise ValueError(f"limits must be an excitation.Limits, got {type(limits).__name__}")
     lo, hi = np.array(params.joint_lower) + limits.margin, np.array(params.joint_upper) - limits.margin
     if ((q0 < lo) | (q0 > hi)).any():
         raise ValueError(f"q0 {q0.tolist()} must lie within the joint range less the margin, [{lo.tolist()}, "
@@ -188,13 +191,21 @@ def design(params: ScaraParams, q0: np.ndarray, seed: int = 0, base_frequency: f
 
     def feasible(x: np.ndarray) -> np.ndarray:
         """x shrunk towards q0 until the limits hold on 4× the design's samples (between its points too)."""
-        while max(violations(make(x), params, limits, 4 * samples).values()) > 0.0:
+        for _ in range(400):  # 0.95⁴⁰⁰ ≈ 1e-9: at rest, which holds (checked below)
+            if max(violations(make(x), params, limits, 4 * samples).values()) <= 0.0:
+                return x
             x = 0.95 * x
-        return x
+        return np.zeros_like(x)
+
+    at_rest = joint_violations(make(np.zeros(2 * 4 * (harmonics - 1))), params, limits, 8)
+    for name, excess in at_rest.items():
+        if (excess > 0.0).any():
+            raise ValueError(f"the robot at rest at q0 already breaks the {name} limit (joint "
+                             f"{int(np.argmax(excess)) + 1}): Limits.{'margin' if name == 'position' else name}")
 
     best: tuple[float, np.ndarray] | None = None
     n = 2 * 4 * (harmonics - 1)
-    for _ in range(_count(starts, "starts")):
+    for _ in range(_count(starts, "starts")):  # (a start at rest stays at rest: the design then fails below)
         x = rng.normal(size=n) / np.tile(np.arange(2, harmonics + 1), 8) ** 2 * 0.1
         res = optimize.minimize(cost, feasible(x), method="SLSQP", constraints=[{"type": "ineq", "fun": limit}],
                                 options={"maxiter": iterations, "ftol": 1e-6})
@@ -203,10 +214,18 @@ def design(params: ScaraParams, q0: np.ndarray, seed: int = 0, base_frequency: f
         if best is None or c < best[0]:
             best = (c, cand)
     assert best is not None
+    if not np.any(best[1]):
+        raise ValueError("no excitation within the limits moves the robot (every start shrank to rest): widen Limits")
     return make(best[1]).with_periods(periods)
 
 
-def _count(value: object, name: str, least: int = 1) -> int:
-    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < least or value > 10_000:
-        raise ValueError(f"{name} must be a whole number in [{least}, 10000], got {value!r}")
+#: Bounds of the whole-number arguments: harmonics (the design samples 100 points a period), periods (robot time),
+#: starts and iterations of the design.
+COUNTS = {"harmonics": (2, 20), "periods": (1, 100), "starts": (1, 100), "iterations": (1, 10_000)}
+
+
+def _count(value: object, name: str) -> int:
+    least, most = COUNTS[name]
+    if isinstance(value, bool) or not isinstance(value, int | np.integer) or not least <= value <= most:
+        raise ValueError(f"{name} must be a whole number in [{least}, {most}], got {value!r}")
     return int(value)

@@ -37,14 +37,20 @@ class IdentifiedModel:
         return cls(with_pi(nominal, theta[:COULOMB]), _four(theta[COULOMB:OFFSET]), _four(theta[OFFSET:]),
                    float(robot_seconds))
 
+    def check_robot(self, params: ScaraParams) -> None:
+        """ValueError unless ``params`` has this model's geometry and gears (the regressor's known constants)."""
+        mine, theirs = _geometry(self.params), _geometry(params)
+        if mine != theirs:
+            diff = {k: (mine[k], theirs[k]) for k in mine if mine[k] != theirs[k]}
+            raise ValueError(f"the identified model is of another robot: (identified, task's) {diff}")
+
     def feed_forward(self, qd: np.ndarray) -> np.ndarray:
         """F_c sgn(q̇) + o for velocities (n, 4) [N m, N]."""
         return np.asarray(self.coulomb) * np.sign(qd) + np.asarray(self.offset)
 
     def to_dict(self) -> dict:
-        return {"format": "scara-gym identified model 1", "pi": dict(zip(DYNAMIC_PARAMETER_NAMES,
-                                                                          dynamic_parameters(self.params).tolist(),
-                                                                          strict=True)),
+        pi = dict(zip(DYNAMIC_PARAMETER_NAMES, dynamic_parameters(self.params).tolist(), strict=True))
+        return {"format": "scara-gym identified model 1", "geometry": _geometry(self.params), "pi": pi,
                 "coulomb": list(self.coulomb), "offset": list(self.offset), "robot_seconds": self.robot_seconds}
 
     def save(self, path: str | Path) -> None:
@@ -63,16 +69,20 @@ class IdentifiedModel:
     def load(cls, path: str | Path, nominal: ScaraParams | None = None) -> IdentifiedModel:
         """Read a model :meth:`save` wrote (JSON only; ValueError naming what is wrong)."""
         path = Path(path)
-        if path.stat().st_size > MAX_FILE_BYTES:
-            raise ValueError(f"{path}: larger than {MAX_FILE_BYTES} bytes: not an identified model")
         try:
+            if path.stat().st_size > MAX_FILE_BYTES:
+                raise ValueError(f"larger than {MAX_FILE_BYTES} bytes")
             data = json.loads(path.read_text())
             pi = np.array([float(data["pi"][n]) for n in DYNAMIC_PARAMETER_NAMES])
             theta = np.concatenate([pi, np.array(data["coulomb"], float), np.array(data["offset"], float)])
             seconds = float(data.get("robot_seconds", 0.0))
-        except (OSError, ValueError, KeyError, TypeError, RecursionError) as exc:
+            robot = (nominal or ScaraParams()).replace(**{k: tuple(v) if isinstance(v, list) else float(v)
+                                                          for k, v in data["geometry"].items()})
+        except (OSError, ValueError, KeyError, TypeError, AttributeError, RecursionError) as exc:
             raise ValueError(f"{path}: not an identified model ({type(exc).__name__}: {exc})") from None
-        return cls.from_theta(theta, nominal or ScaraParams().with_payload(0.0), seconds)
+        if (theta[COULOMB:OFFSET] < 0).any() or (theta[:COULOMB] < 0).any() or not np.isfinite(seconds):
+            raise ValueError(f"{path}: negative parameters or friction: not a physically consistent model")
+        return cls.from_theta(theta, robot, seconds)
 
 
 def with_pi(nominal: ScaraParams, pi: np.ndarray) -> ScaraParams:
@@ -84,9 +94,18 @@ def with_pi(nominal: ScaraParams, pi: np.ndarray) -> ScaraParams:
     quill = p.quill_mass if m3 - p.quill_mass > 0.0 else 0.5 * m3
     return p.replace(
         link1_mass=m1, link1_inertia=_moments(p.link1_inertia, i1), link2_mass=m2,
-        link2_inertia=_moments(p.link2_inertia, i2), quill_inertia=(p.quill_inertia[0], p.quill_inertia[1], 0.0),
+        link2_inertia=_moments(p.link2_inertia, i2), quill_inertia=_moments(p.quill_inertia, 0.0),
         quill_mass=quill, wrist_mass=m3 - quill, wrist_inertia=_moments(p.wrist_inertia, i4),
         payload_inertia=(0.0, 0.0, 0.0), rotor_inertias=(im1, im2, im3, im4), motor_viscous=(f1, f2, f3, f4))
+
+
+#: The robot's numbers an identified model takes as known (the regressor's constants) and keeps with it.
+GEOMETRY = ("a1", "a2", "l1", "l2", "d0", "gear_ratios", "gravity")
+
+
+def _geometry(params: ScaraParams) -> dict:
+    return {k: list(getattr(params, k)) if isinstance(getattr(params, k), tuple) else getattr(params, k)
+            for k in GEOMETRY}
 
 
 def _moments(nominal: tuple[float, float, float], izz: float) -> tuple[float, float, float]:

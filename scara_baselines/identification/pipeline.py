@@ -8,6 +8,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from scara_baselines.datasheet import Datasheet, bandwidths
 from scara_baselines.identification import data, estimate, regressor
 from scara_baselines.identification.excitation import Excitation, Limits, design
 from scara_baselines.identification.model import IdentifiedModel
@@ -53,16 +54,20 @@ def start(env_kwargs: dict[str, Any] | None, seed: int) -> tuple[np.ndarray, Sca
 
 def identify(env_kwargs: dict[str, Any] | None = None, seed: int = 0, periods: int = 6, harmonics: int = 5,
              base_frequency: float = 0.1, cutoff: float | None = DEFAULT_CUTOFF, limits: Limits | None = None,
-             decimate: int | None = None, starts: int = 2, iterations: int = 100) -> Identification:
+             decimate: int | None = None, starts: int = 2, iterations: int = 100,
+             datasheet: Datasheet | None = None) -> Identification:
     """Identify the robot of ``Scara-Track-v0(**env_kwargs)`` (its drive and measurement noise included): a
     ``periods``-period excitation designed from the env's start (seed ``seed``), its run, the fit, and a held-out
     run of another excitation (one period) for validation. ``cutoff=None``: no filter (noise-free data)."""
     kwargs = dict(env_kwargs or {})
+    _check(cutoff, decimate, datasheet, limits, periods, harmonics, starts, iterations)
     q0, nominal = start(kwargs, seed)
     exc, held = (design(nominal, q0, seed=s, base_frequency=base_frequency, harmonics=harmonics, limits=limits,
                         periods=p, starts=starts, iterations=iterations)
                  for s, p in ((seed, periods), (seed + HELD_OUT_SEED, 1)))
-    run, check = data.collect(exc, kwargs, seed), data.collect(held, kwargs, seed + HELD_OUT_SEED)
+    # the PD loop's K_D = 2b̂ω against the rule's 3b̂ω of computed torque: ω_PD ≤ 1.5 ω_rule
+    omega = np.minimum(data.TRACKING_OMEGA, 1.5 * bandwidths(datasheet or Datasheet(), nominal, data.TRACKING_OMEGA))
+    run, check = (data.collect(e, kwargs, s, omega) for e, s in ((exc, seed), (held, seed + HELD_OUT_SEED)))
     samples, held_samples = data.states(run, cutoff, decimate), data.states(check, cutoff, decimate)
     est = estimate.fit(*samples, nominal)
     seconds = run.seconds + check.seconds
@@ -71,8 +76,26 @@ def identify(env_kwargs: dict[str, Any] | None = None, seed: int = 0, periods: i
     return Identification(exc, est, estimate.prediction_error(est.theta, *held_samples, nominal),
                           estimate.prediction_error(est.theta, *samples, nominal), model, seconds,
                           {"env": {k: repr(v) for k, v in kwargs.items()}, "seed": seed, "cutoff": cutoff,
-                           "drive_friction": run.meta["drive_friction"],
-                           "drive_gain_error": run.meta["drive_gain_error"]}, (held_samples[4], predicted))
+                           "tracking_omega": omega.tolist()}, (held_samples[4], predicted))
+
+
+def _check(cutoff, decimate, datasheet, limits, periods, harmonics, starts, iterations) -> None:
+    """Every argument of :func:`identify` that is not the env's, before any work (ValueError naming it)."""
+    from scara_baselines.identification.excitation import _count
+    from scara_gym.mjcf import PHYSICS_DT
+
+    if cutoff is not None:
+        data.lowpass(np.zeros((16, 1)), cutoff, PHYSICS_DT)  # (its check: within (0, Nyquist))
+    if decimate is not None and (isinstance(decimate, bool) or not isinstance(decimate, int) or not
+                                 1 <= decimate <= 1000):
+        raise ValueError(f"decimate must be a whole number in [1, 1000], got {decimate!r}")
+    if datasheet is not None and not isinstance(datasheet, Datasheet):
+        raise ValueError(f"datasheet must be a scara_baselines.datasheet.Datasheet, got {type(datasheet).__name__}")
+    if limits is not None and not isinstance(limits, Limits):
+        raise ValueError(f"limits must be an excitation.Limits, got {type(limits).__name__}")
+    for value, name in ((periods, "periods"), (harmonics, "harmonics"), (starts, "starts"),
+                        (iterations, "iterations")):
+        _count(value, name)
 
 
 def true_theta(params: ScaraParams) -> np.ndarray:

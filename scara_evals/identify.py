@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from pathlib import Path
 
@@ -35,6 +36,17 @@ def truth_of(drive: str, friction: float) -> np.ndarray:
     return theta
 
 
+def drawn(env_kwargs: dict, seed: int) -> tuple[float, list[float]]:
+    """The drive's draw of the identification run (its friction factor and gain errors): the truth beside the
+    estimate, read from the env's info at reset (the identification itself never sees it)."""
+    import gymnasium as gym
+
+    env = gym.make("Scara-Track-v0", **env_kwargs)
+    _, info = env.reset(seed=seed)
+    env.close()
+    return float(info.get("drive_friction", 1.0)), np.asarray(info.get("drive_gain_error", np.zeros(4))).tolist()
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="scara-identify", description=__doc__.split("\n\n")[0])
     ap.add_argument("--drive", default="industrial", help="drive preset: ideal, industrial or worn")
@@ -56,23 +68,31 @@ def main(argv: list[str] | None = None) -> int:
         if present and not args.force:
             raise ValueError(f"--out {out} holds {', '.join(present)}: give --force to overwrite them")
         from scara_baselines.identification import identify
+        from scara_evals.learned import datasheet_of, identify_kwargs
 
-        kwargs: dict = {"payload_mass": 0.0, "position_noise": args.position_noise}
-        if args.drive != "ideal":
-            kwargs["drive"] = args.drive
-        result = identify(kwargs, seed=args.seed, periods=args.periods)
+        kwargs = identify_kwargs(args.drive, args.position_noise)
+        result = identify(kwargs, seed=args.seed, periods=args.periods, datasheet=datasheet_of(args.drive))
     except ValueError as exc:
         print(f"scara-identify: {exc}", file=sys.stderr)
         return 2
+    friction, gain_error = drawn(kwargs, args.seed)
+    report = result.report(truth_of(args.drive, friction))
+    report.update(drive=args.drive, drive_friction=friction, drive_gain_error=gain_error)
     out.mkdir(parents=True, exist_ok=True)
-    result.model.save(out / "model.json")
-    report = result.report(truth_of(args.drive, result.meta["drive_friction"]))
-    report["drive"] = args.drive
-    tmp = out / ".report.json.tmp"
-    tmp.write_text(json.dumps(report, indent=1))
-    tmp.replace(out / "report.json")
-    if result.held_out_torques is not None:
-        _figure(result.held_out_torques, out / "identification.png")
+    staged = out / f".scara-identify-{os.getpid()}"  # every file made first, then moved in: no mix of runs
+    staged.mkdir()
+    try:
+        result.model.save(staged / "model.json")
+        (staged / "report.json").write_text(json.dumps(report, indent=1))
+        if result.held_out_torques is not None:
+            _figure(result.held_out_torques, staged / "identification.png")
+        for name in FILES:
+            if (staged / name).exists():
+                (staged / name).replace(out / name)
+    finally:
+        for left in staged.iterdir():
+            left.unlink()
+        staged.rmdir()
     print(f"condition number {result.estimate.condition:.3g}; held-out relative torque error per joint "
           f"{np.round(result.held_out_error, 4).tolist()}; robot time {result.robot_seconds:g} s; in {out}/")
     return 0

@@ -79,7 +79,19 @@ class _Learned:
         return model.params.with_payload(p.payload_mass, p.payload_inertia)
 
     def _reference_table(self, task: Task) -> np.ndarray:
+        """The path's table with the feed-forward terms, one per path and nominal model (the arms of one path
+        share it, as they share the path's)."""
         table = joint_reference(self.reference, task)
+        cache = self.__dict__.setdefault("_tables", {})
+        key = (id(table), task.params)
+        hit = cache.get(key)
+        if hit is None or hit[0] is not table:
+            if len(cache) > 16:
+                cache.clear()
+            hit = cache[key] = (table, self._with_feed_forward(task, table))
+        return hit[1]
+
+    def _with_feed_forward(self, task: Task, table: np.ndarray) -> np.ndarray:
         model, sheet = self._identified, self._sheet
         q, qd, qdd = (table[:, POSITION:POSITION + 4], table[:, VELOCITY:VELOCITY + 4],
                       table[:, ACCELERATION:ACCELERATION + 4])

@@ -6,8 +6,19 @@ validation, and the identified model the ``*_identified`` baselines use.
 ``scara-identify`` (:mod:`scara_evals.identify`) is its command line.
 """
 
-from scara_baselines.identification.excitation import Excitation, Limits, design
-from scara_baselines.identification.model import IdentifiedModel
-from scara_baselines.identification.pipeline import Identification, identify
+from __future__ import annotations
 
-__all__ = ["Excitation", "IdentifiedModel", "Identification", "Limits", "design", "identify"]
+import importlib
+from typing import Any
+
+#: name → the module that holds it (imported on first use: the baselines that take an identified model need
+#: neither SciPy's optimisers nor Gymnasium to run)
+_WHERE = {"Excitation": "excitation", "Limits": "excitation", "design": "excitation", "IdentifiedModel": "model",
+          "Identification": "pipeline", "identify": "pipeline"}
+__all__ = sorted(_WHERE)
+
+
+def __getattr__(name: str) -> Any:
+    if name not in _WHERE:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    return getattr(importlib.import_module(f"{__name__}.{_WHERE[name]}"), name)

@@ -18,7 +18,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import linalg
 
 from scara_gym import dynamics
 from scara_gym.params import DYNAMIC_PARAMETER_NAMES, ScaraParams, dynamic_parameters
@@ -106,6 +105,8 @@ class BaseParameters:
 
 def decompose(y: np.ndarray, tolerance: float = RANK_TOLERANCE) -> BaseParameters:
     """The base parameters of the regressor ``y`` (m, 22) by QR with column pivoting of its equilibrated columns."""
+    from scipy import linalg
+
     ye = equilibrated(y)
     _, r, perm = linalg.qr(ye, mode="economic", pivoting=True)
     diag = np.abs(np.diag(r))

@@ -265,6 +265,8 @@ def build_jobs(controllers: list[str], iks: list[str], scenarios: list[str], pat
 
 def prepare(args: argparse.Namespace) -> Plan:
     """Check every argument (names, output folder, policies: loaded once here) before any job runs."""
+    if args.out is not None and not args.out.strip():
+        raise InputError("--out must name a folder, got an empty name (leave --out out for results/eval-<time>)")
     out = Path(args.out) if args.out else Path("results") / time.strftime("eval-%Y%m%d-%H%M%S")
     if args.figures:
         require_extra(("matplotlib",), "plots", "the figures (--no-figures skips them)")

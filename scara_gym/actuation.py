@@ -78,8 +78,11 @@ def clip(action: object, n: int, effort: np.ndarray, single: bool = False) -> tu
         if isinstance(action, str | bytes) or action is None:
             raise ValueError(f"action must be real numbers of shape {shape}, got {action!r}")
         try:
-            rows = np.asarray(action, dtype=np.float64)
-        except (TypeError, ValueError):
+            raw = np.asarray(action)
+            if raw.dtype.kind == "c":  # (numpy would drop the imaginary part with a warning)
+                raise TypeError("complex")
+            rows = np.asarray(raw, dtype=np.float64)
+        except (TypeError, ValueError, OverflowError):
             raise ValueError(f"action must be real numbers of shape {shape}, got {action!r}") from None
         if rows.shape != shape:
             raise ValueError(f"action must have shape {shape}, got {rows.shape}")

@@ -25,7 +25,7 @@ import mujoco
 import numpy as np
 from gymnasium import spaces
 
-from scara_gym import actuation, disturbances, episode, mjcf
+from scara_gym import actuation, disturbances, episode, mjcf, validation
 from scara_gym import drive as drives
 from scara_gym.actuation import clip_rows
 from scara_gym.compiled import jit
@@ -249,7 +249,7 @@ class ScaraTrackEnv(gym.Env):
         self._n_steps = self._k = 0  # a reset that fails leaves the env needing a reset
         self.task = None
         options = episode.check_options(options, self.settings)
-        super().reset(seed=seed)
+        super().reset(seed=validation.seed(seed))
         ep = episode.draw(self.settings, self.np_random, options, self._references)
         self.plant.reset(_ARM, [ep])
         if self.inner_controller is not None:

@@ -87,12 +87,23 @@ class Episode:
                     duration=t.duration, start_time=t.start_time)
 
 
+#: The reference tables a cache keeps beside the newest one, at most [bytes]: a long window's table is hundreds of
+#: MB, and every reset of a windowed env draws a new start.
+MAX_CACHE_BYTES = 256 * 2**20
+
+
 class ReferenceCache:
-    """Reference tables by (path, start, steps, period), the last few kept (arms on one path share one table)."""
+    """Reference tables by (path, start, steps, period), the last few kept (arms on one path share one table): at
+    most ``size`` of them and, the newest aside, :data:`MAX_CACHE_BYTES`."""
 
     def __init__(self, size: int = 8) -> None:
         self._tables: OrderedDict[tuple, tuple[Trajectory, np.ndarray]] = OrderedDict()
         self.size = size
+
+    @property
+    def nbytes(self) -> int:
+        """The bytes of the tables kept."""
+        return sum(t.nbytes for _, t in self._tables.values())
 
     def get(self, traj: Trajectory, params: ScaraParams, t0: float, n: int, dt: float) -> np.ndarray:
         key = (traj.key, t0, n, dt)  # the path's content hash: never an address that a new path could reuse
@@ -102,7 +113,7 @@ class ReferenceCache:
             return hit[1]
         table = reference_table(traj, params, t0 + dt * np.arange(n + 1))
         self._tables[key] = (traj, table)
-        while len(self._tables) > self.size:
+        while len(self._tables) > self.size or (len(self._tables) > 1 and self.nbytes > MAX_CACHE_BYTES):
             self._tables.popitem(last=False)
         return table
 
@@ -126,6 +137,9 @@ def check_settings(s: Settings) -> Settings:
 def check_options(options: Mapping[str, Any] | None, settings: Settings | None = None) -> dict[str, Any]:
     """Reset options validated before anything is drawn or changed (an option's path against the ``settings``'
     pick and place points)."""
+    if options is not None and not isinstance(options, Mapping):
+        raise ValueError(f"options must be a dict of reset options ({', '.join(RESET_OPTIONS)}) or None, got "
+                         f"{type(options).__name__}")
     options = dict(options or {})
     unknown = sorted(set(options) - set(RESET_OPTIONS))
     if unknown:

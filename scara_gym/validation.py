@@ -47,6 +47,25 @@ def positive(value: object, name: str, allow_zero: bool = False) -> float:
     return x
 
 
+#: The largest seed: numpy's SeedSequence takes any non-negative int, a seed beyond 2**128 says nothing more.
+MAX_SEED = 2**128
+
+
+def is_seed(value: object) -> bool:
+    """Is ``value`` a seed: a non-negative int (not a bool) at most :data:`MAX_SEED`?"""
+    return isinstance(value, int | np.integer) and not isinstance(value, bool | np.bool_) \
+        and bool(0 <= value <= MAX_SEED)
+
+
+def seed(value: object, name: str = "seed") -> int | None:
+    """``value`` as a seed (None stays None); ValueError naming ``name`` otherwise."""
+    if value is None:
+        return None
+    if not is_seed(value):
+        raise ValueError(f"{name} must be None or a whole number in [0, 2**128], got {value!r}")
+    return int(value)  # type: ignore[call-overload]  # (an int, checked above)
+
+
 def _only_reals(value: object) -> bool:
     """True if ``value`` is a real number or nested lists/tuples/arrays of them (no bool, str, None, complex)."""
     stack = [value]

@@ -42,6 +42,7 @@ from scara_gym.tracking import (
     observe,
 )
 from scara_gym.tracking import info as tracking_info
+from scara_gym.validation import is_seed
 
 _TAU = RECORD_SLICES["tau"]
 
@@ -110,6 +111,8 @@ class ScaraTrackVectorEnv(VectorEnv):
 
     # ---- reset ----
     def reset(self, *, seed: int | list[int] | None = None, options: dict[str, Any] | None = None):
+        if options is not None and not isinstance(options, dict):
+            raise ValueError(f"options must be a dict of reset options or None, got {type(options).__name__}")
         options = dict(options or {})
         mask = options.pop("reset_mask", None)
         ids = np.arange(self.num_envs) if mask is None else np.flatnonzero(_mask(mask, self.num_envs))
@@ -289,20 +292,16 @@ def _threads(value) -> int:
     return int(value)
 
 
-def _seed(value) -> bool:
-    return isinstance(value, int | np.integer) and not isinstance(value, bool) and bool(value >= 0)
-
-
 def _seeds(seed, n: int) -> list[int | None]:
     """Per-arm seeds: None, s (arm i gets s + i) or one non-negative int (or None) per arm; checked up front."""
     if seed is None:
         return [None] * n
-    if _seed(seed):
+    if is_seed(seed):
         return [int(seed) + i for i in range(n)]
     if isinstance(seed, str | bytes) or not hasattr(seed, "__len__"):
         raise ValueError(f"seed must be None, a non-negative int or one per arm ({n}), got {seed!r}")
     seeds = list(seed)
-    if len(seeds) != n or not all(s is None or _seed(s) for s in seeds):
+    if len(seeds) != n or not all(s is None or is_seed(s) for s in seeds):
         raise ValueError(f"seed must be None, a non-negative int or one seed per arm ({n}), got {seed!r}")
     return [None if s is None else int(s) for s in seeds]
 

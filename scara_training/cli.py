@@ -104,6 +104,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     args = ap.parse_args(argv)
     if args.out is None and (args.resume or not args.print_config):
         ap.error("the following arguments are required: --out")
+    if args.out is not None and not args.out.strip():
+        ap.error("--out must name a folder, got an empty name")
     check_seed_options(ap, args)
     return args
 

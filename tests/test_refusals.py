@@ -1,0 +1,76 @@
+"""Bad input refused with a ValueError naming it (issue 28's smaller defects): seeds, reset options, complex and
+huge actions, an empty --out; and a windowed env's reference tables kept within a bound over resets."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import scara_gym  # noqa: F401
+from scara_gym import episode
+
+
+@pytest.fixture(scope="module")
+def env():
+    return gym.make("Scara-Track-v0").unwrapped
+
+
+@pytest.fixture(scope="module")
+def vec():
+    return gym.make_vec("Scara-Track-v0", num_envs=2, vectorization_mode="vector_entry_point")
+
+
+@pytest.mark.parametrize("seed", [-1, "abc", 1.5, True, 2**200, [0]])
+def test_a_bad_seed_is_a_value_error(env, seed):
+    with pytest.raises(ValueError, match="seed must be"):
+        env.reset(seed=seed)
+
+
+@pytest.mark.parametrize("seed", [-1, "abc", 1.5, True, 2**200, [0, -1]])
+def test_a_bad_vector_seed_is_a_value_error(vec, seed):
+    with pytest.raises(ValueError, match="seed must be"):
+        vec.reset(seed=seed)
+
+
+@pytest.mark.parametrize("options", [[1, 2], "payload_mass", 3])
+def test_options_that_are_not_a_mapping(env, vec, options):
+    with pytest.raises(ValueError, match="options must be a dict"):
+        env.reset(seed=0, options=options)
+    with pytest.raises(ValueError, match="options must be a dict"):
+        vec.reset(seed=0, options=options)
+
+
+@pytest.mark.parametrize("action", [np.array([0.1 + 1j, 0, 0, 0]), [0.1 + 1j, 0.0, 0.0, 0.0], [10**400, 0, 0, 0]])
+def test_complex_and_huge_actions_are_refused(env, vec, action):
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="action must be real numbers"):
+        env.step(action)
+    vec.reset(seed=0)
+    with pytest.raises(ValueError, match="action must be real numbers"):
+        vec.step(np.stack([np.asarray(action, dtype=object)] * 2))
+
+
+def test_an_empty_out_is_refused(tmp_path, monkeypatch, capsys):
+    from scara_evals import cli as eval_cli
+    from scara_training import cli as train_cli
+
+    monkeypatch.chdir(tmp_path)
+    assert eval_cli.main(["--out", "", "--controllers", "pd_gravity", "--ik", "none", "--no-figures"]) == 1
+    assert "--out must name a folder" in capsys.readouterr().err
+    assert not (tmp_path / "results").exists()
+    with pytest.raises(SystemExit) as exit_:
+        train_cli.parse_args(["--out", "  "])
+    assert exit_.value.code == 2
+    assert "--out must name a folder" in capsys.readouterr().err
+
+
+def test_a_windowed_env_keeps_its_reference_tables_bounded(monkeypatch):
+    monkeypatch.setattr(episode, "MAX_CACHE_BYTES", 1 << 20)  # 1 MB: each 8 s window's table is ~1.6 MB
+    env = gym.make("Scara-Track-v0", window=8.0).unwrapped
+    sizes = []
+    for seed in range(10):
+        env.reset(seed=seed)
+        sizes.append(env._references.nbytes)
+    newest = env.episode.reference.nbytes
+    assert newest > 1 << 20 and max(sizes) <= newest * 1.01  # only the newest table is kept

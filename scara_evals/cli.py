@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import hashlib
 import json
 import multiprocessing
 import os
@@ -50,14 +51,20 @@ def shipped_policies() -> dict[str, Path]:
     return scara_policies.shipped()
 
 
-def _at_least_one(text: str) -> int:
-    value = int(text)
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
-    return value
+#: The most seeds per scenario and workers a command takes (the benchmark runs 20 seeds; 10 000 runs of a 45 s path
+#: are days of this machine, and a job list beyond would fill its memory before the first run).
+MAX_SEEDS, MAX_WORKERS = 10_000, 256
 
 
-_at_least_one.__name__ = "int"  # argparse: "invalid int value: 'x'"
+def _count(most: int):
+    def parse(text: str) -> int:
+        value = int(text)
+        if not 1 <= value <= most:
+            raise argparse.ArgumentTypeError(f"must be in [1, {most}], got {value}")
+        return value
+
+    parse.__name__ = "int"  # argparse: "invalid int value: 'x'"
+    return parse
 
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
@@ -81,13 +88,13 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument("--drive", default=None, choices=sorted(PRESETS),
                     help="run every scenario on these drives (scara_gym.drive presets; 'ideal': none), replacing a "
                          "scenario's own")
-    ap.add_argument("--seeds", type=_at_least_one, default=None,
-                    help="seeds per multi-seed scenario, >= 1 (default: the scenario's)")
+    ap.add_argument("--seeds", type=_count(MAX_SEEDS), default=None,
+                    help=f"seeds per multi-seed scenario, 1 to {MAX_SEEDS} (default: the scenario's)")
     ap.add_argument("--out", default=None, help="output folder (default: results/eval-<time>); must not exist")
     ap.add_argument("--force", action="store_true",
                     help="replace an existing output folder, if scara-eval created it (it holds the marker file "
                     ".scara-eval-result)")
-    ap.add_argument("--workers", type=_at_least_one, default=min(2, os.cpu_count() or 1),
+    ap.add_argument("--workers", type=_count(MAX_WORKERS), default=min(2, os.cpu_count() or 1),
                     help="parallel worker processes, >= 1")
     ap.add_argument("--no-figures", dest="figures", action="store_false", help="skip the PNG figures")
     ap.add_argument("--video", action="store_true", help="also record an MP4 of each controller on the report path")
@@ -427,9 +434,18 @@ def statistics_figures(folder: Path, summary: dict) -> list[tuple[str, tuple]]:
             for scenario, stats in summary.get("statistics", {}).items()]
 
 
+#: The longest stem a label gives a file name (a file name may hold 255 bytes; prefixes and suffixes come on top).
+MAX_STEM = 80
+
+
 def _file_name(label: str) -> str:
-    """A row label as part of a file name (a policy's label may hold "/" or spaces)."""
-    return re.sub(r"[^\w.-]+", "_", label)
+    """A row label as part of a file name: its word characters, and where that changed or shortened it, a hash of
+    the whole label (a policy's label may hold "/" or spaces, and "p x" and "p_x" must not share a file)."""
+    stem = re.sub(r"[^\w.-]+", "_", label)
+    if stem == label and len(stem.encode()) <= MAX_STEM:
+        return stem
+    digest = hashlib.sha256(label.encode()).hexdigest()[:8]
+    return f"{stem.encode()[:MAX_STEM].decode(errors='ignore')}-{digest}"
 
 
 def make_figures(folder: Path, summary: dict, logs: dict, workers: int = 1) -> None:

@@ -202,16 +202,22 @@ def _mlp(arch: Any, tensors: dict[str, np.ndarray], n_in: int) -> MLP:
                arch["activation"], arch["output"], low, high)
 
 
+#: The largest |action bound| a policy file may give: the env's actions are in [−1, 1]; beyond this a bound is no
+#: action (and ±1e300 is finite in float64 but infinite in the float32 the policy computes in).
+MAX_ACTION_BOUND = 1e6
+
+
 def _bounds(low: Any, high: Any) -> tuple[np.ndarray, np.ndarray]:
-    """The action bounds: four finite numbers each, low < high."""
+    """The action bounds: four finite numbers each, low < high, within ±:data:`MAX_ACTION_BOUND`."""
     try:
         lo, hi = np.array(low, dtype=np.float64), np.array(high, dtype=np.float64)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         lo = hi = np.zeros(0)
-    ok = lo.shape == hi.shape == (4,) and np.isfinite(lo).all() and np.isfinite(hi).all() and (lo < hi).all()
+    ok = lo.shape == hi.shape == (4,) and np.isfinite(lo).all() and np.isfinite(hi).all() and (lo < hi).all() \
+        and (np.abs(lo) <= MAX_ACTION_BOUND).all() and (np.abs(hi) <= MAX_ACTION_BOUND).all()
     if not ok:
-        raise ValueError(f"architecture.action_low/action_high must be four finite numbers each with low < high, got "
-                         f"{low!r}, {high!r}")
+        raise ValueError(f"architecture.action_low/action_high must be four finite numbers each with low < high, "
+                         f"within ±{MAX_ACTION_BOUND:g}, got {low!r}, {high!r}")
     return lo.astype(np.float32), hi.astype(np.float32)
 
 

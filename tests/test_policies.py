@@ -137,6 +137,8 @@ def _broken(folder: Path, change) -> Path:
     (lambda m: m["architecture"].update(layers=[30, 64, 64, 4]), "must run from the 33 features to the 4 actions"),
     (lambda m: m["architecture"].update(activation="gelu"), "architecture.activation must be one of relu, tanh"),
     (lambda m: m["architecture"].update(action_low=[1, 1, 1, 1]), "action_low/action_high must be four finite"),
+    # finite in float64, infinite in the float32 the policy computes in: it would output NaN
+    (lambda m: m["architecture"].update(action_low=[-1e300] * 4, action_high=[1e300] * 4), r"within ±1e\+06"),
     (lambda m: m["env"].update(inner_controller="os.system"), "env.inner_controller must be one of pd_gravity"),
     (lambda m: m["env"].update(control_dt=0.02), r"env.control_dt \(0.02\) must equal features.control_dt"),
     (lambda m: m["env"].update(payload_mass=3.0), "env: unknown keys payload_mass"),

@@ -74,3 +74,22 @@ def test_a_windowed_env_keeps_its_reference_tables_bounded(monkeypatch):
         sizes.append(env._references.nbytes)
     newest = env.episode.reference.nbytes
     assert newest > 1 << 20 and max(sizes) <= newest * 1.01  # only the newest table is kept
+
+
+@pytest.mark.parametrize("option, value", [("--seeds", "100000000"), ("--seeds", "0"), ("--workers", "100000")])
+def test_counts_are_capped_before_any_job_is_built(option, value, capsys):
+    from scara_evals import cli as eval_cli
+
+    with pytest.raises(SystemExit) as exit_:
+        eval_cli.parse_args(["--scenarios", "random", option, value])
+    assert exit_.value.code == 2 and "must be in [1," in capsys.readouterr().err
+
+
+def test_figure_names_are_distinct_and_short():
+    from scara_evals.cli import _file_name
+
+    assert _file_name("robust_eps0.001") == "robust_eps0.001"  # a plain label keeps its name
+    names = {_file_name(label) for label in ("p x", "p_x", "p/x", "p:x")}
+    assert len(names) == 4
+    long_label = "a" * 245 + "/b"
+    assert len(_file_name(long_label).encode()) <= 89 and _file_name(long_label) != _file_name("a" * 245 + "/c")

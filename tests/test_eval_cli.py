@@ -133,7 +133,7 @@ def test_numeric_options_name_their_bound_before_any_work(option, value, tmp_pat
     with pytest.raises(SystemExit) as exc:
         cli.main(["--controllers", "pd_gravity", "--ik", "none", option, value, "--out", str(tmp_path / "x")])
     assert exc.value.code == 2
-    assert f"argument {option}: must be >= 1, got {value}" in capsys.readouterr().err
+    assert f"argument {option}: must be in [1, " in capsys.readouterr().err
     assert list(tmp_path.iterdir()) == []
 
 
@@ -186,7 +186,8 @@ def test_policies_with_the_same_file_name_get_distinct_rows_and_figures(tmp_path
     assert code == 0
     rows = json.loads((out / "metrics.json").read_text())["scenarios"]["report"]
     assert sorted(r["name"] for r in rows) == ["a/ppo", "b/ppo"]  # the same file given twice runs once
-    assert (out / "controller_a_ppo.png").is_file() and (out / "controller_b_ppo.png").is_file()
+    figures = [out / f"controller_{cli._file_name(label)}.png" for label in ("a/ppo", "b/ppo")]
+    assert all(f.is_file() for f in figures) and figures[0] != figures[1]
 
 
 def test_existing_folder_is_a_one_line_error(tmp_path, capsys):

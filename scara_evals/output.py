@@ -25,6 +25,8 @@ from contextlib import contextmanager, suppress
 from pathlib import Path
 from typing import Any
 
+from scara_gym import files
+
 try:
     import fcntl
 except ImportError:  # pragma: no cover - Windows: an O_EXCL lock file instead
@@ -213,7 +215,7 @@ def refusal_to_replace(folder: Path) -> str | None:
     if not folder.is_dir():
         return f"--out {folder} is not a folder"
     try:
-        marker = json.loads((folder / MARKER).read_text())
+        marker = files.load_json(folder / MARKER, str(folder / MARKER))
     except (OSError, ValueError):
         marker = None
     if not isinstance(marker, dict) or marker.get("tool") != "scara-eval":

@@ -53,7 +53,6 @@ import math
 import numbers
 import os
 import sys
-import tomllib
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -61,7 +60,7 @@ from typing import Any
 
 import numpy as np
 
-from scara_gym import dynamics, kinematics
+from scara_gym import dynamics, files, kinematics
 from scara_gym.params import ScaraParams
 from scara_gym.validation import real, reals
 
@@ -510,22 +509,8 @@ def load_path(path: str | Path, params: ScaraParams | None = None, elbow: int = 
 
 
 def _read_toml(path: Path, where: str) -> dict:
-    """The parsed TOML document of ``path`` (UTF-8, at most ``MAX_PATH_FILE_BYTES``)."""
-    try:
-        with path.open("rb") as f:
-            raw = f.read(MAX_PATH_FILE_BYTES + 1)  # bounded: a huge or endless file is not read whole
-    except (OSError, ValueError) as exc:  # ValueError: an embedded NUL in the name
-        raise ValueError(f"{where} cannot be read: {exc}") from None
-    if len(raw) > MAX_PATH_FILE_BYTES:
-        raise ValueError(f"{where} is larger than MAX_PATH_FILE_BYTES = {MAX_PATH_FILE_BYTES} bytes")
-    try:
-        text = raw.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        raise ValueError(f"{where} is not UTF-8 text (TOML must be): {exc}") from None
-    try:
-        return tomllib.loads(text)
-    except (tomllib.TOMLDecodeError, RecursionError) as exc:
-        raise ValueError(f"{where} cannot be read: {exc}") from None
+    """The parsed TOML document of ``path`` (UTF-8, at most ``MAX_PATH_FILE_BYTES``, nesting capped)."""
+    return files.load_toml(path, where, MAX_PATH_FILE_BYTES)
 
 
 def _check_keys(table: dict, known: tuple[str, ...], where: str) -> None:

@@ -8,13 +8,13 @@ from __future__ import annotations
 
 import importlib
 import io
-import json
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 import scara_policies
+from scara_gym import files
 from scara_policies.policy import from_model
 from scara_policies.sidecar import Normalizer, PolicyEnv, is_zoo_run, read_zoo_run, run_env
 
@@ -106,7 +106,7 @@ def load_sb3_run(folder: Path) -> tuple[scara_policies.ResidualPolicy, dict[str,
     if not cfg_path.is_file() or not model_path.is_file():
         raise ValueError(f"{folder} is not a training run folder (needs config.json and model.zip)")
     try:
-        config = json.loads(cfg_path.read_text())
+        config = files.load_json(cfg_path, str(cfg_path))
         model = load_model(model_path, config["algo"])
     except Exception as exc:  # noqa: BLE001 - any unreadable file is reported the same way
         raise ValueError(f"run folder {folder} cannot be loaded: {type(exc).__name__}: {exc}") from None

@@ -19,7 +19,6 @@ to [action_low, action_high]: for ``"tanh"`` (SAC, TD3: the deterministic action
 
 from __future__ import annotations
 
-import json
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -30,6 +29,7 @@ from safetensors.numpy import load_file
 
 import scara_baselines
 import scara_gym
+from scara_gym import files
 from scara_policies.features import CONTROL_DT, Features, RawObservation
 from scara_policies.sidecar import ENV_IDS, POLICY_KEYS, Normalizer, PolicyEnv
 
@@ -143,10 +143,8 @@ def load(folder: str | Path) -> ResidualPolicy:
     for path in (meta_path, weights_path):
         if not path.is_file():
             raise ValueError(f"{folder} is not a policy folder: it has no {path.name}")
-    try:
-        meta = json.loads(meta_path.read_text())
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise ValueError(f"{meta_path} is not readable JSON ({type(exc).__name__}: {exc})") from None
+    meta = files.load_json(meta_path, str(meta_path))
+    files.safetensors_header(weights_path, str(weights_path))  # (its tensors' sizes, before any is read)
     try:
         tensors = load_file(weights_path)
     except (OSError, SafetensorError, ValueError, TypeError) as exc:

@@ -22,6 +22,7 @@ import numpy as np
 
 import scara_baselines
 import scara_gym
+from scara_gym import files
 from scara_gym.env import substeps
 from scara_gym.mjcf import PHYSICS_DT
 from scara_policies.features import Features, RawObservation, check_history, finite_number
@@ -200,19 +201,14 @@ def read_zoo_run(path: str | Path) -> ZooRun:
 def _safe_yaml(path: Path) -> dict[str, Any]:
     """A YAML mapping read with the safe loader plus RL Zoo's OrderedDict and tuple tags (as dict and list)."""
     try:
-        import yaml
+        import yaml  # noqa: F401  (files.strict_yaml_loader imports it: say which extra it needs first)
     except ImportError:  # pragma: no cover - depends on the installed extras
         raise ValueError("reading an RL Zoo run needs PyYAML: pip install 'scara-gym[train]'") from None
 
-    class Loader(yaml.SafeLoader):
-        pass
-
+    Loader = files.strict_yaml_loader()  # a SafeLoader without aliases or duplicate keys
     Loader.add_constructor("tag:yaml.org,2002:python/object/apply:collections.OrderedDict", _ordered_dict)
     Loader.add_constructor("tag:yaml.org,2002:python/tuple", _sequence)
-    try:
-        data = yaml.load(path.read_text(), Loader=Loader)  # noqa: S506 - a SafeLoader with two data-only tags
-    except (OSError, UnicodeDecodeError, yaml.YAMLError, ValueError) as exc:
-        raise ValueError(f"{path} is not readable YAML ({type(exc).__name__}: {exc})") from None
+    data = files.parse_yaml(files.read_text(path, str(path)), str(path), Loader)
     if not isinstance(data, dict):
         raise ValueError(f"{path} is not a YAML mapping")
     return data

@@ -18,7 +18,6 @@ import math
 import os
 import re
 import textwrap
-import tomllib
 import types
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
@@ -26,6 +25,7 @@ from pathlib import Path
 from typing import Any, get_args, get_origin, get_type_hints
 
 import scara_baselines
+from scara_gym import files
 from scara_gym.disturbances import MAX_TORQUE_DELAY
 from scara_gym.env import substeps
 from scara_gym.mjcf import PHYSICS_DT
@@ -170,10 +170,7 @@ class TrainConfig:
         """The config of a run's ``config.json`` (a run of an older scara-train may lack the settings of
         :data:`LEGACY`: it trained with their values there); ValueError if it is not one."""
         path = Path(path)
-        try:
-            data = json.loads(path.read_text())
-        except (OSError, ValueError) as exc:
-            raise ValueError(f"{path} cannot be read ({type(exc).__name__}: {exc})") from None
+        data = files.load_json(path, str(path))
         if not isinstance(data, dict):
             raise ValueError(f"{path} is damaged: not a JSON object")
         missing = [n for n in NAMES if n not in data and n not in LEGACY]
@@ -296,20 +293,13 @@ def text_form(value: Any) -> str:
     return "none" if value is None else str(value).lower() if isinstance(value, bool) else str(value)
 
 
-def _yaml_load(text: str) -> Any:
-    """YAML ``text`` through yaml.safe_load's loader, reading ``1e-4`` as a number as YAML 1.2 does (PyYAML's
-    YAML 1.1 takes a float only with a dot: ``1.0e-4``); ValueError for malformed YAML."""
-    import yaml
-
-    class Loader(yaml.SafeLoader):
-        pass
-
+def _yaml_loader() -> Any:
+    """yaml.safe_load's loader without aliases or duplicate keys (:func:`scara_gym.files.strict_yaml_loader`),
+    reading ``1e-4`` as a number as YAML 1.2 does (PyYAML's YAML 1.1 takes a float only with a dot: ``1.0e-4``)."""
+    Loader = files.strict_yaml_loader()
     Loader.add_implicit_resolver("tag:yaml.org,2002:float",
                                  re.compile(r"^[-+]?[0-9][0-9_]*(\.[0-9_]*)?[eE][-+]?[0-9]+$"), list("-+0123456789"))
-    try:
-        return yaml.load(text, Loader=Loader)  # noqa: S506 - a SafeLoader
-    except yaml.YAMLError as exc:
-        raise ValueError(str(exc)) from None
+    return Loader
 
 
 def read_file(path: str | Path) -> dict[str, Any]:
@@ -317,16 +307,11 @@ def read_file(path: str | Path) -> dict[str, Any]:
     ValueError naming ``--config FILE`` if it cannot be read, is malformed or is not a table."""
     path = Path(path)
     where = f"--config {path}"
-    parsers: dict[str, Callable[[str], Any]] = {".toml": tomllib.loads, ".yaml": _yaml_load, ".yml": _yaml_load}
-    parse = parsers.get(path.suffix.lower())
-    if parse is None:
+    suffix = path.suffix.lower()
+    if suffix not in (".toml", ".yaml", ".yml"):
         raise ValueError(f"{where}: a config file is .toml, .yaml or .yml")
-    try:
-        data = parse(path.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise ValueError(f"{where}: {exc.strerror or exc}") from None
-    except ValueError as exc:  # tomllib.TOMLDecodeError, a YAML error, bytes that are not UTF-8
-        raise ValueError(f"{where}: not valid {'TOML' if parse is tomllib.loads else 'YAML'}: {exc}") from None
+    text = files.read_text(path, where)
+    data = files.parse_toml(text, where) if suffix == ".toml" else files.parse_yaml(text, where, _yaml_loader())
     if data is None:  # an empty YAML file
         data = {}
     if not isinstance(data, dict):

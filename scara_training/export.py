@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 
 from scara_evals.output import atomic_write_bytes, atomic_write_text
+from scara_gym import files
 from scara_policies.loading import ALGORITHMS, load_model, load_zoo_run
 from scara_policies.policy import FORMAT, JSON_FILE, VERSION, WEIGHTS_FILE
 from scara_policies.sidecar import Normalizer, PolicyEnv, is_zoo_run, read_zoo_run, run_env
@@ -117,7 +118,7 @@ def export_folder(folder: str | Path) -> Path:
     missing = [p.name for p in (model_path, config_path) if not p.is_file()]
     if missing:
         raise ValueError(f"{folder} has no {' or '.join(missing)} (python -m scara_training.export needs both)")
-    config = json.loads(config_path.read_text())
+    config = files.load_json(config_path, str(config_path))
     if not isinstance(config, dict) or config.get("algo") not in ALGORITHMS:
         raise ValueError(f"{config_path} names no algo ({', '.join(ALGORITHMS)})")
     return export(load_model(model_path, config["algo"]), config, folder, source=model_path)

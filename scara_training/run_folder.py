@@ -5,10 +5,10 @@ The layout and its guarantees: :mod:`scara_training.train`, ``docs/reliability.m
 from __future__ import annotations
 
 import hashlib
-import json
 import os
 from pathlib import Path
 
+from scara_gym import files
 from scara_policies.policy import JSON_FILE, WEIGHTS_FILE
 from scara_training import config as settings
 from scara_training.config import TrainConfig
@@ -86,7 +86,7 @@ def read_state(out: Path, option: str = "--resume") -> dict:
                "checkpoint; it cannot be resumed)" if (Path(out) / "config.json").is_file() else ""
         raise ValueError(f"{out} is not a resumable run folder: no {STATE}{hint}")
     try:
-        state = json.loads(path.read_text())
+        state = files.load_json(path, str(path))
         ckpt = Path(out) / state["checkpoint"]
         sums = state.setdefault("sha256", {})
         if not isinstance(sums, dict) or not set(sums) <= set(PICKLES) or \

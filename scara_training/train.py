@@ -51,6 +51,7 @@ from scara_evals.output import (
     partial_dir,
     remove_if_empty,
 )
+from scara_gym import files
 from scara_policies.loading import algorithm, load_model
 from scara_policies.policy import JSON_FILE, WEIGHTS_FILE, from_model
 from scara_policies.residual_env import NO_BASE
@@ -273,7 +274,7 @@ class Run:
                              f"{self.state['step']}")
         self.model._last_obs = None  # the envs are new: SB3 resets them instead of stepping on from a saved obs
         self.model.tensorboard_log = str(self.out / "tb")
-        self.history = json.loads((ckpt / "eval.json").read_text())
+        self.history = files.load_json(ckpt / "eval.json", str(ckpt / "eval.json"), 16 * files.MAX_FILE_BYTES)
 
     def record(self, step: int) -> float:
         """Evaluate the model (this may be interrupted: nothing changes then) and add it to the history."""

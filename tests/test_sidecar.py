@@ -48,13 +48,13 @@ def test_a_zoo_run_is_read_as_data_its_final_model_by_default(tmp_path):
 
 
 @pytest.mark.parametrize("args, match", [
-    ("!!python/object/apply:os.system ['echo ran > {marker}']\n", "not readable YAML"),
-    ("!!python/object/new:os.system ['echo ran > {marker}']\n", "not readable YAML"),
-    ("!!python/name:os.system\n", "not readable YAML"),
+    ("!!python/object/apply:os.system ['echo ran > {marker}']\n", "not valid YAML"),
+    ("!!python/object/new:os.system ['echo ran > {marker}']\n", "not valid YAML"),
+    ("!!python/name:os.system\n", "not valid YAML"),
     ("!!python/object/apply:collections.OrderedDict\n- - - env\n    - !!python/object/apply:os.system "
-     "['echo ran > {marker}']\n", "not readable YAML"),
-    ("!!python/object/apply:collections.OrderedDict {{a: 1}}\n", "not readable YAML"),
-    ("!!python/object/apply:collections.OrderedDict\n- [1, 2, 3]\n", "not readable YAML"),
+     "['echo ran > {marker}']\n", "not valid YAML"),
+    ("!!python/object/apply:collections.OrderedDict {{a: 1}}\n", "not valid YAML"),
+    ("!!python/object/apply:collections.OrderedDict\n- [1, 2, 3]\n", "not valid YAML"),
     ("- just a list\n", "not a YAML mapping"),
     ("env: Scara-Residual-v0\nenv_kwargs: [1, 2]\n", "env_kwargs must be a mapping"),
     ("env: Nope-v0\n", "env id must be one of"),

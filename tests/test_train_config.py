@@ -131,7 +131,7 @@ def test_a_bad_config_file_is_refused_with_the_setting_and_its_bound_before_anyt
 
 def test_a_missing_config_file_is_named(tmp_path, capsys):
     assert cli.main(["--out", str(tmp_path / "run"), "--config", str(tmp_path / "none.toml")]) == 1
-    assert f"--config {tmp_path / 'none.toml'}: No such file or directory" in capsys.readouterr().err
+    assert f"--config {tmp_path / 'none.toml'}: cannot be read: No such file or directory" in capsys.readouterr().err
 
 
 def test_the_config_json_of_the_shipped_policy_and_of_older_runs_still_load(tmp_path):

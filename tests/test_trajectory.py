@@ -470,8 +470,9 @@ POINT_A, POINT_B = "[[points]]\nx = 0.5\ny = 0.0\nz = 0.2\n", "[[points]]\nx = 0
     ("points = [1, 2]\n", r"point 1 must be a table"),
     ("[points]\nx = 0.5\n", r"needs a \[\[points\]\] array of tables"),
     ("", r"needs a \[\[points\]\]"),
-    ("a = " + "[" * 5000 + "]" * 5000 + "\n", r"cannot be read"),  # nesting deeper than the parser's recursion
-    ("x = = 1\n", r"cannot be read"),
+    ("a = " + "[" * 5000 + "]" * 5000 + "\n", r"nests deeper than 32 levels"),  # beyond the parser's recursion
+    ("a = " + "[" * 40 + "]" * 40 + "\n", r"nests deeper than 32 levels"),  # within it, beyond the cap
+    ("x = = 1\n", r"not valid TOML"),
 ])
 def test_bad_path_file_contents_are_refused_naming_the_file(tmp_path, text, match):
     f = tmp_path / "bad.toml"
@@ -483,11 +484,11 @@ def test_bad_path_file_contents_are_refused_naming_the_file(tmp_path, text, matc
 def test_binary_and_oversized_path_files_are_refused_naming_the_file(tmp_path):
     f = tmp_path / "binary.toml"
     f.write_bytes(b"segment_time = 2.0\n\xff\xfe\x00\x81 = 1\n")
-    with pytest.raises(ValueError, match=rf"path file {re.escape(repr(str(f)))} is not UTF-8"):
+    with pytest.raises(ValueError, match=rf"path file {re.escape(repr(str(f)))}: not UTF-8"):
         load_path(f)
     f = tmp_path / "big.toml"
     f.write_text(POINT_A + POINT_B + "#" * (1 << 20))  # valid TOML, past the 1 MiB bound
-    with pytest.raises(ValueError, match=r"big.toml' is larger than MAX_PATH_FILE_BYTES = 1048576"):
+    with pytest.raises(ValueError, match=r"big.toml': larger than 1048576 bytes"):
         load_path(f)
     f.write_text(POINT_A + POINT_B + "#" * ((1 << 20) - len(POINT_A + POINT_B) - 1) + "\n")  # exactly 1 MiB: read
     assert load_path(f).marks == ("stop", "stop")
@@ -504,7 +505,7 @@ def test_bad_path_arguments_are_refused(path, match):
 
 
 def test_a_directory_is_not_a_path_file(tmp_path):
-    with pytest.raises(ValueError, match=rf"path file {re.escape(repr(str(tmp_path)))} cannot be read"):
+    with pytest.raises(ValueError, match=rf"path file {re.escape(repr(str(tmp_path)))}: cannot be read"):
         load_path(tmp_path)
 
 

@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from scara_baselines.identification.regressor import COULOMB, N_PARAMETERS, OFFSET
+from scara_gym import files
 from scara_gym.params import DYNAMIC_PARAMETER_NAMES, ScaraParams, dynamic_parameters
 
 MAX_FILE_BYTES = 1 << 20  #: an identified model's file is a few kB
@@ -70,9 +71,7 @@ class IdentifiedModel:
         """Read a model :meth:`save` wrote (JSON only; ValueError naming what is wrong)."""
         path = Path(path)
         try:
-            if path.stat().st_size > MAX_FILE_BYTES:
-                raise ValueError(f"larger than {MAX_FILE_BYTES} bytes")
-            data = json.loads(path.read_text())
+            data = files.load_json(path, str(path), MAX_FILE_BYTES)
             pi = np.array([float(data["pi"][n]) for n in DYNAMIC_PARAMETER_NAMES])
             theta = np.concatenate([pi, np.array(data["coulomb"], float), np.array(data["offset"], float)])
             seconds = float(data.get("robot_seconds", 0.0))

@@ -16,11 +16,11 @@ Read without Ray; :func:`tune_distribution` makes Ray Tune's object of one distr
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from scara_gym import files
 from scara_training.config import NAMES, TrainConfig
 
 DISTRIBUTIONS = ("loguniform", "uniform", "choice")
@@ -59,12 +59,7 @@ def read_space(path: str | Path) -> SearchSpace:
     """The search of a TOML file; ValueError naming ``--space FILE`` and the key for anything wrong."""
     path = Path(path)
     where = f"--space {path}"
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise ValueError(f"{where}: {exc.strerror or exc}") from None
-    except ValueError as exc:
-        raise ValueError(f"{where}: not valid TOML: {exc}") from None
+    data = files.load_toml(path, where)
     unknown = sorted(set(data) - {"train", "search", "tune"})
     if unknown:
         raise ValueError(f"{where}: unknown tables {', '.join(unknown)}; a search has [train], [search] and [tune]")

@@ -37,6 +37,7 @@ from typing import Any, cast
 
 import numpy as np
 
+from scara_gym.bounds import bounded
 from scara_gym.mjcf import PHYSICS_DT, physics_steps
 from scara_gym.params import ScaraParams
 from scara_gym.trajectory import Trajectory
@@ -116,8 +117,8 @@ def _pulse(value: Any) -> ForcePulse | None:
     form = "force_pulse must be None or (t_start [s], duration [s], (fx, fy, fz) [N])"
     if isinstance(value, str | bytes) or not hasattr(value, "__len__") or len(value) != 3:
         raise ValueError(f"{form}, got {value!r}")
-    t_start = positive(value[0], "force_pulse t_start", allow_zero=True)
-    duration = positive(value[1], "force_pulse duration")
+    t_start = bounded(value[0], "force_pulse t_start")
+    duration = bounded(value[1], "force_pulse duration")
     force = reals(value[2], "force_pulse force")
     if force.shape != (3,) or not np.isfinite(force).all():
         raise ValueError(f"{form}: the force must be 3 finite numbers, got {value[2]!r}")

@@ -28,6 +28,7 @@ from gymnasium import spaces
 from scara_gym import actuation, disturbances, episode, mjcf, validation
 from scara_gym import drive as drives
 from scara_gym.actuation import clip_rows
+from scara_gym.bounds import bounded
 from scara_gym.compiled import jit
 from scara_gym.drive import Drive, DriveRange
 from scara_gym.native_step import mj_step
@@ -148,7 +149,7 @@ class ScaraTrackEnv(gym.Env):
     ) -> None:
         self.params = _robot(params, payload_mass)
         self.payload_mass = self.params.payload_mass
-        self.control_dt = positive(control_dt, "control_dt")
+        self.control_dt = bounded(control_dt, "control_dt")
         self.substeps = substeps(self.control_dt)
         self._noise = (_noise_std(position_noise, "position_noise"), _noise_std(velocity_noise, "velocity_noise"))
         self._noisy = self._noise != (0.0, 0.0)  # (a plain bool: read at every step)
@@ -161,11 +162,11 @@ class ScaraTrackEnv(gym.Env):
         _check_delays(self.disturbances, self.drive)
         self.settings = episode.check_settings(episode.Settings(
             params=self.params, trajectory=path,
-            payload_mass=self.payload_mass, payload_range=_range(payload_range, "payload_range", allow_zero=True),
+            payload_mass=self.payload_mass, payload_range=_range(payload_range, "payload_range"),
             friction_range=_range(friction_range, "friction_range"),
-            hold_time=positive(hold_time, "hold_time", allow_zero=True),
-            window=None if window is None else positive(window, "window"), control_dt=self.control_dt,
-            init_noise=positive(init_noise, "init_noise", allow_zero=True),
+            hold_time=bounded(hold_time, "hold_time"),
+            window=None if window is None else bounded(window, "window"), control_dt=self.control_dt,
+            init_noise=bounded(init_noise, "init_noise"),
             payload_known=_flag(payload_known, "payload_known"), disturbances=self.disturbances, drive=self.drive))
         self.tracking = Tracking.make(self.params, reward_weights, position_scale, orientation_scale,
                                       max_position_error, max_orientation_error)
@@ -474,7 +475,7 @@ def _robot(params: ScaraParams | None, payload_mass: float | None) -> ScaraParam
         raise ValueError(f"params must be a ScaraParams, got {type(params).__name__}")
     if payload_mass is None:
         return params if params is not None else ScaraParams()
-    mass = positive(payload_mass, "payload_mass", allow_zero=True)
+    mass = bounded(payload_mass, "payload_mass")
     if params is not None and params.payload_mass != mass:
         raise ValueError(f"payload_mass={mass:g} kg disagrees with params.payload_mass={params.payload_mass:g} kg: "
                          "give the payload in one place")
@@ -524,10 +525,10 @@ class _OneArm:
 def _residual(scale, params: ScaraParams) -> tuple[float | tuple, np.ndarray]:
     """(ρ as given, ρ·τ_max as a (4,) array) for one number or four."""
     if np.ndim(scale) == 0:
-        rho = positive(scale, "residual_scale")
+        rho = bounded(scale, "residual_scale")
         return rho, rho * params.effort
     try:
-        scales = tuple(positive(v, "residual_scale") for v in scale)
+        scales = tuple(bounded(v, "residual_scale") for v in scale)
     except TypeError:
         raise ValueError(f"residual_scale must be one number or four, got {scale!r}") from None
     if len(scales) != 4:
@@ -598,17 +599,16 @@ def _check_delays(d: disturbances.Disturbances, drive: Drive | DriveRange | None
                          f"most {longest} physics steps")
 
 
-def _range(value, name: str, allow_zero: bool = False) -> tuple[float, float] | None:
+def _range(value, name: str) -> tuple[float, float] | None:
     if value is None:
         return None
     if isinstance(value, str | bytes):
         raise ValueError(f"{name} must be None or a pair (low, high), got {value!r}")
     try:
-        lo, hi = (float(v) for v in value)
+        first, second = value
     except (TypeError, ValueError):
         raise ValueError(f"{name} must be None or a pair (low, high), got {value!r}") from None
-    positive(lo, f"{name}[0]", allow_zero=allow_zero)
-    positive(hi, f"{name}[1]", allow_zero=allow_zero)
+    lo, hi = bounded(first, f"{name}[0]", name), bounded(second, f"{name}[1]", name)
     if lo > hi:
         raise ValueError(f"{name} must have low <= high, got {value!r}")
     return lo, hi

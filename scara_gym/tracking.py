@@ -20,6 +20,7 @@ from typing import Any
 
 import numpy as np
 
+from scara_gym.bounds import bounded
 from scara_gym.compiled import jit, ufunc
 from scara_gym.kinematics import pose_of
 from scara_gym.params import ScaraParams
@@ -179,9 +180,9 @@ class Tracking:
             if weights[key] > _MAX_WEIGHT:
                 raise ValueError(f"reward_weights[{key!r}] must be <= {_MAX_WEIGHT:g}, got {value!r}")
         return cls(params, weights["position"], weights["orientation"], weights["effort"],
-                   positive(position_scale, "position_scale"), positive(orientation_scale, "orientation_scale"),
-                   positive(max_position_error, "max_position_error"),
-                   positive(max_orientation_error, "max_orientation_error"))
+                   bounded(position_scale, "position_scale"), bounded(orientation_scale, "orientation_scale"),
+                   bounded(max_position_error, "max_position_error"),
+                   bounded(max_orientation_error, "max_orientation_error"))
 
     @property
     def reward_weights(self) -> dict[str, float]:

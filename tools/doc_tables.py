@@ -598,6 +598,12 @@ def _ilc_tables() -> str:
     return "\n".join(out)
 
 
+def _env_bounds() -> str:
+    from scara_gym.bounds import table
+
+    return table()
+
+
 def _drive_presets() -> str:
     from scara_gym.drive import preset_table
 
@@ -681,6 +687,7 @@ GENERATORS: dict[str, Callable[[], str]] = {
     "env-observation": _env_observation,
     "env-info": _env_info,
     "env-kwargs": _env_kwargs,
+    "env-bounds": _env_bounds,
     "env-reward": _env_reward,
     "metric-docs": _metric_docs,
     "scenarios": _scenarios,

@@ -214,14 +214,38 @@ def refusal_to_replace(folder: Path) -> str | None:
         return f"--out {folder} is the home folder or one of its parents"
     if not folder.is_dir():
         return f"--out {folder} is not a folder"
+    if os.path.ismount(folder):
+        return f"--out {folder} is a mount point"
+    marker_path = folder / MARKER
     try:
-        marker = files.load_json(folder / MARKER, str(folder / MARKER))
+        marker = None if marker_path.is_symlink() or not marker_path.is_file() else \
+            files.load_json(marker_path, str(marker_path))
     except (OSError, ValueError):
         marker = None
     if not isinstance(marker, dict) or marker.get("tool") != "scara-eval":
-        return (f"--out {folder} has no {MARKER} marker: scara-eval did not create it, and --force replaces only "
-                "the result folders scara-eval created")
+        return (f"--out {folder} has no {MARKER} marker (a regular file): scara-eval did not create it, and "
+                "--force replaces only the result folders scara-eval created")
+    if marker.get("folder") != str(Path(os.path.abspath(folder))):
+        return (f"--out {folder}: its {MARKER} marker was written for {marker.get('folder') or 'another folder'} "
+                "(a copied marker): --force replaces only the folder a run wrote")
+    written = marker.get("files")
+    if not isinstance(written, list):
+        return f"--out {folder} was written by an older scara-eval (its marker lists no files): remove it yourself"
+    extra = sorted(set(own_files(folder)) - set(written) - {MARKER})
+    if extra:
+        shown = ", ".join(extra[:5]) + (f" and {len(extra) - 5} more" if len(extra) > 5 else "")
+        return f"--out {folder} holds files scara-eval did not write ({shown}): --force removes only a run's files"
     return None
+
+
+def own_files(folder: Path) -> list[str]:
+    """Every file and link under ``folder``, as paths relative to it (folders themselves aside)."""
+    out = []
+    for root, dirs, names in os.walk(folder, followlinks=False):
+        base = Path(root).relative_to(folder)
+        out += [str(base / n) for n in names]
+        out += [str(base / d) for d in dirs if (Path(root) / d).is_symlink()]
+    return sorted(out)
 
 
 class ResultFolder:
@@ -282,6 +306,7 @@ class ResultFolder:
     def commit(self, marker: dict[str, Any]) -> Path:
         """Mark the partial folder and rename it to the final name; returns that name."""
         assert self.tmp is not None, "commit() after claim()"
+        marker = {**marker, "folder": str(self.out), "files": own_files(self.tmp)}  # what a later --force may remove
         atomic_write_text(self.tmp / MARKER, json.dumps(marker, indent=1, default=str))
         fsync_tree(self.tmp)
         old = None

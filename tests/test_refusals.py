@@ -93,3 +93,85 @@ def test_figure_names_are_distinct_and_short():
     assert len(names) == 4
     long_label = "a" * 245 + "/b"
     assert len(_file_name(long_label).encode()) <= 89 and _file_name(long_label) != _file_name("a" * 245 + "/c")
+
+
+@pytest.fixture(scope="module")
+def result(tmp_path_factory):
+    """A result folder written by scara-eval (the cheapest run: one IK algorithm)."""
+    from scara_evals import cli as eval_cli
+
+    out = tmp_path_factory.mktemp("r") / "res"
+    assert eval_cli.main(["--controllers", "none", "--ik", "clik_inverse", "--no-figures", "--quiet",
+                          "--out", str(out)]) == 0
+    return out
+
+
+def _copy(src, dst):
+    import shutil
+
+    shutil.copytree(src, dst, symlinks=True)
+    return dst
+
+
+def test_force_replaces_a_run_folder_as_it_was_written(result, tmp_path):
+    from scara_evals.output import refusal_to_replace
+
+    assert refusal_to_replace(result) is None
+    assert (result / ".scara-eval-result").is_file()
+
+
+def test_force_refuses_a_folder_holding_a_users_files(result, tmp_path):
+    import shutil
+
+    from scara_evals.output import refusal_to_replace
+
+    (result / "my notes.txt").write_text("keep me")
+    try:
+        assert "holds files scara-eval did not write (my notes.txt)" in refusal_to_replace(result)
+    finally:
+        (result / "my notes.txt").unlink()
+    (result / "sub").mkdir()
+    (result / "sub" / "x").write_text("")
+    try:
+        assert "sub/x" in refusal_to_replace(result)
+    finally:
+        shutil.rmtree(result / "sub")
+
+
+def test_force_refuses_a_copied_or_linked_marker(result, tmp_path):
+    from scara_evals.output import MARKER, refusal_to_replace
+
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "thesis.tex").write_text("years of work")
+    (mine / MARKER).write_bytes((result / MARKER).read_bytes())  # a copied marker
+    assert "written for" in refusal_to_replace(mine)
+    (mine / MARKER).unlink()
+    (mine / MARKER).symlink_to(result / MARKER)  # a link to another result's marker
+    assert "marker (a regular file)" in refusal_to_replace(mine)
+    copy = _copy(result, tmp_path / "copy")  # a whole result copied elsewhere: its marker names the original
+    assert "written for" in refusal_to_replace(copy)
+
+
+def test_force_refuses_before_any_work(result, tmp_path, monkeypatch, capsys):
+    from scara_evals import cli as eval_cli
+
+    (result / "notes.md").write_text("mine")
+    monkeypatch.setattr(eval_cli, "run_jobs", lambda *a, **k: pytest.fail("a job ran"))
+    try:
+        assert eval_cli.main(["--controllers", "none", "--ik", "clik_inverse", "--no-figures", "--quiet",
+                              "--out", str(result), "--force"]) == 1
+        assert "holds files scara-eval did not write (notes.md)" in capsys.readouterr().err
+        assert (result / "notes.md").read_text() == "mine"
+    finally:
+        (result / "notes.md").unlink()
+
+
+def test_force_refuses_a_mount_point(result, monkeypatch):
+    import os
+
+    from scara_evals import output
+
+    real = os.path.ismount
+    monkeypatch.setattr(output.os.path, "ismount", lambda p: os.fspath(p) == os.fspath(result) or real(p))
+    assert "is a mount point" in output.refusal_to_replace(result)

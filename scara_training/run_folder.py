@@ -14,7 +14,8 @@ from scara_training import config as settings
 from scara_training.config import TrainConfig
 
 STATE, CHECKPOINTS, LOCK = "state.json", "checkpoints", ".scara-train.lock"
-STATE_VERSION = 2  #: 2: state.json records the SHA-256 of the checkpoint's pickles (1: none)
+#: 3: state.json records the SHA-256 of every file of the checkpoint (2: of its pickles; 1: none)
+STATE_VERSION = 3
 #: (file of the checkpoint, its published copy in the run folder); policy.*: the best model in the safe format
 PUBLISHED = (("best.zip", "model.zip"), ("eval.json", "eval.json"), ("model.zip", "final.zip"),
              (JSON_FILE, JSON_FILE), (WEIGHTS_FILE, WEIGHTS_FILE))
@@ -89,15 +90,31 @@ def read_state(out: Path, option: str = "--resume") -> dict:
         state = files.load_json(path, str(path))
         ckpt = Path(out) / state["checkpoint"]
         sums = state.setdefault("sha256", {})
-        if not isinstance(sums, dict) or not set(sums) <= set(PICKLES) or \
-                not all(isinstance(v, str) for v in sums.values()):
-            raise ValueError(f"sha256 must map some of {', '.join(PICKLES)} to hex digests, got {sums!r}")
+        if not isinstance(sums, dict) or not all(isinstance(k, str) and "/" not in k and isinstance(v, str)
+                                                 for k, v in sums.items()):
+            raise ValueError(f"sha256 must map the checkpoint's file names to hex digests, got {sums!r}")
         if not isinstance(state["step"], int):
             raise ValueError(f"step must be an integer, got {state['step']!r}")
     except (ValueError, KeyError, TypeError, AttributeError) as exc:
         raise ValueError(f"{path} is damaged ({type(exc).__name__}: {exc})") from None
     _check_files(out, ckpt, state, option)
+    _verify(ckpt, state)
     return state
+
+
+def _verify(ckpt: Path, state: dict) -> None:
+    """ValueError naming the first file of the checkpoint whose SHA-256 is not the one state.json recorded when
+    the run wrote it (a bit flipped, an edited eval.json), and the files a version-3 state does not record. The
+    pickles are checked again as they are read (:func:`verified_bytes`: ``--trust-pickle`` lifts that check)."""
+    sums = state["sha256"]
+    for name, digest in sorted(sums.items()):
+        if name not in PICKLES and sha256_file(ckpt / name) != digest:
+            raise ValueError(f"{ckpt / name} has changed since the run wrote it (its SHA-256 is not the one "
+                             f"{STATE} records): a damaged or edited checkpoint is not resumed")
+    if state.get("version", 1) >= 3:
+        unrecorded = sorted(p.name for p in ckpt.iterdir() if p.name not in sums)
+        if unrecorded:
+            raise ValueError(f"{ckpt} holds files its run did not write ({', '.join(unrecorded)}): not resumed")
 
 
 def _check_files(out: Path, ckpt: Path, state: dict, option: str) -> None:
@@ -117,10 +134,11 @@ def _check_files(out: Path, ckpt: Path, state: dict, option: str) -> None:
 
 
 def check_checkpoint(out: Path, state: dict, trust_pickle: bool = False) -> None:
-    """ValueError unless the checkpoint's model and replay buffer are the files this run wrote (their SHA-256 in
-    state.json), or ``trust_pickle``; a replay buffer is never read from outside the run folder."""
+    """ValueError unless the checkpoint's pickles (model, best model, replay buffer) are the files this run wrote
+    (their SHA-256 in state.json), or ``trust_pickle``; a replay buffer is never read from outside the run
+    folder. Its other files are checked by :func:`read_state`, whatever ``trust_pickle`` says."""
     ckpt = Path(out) / state["checkpoint"]
-    for name in ("model.zip", "replay_buffer.pkl"):
+    for name in PICKLES:  # (best.zip too: it is read later, when a later checkpoint keeps it)
         if (ckpt / name).is_file():
             verified_bytes(ckpt / name, state["sha256"].get(name), trust_pickle, "--resume")
 

@@ -64,7 +64,6 @@ from scara_training.residual import TrainingPaths, make_env, zero_last_layer
 from scara_training.run_folder import (
     CHECKPOINTS,
     LOCK,
-    PICKLES,
     PUBLISHED,
     STATE,
     STATE_VERSION,
@@ -316,7 +315,7 @@ class Run:
                  "complete": step >= self.config.steps, "checkpoint": f"{CHECKPOINTS}/{name}",
                  "evals": len(self.history), "best_step": self.best_step,
                  "best_mean_pos_rms_mm": self.best if math.isfinite(self.best) else None,
-                 "sha256": {n: sha256_file(final / n) for n in PICKLES if (final / n).is_file()},
+                 "sha256": {p.name: sha256_file(p) for p in sorted(final.iterdir()) if p.is_file()},
                  "written": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
         atomic_write_text(self.out / STATE, _json(state))
         self.state = state

@@ -155,9 +155,11 @@ def test_smoke_train_save_resume_evaluate(tmp_path):
     assert_tensorboard_has_the_evaluations(out)  # (SB3's logger would dump it at its next dump, after step 300)
     assert state["best_step"] == 200 and (out / "model.zip").read_bytes() == \
         (out / "checkpoints/step-000000300/best.zip").read_bytes()
-    # the SHA-256 of each pickle the run wrote; the safe files are the best model's (step 200), not the last one's
-    assert state["sha256"] == {n: hashlib.sha256((out / state["checkpoint"] / n).read_bytes()).hexdigest()
-                               for n in ("model.zip", "best.zip", "replay_buffer.pkl")}
+    # the SHA-256 of every file the run wrote; the safe files are the best model's (step 200), not the last one's
+    ckpt = out / state["checkpoint"]
+    assert state["sha256"] == {p.name: hashlib.sha256(p.read_bytes()).hexdigest() for p in ckpt.iterdir()}
+    assert {"model.zip", "best.zip", "replay_buffer.pkl", "eval.json", "policy.json", "policy.safetensors"} <= \
+        set(state["sha256"])
     assert acts_as(scara_policies.load(out), load_model(out / "model.zip", "sac"))
     assert not acts_as(scara_policies.load(out), load_model(out / "final.zip", "sac"))
     # resume continues from the checkpoint up to --steps, the total
@@ -366,8 +368,8 @@ def test_a_run_of_an_older_scara_train_resumes_only_with_trust_pickle(tiny_run, 
     assert "model.zip has no SHA-256 in its run's state.json" in capsys.readouterr().err
     assert _resume(out, "--trust-pickle") == 0
     state = json.loads((out / "state.json").read_text())
-    assert state["version"] == 2 and state["step"] == 160 and set(state["sha256"]) == {
-        "model.zip", "best.zip", "replay_buffer.pkl"}
+    assert state["version"] == 3 and state["step"] == 160 and {"model.zip", "best.zip", "replay_buffer.pkl",
+                                                                "eval.json"} <= set(state["sha256"])
     # the safe files: exported from the older checkpoint's best.zip (step 120), not from the model at 160
     assert acts_as(scara_policies.load(out), load_model(out / "model.zip", "sac"))
     assert not acts_as(scara_policies.load(out), load_model(out / "final.zip", "sac"))
@@ -503,3 +505,27 @@ def test_train_torque_delay_delays_the_training_envs_and_not_the_policy_file():
         assert env.unwrapped.disturbances.delay_steps == steps
         assert "torque_delay" not in run_env(cfg.to_dict()).kwargs
         env.close()
+
+
+def _flip(path):
+    data = bytearray(path.read_bytes())
+    data[len(data) // 2] ^= 0x01
+    path.write_bytes(bytes(data))
+
+
+@pytest.mark.parametrize("name", ["policy.safetensors", "policy.json", "eval.json", "model.zip", "best.zip",
+                                  "replay_buffer.pkl"])
+def test_a_bit_flipped_in_any_checkpoint_file_is_refused_on_resume(name, tiny_run, tmp_path, capsys):
+    out = _damaged(tiny_run, tmp_path, lambda o, c: _flip(c / name))
+    assert _resume(out) == 1
+    err = capsys.readouterr().err
+    assert name in err and ("has changed since the run wrote it" in err or "is not the file this run wrote" in err)
+    # a pickle with --trust-pickle is the user's word; every other file is checked still
+    if name not in ("model.zip", "best.zip", "replay_buffer.pkl"):
+        assert _resume(out, "--trust-pickle") == 1
+
+
+def test_a_file_added_to_a_checkpoint_is_refused(tiny_run, tmp_path, capsys):
+    out = _damaged(tiny_run, tmp_path, lambda o, c: (c / "extra.pkl").write_bytes(b"x"))
+    assert _resume(out) == 1
+    assert "holds files its run did not write (extra.pkl)" in capsys.readouterr().err

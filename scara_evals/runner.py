@@ -216,8 +216,13 @@ def unit_size(unit: list[Job]) -> float:
 def worker_pool(workers: int) -> ProcessPoolExecutor:
     """``workers`` processes (forkserver on POSIX: no forked copy of the caller's threads) for run units and the
     figures drawn beside them."""
+    from scara_evals import lifeline
+
     ctx = multiprocessing.get_context("forkserver" if os.name == "posix" else "spawn")
-    return ProcessPoolExecutor(max_workers=workers, mp_context=ctx)
+    if os.name == "posix":
+        ctx.set_forkserver_preload(["scara_evals.lifeline_preload"])  # the forkserver dies with the command ...
+    return ProcessPoolExecutor(max_workers=workers, mp_context=ctx,
+                               initializer=lifeline.die_with_parent)  # ... and each worker with the forkserver
 
 
 def run_jobs(jobs: list[Job], workers: int = 1, progress: Callable[[int], None] | None = None,

@@ -1,0 +1,81 @@
+"""Workers die with the command (scara_evals.lifeline, issue 28): the kernel's parent-death signal, then the whole
+evaluation pool after a SIGKILL of scara-eval."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+from scara_evals import lifeline
+
+pytestmark = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="prctl is Linux's")
+
+GRANDCHILD = """
+import os, subprocess, sys, time
+if sys.argv[1] == "child":
+    p = subprocess.Popen([sys.executable, "-c", __import__("sys").argv[2], "grandchild", sys.argv[2], sys.argv[3]])
+    print(p.pid, flush=True)
+    time.sleep(60)
+else:
+    sys.path.insert(0, sys.argv[3])
+    from scara_evals.lifeline import die_with_parent
+    assert die_with_parent()
+    time.sleep(60)
+"""
+
+
+def _alive(pid: int) -> bool:
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().split()[2] != "Z"
+    except FileNotFoundError:
+        return False
+
+
+def test_a_process_tied_to_its_parent_dies_when_the_parent_is_killed():
+    root = os.path.dirname(os.path.dirname(os.path.abspath(lifeline.__file__)))
+    child = subprocess.Popen([sys.executable, "-c", GRANDCHILD, "child", GRANDCHILD, root], stdout=subprocess.PIPE,
+                             text=True)
+    grandchild = int(child.stdout.readline())
+    time.sleep(1.0)  # (it has called die_with_parent)
+    assert _alive(grandchild)
+    child.send_signal(signal.SIGKILL)
+    child.wait()
+    for _ in range(50):
+        if not _alive(grandchild):
+            break
+        time.sleep(0.1)
+    assert not _alive(grandchild)
+
+
+def _descendants(pid: int) -> list[int]:
+    out = subprocess.run(["pgrep", "-P", str(pid)], capture_output=True, text=True).stdout.split()
+    return [d for c in map(int, out) for d in [c, *_descendants(c)]]
+
+
+@pytest.mark.slow
+def test_no_worker_outlives_a_sigkilled_scara_eval(tmp_path):
+    cmd = [os.path.join(os.path.dirname(sys.executable), "scara-eval"), "--scenarios", "random", "--seeds", "5",
+           "--controllers", "pd_gravity,inverse_dynamics,robust", "--ik", "none", "--no-figures", "--quiet",
+           "--workers", "2", "--out", str(tmp_path / "r")]
+    main = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+    for _ in range(120):  # the forkserver, the resource tracker and two workers
+        if len(_descendants(main.pid)) >= 3:
+            break
+        time.sleep(0.25)
+    time.sleep(2.0)
+    pool = _descendants(main.pid)
+    assert len(pool) >= 3, pool
+    main.send_signal(signal.SIGKILL)
+    main.wait()
+    for _ in range(50):
+        if not any(_alive(p) for p in pool):
+            break
+        time.sleep(0.1)
+    assert not [p for p in pool if _alive(p)]
+    main.stdout.read()  # the pipe ends: no process holds it open

@@ -79,3 +79,23 @@ def test_no_worker_outlives_a_sigkilled_scara_eval(tmp_path):
         time.sleep(0.1)
     assert not [p for p in pool if _alive(p)]
     main.stdout.read()  # the pipe ends: no process holds it open
+
+
+def test_a_stop_signal_while_a_command_imports_ends_it_with_a_word(tmp_path):
+    """A SIGTERM during the command's imports (here: a module that sends it as it is imported) is 143 and one
+    line, not a silent −15 (scara_evals.entry)."""
+    (tmp_path / "slow_start.py").write_text("import os, signal\nos.kill(os.getpid(), signal.SIGTERM)\n"
+                                            "import time\ntime.sleep(5)\ndef main():\n    return 0\n")
+    code = f"import sys; sys.path.insert(0, {str(tmp_path)!r}); from scara_evals.entry import run; " \
+           "sys.exit(run('slow_start', 'scara-x'))"
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert done.returncode == 128 + signal.SIGTERM
+    assert done.stderr == "scara-x: stopped by SIGTERM while starting; nothing was written\n"
+
+
+def test_the_commands_start_through_the_entry():
+    import tomllib
+    from pathlib import Path
+
+    scripts = tomllib.loads((Path(__file__).parents[1] / "pyproject.toml").read_text())["project"]["scripts"]
+    assert all(v.split(":")[0] in ("scara_evals.entry", "scara_training.entry") for v in scripts.values()), scripts

@@ -41,9 +41,10 @@ def test_the_wheel_is_pure_python_and_builds_without_a_c_compiler(tmp_path):
 
 def test_no_raw_addresses_or_ctypes_in_the_project():
     """MuJoCo's addresses are taken in one module (scara_gym/native_step.py: mj_step's, handed to the kernels);
-    nothing else reaches around the bindings."""
+    nothing else reaches around the bindings. The one other use of ctypes is libc's prctl, which has no Python
+    binding (scara_evals/lifeline.py: the pool's processes die with the command)."""
     hits = []
-    allowed = {ROOT / "scara_gym" / "native_step.py"}
+    allowed = {ROOT / "scara_gym" / "native_step.py", ROOT / "scara_evals" / "lifeline.py"}
     for path in ROOT.rglob("*.py"):
         if ".venv" in path.parts or path.name == Path(__file__).name or path in allowed:
             continue

@@ -647,6 +647,8 @@ def execute(plan: Plan, args: argparse.Namespace, stop: StopSignals) -> tuple[di
     after the last run and the videos never)."""
     t0 = time.perf_counter()
     plan.folder.claim()
+    for line in plan.folder.recovered:
+        print(f"scara-eval: note: {line}", file=sys.stderr)
     for p in plan.folder.stale:
         print(f"scara-eval: note: {p} was left by a run that was killed (SIGKILL, power loss); no run uses it, "
               "remove it", file=sys.stderr)

@@ -238,6 +238,19 @@ def refusal_to_replace(folder: Path) -> str | None:
     return None
 
 
+def _marked_for(folder: Path, out: Path) -> bool:
+    """Does ``folder`` hold a scara-eval marker (a regular file) written for the result folder ``out``?"""
+    marker_path = folder / MARKER
+    if marker_path.is_symlink() or not marker_path.is_file():
+        return False
+    try:
+        marker = files.load_json(marker_path, str(marker_path))
+    except ValueError:
+        return False
+    return isinstance(marker, dict) and marker.get("tool") == "scara-eval" and \
+        marker.get("folder") == str(Path(os.path.abspath(out)))
+
+
 def own_files(folder: Path) -> list[str]:
     """Every file and link under ``folder``, as paths relative to it (folders themselves aside)."""
     out = []
@@ -261,6 +274,7 @@ class ResultFolder:
         self.lock: FileLock | None = None
         self.created: list[Path] = []
         self.stale: list[Path] = []  #: partial folders of this name left by runs that were killed
+        self.recovered: list[str] = []  #: what claim() put right of a replace that was killed
         self.keep_tmp = False
 
     def check(self) -> None:
@@ -295,6 +309,7 @@ class ResultFolder:
         else:
             raise InputError(f"no free name {base}-N for the results")
         try:
+            self.recovered = self._recover()
             self.check()
             # under the lock no live run writes this name: these were left by a killed one
             self.stale = sorted(self.out.parent.glob(f".{glob.escape(self.out.name)}.partial-*"))
@@ -302,6 +317,23 @@ class ResultFolder:
         except BaseException:
             self.discard()
             raise
+
+    def _recover(self) -> list[str]:
+        """Under the lock: what a run killed inside :meth:`commit`'s replace left. The previous result parked as
+        ``.NAME.replaced-PID`` goes back to NAME if NAME is missing (killed between the two renames), or is removed
+        if NAME is there (killed before the removal) — each only if its marker says scara-eval wrote it for NAME.
+        Returns what was done, one line each."""
+        done = []
+        for parked in sorted(self.out.parent.glob(f".{glob.escape(self.out.name)}.replaced-*")):
+            if not (parked.is_dir() and not parked.is_symlink() and _marked_for(parked, self.out)):
+                continue
+            if not os.path.lexists(self.out):
+                os.rename(parked, self.out)
+                done.append(f"restored the previous result {self.out} from {parked.name} (a replace was killed)")
+            else:
+                shutil.rmtree(parked)
+                done.append(f"removed {parked}, the previous result a killed replace had left")
+        return done
 
     def commit(self, marker: dict[str, Any]) -> Path:
         """Mark the partial folder and rename it to the final name; returns that name."""

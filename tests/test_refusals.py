@@ -175,3 +175,38 @@ def test_force_refuses_a_mount_point(result, monkeypatch):
     real = os.path.ismount
     monkeypatch.setattr(output.os.path, "ismount", lambda p: os.fspath(p) == os.fspath(result) or real(p))
     assert "is a mount point" in output.refusal_to_replace(result)
+
+
+def _ik_run(out, *more):
+    from scara_evals import cli as eval_cli
+
+    return eval_cli.main(["--controllers", "none", "--ik", "clik_inverse", "--no-figures", "--quiet", "--out",
+                          str(out), *more])
+
+
+def test_a_replace_killed_between_its_renames_restores_the_previous_result(tmp_path, capsys):
+    out = tmp_path / "res"
+    assert _ik_run(out) == 0
+    before = (out / "metrics.json").read_bytes()
+    parked = tmp_path / ".res.replaced-99999"
+    out.rename(parked)  # what commit() does first; the kill came before the new result took the name
+    assert _ik_run(out) == 1  # without --force: the previous result is back, and not overwritten
+    assert (out / "metrics.json").read_bytes() == before and not parked.exists()
+    assert _ik_run(out, "--force") == 0
+    assert not list(tmp_path.glob(".res.replaced-*"))
+
+
+def test_a_replace_killed_before_removing_the_old_result_is_cleaned_up(tmp_path, capsys):
+    import shutil
+
+    out = tmp_path / "res"
+    assert _ik_run(out) == 0
+    parked = tmp_path / ".res.replaced-99999"
+    shutil.copytree(out, parked)  # the old result, renamed aside; the kill came before its removal
+    foreign = tmp_path / ".res.replaced-11111"
+    foreign.mkdir()
+    (foreign / "mine.txt").write_text("not scara-eval's")  # no marker for res: not touched
+    assert _ik_run(out, "--force") == 0
+    err = capsys.readouterr().err
+    assert not parked.exists() and f"removed {parked}" in err
+    assert (foreign / "mine.txt").read_text() == "not scara-eval's"

@@ -70,7 +70,7 @@ train-residual-id: $(STAMP)
 	   runs/residual-id-fine/summary.json scara_policies/residual-id/
 	cp runs/residual-id/eval.json scara_policies/residual-id/eval_base.json
 	cp runs/residual-id/summary.json scara_policies/residual-id/summary_base.json
-	$(PY) -m scara_training.export scara_policies/residual-id
+	$(PY) -m scara_training.export scara_policies/residual-id --trust-pickle
 	$(PY) -m scara_training.verify scara_policies/residual-id
 
 $(STAMP): pyproject.toml Makefile

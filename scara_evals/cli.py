@@ -202,7 +202,7 @@ def _check_pickle(p: Path, trust_pickle: bool) -> None:
         what = "its model.zip" if p.is_dir() else "it"
         raise InputError(f"--policy {p}: {what} is a pickle (a stable-baselines3 zip), which can run any code "
                          "when it is loaded; pass --trust-pickle to load it anyway (only a file you trust), or give a "
-                         "policy folder with policy.json (python -m scara_training.export)")
+                         "policy folder with policy.json (python -m scara_training.export FOLDER --trust-pickle)")
     print(f"scara-eval: warning: --trust-pickle: loading {p}, a pickle that can run any code; do this only for "
           "files you trust", file=sys.stderr)
 

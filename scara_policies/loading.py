@@ -21,7 +21,7 @@ from scara_policies.sidecar import Normalizer, PolicyEnv, is_zoo_run, read_zoo_r
 #: The refusal of a pickle without --trust-pickle (one line; ``{what}`` names the file).
 PICKLE_REFUSED = ("{what} is a pickle (a stable-baselines3 zip), which can run any code when it is loaded; pass "
                   "--trust-pickle to load it anyway (only a file you trust), or give a policy folder with "
-                  "policy.json (python -m scara_training.export)")
+                  "policy.json (python -m scara_training.export FOLDER --trust-pickle)")
 
 
 #: The stable-baselines3 algorithms a policy is trained with: name → class name in ``stable_baselines3``.

@@ -4,8 +4,8 @@
 Run: ``python -m scara_training.export FOLDER`` reads ``FOLDER/model.zip`` and ``FOLDER/config.json`` (a run folder or
 ``scara_policies/residual-id``), or an RL Zoo run folder (its model, ``<env>/args.yml``, ``config.yml`` and
 ``vecnormalize.pkl``: the env and the observation normalisation go into ``policy.json``), and writes the two files
-beside them. It loads the zip — a pickle that can run code: run it on models you trust (your own runs, the shipped
-one).
+beside them. It loads the zip — a pickle that can run code — only with ``--trust-pickle`` (``trust_pickle=True``):
+give it on models you trust (your own runs, the shipped one).
 """
 
 from __future__ import annotations
@@ -109,9 +109,14 @@ def export(model, config: dict[str, Any], folder: str | Path, name: str | None =
     return folder
 
 
-def export_folder(folder: str | Path) -> Path:
-    """Export ``folder/model.zip`` trained with ``folder/config.json`` beside them (loads the zip: a pickle)."""
+def export_folder(folder: str | Path, trust_pickle: bool = False) -> Path:
+    """Export ``folder/model.zip`` trained with ``folder/config.json`` beside them (loads the zip: a pickle, so only
+    with ``trust_pickle``; ValueError otherwise, before anything is read)."""
     folder = Path(folder)
+    if not trust_pickle:
+        kind = "an RL Zoo run's SB3 zip" if is_zoo_run(folder) else "an SB3 zip"
+        raise ValueError(f"{folder}'s model is a pickle ({kind}), which can run any code when loaded: pass "
+                         "--trust-pickle to export it (only a model you trust: your own run, the shipped one)")
     if is_zoo_run(folder):
         return export_zoo_run(folder)
     model_path, config_path = folder / "model.zip", folder / "config.json"
@@ -133,12 +138,14 @@ def export_zoo_run(folder: Path) -> Path:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m scara_training.export FOLDER``: exit code 0, or 1 with a one-line message."""
+    """``python -m scara_training.export FOLDER --trust-pickle``: exit code 0, or 1 with a one-line message."""
     ap = argparse.ArgumentParser(prog="python -m scara_training.export", description=__doc__.splitlines()[0])
     ap.add_argument("folder", help="a folder with model.zip and config.json (a run folder, scara_policies/residual-id)")
+    ap.add_argument("--trust-pickle", action="store_true",
+                    help="load the folder's model.zip, a pickle that can run any code (only a model you trust)")
     args = ap.parse_args(argv)
     try:
-        export_folder(args.folder)
+        export_folder(args.folder, trust_pickle=args.trust_pickle)
     except (ValueError, OSError) as exc:
         print(f"python -m scara_training.export: {exc}", file=sys.stderr)
         return 1

@@ -83,7 +83,8 @@ def test_the_shipped_residual_id_is_its_model_zip():
     folder = scara_policies.SHIPPED["residual-id"]
     meta = json.loads((folder / "policy.json").read_text())
     assert meta["trained"]["source"]["sha256"] == hashlib.sha256((folder / "model.zip").read_bytes()).hexdigest(), \
-        "policy.* are not the export of model.zip: run `python -m scara_training.export scara_policies/residual-id`"
+        "policy.* are not the export of model.zip: run " \
+        "`python -m scara_training.export scara_policies/residual-id --trust-pickle`"
     model = load_model(folder / "model.zip", "sac")
     policy = scara_policies.load(folder)
     worst, actions = against_sb3(model, policy)

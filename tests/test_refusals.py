@@ -210,3 +210,20 @@ def test_a_replace_killed_before_removing_the_old_result_is_cleaned_up(tmp_path,
     err = capsys.readouterr().err
     assert not parked.exists() and f"removed {parked}" in err
     assert (foreign / "mine.txt").read_text() == "not scara-eval's"
+
+
+def test_the_export_tool_unpickles_nothing_without_the_flag(tmp_path, malicious, capsys):
+    import json
+    import shutil
+
+    import scara_policies
+    from scara_training import export
+
+    folder = shutil.copytree(scara_policies.SHIPPED["residual-id"], tmp_path / "crafted")
+    malicious.sb3_zip(folder / "model.zip", tmp_path / "evil.zip")
+    shutil.move(tmp_path / "evil.zip", folder / "model.zip")
+    before = json.loads((folder / "policy.json").read_text())
+    assert export.main([str(folder)]) == 1
+    err = capsys.readouterr().err
+    assert "is a pickle" in err and "--trust-pickle" in err
+    assert not malicious.marker.exists() and json.loads((folder / "policy.json").read_text()) == before

@@ -81,7 +81,7 @@ def test_the_zoo_trains_on_the_residual_id_and_scara_eval_evaluates_what_it_save
 @pytest.mark.slow  # RL Zoo
 def test_the_safe_export_of_a_zoo_run_carries_env_and_normalisation(zoo_run, tmp_path):
     folder = shutil.copytree(zoo_run, tmp_path / "exported")
-    res = subprocess.run([sys.executable, "-m", "scara_training.export", str(folder)], env=_env(),
+    res = subprocess.run([sys.executable, "-m", "scara_training.export", str(folder), "--trust-pickle"], env=_env(),
                          capture_output=True, text=True, timeout=300)
     assert res.returncode == 0, res.stderr
     meta = json.loads((folder / "policy.json").read_text())

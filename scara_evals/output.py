@@ -181,8 +181,12 @@ class FileLock:
 
     def _note_owner(self) -> bool:
         assert self.fd is not None, "called once the lock file is open"
-        os.ftruncate(self.fd, 0)
-        os.write(self.fd, f"{os.getpid()}\n".encode())
+        try:
+            os.ftruncate(self.fd, 0)
+            os.write(self.fd, f"{os.getpid()}\n".encode())
+        except OSError:  # a full disk: the lock file goes with the failed claim, not left behind
+            self.release()
+            raise
         return True
 
     def holder(self) -> str:

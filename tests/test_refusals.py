@@ -227,3 +227,36 @@ def test_the_export_tool_unpickles_nothing_without_the_flag(tmp_path, malicious,
     err = capsys.readouterr().err
     assert "is a pickle" in err and "--trust-pickle" in err
     assert not malicious.marker.exists() and json.loads((folder / "policy.json").read_text()) == before
+
+
+def test_a_full_disk_at_claim_leaves_no_lock_file(tmp_path, monkeypatch):
+    import errno
+    import os
+
+    from scara_evals import output
+
+    real_write = os.write
+
+    def full(fd, data):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    lock = output.FileLock(tmp_path / ".x.lock")
+    monkeypatch.setattr(output.os, "write", full)
+    with pytest.raises(OSError, match="No space left"):
+        lock.acquire()
+    monkeypatch.setattr(output.os, "write", real_write)
+    assert not (tmp_path / ".x.lock").exists() and lock.fd is None
+
+
+def test_an_env_pickled_mid_episode_with_pick_place_and_a_pulse_steps_on_as_the_original():
+    import pickle
+
+    env = gym.make("Scara-Track-v0", pick_place=(3, 13), force_pulse=(0.05, 0.1, (40.0, 0.0, -40.0)),
+                   control_dt=0.01).unwrapped
+    env.reset(seed=0)
+    for _ in range(4):
+        env.step(np.zeros(4, np.float32))
+    twin = pickle.loads(pickle.dumps(env))
+    for _ in range(20):  # through the pulse
+        a, b = env.step(np.full(4, 0.01, np.float32)), twin.step(np.full(4, 0.01, np.float32))
+        assert np.array_equal(a[0], b[0]) and a[1] == b[1]

@@ -260,3 +260,16 @@ def test_an_env_pickled_mid_episode_with_pick_place_and_a_pulse_steps_on_as_the_
     for _ in range(20):  # through the pulse
         a, b = env.step(np.full(4, 0.01, np.float32)), twin.step(np.full(4, 0.01, np.float32))
         assert np.array_equal(a[0], b[0]) and a[1] == b[1]
+
+
+@pytest.mark.parametrize("text, match", [
+    ("[search]\nhistory = { uniform = [0, 4] }\n", r"a value it draws: 1\.48"),
+    ("[search]\nlearning_rate = { loguniform = [1e-4, 1e-3] }\n[tune]\ncpus_per_trial = inf\n", "cpus_per_trial"),
+    ("[search]\nlearning_rate = { loguniform = [1e-4, 1e-3] }\n[tune]\nsamples = 100000000\n", "samples"),
+])
+def test_a_search_space_is_checked_for_what_it_draws(tmp_path, text, match):
+    from scara_training.tune.space import read_space
+
+    (tmp_path / "s.toml").write_text(text)
+    with pytest.raises(ValueError, match=match):
+        read_space(tmp_path / "s.toml")

@@ -99,8 +99,13 @@ def _distribution(name: str, spec: Any, train: dict[str, Any], where: str) -> tu
                              f", got {values!r}")
         if not all(math.isfinite(v) for v in values):
             raise ValueError(f"{at}: the bounds must be finite, got {values!r}")
-    for v in values:
-        TrainConfig.from_dict({**train, name: v}, source=at)
+    # every value it can draw must be a valid setting: the ends, and values inside (a range draws floats: an
+    # integer setting refuses them here, before Ray starts, not in every trial)
+    inside = [] if kind == "choice" else [
+        values[0] + f * (values[1] - values[0]) if kind == "uniform" else
+        values[0] * (values[1] / values[0]) ** f for f in (0.37, 0.5, 0.91)]
+    for v in [*values, *inside]:
+        TrainConfig.from_dict({**train, name: v}, source=f"{at} (a value it draws: {v!r})")
     return kind, values
 
 
@@ -109,15 +114,16 @@ def _tune_settings(tune: dict[str, Any], where: str) -> dict[str, Any]:
     if unknown:
         raise ValueError(f"{where} [tune]: unknown keys {', '.join(unknown)}; known: {', '.join(TUNE_DEFAULTS)}")
     out = {**TUNE_DEFAULTS, **tune}
-    checks = {"samples": lambda v: v >= 1, "seed": lambda v: v >= 0, "cpus_per_trial": lambda v: v > 0,
-              "max_failures": lambda v: v >= 0, "grace_period": lambda v: v is None or v >= 1,
-              "reduction_factor": lambda v: v >= 2}
+    checks = {"samples": lambda v: 1 <= v <= 10_000, "seed": lambda v: 0 <= v <= 2**63,
+              "cpus_per_trial": lambda v: 0 < v <= 1024, "max_failures": lambda v: 0 <= v <= 100,
+              "grace_period": lambda v: v is None or 1 <= v <= 10**9, "reduction_factor": lambda v: 2 <= v <= 100}
     for key, ok in checks.items():
         value = out[key]
         number = value is None or (isinstance(value, int | float) and not isinstance(value, bool))
         whole = key == "cpus_per_trial" or value is None or isinstance(value, int)
-        if not (number and whole and ok(value)):
-            raise ValueError(f"{where} [tune] {key}: bad value {value!r}")
+        if not (number and whole and (value is None or math.isfinite(value)) and ok(value)):
+            raise ValueError(f"{where} [tune] {key}: bad value {value!r} (samples 1-10000, cpus_per_trial in (0, "
+                             "1024], max_failures 0-100, grace_period 1-1e9 steps, reduction_factor 2-100)")
     return out
 
 

@@ -19,7 +19,9 @@ junk = st.one_of(st.none(), st.booleans(), st.text(max_size=4), st.binary(max_si
                  st.floats(allow_nan=True, allow_infinity=True), st.integers(-10**30, 10**30),
                  st.lists(st.floats(allow_nan=True), max_size=5), st.dictionaries(st.text(max_size=3), st.floats(),
                                                                                   max_size=2))
-numbers = st.one_of(st.floats(-1e3, 1e3), st.floats(allow_nan=True, allow_infinity=True), junk)
+#: the reliability round's extremes: huge, tiny, beyond a float, past int64
+extremes = st.sampled_from([1e308, -1e308, 10**400, 2**70, -(2**70), 1e-300, 5e-324])
+numbers = st.one_of(st.floats(-1e3, 1e3), st.floats(allow_nan=True, allow_infinity=True), extremes, junk)
 
 
 def _usable(env: ScaraTrackEnv) -> None:
@@ -66,7 +68,8 @@ def test_any_kwargs_build_a_usable_env_or_raise_a_value_error(kwargs):
     kwargs = {**FAST, **kwargs}
     try:
         env = ScaraTrackEnv(**kwargs)
-    except ValueError:
+    except ValueError as exc:  # before anything runs, naming the argument it refuses
+        assert any(k in str(exc) for k in kwargs), exc
         return
     try:
         _usable(env)

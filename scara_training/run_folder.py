@@ -5,7 +5,10 @@ The layout and its guarantees: :mod:`scara_training.train`, ``docs/reliability.m
 from __future__ import annotations
 
 import hashlib
+import hmac
+import json
 import os
+import secrets
 from pathlib import Path
 
 from scara_gym import files
@@ -21,6 +24,49 @@ PUBLISHED = (("best.zip", "model.zip"), ("eval.json", "eval.json"), ("model.zip"
              (JSON_FILE, JSON_FILE), (WEIGHTS_FILE, WEIGHTS_FILE))
 #: the checkpoint's files that are pickles: loaded only when state.json holds their SHA-256 (or with --trust-pickle)
 PICKLES = ("model.zip", "best.zip", "replay_buffer.pkl")
+
+
+#: The file of this user's key that signs the checksums a run records (created at the first run, mode 0600); the
+#: environment variable names another file (tests use one of their own).
+KEY_ENV = "SCARA_GYM_RUN_KEY"
+DEFAULT_KEY = Path("~/.config/scara-gym/run-key")
+
+
+def _key() -> bytes:
+    """This user's signing key (32 random bytes), made on first use."""
+    path = Path(os.environ.get(KEY_ENV) or DEFAULT_KEY).expanduser()
+    try:
+        return bytes.fromhex(path.read_text().strip())
+    except (OSError, ValueError):
+        pass
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
+    with os.fdopen(fd, "w") as f:
+        f.write(secrets.token_hex(32))
+    try:
+        os.link(tmp, path)  # (another process may have made it meanwhile: its key wins)
+    except FileExistsError:
+        pass
+    finally:
+        tmp.unlink()
+    return bytes.fromhex(path.read_text().strip())
+
+
+def sign(sums: dict[str, str]) -> str:
+    """The HMAC-SHA-256, under this user's key, of a run's checksums: proof that this user's scara-train recorded
+    them (a checksum alone says the files are the ones a folder names, not who made the folder)."""
+    return hmac.new(_key(), json.dumps(sums, sort_keys=True).encode(), hashlib.sha256).hexdigest()
+
+
+def trusted_sums(state: dict) -> dict[str, str]:
+    """The checksums of a state.json if this user's scara-train signed them, else none (its pickles then load only
+    with --trust-pickle)."""
+    sums = state.get("sha256", {})
+    signature = state.get("signature")
+    if not isinstance(signature, str) or not hmac.compare_digest(signature, sign(sums)):
+        return {}
+    return sums
 
 
 def sha256_file(path: Path) -> str:
@@ -39,9 +85,10 @@ def verified_bytes(path: Path, expected: str | None, trust_pickle: bool, option:
     if trust_pickle:
         return data
     if expected is None:
-        raise ValueError(f"{option}: {path} has no SHA-256 in its run's {STATE} (a file this scara-train did not "
-                         "write, or a run of an older one): it is a pickle, which can run any code when loaded; pass "
-                         "--trust-pickle to load it anyway (only a file you trust)")
+        raise ValueError(f"{option}: {path} has no SHA-256 in its run's {STATE} that your scara-train signed (a "
+                         "file it did not write, a run someone else made, or a run of an older one): it is a pickle, "
+                         "which can run any code when loaded; pass --trust-pickle to load it anyway (only a file you "
+                         "trust)")
     if hashlib.sha256(data).hexdigest() != expected:
         raise ValueError(f"{option}: {path} is not the file this run wrote (its SHA-256 differs from the one in "
                          f"{STATE}); it is a pickle and is not loaded (--trust-pickle loads it anyway)")
@@ -56,11 +103,12 @@ def init_source(init: str | Path, trust_pickle: bool = False) -> tuple[Path, str
     if path.is_dir() and (path / STATE).is_file():
         state = read_state(path, "--init")
         ckpt = path / state["checkpoint"]
-        expected = state.get("sha256", {}).get("best.zip")
+        expected = trusted_sums(state).get("best.zip")
         if expected is None and not trust_pickle:
-            raise ValueError(f"--init {init}: its {STATE} records no SHA-256 (a run of an older scara-train); its "
-                             "model is a pickle, which can run any code when loaded: pass --trust-pickle to start "
-                             "from it anyway (only a run you trust)")
+            raise ValueError(f"--init {init}: its {STATE} holds no SHA-256 that your scara-train signed (a run "
+                             "someone else made, or of an older scara-train); its model is a pickle, which can run "
+                             "any code when loaded: pass --trust-pickle to start from it anyway (only a run you "
+                             "trust)")
         return ckpt / "best.zip", expected
     model = path / "model.zip" if path.is_dir() else path
     if not model.is_file():
@@ -137,10 +185,10 @@ def check_checkpoint(out: Path, state: dict, trust_pickle: bool = False) -> None
     """ValueError unless the checkpoint's pickles (model, best model, replay buffer) are the files this run wrote
     (their SHA-256 in state.json), or ``trust_pickle``; a replay buffer is never read from outside the run
     folder. Its other files are checked by :func:`read_state`, whatever ``trust_pickle`` says."""
-    ckpt = Path(out) / state["checkpoint"]
+    ckpt, sums = Path(out) / state["checkpoint"], trusted_sums(state)
     for name in PICKLES:  # (best.zip too: it is read later, when a later checkpoint keeps it)
         if (ckpt / name).is_file():
-            verified_bytes(ckpt / name, state["sha256"].get(name), trust_pickle, "--resume")
+            verified_bytes(ckpt / name, sums.get(name), trust_pickle, "--resume")
 
 
 def check_new_out(out: Path) -> None:

@@ -73,6 +73,8 @@ from scara_training.run_folder import (
     init_source,
     read_state,
     sha256_file,
+    sign,
+    trusted_sums,
     verified_bytes,
 )
 
@@ -261,7 +263,7 @@ class Run:
         return model
 
     def _load_checkpoint(self) -> None:
-        ckpt, sums = self.out / self.state["checkpoint"], self.state["sha256"]
+        ckpt, sums = self.out / self.state["checkpoint"], trusted_sums(self.state)
         data = verified_bytes(ckpt / "model.zip", sums.get("model.zip"), self.trust_pickle, "--resume")
         self.model = load_model(io.BytesIO(data), self.config.algo, env=self.venv)
         if (ckpt / "replay_buffer.pkl").is_file():
@@ -311,11 +313,12 @@ class Run:
         except BaseException:
             shutil.rmtree(tmp, ignore_errors=True)
             raise
+        sums = {p.name: sha256_file(p) for p in sorted(final.iterdir()) if p.is_file()}
         state = {"version": STATE_VERSION, "step": step, "target_steps": self.config.steps,
                  "complete": step >= self.config.steps, "checkpoint": f"{CHECKPOINTS}/{name}",
                  "evals": len(self.history), "best_step": self.best_step,
                  "best_mean_pos_rms_mm": self.best if math.isfinite(self.best) else None,
-                 "sha256": {p.name: sha256_file(p) for p in sorted(final.iterdir()) if p.is_file()},
+                 "sha256": sums, "signature": sign(sums),  # (this user's scara-train recorded these checksums)
                  "written": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
         atomic_write_text(self.out / STATE, _json(state))
         self.state = state
@@ -344,7 +347,7 @@ class Run:
             for n in (JSON_FILE, WEIGHTS_FILE):
                 link_or_copy(previous / n, folder / n)
             return
-        data = verified_bytes(previous / "best.zip", self.state["sha256"].get("best.zip"), self.trust_pickle,
+        data = verified_bytes(previous / "best.zip", trusted_sums(self.state).get("best.zip"), self.trust_pickle,
                               "--resume")
         export(load_model(io.BytesIO(data), self.config.algo), self.config.to_dict(), folder,
                name=self.name)

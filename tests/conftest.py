@@ -62,3 +62,12 @@ class Malicious:
 def malicious(tmp_path) -> Malicious:
     """A pickle payload whose marker file (``.marker``) exists only if something unpickled it."""
     return Malicious(tmp_path / "MARKER-pickle-ran")
+
+
+@pytest.fixture(autouse=True, scope="session")
+def _run_key(tmp_path_factory):
+    """The key that signs a run's checksums (scara_training.run_folder): a session's own, not the user's."""
+    import os
+
+    os.environ["SCARA_GYM_RUN_KEY"] = str(tmp_path_factory.mktemp("key") / "run-key")
+    yield

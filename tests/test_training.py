@@ -529,3 +529,23 @@ def test_a_file_added_to_a_checkpoint_is_refused(tiny_run, tmp_path, capsys):
     out = _damaged(tiny_run, tmp_path, lambda o, c: (c / "extra.pkl").write_bytes(b"x"))
     assert _resume(out) == 1
     assert "holds files its run did not write (extra.pkl)" in capsys.readouterr().err
+
+
+def test_a_run_someone_else_made_needs_trust_pickle_though_its_checksums_match(tiny_run, tmp_path, capsys,
+                                                                              malicious):
+    """Checksums say the files are the ones a folder names, not who made it: a crafted model whose state.json
+    records its own SHA-256 (someone else's scara-train, or a hand) is not unpickled without --trust-pickle."""
+    def crafted(out, ckpt):
+        malicious.sb3_zip(ckpt / "best.zip", tmp_path / "evil.zip")
+        shutil.move(tmp_path / "evil.zip", ckpt / "model.zip")
+        state = json.loads((out / "state.json").read_text())
+        state["sha256"]["model.zip"] = hashlib.sha256((ckpt / "model.zip").read_bytes()).hexdigest()
+        state["signature"] = "0" * 64  # signed under another key than this user's
+        (out / "state.json").write_text(json.dumps(state))
+
+    out = _damaged(tiny_run, tmp_path, crafted)
+    assert _resume(out) == 1
+    assert "that your scara-train signed" in capsys.readouterr().err
+    assert not malicious.marker.exists()
+    assert cli.main(["--out", str(tmp_path / "x"), "--init", str(out), "--steps", "10", "--no-progress"]) == 1
+    assert "that your scara-train signed" in capsys.readouterr().err and not malicious.marker.exists()

@@ -44,22 +44,24 @@ def check_depth(data: Any, where: str, max_depth: int = MAX_DEPTH) -> Any:
     return data
 
 
-def parse_json(text: str, where: str) -> Any:
+def _parse(loads: Any, errors: Any, kind: str, text: str, where: str) -> Any:
+    """``loads(text)`` with its ``errors`` and a parser's recursion as ValueErrors naming ``where``, then
+    :func:`check_depth`."""
     try:
-        return check_depth(json.loads(text), where)
+        data = loads(text)
     except RecursionError:
         raise ValueError(f"{where}: nests deeper than {MAX_DEPTH} levels") from None
-    except json.JSONDecodeError as exc:
-        raise ValueError(f"{where}: not valid JSON: {exc}") from None
+    except errors as exc:
+        raise ValueError(f"{where}: not valid {kind}: {exc}") from None
+    return check_depth(data, where)
+
+
+def parse_json(text: str, where: str) -> Any:
+    return _parse(json.loads, json.JSONDecodeError, "JSON", text, where)
 
 
 def parse_toml(text: str, where: str) -> dict[str, Any]:
-    try:
-        return check_depth(tomllib.loads(text), where)
-    except RecursionError:
-        raise ValueError(f"{where}: nests deeper than {MAX_DEPTH} levels") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ValueError(f"{where}: not valid TOML: {exc}") from None
+    return _parse(tomllib.loads, tomllib.TOMLDecodeError, "TOML", text, where)
 
 
 def load_json(path: str | Path, where: str, max_bytes: int = MAX_FILE_BYTES) -> Any:
@@ -104,13 +106,10 @@ def parse_yaml(text: str, where: str, loader: Any = None) -> Any:
     """YAML ``text`` through a :func:`strict_yaml_loader` (of ``loader`` if given), nesting capped."""
     import yaml
 
-    try:
-        data = yaml.load(text, Loader=loader or strict_yaml_loader())  # noqa: S506 - a SafeLoader
-    except RecursionError:
-        raise ValueError(f"{where}: nests deeper than {MAX_DEPTH} levels") from None
-    except (yaml.YAMLError, ValueError, TypeError) as exc:  # (a tag's constructor may raise the last two)
-        raise ValueError(f"{where}: not valid YAML: {exc}") from None
-    return check_depth(data, where)
+    strict = loader or strict_yaml_loader()
+    # (a tag's constructor may raise ValueError or TypeError)
+    return _parse(lambda t: yaml.load(t, Loader=strict), (yaml.YAMLError, ValueError, TypeError), "YAML", text,  # noqa: S506
+                  where)
 
 
 def safetensors_header(path: str | Path, where: str, max_bytes: int = MAX_WEIGHTS_BYTES) -> dict[str, Any]:

@@ -90,9 +90,7 @@ def search(space: SearchSpace, out: Path) -> list[dict[str, Any]]:
                                   failure_config=tune.FailureConfig(max_failures=settings["max_failures"]),
                                   verbose=1))
     grid = tuner.fit()
-    # ResultGrid iterates by __getitem__ and __len__ (its types declare no __iter__)
-    return sorted((trial_record(result, out, space.steps) for result in grid),  # type: ignore[attr-defined]
-                  key=lambda t: t["trial"])
+    return sorted((trial_record(result, out, space.steps) for result in grid), key=lambda t: t["trial"])
 
 
 def trial_record(result, out: Path, steps: int) -> dict[str, Any]:

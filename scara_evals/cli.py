@@ -106,7 +106,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     args = ap.parse_args(argv)
     if args.ray is not None:
         try:
-            require_ray("--ray")
+            require_ray("--ray", args.ray)
         except InputError as exc:
             ap.exit(2, f"scara-eval: {exc}\n")
     return args

@@ -10,20 +10,37 @@ machine if there is one, else a new local Ray that ends with the command. ``--ra
 
 from __future__ import annotations
 
+import socket
 from collections.abc import Callable, Generator, Iterator, Sequence
 from contextlib import contextmanager
 from typing import Any
 
-from scara_evals.output import require_extra
+from scara_evals.output import InputError, require_extra
 
 EXTRA = "ray"  #: the extra that brings Ray (pip install 'scara-gym[ray]')
 #: Ray's retries of a task whose worker died (killed, out of memory, its node lost); an exception is not retried
 RETRIES = 3
 
 
-def require_ray(needed_for: str) -> None:
-    """InputError naming the ``ray`` extra unless Ray is installed."""
+#: How long a cluster's address may take to answer before the command gives up [s] (Ray itself waits for minutes)
+CONNECT_TIMEOUT = 10.0
+
+
+def require_ray(needed_for: str, address: str | None = None) -> None:
+    """InputError naming the ``ray`` extra unless Ray is installed, or naming ``address`` (``HOST:PORT`` or
+    ``ray://HOST:PORT``) unless something accepts a connection there within :data:`CONNECT_TIMEOUT` — checked
+    before any work (``auto`` and no address are Ray's own to find)."""
     require_extra(("ray",), EXTRA, needed_for)
+    if not address or address == "auto":
+        return
+    host, sep, port = address.removeprefix("ray://").rpartition(":")
+    if not sep or not host or not port.isdigit() or not 0 < int(port) < 65536:
+        raise InputError(f"{needed_for} {address!r}: an address is HOST:PORT, ray://HOST:PORT or auto")
+    try:
+        socket.create_connection((host.strip("[]"), int(port)), timeout=CONNECT_TIMEOUT).close()
+    except OSError as exc:
+        raise InputError(f"{needed_for} {address}: nothing answers there within {CONNECT_TIMEOUT:g} s "
+                         f"({exc.strerror or exc}); is the cluster up?") from None
 
 
 @contextmanager

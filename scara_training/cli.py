@@ -78,7 +78,7 @@ def check_seed_options(ap: argparse.ArgumentParser, args: argparse.Namespace) ->
         ap.error("--cpus-per-run is the CPUs of a Ray task: give --ray too")
     if args.ray is not None:
         try:
-            require_ray("--ray")
+            require_ray("--ray", args.ray)
         except InputError as exc:
             ap.exit(2, f"scara-train: {exc}\n")
 

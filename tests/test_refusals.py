@@ -273,3 +273,27 @@ def test_a_search_space_is_checked_for_what_it_draws(tmp_path, text, match):
     (tmp_path / "s.toml").write_text(text)
     with pytest.raises(ValueError, match=match):
         read_space(tmp_path / "s.toml")
+
+
+@pytest.mark.parametrize("address, match", [("127.0.0.1:1", "nothing answers there within 10 s"),
+                                            ("ray://127.0.0.1:1", "nothing answers there"),
+                                            ("no-port", "an address is HOST:PORT")])
+def test_a_ray_address_that_cannot_be_joined_fails_before_any_work(address, match, tmp_path, capsys):
+    from scara_evals import cli as eval_cli
+
+    with pytest.raises(SystemExit) as exit_:
+        eval_cli.main(["--ray", address, "--controllers", "pd_gravity", "--ik", "none", "--out",
+                       str(tmp_path / "r")])
+    assert exit_.value.code == 2 and match in capsys.readouterr().err
+    assert not (tmp_path / "r").exists()
+
+
+def test_a_listening_address_passes_the_probe():
+    import socket
+
+    from scara_evals.ray_cluster import require_ray
+
+    with socket.socket() as server:
+        server.bind(("127.0.0.1", 0))
+        server.listen(1)
+        require_ray("--ray", f"127.0.0.1:{server.getsockname()[1]}")  # no InputError

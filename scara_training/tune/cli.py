@@ -35,6 +35,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     args = ap.parse_args(argv)
     try:
         require_ray("scara-tune")
+        require_ray("--address", args.address)
     except InputError as exc:
         ap.exit(2, f"scara-tune: {exc}\n")
     return args

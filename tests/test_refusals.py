@@ -278,7 +278,7 @@ def test_a_search_space_is_checked_for_what_it_draws(tmp_path, text, match):
 @pytest.mark.parametrize("address, match", [("127.0.0.1:1", "nothing answers there within 10 s"),
                                             ("ray://127.0.0.1:1", "nothing answers there"),
                                             ("no-port", "an address is HOST:PORT")])
-def test_a_ray_address_that_cannot_be_joined_fails_before_any_work(address, match, tmp_path, capsys):
+def test_a_ray_cluster_that_cannot_be_joined_fails_before_any_work(address, match, tmp_path, capsys):
     from scara_evals import cli as eval_cli
 
     with pytest.raises(SystemExit) as exit_:
@@ -288,7 +288,7 @@ def test_a_ray_address_that_cannot_be_joined_fails_before_any_work(address, matc
     assert not (tmp_path / "r").exists()
 
 
-def test_a_listening_address_passes_the_probe():
+def test_a_listening_port_passes_the_probe():
     import socket
 
     from scara_evals.ray_cluster import require_ray

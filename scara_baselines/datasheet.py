@@ -61,16 +61,30 @@ def largest_inertia(params: ScaraParams) -> np.ndarray:
                                                                                            dynamics.N_CONSTANTS))).max(0)
 
 
+def _margin_inertia(sheet: Datasheet, params: ScaraParams, catalogue: ScaraParams | None) -> np.ndarray:
+    """(π/2 − φ_m) J_j (4,): J_j the catalogue's rotor inertia on an elastic joint, b̂_jj of ``params`` (its largest)
+    on a rigid one; ``catalogue``: whose rotor inertias are the catalogue's (default ``params``: an identified
+    model's are estimates, the motor's datasheet knows them)."""
+    inertia = np.where(np.isfinite(sheet.stiffness), (catalogue or params).armature, largest_inertia(params))
+    return (0.5 * math.pi - PHASE_MARGIN) * inertia
+
+
+def velocity_gain_bound(sheet: Datasheet, params: ScaraParams, catalogue: ScaraParams | None = None) -> np.ndarray:
+    """The rule's largest velocity gain K_v = (π/2 − φ_m) J_j / T_d per joint (4,) [N m s/rad, N s/m]; inf without
+    a loop delay."""
+    if sheet.loop_delay <= 0.0:
+        return np.full(4, math.inf)
+    return _margin_inertia(sheet, params, catalogue) / sheet.loop_delay
+
+
 def bandwidths(sheet: Datasheet, params: ScaraParams, hold_bound: float,
                catalogue: ScaraParams | None = None) -> np.ndarray:
     """ω (4,) [rad/s] of the rule (module docstring) for a law on the model ``params`` (its b̂_jj scales the
-    gain); ``hold_bound`` the ω the control period allows; ``catalogue``: whose rotor inertias J_j are the
-    catalogue's (default ``params``: an identified model's are estimates, the motor's datasheet knows them)."""
-    b = largest_inertia(params)
-    inertia = np.where(np.isfinite(sheet.stiffness), (catalogue or params).armature, b)
+    gain K_v = 3ω b̂_jj): ω_j = (π/2 − φ_m) J_j / (3 b̂_jj T_d), at most ``hold_bound`` (the control period's)."""
     omega = np.full(4, float(hold_bound))
     if sheet.loop_delay > 0.0:
-        omega = np.minimum(omega, (0.5 * math.pi - PHASE_MARGIN) * inertia / (3.0 * b * sheet.loop_delay))
+        omega = np.minimum(omega, _margin_inertia(sheet, params, catalogue)
+                           / (3.0 * largest_inertia(params) * sheet.loop_delay))
     return omega
 
 

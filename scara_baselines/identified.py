@@ -16,14 +16,13 @@ stays written once.
 from __future__ import annotations
 
 import dataclasses
-import math
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from scara_baselines.controller import ACCELERATION, POSITION, VELOCITY, Controller, joint_reference
-from scara_baselines.datasheet import PHASE_MARGIN, Datasheet, bandwidths, flexible_reference, largest_inertia
+from scara_baselines.datasheet import Datasheet, bandwidths, flexible_reference, largest_inertia, velocity_gain_bound
 from scara_baselines.identification.model import IdentifiedModel
 from scara_baselines.joint_space import Adaptive, ComputedTorqueIntegral, bandwidth
 from scara_gym import dynamics
@@ -193,10 +192,7 @@ class AdaptiveIdentified(_Learned, Adaptive):
         super()._allocate(n)
         sheet = self._sheet
         if sheet.loop_delay > 0.0:
-            p = self._nominal(self.tasks[0]).with_payload(0.0)
-            b = largest_inertia(p)  # the law's b̂; the rotors' J from the catalogue (the nominal model)
-            inertia = np.where(np.isfinite(sheet.stiffness), self.tasks[0].params.armature, b)
-            bound = (0.5 * math.pi - PHASE_MARGIN) * inertia / sheet.loop_delay
-            gain = self._kd + b * self._lam
-            scale = np.minimum(1.0, bound / gain)
+            p = self._nominal(self.tasks[0]).with_payload(0.0)  # the law's b̂; the rotors' J: the catalogue's
+            bound = velocity_gain_bound(sheet, p, self.tasks[0].params.with_payload(0.0))
+            scale = np.minimum(1.0, bound / (self._kd + largest_inertia(p) * self._lam))
             self._kd, self._lam = self._kd * scale, self._lam * scale

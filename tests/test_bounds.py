@@ -38,9 +38,9 @@ def test_at_its_bound_the_env_builds(name):
 def test_beyond_its_bound_a_value_error_names_it(name, beyond):
     b = BOUNDS[name]
     value = b.high * (1 + 1e-9) + 1e-12 if beyond == "just" else beyond
-    if isinstance(value, float) and math.isfinite(value) and (b.low < value <= b.high
-                                                                or (value == b.low and not b.low_open)):
-        pytest.skip("inside the range")
+    # (every value tried lies outside the row's range: the parametrisation's premise, not a skip)
+    assert not (isinstance(value, float) and math.isfinite(value) and (b.low < value <= b.high
+                                                                       or (value == b.low and not b.low_open)))
     kwargs, named = _kwargs(name, value)
     with pytest.raises(ValueError, match=named.split()[0]):
         ScaraTrackEnv(**{**FAST, **kwargs})

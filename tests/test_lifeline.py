@@ -13,8 +13,6 @@ import pytest
 
 from scara_evals import lifeline
 
-pytestmark = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="prctl is Linux's")
-
 GRANDCHILD = """
 import os, subprocess, sys, time
 if sys.argv[1] == "child":
@@ -38,6 +36,9 @@ def _alive(pid: int) -> bool:
 
 
 def test_a_process_tied_to_its_parent_dies_when_the_parent_is_killed():
+    if not sys.platform.startswith("linux"):  # no prctl: the call says it could not, and nothing else is claimed
+        assert lifeline.die_with_parent() is False
+        return
     root = os.path.dirname(os.path.dirname(os.path.abspath(lifeline.__file__)))
     child = subprocess.Popen([sys.executable, "-c", GRANDCHILD, "child", GRANDCHILD, root], stdout=subprocess.PIPE,
                              text=True)

@@ -14,7 +14,7 @@ import ray_faults
 
 from scara_evals import cli, on_ray
 from scara_training import cli as train_cli
-from scara_training import seeds, train
+from scara_training import run_folder, seeds, train
 from scara_training.seeds import parse_seeds
 
 #: a tiny training: two evaluations (and checkpoints), at steps 80 and 160
@@ -86,10 +86,18 @@ def assert_same_run(a: Path, b: Path) -> None:
     assert _without(a / "eval.json", {"wall_s"}) == _without(b / "eval.json", {"wall_s"})
     timings = {"wall_s", "profile_s"}
     assert _without(a / "summary.json", timings) == _without(b / "summary.json", timings)
-    state_a, state_b = _without(a / "state.json", {"written"}), _without(b / "state.json", {"written"})
-    for state in (state_a, state_b):  # the SHA-256 of the zips, which hold the time they were written
-        state["sha256"] = {k: v for k, v in state["sha256"].items() if not k.endswith(".zip")}
+    # the SHA-256 of the files that hold a time (the zips: when written; eval.json: wall_s) differ, and so does the
+    # signature over them; each folder's signature is checked against its own files instead
+    untimed = {"written", "signature"}
+    state_a, state_b = _without(a / "state.json", untimed), _without(b / "state.json", untimed)
+    for state in (state_a, state_b):
+        state["sha256"] = {k: v for k, v in state["sha256"].items() if not k.endswith(".zip") and k != "eval.json"}
     assert state_a == state_b
+    for folder in (a, b):
+        state = json.loads((folder / "state.json").read_text())
+        sums = run_folder.trusted_sums(state)
+        assert sums and all(run_folder.sha256_file(folder / state["checkpoint"] / name) == h
+                            for name, h in sums.items()), folder
 
 
 @pytest.mark.slow  # Ray or real training

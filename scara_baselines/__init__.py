@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
-from scara_baselines.controller import Controller
+from scara_baselines.controller import Controller, Reference
 from scara_baselines.identified import AdaptiveIdentified, ComputedTorqueIntegralIdentified, ComputedTorqueIntegralTuned
 from scara_baselines.joint_space import Adaptive, ComputedTorqueIntegral, InverseDynamics, PDGravity, PIDGravity, Robust
 from scara_baselines.operational_space import OperationalSpaceInverseDynamics
@@ -82,4 +82,4 @@ def _imported(path: str) -> Callable[..., Controller]:
 
 __all__ = ["LEARNED", "REGISTRY", "Adaptive", "AdaptiveIdentified", "ComputedTorqueIntegralIdentified",
            "ComputedTorqueIntegralTuned", "ComputedTorqueIntegral", "Controller", "InverseDynamics",
-           "OperationalSpaceInverseDynamics", "PDGravity", "PIDGravity", "Robust", "make", "names"]
+           "OperationalSpaceInverseDynamics", "PDGravity", "PIDGravity", "Reference", "Robust", "make", "names"]

@@ -25,6 +25,7 @@ from __future__ import annotations
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, fields
+from typing import NamedTuple
 
 import numpy as np
 
@@ -138,6 +139,34 @@ def joint_reference(kind: str, task: Task) -> np.ndarray:
     return hit[1]
 
 
+_PATH_TABLES: dict[tuple, tuple[object, np.ndarray]] = {}
+
+
+def path_table(task: Task) -> np.ndarray:
+    """[x_d, ẋ_d, ẍ_d] (n, 12) of the task's path on the 1 ms grid over its duration (one table per path)."""
+    n = int(round(task.duration / PHYSICS_DT)) + 1
+    key = (task.trajectory.key, n)
+    hit = _PATH_TABLES.get(key)
+    if hit is None:
+        if len(_PATH_TABLES) > 16:
+            _PATH_TABLES.clear()
+        hit = _PATH_TABLES[key] = (task.trajectory, np.hstack(task.trajectory.sample(PHYSICS_DT * np.arange(n))))
+    return hit[1]
+
+
+class Reference(NamedTuple):
+    """The reference of N arms at one time each, every field (N, 4): joint space in q = (θ1, θ2, d3, θ4) order
+    [rad, rad, m, rad] and its derivatives [·/s, ·/s²]; operational space x = (x, y, z, φ) [m, m, m, rad] and its
+    derivatives."""
+
+    q: np.ndarray  #: q_d, the joint reference (the controller's ``reference``: 2nd-order CLIK or closed-form IK)
+    qd: np.ndarray  #: q̇_d
+    qdd: np.ndarray  #: q̈_d
+    x: np.ndarray  #: x_d, the path
+    xd: np.ndarray  #: ẋ_d
+    xdd: np.ndarray  #: ẍ_d
+
+
 def _tasks(task) -> list[Task]:
     tasks = [task] if isinstance(task, Task) else list(task) if isinstance(task, Sequence) else None
     if not tasks or not all(isinstance(t, Task) for t in tasks):
@@ -167,9 +196,11 @@ class Controller:
                 self.tasks[i] = t
         for i in ids.tolist():
             self._rows.set(i, self._reference_table(self.tasks[i]))
+        self._nominals = [self._nominal(t) for t in self.tasks]
         #: the nominal models' lumped constants, (N, dynamics.N_CONSTANTS)
-        self.model = dynamics.constants_rows([self._nominal(t) for t in self.tasks])
+        self.model = dynamics.constants_rows(self._nominals)
         self._effort = self.tasks[0].params.effort
+        self._public_rows: tuple[ArmRows, ArmRows] | None = None  # (joint, path) tables of reference_at, when asked
         if arms is None:
             self._allocate(len(tasks))
         self._reset_arms(ids)
@@ -207,6 +238,74 @@ class Controller:
         """The nominal model of arm 0."""
         return self.tasks[0].params
 
+    # ---- the public API of a controller's law: the reference and the nominal model (docs/baselines.md) ----
+    def reference_at(self, t) -> Reference:
+        """The reference of every arm at the times ``t`` (N,) [s] (a number: the same time for every arm): q_d, q̇_d,
+        q̈_d of the joint reference (the ``reference`` field's kind) and x_d, ẋ_d, ẍ_d of the path, each (N, 4).
+        Sampled on the 1 ms grid, the sample nearest t, held at the ends (t < 0, t past the task's duration):
+        the rows the baselines' laws read."""
+        n = self.n
+        times = np.full(n, float(t)) if np.ndim(t) == 0 else np.asarray(t, dtype=np.float64)
+        if times.shape != (n,) or not np.isfinite(times).all():
+            raise ValueError(f"t must be a finite time or ({n},) finite times [s] for the {n} arm(s), got "
+                             f"shape {times.shape}")
+        if self._public_rows is None:
+            joint, path = ArmRows(n, PHYSICS_DT), ArmRows(n, PHYSICS_DT)
+            for i, task in enumerate(self.tasks):
+                joint.set(i, joint_reference(self.reference, task))
+                path.set(i, path_table(task))
+            self._public_rows = (joint, path)
+        j, p = (rows(times) for rows in self._public_rows)
+        return Reference(j[:, 0:4], j[:, 4:8], j[:, 8:12], p[:, 0:4], p[:, 4:8], p[:, 8:12])
+
+    @property
+    def nominal_models(self) -> list[ScaraParams]:
+        """The model this controller uses, per arm: the task's nominal ``params`` (an identified model in the
+        ``*_identified`` baselines). :meth:`mass_matrix` and the other model methods compute with it."""
+        return list(self._nominals)
+
+    @property
+    def effort(self) -> np.ndarray:
+        """The effort limits τ_max (4,) [N m, N m, N, N m]: the env clips every torque to ±τ_max."""
+        return self._effort.copy()
+
+    def _states(self, **arrays: np.ndarray) -> list[np.ndarray]:
+        """The (N, 4) float arrays given, checked: ValueError naming the first of another shape."""
+        out = []
+        for name, a in arrays.items():
+            a = np.asarray(a, dtype=np.float64)
+            if a.shape != (self.n, 4):
+                raise ValueError(f"{name} must have shape ({self.n}, 4) for the {self.n} arm(s), got {a.shape}")
+            out.append(a)
+        return out
+
+    def mass_matrix(self, q: np.ndarray) -> np.ndarray:
+        """B̂(q) (N, 4, 4) of each arm's nominal model at q (N, 4) [kg m², kg m, kg]: ``scara_gym.dynamics.inertia``."""
+        (q,) = self._states(q=q)
+        return np.stack([dynamics.inertia(qi, p) for qi, p in zip(q, self._nominals, strict=True)])
+
+    def coriolis_torque(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+        """Ĉ(q, q̇)q̇ (N, 4) [N m, N m, N, N m] of each arm's nominal model (``scara_gym.dynamics.coriolis``)."""
+        q, qd = self._states(q=q, qd=qd)
+        return np.stack([dynamics.coriolis(qi, wi, p) @ wi for qi, wi, p in zip(q, qd, self._nominals, strict=True)])
+
+    def friction_torque(self, qd: np.ndarray) -> np.ndarray:
+        """F̂_v q̇ (N, 4) [N m, N m, N, N m], the nominal viscous friction (``scara_gym.dynamics.friction``)."""
+        (qd,) = self._states(qd=qd)
+        return np.stack([dynamics.friction(wi, p) for wi, p in zip(qd, self._nominals, strict=True)])
+
+    def gravity_torque(self, q: np.ndarray) -> np.ndarray:
+        """ĝ(q) (N, 4) [N m, N m, N, N m] of each arm's nominal model, payload included if the task gives it one
+        (``scara_gym.dynamics.gravity``)."""
+        (q,) = self._states(q=q)
+        return np.stack([dynamics.gravity(qi, p) for qi, p in zip(q, self._nominals, strict=True)])
+
+    def inverse_dynamics(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
+        """τ = B̂(q)q̈ + Ĉ(q, q̇)q̇ + F̂_v q̇ + ĝ(q) (N, 4) of each arm's nominal model, for q, q̇, q̈ (N, 4): the
+        compiled formula the baselines use (``scara_gym.dynamics.inverse_dynamics_rows``), one call for N arms."""
+        q, qd, qdd = self._states(q=q, qd=qd, qdd=qdd)
+        return dynamics.inverse_dynamics_rows(q, qd, qdd, self.model)
+
     def _reference_table(self, task: Task) -> np.ndarray:
         return joint_reference(self.reference, task)
 
@@ -233,7 +332,8 @@ class Controller:
 
     def law(self, q: np.ndarray, qd: np.ndarray, ref: np.ndarray, out: np.ndarray) -> None:
         """The control law, written once: τ of the arms into ``out`` (N, 4) from q, q̇ (N, 4) and their reference
-        rows ``ref`` (N, k). The baselines call a compiled kernel (:mod:`scara_gym.compiled`)."""
+        rows ``ref`` (N, k). The baselines call a compiled kernel (:mod:`scara_gym.compiled`); a controller of
+        one's own may instead override :meth:`torque` and read :meth:`reference_at` and the model methods."""
         raise NotImplementedError
 
     def __call__(self, t, q: np.ndarray, qd: np.ndarray) -> np.ndarray:

@@ -11,11 +11,20 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from scara_baselines.controller import ACCELERATION, POSITION, VELOCITY, Controller, diag4, integrate, minus, row4
+from scara_baselines.controller import (
+    ACCELERATION,
+    POSITION,
+    VELOCITY,
+    Controller,
+    diag4,
+    integrate,
+    minus,
+    path_table,
+    row4,
+)
 from scara_gym.compiled import jit
 from scara_gym.dynamics import inverse_dynamics_of
 from scara_gym.kinematics import jacobian_dot_qd, jacobian_qd, pose_of, solve_jacobian
-from scara_gym.mjcf import PHYSICS_DT
 from scara_gym.task import Task
 from scara_gym.tracking import wrap
 
@@ -39,21 +48,6 @@ def _os_inverse_dynamics(q, qd, ref, kp, ki, kd, integral, bound, dt, geom, k, o
              a[3] + kd[3] * (v[3] - xdot[3]) + kp[3] * e[3] + ki[3] * integ[3] - jdqd[3])
         y = solve_jacobian(t1, t2, r, a1, a2)
         out[i, 0], out[i, 1], out[i, 2], out[i, 3] = inverse_dynamics_of(t2, w, y, k[i])
-
-
-_PATH_TABLES: dict[tuple, tuple[object, np.ndarray]] = {}
-
-
-def path_table(task: Task) -> np.ndarray:
-    """[x_d, ẋ_d, ẍ_d] (n, 12) of the task's path on the 1 ms grid over its duration (one table per path)."""
-    n = int(round(task.duration / PHYSICS_DT)) + 1
-    key = (task.trajectory.key, n)
-    hit = _PATH_TABLES.get(key)
-    if hit is None:
-        if len(_PATH_TABLES) > 16:
-            _PATH_TABLES.clear()
-        hit = _PATH_TABLES[key] = (task.trajectory, np.hstack(task.trajectory.sample(PHYSICS_DT * np.arange(n))))
-    return hit[1]
 
 
 @dataclass

@@ -123,17 +123,35 @@ def controller_columns(rows: Sequence[dict]) -> list[Column]:
 
 
 def table(rows: Sequence[dict], columns: Sequence[Column], markdown: bool = True) -> str:
-    """The rows as a markdown or a plain text table; the metric cells of a row that ended early starred."""
+    """The rows as a markdown table (report.md) or as text for a terminal, laid out by rich (:func:`text_table`);
+    the metric cells of a row that ended early starred."""
     head = [c.header for c in columns]
     body = [[c.cell(r) + ("*" if c.metric and ended_early(r) else "") for c in columns] for r in rows]
     if markdown:
         lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
         lines += ["| " + " | ".join(b) + " |" for b in body]
         return "\n".join(lines)
-    widths = [max(len(h), *(len(b[i]) for b in body)) if body else len(h) for i, h in enumerate(head)]
-    lines = ["  ".join(h.ljust(w) for h, w in zip(head, widths, strict=True))]
-    lines += ["  ".join(v.ljust(w) for v, w in zip(b, widths, strict=True)) for b in body]
-    return "\n".join(lines)
+    return text_table(head, body)
+
+
+def text_table(head: Sequence[str], body: Sequence[Sequence[str]]) -> str:
+    """A table as plain text by rich: the header, a rule under it, a line per row; every cell whole (no wrapping, no
+    markup: a cell's ``[`` is text) and no colour, so the text is the same on a terminal and in a pipe."""
+    import io
+
+    from rich import box
+    from rich.console import Console
+    from rich.table import Table
+    from rich.text import Text
+
+    grid = Table(box=box.SIMPLE_HEAD, show_edge=False, pad_edge=False, header_style="")
+    for h in head:
+        grid.add_column(Text(h), no_wrap=True)
+    for b in body:
+        grid.add_row(*(Text(v) for v in b))
+    out = io.StringIO()
+    Console(file=out, width=100_000, color_system=None, force_terminal=False, legacy_windows=False).print(grid)
+    return "\n".join(line.rstrip() for line in out.getvalue().splitlines())
 
 
 def scenario_table(rows: list[dict], markdown: bool = True) -> str:

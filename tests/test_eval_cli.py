@@ -323,11 +323,15 @@ def test_every_scenario_condition_is_one_row_and_a_sweeps_payloads_stay_apart():
         {f"{{'payload_mass': {p}}}" for p in cli.SCENARIOS["sweep"].payloads}
     assert all(condition(s, r["env"]) == {} for s in ("random", "report", "noisy") for r in jobs_for(s, 3))
     sweep = [_row(n, s, 1.0 + p + s, {"payload_mass": p}) for n in ("a", "b") for p in (0.0, 2.0) for s in (0, 1)]
-    lines = scenario_table(sweep, markdown=False).splitlines()
-    assert lines[0].split()[:3] == ["controller", "payload", "kg"] and len(lines) == 5
-    assert lines[1].split()[:5] == ["a", "0", "2", "ok", "10.00"] and "1.5000 1.5000 [1.0000–2.0000]" in \
-        " ".join(lines[1].split())
-    assert lines[4].split()[:3] == ["b", "2", "2"]
+    lines = scenario_table(sweep, markdown=False).splitlines()  # (rich: the header, a rule, a line per row)
+    assert lines[0].split()[:3] == ["controller", "payload", "kg"] and len(lines) == 6
+    assert set(lines[1]) <= {"─", " "} and len(lines[1]) >= len(lines[0]) - 5
+    assert lines[2].split()[:5] == ["a", "0", "2", "ok", "10.00"] and "1.5000 1.5000 [1.0000–2.0000]" in \
+        " ".join(lines[2].split())
+    assert lines[5].split()[:3] == ["b", "2", "2"]
+    # every column starts where its header does, in every row (a table, not words)
+    starts = [lines[0].index(h) for h in ("controller", "payload kg", "n ", "end", "sim s")]
+    assert all(row[i - 1] == " " and row[i] != " " for row in lines[2:] for i in starts[1:])
     # 2 of 3 runs ended early: counted, reasons named, the row's metrics starred, the footnote under the table
     runs = [_row("c", 0, 1.0), _row("c", 1, 5.0, termination="position_error", duration=2.6),
             _row("c", 2, 6.0, termination="diverged", duration=4.0)]

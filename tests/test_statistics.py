@@ -117,7 +117,7 @@ def test_scenario_rows_become_runs_by_tasks_matrices_and_pairs():
     with pytest.raises(ValueError, match="method id: no run on seed=2"):
         st.score_matrices(rows[:-1])
     text = st.method_table(stats, markdown=False)
-    assert "IQM mm [95% CI]" in text and "learned" in text.splitlines()[1]
+    assert "IQM mm [95% CI]" in text and "learned" in text.splitlines()[2]  # (rich: the header, a rule, the rows)
 
 
 @pytest.fixture

@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import csv
 import hashlib
+import importlib.util
 import json
 import multiprocessing
 import os
@@ -72,14 +73,17 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument("--controllers", default="all", help="comma list or 'all'/'none' "
                     f"({', '.join(scara_baselines.names() + list(scara_policies.shipped()))}; not in 'all', the "
                     f"learned baselines: {', '.join(scara_baselines.LEARNED)}), or your own "
-                    "scara_baselines.Controller by import path: package.module:ClassName (importing runs it)")
+                    "scara_baselines.Controller by import path: package.module:ClassName (docs/baselines.md); "
+                    "importing the module runs its code, which is what naming it here asks for")
     ap.add_argument("--ik", default="all", help=f"comma list or 'all'/'none' ({', '.join(ALGORITHMS)})")
     ap.add_argument("--scenarios", default="report", help=f"comma list or 'all' ({', '.join(SCENARIOS)})")
     ap.add_argument("--policy", action="append", default=[], help="a trained policy: a folder with policy.json "
                     "(a training run folder, a shipped policy); an SB3 .zip or an RL Zoo run folder only with "
                     "--trust-pickle; repeatable")
     ap.add_argument("--env-id", default=None, choices=ENV_IDS,
-                    help="the env an SB3 .zip --policy was trained in (default Scara-Track-v0)")
+                    help=f"the env an SB3 .zip --policy was trained in (default {PolicyEnv.env_id}, when "
+                    f"--env-kwargs is given alone); a scara-train model.zip was trained in {scara_gym.RESIDUAL_ENV_ID} "
+                    f"({scara_gym.ENV_ID} if trained with --base none)")
     ap.add_argument("--env-kwargs", default=None, help="its kwargs as a JSON object, e.g. '{\"control_dt\": 0.01}' "
                     "(the period, base, residual scale; paths, payloads and noise are the scenario's)")
     ap.add_argument("--trust-pickle", action="store_true",
@@ -88,6 +92,11 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument("--drive", default=None, choices=sorted(PRESETS),
                     help="run every scenario on these drives (scara_gym.drive presets; 'ideal': none), replacing a "
                          "scenario's own")
+    ap.add_argument("--path", default=None, metavar="FILE.toml",
+                    help="your own path: the controllers and policies run the scenarios on it instead of the report's "
+                    "path (not the scenarios of random paths; the IK algorithms keep the report's); a TOML file of "
+                    "[[points]] x, y, z [m], phi [rad], mark and segment_time, blend_time [s], read as data "
+                    "(docs/evals.md)")
     ap.add_argument("--seeds", type=_count(MAX_SEEDS), default=None,
                     help=f"seeds per multi-seed scenario, 1 to {MAX_SEEDS} (default: the scenario's)")
     ap.add_argument("--out", default=None, help="output folder (default: results/eval-<time>); must not exist")
@@ -96,7 +105,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
                     ".scara-eval-result)")
     ap.add_argument("--workers", type=_count(MAX_WORKERS), default=min(2, os.cpu_count() or 1),
                     help="parallel worker processes, >= 1")
-    ap.add_argument("--no-figures", dest="figures", action="store_false", help="skip the PNG figures")
+    ap.add_argument("--no-figures", dest="figures", action="store_false",
+                    help="skip the PNG figures (skipped anyway, with a note, without matplotlib: the plots extra)")
     ap.add_argument("--video", action="store_true", help="also record an MP4 of each controller on the report path")
     ap.add_argument("--quiet", action="store_true", help="no progress bar")
     ap.add_argument("--ray", nargs="?", const="", default=None, metavar="ADDRESS",
@@ -257,10 +267,10 @@ class Plan:
 
 def build_jobs(controllers: list[str], iks: list[str], scenarios: list[str], paths: list[str],
                seeds: int | None, trust_pickle: bool = False, env: dict[str, Any] | None = None,
-               drive: str | None = None) -> list[Job]:
+               drive: str | None = None, path: str | None = None) -> list[Job]:
     jobs = [Job("ik", name, keep_log=True) for name in iks]
     for scenario in scenarios:
-        for run in jobs_for(scenario, seeds, drive):
+        for run in jobs_for(scenario, seeds, drive, path):
             keep = scenario == "report"
             for name in controllers:
                 jobs.append(Job("controller", name, scenario, run["seed"], run["env"], run["mode"], keep_log=keep))
@@ -275,8 +285,10 @@ def prepare(args: argparse.Namespace) -> Plan:
     if args.out is not None and not args.out.strip():
         raise InputError("--out must name a folder, got an empty name (leave --out out for results/eval-<time>)")
     out = Path(args.out) if args.out else Path("results") / time.strftime("eval-%Y%m%d-%H%M%S")
-    if args.figures:
-        require_extra(("matplotlib",), "plots", "the figures (--no-figures skips them)")
+    if args.figures and importlib.util.find_spec("matplotlib") is None:  # a core install: evaluate without
+        args.figures = False
+        print("scara-eval: note: figures skipped: matplotlib is not installed (pip install 'scara-gym[plots]')",
+              file=sys.stderr)
     if args.video:
         require_extra(("imageio", "imageio_ffmpeg"), "plots", "--video")
     folder = ResultFolder(out, force=args.force, fresh=args.out is None)
@@ -292,6 +304,7 @@ def prepare(args: argparse.Namespace) -> Plan:
     iks = _select(args.ik, list(ALGORITHMS), "IK algorithm", "--ik")
     scenarios = _select(args.scenarios, list(SCENARIOS), "scenario", "--scenarios")
     folder.check()
+    user = user_path(args.path, scenarios, args.drive) if args.path is not None else None
     paths = _once_each([str(shipped[c]) for c in controllers if c in shipped] + list(args.policy))
     # a method may take the name of a shipped policy that does not run on its own (its seeds are the method's runs)
     methods = parse_methods(args.method, paths, set(scara_baselines.names()) | {c for c in controllers if c in shipped})
@@ -303,13 +316,35 @@ def prepare(args: argparse.Namespace) -> Plan:
         raise InputError("--env-id / --env-kwargs are for SB3 .zip policies, and no --policy is one (a policy or run "
                          "folder records its own env)")
     controllers = [c for c in controllers if c not in shipped]
-    jobs = build_jobs(controllers, iks, scenarios, paths + runs, args.seeds, args.trust_pickle, env, args.drive)
+    jobs = build_jobs(controllers, iks, scenarios, paths + runs, args.seeds, args.trust_pickle, env, args.drive,
+                      user)
     if not jobs:
         raise InputError("nothing to run (no controller, IK algorithm or policy selected)")
     labels = policy_labels(paths, set(scara_baselines.names()) | set(methods))
     labels.update(method_labels(methods))
     return Plan(jobs, labels, folder, list(controllers) if args.video else [],
                 methods)
+
+
+def user_path(file: str, scenarios: list[str], drive: str | None = None) -> str:
+    """The --path file as an absolute path, checked: read as data by :func:`scara_gym.load_path` (its errors name
+    the file and the bad entry), and each scenario's env built once on it (a scenario that draws its own paths, or
+    whose pick and place points the path lacks, is refused); InputError otherwise."""
+    if not file.strip():
+        raise InputError("--path must name a TOML path file, got an empty name")
+    resolved = str(Path(file).resolve())
+    try:
+        scara_gym.load_path(resolved)
+    except ValueError as exc:
+        raise InputError(f"--path: {exc}") from None
+    for scenario in scenarios:
+        try:
+            run = jobs_for(scenario, 1, drive, resolved)[0]
+            gym.make(scara_gym.ENV_ID, **run["env"]).close()
+        except ValueError as exc:
+            raise InputError(f"--path {file}: {exc}" if str(exc).startswith("scenario") else
+                             f"--path {file}: scenario {scenario}: {exc}") from None
+    return resolved
 
 
 def parse_methods(specs: list[str], policies: list[str], taken: set[str]) -> dict[str, list[str]]:
@@ -379,7 +414,8 @@ def report_lines(folder: Path, summary: dict, args: argparse.Namespace, elapsed:
     md = ["# scara-eval report", "", f"Wall time {elapsed:.1f} s, {where}.", ""]
     md += statistics_lines(summary.get("statistics", {}), folder)
     for scenario, ms in summary["scenarios"].items():
-        md += [f"## Scenario `{scenario}`", "", SCENARIOS[scenario].description + ".", "", scenario_table(ms), ""]
+        md += [f"## Scenario `{scenario}`", "", describe(scenario, getattr(args, "path", None)) + ".", "",
+               scenario_table(ms), ""]
     if summary["ik"]:
         md += ["## IK algorithms (report's path, 50 s)", "", table(summary["ik"], IK_COLUMNS), ""]
     if videos:
@@ -674,9 +710,15 @@ def execute(plan: Plan, args: argparse.Namespace, stop: StopSignals) -> tuple[di
     return summary, elapsed
 
 
-def print_tables(summary: dict) -> None:
+def describe(scenario: str, path: str | None = None) -> str:
+    """A scenario's description; with a --path file, which path its runs took."""
+    text = SCENARIOS[scenario].description
+    return text if path is None else f"{text} -- on the path of {path} instead of the report's"
+
+
+def print_tables(summary: dict, path: str | None = None) -> None:
     for scenario, ms in summary["scenarios"].items():
-        print(f"\n== {scenario}: {SCENARIOS[scenario].description}")
+        print(f"\n== {scenario}: {describe(scenario, path)}")
         print(scenario_table(ms, markdown=False))
         if scenario in summary.get("statistics", {}):
             print(f"\n{scenario}: {statistics.describe(summary['statistics'][scenario])}")
@@ -713,7 +755,7 @@ def main(argv: list[str] | None = None) -> int:
         except BaseException:
             _discard(plan)
             raise
-    print_tables(summary)
+    print_tables(summary, args.path)
     print(f"\nresults in {plan.folder.out}/ ({time.perf_counter() - t0:.1f} s wall; the runs {elapsed:.1f} s)")
     if stop.signum:
         print(f"scara-eval: interrupted (signal {stop.signum}) after the results were written", file=sys.stderr)

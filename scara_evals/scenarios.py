@@ -12,7 +12,7 @@ from dataclasses import dataclass
 from typing import Any, Literal
 
 #: The tables' label of a condition's env kwarg: (column header, format); other kwargs show as ``name=value``.
-CONDITION_COLUMNS: dict[str, tuple[str, str]] = {"payload_mass": ("payload kg", "{:g}")}
+CONDITION_COLUMNS: dict[str, tuple[str, str]] = {"payload_mass": ("payload kg", "{:g}"), "trajectory": ("path", "{}")}
 
 #: The ``pick_place`` scenario's points (0-based indices into the report's 21): picked at point 4 (t = 6 s), put
 #: down at point 14 (t = 26 s).
@@ -103,15 +103,22 @@ ROBUSTNESS_SCENARIOS = ("pick_place", "pick_place_random", "latency", "torque_no
 DRIVE_SCENARIOS = ("industrial", "worn", "random_industrial", "random_worn", "pick_place_industrial")
 
 
-def jobs_for(scenario: str, seeds: int | None = None, drive: str | None = None) -> list[dict[str, Any]]:
+def jobs_for(scenario: str, seeds: int | None = None, drive: str | None = None,
+             path: str | None = None) -> list[dict[str, Any]]:
     """The runs of a scenario: one dict of env kwargs, seed and mode per run; ``seeds`` overrides the count of a
     multi-seed scenario (a single-seed one is deterministic: its seeds would repeat one run); ``drive`` (a preset
     name) replaces the scenario's drive ("ideal": the scenario's kwargs without one). A scenario on a drive is
-    drawn per seed (the drive's friction drift and gain errors): ``seeds`` sets its count, one seed or many."""
+    drawn per seed (the drive's friction drift and gain errors): ``seeds`` sets its count, one seed or many.
+    ``path`` (a TOML path file) replaces the report's path; a scenario that draws its own paths refuses it."""
     if scenario not in SCENARIOS:
         raise ValueError(f"unknown scenario {scenario!r}; the scenarios are {', '.join(SCENARIOS)}")
     spec = SCENARIOS[scenario]
     base = dict(spec.env)
+    if path is not None:
+        if "trajectory" in base:
+            raise ValueError(f"scenario {scenario} draws its own paths (trajectory={base['trajectory']!r}): a path "
+                             "file replaces the report's path, in the scenarios that run on it")
+        base["trajectory"] = path
     if drive is not None:
         base.pop("drive", None)
         if drive != "ideal":

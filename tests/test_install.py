@@ -66,8 +66,9 @@ def test_a_core_install_evaluates_the_shipped_policy_and_names_the_extras_it_lac
     rows = json.loads((tmp_path / "ev" / "metrics.json").read_text())["scenarios"]["report"]
     assert [r["name"] for r in rows] == ["residual-id"] and rows[0]["pos_rms_mm"] < 0.1
     figures = _run([str(bin_ / "scara-eval"), "--controllers", "pd_gravity", "--ik", "none", "--out", "f"], tmp_path)
-    assert figures.returncode == 1 and "pip install 'scara-gym[plots]'" in figures.stderr
-    assert "Traceback" not in figures.stderr and not (tmp_path / "f").exists()
+    assert figures.returncode == 0 and "figures skipped" in figures.stderr, figures.stderr[-2000:]
+    assert "pip install 'scara-gym[plots]'" in figures.stderr and "Traceback" not in figures.stderr
+    assert (tmp_path / "f" / "metrics.json").is_file() and not list((tmp_path / "f").glob("*.png"))
     train = _run([str(bin_ / "scara-train"), "--out", "run", "--steps", "10"], tmp_path)
     assert train.returncode == 1 and "pip install 'scara-gym[train]'" in train.stderr
     assert "Traceback" not in train.stderr and not (tmp_path / "run").exists()

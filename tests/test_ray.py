@@ -152,8 +152,8 @@ def tiny_sweep():
     """The sweep's runs cut to 1 s each (jobs are data: the Ray tasks run them as the driver planned them)."""
     real = cli.jobs_for
     with pytest.MonkeyPatch.context() as mp:
-        mp.setattr(cli, "jobs_for", lambda scenario, seeds=None, drive=None: [
-            {**r, "env": {**r["env"], "window": 1.0}} for r in real(scenario, seeds, drive)])
+        mp.setattr(cli, "jobs_for", lambda scenario, seeds=None, drive=None, path=None: [
+            {**r, "env": {**r["env"], "window": 1.0}} for r in real(scenario, seeds, drive, path)])
         yield
 
 

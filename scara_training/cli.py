@@ -18,6 +18,7 @@ import signal
 import sys
 from pathlib import Path
 
+import scara_gym
 from scara_evals.output import InputError, Interrupted, require_extra
 from scara_evals.ray_cluster import require_ray
 from scara_training import config as settings
@@ -28,6 +29,13 @@ from scara_training.seeds import SeedRun, seed_folder
 from scara_training.train import train
 
 TRAIN_EXTRA = ("stable_baselines3", "torch", "tensorboard")  #: the modules of the train extra
+
+
+EPILOG = (f"The env: {scara_gym.RESIDUAL_ENV_ID} on --base ({scara_gym.ENV_ID}, acting on the torques, with --base "
+          "none). A run whose --steps is at most --learning-starts (SAC, TD3) makes no update, and one whose --steps "
+          "is below --eval-every evaluates at most at step 0 (the kept model is then the step-0 model, or with "
+          "--no-eval-at-start the last one): scara-train says so on stderr and trains (a smoke test may want "
+          "exactly that).")
 
 
 def _seeds_type(text: str) -> tuple[int, ...]:
@@ -85,7 +93,7 @@ def check_seed_options(ap: argparse.ArgumentParser, args: argparse.Namespace) ->
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
     """The command line: the run's folder and how to train it, then one option per setting (TrainConfig's fields)."""
-    ap = argparse.ArgumentParser(prog="scara-train", description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(prog="scara-train", description=__doc__.splitlines()[0], epilog=EPILOG)
     ap.add_argument("--out", help="run folder (new, or with --resume an existing run); required but with "
                     "--print-config")
     ap.add_argument("--resume", action="store_true", help="continue the run in --out from its last checkpoint, with "
@@ -145,13 +153,21 @@ def main(argv: list[str] | None = None) -> int:
     try:
         require_extra(TRAIN_EXTRA, "train", "scara-train")
         config = resume_config(args) if args.resume else new_config(args)
+        done = read_state(Path(args.out))["step"] if args.resume else 0
     except ValueError as exc:
         print(f"scara-train: {exc}", file=sys.stderr)
         return 1
     if args.print_config:
         print(config.to_toml(), end="")
         return 0
+    warn(config, done)
     return train_command(args, config)
+
+
+def warn(config: TrainConfig, done: int = 0) -> None:
+    """The settings' warnings (:func:`scara_training.config.run_warnings`) on stderr, one line each."""
+    for text in settings.run_warnings(config, done):
+        print(f"scara-train: warning: {text}", file=sys.stderr)
 
 
 def train_command(args: argparse.Namespace, config: TrainConfig) -> int:
@@ -193,6 +209,11 @@ def planned_runs(args: argparse.Namespace) -> list[SeedRun]:
     return runs
 
 
+def _done(run: SeedRun) -> int:
+    """The steps a seed's run has done (0 for a new one)."""
+    return read_state(run.out)["step"] if (run.out / STATE).is_file() else 0
+
+
 def seeds_command(args: argparse.Namespace) -> int:
     """``scara-train --seeds``: plan every run, train them (here or on Ray), print their summaries by folder.
     Exit codes as a plain run's: 0 all done; 1 bad input or a failed seed; 128 + signal if stopped."""
@@ -202,6 +223,8 @@ def seeds_command(args: argparse.Namespace) -> int:
     except ValueError as exc:
         print(f"scara-train: {exc}", file=sys.stderr)
         return 1
+    for text in dict.fromkeys(t for r in runs for t in settings.run_warnings(r.config, _done(r))):  # each once
+        print(f"scara-train: warning: {text}", file=sys.stderr)
     if args.ray is not None:
         try:
             results = seeds.train_on_ray(runs, args.ray, args.cpus_per_run or 1.0)

@@ -333,6 +333,32 @@ def layered(file_settings: Mapping[str, Any], options: Mapping[str, Any], source
     return TrainConfig.from_dict(merged, source="the command line")
 
 
+#: The algorithms that act at random for ``learning_starts`` steps before their first update (SB3's off-policy ones).
+WARM_UP_ALGOS = ("sac", "td3")
+
+
+def run_warnings(config: TrainConfig, done: int = 0) -> list[str]:
+    """What a run of ``config`` from step ``done`` to ``config.steps`` will not do that one may expect of it, one
+    sentence each: no update (``steps`` ≤ ``learning_starts``, SAC and TD3: SB3 updates once past it), no evaluation
+    after step ``done`` (no multiple of ``eval_every`` in (done, steps]: the kept model is then the step-0 model, the
+    best so far, or, never evaluated, the last one). ``scara-train`` prints them and runs (a smoke test may want it)."""
+    out = []
+    if config.algo in WARM_UP_ALGOS and config.steps <= config.learning_starts:
+        out.append(f"--steps {config.steps} <= --learning-starts {config.learning_starts}: {config.algo} acts at "
+                   "random throughout and makes no update, so the model stays the one it starts from")
+    if config.steps // config.eval_every == done // config.eval_every:
+        if done:
+            kept = "the run's best so far"
+        elif config.init or config.eval_at_start:
+            kept = "the step-0 model (evaluated at the start), untrained"
+        else:
+            kept = "the last one, never evaluated"
+        out.append(f"--steps {config.steps} < the next multiple of --eval-every {config.eval_every}: no evaluation "
+                   f"{'in the new steps' if done else 'after step 0'}, so the kept model (model.zip, policy.*) is "
+                   f"{kept}")
+    return out
+
+
 def _type_name(hint: Any) -> str:
     """The name argparse gives the type in "invalid <name> value: 'x'"."""
     return "list" if get_origin(hint) is tuple else (_optional(hint) or hint).__name__

@@ -148,3 +148,61 @@ def test_the_config_json_of_the_shipped_policy_and_of_older_runs_still_load(tmp_
     (tmp_path / "config.json").write_text(json.dumps(older))
     with pytest.raises(ValueError, match="config.json is damaged: it lacks gamma"):
         TrainConfig.from_run(tmp_path / "config.json")
+
+
+def _n_updates(run: Path) -> int:
+    """SB3's own count of gradient updates, from the JSON "data" entry of the kept model.zip (read without
+    unpickling anything)."""
+    import zipfile
+
+    with zipfile.ZipFile(run / "model.zip") as z:
+        return int(json.loads(z.read("data"))["_n_updates"])
+
+
+def _train(tmp_path: Path, capsys, name: str, **given) -> tuple[Path, list[str]]:
+    """A tiny run through the command line: its folder and the warning lines it printed."""
+    tiny = {**TINY, "steps": 40, "learning_starts": 20, "eval_every": 20, "checkpoint_every": 20, **given}
+    args = []
+    for k, v in tiny.items():
+        if isinstance(v, bool):
+            args.append(settings.option(k) if v else settings.option(k).replace("--", "--no-", 1))
+        else:
+            args += [settings.option(k), ",".join(map(str, v)) if isinstance(v, list) else str(v)]
+    out = tmp_path / name
+    assert cli.main(["--out", str(out), "--no-progress", *args]) == 0
+    return out, [line for line in capsys.readouterr().err.splitlines() if line.startswith("scara-train: warning:")]
+
+
+def test_a_run_too_short_to_update_or_evaluate_says_so_and_does_what_it_says(tmp_path, capsys):
+    # long enough: SB3 updates past learning_starts, evaluations at 0, 20, 40; no warning
+    run, warned = _train(tmp_path, capsys, "ok")
+    assert warned == [] and _n_updates(run) > 0
+    assert [e["steps"] for e in json.loads((run / "eval.json").read_text())] == [0, 20, 40]
+    # steps <= learning_starts and < eval_every: both said, and true of the run
+    run, warned = _train(tmp_path, capsys, "short", learning_starts=40, eval_every=100)
+    assert len(warned) == 2, warned
+    assert "--steps 40 <= --learning-starts 40" in warned[0] and "no update" in warned[0]
+    assert "--eval-every 100" in warned[1] and "the step-0 model" in warned[1]
+    assert _n_updates(run) == 0
+    assert [e["steps"] for e in json.loads((run / "eval.json").read_text())] == [0]
+    assert json.loads((run / "summary.json").read_text())["best_step"] == 0
+    # never evaluated: the kept model is the last one
+    run, warned = _train(tmp_path, capsys, "last", eval_every=100, eval_at_start=False)
+    assert len(warned) == 1 and "the last one, never evaluated" in warned[0], warned
+    assert json.loads((run / "eval.json").read_text()) == [] and _n_updates(run) > 0
+
+
+def test_the_warnings_follow_the_algorithm_and_a_resumed_runs_steps():
+    assert settings.run_warnings(TrainConfig(algo="ppo", steps=100, learning_starts=1000, eval_every=50)) == []
+    assert settings.run_warnings(TrainConfig(algo="td3", steps=100, learning_starts=100, eval_every=50))[0] \
+        .startswith("--steps 100 <= --learning-starts 100")
+    resumed = TrainConfig(steps=12_000, eval_every=5_000, learning_starts=10)
+    assert settings.run_warnings(resumed, done=10_000) != [] and settings.run_warnings(resumed, done=9_000) == []
+    assert "best so far" in settings.run_warnings(resumed, done=10_000)[0]
+
+
+def test_help_says_what_a_short_run_does_and_which_env_it_trains(capsys):
+    with pytest.raises(SystemExit):
+        cli.parse_args(["--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    assert "Scara-Residual-v0 on --base" in text and "makes no update" in text and "below --eval-every" in text

@@ -39,6 +39,12 @@ def names() -> list[str]:
     return list(REGISTRY)
 
 
+def known() -> list[str]:
+    """Every controller a name builds: the registered ones and the learned ones (a residual's base may be either;
+    a learned one is given its ``identified=`` and ``datasheet=`` by whoever builds it)."""
+    return [*REGISTRY, *LEARNED]
+
+
 def make(name: str, **gains) -> Controller:
     """A controller by registry name, or by import path ``"package.module:Factory"`` (a user's own
     :class:`Controller` subclass or a function returning one: importing it runs that module, the user's own code);

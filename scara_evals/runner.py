@@ -83,8 +83,12 @@ def run_unit(jobs: list[Job], nthread: int | None = None) -> list[dict[str, Any]
         return [_ik_result(first)]
     if first.kind == "policy":
         policy, extra = load_policy(first.name, first.trust_pickle, first.policy_env)
+        if getattr(policy, "base", None) in scara_baselines.LEARNED:  # its base learns on the scenario's robot
+            from scara_evals.learned import gains_for
+
+            extra = policy.env_kwargs(**gains_for(policy.base, first.env))
         log = rollout(policy, seed=first.seed, name=first.label, mode="inner", **{**first.env, **extra})
-        return [_result(first, log)]
+        return [_result(first, log, policy)]
     if first.kind != "controller":
         raise ValueError(f"unknown job kind {first.kind!r}")
     from scara_evals.learned import gains_for
@@ -143,7 +147,7 @@ def ik_log(result, traj, params) -> dict[str, Any]:
     return kept
 
 
-def _result(job: Job, log) -> dict[str, Any]:
+def _result(job: Job, log, policy: Any = None) -> dict[str, Any]:
     from scara_evals.metrics import metrics
     from scara_evals.scenarios import condition
 
@@ -152,10 +156,12 @@ def _result(job: Job, log) -> dict[str, Any]:
              payload_mass=log.payload_mass)
     from scara_baselines import LEARNED
 
-    if job.kind == "controller" and job.name in LEARNED:
+    base = getattr(policy, "base", None)
+    if (job.kind == "controller" and job.name in LEARNED) or base in LEARNED:
         from scara_evals.learned import robot_seconds
 
-        m["learning_robot_s"] = robot_seconds(job.name, job.env)  # before the run: the identification's
+        # before the run: the identification's (a policy's training is simulated: its env seconds are its own entry)
+        m["learning_robot_s"] = robot_seconds(job.name if base is None else base, job.env)
     return {"job": job, "metrics": m, "log": controller_log(log) if job.keep_log else None}
 
 

@@ -239,6 +239,7 @@ WORN = Drive(
 PRESETS: Mapping[str, Drive] = {"ideal": IDEAL, "industrial": INDUSTRIAL, "worn": WORN}
 
 
+
 def resolve(drive: str | Drive | None) -> Drive:
     """A :class:`Drive` from a preset name, a ``Drive`` or ``None`` (ideal); ``ValueError`` for unknown names."""
     if drive is None:
@@ -468,6 +469,58 @@ def _draw_drive(r: DriveRange, rng: np.random.Generator) -> Drive:
         changes[name] = tuple(drawn) if isinstance(a, tuple) else drawn[0]
     return dataclasses.replace(r.low, **changes)
 
+
+def around(drive: Drive, factors: Mapping[str, Range], **ends: tuple[Any, Any]) -> DriveRange:
+    """The range of drives about ``drive``: each field of ``factors`` scaled by (low, high) factors (``static`` with
+    ``coulomb``'s, so F_s stays ≥ F_c), each field of ``ends`` given as its (low, high) values."""
+    lo: dict[str, Any] = {}
+    hi: dict[str, Any] = {}
+    for name, (a, b) in factors.items():
+        value = getattr(drive, name)
+        scale = (lambda v, f: tuple(x * f for x in v)) if isinstance(value, tuple) else (lambda v, f: v * f)
+        lo[name], hi[name] = scale(value, a), scale(value, b)
+        if name == "coulomb":
+            lo["static"], hi["static"] = scale(drive.static, a), scale(drive.static, b)
+    for name, (a, b) in ends.items():
+        lo[name], hi[name] = a, b
+    return DriveRange(dataclasses.replace(drive, **lo), dataclasses.replace(drive, **hi))
+
+
+_FRICTION = ("coulomb", "viscous_scale")
+#: Named ranges (``drive_range="industrial_train"``). ``industrial_train``: the residual's training robots about
+#: ``industrial``: friction (F_c, F_s, viscous) ×[0.6, 1.6] per joint on top of the preset's own ×U(0.9, 1.1) drift
+#: (one unit against another and warm against cold; Coulomb friction of one robot type spreads ±30 % and halves from
+#: cold to warm: Bittencourt et al. IROS 2010, assumed for this arm), stiffness and hardening ×[0.8, 1.2] (a
+#: catalogue's typical value, ±20 % assumed), current lag 0.1–0.5 ms, cogging ×[0.5, 1.5], 18–22-bit encoders, the
+#: velocity filter 500–2000 Hz and 1–2 ms observation delay (assumed spreads of the preset's assumed values).
+#: ``industrial_wide``: the held-out draws no training sees, wider each way: friction ×[0.4, 2.5], stiffness
+#: ×[0.6, 1.4], lag 0.05–1 ms, cogging ×[0, 2.5], 16–24 bits, 300–3000 Hz, 1–3 ms observation delay. Both keep the
+#: preset's 1 ms action delay (every arm shares one torque delay line).
+RANGES: Mapping[str, DriveRange] = {
+    "industrial_train": around(
+        INDUSTRIAL, {**dict.fromkeys(_FRICTION, (0.6, 1.6)), "stiffness": (0.8, 1.2), "hardening": (0.8, 1.2),
+                     "cogging": (0.5, 1.5)},
+        current_lag=((1e-4,) * 4, (5e-4,) * 4), encoder_bits=((18,) * 4, (22,) * 4), velocity_filter_hz=(500.0, 2000.0),
+        observation_delay=(1, 2)),
+    "industrial_wide": around(
+        INDUSTRIAL, {**dict.fromkeys(_FRICTION, (0.4, 2.5)), "stiffness": (0.6, 1.4), "hardening": (0.6, 1.4),
+                     "cogging": (0.0, 2.5)},
+        current_lag=((5e-5,) * 4, (1e-3,) * 4), encoder_bits=((16,) * 4, (24,) * 4), velocity_filter_hz=(300.0, 3000.0),
+        observation_delay=(1, 3)),
+}
+
+
+def resolve_range(drive_range: str | DriveRange | tuple | list) -> DriveRange:
+    """A :class:`DriveRange` from a name of :data:`RANGES`, a ``DriveRange`` or (low, high) drives (names or
+    ``Drive``s); ValueError otherwise."""
+    if isinstance(drive_range, DriveRange):
+        return drive_range
+    if isinstance(drive_range, str) and drive_range in RANGES:
+        return RANGES[drive_range]
+    if isinstance(drive_range, tuple | list) and len(drive_range) == 2:
+        return DriveRange(resolve(drive_range[0]), resolve(drive_range[1]))
+    raise ValueError(f"drive_range must be one of {sorted(RANGES)}, (low, high) drives or a DriveRange, got "
+                     f"{drive_range!r}")
 
 # ---- the per-step formulas, one scalar each (the plant's kernels, scara_gym.drivetrain, loop them over arms) ----
 

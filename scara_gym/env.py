@@ -576,12 +576,7 @@ def _drive(drive, drive_range, params: ScaraParams) -> Drive | DriveRange | None
     if drive is not None and drive_range is not None:
         raise ValueError("give drive or drive_range, not both")
     if drive_range is not None:
-        if isinstance(drive_range, DriveRange):
-            result: Drive | DriveRange = drive_range
-        elif isinstance(drive_range, tuple | list) and len(drive_range) == 2:
-            result = DriveRange(drives.resolve(drive_range[0]), drives.resolve(drive_range[1]))
-        else:
-            raise ValueError(f"drive_range must be (low, high) drives or a DriveRange, got {drive_range!r}")
+        result: Drive | DriveRange = drives.resolve_range(drive_range)
     else:
         result = drive if isinstance(drive, DriveRange) else drives.resolve(drive)
     ends = (result.low, result.high) if isinstance(result, DriveRange) else (result,)

@@ -91,9 +91,15 @@ class ResidualPolicy:
         features = self.features(obs, step=not new_episode)
         return self.actor(features if self.normalizer is None else self.normalizer(features))
 
-    def env_kwargs(self) -> dict[str, Any]:
-        """``Scara-Track-v0`` kwargs of the env the policy was trained in (a fresh inner controller each call)."""
-        return make_env_kwargs(self.env)
+    def env_kwargs(self, **base_kwargs: Any) -> dict[str, Any]:
+        """``Scara-Track-v0`` kwargs of the env the policy was trained in (a fresh inner controller each call, made
+        with ``base_kwargs``: a learned base's ``identified=``, ``datasheet=``)."""
+        return make_env_kwargs(self.env, **base_kwargs)
+
+    @property
+    def base(self) -> str | None:
+        """The name of the controller the residual is added to (None: the policy's action is the torque)."""
+        return self.env.get("inner_controller")
 
 
 def predict_actor(model) -> Callable[[np.ndarray], np.ndarray]:
@@ -123,12 +129,12 @@ def residual_env(control_dt: float = CONTROL_DT, **more: Any) -> dict[str, Any]:
     return PolicyEnv(scara_gym.RESIDUAL_ENV_ID, {"control_dt": control_dt, **more}).spec()
 
 
-def make_env_kwargs(env: dict[str, Any]) -> dict[str, Any]:
+def make_env_kwargs(env: dict[str, Any], **base_kwargs: Any) -> dict[str, Any]:
     """The ``Scara-Track-v0`` kwargs of a policy's env data (:func:`residual_env`, or a plain track env's), with the
-    inner controller built by name."""
+    inner controller built by name (with ``base_kwargs``)."""
     kw = dict(env)
     if "inner_controller" in env:
-        kw["inner_controller"] = scara_baselines.make(env["inner_controller"])
+        kw["inner_controller"] = scara_baselines.make(env["inner_controller"], **base_kwargs)
         kw["residual_scale"] = tuple(env["residual_scale"])
     return kw
 

@@ -54,14 +54,16 @@ class ResidualFeatures(gym.ObservationWrapper):
         return self.features(observation)
 
 
-def make(base: str = BASE_CONTROLLER, history: int = 0, **kwargs: Any) -> gym.Env:
-    """The residual env on the controller ``base`` (a name of :func:`scara_baselines.names`), its features with
-    ``history`` past periods; ``kwargs``: any ``Scara-Track-v0`` kwarg but ``inner_controller``, over
-    :data:`TASK_DEFAULTS`."""
-    if not isinstance(base, str) or base not in scara_baselines.names():
-        raise ValueError(f"base must be one of {', '.join(scara_baselines.names())}, got {base!r}")
+def make(base: str = BASE_CONTROLLER, history: int = 0, base_kwargs: dict[str, Any] | None = None,
+         **kwargs: Any) -> gym.Env:
+    """The residual env on the controller ``base`` (a name of :func:`scara_baselines.known`, made with
+    ``base_kwargs``: a learned base's ``identified=`` and ``datasheet=``), its features with ``history`` past
+    periods; ``kwargs``: any ``Scara-Track-v0`` kwarg but ``inner_controller``, over :data:`TASK_DEFAULTS`."""
+    if not isinstance(base, str) or base not in scara_baselines.known():
+        raise ValueError(f"base must be one of {', '.join(scara_baselines.known())}, got {base!r}")
     check_history(history)
     if "inner_controller" in kwargs:
         raise ValueError("inner_controller is not a Scara-Residual-v0 kwarg: name the controller with base=")
     settings = {**TASK_DEFAULTS, **kwargs}
-    return ResidualFeatures(ScaraTrackEnv(inner_controller=scara_baselines.make(base), **settings), history)
+    return ResidualFeatures(ScaraTrackEnv(inner_controller=scara_baselines.make(base, **(base_kwargs or {})),
+                                          **settings), history)

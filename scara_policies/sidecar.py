@@ -134,8 +134,8 @@ def run_env(config: dict[str, Any]) -> PolicyEnv:
 def _check_task(spec: dict[str, Any]) -> None:
     """ValueError naming the first bad setting of a policy's task: a registered base (never an import path: a
     file must not make this import code), a period of whole physics steps, ρ of four positive numbers."""
-    if "inner_controller" in spec and spec["inner_controller"] not in scara_baselines.names():
-        raise ValueError(f"base must be one of {', '.join(scara_baselines.names())}, got {spec['inner_controller']!r}")
+    if "inner_controller" in spec and spec["inner_controller"] not in scara_baselines.known():
+        raise ValueError(f"base must be one of {', '.join(scara_baselines.known())}, got {spec['inner_controller']!r}")
     if not _positive(spec.get("control_dt")):
         raise ValueError(f"control_dt must be a positive number, got {spec.get('control_dt')!r}")
     substeps(spec["control_dt"])

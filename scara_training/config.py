@@ -27,6 +27,7 @@ from typing import Any, get_args, get_origin, get_type_hints
 import scara_baselines
 from scara_gym import files
 from scara_gym.disturbances import MAX_TORQUE_DELAY
+from scara_gym.drive import PRESETS, RANGES
 from scara_gym.env import substeps
 from scara_gym.mjcf import PHYSICS_DT
 from scara_policies.features import CONTROL_DT, MAX_HISTORY
@@ -34,7 +35,8 @@ from scara_policies.loading import ALGORITHMS
 from scara_policies.residual_env import BASE_CONTROLLER, NO_BASE, POSITION_SCALE, RESIDUAL_SCALE
 
 ALGOS = tuple(ALGORITHMS)
-BASES = (*scara_baselines.names(), NO_BASE)
+BASES = (*scara_baselines.known(), NO_BASE)
+DRIVES = tuple(PRESETS)
 
 
 @dataclass(frozen=True)
@@ -135,6 +137,13 @@ class TrainConfig:
     base: str = setting("adaptive", "the controller the policy's residual is added to (Scara-Residual-v0's "
                         "base), or none: plain RL, torques directly (Scara-Track-v0 at control_dt)",
                         Bound(lambda v: v in BASES, "one of " + ", ".join(BASES)), metavar="NAME|none")
+    drive: str = setting("ideal", "the robot's drive preset (scara_gym.drive.PRESETS): the training episodes' drive "
+                         "unless drive_range is set, the evaluations' robot, and where a learned base's model is "
+                         "identified", Bound(lambda v: v in DRIVES, "one of " + ", ".join(DRIVES)), metavar="PRESET")
+    drive_range: str | None = setting(None, "a named range of drives (scara_gym.drive.RANGES) each training "
+                                      "episode's drive is drawn from; none: the drive preset's own draws",
+                                      Bound(lambda v: v is None or v in RANGES, "none or one of " + ", ".join(RANGES)),
+                                      metavar="RANGE|none")
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
@@ -202,7 +211,7 @@ LEGACY: Mapping[str, Any] = {"quick_eval": False, "init": None, "zero_payload_fr
                              "position_scale": POSITION_SCALE, "control_dt": CONTROL_DT, "base": BASE_CONTROLLER,
                              "history": 0, "residual_scale": RESIDUAL_SCALE, "eval_at_start": False, "train_freq": 1,
                              "gradient_steps": 1, "torch_threads": 0, "eval_torque_delay": 0.0,
-                             "train_torque_delay": 0.0}
+                             "train_torque_delay": 0.0, "drive": "ideal", "drive_range": None}
 
 
 def option(name: str) -> str:

@@ -40,6 +40,7 @@ from typing import Any
 
 import numpy as np
 
+import scara_baselines
 from scara_evals.output import (
     FileLock,
     Interrupted,
@@ -104,7 +105,7 @@ def train_env_factory(config: TrainConfig, rank: int, in_worker: bool = False):
         if config.train_torque_delay:
             residual["torque_delay"] = config.train_torque_delay
         env = make_env(config.base, window=config.window, position_scale=config.position_scale,
-                       control_dt=config.control_dt, **residual)
+                       control_dt=config.control_dt, **residual, **robot(config, training=True))
         # Monitor: episode reward/length for the TensorBoard curve
         env = Monitor(TrainingPaths(env, paths, payload_range=config.payload_range,
                                     zero_payload_fraction=config.zero_payload_fraction))
@@ -112,6 +113,21 @@ def train_env_factory(config: TrainConfig, rank: int, in_worker: bool = False):
         return env
 
     return make
+
+
+def robot(config: TrainConfig, training: bool) -> dict[str, Any]:
+    """The env kwargs of the run's robot: its drive (in ``training``, the drive range's draws if the run has one)
+    and a learned base's model identified on the drive preset (``base_kwargs``)."""
+    kw: dict[str, Any] = {}
+    if training and config.drive_range is not None:
+        kw["drive_range"] = config.drive_range
+    elif config.drive != "ideal":
+        kw["drive"] = config.drive
+    if config.base in scara_baselines.LEARNED:
+        from scara_evals.learned import gains_for
+
+        kw["base_kwargs"] = gains_for(config.base, {"drive": config.drive})
+    return kw
 
 
 def make_venv(config: TrainConfig):
@@ -139,8 +155,10 @@ def evaluate(model, config: TrainConfig, quick: bool = False) -> dict[str, Any]:
     if config.eval_torque_delay:
         runs.append(("report_delayed", None, 3.0, config.eval_torque_delay))
     out: dict[str, Any] = {}
+    setup = robot(config, training=False)
+    gains = setup.pop("base_kwargs", {})
     for label, traj, payload, delay in runs:
-        kw = {**policy.env_kwargs(), "payload_mass": payload, "hold_time": 0.5 if quick else 5.0,
+        kw = {**policy.env_kwargs(**gains), **setup, "payload_mass": payload, "hold_time": 0.5 if quick else 5.0,
               "torque_delay": delay}
         if quick:
             kw["window"] = 1.0

@@ -15,6 +15,7 @@ import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 
 import scara_gym  # noqa: E402, F401
+from scara_gym import drive as drives  # noqa: E402
 from scara_gym import dynamics  # noqa: E402
 from scara_gym.drive import INDUSTRIAL, WORN, Drive, DriveRange  # noqa: E402
 from scara_gym.env import ScaraTrackEnv  # noqa: E402
@@ -548,3 +549,35 @@ def test_the_rollout_log_records_the_drawn_drive():
     assert log.drive["gain_error"] == info["drive_gain_error"].tolist()
     assert log.drive["drive"]["stiffness"] == INDUSTRIAL.stiffness
     assert rollout(scara_baselines.make("pd_gravity"), **kw).drive is None
+
+
+@pytest.mark.parametrize("name", sorted(drives.RANGES))
+def test_a_named_range_scales_the_industrial_preset_and_every_draw_stays_inside_it(name):
+    r = drives.RANGES[name]
+    for field, lo, hi in [("coulomb", *r.low.coulomb[:1], *r.high.coulomb[:1]),
+                          ("stiffness", r.low.stiffness[0], r.high.stiffness[0])]:
+        base = getattr(INDUSTRIAL, field)[0]
+        assert lo < base < hi, field  # the preset itself lies inside its range
+    env = gym.make(ENV_ID, **FREE, drive_range=name)
+    for seed in range(8):
+        env.reset(seed=seed)
+        d = env.unwrapped.episode.drive.drive
+        for f, lo, hi in drives._numeric_pairs(r.low, r.high):
+            value = np.asarray(getattr(d, f), dtype=float)
+            assert np.all(np.asarray(lo, dtype=float) <= value) and np.all(value <= np.asarray(hi, dtype=float)), f
+        assert np.all(np.asarray(d.static) >= np.asarray(d.coulomb))
+        assert d.action_delay == INDUSTRIAL.action_delay
+
+
+def test_around_scales_each_named_field_by_its_factors_and_keeps_the_rest():
+    r = drives.around(INDUSTRIAL, {"coulomb": (0.5, 2.0), "stiffness": (0.9, 1.1)}, observation_delay=(1, 2))
+    assert r.low.coulomb == tuple(0.5 * c for c in INDUSTRIAL.coulomb)
+    assert r.high.static == tuple(2.0 * s for s in INDUSTRIAL.static)
+    assert r.high.stiffness == (1.1 * 2.5e4, 1.1 * 5.7e3)
+    assert (r.low.observation_delay, r.high.observation_delay) == (1, 2)
+    assert r.low.cogging == r.high.cogging == INDUSTRIAL.cogging
+
+
+def test_an_unknown_range_name_is_refused_naming_drive_range_and_the_ranges():
+    with pytest.raises(ValueError, match=r"drive_range must be one of \['industrial_train', 'industrial_wide'\]"):
+        ScaraTrackEnv(drive_range="industrial_training")

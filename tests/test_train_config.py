@@ -23,7 +23,7 @@ OTHER = {"algo": "td3", "steps": 77, "seed": 9, "n_envs": 3, "window": 1.5, "pay
          "position_scale": 5e-4, "init": "runs/base", "quick_eval": True, "base": "inverse_dynamics", "history": 2,
          "train_freq": 2, "gradient_steps": 3, "torch_threads": 0, "eval_at_start": False, "eval_torque_delay": 0.002,
          "train_torque_delay": 0.001,
-         "residual_scale": (0.05, 0.05, 0.3, 0.05)}
+         "residual_scale": (0.05, 0.05, 0.3, 0.05), "drive": "worn", "drive_range": "industrial_wide"}
 
 #: a tiny run that never evaluates on its own and never updates (what the config file tests train)
 TINY = {"steps": 20, "learning_starts": 1000, "eval_every": 100_000, "checkpoint_every": 100_000, "quick_eval": True,
@@ -116,6 +116,9 @@ def test_a_config_file_reaches_the_run_config_whole_and_an_option_beats_it(kind,
     ("c.yaml", "n_envs: 2.5\n", "n_envs (--n-envs) must be in [1, 64], got 2.5 (not an integer)"),
     ("c.toml", "payload_range = [3, 1]\n", "payload_range (--payload-range) must be [lo, hi] with 0 <= lo <= hi"),
     ("c.yaml", "quick_eval: yes please\n", "quick_eval (--quick-eval) must be true or false, got 'yes please'"),
+    ("c.toml", 'drive = "worn2"\n', "drive (--drive) must be one of ideal, industrial, worn, got 'worn2'"),
+    ("c.toml", 'drive_range = "industrial"\n',
+     "drive_range (--drive-range) must be none or one of industrial_train, industrial_wide, got 'industrial'"),
     ("c.toml", "seed = \n", "not valid TOML"),
     ("c.yaml", "- seed\n", "must be a table of settings (name = value), not a list"),
     ("c.json", "{}", "a config file is .toml, .yaml or .yml"),

@@ -138,7 +138,7 @@ benchmark-ideal: $(STAMP)
 # The same controllers and policies on the real drives (docs/model.md#drives, docs/evals.md#on-real-drives): the
 # report path, the random paths with payloads and pick-and-place on the industrial and worn presets (~12 min
 # here); metrics kept in docs/drive_metrics.json.
-DRIVE_SCENARIOS ?= industrial,worn,random_industrial,random_worn,pick_place_industrial
+DRIVE_SCENARIOS ?= industrial,worn,random_industrial,random_worn,random_industrial_wide,pick_place_industrial
 benchmark-drives: $(STAMP)
 	$(VENV)/bin/scara-eval --scenarios $(DRIVE_SCENARIOS) --seeds $(BENCH_SEEDS) --ik none --no-figures --quiet \
 	   --controllers $(BENCH_CONTROLLERS) --method residual-adaptive=$(SEED_FOLDERS) --out results/benchmark-drives \
@@ -151,7 +151,7 @@ benchmark-drives: $(STAMP)
 # 20 random paths with unknown payloads per drive; metrics kept in docs/learned_metrics.json.
 LEARNED_CONTROLLERS := computed_torque_integral,computed_torque_integral_tuned,computed_torque_integral_identified,adaptive_identified
 benchmark-learned: $(STAMP)
-	$(VENV)/bin/scara-eval --scenarios industrial,worn,random_industrial,random_worn --seeds 20 --ik none --no-figures \
+	$(VENV)/bin/scara-eval --scenarios industrial,worn,random_industrial,random_worn,random_industrial_wide --seeds 20 --ik none --no-figures \
 	   --quiet --controllers $(LEARNED_CONTROLLERS) --out results/benchmark-learned --force
 	cp results/benchmark-learned/metrics.json docs/learned_metrics.json
 	$(PY) tools/robot_time_figure.py

@@ -49,11 +49,20 @@ def identified_on(drive: str | None) -> Identification:
     return identify(identify_kwargs(drive), seed=SEED, datasheet=datasheet_of(drive if drive != "ideal" else None))
 
 
+def preset_of(env: dict[str, Any]) -> Any:
+    """The drive preset a run's robot is of: its ``drive``, or the preset its named ``drive_range`` is drawn about
+    (a decision: a robot type is identified once, on the preset, whatever unit of the range a run draws)."""
+    named = env.get("drive_range")
+    if isinstance(named, str) and named in drives.RANGE_PRESETS:
+        return drives.RANGE_PRESETS[named]
+    return env.get("drive")
+
+
 def gains_for(name: str, env: dict[str, Any]) -> dict[str, Any]:
     """The keywords a learned baseline ``name`` is made with in a run of ``env`` (``{}`` for the others)."""
     if name not in LEARNED:
         return {}
-    drive = env.get("drive")
+    drive = preset_of(env)
     if drive is not None and not isinstance(drive, str):
         raise ValueError(f"{name} runs on a drive preset's name (scara_gym.drive.PRESETS), got {drive!r}")
     gains: dict[str, Any] = {"datasheet": datasheet_of(drive)}
@@ -66,5 +75,5 @@ def robot_seconds(name: str, env: dict[str, Any]) -> float:
     """Robot time [s] a baseline used to learn before the run: the identification's, or 0."""
     if not name.endswith("_identified") or name not in LEARNED:
         return 0.0
-    seconds = identified_on(env.get("drive")).robot_seconds
+    seconds = identified_on(preset_of(env)).robot_seconds
     return seconds if math.isfinite(seconds) else 0.0

@@ -93,14 +93,20 @@ SCENARIOS: dict[str, Scenario] = {
     "random_worn": Scenario("the random scenario's paths and payloads on the worn drives",
                     env={"trajectory": "random", "payload_range": (1.0, 5.0), "drive": "worn"}, seeds=5,
                     mode="inner"),
+    "random_industrial_wide": Scenario("the random scenario's paths and payloads on drives drawn from a range wider "
+                                       "than training's about the industrial preset (friction x0.4-2.5, stiffness "
+                                       "x0.6-1.4, lag 0.05-1 ms, 1-3 ms observation delay: scara_gym.drive.RANGES)",
+                               env={"trajectory": "random", "payload_range": (1.0, 5.0),
+                                    "drive_range": "industrial_wide"}, seeds=5, mode="inner"),
     "pick_place_industrial": Scenario("the pick_place scenario on the industrial drives",
                               env={"payload_mass": 3.0, "pick_place": PICK_PLACE_REPORT, "drive": "industrial"},
                               seeds=5, mode="inner"),
 }
 #: The robustness scenarios (kept out of scara-eval's default, ``report``).
 ROBUSTNESS_SCENARIOS = ("pick_place", "pick_place_random", "latency", "torque_noise", "randomized", "force_pulse")
-#: The scenarios on real drives (each a preset of scara_gym.drive.PRESETS).
-DRIVE_SCENARIOS = ("industrial", "worn", "random_industrial", "random_worn", "pick_place_industrial")
+#: The scenarios on real drives (each a preset of scara_gym.drive.PRESETS or a range of scara_gym.drive.RANGES).
+DRIVE_SCENARIOS = ("industrial", "worn", "random_industrial", "random_worn", "random_industrial_wide",
+                   "pick_place_industrial")
 
 
 def jobs_for(scenario: str, seeds: int | None = None, drive: str | None = None,
@@ -121,9 +127,10 @@ def jobs_for(scenario: str, seeds: int | None = None, drive: str | None = None,
         base["trajectory"] = path
     if drive is not None:
         base.pop("drive", None)
+        base.pop("drive_range", None)
         if drive != "ideal":
             base["drive"] = drive
-    drawn = spec.seeds > 1 or "drive" in base
+    drawn = spec.seeds > 1 or "drive" in base or "drive_range" in base
     n = spec.seeds if seeds is None and spec.seeds > 1 else (seeds or 1) if drawn else 1
     out = []
     for payload in spec.payloads or (None,):

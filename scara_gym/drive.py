@@ -508,6 +508,8 @@ RANGES: Mapping[str, DriveRange] = {
         current_lag=((5e-5,) * 4, (1e-3,) * 4), encoder_bits=((16,) * 4, (24,) * 4), velocity_filter_hz=(300.0, 3000.0),
         observation_delay=(1, 3)),
 }
+#: The preset each named range is drawn about (where an engineer's model of that robot type is identified).
+RANGE_PRESETS: Mapping[str, str] = {"industrial_train": "industrial", "industrial_wide": "industrial"}
 
 
 def resolve_range(drive_range: str | DriveRange | tuple | list) -> DriveRange:

@@ -462,7 +462,8 @@ def test_drive_option_sets_every_run_on_a_preset():
 
 
 def test_the_makefiles_drive_scenarios_are_the_packages():
-    """make benchmark-drives runs scara_evals.scenarios.DRIVE_SCENARIOS, each a scenario on a preset."""
+    """make benchmark-drives runs scara_evals.scenarios.DRIVE_SCENARIOS, each a scenario on a preset or a named range
+    of drives about one."""
     from pathlib import Path
 
     from scara_evals.scenarios import DRIVE_SCENARIOS, SCENARIOS
@@ -470,4 +471,7 @@ def test_the_makefiles_drive_scenarios_are_the_packages():
     makefile = (Path(__file__).resolve().parents[1] / "Makefile").read_text()
     (line,) = [x for x in makefile.splitlines() if x.startswith("DRIVE_SCENARIOS ?=")]
     assert tuple(line.split("=", 1)[1].strip().split(",")) == DRIVE_SCENARIOS
-    assert all(SCENARIOS[s].env["drive"] in ("industrial", "worn") for s in DRIVE_SCENARIOS)
+    from scara_gym.drive import RANGES
+
+    assert all(SCENARIOS[s].env.get("drive") in ("industrial", "worn") or SCENARIOS[s].env.get("drive_range") in RANGES
+               for s in DRIVE_SCENARIOS)

@@ -10,6 +10,7 @@ import scara_baselines
 from scara_baselines.datasheet import RIGID
 from scara_evals import identify, learned
 from scara_evals.cli import _select
+from scara_evals.scenarios import jobs_for
 from scara_gym import drive as drives
 
 
@@ -33,6 +34,17 @@ def test_gains_only_for_the_learned_baselines(monkeypatch):
     assert "identified" not in learned.gains_for("computed_torque_integral_tuned", {})
     assert learned.robot_seconds("computed_torque_integral_identified", {"drive": "worn"}) == 70.0
     assert learned.robot_seconds("computed_torque_integral_tuned", {}) == 0.0
+
+
+def test_a_range_scenarios_learned_baselines_are_identified_on_the_preset_the_range_is_about(monkeypatch):
+    monkeypatch.setattr(learned, "identified_on", lambda drive: type("I", (), {"model": f"model of {drive}",
+                                                                             "robot_seconds": 70.0})())
+    env = next(iter(jobs_for("random_industrial_wide", seeds=1)))["env"]
+    assert env["drive_range"] == "industrial_wide" and "drive" not in env
+    g = learned.gains_for("computed_torque_integral_identified", env)
+    assert g["identified"] == "model of industrial" and g["datasheet"] == learned.datasheet_of("industrial")
+    assert learned.robot_seconds("computed_torque_integral_identified", env) == 70.0
+    assert "drive_range" not in next(iter(jobs_for("random_industrial_wide", seeds=1, drive="worn")))["env"]
 
 
 def test_learned_names_are_accepted_but_not_in_all():

@@ -12,8 +12,11 @@ inner controller run over (N, …) arrays in between.
 - **Per-arm options**: a reset option given as a list of N values sets each arm's (``payload_mass=[…]``,
   ``trajectory=[…]``); ``reset_mask`` (N,) bool resets only those arms.
 - **Autoreset**: ``autoreset_mode="next_step"`` (Gymnasium's default): the step after an arm's episode ended
-  resets it, ignores its action and returns its first observation with reward 0. ``"disabled"``: an arm that
-  ended stays still until ``reset(options={"reset_mask": …})``.
+  resets it, ignores its action and returns its first observation with reward 0. ``"same_step"``: the step in
+  which an arm's episode ends resets it and returns its new first observation and reset info, that step's reward
+  and flags, and the last observation and info in ``info["final_obs"]`` / ``info["final_info"]`` (Gymnasium
+  1.x's layout, as ``SyncVectorEnv`` builds them). ``"disabled"``: an arm that ended stays still until
+  ``reset(options={"reset_mask": …})``.
 - **Info**: every key of :data:`scara_gym.tracking.INFO_KEYS` as an (N, …) array, with Gymnasium's ``_key`` masks.
 - **Disturbances** (:mod:`scara_gym.disturbances`) are per arm: each arm's payload picks and places, its drive
   (delay FIFO, noise stream), its randomised masses, inertias, armature and damping (per-simulation model fields)
@@ -47,7 +50,8 @@ from scara_gym.validation import is_seed
 _TAU = RECORD_SLICES["tau"]
 
 MAX_ARMS = 65_536
-_AUTORESET = {"next_step": AutoresetMode.NEXT_STEP, "disabled": AutoresetMode.DISABLED}
+_AUTORESET = {"next_step": AutoresetMode.NEXT_STEP, "same_step": AutoresetMode.SAME_STEP,
+              "disabled": AutoresetMode.DISABLED}
 
 
 def default_threads(num_envs: int) -> int:
@@ -210,7 +214,33 @@ class ScaraTrackVectorEnv(VectorEnv):
             self._reset_arms(np.flatnonzero(resetting), [{} for _ in range(self.num_envs)])
         obs, reward, terminated, truncated, info = self._outcome(a, clipped, saturated, failed, active)
         self._ended |= terminated | truncated
+        if self.autoreset_mode == AutoresetMode.SAME_STEP and self._ended.any():
+            obs, info = self._reset_in_step(obs, info)
         return obs, reward, terminated, truncated, info
+
+    def _reset_in_step(self, obs: np.ndarray, info: dict[str, Any]) -> tuple[np.ndarray, dict[str, Any]]:
+        """``"same_step"`` autoreset: the arms that ended reset now; their new first observation and reset info
+        replace the step's, which go to ``info["final_obs"]`` (an object array, None for the other arms) and
+        ``info["final_info"]`` (the step's info keys, zero for the other arms), each with its ``_`` mask."""
+        ended = self._ended.copy()
+        ids = np.flatnonzero(ended)
+        final_obs = np.full(self.num_envs, None, dtype=object)
+        for i in ids.tolist():
+            final_obs[i] = obs[i].copy()
+        final_info = _rows_of(info, ended)
+        trace = self.arm._trace
+        drawn = 0 if trace is None or ended[0] else len(trace)  # arm 0's trace has this step's point already
+        self._reset_arms(ids, [{} for _ in range(self.num_envs)])
+        self._fresh = ended
+        zeros = np.zeros(self.num_envs, np.int64)
+        new_obs, new_info = self._observe(None, zeros, zeros, zeros)
+        if trace is not None and drawn:
+            del trace[drawn:]
+        obs = np.where(ended[:, None], new_obs, obs)
+        info = {k: v if k.startswith("_") else _merge(ended, new_info[k], v) for k, v in info.items()}
+        self._fresh = np.zeros(self.num_envs, bool)
+        return obs, {**info, "final_obs": final_obs, "_final_obs": ended.copy(), "final_info": final_info,
+                     "_final_info": ended.copy()}
 
     def _step_open(self, tau: np.ndarray, active: np.ndarray, at_limit: np.ndarray) -> np.ndarray:
         applied = self.plant.hold(tau, self.arm.substeps, None if active.all() else active)
@@ -285,6 +315,26 @@ class ScaraTrackVectorEnv(VectorEnv):
 
     def close(self, **kwargs: Any) -> None:
         self.arm.close()
+
+def _merge(rows: np.ndarray, new: np.ndarray, old: np.ndarray) -> np.ndarray:
+    """``new`` in the arms ``rows`` (N,) bool, ``old`` in the others (a fresh array)."""
+    out = old.copy()
+    out[rows] = new[rows]
+    return out
+
+
+def _rows_of(info: dict[str, Any], rows: np.ndarray) -> dict[str, Any]:
+    """``info`` kept in the arms ``rows`` only, as Gymnasium's ``VectorEnv._add_info`` builds a ``final_info``: each
+    key's rows elsewhere zero (None for an object array), each mask ``_key`` = ``rows``."""
+    out: dict[str, Any] = {}
+    for key, value in info.items():
+        if key.startswith("_"):
+            continue
+        kept = np.full_like(value, None) if value.dtype == object else np.zeros_like(value)
+        kept[rows] = value[rows]
+        out[key], out["_" + key] = kept, rows.copy()
+    return out
+
 
 def _threads(value) -> int:
     if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 0:

@@ -450,3 +450,85 @@ def test_each_arm_equals_the_single_env_under_a_drive_with_an_inner_controller(c
 def test_a_vector_env_under_a_preset_goes_on_with_the_same_bits_after_pickle():
     _assert_goes_on_after_pickle(ScaraTrackVectorEnv(2, drive="industrial"), 3, 60, 150,
                                  ("q_true", "qd_true", "tau", *DRIVE_INFO_KEYS))
+
+
+SAME_STEP_KWARGS = {"window": 0.1, "control_dt": 0.01, "payload_range": (0.0, 6.0), "max_position_error": 0.002,
+                    "position_noise": 1e-5}
+
+
+def _final_obs_equal(a: np.ndarray, b: np.ndarray) -> bool:
+    return a.dtype == b.dtype == object and all(
+        (x is None and y is None) or (x is not None and y is not None and np.array_equal(x, y))
+        for x, y in zip(a, b, strict=True))
+
+
+def test_same_step_autoreset_equals_gymnasiums_sync_vector_env_over_single_envs():
+    """The oracle: Gymnasium's SyncVectorEnv(autoreset_mode=SAME_STEP) over single envs, seeded alike — the same
+    obs, rewards, flags, info, final_obs and final_info (keys, masks, dtypes, values) at every step."""
+    from gymnasium.vector import AutoresetMode, SyncVectorEnv
+
+    n = 3
+    venv = ScaraTrackVectorEnv(n, autoreset_mode="same_step", **SAME_STEP_KWARGS)
+    sync = SyncVectorEnv([lambda: ScaraTrackEnv(**SAME_STEP_KWARGS) for _ in range(n)],
+                         autoreset_mode=AutoresetMode.SAME_STEP)
+    assert venv.metadata["autoreset_mode"] == AutoresetMode.SAME_STEP
+    obs, _ = venv.reset(seed=4)
+    np.testing.assert_array_equal(obs, sync.reset(seed=4)[0])
+    rng = np.random.default_rng(0)
+    ends = {"terminated": 0, "truncated": 0, "some_arms": 0}
+    for k in range(60):
+        action = _pd_actions(obs) + rng.normal(0.0, 0.3, (n, 4)).astype(np.float32)  # some windows end early
+        mine, theirs = venv.step(action), sync.step(action)
+        for a, b, what in zip(mine[:4], theirs[:4], ("obs", "reward", "terminated", "truncated"), strict=True):
+            np.testing.assert_array_equal(a, b, err_msg=f"{what} at step {k}")
+        info, oracle = mine[4], theirs[4]
+        assert set(info) == set(oracle), k
+        ended = mine[2] | mine[3]
+        ends["terminated"] += int(mine[2].sum())
+        ends["truncated"] += int(mine[3].sum())
+        ends["some_arms"] += int(0 < ended.sum() < n)
+        for key in oracle:
+            if key == "final_obs":
+                assert _final_obs_equal(info[key], oracle[key]), k
+            elif key == "final_info":
+                assert set(info[key]) == set(oracle[key])
+                for sub, value in oracle[key].items():
+                    assert info[key][sub].dtype == value.dtype, (k, sub)
+                    np.testing.assert_array_equal(info[key][sub], value, err_msg=f"final_info[{sub}] at step {k}")
+            else:
+                np.testing.assert_array_equal(info[key], oracle[key], err_msg=f"{key} at step {k}")
+        assert ("final_obs" in info) == bool(ended.any()), k
+        obs = mine[0]
+    assert ends["terminated"] and ends["truncated"] and ends["some_arms"], ends  # every case met
+
+
+def test_a_cleanrl_loop_bootstraps_from_final_obs_under_same_step():
+    """CleanRL's off-policy loop on the native vector env: at a truncation the transition's next observation is
+    ``infos["final_obs"][i]``. Every stored transition then advances the path by one control period (phase + dt /
+    duration), the truncated ones too; the returned observation after an end is a new episode's."""
+    n, dt = 4, 0.01
+    kwargs = {"trajectory": "report", "hold_time": 0.0, "window": 0.05, "control_dt": dt}
+    duration = ScaraTrackEnv(**kwargs).settings.trajectory.duration
+    envs = gym.make_vec(ENV_ID, num_envs=n, vectorization_mode="vector_entry_point", autoreset_mode="same_step",
+                        **kwargs)
+    rng, gamma, w = np.random.default_rng(1), 0.95, np.linspace(-1.0, 1.0, 41)
+    obs, _ = envs.reset(seed=7)
+    buffer, truncations_seen = [], 0
+    for _ in range(25):
+        actions = rng.uniform(-0.05, 0.05, (n, 4)).astype(np.float32)
+        next_obs, rewards, terminations, truncations, infos = envs.step(actions)
+        real_next_obs = next_obs.copy()
+        for idx, trunc in enumerate(truncations):
+            if trunc:
+                real_next_obs[idx] = infos["final_obs"][idx]
+                truncations_seen += 1
+        target = rewards + gamma * (1.0 - terminations) * (real_next_obs @ w)  # a linear critic's TD target
+        buffer.append((obs, real_next_obs, rewards, terminations, target))
+        obs = next_obs
+    assert truncations_seen >= n
+    phase = S["phase"].start
+    for o, o_next, _, term, target in buffer:
+        assert not term.any() and np.isfinite(target).all()
+        np.testing.assert_allclose(o_next[:, phase] - o[:, phase], dt / duration, rtol=1e-3)
+    assert any(not np.allclose(o2[:, phase] - o1[:, phase], dt / duration, rtol=1e-3)
+               for (o1, *_), (o2, *_) in zip(buffer, buffer[1:], strict=False))  # next_obs itself jumps to a new window

@@ -323,6 +323,24 @@ class ScaraTrackEnv(gym.Env):
         """The MuJoCo state of the arm."""
         return self.plant.data
 
+    def set_state(self, qpos, qvel) -> None:
+        """Set MuJoCo's joint state, ``qpos`` (model.nq,) [rad, m] and ``qvel`` (model.nv,) [rad/s, m/s], and
+        compute what follows from it (``mj_forward``), as Gymnasium's ``MujocoEnv.set_state``; the episode's time,
+        step and reference stay. Under a drive (more dofs than 4: the flex hinges) its encoders restart from this
+        state, as at a reset. ``ValueError`` for a wrong shape or a non-finite entry (and nothing is changed)."""
+        m, d = self.model, self.data
+        qpos, qvel = _state(qpos, "qpos", m.nq), _state(qvel, "qvel", m.nv)
+        d.qpos[:], d.qvel[:] = qpos, qvel
+        if m.na == 0:
+            d.act[:] = None
+        mujoco.mj_forward(m, d)
+        if self.plant.train is not None:
+            self.plant.train.start(_ARM, self.plant.qpos, self.plant.qvel)
+
+    def state_vector(self) -> np.ndarray:
+        """MuJoCo's (qpos, qvel) as one fresh array (model.nq + model.nv,), as Gymnasium's ``MujocoEnv``."""
+        return np.concatenate([self.data.qpos.flat, self.data.qvel.flat])
+
     def _step_open(self, tau: np.ndarray, at_limit: bool) -> tuple[int, int]:
         """τ = a·τ_max held for the control period; returns (failure code, saturated physics steps)."""
         self._tau = self.plant.hold(tau, self.substeps)
@@ -461,6 +479,19 @@ def _open_step(action, effort, clipped, counts, nstep, function, model, data, ct
 def substeps(control_dt: float) -> int:
     """Physics steps per control period; ``ValueError`` unless ``control_dt`` is a whole multiple of 1 ms."""
     return mjcf.physics_steps(control_dt, "control_dt")
+
+
+def _state(value, name: str, size: int) -> np.ndarray:
+    """``value`` as a finite float64 array of shape (size,) (a copy), else ``ValueError`` naming ``name``."""
+    try:
+        arr = np.array(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be an array of {size} numbers, got {value!r}") from None
+    if arr.shape != (size,):
+        raise ValueError(f"{name} must have shape ({size},) (the model's), got shape {arr.shape}")
+    if not np.isfinite(arr).all():
+        raise ValueError(f"{name} must be finite, got {arr.tolist()}")
+    return arr
 
 
 def _batched(controller) -> bool:

@@ -619,3 +619,59 @@ def test_a_strided_action_takes_the_general_step_with_the_same_bits():
         a, b = strided.step(rows[:, 1]), plain.step(np.ascontiguousarray(rows[:, 1]))
         np.testing.assert_array_equal(a[0], b[0])
         assert a[1] == b[1]
+
+
+@pytest.mark.parametrize("drive", [None, "industrial"])
+def test_set_state_and_state_vector_are_mujocos_arrays(drive):
+    """As Gymnasium's MujocoEnv: set_state writes data.qpos/qvel and runs mj_forward (every derived array equals a
+    fresh MjData's forward pass at that state); state_vector is (qpos, qvel), a copy."""
+    env = ScaraTrackEnv(drive=drive)
+    env.reset(seed=0)
+    m, d = env.model, env.data
+    rng = np.random.default_rng(3)
+    qpos = d.qpos + rng.normal(0.0, 0.01, m.nq)
+    qvel = rng.normal(0.0, 0.1, m.nv)
+    env.set_state(qpos, qvel)
+    oracle = mujoco.MjData(m)
+    oracle.qpos[:], oracle.qvel[:], oracle.time = qpos, qvel, d.time
+    mujoco.mj_forward(m, oracle)
+    for name in ("qpos", "qvel", "xpos", "xquat", "site_xpos", "qfrc_bias", "qacc"):
+        np.testing.assert_array_equal(getattr(d, name), getattr(oracle, name), err_msg=name)
+    vector = env.state_vector()
+    assert vector.shape == (m.nq + m.nv,)
+    np.testing.assert_array_equal(vector, np.concatenate([oracle.qpos, oracle.qvel]))
+    vector[:] = 0.0
+    assert np.array_equal(d.qpos, qpos)  # not a view
+
+
+def test_set_state_puts_the_arm_where_another_run_was_and_its_next_steps_follow():
+    a, b = ScaraTrackEnv(control_dt=0.01), ScaraTrackEnv(control_dt=0.01)
+    a.reset(seed=2)
+    b.reset(seed=2)
+    rng = np.random.default_rng(0)
+    for _ in range(10):
+        a.step(rng.uniform(-0.2, 0.2, 4).astype(np.float32))
+        b.step(rng.uniform(-0.2, 0.2, 4).astype(np.float32))
+    state = a.state_vector()
+    b.set_state(state[:4], state[4:])
+    for _ in range(5):
+        action = rng.uniform(-0.2, 0.2, 4).astype(np.float32)
+        obs_a, r_a, *_ = a.step(action)
+        obs_b, r_b, *_ = b.step(action)
+        np.testing.assert_array_equal(obs_a, obs_b)
+        assert r_a == r_b
+
+
+@pytest.mark.parametrize("qpos, qvel, match", [
+    (np.zeros(3), np.zeros(4), r"qpos must have shape \(4,\)"),
+    (np.zeros(4), np.zeros(5), r"qvel must have shape \(4,\)"),
+    (np.array([0.0, np.nan, 0.5, 0.0]), np.zeros(4), "qpos must be finite"),
+    ("abcd", np.zeros(4), "qpos must"),
+])
+def test_set_state_refuses_bad_arrays(qpos, qvel, match):
+    env = ScaraTrackEnv()
+    env.reset(seed=0)
+    before = env.state_vector()
+    with pytest.raises(ValueError, match=match):
+        env.set_state(qpos, qvel)
+    np.testing.assert_array_equal(env.state_vector(), before)  # nothing written

@@ -1,8 +1,8 @@
 """scara-gym: a Gymnasium environment of a MuJoCo SCARA robot tracking a 3D path.
 
-Importing the package registers ``Scara-Track-v0`` (``gym.make("Scara-Track-v0")``) and ``Scara-Residual-v0``, the
-residual-RL task on a baseline controller (built by :mod:`scara_policies.residual_env`; registering imports nothing
-of it).
+Importing the package registers ``Scara-Track-v0`` (``gym.make("Scara-Track-v0")``), ``Scara-Residual-v0``, the
+residual-RL task on a baseline controller, and ``Scara-ResidualTrain-v0``, the task ``scara-train`` trains on (both
+built by :mod:`scara_policies.residual_env`; registering imports nothing of it).
 """
 
 import gymnasium as gym
@@ -16,6 +16,9 @@ __version__ = "0.1.0"
 
 ENV_ID = "Scara-Track-v0"
 RESIDUAL_ENV_ID = "Scara-Residual-v0"
+TRAINING_ENV_ID = "Scara-ResidualTrain-v0"
+#: control steps of a training episode: its 3 s window at the 10 ms period (scara_policies.residual_env.TRAINING_TASK)
+TRAINING_EPISODE_STEPS = 300
 
 compiled.announce()  # the first import after install says that the kernels compile (once)
 
@@ -28,8 +31,12 @@ if ENV_ID not in gym.registry:
 if RESIDUAL_ENV_ID not in gym.registry:
     gym.register(id=RESIDUAL_ENV_ID, entry_point="scara_policies.residual_env:make", order_enforce=False,
                  disable_env_checker=True)
+if TRAINING_ENV_ID not in gym.registry:
+    # Gymnasium's defaults: the passive env checker, the order-enforcing wrapper and TimeLimit at the window's steps
+    gym.register(id=TRAINING_ENV_ID, entry_point="scara_policies.residual_env:make_training",
+                 max_episode_steps=TRAINING_EPISODE_STEPS)
 
 __all__ = [
-    "ENV_ID", "RESIDUAL_ENV_ID", "InnerController", "ScaraParams", "Task", "Trajectory", "dynamic_parameters",
-    "load_path", "random_path", "report_trajectory",
+    "ENV_ID", "RESIDUAL_ENV_ID", "TRAINING_ENV_ID", "TRAINING_EPISODE_STEPS", "InnerController", "ScaraParams", "Task",
+    "Trajectory", "dynamic_parameters", "load_path", "random_path", "report_trajectory",
 ]

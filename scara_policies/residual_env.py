@@ -12,10 +12,17 @@ features as its observation.
 
 Every other ``Scara-Track-v0`` kwarg (payload, paths, noise, window, rendering) passes through unchanged.
 ``scara_gym`` registers the id with this module as its entry point; it imports nothing of it.
+
+``Scara-ResidualTrain-v0`` (:func:`make_training`) is the task ``scara-train`` trains on by default: the residual env
+with :data:`TRAINING_TASK` (the adaptive base, a history of 4, 3 s windows, a 3 ms torque delay, the training
+reward's σ_p) and :class:`PathPool` (windows of a seeded pool of random paths and the report's, payloads drawn per
+episode). ``scara_training.config.TrainConfig``'s defaults are these numbers.
 """
 
 from __future__ import annotations
 
+import functools
+from collections.abc import Sequence
 from typing import Any
 
 import gymnasium as gym
@@ -23,6 +30,9 @@ import numpy as np
 
 import scara_baselines
 from scara_gym.env import ScaraTrackEnv
+from scara_gym.episode import draw_payload
+from scara_gym.trajectory import Trajectory, random_path, report_trajectory
+from scara_gym.validation import positive
 from scara_policies.features import CONTROL_DT, Features, check_history
 
 BASE_CONTROLLER = "inverse_dynamics"  #: the inner controller the residual is added to
@@ -65,3 +75,98 @@ def make(base: str = BASE_CONTROLLER, history: int = 0, **kwargs: Any) -> gym.En
         raise ValueError("inner_controller is not a Scara-Residual-v0 kwarg: name the controller with base=")
     settings = {**TASK_DEFAULTS, **kwargs}
     return ResidualFeatures(ScaraTrackEnv(inner_controller=scara_baselines.make(base), **settings), history)
+
+
+#: the training task's settings of the residual env (``scara-train``'s defaults; :func:`make_training`)
+TRAINING_TASK: dict[str, Any] = {"base": "adaptive", "history": 4, "window": 3.0, "position_scale": 0.0002,
+                                 "torque_delay": 0.003}
+#: the training episodes' paths and payloads (:class:`PathPool`'s defaults)
+TRAINING_POOL: dict[str, Any] = {"n_paths": 32, "path_seed": 1000, "payload_range": (0.0, 6.0),
+                                 "zero_payload_fraction": 0.25, "report_weight": 0.25}
+
+
+class TrainingPaths(gym.Wrapper):
+    """Episodes on windows of a fixed pool of random paths (and the report's, with probability ``report_weight``),
+    with payloads [kg] uniform in ``payload_range`` and none in a ``zero_payload_fraction`` of the episodes.
+
+    A pool (not a new path every episode) keeps the 2nd-order CLIK reference of each path cached.
+    """
+
+    def __init__(self, env: gym.Env, paths: Sequence[Trajectory],
+                 report_weight: float = TRAINING_POOL["report_weight"],
+                 payload_range: tuple[float, float] = TRAINING_POOL["payload_range"],
+                 zero_payload_fraction: float = TRAINING_POOL["zero_payload_fraction"]) -> None:
+        super().__init__(env)
+        if not paths:
+            raise ValueError("paths must hold at least one path")
+        self.paths = list(paths)
+        self.report = report_trajectory()
+        self.report_weight, self.payload_range, self.zero_payload_fraction = _draws(
+            report_weight, payload_range, zero_payload_fraction)
+
+    def reset(self, *, seed=None, options=None):
+        if seed is not None:
+            self.env.reset(seed=seed)  # seeds the env's RNG, which then picks paths
+        rng = self.env.unwrapped.np_random
+        traj = self.report if rng.random() < self.report_weight else self.paths[int(rng.integers(len(self.paths)))]
+        # a quarter of the episodes carry no payload: where the model is exact, the residual must learn to stay out
+        payload = draw_payload(rng, self.payload_range, self.zero_payload_fraction)
+        return self.env.reset(options={"trajectory": traj, "payload_mass": payload, **(options or {})})
+
+
+class PathPool(TrainingPaths):
+    """:class:`TrainingPaths` on ``n_paths`` random paths drawn with ``path_seed`` (scara-train's training set; an RL
+    Zoo hyper-parameter file names it as ``env_wrapper: [scara_training.residual.PathPool: {...}]``)."""
+
+    def __init__(self, env: gym.Env, n_paths: int = TRAINING_POOL["n_paths"],
+                 path_seed: int = TRAINING_POOL["path_seed"], **kwargs: Any) -> None:
+        if isinstance(n_paths, bool) or not isinstance(n_paths, int) or n_paths < 1:
+            raise ValueError(f"n_paths must be an integer >= 1, got {n_paths!r}")
+        if isinstance(path_seed, bool) or not isinstance(path_seed, int) or path_seed < 0:
+            raise ValueError(f"path_seed must be an integer >= 0, got {path_seed!r}")
+        _draws(**kwargs)  # checked before the paths are drawn (≈ 0.25 s each)
+        super().__init__(env, training_paths(n_paths, path_seed), **kwargs)
+
+
+@functools.lru_cache(maxsize=4)
+def training_paths(n_paths: int, path_seed: int) -> tuple[Trajectory, ...]:
+    """The training pool: ``n_paths`` random paths drawn in order from ``default_rng(path_seed)`` (kept for the
+    process: a path is immutable, and envs that share it share its cached reference)."""
+    rng = np.random.default_rng(path_seed)
+    return tuple(random_path(rng) for _ in range(n_paths))
+
+
+def make_training(n_paths: int = TRAINING_POOL["n_paths"], path_seed: int = TRAINING_POOL["path_seed"],
+                  payload_range: tuple[float, float] = TRAINING_POOL["payload_range"],
+                  zero_payload_fraction: float = TRAINING_POOL["zero_payload_fraction"],
+                  report_weight: float = TRAINING_POOL["report_weight"], **kwargs: Any) -> gym.Env:
+    """``Scara-ResidualTrain-v0``: :func:`make` with :data:`TRAINING_TASK` under ``kwargs``, in a :class:`PathPool`
+    (``payload_range`` [kg] is the pool's: the training episodes' payloads)."""
+    env = make(**{**TRAINING_TASK, **kwargs})
+    return PathPool(env, n_paths, path_seed, payload_range=payload_range,
+                    zero_payload_fraction=zero_payload_fraction, report_weight=report_weight)
+
+
+def _draws(report_weight: float = TRAINING_POOL["report_weight"],
+           payload_range: tuple[float, float] = TRAINING_POOL["payload_range"],
+           zero_payload_fraction: float = TRAINING_POOL["zero_payload_fraction"]) -> tuple[float, tuple, float]:
+    """A pool's draw settings checked: (report_weight, payload_range [kg], zero_payload_fraction)."""
+    return (_fraction(report_weight, "report_weight"), _payloads(payload_range),
+            _fraction(zero_payload_fraction, "zero_payload_fraction"))
+
+
+def _fraction(value, name: str) -> float:
+    number = positive(value, name, allow_zero=True)
+    if number > 1.0:
+        raise ValueError(f"{name} must be in [0, 1], got {value!r}")
+    return number
+
+
+def _payloads(value) -> tuple[float, float]:
+    try:
+        lo, hi = (positive(v, "payload_range", allow_zero=True) for v in value)
+    except (TypeError, ValueError):
+        raise ValueError(f"payload_range must be (low, high) [kg] with 0 <= low <= high, got {value!r}") from None
+    if lo > hi:
+        raise ValueError(f"payload_range must be (low, high) [kg] with 0 <= low <= high, got {value!r}")
+    return lo, hi

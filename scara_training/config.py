@@ -31,7 +31,14 @@ from scara_gym.env import substeps
 from scara_gym.mjcf import PHYSICS_DT
 from scara_policies.features import CONTROL_DT, MAX_HISTORY
 from scara_policies.loading import ALGORITHMS
-from scara_policies.residual_env import BASE_CONTROLLER, NO_BASE, POSITION_SCALE, RESIDUAL_SCALE
+from scara_policies.residual_env import (
+    BASE_CONTROLLER,
+    NO_BASE,
+    POSITION_SCALE,
+    RESIDUAL_SCALE,
+    TRAINING_POOL,
+    TRAINING_TASK,
+)
 
 ALGOS = tuple(ALGORITHMS)
 BASES = (*scara_baselines.names(), NO_BASE)
@@ -82,14 +89,17 @@ class TrainConfig:
                         Bound(lambda v: 0 <= v < 2**32, "in [0, 2**32 - 1]"))
     n_envs: int = setting(1, "parallel training envs (worker processes when more than one)",
                           Bound(lambda v: 1 <= v <= 64, "in [1, 64]"))
-    window: float = setting(3.0, "length of a training episode [s]: a window of a path from a random time", POSITIVE)
+    window: float = setting(TRAINING_TASK["window"],
+                            "length of a training episode [s]: a window of a path from a random time", POSITIVE)
     payload_range: tuple[float, float] = setting(
-        (0.0, 6.0), "payload of a training episode that has one [kg]: uniform in [lo, hi]",
+        TRAINING_POOL["payload_range"], "payload of a training episode that has one [kg]: uniform in [lo, hi]",
         Bound(lambda v: 0 <= v[0] <= v[1] < math.inf, "[lo, hi] with 0 <= lo <= hi"), metavar="LO,HI")
-    n_train_paths: int = setting(32, "seeded random paths in the training pool (the report's path is drawn in a "
+    n_train_paths: int = setting(TRAINING_POOL["n_paths"],
+                                 "seeded random paths in the training pool (the report's path is drawn in a "
                                  "quarter of the episodes besides)", AT_LEAST_1)
-    zero_payload_fraction: float = setting(0.25, "fraction of the training episodes without payload", FRACTION)
-    train_path_seed: int = setting(1000, "seed of the training pool's random paths", AT_LEAST_0)
+    zero_payload_fraction: float = setting(TRAINING_POOL["zero_payload_fraction"],
+                                           "fraction of the training episodes without payload", FRACTION)
+    train_path_seed: int = setting(TRAINING_POOL["path_seed"], "seed of the training pool's random paths", AT_LEAST_0)
     eval_every: int = setting(5_000, "env steps between evaluations (each one is checkpointed)", AT_LEAST_1)
     eval_paths: int = setting(3, "held-out random paths of an evaluation besides the report scenario (whole paths, "
                               "payloads uniform in [1, 5] kg)", AT_LEAST_0)
@@ -106,14 +116,16 @@ class TrainConfig:
     buffer_size: int = setting(200_000, "replay buffer [transitions] (SAC, TD3)", AT_LEAST_1)
     control_dt: float = setting(CONTROL_DT, "the policy's period [s] (a whole multiple of the 1 ms physics step)",
                                 WHOLE_STEPS)
-    position_scale: float = setting(0.0002, "σ_p of the training reward's position term exp(-‖e_p‖/σ_p) [m]",
+    position_scale: float = setting(TRAINING_TASK["position_scale"],
+                                    "σ_p of the training reward's position term exp(-‖e_p‖/σ_p) [m]",
                                     POSITIVE)
     init: str | None = setting(None, "start from this run folder's best model (fine-tuning; fresh replay buffer), "
                                "or from an SB3 .zip with --trust-pickle; unset: a new model (the zero residual)",
                                metavar="RUN")
     eval_at_start: bool = setting(True, "evaluate the new model at step 0 too (for a residual: the base controller "
                                   "itself), so that the best model is never worse than it on the evaluation paths")
-    train_torque_delay: float = setting(0.003, "transport delay on the torque in the training envs [s] (the "
+    train_torque_delay: float = setting(TRAINING_TASK["torque_delay"],
+                                        "transport delay on the torque in the training envs [s] (the "
                                         "policy file does not record it: it is the training's, not the task's)",
                                         DELAY)
     eval_torque_delay: float = setting(0.003, "if > 0, every evaluation also runs the report scenario with this "
@@ -124,7 +136,8 @@ class TrainConfig:
         RESIDUAL_SCALE, "ρ: the torque a unit action adds, as a fraction of each joint's effort limit (the residual "
         "env's residual_scale; residual bases only)",
         Bound(lambda v: all(0 < x < math.inf for x in v), "four numbers > 0"), metavar="R1,R2,R3,R4")
-    history: int = setting(4, "past control periods the residual features hold (12 numbers each: the error, joint "
+    history: int = setting(TRAINING_TASK["history"],
+                           "past control periods the residual features hold (12 numbers each: the error, joint "
                            "error and joint velocity error of that period); 0: none, as the first version",
                            Bound(lambda v: 0 <= v <= MAX_HISTORY, f"in [0, {MAX_HISTORY}]"))
     train_freq: int = setting(1, "env steps (of each env) between two updates (SAC, TD3)", AT_LEAST_1)
@@ -132,7 +145,7 @@ class TrainConfig:
                                   "update-to-data ratio, gradient_steps / (train_freq · n_envs)", AT_LEAST_1)
     torch_threads: int = setting(1, "torch's intra-op threads (1 measured fastest here for these small nets: "
                                  "docs/training.md#speed); 0: torch's own default", AT_LEAST_0)
-    base: str = setting("adaptive", "the controller the policy's residual is added to (Scara-Residual-v0's "
+    base: str = setting(TRAINING_TASK["base"], "the controller the policy's residual is added to (Scara-Residual-v0's "
                         "base), or none: plain RL, torques directly (Scara-Track-v0 at control_dt)",
                         Bound(lambda v: v in BASES, "one of " + ", ".join(BASES)), metavar="NAME|none")
 

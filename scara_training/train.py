@@ -54,7 +54,7 @@ from scara_evals.output import (
 from scara_gym import files
 from scara_policies.loading import algorithm, load_model
 from scara_policies.policy import JSON_FILE, WEIGHTS_FILE, from_model
-from scara_policies.residual_env import NO_BASE
+from scara_policies.residual_env import NO_BASE, training_paths
 from scara_policies.sidecar import run_env
 from scara_training.config import TrainConfig
 from scara_training.eval_events import write_evaluations
@@ -90,14 +90,11 @@ def train_env_factory(config: TrainConfig, rank: int, in_worker: bool = False):
     def make():
         from stable_baselines3.common.monitor import Monitor
 
-        from scara_gym.trajectory import random_path
-
         if in_worker:
             for sig in (signal.SIGINT, signal.SIGTERM, getattr(signal, "SIGHUP", None)):
                 if sig is not None:
                     signal.signal(sig, signal.SIG_IGN)
-        rng = np.random.default_rng(config.train_path_seed)
-        paths = [random_path(rng) for _ in range(config.n_train_paths)]
+        paths = training_paths(config.n_train_paths, config.train_path_seed)
         residual = {} if config.base == NO_BASE else {"residual_scale": config.residual_scale}
         if config.history:
             residual["history"] = config.history

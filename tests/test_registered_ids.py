@@ -1,0 +1,113 @@
+"""Every id ``import scara_gym`` registers passes Gymnasium's env checker (the human render check aside: it needs a
+display; rgb_array modes are checked by Gymnasium's passive render checker), and the training id
+``Scara-ResidualTrain-v0`` is scara-train's training env under Gymnasium's default wrappers and a TimeLimit."""
+
+import os
+import warnings
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import gymnasium as gym  # noqa: E402
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+from gymnasium.utils.env_checker import check_env  # noqa: E402
+from gymnasium.utils.passive_env_checker import env_render_passive_checker  # noqa: E402
+
+import scara_gym  # noqa: E402
+
+IDS = sorted(i for i in gym.registry if i.startswith("Scara-"))
+#: what check_env says of any env given with its wrappers (the residual ids' wrappers are their task), and of the
+#: residual features' unbounded Box (scaled errors, clipped integral and history: docs/env.md#registered-ids)
+KNOWN = {"Scara-Track-v0": (), "Scara-Residual-v0": ("is different from the unwrapped version", "infinity"),
+         "Scara-ResidualTrain-v0": ("is different from the unwrapped version", "infinity")}
+#: small kwargs that keep each id's check short (windows of 0.5 s; the training id's pool of two paths)
+QUICK = {"Scara-Track-v0": {"window": 0.5}, "Scara-Residual-v0": {"window": 0.5},
+         "Scara-ResidualTrain-v0": {"window": 0.5, "n_paths": 2}}
+
+
+def test_the_package_registers_three_ids():
+    assert IDS == sorted([scara_gym.ENV_ID, scara_gym.RESIDUAL_ENV_ID, scara_gym.TRAINING_ENV_ID])
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_gymnasiums_env_checker_passes_on_every_registered_id(env_id):
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        check_env(gym.make(env_id, **QUICK[env_id]), skip_render_check=True)
+    assert [str(w.message) for w in caught if not any(k in str(w.message) for k in KNOWN[env_id])] == []
+    for mode in gym.make(env_id, **QUICK[env_id]).metadata["render_modes"]:
+        if mode == "human":
+            continue  # MuJoCo's viewer needs a display (tests/test_viewer.py)
+        env = gym.make(env_id, render_mode=mode, width=64, height=48, **QUICK[env_id])
+        env.reset(seed=0)
+        env_render_passive_checker(env)
+        env.close()
+
+
+def _episode(env, seed: int, steps: int, actions: np.ndarray):
+    obs, info = env.reset(seed=seed)
+    out = [(obs, info["t"], info["payload_mass"])]
+    for k in range(steps):
+        obs, reward, term, trunc, info = env.step(actions[k])
+        out.append((obs, reward, term, trunc, info["t"]))
+        if term or trunc:
+            break
+    return out
+
+
+def test_the_training_id_is_scara_trains_env_with_its_default_config():
+    """The same observations, rewards and flags as scara-train's own training env (TrainConfig's defaults: base,
+    history, σ_p, window, torque delay, the path pool and its payloads), seeded alike, across episodes."""
+    from scara_training.config import TrainConfig
+    from scara_training.train import train_env_factory
+
+    mine, theirs = gym.make(scara_gym.TRAINING_ENV_ID), train_env_factory(TrainConfig(), 0)()
+    actions = np.random.default_rng(0).uniform(-1, 1, (40, 4)).astype(np.float32)
+    for seed in (0, 1, 2):
+        a, b = _episode(mine, seed, 40, actions), _episode(theirs, seed, 40, actions)
+        assert len(a) == len(b)
+        for x, y in zip(a, b, strict=True):
+            np.testing.assert_array_equal(x[0], y[0])
+            assert x[1:] == y[1:]
+
+
+def test_the_training_id_keeps_gymnasiums_wrappers_and_its_time_limit_is_the_window():
+    from scara_training.config import TrainConfig
+
+    config = TrainConfig()
+    spec = gym.spec(scara_gym.TRAINING_ENV_ID)
+    assert spec.max_episode_steps == scara_gym.TRAINING_EPISODE_STEPS == round(config.window / config.control_dt)
+    assert not spec.disable_env_checker and spec.order_enforce
+    env = gym.make(scara_gym.TRAINING_ENV_ID, n_paths=2)
+    names = []
+    wrapper = env
+    while isinstance(wrapper, gym.Wrapper):
+        names.append(type(wrapper).__name__)
+        wrapper = wrapper.env
+    assert names[:3] == ["TimeLimit", "OrderEnforcing", "PassiveEnvChecker"], names
+    with pytest.raises(gym.error.ResetNeeded):
+        env.step(np.zeros(4, np.float32))
+    truncated_at = []
+    for seed in range(6):
+        env.reset(seed=seed)
+        for k in range(1, 1000):
+            _, _, term, trunc, _ = env.step(np.zeros(4, np.float32))
+            if term or trunc:
+                if trunc:
+                    truncated_at.append(k)
+                break
+    assert truncated_at and set(truncated_at) == {scara_gym.TRAINING_EPISODE_STEPS}
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    ({"n_paths": 0}, "n_paths must be an integer >= 1"),
+    ({"path_seed": -1}, "path_seed must be an integer >= 0"),
+    ({"payload_range": (3.0, 1.0)}, r"payload_range must be \(low, high\)"),
+    ({"payload_range": (-1.0, 1.0)}, r"payload_range must be \(low, high\)"),
+    ({"zero_payload_fraction": 1.5}, r"zero_payload_fraction must be in \[0, 1\]"),
+    ({"report_weight": -0.1}, "report_weight must be a finite non-negative number"),
+    ({"base": "nope"}, "base must be one of"),
+])
+def test_bad_training_id_kwargs_are_refused(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        gym.make(scara_gym.TRAINING_ENV_ID, **kwargs)

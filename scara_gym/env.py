@@ -52,6 +52,8 @@ from scara_gym.validation import positive
 from scara_gym.viewer import HumanViewer
 
 MAX_IMAGE_SIZE = 4096  #: px, per side of a rendered image
+#: frames per second [1/s] the env aims its rendering at: a frame every round(1 / (RENDER_FPS · control_dt)) steps
+RENDER_FPS = 50
 #: Largest std of the measurement noise on q [rad, m] and q̇ [rad/s, m/s]: 10 σ stays inside the observation box's
 #: margin around the joint and velocity limits (0.5 rad or m; half the slowest velocity limit, 0.75 m/s)
 MAX_MEASUREMENT_NOISE = 0.05
@@ -111,7 +113,7 @@ KWARG_DOCS: Mapping[str, str] = {
 class ScaraTrackEnv(gym.Env):
     """Track a path with the MuJoCo SCARA. See the module docstring and ``docs/env.md``."""
 
-    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 1000}
+    metadata = {"render_modes": ["human", "rgb_array", "rgb_array_list"], "render_fps": RENDER_FPS}
     observation_space: spaces.Box
 
     def __init__(
@@ -185,7 +187,10 @@ class ScaraTrackEnv(gym.Env):
         self.observation_structure = {name: size for name, size, _ in OBSERVATION_PARTS}
         self.obs_bounds = self.tracking.bounds
         self.observation_space = spaces.Box(*self.obs_bounds, dtype=np.float32)
-        self.metadata = dict(self.metadata, render_fps=int(round(1.0 / self.control_dt)))
+        #: control steps between two frames: ``render_fps`` = 1 / (render_every · control_dt) plays in real time
+        self.render_every = max(1, int(round(1.0 / (RENDER_FPS * self.control_dt))))
+        self.metadata = dict(self.metadata, render_fps=_fps(self.render_every * self.control_dt))
+        self._frames: list[np.ndarray] | None = None  # "rgb_array_list": the frames since the last render()
         self._references = episode.ReferenceCache()
         self._renderer: mujoco.Renderer | None = None
         #: ``render_mode="human"``: the passive viewer, paced to real time (its clock and sleep are injectable)
@@ -262,6 +267,8 @@ class ScaraTrackEnv(gym.Env):
         self._trace = [] if self.render_mode is not None else None
         self._n_steps = ep.n_steps
         obs, info = self._observe(None, 0, 0, 0)
+        if self.render_mode == "rgb_array_list":
+            self._frames = [self._render_rgb()]
         if self.viewer is not None:
             self.viewer.start()
             self.render()
@@ -292,6 +299,8 @@ class ScaraTrackEnv(gym.Env):
             self._n_steps = self._k  # no step after a termination
         if self.render_mode == "human":
             self.render()
+        elif self._frames is not None and self._k % self.render_every == 0:
+            self._frames.append(self._render_rgb())
         reward = info["reward_position"] + info["reward_orientation"] + info["reward_effort"]
         return obs, reward, terminated, truncated, info
 
@@ -385,6 +394,11 @@ class ScaraTrackEnv(gym.Env):
             return None
         if self.render_mode == "human":
             return self._render_human()
+        if self.render_mode == "rgb_array_list":
+            frames = [] if self._frames is None else self._frames  # (none before the first reset)
+            if self._frames is not None:
+                self._frames = []
+            return frames
         return self._render_rgb()
 
     def _render_rgb(self) -> np.ndarray:
@@ -492,6 +506,12 @@ def _state(value, name: str, size: int) -> np.ndarray:
     if not np.isfinite(arr).all():
         raise ValueError(f"{name} must be finite, got {arr.tolist()}")
     return arr
+
+
+def _fps(period: float) -> float | int:
+    """Frames per second of one frame every ``period`` [s]: an int when it is whole (to 1e-9)."""
+    fps = 1.0 / period
+    return int(round(fps)) if abs(fps - round(fps)) < 1e-9 else fps
 
 
 def _batched(controller) -> bool:

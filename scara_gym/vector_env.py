@@ -71,8 +71,9 @@ class ScaraTrackVectorEnv(VectorEnv):
             raise ValueError(f"num_envs must be a whole number in [1, {MAX_ARMS}], got {num_envs!r}")
         if autoreset_mode not in _AUTORESET and autoreset_mode not in _AUTORESET.values():
             raise ValueError(f"autoreset_mode must be one of {list(_AUTORESET)}, got {autoreset_mode!r}")
-        if kwargs.get("render_mode") == "human":
-            raise ValueError("render_mode='human' is not supported by the vector env; use 'rgb_array' (arm 0)")
+        if kwargs.get("render_mode") in ("human", "rgb_array_list"):
+            raise ValueError(f"render_mode={kwargs['render_mode']!r} is not supported by the vector env; use "
+                             "'rgb_array' (arm 0)")
         if kwargs.get("inner_controller") is not None and not _batched(kwargs["inner_controller"]):
             raise ValueError("the vector env needs a batched inner controller (batched = True, called with (N,) "
                              "times and (N, 4) states), e.g. a scara_baselines.Controller")

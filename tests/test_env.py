@@ -419,10 +419,51 @@ def test_payload_known_changes_the_nominal_model_only():
     assert mujoco.mj_getTotalmass(a.model) == mujoco.mj_getTotalmass(b.model)
 
 
-def test_dt_and_render_fps_follow_the_control_period():
-    for dt in (0.001, 0.01, 0.04):
-        env = gym.make(ENV_ID, control_dt=dt)
-        assert env.unwrapped.dt == dt and env.metadata["render_fps"] == round(1 / dt)
+@pytest.mark.parametrize("dt, every, fps", [(0.001, 20, 50), (0.002, 10, 50), (0.01, 2, 50), (0.04, 1, 25),
+                                            (0.003, 7, 1 / 0.021)])
+def test_render_fps_is_one_frame_every_few_control_periods_near_50_fps(dt, every, fps):
+    env = gym.make(ENV_ID, control_dt=dt)
+    assert env.unwrapped.dt == dt and env.unwrapped.render_every == every
+    assert env.metadata["render_fps"] == pytest.approx(fps, rel=1e-12)
+
+
+def test_rgb_array_list_renders_every_few_steps_so_record_video_plays_in_real_time(tmp_path):
+    """Gymnasium's RecordVideo on the default 1 ms env (render_mode="rgb_array_list"): a frame at the reset and every
+    20th step, written at render_fps = 50: from its first frame to its last the video plays the simulated time."""
+    import imageio.v2 as imageio
+    from gymnasium.wrappers import RecordVideo
+
+    import scara_baselines
+
+    env = gym.make(ENV_ID, render_mode="rgb_array_list", window=1.0, width=160, height=128,
+                   inner_controller=scara_baselines.make("computed_torque_integral"))
+    video = RecordVideo(env, str(tmp_path), episode_trigger=lambda e: e == 0, disable_logger=True)
+    _, info = video.reset(seed=0)
+    t0, steps, done = info["t"], 0, False
+    while not done:
+        _, _, term, trunc, info = video.step(np.zeros(4, np.float32))
+        steps, done = steps + 1, term or trunc
+    frames_kept = len(video.recorded_frames)
+    video.close()
+    assert steps == 1000 and frames_kept == 1 + steps // 20
+    (path,) = tmp_path.glob("*.mp4")
+    reader = imageio.get_reader(path)
+    meta, n_frames = reader.get_meta_data(), reader.count_frames()
+    reader.close()
+    assert meta["fps"] == 50 and n_frames == frames_kept
+    assert (n_frames - 1) / meta["fps"] == pytest.approx(info["t"] - t0, rel=1e-9)  # first to last frame: real time
+
+
+def test_rgb_array_list_returns_the_frames_since_the_last_render():
+    env = ScaraTrackEnv(render_mode="rgb_array_list", control_dt=0.01, width=64, height=48)
+    assert env.render() == []  # before any reset
+    env.reset(seed=0)
+    for _ in range(5):
+        env.step(np.zeros(4, np.float32))
+    frames = env.render()  # the reset's and steps 2 and 4
+    assert len(frames) == 3 and all(f.shape == (48, 64, 3) and f.dtype == np.uint8 for f in frames)
+    assert not np.array_equal(frames[0], frames[2])  # the arm moved (it falls without torque)
+    assert env.render() == []
 
 
 def test_the_payload_lives_in_one_place():

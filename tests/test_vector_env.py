@@ -153,7 +153,7 @@ def test_make_vec_uses_the_vector_entry_point_and_passes_every_kwarg():
     venv = gym.make_vec(ENV_ID, num_envs=2, vectorization_mode="vector_entry_point", control_dt=0.01,
                         payload_range=(1.0, 2.0), position_scale=0.002)
     assert isinstance(venv.unwrapped, ScaraTrackVectorEnv)
-    assert venv.unwrapped.dt == 0.01 and venv.metadata["render_fps"] == 100
+    assert venv.unwrapped.dt == 0.01 and venv.metadata["render_fps"] == 50
     assert venv.unwrapped.arm.tracking.position_scale == 0.002
     obs, info = venv.reset(seed=0)
     assert obs.shape == (2, 41) and obs.dtype == np.float32 and venv.observation_space.contains(obs)

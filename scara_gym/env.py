@@ -83,8 +83,9 @@ KWARG_DOCS: Mapping[str, str] = {
     "max_orientation_error": "termination bound on |e_φ| [rad]",
     "inner_controller": "an `InnerController` run at every physics step; the action becomes a residual",
     "residual_scale": "ρ (one number or one per joint): with an inner controller, τ = u + a·ρ·τ_max",
-    "render_mode": "None, 'rgb_array' (headless with MUJOCO_GL=egl) or 'human' (MuJoCo's viewer in real time; "
-                   "needs a display)",
+    "render_mode": "None, 'rgb_array' (headless with MUJOCO_GL=egl), 'rgb_array_list' (a frame every "
+                   "`render_every` steps, returned as a list: for RecordVideo) or 'human' (MuJoCo's viewer in real "
+                   "time; needs a display)",
     "width": "rendered image width [px]",
     "height": "rendered image height [px]",
     "camera": "camera of the scene: 'overview' or 'top'",

@@ -29,7 +29,8 @@ if ENV_ID not in gym.registry:
                  vector_entry_point="scara_gym.vector_env:ScaraTrackVectorEnv", order_enforce=False,
                  disable_env_checker=True)
 if RESIDUAL_ENV_ID not in gym.registry:
-    gym.register(id=RESIDUAL_ENV_ID, entry_point="scara_policies.residual_env:make", order_enforce=False,
+    gym.register(id=RESIDUAL_ENV_ID, entry_point="scara_policies.residual_env:make",
+                 vector_entry_point="scara_policies.residual_env:make_vector", order_enforce=False,
                  disable_env_checker=True)
 if TRAINING_ENV_ID not in gym.registry:
     # Gymnasium's defaults: the passive env checker, the order-enforcing wrapper and TimeLimit at the window's steps

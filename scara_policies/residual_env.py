@@ -64,17 +64,85 @@ class ResidualFeatures(gym.ObservationWrapper):
         return self.features(observation)
 
 
-def make(base: str = BASE_CONTROLLER, history: int = 0, **kwargs: Any) -> gym.Env:
-    """The residual env on the controller ``base`` (a name of :func:`scara_baselines.names`), its features with
-    ``history`` past periods; ``kwargs``: any ``Scara-Track-v0`` kwarg but ``inner_controller``, over
-    :data:`TASK_DEFAULTS`."""
+def _check(base, history, kwargs: dict[str, Any]) -> None:
     if not isinstance(base, str) or base not in scara_baselines.names():
         raise ValueError(f"base must be one of {', '.join(scara_baselines.names())}, got {base!r}")
     check_history(history)
     if "inner_controller" in kwargs:
         raise ValueError("inner_controller is not a Scara-Residual-v0 kwarg: name the controller with base=")
+
+
+def make(base: str = BASE_CONTROLLER, history: int = 0, **kwargs: Any) -> gym.Env:
+    """The residual env on the controller ``base`` (a name of :func:`scara_baselines.names`), its features with
+    ``history`` past periods; ``kwargs``: any ``Scara-Track-v0`` kwarg but ``inner_controller``, over
+    :data:`TASK_DEFAULTS`."""
+    _check(base, history, kwargs)
     settings = {**TASK_DEFAULTS, **kwargs}
     return ResidualFeatures(ScaraTrackEnv(inner_controller=scara_baselines.make(base), **settings), history)
+
+
+def make_vector(num_envs: int, base: str = BASE_CONTROLLER, history: int = 0, nthread: int | None = None,
+                autoreset_mode: str = "next_step", **kwargs: Any) -> ResidualFeaturesVector:
+    """``Scara-Residual-v0``'s ``vector_entry_point``: ``num_envs`` arms of the native vector env of
+    ``Scara-Track-v0`` (:class:`scara_gym.vector_env.ScaraTrackVectorEnv`) with the batched ``base`` inside and each
+    arm's features; arm i equals :func:`make` reset with seed s + i."""
+    from scara_gym.vector_env import ScaraTrackVectorEnv
+
+    _check(base, history, kwargs)
+    venv = ScaraTrackVectorEnv(num_envs, nthread, autoreset_mode, inner_controller=scara_baselines.make(base),
+                               **{**TASK_DEFAULTS, **kwargs})
+    return ResidualFeaturesVector(venv, history)
+
+
+class ResidualFeaturesVector(gym.vector.VectorWrapper):
+    """The features of N arms (one :class:`Features` each, reset with its arm's episode) over a native vector env of
+    ``Scara-Track-v0``, under each of its autoreset modes (under ``"same_step"`` ``info["final_obs"]`` holds features
+    too)."""
+
+    def __init__(self, env, history: int = 0) -> None:
+        super().__init__(env)
+        n = env.num_envs
+        self.features = [Features(env.dt, history=history) for _ in range(n)]
+        self.single_observation_space = gym.spaces.Box(-np.inf, np.inf, (self.features[0].size,), np.float32)
+        self.observation_space = gym.vector.utils.batch_space(self.single_observation_space, n)
+        self._ended = np.zeros(n, dtype=bool)  # arms whose episode ended in the last step
+        self._last = np.zeros((n, self.features[0].size), dtype=np.float32)
+
+    def reset(self, *, seed=None, options=None):
+        obs, info = self.env.reset(seed=seed, options=options)
+        mask = (options or {}).get("reset_mask")
+        ids = range(self.num_envs) if mask is None else np.flatnonzero(mask).tolist()
+        for i in ids:
+            self.features[i].reset()
+            self._last[i] = self.features[i](obs[i], step=False)
+            self._ended[i] = False
+        return self._last.copy(), info
+
+    def step(self, actions):
+        obs, reward, terminated, truncated, info = self.env.step(actions)
+        mode, ended = self.env.autoreset_mode, terminated | truncated
+        if mode == gym.vector.AutoresetMode.SAME_STEP and ended.any():
+            info = {**info, "final_obs": info["final_obs"].copy()}
+        out = np.empty_like(self._last)
+        for i, f in enumerate(self.features):
+            if self._ended[i]:  # reset in this step ("next_step"), or standing still ("disabled")
+                if mode == gym.vector.AutoresetMode.NEXT_STEP:
+                    f.reset()
+                    out[i] = f(obs[i], step=False)
+                else:
+                    out[i] = self._last[i]
+            elif ended[i] and mode == gym.vector.AutoresetMode.SAME_STEP:
+                info["final_obs"][i] = f(info["final_obs"][i])
+                f.reset()
+                out[i] = f(obs[i], step=False)
+            else:
+                out[i] = f(obs[i])
+        if mode == gym.vector.AutoresetMode.NEXT_STEP:
+            self._ended = ended
+        elif mode == gym.vector.AutoresetMode.DISABLED:
+            self._ended |= ended
+        self._last = out
+        return out.copy(), reward, terminated, truncated, info
 
 
 #: the training task's settings of the residual env (``scara-train``'s defaults; :func:`make_training`)

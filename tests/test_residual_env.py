@@ -89,3 +89,38 @@ def test_same_seed_same_bits_on_the_residual_env():
         obs += [env.step(np.full(4, 0.3, np.float32))[0] for _ in range(20)]
         runs.append(np.stack(obs))
     assert np.array_equal(runs[0], runs[1])
+
+
+@pytest.mark.parametrize("mode", ["next_step", "same_step", "disabled"])
+def test_each_arm_of_the_residual_vector_env_is_the_residual_env_with_its_seed(mode):
+    """gym.make_vec(..., vectorization_mode="vector_entry_point"): arm i equals Scara-Residual-v0 reset with seed
+    s + i — features (history included), rewards and flags — through an autoreset, Gymnasium's way for each mode."""
+    n, kwargs = 3, {"window": 0.1, "payload_range": (0.0, 5.0), "history": 2, "base": "adaptive"}
+    venv = gym.make_vec(scara_gym.RESIDUAL_ENV_ID, num_envs=n, vectorization_mode="vector_entry_point",
+                        autoreset_mode=mode, **kwargs)
+    singles = [gym.make(scara_gym.RESIDUAL_ENV_ID, **kwargs) for _ in range(n)]
+    obs, _ = venv.reset(seed=5)
+    assert venv.single_observation_space.shape == singles[0].observation_space.shape
+    expected = [s.reset(seed=5 + i)[0] for i, s in enumerate(singles)]
+    np.testing.assert_array_equal(obs, np.stack(expected))
+    rng, ended, resets, last = np.random.default_rng(2), np.zeros(n, bool), 0, obs
+    for k in range(25):
+        actions = rng.uniform(-1, 1, (n, 4)).astype(np.float32)
+        obs, reward, term, trunc, info = venv.step(actions)
+        for i, single in enumerate(singles):
+            if ended[i] and mode == "next_step":  # this step reset arm i
+                want, r, t, u = single.reset()[0], 0.0, False, False
+                resets += 1
+            elif ended[i] and mode == "disabled":  # the arm stands still, its features held
+                want, r, t, u = last[i], 0.0, False, False
+            else:
+                want, r, t, u, _ = single.step(actions[i])
+                if (t or u) and mode == "same_step":
+                    np.testing.assert_array_equal(info["final_obs"][i], want, err_msg=f"final_obs {i} at {k}")
+                    want = single.reset()[0]
+                    resets += 1
+            np.testing.assert_array_equal(obs[i], want, err_msg=f"arm {i} at step {k}")
+            assert (float(reward[i]), bool(term[i]), bool(trunc[i])) == (r, t, u), (i, k)
+        ended = ended | term | trunc if mode == "disabled" else term | trunc
+        last = obs
+    assert resets >= n or (mode == "disabled" and ended.all())

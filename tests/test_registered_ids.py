@@ -111,3 +111,30 @@ def test_the_training_id_keeps_gymnasiums_wrappers_and_its_time_limit_is_the_win
 def test_bad_training_id_kwargs_are_refused(kwargs, match):
     with pytest.raises(ValueError, match=match):
         gym.make(scara_gym.TRAINING_ENV_ID, **kwargs)
+
+
+@pytest.mark.slow  # real training
+def test_sb3_sac_trains_on_the_training_id_as_gym_make_gives_it():
+    """SB3's SAC on ``gym.make("Scara-ResidualTrain-v0")`` with its wrappers on: it learns (the actor moves), and its
+    replay buffer holds every episode end as the TimeLimit and the env report it — a window's end at exactly 300
+    steps as a timeout (SB3 bootstraps it), an early end as a termination."""
+    import torch
+    from stable_baselines3 import SAC
+
+    torch.set_num_threads(1)
+    env = gym.make(scara_gym.TRAINING_ENV_ID, n_paths=2)
+    model = SAC("MlpPolicy", env, seed=0, device="cpu", learning_starts=300, batch_size=64,
+                policy_kwargs={"net_arch": [32, 32]})
+    before = [p.detach().clone() for p in model.actor.parameters()]
+    model.learn(1500)
+    assert any(not torch.equal(a, b) for a, b in zip(before, model.actor.parameters(), strict=True))
+    n = model.replay_buffer.pos
+    dones, timeouts = model.replay_buffer.dones[:n, 0], model.replay_buffer.timeouts[:n, 0]
+    ends = np.flatnonzero(dones)
+    lengths = np.diff(np.concatenate([[-1], ends]))
+    assert len(ends) >= 3 and set(np.flatnonzero(timeouts)) <= set(ends.tolist())
+    for end, length in zip(ends, lengths, strict=True):
+        assert (length == scara_gym.TRAINING_EPISODE_STEPS) == bool(timeouts[end]), (end, length)
+    assert timeouts.any() and (dones > timeouts).any()  # both kinds of end occurred
+    action, _ = model.predict(env.reset(seed=0)[0], deterministic=True)
+    assert action.shape == (4,) and np.isfinite(action).all() and np.abs(action).max() <= 1.0

@@ -437,7 +437,7 @@ def test_rgb_array_list_renders_every_few_steps_so_record_video_plays_in_real_ti
 
     env = gym.make(ENV_ID, render_mode="rgb_array_list", window=1.0, width=160, height=128,
                    inner_controller=scara_baselines.make("computed_torque_integral"))
-    video = RecordVideo(env, str(tmp_path), episode_trigger=lambda e: e == 0, disable_logger=True)
+    video = RecordVideo(env, str(tmp_path / "videos"), episode_trigger=lambda e: e == 0, disable_logger=True)
     _, info = video.reset(seed=0)
     t0, steps, done = info["t"], 0, False
     while not done:
@@ -446,7 +446,7 @@ def test_rgb_array_list_renders_every_few_steps_so_record_video_plays_in_real_ti
     frames_kept = len(video.recorded_frames)
     video.close()
     assert steps == 1000 and frames_kept == 1 + steps // 20
-    (path,) = tmp_path.glob("*.mp4")
+    (path,) = (tmp_path / "videos").glob("*.mp4")
     reader = imageio.get_reader(path)
     meta, n_frames = reader.get_meta_data(), reader.count_frames()
     reader.close()

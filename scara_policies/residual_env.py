@@ -59,11 +59,17 @@ def make(base: str = BASE_CONTROLLER, history: int = 0, base_kwargs: dict[str, A
     """The residual env on the controller ``base`` (a name of :func:`scara_baselines.known`, made with
     ``base_kwargs``: a learned base's ``identified=`` and ``datasheet=``), its features with ``history`` past
     periods; ``kwargs``: any ``Scara-Track-v0`` kwarg but ``inner_controller``, over :data:`TASK_DEFAULTS`."""
+    return ResidualFeatures(ScaraTrackEnv(**track_kwargs(base, history, base_kwargs, **kwargs)), history)
+
+
+def track_kwargs(base: str = BASE_CONTROLLER, history: int = 0, base_kwargs: dict[str, Any] | None = None,
+                 **kwargs: Any) -> dict[str, Any]:
+    """The ``Scara-Track-v0`` kwargs of the residual env :func:`make` builds (its base made fresh as the
+    ``inner_controller``, over :data:`TASK_DEFAULTS`), checked: the single env and a vector env of N arms
+    (``scara_training.vec_env``) are made from them."""
     if not isinstance(base, str) or base not in scara_baselines.known():
         raise ValueError(f"base must be one of {', '.join(scara_baselines.known())}, got {base!r}")
     check_history(history)
     if "inner_controller" in kwargs:
         raise ValueError("inner_controller is not a Scara-Residual-v0 kwarg: name the controller with base=")
-    settings = {**TASK_DEFAULTS, **kwargs}
-    return ResidualFeatures(ScaraTrackEnv(inner_controller=scara_baselines.make(base, **(base_kwargs or {})),
-                                          **settings), history)
+    return {**TASK_DEFAULTS, **kwargs, "inner_controller": scara_baselines.make(base, **(base_kwargs or {}))}

@@ -61,7 +61,7 @@ from scara_training.config import TrainConfig
 from scara_training.eval_events import write_evaluations
 from scara_training.export import export
 from scara_training.profile import Profile, instrumented
-from scara_training.residual import TrainingPaths, make_env, zero_last_layer
+from scara_training.residual import TrainingPaths, TrainingPool, make_env, zero_last_layer
 from scara_training.run_folder import (
     CHECKPOINTS,
     LOCK,
@@ -91,28 +91,34 @@ def train_env_factory(config: TrainConfig, rank: int, in_worker: bool = False):
     def make():
         from stable_baselines3.common.monitor import Monitor
 
-        from scara_gym.trajectory import random_path
-
         if in_worker:
             for sig in (signal.SIGINT, signal.SIGTERM, getattr(signal, "SIGHUP", None)):
                 if sig is not None:
                     signal.signal(sig, signal.SIG_IGN)
-        rng = np.random.default_rng(config.train_path_seed)
-        paths = [random_path(rng) for _ in range(config.n_train_paths)]
-        residual = {} if config.base == NO_BASE else {"residual_scale": config.residual_scale}
-        if config.history:
-            residual["history"] = config.history
-        if config.train_torque_delay:
-            residual["torque_delay"] = config.train_torque_delay
-        env = make_env(config.base, window=config.window, position_scale=config.position_scale,
-                       control_dt=config.control_dt, **residual, **robot(config, training=True))
+        env = make_env(config.base, **train_env_overrides(config))
         # Monitor: episode reward/length for the TensorBoard curve
-        env = Monitor(TrainingPaths(env, paths, payload_range=config.payload_range,
-                                    zero_payload_fraction=config.zero_payload_fraction))
+        env = Monitor(TrainingPaths(env, training_pool(config)))
         env.reset(seed=config.seed * 1000 + rank)
         return env
 
     return make
+
+
+def training_pool(config: TrainConfig) -> TrainingPool:
+    """The run's training episodes: its pool of paths and its payload draws."""
+    return TrainingPool.seeded(config.n_train_paths, config.train_path_seed, payload_range=config.payload_range,
+                               zero_payload_fraction=config.zero_payload_fraction)
+
+
+def train_env_overrides(config: TrainConfig) -> dict[str, Any]:
+    """The kwargs of the run's training env over :func:`scara_training.residual.make_env`'s defaults."""
+    residual: dict[str, Any] = {} if config.base == NO_BASE else {"residual_scale": config.residual_scale}
+    if config.history:
+        residual["history"] = config.history
+    if config.train_torque_delay:
+        residual["torque_delay"] = config.train_torque_delay
+    return {"window": config.window, "position_scale": config.position_scale, "control_dt": config.control_dt,
+            **residual, **robot(config, training=True)}
 
 
 def robot(config: TrainConfig, training: bool) -> dict[str, Any]:

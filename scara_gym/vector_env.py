@@ -109,6 +109,13 @@ class ScaraTrackVectorEnv(VectorEnv):
     def inner_controller(self):
         return self.arm.inner_controller
 
+    @property
+    def arm_np_random(self) -> tuple[np.random.Generator | None, ...]:
+        """Each arm's generator (None before its first reset), from which its episodes are drawn: what the single
+        env's ``np_random`` is to arm i, so that reset options drawn from it (a training pool's path and payload)
+        are drawn as a wrapper of the single env draws them."""
+        return tuple(self._rngs)
+
     # ---- reset ----
     def reset(self, *, seed: int | list[int] | None = None, options: dict[str, Any] | None = None):
         if options is not None and not isinstance(options, dict):

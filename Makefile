@@ -9,7 +9,8 @@ TORCH  ?= torch==2.13.0
 export MUJOCO_GL ?= egl
 
 .PHONY: test test-all lint eval figures bench docs clean benchmark-ideal benchmark-drives benchmark-learned \
-        identification ilc drive-figures train train-profile train-seeds train-ablation train-scratch train-residual-id results \
+        identification ilc drive-figures train train-profile train-seeds train-ablation train-scratch train-plain \
+        train-residual-id results \
         benchmark ablation
 
 # The shipped method (docs/training.md#the-shipped-method): a SAC residual on the adaptive controller, the settings of
@@ -58,6 +59,17 @@ train-scratch: $(STAMP)
 	   --no-progress
 	rm -rf scara_policies/scratch-sac && mkdir -p scara_policies/scratch-sac
 	cd runs/scratch-sac && cp $(SHIPPED_FILES) ../../scara_policies/scratch-sac/
+
+# Plain RL at scale on the native vector env (docs/training.md#the-native-vector-env): PPO on torques directly (--base
+# none), 16 arms of one vector env in this process, each episode's drive drawn from the industrial_train range and a
+# payload in every episode, uniform in 1-5 kg; evaluated on the industrial preset; PLAIN_STEPS env steps into
+# runs/plain-ppo.
+PLAIN_STEPS ?= 1000000
+train-plain: $(STAMP)
+	rm -rf runs/plain-ppo
+	$(VENV)/bin/scara-train --algo ppo --base none --n-envs 16 --vector-env --drive-range industrial_train \
+	   --drive industrial --payload-range 1,5 --zero-payload-fraction 0 --steps $(PLAIN_STEPS) --eval-every 50000 \
+	   --checkpoint-every 50000 --torch-threads 1 --out runs/plain-ppo --seed 0 --no-progress
 
 # The first version's policy (residual-id: SAC on inverse dynamics, 120 000 + 40 000 steps fine-tuned), as shipped.
 train-residual-id: $(STAMP)

@@ -82,8 +82,11 @@ class TrainConfig:
                          "(default there: the run's own target)", AT_LEAST_1)
     seed: int = setting(0, "seed of the model and of the training envs (env r is reset with seed·1000 + r)",
                         Bound(lambda v: 0 <= v < 2**32, "in [0, 2**32 - 1]"))
-    n_envs: int = setting(1, "parallel training envs (worker processes when more than one)",
+    n_envs: int = setting(1, "parallel training envs (worker processes when more than one; with vector_env the "
+                          "arms of one vector env)",
                           Bound(lambda v: 1 <= v <= 64, "in [1, 64]"))
+    vector_env: bool = setting(False, "step the n_envs training envs as the arms of one native vector env in this "
+                               "process (scara_training.vec_env) instead of worker processes")
     window: float = setting(3.0, "length of a training episode [s]: a window of a path from a random time", POSITIVE)
     payload_range: tuple[float, float] = setting(
         (0.0, 6.0), "payload of a training episode that has one [kg]: uniform in [lo, hi]",
@@ -211,7 +214,8 @@ LEGACY: Mapping[str, Any] = {"quick_eval": False, "init": None, "zero_payload_fr
                              "position_scale": POSITION_SCALE, "control_dt": CONTROL_DT, "base": BASE_CONTROLLER,
                              "history": 0, "residual_scale": RESIDUAL_SCALE, "eval_at_start": False, "train_freq": 1,
                              "gradient_steps": 1, "torch_threads": 0, "eval_torque_delay": 0.0,
-                             "train_torque_delay": 0.0, "drive": "ideal", "drive_range": None}
+                             "train_torque_delay": 0.0, "drive": "ideal", "drive_range": None,
+                             "vector_env": False}
 
 
 def option(name: str) -> str:

@@ -137,10 +137,18 @@ def robot(config: TrainConfig, training: bool) -> dict[str, Any]:
 
 
 def make_venv(config: TrainConfig):
-    """The training envs: in this process for one, in worker processes (forkserver) for more."""
-    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+    """The training envs: with ``vector_env``, the n_envs arms of one native vector env in this process
+    (:class:`scara_training.vec_env.ScaraVecEnv`); else in this process for one, in worker processes (forkserver)
+    for more."""
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecMonitor
 
     n = config.n_envs
+    if config.vector_env:
+        from scara_training.vec_env import ScaraVecEnv
+
+        venv = ScaraVecEnv.make(n, training_pool(config), config.base, info_keys=(), **train_env_overrides(config))
+        venv.seed(config.seed * 1000)  # arm r's first episode seeded as training env r's (seed·1000 + r)
+        return VecMonitor(venv)  # episode reward/length for the TensorBoard curve, as Monitor gives them
     if n == 1:
         return DummyVecEnv([train_env_factory(config, 0)])
     return SubprocVecEnv([train_env_factory(config, i, in_worker=True) for i in range(n)],

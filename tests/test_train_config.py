@@ -16,13 +16,13 @@ from scara_training.config import TrainConfig
 ROOT = Path(__file__).resolve().parents[1]
 
 #: a value other than the default for every setting
-OTHER = {"algo": "td3", "steps": 77, "seed": 9, "n_envs": 3, "window": 1.5, "payload_range": (1.0, 2.5),
-         "n_train_paths": 4, "zero_payload_fraction": 0.5, "train_path_seed": 11, "eval_every": 123,
-         "eval_paths": 2, "eval_path_seed": 12, "checkpoint_every": 456, "net": (32, 16, 8), "learning_rate": 1e-4,
-         "batch_size": 64, "gamma": 0.9, "learning_starts": 10, "buffer_size": 5000, "control_dt": 0.02,
-         "position_scale": 5e-4, "init": "runs/base", "quick_eval": True, "base": "inverse_dynamics", "history": 2,
-         "train_freq": 2, "gradient_steps": 3, "torch_threads": 0, "eval_at_start": False, "eval_torque_delay": 0.002,
-         "train_torque_delay": 0.001,
+OTHER = {"algo": "td3", "steps": 77, "seed": 9, "n_envs": 3, "vector_env": True, "window": 1.5,
+         "payload_range": (1.0, 2.5), "n_train_paths": 4, "zero_payload_fraction": 0.5, "train_path_seed": 11,
+         "eval_every": 123, "eval_paths": 2, "eval_path_seed": 12, "checkpoint_every": 456, "net": (32, 16, 8),
+         "learning_rate": 1e-4, "batch_size": 64, "gamma": 0.9, "learning_starts": 10, "buffer_size": 5000,
+         "control_dt": 0.02, "position_scale": 5e-4, "init": "runs/base", "quick_eval": True,
+         "base": "inverse_dynamics", "history": 2, "train_freq": 2, "gradient_steps": 3, "torch_threads": 0,
+         "eval_at_start": False, "eval_torque_delay": 0.002, "train_torque_delay": 0.001,
          "residual_scale": (0.05, 0.05, 0.3, 0.05), "drive": "worn", "drive_range": "industrial_wide"}
 
 #: a tiny run that never evaluates on its own and never updates (what the config file tests train)

@@ -6,6 +6,8 @@ import pytest
 from stable_baselines3 import PPO, SAC
 from stable_baselines3.common.vec_env import DummyVecEnv, VecCheckNan, VecEnv, VecMonitor
 
+from scara_training import train
+from scara_training.config import TrainConfig
 from scara_training.residual import TrainingPaths, TrainingPool, make_env
 from scara_training.vec_env import ScaraVecEnv
 
@@ -139,4 +141,16 @@ def test_ppo_and_sac_learn_on_it(algo):
     model = algo("MlpPolicy", venv, seed=0, device="cpu", policy_kwargs={"net_arch": [16, 16]}, **kw)
     model.learn(total_timesteps=400)
     assert model.num_timesteps >= 400 and len(model.ep_info_buffer) > 0  # episodes ended and were counted
+
+
+def test_scara_train_vector_env_trains_plain_rl(tmp_path):
+    cfg = TrainConfig(algo="ppo", base="none", history=0, vector_env=True, n_envs=4, steps=256, eval_every=10_000,
+                      checkpoint_every=10_000, eval_at_start=False, quick_eval=True, n_train_paths=2, window=0.3,
+                      net=(16, 16), drive_range="industrial_train", payload_range=(1.0, 5.0),
+                      zero_payload_fraction=0.0)
+    venv = train.make_venv(cfg)
+    assert isinstance(venv, VecMonitor) and isinstance(venv.venv, ScaraVecEnv) and venv.num_envs == 4
+    venv.close()
+    summary = train.train(cfg, tmp_path / "run", progress=False)
+    assert summary["complete"] and summary["steps"] >= 256
 

@@ -184,14 +184,16 @@ def evaluate(model, config: TrainConfig, quick: bool = False) -> dict[str, Any]:
     return out
 
 
-def make_model(config: TrainConfig, env, tb: Path | None):
-    """A new SB3 model of ``config`` on ``env``, its actor's output layer zero (the untrained residual is 0)."""
+def make_model(config: TrainConfig, env, tb: Path | None, **algo_kwargs: Any):
+    """A new SB3 model of ``config`` on ``env``, its actor's output layer zero (the untrained residual is 0);
+    ``algo_kwargs`` over the algorithm's kwargs (a benchmark's shorter PPO rollout)."""
     if config.algo == "ppo":
         kwargs: dict[str, Any] = {"n_steps": 1024, "batch_size": 64}
     else:
         kwargs = {"batch_size": config.batch_size, "buffer_size": config.buffer_size,
                   "train_freq": config.train_freq, "gradient_steps": config.gradient_steps,
                   "learning_starts": config.learning_starts}
+    kwargs.update(algo_kwargs)
     model = algorithm(config.algo)("MlpPolicy", env, policy_kwargs={"net_arch": list(config.net)}, seed=config.seed,
                                    device="cpu", verbose=0, learning_rate=config.learning_rate,
                                    tensorboard_log=str(tb) if tb else None, gamma=config.gamma, **kwargs)

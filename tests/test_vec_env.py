@@ -1,6 +1,11 @@
 """The SB3 VecEnv over the native vector env (scara_training.vec_env): SB3's VecEnv contract, and the same bits as
 SB3's own DummyVecEnv over single training envs made the same way (TrainingPaths(make_env(...))) on the same seeds."""
 
+import os
+import subprocess
+import sys
+from pathlib import Path
+
 import numpy as np
 import pytest
 from stable_baselines3 import PPO, SAC
@@ -154,3 +159,14 @@ def test_scara_train_vector_env_trains_plain_rl(tmp_path):
     summary = train.train(cfg, tmp_path / "run", progress=False)
     assert summary["complete"] and summary["steps"] >= 256
 
+
+def test_the_speed_benchmark_runs_quick():
+    # the in-process modes only (this suite starts no worker processes); the lead times all three on a quiet machine
+    root = Path(__file__).resolve().parents[1]
+    env = dict(os.environ, PYTHONPATH=str(root), OMP_NUM_THREADS="1")
+    out = subprocess.run([sys.executable, str(root / "benchmarks" / "vec_env_speed.py"), "--quick", "--modes",
+                          "vector,dummy"], check=True, capture_output=True, text=True, env=env, timeout=110).stdout
+    rows = [line.split("|")[1:-1] for line in out.splitlines() if line.startswith("| vector") or
+            line.startswith("| dummy")]
+    assert [r[0].strip() for r in rows] == ["vector", "dummy"]
+    assert all(float(r[1]) > 0 for r in rows) and float(rows[0][2]) == 1.0

@@ -148,6 +148,33 @@ def test_ppo_and_sac_learn_on_it(algo):
     assert model.num_timesteps >= 400 and len(model.ep_info_buffer) > 0  # episodes ended and were counted
 
 
+def test_scara_trains_vector_env_is_its_worker_envs_on_the_shipped_settings():
+    # the shipped method (the adaptive base, 4 frames of history, a 3 ms torque delay) made by make_venv both ways
+    cfg = TrainConfig(vector_env=True, n_envs=2, window=0.3, n_train_paths=2)
+    ours = train.make_venv(cfg)
+    theirs = DummyVecEnv([train.train_env_factory(cfg, r) for r in range(2)])
+    ours.seed(4)
+    theirs.seed(4)
+    assert np.array_equal(ours.reset(), theirs.reset())
+    rng = np.random.default_rng(2)
+    ends = 0
+    for _ in range(70):
+        a = actions(rng, 2)
+        mine, sb3 = ours.step(a), theirs.step(a)
+        for x, y in zip(mine[:3], sb3[:3], strict=True):
+            assert np.array_equal(x, y)
+        for d1, d2 in zip(mine[3], sb3[3], strict=True):
+            assert d1["TimeLimit.truncated"] == d2["TimeLimit.truncated"]
+            assert ("terminal_observation" in d1) == ("terminal_observation" in d2)
+            if "terminal_observation" in d1:
+                assert np.array_equal(d1["terminal_observation"], d2["terminal_observation"])
+                # SB3's VecMonitor sums the float32 rewards, its Monitor the float64 ones (rounded to 1e-6)
+                assert d1["episode"]["r"] == pytest.approx(d2["episode"]["r"], rel=1e-6)
+                assert d1["episode"]["l"] == d2["episode"]["l"]
+                ends += 1
+    assert ends >= 4
+
+
 def test_scara_train_vector_env_trains_plain_rl(tmp_path):
     cfg = TrainConfig(algo="ppo", base="none", history=0, vector_env=True, n_envs=4, steps=256, eval_every=10_000,
                       checkpoint_every=10_000, eval_at_start=False, quick_eval=True, n_train_paths=2, window=0.3,

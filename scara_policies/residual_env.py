@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import functools
 from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import gymnasium as gym
@@ -64,12 +65,17 @@ class ResidualFeatures(gym.ObservationWrapper):
         return self.features(observation)
 
 
-def _check(base, history, kwargs: dict[str, Any]) -> None:
+def track_kwargs(base: str = BASE_CONTROLLER, history: int = 0, base_kwargs: dict[str, Any] | None = None,
+                 **kwargs: Any) -> dict[str, Any]:
+    """The ``Scara-Track-v0`` kwargs of the residual env :func:`make` builds (its base made fresh as the
+    ``inner_controller``, over :data:`TASK_DEFAULTS`), checked: the single env and a vector env of N arms
+    (:func:`make_vector`, ``scara_training.vec_env``) are made from them."""
     if not isinstance(base, str) or base not in scara_baselines.known():
         raise ValueError(f"base must be one of {', '.join(scara_baselines.known())}, got {base!r}")
     check_history(history)
     if "inner_controller" in kwargs:
         raise ValueError("inner_controller is not a Scara-Residual-v0 kwarg: name the controller with base=")
+    return {**TASK_DEFAULTS, **kwargs, "inner_controller": scara_baselines.make(base, **(base_kwargs or {}))}
 
 
 def make(base: str = BASE_CONTROLLER, history: int = 0, base_kwargs: dict[str, Any] | None = None,
@@ -77,10 +83,7 @@ def make(base: str = BASE_CONTROLLER, history: int = 0, base_kwargs: dict[str, A
     """The residual env on the controller ``base`` (a name of :func:`scara_baselines.known`, made with
     ``base_kwargs``: a learned base's ``identified=`` and ``datasheet=``), its features with ``history`` past
     periods; ``kwargs``: any ``Scara-Track-v0`` kwarg but ``inner_controller``, over :data:`TASK_DEFAULTS`."""
-    _check(base, history, kwargs)
-    settings = {**TASK_DEFAULTS, **kwargs}
-    return ResidualFeatures(ScaraTrackEnv(inner_controller=scara_baselines.make(base, **(base_kwargs or {})),
-                                          **settings), history)
+    return ResidualFeatures(ScaraTrackEnv(**track_kwargs(base, history, base_kwargs, **kwargs)), history)
 
 
 def make_vector(num_envs: int, base: str = BASE_CONTROLLER, history: int = 0, nthread: int | None = None,
@@ -91,10 +94,7 @@ def make_vector(num_envs: int, base: str = BASE_CONTROLLER, history: int = 0, nt
     arm's features; arm i equals :func:`make` reset with seed s + i."""
     from scara_gym.vector_env import ScaraTrackVectorEnv
 
-    _check(base, history, kwargs)
-    venv = ScaraTrackVectorEnv(num_envs, nthread, autoreset_mode,
-                               inner_controller=scara_baselines.make(base, **(base_kwargs or {})),
-                               **{**TASK_DEFAULTS, **kwargs})
+    venv = ScaraTrackVectorEnv(num_envs, nthread, autoreset_mode, **track_kwargs(base, history, base_kwargs, **kwargs))
     return ResidualFeaturesVector(venv, history)
 
 
@@ -157,33 +157,78 @@ TRAINING_POOL: dict[str, Any] = {"n_paths": 32, "path_seed": 1000, "payload_rang
                                  "zero_payload_fraction": 0.25, "report_weight": 0.25}
 
 
+@dataclass(frozen=True)
+class TrainingPool:
+    """The training episodes' draws: a window's path from a fixed pool of random paths (and the report's, in
+    ``report_weight`` of the episodes), and a payload [kg] (:func:`scara_gym.episode.draw_payload`: uniform in
+    ``payload_range``, none in ``zero_payload_fraction`` of them). A pool (not a new path every episode) lets the
+    envs' reference caches keep each path's tables. The one implementation of these draws: :class:`TrainingPaths`
+    (one env) and ``scara_training.vec_env.ScaraVecEnv`` (N arms) both draw through :meth:`draw`."""
+
+    paths: tuple[Trajectory, ...]
+    report_weight: float = TRAINING_POOL["report_weight"]
+    payload_range: tuple[float, float] = TRAINING_POOL["payload_range"]
+    zero_payload_fraction: float = TRAINING_POOL["zero_payload_fraction"]
+    report: Trajectory | None = None  #: the report's path (None: scara_gym.trajectory.report_trajectory())
+
+    def __post_init__(self) -> None:
+        if not self.paths:
+            raise ValueError("paths must hold at least one path")
+        weight, payloads, fraction = _draws(self.report_weight, self.payload_range, self.zero_payload_fraction)
+        for name, value in (("paths", tuple(self.paths)), ("report_weight", weight), ("payload_range", payloads),
+                            ("zero_payload_fraction", fraction)):
+            object.__setattr__(self, name, value)
+        if self.report is None:
+            object.__setattr__(self, "report", report_trajectory())
+
+    @classmethod
+    def seeded(cls, n_paths: int = TRAINING_POOL["n_paths"], path_seed: int = TRAINING_POOL["path_seed"],
+               **kwargs: Any) -> TrainingPool:
+        """The pool of ``n_paths`` random paths drawn with ``path_seed`` (scara-train's training set)."""
+        if isinstance(n_paths, bool) or not isinstance(n_paths, int) or n_paths < 1:
+            raise ValueError(f"n_paths must be an integer >= 1, got {n_paths!r}")
+        if isinstance(path_seed, bool) or not isinstance(path_seed, int) or path_seed < 0:
+            raise ValueError(f"path_seed must be an integer >= 0, got {path_seed!r}")
+        _draws(**kwargs)  # checked before the paths are drawn (≈ 0.25 s each)
+        return cls(training_paths(n_paths, path_seed), **kwargs)
+
+    def draw(self, rng: np.random.Generator) -> dict[str, Any]:
+        """An episode's reset options (``trajectory``, ``payload_mass``) drawn from ``rng``, the env's generator."""
+        traj = self.report if rng.random() < self.report_weight else self.paths[int(rng.integers(len(self.paths)))]
+        # a quarter of the episodes carry no payload: where the model is exact, the residual must learn to stay out
+        payload = draw_payload(rng, self.payload_range, self.zero_payload_fraction)
+        return {"trajectory": traj, "payload_mass": payload}
+
+
 class TrainingPaths(gym.Wrapper):
-    """Episodes on windows of a fixed pool of random paths (and the report's, with probability ``report_weight``),
-    with payloads [kg] uniform in ``payload_range`` and none in a ``zero_payload_fraction`` of the episodes.
+    """Episodes on windows of a fixed pool of random paths (and the report's), with payloads drawn per episode:
+    :class:`TrainingPool`'s draws from the env's generator (``paths``: a pool, or the paths of one with the draw
+    settings given here)."""
 
-    A pool (not a new path every episode) keeps the 2nd-order CLIK reference of each path cached.
-    """
-
-    def __init__(self, env: gym.Env, paths: Sequence[Trajectory],
+    def __init__(self, env: gym.Env, paths: Sequence[Trajectory] | TrainingPool,
                  report_weight: float = TRAINING_POOL["report_weight"],
                  payload_range: tuple[float, float] = TRAINING_POOL["payload_range"],
                  zero_payload_fraction: float = TRAINING_POOL["zero_payload_fraction"]) -> None:
         super().__init__(env)
-        if not paths:
-            raise ValueError("paths must hold at least one path")
-        self.paths = list(paths)
-        self.report = report_trajectory()
-        self.report_weight, self.payload_range, self.zero_payload_fraction = _draws(
-            report_weight, payload_range, zero_payload_fraction)
+        self.pool = paths if isinstance(paths, TrainingPool) else \
+            TrainingPool(tuple(paths), report_weight, payload_range, zero_payload_fraction)
+
+    @property
+    def paths(self) -> list[Trajectory]:
+        return list(self.pool.paths)
+
+    @property
+    def payload_range(self) -> tuple[float, float]:
+        return self.pool.payload_range
+
+    @property
+    def zero_payload_fraction(self) -> float:
+        return self.pool.zero_payload_fraction
 
     def reset(self, *, seed=None, options=None):
         if seed is not None:
             self.env.reset(seed=seed)  # seeds the env's RNG, which then picks paths
-        rng = self.env.unwrapped.np_random
-        traj = self.report if rng.random() < self.report_weight else self.paths[int(rng.integers(len(self.paths)))]
-        # a quarter of the episodes carry no payload: where the model is exact, the residual must learn to stay out
-        payload = draw_payload(rng, self.payload_range, self.zero_payload_fraction)
-        return self.env.reset(options={"trajectory": traj, "payload_mass": payload, **(options or {})})
+        return self.env.reset(options={**self.pool.draw(self.env.unwrapped.np_random), **(options or {})})
 
 
 class PathPool(TrainingPaths):
@@ -192,12 +237,7 @@ class PathPool(TrainingPaths):
 
     def __init__(self, env: gym.Env, n_paths: int = TRAINING_POOL["n_paths"],
                  path_seed: int = TRAINING_POOL["path_seed"], **kwargs: Any) -> None:
-        if isinstance(n_paths, bool) or not isinstance(n_paths, int) or n_paths < 1:
-            raise ValueError(f"n_paths must be an integer >= 1, got {n_paths!r}")
-        if isinstance(path_seed, bool) or not isinstance(path_seed, int) or path_seed < 0:
-            raise ValueError(f"path_seed must be an integer >= 0, got {path_seed!r}")
-        _draws(**kwargs)  # checked before the paths are drawn (≈ 0.25 s each)
-        super().__init__(env, training_paths(n_paths, path_seed), **kwargs)
+        super().__init__(env, TrainingPool.seeded(n_paths, path_seed, **kwargs))
 
 
 @functools.lru_cache(maxsize=4)

@@ -16,18 +16,43 @@ from typing import Any
 import gymnasium as gym
 
 import scara_gym
-from scara_policies.residual_env import BASE_CONTROLLER, NO_BASE, TASK_DEFAULTS, PathPool, TrainingPaths
+from scara_policies.residual_env import (
+    BASE_CONTROLLER,
+    NO_BASE,
+    TASK_DEFAULTS,
+    PathPool,
+    TrainingPaths,
+    TrainingPool,
+    track_kwargs,
+)
 
-__all__ = ["PathPool", "TrainingPaths", "make_env", "zero_last_layer"]  # the pool: scara_policies.residual_env's
+# the pool: scara_policies.residual_env's
+__all__ = ["PathPool", "TrainingPaths", "TrainingPool", "env_settings", "make_env", "plain_kwargs", "zero_last_layer"]
 
 
 def make_env(base: str = BASE_CONTROLLER, **overrides: Any) -> gym.Env:
     """The training env: ``Scara-Residual-v0`` on ``base`` with ``overrides`` (features included), or for
     ``base="none"`` ``Scara-Track-v0`` with the same reward and period, acting on torques directly."""
     if base == NO_BASE:
-        plain = {k: v for k, v in TASK_DEFAULTS.items() if k != "residual_scale"}
-        return gym.make(scara_gym.ENV_ID, **{**plain, **overrides})
+        return gym.make(scara_gym.ENV_ID, **plain_kwargs(**overrides))
     return gym.make(scara_gym.RESIDUAL_ENV_ID, base=base, **overrides)
+
+
+def plain_kwargs(**overrides: Any) -> dict[str, Any]:
+    """The ``Scara-Track-v0`` kwargs of plain RL (``base="none"``): the residual task's reward and period without
+    a residual scale, ``overrides`` over them."""
+    return {**{k: v for k, v in TASK_DEFAULTS.items() if k != "residual_scale"}, **overrides}
+
+
+def env_settings(base: str = BASE_CONTROLLER, **overrides: Any) -> tuple[dict[str, Any], int | None]:
+    """(the ``Scara-Track-v0`` kwargs, the feature history) of the training env :func:`make_env` builds with these
+    arguments; the history is None for ``base="none"`` (the track env's observation as it is). A vector env of N
+    arms (:mod:`scara_training.vec_env`) is made from them."""
+    if base == NO_BASE:
+        return plain_kwargs(**overrides), None
+    overrides = dict(overrides)
+    history = overrides.pop("history", 0)
+    return track_kwargs(base, history, overrides.pop("base_kwargs", None), **overrides), history
 
 
 def zero_last_layer(model) -> None:

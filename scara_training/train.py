@@ -55,13 +55,13 @@ from scara_evals.output import (
 from scara_gym import files
 from scara_policies.loading import algorithm, load_model
 from scara_policies.policy import JSON_FILE, WEIGHTS_FILE, from_model
-from scara_policies.residual_env import NO_BASE, training_paths
+from scara_policies.residual_env import NO_BASE
 from scara_policies.sidecar import run_env
 from scara_training.config import TrainConfig
 from scara_training.eval_events import write_evaluations
 from scara_training.export import export
 from scara_training.profile import Profile, instrumented
-from scara_training.residual import TrainingPaths, make_env, zero_last_layer
+from scara_training.residual import TrainingPaths, TrainingPool, make_env, zero_last_layer
 from scara_training.run_folder import (
     CHECKPOINTS,
     LOCK,
@@ -95,21 +95,30 @@ def train_env_factory(config: TrainConfig, rank: int, in_worker: bool = False):
             for sig in (signal.SIGINT, signal.SIGTERM, getattr(signal, "SIGHUP", None)):
                 if sig is not None:
                     signal.signal(sig, signal.SIG_IGN)
-        paths = training_paths(config.n_train_paths, config.train_path_seed)
-        residual = {} if config.base == NO_BASE else {"residual_scale": config.residual_scale}
-        if config.history:
-            residual["history"] = config.history
-        if config.train_torque_delay:
-            residual["torque_delay"] = config.train_torque_delay
-        env = make_env(config.base, window=config.window, position_scale=config.position_scale,
-                       control_dt=config.control_dt, **residual, **robot(config, training=True))
+        env = make_env(config.base, **train_env_overrides(config))
         # Monitor: episode reward/length for the TensorBoard curve
-        env = Monitor(TrainingPaths(env, paths, payload_range=config.payload_range,
-                                    zero_payload_fraction=config.zero_payload_fraction))
+        env = Monitor(TrainingPaths(env, training_pool(config)))
         env.reset(seed=config.seed * 1000 + rank)
         return env
 
     return make
+
+
+def training_pool(config: TrainConfig) -> TrainingPool:
+    """The run's training episodes: its pool of paths and its payload draws."""
+    return TrainingPool.seeded(config.n_train_paths, config.train_path_seed, payload_range=config.payload_range,
+                               zero_payload_fraction=config.zero_payload_fraction)
+
+
+def train_env_overrides(config: TrainConfig) -> dict[str, Any]:
+    """The kwargs of the run's training env over :func:`scara_training.residual.make_env`'s defaults."""
+    residual: dict[str, Any] = {} if config.base == NO_BASE else {"residual_scale": config.residual_scale}
+    if config.history:
+        residual["history"] = config.history
+    if config.train_torque_delay:
+        residual["torque_delay"] = config.train_torque_delay
+    return {"window": config.window, "position_scale": config.position_scale, "control_dt": config.control_dt,
+            **residual, **robot(config, training=True)}
 
 
 def robot(config: TrainConfig, training: bool) -> dict[str, Any]:
@@ -128,10 +137,18 @@ def robot(config: TrainConfig, training: bool) -> dict[str, Any]:
 
 
 def make_venv(config: TrainConfig):
-    """The training envs: in this process for one, in worker processes (forkserver) for more."""
-    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+    """The training envs: with ``vector_env``, the n_envs arms of one native vector env in this process
+    (:class:`scara_training.vec_env.ScaraVecEnv`); else in this process for one, in worker processes (forkserver)
+    for more."""
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecMonitor
 
     n = config.n_envs
+    if config.vector_env:
+        from scara_training.vec_env import ScaraVecEnv
+
+        venv = ScaraVecEnv.make(n, training_pool(config), config.base, info_keys=(), **train_env_overrides(config))
+        venv.seed(config.seed * 1000)  # arm r's first episode seeded as training env r's (seed·1000 + r)
+        return VecMonitor(venv)  # episode reward/length for the TensorBoard curve, as Monitor gives them
     if n == 1:
         return DummyVecEnv([train_env_factory(config, 0)])
     return SubprocVecEnv([train_env_factory(config, i, in_worker=True) for i in range(n)],
@@ -167,14 +184,16 @@ def evaluate(model, config: TrainConfig, quick: bool = False) -> dict[str, Any]:
     return out
 
 
-def make_model(config: TrainConfig, env, tb: Path | None):
-    """A new SB3 model of ``config`` on ``env``, its actor's output layer zero (the untrained residual is 0)."""
+def make_model(config: TrainConfig, env, tb: Path | None, **algo_kwargs: Any):
+    """A new SB3 model of ``config`` on ``env``, its actor's output layer zero (the untrained residual is 0);
+    ``algo_kwargs`` over the algorithm's kwargs (a benchmark's shorter PPO rollout)."""
     if config.algo == "ppo":
         kwargs: dict[str, Any] = {"n_steps": 1024, "batch_size": 64}
     else:
         kwargs = {"batch_size": config.batch_size, "buffer_size": config.buffer_size,
                   "train_freq": config.train_freq, "gradient_steps": config.gradient_steps,
                   "learning_starts": config.learning_starts}
+    kwargs.update(algo_kwargs)
     model = algorithm(config.algo)("MlpPolicy", env, policy_kwargs={"net_arch": list(config.net)}, seed=config.seed,
                                    device="cpu", verbose=0, learning_rate=config.learning_rate,
                                    tensorboard_log=str(tb) if tb else None, gamma=config.gamma, **kwargs)

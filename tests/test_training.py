@@ -348,7 +348,9 @@ def test_resume_loads_only_the_pickles_its_run_wrote_inside_its_folder(damage, m
     out = _damaged(tiny_run, tmp_path, lambda o, c: damage(o, c, malicious))
     state = (out / "state.json").read_bytes()
     assert _resume(out) == 1
-    err = capsys.readouterr().err
+    # (a settings warning, scara_training.config.run_warnings, may come first: the run's steps allow no evaluation)
+    err = "".join(line for line in capsys.readouterr().err.splitlines(keepends=True)
+                  if not line.startswith("scara-train: warning: "))
     assert err.startswith("scara-train: --resume: ") and len(err.splitlines()) == 1
     assert re.search(match, err), err
     assert not malicious.marker.exists() and (out / "state.json").read_bytes() == state

@@ -9,7 +9,7 @@ TORCH  ?= torch==2.13.0
 export MUJOCO_GL ?= egl
 
 .PHONY: test test-all lint eval figures bench docs clean benchmark-ideal benchmark-drives benchmark-learned \
-        identification ilc drive-figures train train-profile train-seeds train-ablation train-scratch train-plain \
+        identification ilc drive-figures train train-profile train-seeds train-drive train-ablation train-scratch train-plain \
         train-residual-id results \
         benchmark ablation
 
@@ -39,6 +39,22 @@ train-seeds: $(STAMP)
 	for run in runs/residual-adaptive-seeds/seed-*; do k=$${run##*/}; \
 	  rm -rf scara_policies/residual-adaptive-seeds/$$k && mkdir -p scara_policies/residual-adaptive-seeds/$$k && \
 	  (cd $$run && cp $(SHIPPED_FILES) ../../../scara_policies/residual-adaptive-seeds/$$k/) || exit 1; done
+
+# The method on the real drives (docs/training.md#on-the-real-drives): DRIVE_CONFIG's residual on the identified
+# computed torque + integral, seeds 0-4 into scara_policies/residual-drive-seeds/seed-K (two at a time, one per
+# core), the five runs the drive benchmark's statistics are over.
+DRIVE_CONFIG ?= scara_training/configs/residual_drive.toml
+DRIVE_SEEDS_A ?= 0,2,4
+DRIVE_SEEDS_B ?= 1,3
+train-drive: $(STAMP)
+	rm -rf runs/residual-drive-seeds
+	$(VENV)/bin/scara-train --config $(DRIVE_CONFIG) --out runs/residual-drive-seeds --seeds $(DRIVE_SEEDS_A) \
+	   --no-progress > runs/residual-drive-a.log & \
+	$(VENV)/bin/scara-train --config $(DRIVE_CONFIG) --out runs/residual-drive-seeds --seeds $(DRIVE_SEEDS_B) \
+	   --no-progress > runs/residual-drive-b.log; b=$$?; wait $$!; a=$$?; [ $$a = 0 ] && [ $$b = 0 ]
+	for run in runs/residual-drive-seeds/seed-*; do k=$${run##*/}; \
+	  rm -rf scara_policies/residual-drive-seeds/$$k && mkdir -p scara_policies/residual-drive-seeds/$$k && \
+	  (cd $$run && cp $(SHIPPED_FILES) ../../../scara_policies/residual-drive-seeds/$$k/) || exit 1; done
 
 # The ablation (docs/training.md#ablation): the shipped settings with one thing changed each, seed 0, into
 # scara_policies/ablation/NAME: no history; the residual on inverse dynamics; on computed torque + integral.

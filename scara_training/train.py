@@ -155,27 +155,51 @@ def make_venv(config: TrainConfig):
                          start_method="forkserver")
 
 
-def evaluate(model, config: TrainConfig, quick: bool = False) -> dict[str, Any]:
-    """The evals' metrics of the policy on held-out whole paths (and the report scenario)."""
-    from scara_evals.metrics import metrics
-    from scara_evals.rollout import rollout
+EVAL_HOLD = 5.0  #: s an evaluation run holds the path's end (0.5 s with quick_eval)
+QUICK_WINDOW = 1.0  #: s, the window of a quick evaluation's run
+
+
+def evaluation_runs(config: TrainConfig, quick: bool = False) -> list[tuple[str, Any, float, float]]:
+    """The runs of one evaluation: (label, path (None: the report's), payload [kg], torque delay [s])."""
     from scara_gym.trajectory import random_path
 
     rng = np.random.default_rng(config.eval_path_seed)
-    policy = from_model(model, run_env(config.to_dict()))
     runs: list[tuple[str, Any, float, float]] = [("report", None, 3.0, 0.0)]
     for i in range(0 if quick else config.eval_paths):
         runs.append((f"heldout{i}", random_path(rng), float(rng.uniform(1.0, 5.0)), 0.0))
     if config.eval_torque_delay:
         runs.append(("report_delayed", None, 3.0, config.eval_torque_delay))
+    return runs
+
+
+def robot_seconds(config: TrainConfig, steps: int, evaluations: int) -> float:
+    """Robot time [s] a run of ``steps`` env steps and ``evaluations`` evaluations used: the training episodes'
+    simulated seconds and the evaluation runs' (each path's duration and its hold; the report's from
+    scara_gym.trajectory.report_trajectory)."""
+    from scara_gym.trajectory import report_trajectory
+
+    runs = evaluation_runs(config, config.quick_eval)
+    if config.quick_eval:  # each run a 1 s window
+        return steps * config.control_dt + evaluations * len(runs) * QUICK_WINDOW
+    durations = [(traj or report_trajectory()).duration + EVAL_HOLD for _, traj, _, _ in runs]
+    return steps * config.control_dt + evaluations * float(sum(durations))
+
+
+def evaluate(model, config: TrainConfig, quick: bool = False) -> dict[str, Any]:
+    """The evals' metrics of the policy on held-out whole paths (and the report scenario)."""
+    from scara_evals.metrics import metrics
+    from scara_evals.rollout import rollout
+
+    policy = from_model(model, run_env(config.to_dict()))
+    runs = evaluation_runs(config, quick)
     out: dict[str, Any] = {}
     setup = robot(config, training=False)
     gains = setup.pop("base_kwargs", {})
     for label, traj, payload, delay in runs:
-        kw = {**policy.env_kwargs(**gains), **setup, "payload_mass": payload, "hold_time": 0.5 if quick else 5.0,
+        kw = {**policy.env_kwargs(**gains), **setup, "payload_mass": payload, "hold_time": 0.5 if quick else EVAL_HOLD,
               "torque_delay": delay}
         if quick:
-            kw["window"] = 1.0
+            kw["window"] = QUICK_WINDOW
         log = rollout(policy, seed=0, reset_options={"trajectory": traj} if traj is not None else None,
                       name=label, **kw)
         m = metrics(log)

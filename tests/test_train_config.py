@@ -209,3 +209,17 @@ def test_help_says_what_a_short_run_does_and_which_env_it_trains(capsys):
         cli.parse_args(["--help"])
     text = " ".join(capsys.readouterr().out.split())
     assert "Scara-Residual-v0 on --base" in text and "makes no update" in text and "below --eval-every" in text
+
+
+def test_a_runs_robot_time_is_its_training_seconds_plus_each_evaluations_whole_runs():
+    import numpy as np
+
+    from scara_gym.trajectory import random_path
+    from scara_training.train import robot_seconds
+
+    report_only = TrainConfig(eval_paths=0, eval_torque_delay=0.0)
+    assert robot_seconds(report_only, 1000, 3) == 1000 * 0.01 + 3 * (40.0 + 5.0)  # the report's path: 40 s, 5 s hold
+    one = TrainConfig(eval_paths=1, eval_torque_delay=0.0)
+    first = random_path(np.random.default_rng(one.eval_path_seed))
+    assert robot_seconds(one, 0, 2) == 2 * (45.0 + first.duration + 5.0)
+    assert robot_seconds(TrainConfig(eval_paths=0, eval_torque_delay=0.003), 0, 1) == 2 * 45.0  # + the delayed one

@@ -177,10 +177,17 @@ benchmark-drives: $(STAMP)
 # The classical learners on the real drives (docs/evals.md#learning-from-the-robot): computed torque + integral as
 # shipped, tuned from the datasheet, on the identified model; adaptive on the identified model. The report path and
 # 20 random paths with unknown payloads per drive; metrics kept in docs/learned_metrics.json.
+# With them the method on the real drives (make train-drive: its five seeds as one method, on held-out random paths,
+# the wider draws, and the ideal robot's random paths and 3 ms latency against its base).
+comma := ,
+space := $(subst ,, )
 LEARNED_CONTROLLERS := computed_torque_integral,computed_torque_integral_tuned,computed_torque_integral_identified,adaptive_identified
+DRIVE_SEED_FOLDERS := $(subst $(space),$(comma),$(foreach k,0 1 2 3 4,scara_policies/residual-drive-seeds/seed-$(k)))
+LEARNED_SCENARIOS := industrial,worn,random_industrial,random_worn,random_industrial_wide,random,latency
 benchmark-learned: $(STAMP)
-	$(VENV)/bin/scara-eval --scenarios industrial,worn,random_industrial,random_worn,random_industrial_wide --seeds 20 --ik none --no-figures \
-	   --quiet --controllers $(LEARNED_CONTROLLERS) --out results/benchmark-learned --force
+	$(VENV)/bin/scara-eval --scenarios $(LEARNED_SCENARIOS) --seeds 20 --ik none --no-figures \
+	   --quiet --controllers $(LEARNED_CONTROLLERS) --method residual-drive=$(DRIVE_SEED_FOLDERS) \
+	   --out results/benchmark-learned --force --workers 2
 	cp results/benchmark-learned/metrics.json docs/learned_metrics.json
 	$(PY) tools/robot_time_figure.py
 	$(PY) tools/doc_tables.py

@@ -82,11 +82,11 @@ def run_unit(jobs: list[Job], nthread: int | None = None) -> list[dict[str, Any]
     if first.kind == "ik":
         return [_ik_result(first)]
     if first.kind == "policy":
-        policy, extra = load_policy(first.name, first.trust_pickle, first.policy_env)
-        if getattr(policy, "base", None) in scara_baselines.LEARNED:  # its base learns on the scenario's robot
-            from scara_evals.learned import gains_for
+        from scara_evals.learned import policy_kwargs
 
-            extra = policy.env_kwargs(**gains_for(policy.base, first.env))
+        policy, extra = load_policy(first.name, first.trust_pickle, first.policy_env)
+        if hasattr(policy, "base"):  # a learned base learns on the scenario's robot
+            extra = policy_kwargs(policy, first.env)
         log = rollout(policy, seed=first.seed, name=first.label, mode="inner", **{**first.env, **extra})
         return [_result(first, log, policy)]
     if first.kind != "controller":

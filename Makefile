@@ -85,7 +85,10 @@ train-plain: $(STAMP)
 	rm -rf runs/plain-ppo
 	$(VENV)/bin/scara-train --algo ppo --base none --n-envs 16 --vector-env --drive-range industrial_train \
 	   --drive industrial --payload-range 1,5 --zero-payload-fraction 0 --steps $(PLAIN_STEPS) --eval-every 50000 \
-	   --checkpoint-every 50000 --torch-threads 1 --out runs/plain-ppo --seed 0 --no-progress
+	   --checkpoint-every 50000 --torch-threads 1 --train-torque-delay 0 --eval-torque-delay 0 --out runs/plain-ppo \
+	   --seed 0 --no-progress
+	rm -rf scara_policies/plain-ppo && mkdir -p scara_policies/plain-ppo
+	cd runs/plain-ppo && cp $(SHIPPED_FILES) ../../scara_policies/plain-ppo/
 
 # The first version's policy (residual-id: SAC on inverse dynamics, 120 000 + 40 000 steps fine-tuned), as shipped.
 train-residual-id: $(STAMP)
@@ -187,6 +190,7 @@ LEARNED_SCENARIOS := industrial,worn,random_industrial,random_worn,random_indust
 benchmark-learned: $(STAMP)
 	$(VENV)/bin/scara-eval --scenarios $(LEARNED_SCENARIOS) --seeds 20 --ik none --no-figures \
 	   --quiet --controllers $(LEARNED_CONTROLLERS) --method residual-drive=$(DRIVE_SEED_FOLDERS) \
+	   $(if $(wildcard scara_policies/plain-ppo/policy.json),--method plain-ppo=scara_policies/plain-ppo) \
 	   --out results/benchmark-learned --force --workers 2
 	cp results/benchmark-learned/metrics.json docs/learned_metrics.json
 	$(PY) tools/robot_time_figure.py

@@ -185,6 +185,15 @@ def robot_seconds(config: TrainConfig, steps: int, evaluations: int) -> float:
     return steps * config.control_dt + evaluations * float(sum(durations))
 
 
+def run_seconds(folder: Path) -> float:
+    """Robot time [s] a finished run (or a policy folder shipped from one) used in training: its training
+    episodes' and its evaluations' simulated seconds (:func:`robot_seconds`); an identified base's identification
+    comes on top (its report's ``robot_seconds``)."""
+    config = TrainConfig.from_run(folder / "config.json")
+    evaluations = len(files.load_json(folder / "eval.json", str(folder / "eval.json")))
+    return robot_seconds(config, config.steps, evaluations)
+
+
 def evaluate(model, config: TrainConfig, quick: bool = False) -> dict[str, Any]:
     """The evals' metrics of the policy on held-out whole paths (and the report scenario)."""
     from scara_evals.metrics import metrics

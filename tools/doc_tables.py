@@ -499,7 +499,74 @@ def _drive_cell(runs: list[dict]) -> str:
 #: (`make identification`: docs/identification_<drive>.json).
 LEARNED = ROOT / "docs" / "learned_metrics.json"
 _LEARNED_SCENARIOS = {"industrial": "report path, industrial", "worn": "report path, worn",
-                      "random_industrial": "random paths, industrial", "random_worn": "random paths, worn"}
+                      "random_industrial": "random paths, industrial", "random_worn": "random paths, worn",
+                      "random_industrial_wide": "random paths, wider draws", "random": "random paths, ideal",
+                      "latency": "report path, ideal, 3 ms delay"}
+DRIVE_METHOD = "residual-drive"  #: the method on the real drives (make train-drive), as benchmark-learned names it
+DRIVE_METHOD_BASE = "computed_torque_integral_identified"
+#: the methods that learn by repeating a path, left out of "the best controller that does not repeat the path"
+_REPEATING = ("ilc",)
+
+
+def _best_classical(scenario: str, stats: dict) -> tuple[str, dict] | None:
+    """The classical controller of lowest IQM on ``scenario``, over benchmark-learned's and the drive benchmark's
+    statistics (the same tasks: the scenario's seeds), learned policies and path-repeating methods left out."""
+    import json
+
+    import scara_baselines
+
+    candidates = dict(stats.get("methods", {}))
+    if DRIVES.is_file():
+        candidates.update(json.loads(DRIVES.read_text()).get("statistics", {}).get(scenario, {}).get("methods", {}))
+    known = set(scara_baselines.known())
+    classical = {n: m for n, m in candidates.items() if n in known and not n.startswith(_REPEATING)
+                 and m["n_tasks"] == len(stats["tasks"])}
+    return min(classical.items(), key=lambda kv: kv[1]["iqm"]) if classical else None
+
+
+def _seed_wins(rows: list[dict], base: str) -> list[float]:
+    """Per run of the drive method: the fraction of tasks (seeds) on which it has a lower RMS than ``base``."""
+    base_rms = {m["seed"]: m["pos_rms_mm"] for m in rows if m.get("name") == base and not m.get("method")}
+    runs: dict[int, list[bool]] = {}
+    for m in rows:
+        if m.get("method") == DRIVE_METHOD and m["seed"] in base_rms:
+            runs.setdefault(int(m.get("run", 0)), []).append(m["pos_rms_mm"] < base_rms[m["seed"]])
+    return [sum(w) / len(w) for _, w in sorted(runs.items())]
+
+
+def _drive_method_results() -> str:
+    """The drive method against the best classical controller that does not repeat the path, per scenario: IQM
+    [95 % CI] over seeds × paths, their ratio, P(method lower), each seed's wins over its base, saturation."""
+    import json
+
+    if not LEARNED.is_file():
+        return "(no drive-method benchmark: run `make train-drive` and `make benchmark-learned`)"
+    data = json.loads(LEARNED.read_text())
+    out = ["| scenario | residual-drive IQM mm [95 % CI] | best classical (no repetition) IQM mm [95 % CI] | ratio | "
+           "P(residual-drive lower) | seeds' wins over their base | max saturation; ended early |",
+           "|---|---|---|---|---|---|---|"]
+    for scenario, label in _LEARNED_SCENARIOS.items():
+        stats = data.get("statistics", {}).get(scenario)
+        if not stats or DRIVE_METHOD not in stats["methods"]:
+            continue
+        mine, best = stats["methods"][DRIVE_METHOD], _best_classical(scenario, stats)
+        if best is None:
+            continue
+        name, theirs = best
+        pairs = [p for p in stats["probability_of_improvement"] if p["a"] == DRIVE_METHOD and p["b"] == name]
+        poi = f"{pairs[0]['probability']:.3f} [{pairs[0]['ci_low']:.3f}–{pairs[0]['ci_high']:.3f}]" if pairs else "—"
+        rows = data["scenarios"][scenario]
+        wins = ", ".join(f"{w:.0%}" for w in _seed_wins(rows, DRIVE_METHOD_BASE))
+        runs = [m for m in rows if m.get("method") == DRIVE_METHOD]
+        sat = max(m["saturation_fraction"] for m in runs)
+        ended = sum(bool(m.get("termination")) for m in runs)
+        out.append(f"| {label} | {_ci(mine)} | {name}: {_ci(theirs)} | {mine['iqm'] / theirs['iqm']:.2f} | {poi} | "
+                   f"{wins} | {sat:.1%}; {ended}/{len(runs)} |")
+    return "\n".join(out)
+
+
+def _ci(m: dict) -> str:
+    return f"{m['iqm']:.4f} [{m['iqm_ci_low']:.4f}–{m['iqm_ci_high']:.4f}]"
 
 
 def _learned_tables() -> str:
@@ -678,6 +745,7 @@ GENERATORS: dict[str, Callable[[], str]] = {
     "drive-tables": _drive_tables,
     "drive-presets": _drive_presets,
     "learned-tables": _learned_tables,
+    "drive-method-results": _drive_method_results,
     "ilc-tables": _ilc_tables,
     "identification-tables": _identification_tables,
     "drive-observation": _drive_observation,

@@ -18,6 +18,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from scara_training.train import run_seconds  # noqa: E402
+
 ROOT = Path(__file__).resolve().parents[1]
 OUT = ROOT / "docs" / "img" / "robot_time.png"
 ZERO = 1.0  #: where 0 s is drawn on the log axis [s] (the second method without learning a little to its right)
@@ -45,6 +47,24 @@ def _residual_seconds() -> float:
     return float(config["steps"]) * float(config["control_dt"])
 
 
+def method_seconds(folder: Path) -> float:
+    """A trained method's robot time [s]: its run's (scara_training.train.run_seconds) and, for a base identified
+    on a drive, that identification's (docs/identification_<drive>.json)."""
+    config = json.loads((folder / "config.json").read_text())
+    seconds = run_seconds(folder)
+    if config["base"].endswith("_identified"):
+        seconds += float((_load(f"identification_{config['drive']}.json") or {}).get("robot_seconds", 0.0))
+    return seconds
+
+
+#: the methods trained on the real drives: (metrics name, folder, label, colour, marker)
+DRIVE_METHODS = (("residual-drive", ROOT / "scara_policies" / "residual-drive-seeds" / "seed-0",
+                  "residual SAC on the identified CTI, trained on the industrial_train draws (5 seeds)", "tab:purple",
+                  "P"),
+                 ("plain-ppo", ROOT / "scara_policies" / "plain-ppo", "plain PPO on torques, 10⁶ steps", "tab:brown",
+                  "X"))
+
+
 def main() -> None:
     learned, drives = _load("learned_metrics.json"), _load("drive_metrics.json")
     fig, axes = plt.subplots(1, 2, figsize=(11, 5.0), sharey=True)
@@ -68,6 +88,11 @@ def main() -> None:
                 ax.plot([p["robot_time_s"] + extra for p in pts], [p["rms_mm"] for p in pts], "-o", ms=3,
                         color=color, mfc="none" if ended else color,
                         label=f"{text} (per trial{'; some ended early' if ended else ''})")
+        for name, folder, label, color, marker in DRIVE_METHODS:
+            found = _mean(rows, name)
+            if found is not None and (folder / "config.json").is_file():
+                ax.scatter([method_seconds(folder)], [found[0]], color=color, marker=marker, zorder=3,
+                           label=label + " (some ended early)" * found[2])
         residual = _mean((drives or {}).get("scenarios", {}).get(drive, []), "residual-adaptive")
         if residual is not None:
             ax.scatter([_residual_seconds()], [residual[0]], color="tab:purple", marker="s",

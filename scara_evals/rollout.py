@@ -187,22 +187,68 @@ def rollout_batch(controllers, seeds: list[int], names: list[str] | str | None =
         share[ids], owner[ids] = 1.0 / len(ids), j
     env = ScaraTrackVectorEnv(n, autoreset_mode="disabled", inner_controller=group if mode == "inner" else None,
                               **env_kwargs)
+    zero = np.zeros((n, 4), dtype=np.float32)
+
+    def act(obs: np.ndarray, info: dict) -> np.ndarray:
+        group.elapsed[:] = 0.0
+        return group.policy(obs, info) if mode == "policy" else zero
+
+    def timed() -> np.ndarray:
+        return group.elapsed[owner] * share
+
+    def reset() -> None:
+        if mode == "policy":
+            group.reset([ep.task for ep in env.episodes])
+
+    return _batch_episodes(env, act, timed, seeds, names, options, per_arm, reset, _Internal, group)
+
+
+def rollout_policies(policies: list, seeds: list[int], names: list[str] | str | None = None,
+                     options: list[dict] | None = None, **env_kwargs) -> list[RolloutLog]:
+    """One whole episode per seed of ``policies[i]`` (one ``policy(obs, info)`` object per arm: each keeps its own
+    episode state) on arm i of one vector env of ``env_kwargs`` (a residual policy's base inside, as its
+    ``env_kwargs()`` give it); a log per arm, each the one :func:`rollout` writes of that policy in the single env.
+    The compute time of a step is the policy's call."""
+    from scara_gym.vector_env import ScaraTrackVectorEnv
+
+    n = len(seeds)
+    if len(policies) != n:
+        raise ValueError(f"policies must hold one policy per seed ({n}), got {len(policies)}")
+    acts = [_as_policy(p) for p in policies]
+    env = ScaraTrackVectorEnv(n, autoreset_mode="disabled", **env_kwargs)
+    elapsed = np.zeros(n)
+
+    def act(obs: np.ndarray, info: dict) -> np.ndarray:
+        out = np.zeros((n, 4), dtype=np.float32)
+        for i, a in enumerate(acts):
+            arm = {k: v[i] for k, v in info.items()}
+            t0 = time.perf_counter()
+            out[i] = a(obs[i], arm)
+            elapsed[i] = time.perf_counter() - t0
+        return out
+
+    return _batch_episodes(env, act, elapsed.copy, seeds, names, options, policies, lambda: None, None, None)
+
+
+def _batch_episodes(env, act, timed, seeds, names, options, labelled, reset, internal_of, group) -> list[RolloutLog]:
+    """Step the vector ``env`` of len(seeds) arms until every arm's episode ended, ``act(obs, info)`` → actions,
+    ``timed()`` → each arm's compute time of the step; a log per arm (its label from ``names`` or the object of
+    ``labelled`` that drove it)."""
+    n = len(seeds)
     obs, info = env.reset(seed=list(seeds), options=_per_arm(options, n))
-    if mode == "policy":
-        group.reset([ep.task for ep in env.episodes])
+    reset()
     history = {k: [_entry(info, k)] for k in _LOGGED}
-    internal = _Internal(group)
+    internal = internal_of(group) if internal_of is not None else None
     times, rewards, last = [np.full(n, np.nan)], [np.zeros(n)], np.full(n, -1)
     finals: list[dict] = [None] * n  # type: ignore[list-item]  # each set when its arm ends: the loop runs until all have
-    zero = np.zeros((n, 4), dtype=np.float32)
     while (last < 0).any():
-        group.elapsed[:] = 0.0
-        action = group.policy(obs, info) if mode == "policy" else zero
+        action = act(obs, info)
         obs, r, term, trunc, info = env.step(action)
         for k in _LOGGED:
             history[k].append(_entry(info, k))
-        internal.sample()
-        times.append(group.elapsed[owner] * share)
+        if internal is not None:
+            internal.sample()
+        times.append(timed())
         rewards.append(r)
         for i in np.flatnonzero((term | trunc) & (last < 0)).tolist():
             last[i] = len(times) - 1
@@ -211,13 +257,17 @@ def rollout_batch(controllers, seeds: list[int], names: list[str] | str | None =
     stacked = {k: np.stack(v, axis=1) for k, v in history.items()}
     times_a, rewards_a = np.stack(times, axis=1), np.stack(rewards, axis=1)
     labels = names if isinstance(names, list | tuple) else [names] * n
-    states = internal.per_arm(n)
-    logs = [_log(labels[i] or getattr(per_arm[i], "name", "controller"),
+    states: list[dict[str, np.ndarray] | None] = list(internal.per_arm(n)) if internal is not None else [None] * n
+    logs = [_log(labels[i] or getattr(labelled[i], "name", None) or getattr(labelled[i], "__name__", "controller"),
                  {k: v[i, :last[i] + 1] for k, v in stacked.items()}, finals[i], env.arm, env.episodes[i],
                  times_a[i, :last[i] + 1], rewards_a[i, :last[i] + 1],
-                 {k: v[:last[i] + 1] for k, v in states[i].items()}) for i in range(n)]
+                 _cut(states[i], last[i] + 1)) for i in range(n)]
     env.close()
     return logs
+
+
+def _cut(state: dict[str, np.ndarray] | None, rows: int) -> dict[str, np.ndarray] | None:
+    return None if state is None else {k: v[:rows] for k, v in state.items()}
 
 
 class _Internal:

@@ -82,13 +82,7 @@ def run_unit(jobs: list[Job], nthread: int | None = None) -> list[dict[str, Any]
     if first.kind == "ik":
         return [_ik_result(first)]
     if first.kind == "policy":
-        from scara_evals.learned import policy_kwargs
-
-        policy, extra = load_policy(first.name, first.trust_pickle, first.policy_env)
-        if hasattr(policy, "base"):  # a learned base learns on the scenario's robot
-            extra = policy_kwargs(policy, first.env)
-        log = rollout(policy, seed=first.seed, name=first.label, mode="inner", **{**first.env, **extra})
-        return [_result(first, log, policy)]
+        return _policy_unit(jobs)
     if first.kind != "controller":
         raise ValueError(f"unknown job kind {first.kind!r}")
     from scara_evals.learned import gains_for
@@ -110,6 +104,25 @@ def run_unit(jobs: list[Job], nthread: int | None = None) -> list[dict[str, Any]
             arm = sum(other.name == j.name for other in jobs[:i])  # the controller's arms are its jobs, in order
             r["log"]["phase_plane"] = robust_phase_plane(made[j.name], arm, log)
     return results
+
+
+def _policy_unit(jobs: list[Job]) -> list[dict[str, Any]]:
+    """A policy's jobs of one scenario (:func:`plan`): one job in the single env, more as the arms of one vector
+    env (each arm its own copy of the policy: its episode state), the payload per arm."""
+    from scara_evals.learned import policy_kwargs
+    from scara_evals.rollout import rollout, rollout_policies
+
+    first = jobs[0]
+    loaded = [load_policy(j.name, j.trust_pickle, j.policy_env) for j in jobs]
+    policies = [p for p, _ in loaded]
+    extra = policy_kwargs(policies[0], first.env) if hasattr(policies[0], "base") else loaded[0][1]  # its base
+    if len(jobs) == 1:
+        log = rollout(policies[0], seed=first.seed, name=first.label, mode="inner", **{**first.env, **extra})
+        return [_result(first, log, policies[0])]
+    env = {k: v for k, v in {**first.env, **extra}.items() if k != "payload_mass"}
+    options = [{"payload_mass": j.env["payload_mass"]} if "payload_mass" in j.env else {} for j in jobs]
+    logs = rollout_policies(policies, [j.seed for j in jobs], [j.label for j in jobs], options, **env)
+    return [_result(j, log, p) for j, log, p in zip(jobs, logs, policies, strict=True)]
 
 
 def _ik_result(job: Job) -> dict[str, Any]:
@@ -193,17 +206,19 @@ def robust_phase_plane(controller, arm: int, log) -> dict[str, Any]:
 
 
 def plan(jobs: list[Job]) -> list[list[Job]]:
-    """Jobs in units run together: one controller's jobs sharing a scenario, mode and env (but for the payload) form
-    one vector rollout (one job: a run in the single env, the N = 1 case of the same code); every other job is a
-    unit of its own. The units do not depend on the number of workers, so neither do the metrics."""
+    """Jobs in units run together: one controller's or policy's jobs sharing a scenario, mode and env (but for the
+    payload) form one vector rollout (one job: a run in the single env, the N = 1 case of the same code); every
+    other job (an IK algorithm) is a unit of its own. The units do not depend on the number of workers, so neither
+    do the metrics."""
     groups: dict[tuple, list[Job]] = {}
     units: list[list[Job]] = []
     for job in jobs:
-        if job.kind != "controller":
+        if job.kind not in ("controller", "policy"):
             units.append([job])
             continue
         env = tuple(sorted((k, repr(v)) for k, v in job.env.items() if k != "payload_mass"))
-        groups.setdefault((job.scenario, job.mode, env, job.name), []).append(job)
+        policy = (job.trust_pickle, repr(job.policy_env)) if job.kind == "policy" else ()
+        groups.setdefault((job.kind, job.scenario, job.mode, env, job.name, *policy), []).append(job)
     return units + list(groups.values())
 
 

@@ -393,7 +393,7 @@ def test_seeds_set_the_runs_of_multi_seed_scenarios_only(tmp_path):
 
 
 def test_the_plan_is_one_rollout_per_controller_and_scenario_whatever_the_workers():
-    """A scenario's runs of one controller are one vector rollout (one run: the single env); every IK and policy job
+    """A scenario's runs of one controller or policy are one vector rollout (one run: the single env); every IK job
     a unit of its own; each job once; and nothing of it depends on a timed constant or the number of workers."""
     from scara_baselines.clik import ALGORITHMS
     from scara_evals.runner import Job, plan, unit_size
@@ -413,6 +413,33 @@ def test_the_plan_is_one_rollout_per_controller_and_scenario_whatever_the_worker
     assert all(len({(j.kind, j.name, j.scenario) for j in u}) == 1 for u in units)
     assert unit_size(plan(random)[0]) == 10.0 and unit_size(plan(sweep)[0]) == 7.0
     assert unit_size([others[0]]) == 0.0 < unit_size([others[-1]])  # an IK simulates no arm: it fills the tail
+    folder = str(next(iter(scara_policies.shipped().values())))
+    seeded = [Job("policy", folder, scenario="random", seed=s, env={"trajectory": "random"}) for s in range(4)]
+    assert plan(seeded) == [seeded]  # one policy's runs of a scenario: one vector rollout
+    trusted = [Job("policy", folder, scenario="random", seed=9, env={"trajectory": "random"}, trust_pickle=True)]
+    assert plan(seeded + trusted) == [seeded, trusted]  # a different trust setting loads differently: its own unit
+
+
+def test_a_policys_runs_as_the_arms_of_a_vector_env_log_what_each_single_env_run_logs():
+    """rollout_policies: each arm its own copy of the policy (its episode state) and its own payload; the log of
+    arm i is the single env's rollout of that policy, seed and payload, to the bit (compute time aside)."""
+    from scara_evals.rollout import rollout, rollout_policies
+    from scara_policies.loading import load_policy
+
+    folder = scara_policies.SEEDS[0]
+    kwargs = {"hold_time": 0.0, "window": 0.3, "trajectory": "random", "drive": "industrial"}
+    seeds, payloads = [4, 5, 6], [1.5, 0.0, 4.0]
+    env = load_policy(folder)[1]
+    batch = rollout_policies([load_policy(folder)[0] for _ in seeds], seeds, "p",
+                             [{"payload_mass": m} for m in payloads], **kwargs, **env)
+    for seed, payload, log in zip(seeds, payloads, batch, strict=True):
+        single = rollout(load_policy(folder)[0], seed=seed, name="p", reset_options={"payload_mass": payload},
+                         **kwargs, **load_policy(folder)[1])
+        assert log.payload_mass == payload == single.payload_mass
+        for key in ("t", "q", "qd", "x", "x_ref", "error", "tau", "reward", "q_measured", "clipped", "saturated"):
+            np.testing.assert_array_equal(getattr(log, key), getattr(single, key), err_msg=key)
+        assert log.drive == single.drive and log.termination == single.termination
+    assert not np.array_equal(batch[0].error, batch[1].error)  # (the arms ran their own paths)
 
 
 def test_a_controller_in_the_single_env_logs_what_its_arm_of_a_vector_rollout_logs():

@@ -9,7 +9,7 @@ TORCH  ?= torch==2.13.0
 export MUJOCO_GL ?= egl
 
 .PHONY: test test-all lint eval figures bench docs clean benchmark-ideal benchmark-drives benchmark-learned \
-        identification ilc drive-figures train train-profile train-seeds train-drive train-ablation train-scratch train-plain \
+        identification ilc drive-figures train train-profile train-seeds train-drive train-drive-ablation train-ablation train-scratch train-plain \
         train-residual-id results \
         benchmark ablation
 
@@ -55,6 +55,16 @@ train-drive: $(STAMP)
 	for run in runs/residual-drive-seeds/seed-*; do k=$${run##*/}; \
 	  rm -rf scara_policies/residual-drive-seeds/$$k && mkdir -p scara_policies/residual-drive-seeds/$$k && \
 	  (cd $$run && cp $(SHIPPED_FILES) ../../../scara_policies/residual-drive-seeds/$$k/) || exit 1; done
+
+# The drive method's base ablation (docs/training.md#on-the-real-drives): its settings on computed torque + integral
+# with the datasheet's gains and the nominal model (no identification), seed 0, into
+# scara_policies/ablation/residual-drive-tuned.
+train-drive-ablation: $(STAMP)
+	rm -rf runs/ablation-residual-drive-tuned
+	$(VENV)/bin/scara-train --config $(DRIVE_CONFIG) --base computed_torque_integral_tuned \
+	   --out runs/ablation-residual-drive-tuned --seed 0 --no-progress
+	rm -rf scara_policies/ablation/residual-drive-tuned && mkdir -p scara_policies/ablation/residual-drive-tuned
+	cd runs/ablation-residual-drive-tuned && cp $(SHIPPED_FILES) ../../scara_policies/ablation/residual-drive-tuned/
 
 # The ablation (docs/training.md#ablation): the shipped settings with one thing changed each, seed 0, into
 # scara_policies/ablation/NAME: no history; the residual on inverse dynamics; on computed torque + integral.
@@ -191,6 +201,8 @@ benchmark-learned: $(STAMP)
 	$(VENV)/bin/scara-eval --scenarios $(LEARNED_SCENARIOS) --seeds 20 --ik none --no-figures \
 	   --quiet --controllers $(LEARNED_CONTROLLERS) --method residual-drive=$(DRIVE_SEED_FOLDERS) \
 	   $(if $(wildcard scara_policies/plain-ppo/policy.json),--method plain-ppo=scara_policies/plain-ppo) \
+	   $(if $(wildcard scara_policies/ablation/residual-drive-tuned/policy.json),--method \
+	     residual-drive-tuned=scara_policies/ablation/residual-drive-tuned) \
 	   --out results/benchmark-learned --force --workers 2
 	cp results/benchmark-learned/metrics.json docs/learned_metrics.json
 	$(PY) tools/robot_time_figure.py

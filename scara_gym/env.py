@@ -339,7 +339,7 @@ class ScaraTrackEnv(gym.Env):
         step and reference stay. Under a drive (more dofs than 4: the flex hinges) its encoders restart from this
         state, as at a reset. ``ValueError`` for a wrong shape or a non-finite entry (and nothing is changed)."""
         m, d = self.model, self.data
-        qpos, qvel = _state(qpos, "qpos", m.nq), _state(qvel, "qvel", m.nv)
+        qpos, qvel = validation.vec(qpos, "qpos", m.nq), validation.vec(qvel, "qvel", m.nv)
         d.qpos[:], d.qvel[:] = qpos, qvel
         if m.na == 0:
             d.act[:] = None
@@ -494,19 +494,6 @@ def _open_step(action, effort, clipped, counts, nstep, function, model, data, ct
 def substeps(control_dt: float) -> int:
     """Physics steps per control period; ``ValueError`` unless ``control_dt`` is a whole multiple of 1 ms."""
     return mjcf.physics_steps(control_dt, "control_dt")
-
-
-def _state(value, name: str, size: int) -> np.ndarray:
-    """``value`` as a finite float64 array of shape (size,) (a copy), else ``ValueError`` naming ``name``."""
-    try:
-        arr = np.array(value, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be an array of {size} numbers, got {value!r}") from None
-    if arr.shape != (size,):
-        raise ValueError(f"{name} must have shape ({size},) (the model's), got shape {arr.shape}")
-    if not np.isfinite(arr).all():
-        raise ValueError(f"{name} must be finite, got {arr.tolist()}")
-    return arr
 
 
 def _fps(period: float) -> float | int:

@@ -241,8 +241,8 @@ def _env(env: Any, features: Features | RawObservation) -> dict[str, Any]:
             raise ValueError("env.inner_controller and env.residual_scale belong to residual features, not to "
                              "features.kind 'observation-v1'")
         return env
-    if env.get("inner_controller") not in scara_baselines.names():
-        raise ValueError(f"env.inner_controller must be one of {', '.join(scara_baselines.names())}, "
+    if env.get("inner_controller") not in scara_baselines.known():
+        raise ValueError(f"env.inner_controller must be one of {', '.join(scara_baselines.known())}, "
                          f"got {env.get('inner_controller')!r}")
     rho = env.get("residual_scale")
     if not isinstance(rho, list) or len(rho) != 4 or not all(

@@ -55,6 +55,7 @@ train-drive: $(STAMP)
 	for run in runs/residual-drive-seeds/seed-*; do k=$${run##*/}; \
 	  rm -rf scara_policies/residual-drive-seeds/$$k && mkdir -p scara_policies/residual-drive-seeds/$$k && \
 	  (cd $$run && cp $(SHIPPED_FILES) ../../../scara_policies/residual-drive-seeds/$$k/) || exit 1; done
+	$(PY) tools/seed_curves.py
 
 # The drive method's base ablation (docs/training.md#on-the-real-drives): its settings on computed torque + integral
 # with the datasheet's gains and the nominal model (no identification), seed 0, into

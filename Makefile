@@ -47,15 +47,15 @@ DRIVE_CONFIG ?= scara_training/configs/residual_drive.toml
 DRIVE_SEEDS_A ?= 0,2,4
 DRIVE_SEEDS_B ?= 1,3
 train-drive: $(STAMP)
-	rm -rf runs/residual-drive-seeds
+	rm -rf runs/residual-drive-seeds scara_policies/residual-drive-seeds && mkdir -p runs
 	$(VENV)/bin/scara-train --config $(DRIVE_CONFIG) --out runs/residual-drive-seeds --seeds $(DRIVE_SEEDS_A) \
 	   --no-progress > runs/residual-drive-a.log & \
 	$(VENV)/bin/scara-train --config $(DRIVE_CONFIG) --out runs/residual-drive-seeds --seeds $(DRIVE_SEEDS_B) \
 	   --no-progress > runs/residual-drive-b.log; b=$$?; wait $$!; a=$$?; [ $$a = 0 ] && [ $$b = 0 ]
 	for run in runs/residual-drive-seeds/seed-*; do k=$${run##*/}; \
-	  rm -rf scara_policies/residual-drive-seeds/$$k && mkdir -p scara_policies/residual-drive-seeds/$$k && \
+	  mkdir -p scara_policies/residual-drive-seeds/$$k && \
 	  (cd $$run && cp $(SHIPPED_FILES) ../../../scara_policies/residual-drive-seeds/$$k/) || exit 1; done
-	$(PY) tools/seed_curves.py
+	$(PY) tools/seed_curves.py scara_policies/residual-drive-seeds/seed-*
 
 # The drive method's base ablation (docs/training.md#on-the-real-drives): its settings on computed torque + integral
 # with the datasheet's gains and the nominal model (no identification), seed 0, into
@@ -196,11 +196,12 @@ benchmark-drives: $(STAMP)
 comma := ,
 space := $(subst ,, )
 LEARNED_CONTROLLERS := computed_torque_integral,computed_torque_integral_tuned,computed_torque_integral_identified,adaptive_identified
-DRIVE_SEED_FOLDERS := $(subst $(space),$(comma),$(foreach k,0 1 2 3 4,scara_policies/residual-drive-seeds/seed-$(k)))
+DRIVE_SEED_FOLDERS = $(subst $(space),$(comma),$(wildcard scara_policies/residual-drive-seeds/seed-*))
 LEARNED_SCENARIOS := industrial,worn,random_industrial,random_worn,random_industrial_wide,random,latency
 benchmark-learned: $(STAMP)
 	$(VENV)/bin/scara-eval --scenarios $(LEARNED_SCENARIOS) --seeds 20 --ik none --no-figures \
-	   --quiet --controllers $(LEARNED_CONTROLLERS) --method residual-drive=$(DRIVE_SEED_FOLDERS) \
+	   --quiet --controllers $(LEARNED_CONTROLLERS) \
+	   $(if $(wildcard scara_policies/residual-drive-seeds/seed-0/policy.json),--method residual-drive=$(DRIVE_SEED_FOLDERS)) \
 	   $(if $(wildcard scara_policies/plain-ppo/policy.json),--method plain-ppo=scara_policies/plain-ppo) \
 	   $(if $(wildcard scara_policies/ablation/residual-drive-tuned/policy.json),--method \
 	     residual-drive-tuned=scara_policies/ablation/residual-drive-tuned) \

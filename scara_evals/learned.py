@@ -78,6 +78,11 @@ def policy_kwargs(policy: Any, env: dict[str, Any]) -> dict[str, Any]:
     return policy.env_kwargs(**gains_for(base, env)) if base in LEARNED else policy.env_kwargs()
 
 
+def policy_loader(env: dict[str, Any]):
+    """``base_kwargs`` for :func:`scara_policies.loading.load_policy`: a learned base made for a run of ``env``."""
+    return lambda name: gains_for(name, env)
+
+
 def robot_seconds(name: str, env: dict[str, Any]) -> float:
     """Robot time [s] a baseline used to learn before the run: the identification's, or 0."""
     if not name.endswith("_identified") or name not in LEARNED:

@@ -109,13 +109,12 @@ def run_unit(jobs: list[Job], nthread: int | None = None) -> list[dict[str, Any]
 def _policy_unit(jobs: list[Job]) -> list[dict[str, Any]]:
     """A policy's jobs of one scenario (:func:`plan`): one job in the single env, more as the arms of one vector
     env (each arm its own copy of the policy: its episode state), the payload per arm."""
-    from scara_evals.learned import policy_kwargs
+    from scara_evals.learned import policy_loader
     from scara_evals.rollout import rollout, rollout_policies
 
     first = jobs[0]
-    loaded = [load_policy(j.name, j.trust_pickle, j.policy_env) for j in jobs]
-    policies = [p for p, _ in loaded]
-    extra = policy_kwargs(policies[0], first.env) if hasattr(policies[0], "base") else loaded[0][1]  # its base
+    loaded = [load_policy(j.name, j.trust_pickle, j.policy_env, policy_loader(first.env)) for j in jobs]
+    policies, extra = [p for p, _ in loaded], loaded[0][1]  # (a learned base: identified on the scenario's robot)
     if len(jobs) == 1:
         log = rollout(policies[0], seed=first.seed, name=first.label, mode="inner", **{**first.env, **extra})
         return [_result(first, log, policies[0])]

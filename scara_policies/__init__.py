@@ -28,6 +28,8 @@ SHIPPED: dict[str, Path] = {name: HERE / name for name in ("residual-id", "resid
 #: The five training seeds of the shipped method (``make train`` and ``make train-seeds``), seed 0 first.
 SEEDS: tuple[Path, ...] = (HERE / "residual-adaptive",
                            *(HERE / "residual-adaptive-seeds" / f"seed-{k}" for k in range(1, 5)))
+#: The five training seeds of the method on the real drives (``make train-drive``), seed 0 first.
+DRIVE_SEEDS: tuple[Path, ...] = tuple(HERE / "residual-drive-seeds" / f"seed-{k}" for k in range(5))
 #: The ablation's runs (``make train-ablation``): name → folder.
 ABLATION: dict[str, Path] = {name: HERE / "ablation" / name for name in
                              ("residual-adaptive-h0", "residual-id-h4", "residual-cti-h4")}
@@ -43,6 +45,6 @@ def shipped() -> dict[str, Path]:
     return {name: p for name, p in SHIPPED.items() if is_policy_folder(p)}
 
 
-__all__ = ["ABLATION", "CONTROL_DT", "JSON_FILE", "MLP", "N_FEATURES", "RESIDUAL_SCALE", "SEEDS", "SHIPPED",
-           "WEIGHTS_FILE", "Features", "ResidualPolicy", "is_policy_folder", "load", "predict_actor", "residual_env",
-           "shipped"]
+__all__ = ["ABLATION", "CONTROL_DT", "DRIVE_SEEDS", "JSON_FILE", "MLP", "N_FEATURES", "RESIDUAL_SCALE", "SEEDS",
+           "SHIPPED", "WEIGHTS_FILE", "Features", "ResidualPolicy", "is_policy_folder", "load", "predict_actor",
+           "residual_env", "shipped"]

@@ -8,11 +8,13 @@ from __future__ import annotations
 
 import importlib
 import io
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+import scara_baselines
 import scara_policies
 from scara_gym import files
 from scara_policies.policy import from_model
@@ -48,27 +50,37 @@ def needs_pickle(path: str | Path) -> bool:
     return not scara_policies.is_policy_folder(path)
 
 
-def load_policy(path: str | Path, trust_pickle: bool = False,
-                env: dict[str, Any] | None = None) -> tuple[Any, dict[str, Any]]:
+def load_policy(path: str | Path, trust_pickle: bool = False, env: dict[str, Any] | None = None,
+                base_kwargs: Callable[[str], dict[str, Any]] | None = None) -> tuple[Any, dict[str, Any]]:
     """(policy, the env kwargs it runs in) of ``path``: a policy folder (``policy.json`` + ``policy.safetensors``)
     read without pickle; with ``trust_pickle`` also an RL Zoo run folder, a scara-train run folder without them, or
-    an SB3 ``.zip`` trained in ``env`` ({"env_id", "kwargs"}; default ``Scara-Track-v0`` at 1 ms)."""
+    an SB3 ``.zip`` trained in ``env`` ({"env_id", "kwargs"}; default ``Scara-Track-v0`` at 1 ms). A policy whose
+    base is a learned baseline has it made with ``base_kwargs(name)`` (its identified model and datasheet:
+    ``scara_evals.learned.gains_for``); without ``base_kwargs`` such a policy is refused (ValueError)."""
     p = Path(path)
     if not p.exists():
         raise ValueError(f"policy {str(path)!r} does not exist")
     if scara_policies.is_policy_folder(p):
         policy = scara_policies.load(p)
-        return policy, policy.env_kwargs()
+        return policy, _kwargs(policy, base_kwargs)
     if not trust_pickle:
         what = f"{p}/model.zip" if p.is_dir() and not is_zoo_run(p) else str(p)
         raise ValueError(PICKLE_REFUSED.format(what=what))
     if is_zoo_run(p):
         policy = load_zoo_run(p)
     elif p.is_dir():
-        return load_sb3_run(p)
+        return load_sb3_run(p, base_kwargs)
     else:
         policy = from_model(load_sb3_zip(p), PolicyEnv(**(env or {})), name=p.stem)
-    return policy, policy.env_kwargs()
+    return policy, _kwargs(policy, base_kwargs)
+
+
+def _kwargs(policy: Any, base_kwargs: Callable[[str], dict[str, Any]] | None) -> dict[str, Any]:
+    """A loaded policy's env kwargs, its learned base (if any) made with ``base_kwargs``."""
+    base = getattr(policy, "base", None)
+    if base in scara_baselines.LEARNED and base_kwargs is not None:
+        return policy.env_kwargs(**base_kwargs(base))
+    return policy.env_kwargs()
 
 
 def load_zoo_run(folder: Path) -> scara_policies.ResidualPolicy:
@@ -99,7 +111,8 @@ def load_sb3_zip(path: Path):
     raise ValueError(f"policy file {str(path)!r} is not a readable stable-baselines3 model ({'; '.join(errors)})")
 
 
-def load_sb3_run(folder: Path) -> tuple[scara_policies.ResidualPolicy, dict[str, Any]]:
+def load_sb3_run(folder: Path, base_kwargs: Callable[[str], dict[str, Any]] | None = None,
+                 ) -> tuple[scara_policies.ResidualPolicy, dict[str, Any]]:
     """(policy, env kwargs) of a training run folder's SB3 ``model.zip`` (a pickle load: trusted folders only)."""
     folder = Path(folder)
     cfg_path, model_path = folder / "config.json", folder / "model.zip"
@@ -111,4 +124,4 @@ def load_sb3_run(folder: Path) -> tuple[scara_policies.ResidualPolicy, dict[str,
     except Exception as exc:  # noqa: BLE001 - any unreadable file is reported the same way
         raise ValueError(f"run folder {folder} cannot be loaded: {type(exc).__name__}: {exc}") from None
     policy = from_model(model, run_env(config), name=config.get("name", "residual-id"))
-    return policy, policy.env_kwargs()
+    return policy, _kwargs(policy, base_kwargs)

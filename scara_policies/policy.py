@@ -134,7 +134,11 @@ def make_env_kwargs(env: dict[str, Any], **base_kwargs: Any) -> dict[str, Any]:
     inner controller built by name (with ``base_kwargs``)."""
     kw = dict(env)
     if "inner_controller" in env:
-        kw["inner_controller"] = scara_baselines.make(env["inner_controller"], **base_kwargs)
+        base = env["inner_controller"]
+        if base in scara_baselines.LEARNED and not base_kwargs:  # never silently on the nominal model
+            raise ValueError(f"the policy's base {base} learns on the robot: make it with its identified= model and "
+                             "datasheet= (as scara-eval does: scara_evals.learned.policy_loader)")
+        kw["inner_controller"] = scara_baselines.make(base, **base_kwargs)
         kw["residual_scale"] = tuple(env["residual_scale"])
     return kw
 

@@ -27,7 +27,7 @@ from typing import Any, get_args, get_origin, get_type_hints
 import scara_baselines
 from scara_gym import files
 from scara_gym.disturbances import MAX_TORQUE_DELAY
-from scara_gym.drive import PRESETS, RANGES
+from scara_gym.drive import PRESETS, RANGE_PRESETS, RANGES
 from scara_gym.env import substeps
 from scara_gym.mjcf import PHYSICS_DT
 from scara_policies.features import CONTROL_DT, MAX_HISTORY
@@ -174,6 +174,10 @@ class TrainConfig:
         if self.base == NO_BASE and self.history:
             raise ValueError(f"history ({option('history')}) belongs to the residual features; with base none the "
                              f"policy observes the track env's observation, got {self.history!r}")
+        if self.drive_range is not None and RANGE_PRESETS[self.drive_range] != self.drive:
+            raise ValueError(f"drive ({option('drive')}) must be the preset the drive range is drawn about "
+                             f"({RANGE_PRESETS[self.drive_range]!r} for {self.drive_range}; the evaluations' robot "
+                             f"and a learned base's identification), got {self.drive!r}")
         if int(round(self.window / self.control_dt)) < 1:  # scara_gym.episode.check_settings' rule, up front
             raise ValueError(f"window ({option('window')}) must hold at least one control period "
                              f"({self.control_dt} s), got {self.window!r}")

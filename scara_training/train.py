@@ -191,7 +191,9 @@ def run_seconds(folder: Path) -> float:
     comes on top (its report's ``robot_seconds``)."""
     config = TrainConfig.from_run(folder / "config.json")
     evaluations = len(files.load_json(folder / "eval.json", str(folder / "eval.json")))
-    return robot_seconds(config, config.steps, evaluations)
+    summary = folder / "summary.json"
+    steps = files.load_json(summary, str(summary))["steps"] if summary.is_file() else config.steps  # (as far as it ran)
+    return robot_seconds(config, steps, evaluations)
 
 
 def evaluate(model, config: TrainConfig, quick: bool = False) -> dict[str, Any]:

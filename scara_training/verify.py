@@ -36,6 +36,9 @@ def base_of(policy: scara_policies.ResidualPolicy) -> str:
     base = policy.env.get("inner_controller")
     if not isinstance(base, str):
         raise ValueError(f"{policy.__name__} acts on torques directly (no base controller): nothing to compare it with")
+    if base in scara_baselines.LEARNED:
+        raise ValueError(f"{policy.__name__}'s base {base} learns on a drive's robot, which this check (the ideal "
+                         "robot, the nominal model) does not have: evaluate it with scara-eval on a drive scenario")
     return base
 
 

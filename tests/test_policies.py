@@ -112,6 +112,24 @@ def test_the_shipped_residual_adaptive_is_its_model_zip():
     assert [json.loads((s / "config.json").read_text())["seed"] for s in scara_policies.SEEDS] == [0, 1, 2, 3, 4]
 
 
+def test_the_drive_methods_seeds_are_its_config_on_the_identified_base(monkeypatch):
+    """make train-drive's five seeds: the safe files of residual_drive.toml's settings but the seed; each loads, and
+    its base is computed torque + integral on the model identified on the scenario's drive."""
+    from scara_evals import learned
+    from scara_training import config as settings
+
+    wanted = settings.TrainConfig.from_dict(settings.read_file(
+        ROOT / "scara_training" / "configs" / "residual_drive.toml")).to_dict()
+    for k, folder in enumerate(scara_policies.DRIVE_SEEDS):
+        assert json.loads((folder / "config.json").read_text()) == {**wanted, "seed": k}
+        policy = scara_policies.load(folder)
+        assert policy.base == "computed_torque_integral_identified" and policy.features.history == 8
+    monkeypatch.setattr(learned, "identified_on", lambda drive: type("I", (), {"model": None, "robot_seconds": 70.0}))
+    base = learned.policy_kwargs(policy, {"drive": "industrial"})["inner_controller"]
+    assert type(base).__name__ == "ComputedTorqueIntegralIdentified" and base.datasheet == learned.datasheet_of(
+        "industrial")
+
+
 def test_a_new_episode_resets_the_error_integral():
     policy = scara_policies.load(scara_policies.SHIPPED["residual-id"])
     env = gym.make("Scara-Track-v0", **policy.env_kwargs(), window=0.5, payload_mass=6.0)
@@ -182,3 +200,18 @@ assert cli.main(["--controllers", "residual-adaptive", "--ik", "none", "--no-fig
     assert res.returncode == 0, res.stderr
     rows = json.loads((tmp_path / "ev" / "metrics.json").read_text())["scenarios"]["report"]
     assert [r["name"] for r in rows] == ["residual-adaptive"] and rows[0]["pos_rms_mm"] < 0.02  # ID alone: 0.60 mm
+
+
+def test_a_policy_on_a_learned_base_is_never_made_on_the_nominal_model_silently():
+    """Without its identified model and datasheet the learned base is refused, naming what to give; with them, it
+    is made with them."""
+    from scara_baselines.datasheet import Datasheet
+    from scara_policies.policy import residual_env
+
+    env = residual_env(base="computed_torque_integral_identified")
+    policy = scara_policies.ResidualPolicy(lambda f: np.zeros(4, dtype=np.float32), env=env)
+    assert policy.base == "computed_torque_integral_identified"
+    with pytest.raises(ValueError, match="learns on the robot: make it with its identified= model and datasheet="):
+        policy.env_kwargs()
+    sheet = Datasheet(loop_delay=2e-3)
+    assert policy.env_kwargs(datasheet=sheet)["inner_controller"].datasheet is sheet

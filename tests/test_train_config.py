@@ -23,7 +23,8 @@ OTHER = {"algo": "td3", "steps": 77, "seed": 9, "n_envs": 3, "vector_env": True,
          "control_dt": 0.02, "position_scale": 5e-4, "init": "runs/base", "quick_eval": True,
          "base": "inverse_dynamics", "history": 2, "train_freq": 2, "gradient_steps": 3, "torch_threads": 0,
          "eval_at_start": False, "eval_torque_delay": 0.002, "train_torque_delay": 0.001,
-         "residual_scale": (0.05, 0.05, 0.3, 0.05), "drive": "worn", "drive_range": "industrial_wide"}
+         "residual_scale": (0.05, 0.05, 0.3, 0.05), "drive": "industrial",
+         "drive_range": "industrial_wide"}
 
 #: a tiny run that never evaluates on its own and never updates (what the config file tests train)
 TINY = {"steps": 20, "learning_starts": 1000, "eval_every": 100_000, "checkpoint_every": 100_000, "quick_eval": True,
@@ -119,6 +120,8 @@ def test_a_config_file_reaches_the_run_config_whole_and_an_option_beats_it(kind,
     ("c.toml", 'drive = "worn2"\n', "drive (--drive) must be one of ideal, industrial, worn, got 'worn2'"),
     ("c.toml", 'drive_range = "industrial"\n',
      "drive_range (--drive-range) must be none or one of industrial_train, industrial_wide, got 'industrial'"),
+    ("c.toml", 'drive_range = "industrial_train"\n',
+     "drive (--drive) must be the preset the drive range is drawn about ('industrial' for industrial_train"),
     ("c.toml", "seed = \n", "not valid TOML"),
     ("c.yaml", "- seed\n", "must be a table of settings (name = value), not a list"),
     ("c.json", "{}", "a config file is .toml, .yaml or .yml"),

@@ -509,15 +509,17 @@ _REPEATING = ("ilc",)
 
 
 def _best_classical(scenario: str, stats: dict) -> tuple[str, dict] | None:
-    """The classical controller of lowest IQM on ``scenario``, over benchmark-learned's and the drive benchmark's
-    statistics (the same tasks: the scenario's seeds), learned policies and path-repeating methods left out."""
+    """The classical controller of lowest IQM on ``scenario``, over benchmark-learned's, the drive benchmark's and
+    the ideal benchmark's statistics (the same tasks: the scenario's seeds), learned policies and path-repeating
+    methods left out."""
     import json
 
     import scara_baselines
 
     candidates = dict(stats.get("methods", {}))
-    if DRIVES.is_file():
-        candidates.update(json.loads(DRIVES.read_text()).get("statistics", {}).get(scenario, {}).get("methods", {}))
+    for other in (DRIVES, BENCHMARK):
+        if other.is_file():
+            candidates.update(json.loads(other.read_text()).get("statistics", {}).get(scenario, {}).get("methods", {}))
     known = set(scara_baselines.known())
     classical = {n: m for n, m in candidates.items() if n in known and not n.startswith(_REPEATING)
                  and m["n_tasks"] == len(stats["tasks"])}
@@ -534,6 +536,21 @@ def _seed_wins(rows: list[dict], base: str) -> list[float]:
     return [sum(w) / len(w) for _, w in sorted(runs.items())]
 
 
+#: the trained methods of benchmark-learned: name → a folder of one of its runs (every run trains the same)
+_TRAINED = {DRIVE_METHOD: ROOT / "scara_policies" / "residual-drive-seeds" / "seed-0",
+            "residual-drive-tuned": ROOT / "scara_policies" / "ablation" / "residual-drive-tuned",
+            "plain-ppo": ROOT / "scara_policies" / "plain-ppo"}
+
+
+def _training_seconds(name: str) -> float:
+    """The robot time [s] a trained method's run used in training (scara_training.train.run_seconds), 0 for
+    others."""
+    from scara_training.train import run_seconds
+
+    folder = _TRAINED.get(name)
+    return run_seconds(folder) if folder is not None and (folder / "config.json").is_file() else 0.0
+
+
 def _drive_method_results() -> str:
     """The drive method against the best classical controller that does not repeat the path, per scenario: IQM
     [95 % CI] over seeds × paths, their ratio, P(method lower), each seed's wins over its base, saturation."""
@@ -545,8 +562,11 @@ def _drive_method_results() -> str:
     out = ["| scenario | residual-drive IQM mm [95 % CI] | best classical (no repetition) IQM mm [95 % CI] | ratio | "
            "P(residual-drive lower) | seeds' wins over their base | max saturation; ended early |",
            "|---|---|---|---|---|---|---|"]
+    single = []
     for scenario, label in _LEARNED_SCENARIOS.items():
         stats = data.get("statistics", {}).get(scenario)
+        if scenario in data["scenarios"] and not stats:
+            single.append(label)  # one task: no interval (its means are in the learned-baselines table)
         if not stats or DRIVE_METHOD not in stats["methods"]:
             continue
         mine, best = stats["methods"][DRIVE_METHOD], _best_classical(scenario, stats)
@@ -562,6 +582,9 @@ def _drive_method_results() -> str:
         ended = sum(bool(m.get("termination")) for m in runs)
         out.append(f"| {label} | {_ci(mine)} | {name}: {_ci(theirs)} | {mine['iqm'] / theirs['iqm']:.2f} | {poi} | "
                    f"{wins} | {sat:.1%}; {ended}/{len(runs)} |")
+    if single:
+        out += ["", f"(One path, so no interval: {', '.join(single)}; the means per run are in the table of "
+                    "[evals](evals.md#learning-from-the-robot).)"]
     return "\n".join(out)
 
 
@@ -584,12 +607,14 @@ def _learned_tables() -> str:
                    key=lambda n: (order.index(n) if n in order else len(order), n))
     out = [f"(`scara-eval --scenarios {data.get('args', {}).get('scenarios')} --seeds "
            f"{data.get('args', {}).get('seeds')}`; a cell: mean RMS / mean max ‖e_p‖ mm, saturated steps, runs "
-           "ended early of all; robot time: the identification's excitation and held-out runs)\n",
+           "ended early of all; robot time: the identification's excitation and held-out runs, and a trained "
+           "method's training episodes and evaluation runs)\n",
            "| controller | robot time s | " + " | ".join(_LEARNED_SCENARIOS[s] for s in scenarios) + " |",
            "|---|---|" + "---|" * len(scenarios)]
     for name in names:
         runs = {s: [m for m in data["scenarios"][s] if _method(m) == name] for s in scenarios}
         seconds = max((m.get("learning_robot_s", 0.0) for r in runs.values() for m in r), default=0.0)
+        seconds += _training_seconds(name)
         out.append(f"| {name} | {seconds:g} | " + " | ".join(_drive_cell(runs[s]) for s in scenarios) + " |")
     return "\n".join(out)
 

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import scara_baselines
 import scara_policies
-from scara_evals.learned import gains_for, policy_kwargs
+from scara_evals.learned import gains_for, policy_loader
 from scara_evals.metrics import metrics
 from scara_evals.rollout import rollout
 from scara_evals.scenarios import SCENARIOS
@@ -20,8 +20,7 @@ def _runner(name: str, scenario: dict):
     """(policy or controller, the env kwargs it runs with in ``scenario``: a learned base or baseline is given the
     model identified on the scenario's robot)."""
     if Path(name).is_dir():
-        policy, _ = load_policy(name)
-        return policy, policy_kwargs(policy, scenario)
+        return load_policy(name, base_kwargs=policy_loader(scenario))
     return scara_baselines.make(name, **gains_for(name, scenario)), {}
 
 

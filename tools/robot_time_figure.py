@@ -47,16 +47,6 @@ def _residual_seconds() -> float:
     return float(config["steps"]) * float(config["control_dt"])
 
 
-def method_seconds(folder: Path) -> float:
-    """A trained method's robot time [s]: its run's (scara_training.train.run_seconds) and, for a base identified
-    on a drive, that identification's (docs/identification_<drive>.json)."""
-    config = json.loads((folder / "config.json").read_text())
-    seconds = run_seconds(folder)
-    if config["base"].endswith("_identified"):
-        seconds += float((_load(f"identification_{config['drive']}.json") or {}).get("robot_seconds", 0.0))
-    return seconds
-
-
 #: the methods trained on the real drives: (metrics name, folder, label, colour, marker)
 DRIVE_METHODS = (("residual-drive", ROOT / "scara_policies" / "residual-drive-seeds" / "seed-0",
                   "residual SAC on the identified CTI, trained on the industrial_train draws (5 seeds)", "tab:purple",
@@ -91,8 +81,8 @@ def main() -> None:
         for name, folder, label, color, marker in DRIVE_METHODS:
             found = _mean(rows, name)
             if found is not None and (folder / "config.json").is_file():
-                ax.scatter([method_seconds(folder)], [found[0]], color=color, marker=marker, zorder=3,
-                           label=label + " (some ended early)" * found[2])
+                ax.scatter([run_seconds(folder) + found[1]], [found[0]], color=color, marker=marker, zorder=3,
+                           label=label + " (some ended early)" * found[2])  # (found[1]: its base's identification)
         residual = _mean((drives or {}).get("scenarios", {}).get(drive, []), "residual-adaptive")
         if residual is not None:
             ax.scatter([_residual_seconds()], [residual[0]], color="tab:purple", marker="s",

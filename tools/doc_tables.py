@@ -551,6 +551,29 @@ def _training_seconds(name: str) -> float:
     return run_seconds(folder) if folder is not None and (folder / "config.json").is_file() else 0.0
 
 
+def _drive_method_budget() -> str:
+    """The drive method's seeds: env steps, updates, wall time and its parts, the kept step, robot time."""
+    import json
+
+    from scara_training.train import run_seconds
+
+    folders = [f for f in sorted((ROOT / "scara_policies" / "residual-drive-seeds").glob("seed-*"))
+               if (f / "summary.json").is_file()]
+    if not folders:
+        return "(no drive-method seeds: run `make train-drive`)"
+    out = ["| seed | env steps | updates | wall s | updates s | env s | evaluations s | kept step | robot time s |",
+           "|---|---|---|---|---|---|---|---|---|"]
+    for f in folders:
+        s, c = json.loads((f / "summary.json").read_text()), json.loads((f / "config.json").read_text())
+        p = s["profile_s"]
+        updates = max(0, s["steps"] - c["learning_starts"]) // c["train_freq"] * c["gradient_steps"]
+        out.append(f"| {f.name.removeprefix('seed-')} | {s['steps']} | {updates} | {s['wall_s']:.0f} | "
+                   f"{p['updates']:.0f} | {p['env']:.0f} | {p['evaluation']:.0f} | {s['best_step']} | "
+                   f"{run_seconds(f):.0f} |")
+    return "\n".join(out) + ("\n\n(robot time: the training episodes' and the evaluation runs' simulated seconds; "
+                             "the base's identification adds its own, 70 s.)")
+
+
 def _drive_method_results() -> str:
     """The drive method against the best classical controller that does not repeat the path, per scenario: IQM
     [95 % CI] over seeds × paths, their ratio, P(method lower), each seed's wins over its base, saturation."""
@@ -771,6 +794,7 @@ GENERATORS: dict[str, Callable[[], str]] = {
     "drive-presets": _drive_presets,
     "learned-tables": _learned_tables,
     "drive-method-results": _drive_method_results,
+    "drive-method-budget": _drive_method_budget,
     "ilc-tables": _ilc_tables,
     "identification-tables": _identification_tables,
     "drive-observation": _drive_observation,

@@ -196,8 +196,10 @@ def check_policy(path: str, trust_pickle: bool = False, env: dict[str, Any] | No
         raise InputError(f"--policy {path}: an SB3 .zip does not record the env, period or normalisation it was "
                          "trained with: pass --env-id (Scara-Track-v0 or Scara-Residual-v0) and --env-kwargs, e.g. "
                          "--env-id Scara-Track-v0 --env-kwargs '{\"control_dt\": 0.01}'")
-    try:
-        _, kwargs = load_policy(path, trust_pickle, env)
+    from scara_evals.learned import datasheet_of
+
+    try:  # (a learned base is checked on the datasheet alone: its identification runs with the scenario's robot)
+        _, kwargs = load_policy(path, trust_pickle, env, lambda name: {"datasheet": datasheet_of(None)})
         gym.make(scara_gym.ENV_ID, **kwargs).close()
     except ValueError as exc:
         raise InputError(f"--policy {path}: {exc}") from None

@@ -8,7 +8,7 @@ TORCH  ?= torch==2.13.0
 
 export MUJOCO_GL ?= egl
 
-.PHONY: test test-all lint eval figures bench docs clean benchmark-ideal benchmark-drives benchmark-learned \
+.PHONY: test test-all lint eval figures bench docs clean benchmark-ideal benchmark-drives benchmark-learned benchmark-plain \
         identification ilc drive-figures train train-profile train-seeds train-drive train-drive-ablation train-ablation train-scratch train-plain \
         train-residual-id results \
         benchmark ablation
@@ -170,7 +170,7 @@ BENCH_SEEDS ?= 20
 BENCH_SCENARIOS ?= report,nominal,heavy,random,random_empty,sweep,pick_place,pick_place_random,latency,torque_noise,randomized,force_pulse
 BENCH_CONTROLLERS ?= pd_gravity,pid_gravity,inverse_dynamics,computed_torque_integral,robust,robust_eps0.001,os_inverse_dynamics,adaptive,residual-id,scratch-sac
 SEED_FOLDERS := scara_policies/residual-adaptive,scara_policies/residual-adaptive-seeds/seed-1,scara_policies/residual-adaptive-seeds/seed-2,scara_policies/residual-adaptive-seeds/seed-3,scara_policies/residual-adaptive-seeds/seed-4
-benchmark: benchmark-ideal benchmark-drives benchmark-learned identification ilc
+benchmark: benchmark-ideal benchmark-drives benchmark-learned benchmark-plain identification ilc
 benchmark-ideal: $(STAMP)
 	$(VENV)/bin/scara-eval --scenarios $(BENCH_SCENARIOS) --seeds $(BENCH_SEEDS) --ik none --no-figures --quiet \
 	   --controllers $(BENCH_CONTROLLERS) --method residual-adaptive=$(SEED_FOLDERS) --out results/benchmark --force
@@ -202,11 +202,19 @@ benchmark-learned: $(STAMP)
 	$(VENV)/bin/scara-eval --scenarios $(LEARNED_SCENARIOS) --seeds 20 --ik none --no-figures \
 	   --quiet --controllers $(LEARNED_CONTROLLERS) \
 	   $(if $(wildcard scara_policies/residual-drive-seeds/seed-0/policy.json),--method residual-drive=$(DRIVE_SEED_FOLDERS)) \
-	   $(if $(wildcard scara_policies/plain-ppo/policy.json),--method plain-ppo=scara_policies/plain-ppo) \
 	   $(if $(wildcard scara_policies/ablation/residual-drive-tuned/policy.json),--method \
 	     residual-drive-tuned=scara_policies/ablation/residual-drive-tuned) \
 	   --out results/benchmark-learned --force --workers 2
 	cp results/benchmark-learned/metrics.json docs/learned_metrics.json
+	$(PY) tools/robot_time_figure.py
+	$(PY) tools/doc_tables.py
+
+# Plain PPO's reference run (make train-plain) on benchmark-learned's scenarios: docs/plain_metrics.json, its rows in
+# the same tables.
+benchmark-plain: $(STAMP)
+	$(VENV)/bin/scara-eval --scenarios $(LEARNED_SCENARIOS) --seeds 20 --ik none --no-figures --quiet \
+	   --method plain-ppo=scara_policies/plain-ppo --out results/benchmark-plain --force --workers 2
+	cp results/benchmark-plain/metrics.json docs/plain_metrics.json
 	$(PY) tools/robot_time_figure.py
 	$(PY) tools/doc_tables.py
 

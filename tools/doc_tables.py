@@ -498,6 +498,7 @@ def _drive_cell(runs: list[dict]) -> str:
 #: The learned baselines on the real drives (written by `make benchmark-learned`), and identification's reports
 #: (`make identification`: docs/identification_<drive>.json).
 LEARNED = ROOT / "docs" / "learned_metrics.json"
+PLAIN = ROOT / "docs" / "plain_metrics.json"  #: plain PPO's reference on the same scenarios (make benchmark-plain)
 _LEARNED_SCENARIOS = {"industrial": "report path, industrial", "worn": "report path, worn",
                       "random_industrial": "random paths, industrial", "random_worn": "random paths, worn",
                       "random_industrial_wide": "random paths, wider draws", "random": "random paths, ideal",
@@ -623,6 +624,9 @@ def _learned_tables() -> str:
     if not LEARNED.is_file():
         return "(no learned-baseline benchmark: run `make benchmark-learned`)"
     data = json.loads(LEARNED.read_text())
+    if PLAIN.is_file():  # plain PPO's rows, from its own run of the same scenarios and seeds
+        for s, rows in json.loads(PLAIN.read_text())["scenarios"].items():
+            data["scenarios"].setdefault(s, []).extend(rows)
     scenarios = [s for s in _LEARNED_SCENARIOS if s in data["scenarios"]]
     order = ["computed_torque_integral", "computed_torque_integral_tuned", "computed_torque_integral_identified",
              "adaptive_identified"]

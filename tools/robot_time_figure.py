@@ -59,7 +59,8 @@ def main() -> None:
     learned, drives = _load("learned_metrics.json"), _load("drive_metrics.json")
     fig, axes = plt.subplots(1, 2, figsize=(11, 5.0), sharey=True)
     for ax, drive in zip(axes, ("industrial", "worn"), strict=True):
-        rows = (learned or {}).get("scenarios", {}).get(drive, [])
+        rows = (learned or {}).get("scenarios", {}).get(drive, []) + \
+            (_load("plain_metrics.json") or {}).get("scenarios", {}).get(drive, [])
         for k, (name, (label, color, marker)) in enumerate(CLASSICAL.items()):
             found = _mean(rows, name)
             if found is not None:

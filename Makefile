@@ -100,6 +100,8 @@ train-plain: $(STAMP)
 	   --seed 0 --no-progress
 	rm -rf scara_policies/plain-ppo && mkdir -p scara_policies/plain-ppo
 	cd runs/plain-ppo && cp $(SHIPPED_FILES) ../../scara_policies/plain-ppo/
+	$(PY) tools/seed_curves.py scara_policies/plain-ppo --out docs/img/plain_learning_curve.png \
+	   --title "plain PPO on torques, industrial_train draws: the training's evaluation"
 
 # The first version's policy (residual-id: SAC on inverse dynamics, 120 000 + 40 000 steps fine-tuned), as shipped.
 train-residual-id: $(STAMP)

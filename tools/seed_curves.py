@@ -40,16 +40,18 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("seeds", nargs="*", type=Path, default=SEEDS)
     ap.add_argument("--out", type=Path, default=ROOT / "docs" / "img" / "drive_learning_curve.png")
+    ap.add_argument("--title", default="residual-drive on the industrial drive: the training's evaluation")
     args = ap.parse_args()
     points = curves(args.seeds)
     steps = [p["steps"] for p in points]
     fig, ax = plt.subplots(figsize=(6.5, 3.8))
     ax.fill_between(steps, [p["iqm_ci_low"] for p in points], [p["iqm_ci_high"] for p in points], alpha=0.25,
                     color="tab:purple", label="95 % interval (seeds × paths)")
-    ax.plot(steps, [p["iqm"] for p in points], "-o", color="tab:purple", label=f"IQM, {len(args.seeds)} seeds")
-    ax.axhline(points[0]["iqm"], color="tab:green", ls="--", label="the base (step 0: the zero residual)")
+    ax.plot(steps, [p["iqm"] for p in points], "-o", color="tab:purple", label=f"IQM, {len(args.seeds)} seed{'s' * (len(args.seeds) > 1)}")
+    ax.axhline(points[0]["iqm"], color="tab:green", ls="--", label="step 0 (a residual's: its base)")
+    ax.set_yscale("log")
     ax.set(xlabel="env steps (10 ms)", ylabel="link-side RMS ‖e_p‖ [mm]",
-           title="residual-drive on the industrial drive: the training's evaluation")
+           title=args.title)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     fig.tight_layout()

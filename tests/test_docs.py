@@ -58,3 +58,29 @@ def test_the_license_file_is_the_one_pyproject_names():
     text = (doc_tables.ROOT / "LICENSE").read_text()
     assert project["license"] == {"text": "MIT"} and text.startswith("MIT License")
     assert "Copyright (c) 2026 the scara-gym authors" in text
+
+
+def test_the_drive_methods_numbers_in_the_readme_and_training_docs_are_the_benchmarks():
+    """The figures the text quotes about residual-drive (README, docs/training.md) read from make
+    benchmark-learned's metrics (docs/learned_metrics.json) and the ILC record (docs/ilc_industrial.json)."""
+    import json
+
+    import numpy as np
+
+    root = Path(__file__).resolve().parents[1]
+    data = json.loads((root / "docs" / "learned_metrics.json").read_text())
+    stats = data["statistics"]["random_industrial"]["methods"]
+    mine, base = stats["residual-drive"]["iqm"], stats["computed_torque_integral_identified"]["iqm"]
+    readme, training = (root / "README.md").read_text(), (root / "docs" / "training.md").read_text()
+    assert f"IQM of {mine:.2f} mm against {base:.2f} mm" in readme
+    assert f"IQM is {mine:.2f} mm. That is {mine / base:.2f}×" in training and f"({base:.2f} mm)" in training
+
+    def mean(scenario: str, name: str) -> float:
+        return float(np.mean([m["pos_rms_mm"] for m in data["scenarios"][scenario]
+                              if (m.get("method") or m["name"]) == name]))
+
+    ratio = mean("random", "residual-drive") / mean("random", "computed_torque_integral_identified")
+    assert f"at {ratio:.1f}× its base" in readme and f"{ratio:.1f}× its base there" in training
+    ilc = json.loads((root / "docs" / "ilc_industrial.json").read_text())
+    assert f"{ilc['tool']['trials'][-1]['rms_mm']:.3f} mm after 11 trials" in training
+    assert len(ilc["tool"]["trials"]) == 11 and f"{ilc['tool']['trials'][-1]['robot_time_s']:.0f} s" in training

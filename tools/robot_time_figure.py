@@ -49,7 +49,7 @@ def _residual_seconds() -> float:
 
 #: the methods trained on the real drives: (metrics name, folder, label, colour, marker)
 DRIVE_METHODS = (("residual-drive", ROOT / "scara_policies" / "residual-drive-seeds" / "seed-0",
-                  "residual SAC on the identified CTI, trained on the industrial_train draws (5 seeds)", "tab:purple",
+                  "residual-drive: SAC on the identified CTI, industrial_train draws (5 seeds)", "tab:purple",
                   "P"),
                  ("plain-ppo", ROOT / "scara_policies" / "plain-ppo", "plain PPO on torques, 10⁶ steps", "tab:brown",
                   "X"))
@@ -57,7 +57,7 @@ DRIVE_METHODS = (("residual-drive", ROOT / "scara_policies" / "residual-drive-se
 
 def main() -> None:
     learned, drives = _load("learned_metrics.json"), _load("drive_metrics.json")
-    fig, axes = plt.subplots(1, 2, figsize=(11, 5.0), sharey=True)
+    fig, axes = plt.subplots(1, 2, figsize=(11, 6.0), sharey=True)
     for ax, drive in zip(axes, ("industrial", "worn"), strict=True):
         rows = (learned or {}).get("scenarios", {}).get(drive, []) + \
             (_load("plain_metrics.json") or {}).get("scenarios", {}).get(drive, [])
@@ -97,9 +97,9 @@ def main() -> None:
     axes[0].set_ylabel("link-side RMS tool error [mm]")
     handles, labels = axes[0].get_legend_handles_labels()
     more = [(h, t) for h, t in zip(*axes[1].get_legend_handles_labels(), strict=True) if t not in labels]
-    fig.legend(handles + [h for h, _ in more], labels + [t for _, t in more], loc="lower center", ncol=3,
+    fig.legend(handles + [h for h, _ in more], labels + [t for _, t in more], loc="lower center", ncol=2,
                fontsize=7, frameon=False)
-    fig.tight_layout(rect=(0, 0.16, 1, 1))
+    fig.tight_layout(rect=(0, 0.24, 1, 1))
     fig.savefig(OUT, dpi=90)
     plt.close(fig)
 

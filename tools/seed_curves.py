@@ -47,7 +47,8 @@ def main() -> None:
     fig, ax = plt.subplots(figsize=(6.5, 3.8))
     ax.fill_between(steps, [p["iqm_ci_low"] for p in points], [p["iqm_ci_high"] for p in points], alpha=0.25,
                     color="tab:purple", label="95 % interval (seeds × paths)")
-    ax.plot(steps, [p["iqm"] for p in points], "-o", color="tab:purple", label=f"IQM, {len(args.seeds)} seed{'s' * (len(args.seeds) > 1)}")
+    runs = f"{len(args.seeds)} seed{'s' * (len(args.seeds) > 1)}"
+    ax.plot(steps, [p["iqm"] for p in points], "-o", color="tab:purple", label=f"IQM, {runs}")
     ax.axhline(points[0]["iqm"], color="tab:green", ls="--", label="step 0 (a residual's: its base)")
     ax.set_yscale("log")
     ax.set(xlabel="env steps (10 ms)", ylabel="link-side RMS ‖e_p‖ [mm]",

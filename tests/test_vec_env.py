@@ -178,7 +178,7 @@ def test_scara_trains_vector_env_is_its_worker_envs_on_the_shipped_settings():
 def test_scara_train_vector_env_trains_plain_rl(tmp_path):
     cfg = TrainConfig(algo="ppo", base="none", history=0, vector_env=True, n_envs=4, steps=256, eval_every=10_000,
                       checkpoint_every=10_000, eval_at_start=False, quick_eval=True, n_train_paths=2, window=0.3,
-                      net=(16, 16), drive_range="industrial_train", payload_range=(1.0, 5.0),
+                      net=(16, 16), drive="industrial", drive_range="industrial_train", payload_range=(1.0, 5.0),
                       zero_payload_fraction=0.0)
     venv = train.make_venv(cfg)
     assert isinstance(venv, VecMonitor) and isinstance(venv.venv, ScaraVecEnv) and venv.num_envs == 4

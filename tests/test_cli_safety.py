@@ -177,7 +177,8 @@ def test_tmpdir_on_another_filesystem_and_missing_parents(tmp_path):
 
 
 def test_a_second_run_into_the_same_out_refuses_and_the_first_keeps_its_results(tmp_path):
-    first = start_cli("scara_evals", *ONE_JOB, "--out", "ev", cwd=tmp_path)
+    # (a first run long enough to outlast two more CLIs' start-up: six random paths, each its own reference)
+    first = start_cli("scara_evals", *ONE_JOB, "--scenarios", "random", "--seeds", "6", "--out", "ev", cwd=tmp_path)
     # the first run has claimed "ev" once something of it appears beside the name
     wait_for(lambda: [p for p in tmp_path.iterdir() if p.name.startswith(".ev")], 30, "the first run's claim", first)
     for extra in ([], ["--force"]):

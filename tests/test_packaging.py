@@ -37,6 +37,7 @@ def test_the_wheel_is_pure_python_and_builds_without_a_c_compiler(tmp_path):
     shipped = {"scara_policies/__init__.py", "scara_policies/residual-id/policy.json",
                "scara_policies/residual-id/policy.safetensors"}
     assert shipped <= set(names)
+    assert not [n for n in names if n.endswith((".zip", ".pkl"))]  # no pickle ships: the safe files are what loads
 
 
 def test_no_raw_addresses_or_ctypes_in_the_project():

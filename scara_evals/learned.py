@@ -71,13 +71,6 @@ def gains_for(name: str, env: dict[str, Any]) -> dict[str, Any]:
     return gains
 
 
-def policy_kwargs(policy: Any, env: dict[str, Any]) -> dict[str, Any]:
-    """The env kwargs a loaded policy runs with in a run of ``env``: its own (:meth:`ResidualPolicy.env_kwargs`),
-    its base made with :func:`gains_for` when that base is a learned one (identified on the run's robot)."""
-    base = getattr(policy, "base", None)
-    return policy.env_kwargs(**gains_for(base, env)) if base in LEARNED else policy.env_kwargs()
-
-
 def policy_loader(env: dict[str, Any]):
     """``base_kwargs`` for :func:`scara_policies.loading.load_policy`: a learned base made for a run of ``env``."""
     return lambda name: gains_for(name, env)

@@ -200,7 +200,7 @@ def rollout_batch(controllers, seeds: list[int], names: list[str] | str | None =
         if mode == "policy":
             group.reset([ep.task for ep in env.episodes])
 
-    return _batch_episodes(env, act, timed, seeds, names, options, per_arm, reset, _Internal, group)
+    return _batch_episodes(env, act, timed, seeds, names, options, per_arm, reset, lambda: _Internal(group))
 
 
 def rollout_policies(policies: list, seeds: list[int], names: list[str] | str | None = None,
@@ -227,18 +227,19 @@ def rollout_policies(policies: list, seeds: list[int], names: list[str] | str | 
             elapsed[i] = time.perf_counter() - t0
         return out
 
-    return _batch_episodes(env, act, elapsed.copy, seeds, names, options, policies, lambda: None, None, None)
+    return _batch_episodes(env, act, elapsed.copy, seeds, names, options, policies, lambda: None, None)
 
 
-def _batch_episodes(env, act, timed, seeds, names, options, labelled, reset, internal_of, group) -> list[RolloutLog]:
+def _batch_episodes(env, act, timed, seeds, names, options, labelled, reset, internal_of) -> list[RolloutLog]:
     """Step the vector ``env`` of len(seeds) arms until every arm's episode ended, ``act(obs, info)`` → actions,
-    ``timed()`` → each arm's compute time of the step; a log per arm (its label from ``names`` or the object of
-    ``labelled`` that drove it)."""
+    ``timed()`` → each arm's compute time of the step, ``reset()`` after the env's reset, ``internal_of()`` (after
+    it) → the sampler of the controllers' logged state, or None; a log per arm (its label from ``names`` or the
+    object of ``labelled`` that drove it)."""
     n = len(seeds)
     obs, info = env.reset(seed=list(seeds), options=_per_arm(options, n))
     reset()
     history = {k: [_entry(info, k)] for k in _LOGGED}
-    internal = internal_of(group) if internal_of is not None else None
+    internal = internal_of() if internal_of is not None else None
     times, rewards, last = [np.full(n, np.nan)], [np.zeros(n)], np.full(n, -1)
     finals: list[dict] = [None] * n  # type: ignore[list-item]  # each set when its arm ends: the loop runs until all have
     while (last < 0).any():

@@ -116,6 +116,7 @@ def test_the_drive_methods_seeds_are_its_config_on_the_identified_base(monkeypat
     """make train-drive's five seeds: the safe files of residual_drive.toml's settings but the seed; each loads, and
     its base is computed torque + integral on the model identified on the scenario's drive."""
     from scara_evals import learned
+    from scara_policies.loading import load_policy
     from scara_training import config as settings
 
     wanted = settings.TrainConfig.from_dict(settings.read_file(
@@ -125,7 +126,8 @@ def test_the_drive_methods_seeds_are_its_config_on_the_identified_base(monkeypat
         policy = scara_policies.load(folder)
         assert policy.base == "computed_torque_integral_identified" and policy.features.history == 8
     monkeypatch.setattr(learned, "identified_on", lambda drive: type("I", (), {"model": None, "robot_seconds": 70.0}))
-    base = learned.policy_kwargs(policy, {"drive": "industrial"})["inner_controller"]
+    _, kwargs = load_policy(folder, base_kwargs=learned.policy_loader({"drive": "industrial"}))
+    base = kwargs["inner_controller"]
     assert type(base).__name__ == "ComputedTorqueIntegralIdentified" and base.datasheet == learned.datasheet_of(
         "industrial")
 

@@ -202,7 +202,7 @@ DRIVE_SEED_FOLDERS = $(subst $(space),$(comma),$(wildcard scara_policies/residua
 LEARNED_SCENARIOS := industrial,worn,random_industrial,random_worn,random_industrial_wide,random,latency
 benchmark-learned: $(STAMP)
 	$(VENV)/bin/scara-eval --scenarios $(LEARNED_SCENARIOS) --seeds 20 --ik none --no-figures \
-	   --quiet --controllers $(LEARNED_CONTROLLERS) \
+	   --quiet --controllers $(LEARNED_CONTROLLERS) --commission \
 	   $(if $(wildcard scara_policies/residual-drive-seeds/seed-0/policy.json),--method residual-drive=$(DRIVE_SEED_FOLDERS)) \
 	   $(if $(wildcard scara_policies/ablation/residual-drive-tuned/policy.json),--method \
 	     residual-drive-tuned=scara_policies/ablation/residual-drive-tuned) \

@@ -123,6 +123,10 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
 
 
 def add_method_option(ap: argparse.ArgumentParser) -> None:
+    ap.add_argument("--commission", action="store_true",
+                    help="commission each residual policy on each scenario's robot type before its runs: its "
+                    "residual's authority g in {0, 0.5, 1} kept from one run each on a commissioning path, g = 0 "
+                    "the base alone; its robot time counts as the method's (scara_evals.commissioning)")
     ap.add_argument("--method", action="append", default=[], metavar="NAME=PATH,PATH,...",
                     help="several runs (training seeds) of one learned method, each PATH a policy as for --policy; "
                     "evaluated on the same scenario runs, and on scenarios of several tasks (random, sweep, "
@@ -269,7 +273,7 @@ class Plan:
 
 def build_jobs(controllers: list[str], iks: list[str], scenarios: list[str], paths: list[str],
                seeds: int | None, trust_pickle: bool = False, env: dict[str, Any] | None = None,
-               drive: str | None = None, path: str | None = None) -> list[Job]:
+               drive: str | None = None, path: str | None = None, commission: bool = False) -> list[Job]:
     jobs = [Job("ik", name, keep_log=True) for name in iks]
     for scenario in scenarios:
         for run in jobs_for(scenario, seeds, drive, path):
@@ -278,7 +282,7 @@ def build_jobs(controllers: list[str], iks: list[str], scenarios: list[str], pat
                 jobs.append(Job("controller", name, scenario, run["seed"], run["env"], run["mode"], keep_log=keep))
             for p in paths:
                 jobs.append(Job("policy", p, scenario, run["seed"], run["env"], "policy", keep_log=keep,
-                                trust_pickle=trust_pickle, policy_env=env))
+                                trust_pickle=trust_pickle, policy_env=env, commission=commission))
     return jobs
 
 
@@ -319,7 +323,7 @@ def prepare(args: argparse.Namespace) -> Plan:
                          "folder records its own env)")
     controllers = [c for c in controllers if c not in shipped]
     jobs = build_jobs(controllers, iks, scenarios, paths + runs, args.seeds, args.trust_pickle, env, args.drive,
-                      user)
+                      user, args.commission)
     if not jobs:
         raise InputError("nothing to run (no controller, IK algorithm or policy selected)")
     labels = policy_labels(paths, set(scara_baselines.names()) | set(methods))

@@ -64,6 +64,8 @@ class Job:
     trust_pickle: bool = False  #: a policy job may unpickle its file (--trust-pickle)
     #: the env of a policy that is a plain SB3 .zip: {"env_id", "kwargs"} (--env-id / --env-kwargs)
     policy_env: dict[str, Any] | None = None
+    #: a policy job runs after commissioning on the scenario's robot (--commission: scara_evals.commissioning)
+    commission: bool = False
 
     @property
     def label(self) -> str:
@@ -115,13 +117,34 @@ def _policy_unit(jobs: list[Job]) -> list[dict[str, Any]]:
     first = jobs[0]
     loaded = [load_policy(j.name, j.trust_pickle, j.policy_env, policy_loader(first.env)) for j in jobs]
     policies, extra = [p for p, _ in loaded], loaded[0][1]  # (a learned base: identified on the scenario's robot)
+    commissioned = None
+    if first.commission:
+        from scara_evals.commissioning import commission, scaled
+
+        commissioned = commission(first.name, first.env, first.trust_pickle, first.policy_env)
+        if commissioned.gain == 0.0:
+            return _base_unit(jobs, policies, extra, commissioned)
+        if getattr(policies[0], "base", None) is not None:
+            extra = scaled(extra, commissioned.gain)
     if len(jobs) == 1:
         log = rollout(policies[0], seed=first.seed, name=first.label, mode="inner", **{**first.env, **extra})
-        return [_result(first, log, policies[0])]
+        return [_result(first, log, policies[0], commissioned)]
     env = {k: v for k, v in {**first.env, **extra}.items() if k != "payload_mass"}
     options = [{"payload_mass": j.env["payload_mass"]} if "payload_mass" in j.env else {} for j in jobs]
     logs = rollout_policies(policies, [j.seed for j in jobs], [j.label for j in jobs], options, **env)
-    return [_result(j, log, p) for j, log, p in zip(jobs, logs, policies, strict=True)]
+    return [_result(j, log, p, commissioned) for j, log, p in zip(jobs, logs, policies, strict=True)]
+
+
+def _base_unit(jobs: list[Job], policies: list, kwargs: dict[str, Any], commissioned) -> list[dict[str, Any]]:
+    """A policy's jobs that commissioning gave g = 0: its base alone, as one vector rollout of its arms."""
+    from scara_evals.commissioning import base_alone
+    from scara_evals.rollout import rollout_batch
+
+    base, rest = base_alone(kwargs)
+    env = {k: v for k, v in {**jobs[0].env, **rest}.items() if k != "payload_mass"}
+    options = [{"payload_mass": j.env["payload_mass"]} if "payload_mass" in j.env else {} for j in jobs]
+    logs = rollout_batch(base, [j.seed for j in jobs], [j.label for j in jobs], options, mode="inner", **env)
+    return [_result(j, log, p, commissioned) for j, log, p in zip(jobs, logs, policies, strict=True)]
 
 
 def _ik_result(job: Job) -> dict[str, Any]:
@@ -159,7 +182,7 @@ def ik_log(result, traj, params) -> dict[str, Any]:
     return kept
 
 
-def _result(job: Job, log, policy: Any = None) -> dict[str, Any]:
+def _result(job: Job, log, policy: Any = None, commissioned: Any = None) -> dict[str, Any]:
     from scara_evals.metrics import metrics
     from scara_evals.scenarios import condition
 
@@ -174,6 +197,9 @@ def _result(job: Job, log, policy: Any = None) -> dict[str, Any]:
 
         # before the run: the identification's (a policy's training is simulated: its env seconds are its own entry)
         m["learning_robot_s"] = robot_seconds(job.name if base is None else base, job.env)
+    if commissioned is not None:  # its runs before the scenario's, on the same robot type
+        m["commission_gain"] = commissioned.gain
+        m["learning_robot_s"] = m.get("learning_robot_s", 0.0) + commissioned.robot_seconds
     return {"job": job, "metrics": m, "log": controller_log(log) if job.keep_log else None}
 
 

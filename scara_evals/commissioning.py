@@ -55,11 +55,10 @@ def scaled(kwargs: dict[str, Any], gain: float) -> dict[str, Any]:
     return {**kwargs, "residual_scale": tuple(float(gain * r) for r in rho)}
 
 
-def base_alone(kwargs: dict[str, Any]) -> tuple[Any, dict[str, Any]]:
-    """(the base controller, the env kwargs it runs in as the inner controller) of a residual policy's env
-    ``kwargs``: g = 0, at the policy's control period (its runs log what the policy's would)."""
-    rest = {k: v for k, v in kwargs.items() if k not in ("inner_controller", "residual_scale")}
-    return kwargs["inner_controller"], rest
+def base_alone(kwargs: dict[str, Any]) -> Any:
+    """The base controller of a residual policy's env ``kwargs``, to run alone (g = 0) as its own controller runs
+    are: as the inner controller of the scenario's env, none of the policy's settings."""
+    return kwargs["inner_controller"]
 
 
 def commission(path: str, env: dict[str, Any], trust_pickle: bool = False,
@@ -92,11 +91,9 @@ def _run(path: str, robot: dict[str, Any], trust_pickle: bool, policy_env: dict[
     rms, seconds = [], 0.0
     for gain in GAINS:
         policy, kwargs = load_policy(path, trust_pickle, policy_env, policy_loader(robot))  # a fresh base per run
-        if gain == 0.0:
-            policy, kwargs = base_alone(kwargs)
-        else:
-            kwargs = scaled(kwargs, gain)
-        m: dict[str, Any] = metrics(rollout(policy, seed=SEED, mode="inner", **{**robot, **kwargs}))
+        run = rollout(base_alone(kwargs), seed=SEED, mode="inner", **robot) if gain == 0.0 else \
+            rollout(policy, seed=SEED, mode="inner", **{**robot, **scaled(kwargs, gain)})
+        m: dict[str, Any] = metrics(run)
         seconds += float(m["duration_s"])
         rms.append(math.inf if m["ended_early"] else float(m["pos_rms_mm"]))
     return Commissioning(chosen(rms), tuple(rms), seconds)

@@ -140,10 +140,10 @@ def _base_unit(jobs: list[Job], policies: list, kwargs: dict[str, Any], commissi
     from scara_evals.commissioning import base_alone
     from scara_evals.rollout import rollout_batch
 
-    base, rest = base_alone(kwargs)
-    env = {k: v for k, v in {**jobs[0].env, **rest}.items() if k != "payload_mass"}
+    env = {k: v for k, v in jobs[0].env.items() if k != "payload_mass"}
     options = [{"payload_mass": j.env["payload_mass"]} if "payload_mass" in j.env else {} for j in jobs]
-    logs = rollout_batch(base, [j.seed for j in jobs], [j.label for j in jobs], options, mode="inner", **env)
+    logs = rollout_batch(base_alone(kwargs), [j.seed for j in jobs], [j.label for j in jobs], options, mode="inner",
+                         **env)
     return [_result(j, log, p, commissioned) for j, log, p in zip(jobs, logs, policies, strict=True)]
 
 

@@ -6,6 +6,10 @@ Run: ``python -m scara_training.export FOLDER`` reads ``FOLDER/model.zip`` and `
 ``vecnormalize.pkl``: the env and the observation normalisation go into ``policy.json``), and writes the two files
 beside them. It loads the zip — a pickle that can run code — only with ``--trust-pickle`` (``trust_pickle=True``):
 give it on models you trust (your own runs, the shipped one).
+
+``python -m scara_training.export --onnx FOLDER`` writes ``FOLDER/policy.onnx``, the actor (with the observation
+normalisation) as an ONNX graph, from ``policy.json`` and ``policy.safetensors`` only (no pickle, no torch; the
+``onnx`` extra): :mod:`scara_policies.onnx_export`.
 """
 
 from __future__ import annotations
@@ -137,19 +141,47 @@ def export_zoo_run(folder: Path) -> Path:
     return export(model, {"algo": algo}, folder, source=run.model, env=run.env, normalizer=policy.normalizer)
 
 
+def export_onnx(folder: str | Path, normalize: bool = True) -> Path:
+    """Write ``folder/policy.onnx`` (atomically), the ONNX graph of the actor of the policy folder ``folder``
+    (:func:`scara_policies.onnx_export.onnx_model`: reads ``policy.json`` and ``policy.safetensors`` only); its path.
+    ValueError naming the folder if it is not a policy folder; ImportError without the ``onnx`` extra."""
+    from scara_policies.onnx_export import ONNX_FILE, onnx_model
+
+    folder = Path(folder)
+    model = onnx_model(folder, normalize=normalize)
+    path = folder / ONNX_FILE
+    atomic_write_bytes(path, model.SerializeToString())
+    return path
+
+
 def main(argv: list[str] | None = None) -> int:
-    """``python -m scara_training.export FOLDER --trust-pickle``: exit code 0, or 1 with a one-line message."""
+    """``python -m scara_training.export FOLDER --trust-pickle`` or ``python -m scara_training.export --onnx
+    FOLDER``: exit code 0, or 1 with a one-line message."""
     ap = argparse.ArgumentParser(prog="python -m scara_training.export", description=__doc__.splitlines()[0])
-    ap.add_argument("folder", help="a folder with model.zip and config.json (a run folder, scara_policies/residual-id)")
+    ap.add_argument("folder", help="a folder with model.zip and config.json (a run folder, "
+                                   "scara_policies/residual-id); with --onnx, a policy folder (policy.json and "
+                                   "policy.safetensors)")
     ap.add_argument("--trust-pickle", action="store_true",
                     help="load the folder's model.zip, a pickle that can run any code (only a model you trust)")
+    ap.add_argument("--onnx", action="store_true",
+                    help="write FOLDER/policy.onnx, the actor as an ONNX graph, from the folder's policy.json and "
+                         "policy.safetensors (no pickle is read; needs the onnx extra)")
     args = ap.parse_args(argv)
+    if args.onnx and args.trust_pickle:
+        ap.error("--onnx reads only policy.json and policy.safetensors, it loads no model.zip: export the safe "
+                 "files first (without --onnx), then pass --onnx without --trust-pickle")
     try:
-        export_folder(args.folder, trust_pickle=args.trust_pickle)
-    except (ValueError, OSError) as exc:
+        if args.onnx:
+            path = export_onnx(args.folder)
+        else:
+            export_folder(args.folder, trust_pickle=args.trust_pickle)
+    except (ValueError, OSError, ImportError) as exc:
         print(f"python -m scara_training.export: {exc}", file=sys.stderr)
         return 1
-    print(f"wrote {Path(args.folder) / JSON_FILE} and {Path(args.folder) / WEIGHTS_FILE}")
+    if args.onnx:
+        print(f"wrote {path}")
+    else:
+        print(f"wrote {Path(args.folder) / JSON_FILE} and {Path(args.folder) / WEIGHTS_FILE}")
     return 0
 
 

@@ -156,7 +156,10 @@ figures: $(STAMP)
 bench: $(STAMP)
 	for b in benchmarks/*.py; do echo "== $$b"; $(PY) $$b || exit 1; done
 
+# The generated tables of docs/ and README, and the performance profiles of the random scenarios
+# (docs/evals.md#performance-profiles: docs/img/profile_<scenario>.png) from the metrics kept in docs/.
 docs: $(STAMP)
+	$(PY) tools/profile_figures.py
 	$(PY) tools/doc_tables.py
 
 # The numbers README and docs show: a fresh evaluation of the report scenario, its metrics kept in docs/.

@@ -238,13 +238,45 @@ def _save_log_plot(fig, ax, path: Path) -> Path:
     return _save(fig, path, dpi=100)
 
 
+LINESTYLES = ("-", "--", ":")  #: the comparison figures' line styles, in turn within a panel
+
+
+def qualitative_colors() -> list[tuple[float, float, float, float]]:
+    """18 distinct colours: matplotlib's tab10, then Dark2."""
+    tab10, dark2 = plt.get_cmap("tab10"), plt.get_cmap("Dark2")
+    return [tab10(k) for k in range(10)] + [dark2(k) for k in range(8)]
+
+
 def error_comparison(logs: dict[str, dict], path: Path) -> Path:
-    """‖e_p‖ [mm] over time for every controller (log scale)."""
-    fig, ax = plt.subplots(figsize=(10, 5))
-    for name, log in logs.items():
-        ax.semilogy(log["t"], np.maximum(log["pos_error"] * 1e3, 1e-9), lw=0.9, label=name)
-    ax.set(xlabel="t [s]", ylabel="‖x_d − x‖ [mm]", title="position error, report scenario (3 kg payload unknown)")
-    return _save_log_plot(fig, ax, path)
+    """‖e_p‖ [mm] over time (log scale): the classical controllers (scara_baselines.known()) in the top panel, the
+    learned policies below on the same axes; each controller its own colour (:func:`qualitative_colors`, classical
+    first) and, in its panel, a line style of :data:`LINESTYLES` in turn (controllers whose errors coincide, as
+    robust and inverse dynamics at the gravity offset, stay apart)."""
+    import scara_baselines
+
+    known = set(scara_baselines.known())
+    groups = {"classical controllers": [n for n in logs if n in known],
+              "learned policies": [n for n in logs if n not in known]}
+    shown = {title: names for title, names in groups.items() if names}
+    palette = qualitative_colors()
+    color = {n: palette[k % len(palette)] for k, n in enumerate(n for names in shown.values() for n in names)}
+    fig, axes = plt.subplots(len(shown), 1, figsize=(10, 3.2 + 2.6 * len(shown)), sharex=True, sharey=True,
+                             squeeze=False)
+    for ax, (title, names) in zip(axes[:, 0], shown.items(), strict=True):
+        for k, name in enumerate(names):
+            log = logs[name]
+            t, e = log["t"], np.maximum(log["pos_error"] * 1e3, 1e-9)
+            early = t[-1] < log["path_duration"]  # it stopped before the path's end: × where it did
+            ax.semilogy(t, e, lw=0.9, color=color[name], ls=LINESTYLES[k % len(LINESTYLES)],
+                        label=f"{name} (× ended at {t[-1]:.2f} s)" if early else name)
+            if early:
+                ax.semilogy(t[-1:], e[-1:], "x", color=color[name], ms=8, mew=2)
+        ax.set(ylabel="‖x_d − x‖ [mm]", title=title)
+        ax.grid(alpha=0.3, which="both")
+        ax.legend(fontsize=8, loc="center left", bbox_to_anchor=(1.01, 0.5), frameon=False)
+    axes[-1, 0].set_xlabel("t [s]")
+    fig.suptitle("position error, report scenario (3 kg payload unknown)")
+    return _save(fig, path, dpi=100)
 
 
 def payload_sweep(rows: list[dict], path: Path) -> Path:

@@ -5,8 +5,10 @@
 
 from __future__ import annotations
 
+import functools
 import re
 import sys
+import textwrap
 from collections import Counter
 from collections.abc import Callable
 from pathlib import Path
@@ -786,7 +788,64 @@ def _min_s(seconds: float) -> str:
     return f"{minutes} min {rest} s"
 
 
+PI_HAT_SETTLED_S = 0.2  #: from when the adaptive m̂_l3's band around its true value is quoted [s]
+
+
+@functools.cache
+def pi_hat_run() -> dict[str, dict[str, float]]:
+    """The adaptive controller's π̂(t) on the report scenario (the run behind eval_pi_hat_adaptive.png): per adapted
+    parameter its start, min, max and end value, its true value and the robot's without the payload [kg, kg m²], and
+    m̂_l3's largest relative error from :data:`PI_HAT_SETTLED_S` on; the payload [kg]."""
+    import numpy as np
+
+    import scara_baselines
+    from scara_evals.learned import gains_for
+    from scara_evals.plots import ADAPTED, true_parameters
+    from scara_evals.rollout import rollout
+    from scara_evals.scenarios import jobs_for
+    from scara_gym.params import DYNAMIC_PARAMETER_NAMES
+
+    job = jobs_for("report")[0]
+    env = {k: v for k, v in job["env"].items() if k != "payload_mass"}
+    options = {"payload_mass": job["env"]["payload_mass"]} if "payload_mass" in job["env"] else None
+    log = rollout(scara_baselines.make("adaptive", **gains_for("adaptive", job["env"])), job["seed"], "adaptive",
+                  reset_options=options, mode=job["mode"], **env)
+    true, bare = true_parameters(log.payload_mass), true_parameters(0.0)
+    out: dict[str, dict[str, float]] = {"payload": {"mass": float(log.payload_mass)}}
+    for name in ADAPTED:
+        v = log.internal["pi_hat"][:, DYNAMIC_PARAMETER_NAMES.index(name)]
+        out[name] = {"start": float(v[0]), "min": float(v.min()), "max": float(v.max()), "end": float(v[-1]),
+                     "true": true[name], "bare": bare[name],
+                     "settled": float(np.max(np.abs(v[log.t >= PI_HAT_SETTLED_S] - true[name])) / true[name])}
+    return out
+
+
+def _sci(x: float) -> str:
+    """``x`` in the docs' 5.28e-3 form (three significant digits)."""
+    mantissa, exponent = f"{x:.2e}".split("e")
+    return f"{mantissa}e{int(exponent)}"
+
+
+def _pi_hat_text() -> str:
+    """The paragraph under the adaptive π̂(t) figure, from :func:`pi_hat_run`."""
+    run = pi_hat_run()
+    m, i, payload = run["m_l3"], run["I_l4"], run["payload"]["mass"]
+    closed = 1.0 - abs(i["end"] - i["true"]) / abs(i["start"] - i["true"])  # as the table of docs/baselines.md
+    side = "past" if i["end"] > i["true"] else "short of"
+    text = ("`pi_hat_<name>.png`: the two adapted parameters against their true values, taken from `ScaraParams` "
+            f"with the run's payload (m_l3 = quill + wrist {m['bare']:g} + payload {payload:g} = {m['true']:g} kg; "
+            f"I_l4 = wrist {_sci(i['bare'])} + payload = {_sci(i['true'])} kg m²), not from the controller. "
+            f"m̂_l3 leaves the nominal {m['start']:g} kg (the robot without the payload) at once, overshoots to "
+            f"{m['max']:.1f} kg, stays within {100 * m['settled']:.1f} % of {m['true']:g} kg from "
+            f"t = {PI_HAT_SETTLED_S:g} s and ends at {m['end']:.3f} kg; Î_l4 starts at {_sci(i['start'])} kg m², "
+            f"swings between {_sci(i['min'])} and {_sci(i['max'])} and ends at {_sci(i['end'])}, {side} the true "
+            f"{_sci(i['true'])} ({100 * closed:.0f} % of its initial error closed) — the path excites I_l4 little, "
+            "and the law guarantees only Y(π̂ − π) → 0 (the report's caveat):")
+    return textwrap.fill(text, width=116, break_long_words=False, break_on_hyphens=False)
+
+
 GENERATORS: dict[str, Callable[[], str]] = {
+    "pi-hat-text": _pi_hat_text,
     "train-profile": _train_profile,
     "seeds-table": _seeds_table,
     "ablation-table": _ablation_table,

@@ -241,10 +241,16 @@ def _save_log_plot(fig, ax, path: Path) -> Path:
 LINESTYLES = ("-", "--", ":")  #: the comparison figures' line styles, in turn within a panel
 
 
+#: the colours after tab10's, each far from all of tab10's hues
+EXTRA_COLORS = ("black", "darkgoldenrod", "navy", "maroon", "magenta", "springgreen")
+
+
 def qualitative_colors() -> list[tuple[float, float, float, float]]:
-    """18 distinct colours: matplotlib's tab10, then Dark2."""
-    tab10, dark2 = plt.get_cmap("tab10"), plt.get_cmap("Dark2")
-    return [tab10(k) for k in range(10)] + [dark2(k) for k in range(8)]
+    """16 distinct colours: matplotlib's tab10, then :data:`EXTRA_COLORS`."""
+    from matplotlib.colors import to_rgba
+
+    tab10 = plt.get_cmap("tab10")
+    return [tab10(k) for k in range(10)] + [to_rgba(c) for c in EXTRA_COLORS]
 
 
 def error_comparison(logs: dict[str, dict], path: Path) -> Path:

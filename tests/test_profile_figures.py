@@ -80,3 +80,10 @@ def test_the_tool_writes_the_figure(tmp_path, scenario):
     pf.main(["--scenarios", scenario, "--out", str(tmp_path), "--reps", "50"])
     with Image.open(tmp_path / f"profile_{scenario}.png") as im:
         assert im.size[0] > 400 and im.size[1] > 300
+
+
+def test_every_method_drawn_has_its_own_colour_in_every_figure():
+    colors = pf.method_colors(pf.SCENARIOS)
+    assert len(colors) >= 12 and len(set(colors.values())) == len(colors)
+    alone = pf.method_colors(["random_worn"])
+    assert all(name in colors for name in alone)

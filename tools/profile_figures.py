@@ -109,8 +109,25 @@ def _label(name: str, errors: np.ndarray) -> str:
         (f", {early}/{errors.size} ended early" if early else "")
 
 
-def draw(scenario: str, out: Path, reps: int = REPS, sources: Sequence[Path] = SOURCES) -> Path | None:
-    """The profile figure of ``scenario`` into ``out``/profile_<scenario>.png; None if no source has it."""
+def method_colors(scenarios: Sequence[str], sources: Sequence[Path] = SOURCES) -> dict[str, tuple[float, ...]]:
+    """One colour per method drawn on any of ``scenarios`` (scara_evals.plots.qualitative_colors, in the order they
+    are first drawn): a method has the same colour in every profile figure."""
+    from scara_evals.plots import qualitative_colors
+
+    names: dict[str, None] = {}
+    for scenario in scenarios:
+        rows = scenario_rows(scenario, sources)
+        if rows:
+            matrices = error_matrices(rows)
+            names.update(dict.fromkeys(chosen(matrices, tau_grid(matrices))))
+    palette = qualitative_colors()
+    return {n: palette[k % len(palette)] for k, n in enumerate(names)}
+
+
+def draw(scenario: str, out: Path, reps: int = REPS, sources: Sequence[Path] = SOURCES,
+         colors: dict[str, tuple[float, ...]] | None = None) -> Path | None:
+    """The profile figure of ``scenario`` into ``out``/profile_<scenario>.png (``colors``: per method, default
+    :func:`method_colors` of this scenario); None if no source has it."""
     from rliable import plot_utils
 
     rows = scenario_rows(scenario, sources)
@@ -123,8 +140,7 @@ def draw(scenario: str, out: Path, reps: int = REPS, sources: Sequence[Path] = S
     names = chosen(matrices, taus)
     points, bands = profiles({n: matrices[n] for n in names}, taus, reps=reps)
     classical = set(scara_baselines.known())
-    palette = [plt.get_cmap("tab10")(k) for k in range(10)]
-    colors = {n: palette[k % len(palette)] for k, n in enumerate(names)}
+    colors = colors or method_colors([scenario], sources)
     fig, ax = plt.subplots(figsize=(7.5, 5.4))
     plot_utils.plot_performance_profiles(
         {_label(n, matrices[n]): points[n] for n in names}, taus,
@@ -151,8 +167,10 @@ def main(argv: Sequence[str] | None = None) -> None:
     ap.add_argument("--out", type=Path, default=OUT)
     ap.add_argument("--reps", type=int, default=REPS, help="bootstrap replications")
     args = ap.parse_args(argv)
-    for scenario in args.scenarios.split(","):
-        path = draw(scenario, args.out, args.reps)
+    scenarios = args.scenarios.split(",")
+    colors = method_colors(scenarios)
+    for scenario in scenarios:
+        path = draw(scenario, args.out, args.reps, colors=colors)
         print(f"wrote {path}" if path else f"{scenario}: in no metrics file, skipped")
 
 

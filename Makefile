@@ -9,23 +9,35 @@ TORCH  ?= torch==2.13.0
 export MUJOCO_GL ?= egl
 
 .PHONY: test test-all lint eval figures bench docs clean benchmark-ideal benchmark-drives benchmark-learned benchmark-plain \
-        identification ilc drive-figures train train-profile train-seeds train-drive train-drive-ablation train-ablation train-scratch train-plain \
+        identification ilc drive-figures train train-check train-adaptive train-profile train-seeds train-drive train-drive-ablation train-ablation train-scratch train-plain \
         train-residual-id results \
         benchmark ablation
 
-# The shipped method (docs/training.md#the-shipped-method): a SAC residual on the adaptive controller, the settings of
-# TRAIN_CONFIG; `train` trains seed 0 (a 5 min session here) into scara_policies/residual-adaptive, `train-seeds` seeds 1-4
-# into scara_policies/residual-adaptive-seeds/seed-K (the five runs the benchmark's statistics are over).
-TRAIN_CONFIG ?= scara_training/configs/residual_adaptive.toml
+# `train`: the method on the real drives (DRIVE_CONFIG, docs/training.md#on-the-real-drives), its seed 0 (a 10 min
+# session here) into scara_policies/residual-drive-seeds/seed-0; `train-check` evaluates that run on the benchmark's
+# held-out industrial paths against the five shipped seeds' range (tools/train_check.py).
 SHIPPED_FILES := config.json eval.json summary.json policy.json policy.safetensors
 train: $(STAMP)
+	rm -rf runs/residual-drive
+	$(VENV)/bin/scara-train --config $(DRIVE_CONFIG) --out runs/residual-drive --seed 0 --no-progress
+	rm -rf scara_policies/residual-drive-seeds/seed-0 && mkdir -p scara_policies/residual-drive-seeds/seed-0
+	cd runs/residual-drive && cp $(SHIPPED_FILES) ../../scara_policies/residual-drive-seeds/seed-0/
+
+train-check: $(STAMP)
+	$(PY) tools/train_check.py runs/residual-drive
+
+# The ideal robot's method (docs/training.md#the-shipped-method): a SAC residual on the adaptive controller, the
+# settings of TRAIN_CONFIG; `train-adaptive` trains seed 0 (a 5 min session here) into scara_policies/residual-adaptive,
+# `train-seeds` seeds 1-4 into scara_policies/residual-adaptive-seeds/seed-K (the five runs of the ideal benchmark).
+TRAIN_CONFIG ?= scara_training/configs/residual_adaptive.toml
+train-adaptive: $(STAMP)
 	rm -rf runs/residual-adaptive
 	$(VENV)/bin/scara-train --config $(TRAIN_CONFIG) --out runs/residual-adaptive --seed 0 --no-progress
 	rm -rf scara_policies/residual-adaptive && mkdir -p scara_policies/residual-adaptive
 	cd runs/residual-adaptive && cp $(SHIPPED_FILES) model.zip ../../scara_policies/residual-adaptive/
 
-# `make train` timed on a fresh clone of HEAD (run it alone on the machine): docs/train_profile.json, the profile
-# table of docs/training.md#speed.
+# `make train` and `make train-check` timed on a fresh clone of HEAD (run it alone on the machine):
+# docs/train_profile.json, the profile table of docs/training.md#speed.
 train-profile: $(STAMP)
 	$(PY) tools/train_profile.py
 	$(PY) tools/doc_tables.py

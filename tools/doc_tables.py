@@ -769,7 +769,7 @@ def _train_profile() -> str:
     delayed = f", and the report's under a {cfg['eval_torque_delay'] * 1e3:g} ms torque delay" \
         if cfg["eval_torque_delay"] else ""
     words = {"updates": "SAC's gradient updates (`model.train`)", "env": "env steps and resets (the residual env, "
-             "the adaptive base at 1 kHz inside)",
+             f"its base, `{cfg.get('base', 'adaptive')}`, at 1 kHz inside)",
              "evaluation": f"evaluations ({len(steps)}: steps {at}; "
                            f"{cfg['eval_paths']} held-out paths and the report's, whole{delayed})",
              "checkpoint": "checkpoints (model, replay buffer, exports)",
@@ -780,6 +780,12 @@ def _train_profile() -> str:
     rows.append(f"| the session (`scara-train`) | {wall:.1f} | 100 % |")
     rows.append(f"\n{record['what']}: **{_min_s(record['make_train_wall_s'])} wall** for `make train`, the "
                 f"`scara-train` session of the table **{_min_s(wall)}**.")
+    check = record.get("check")
+    if check:
+        seeds = check["shipped_iqm_mm"].values()
+        rows.append(f"`make train-check` on that run: IQM {check['iqm_mm']:.4f} mm on the {check['paths']} held-out "
+                    f"`{check['scenario']}` paths, the five shipped seeds' {min(seeds):.4f}–{max(seeds):.4f} mm: "
+                    f"**{'within' if check['within'] else 'outside'}** their range.")
     return "\n".join(rows)
 
 

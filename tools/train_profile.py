@@ -1,6 +1,7 @@
 """`make train` on a fresh clone of this repository's HEAD: its wall time and the session's profile (summary.json's
-``profile_s``) and settings into docs/train_profile.json, which feeds the train-profile table of docs/training.md.
-Time it alone on the machine: anything beside it is in the numbers.
+``profile_s``) and settings, then `make train-check`'s verdict on the run (tools/train_check.py: the fresh run
+against the shipped seeds' range on the held-out paths), into docs/train_profile.json, which feeds the train-profile
+table of docs/training.md. Time it alone on the machine: anything beside it is in the numbers.
 
 Run: .venv/bin/python tools/train_profile.py   (or `make train-profile`; the clone is removed afterwards)
 """
@@ -17,7 +18,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 OUT = ROOT / "docs" / "train_profile.json"
 #: The run's settings the table's words need (config.json of the run).
-SETTINGS = ("steps", "eval_every", "eval_at_start", "eval_paths", "eval_torque_delay", "train_torque_delay")
+SETTINGS = ("base", "steps", "eval_every", "eval_at_start", "eval_paths", "eval_torque_delay", "train_torque_delay")
 
 
 def _cpu() -> str:
@@ -38,9 +39,13 @@ def main() -> int:
         start = time.perf_counter()
         subprocess.run(["make", "train"], cwd=clone, check=True)
         wall = time.perf_counter() - start
-        run = clone / "runs" / "residual-adaptive"
+        run = clone / "runs" / "residual-drive"
         summary = json.loads((run / "summary.json").read_text())
         config = json.loads((run / "config.json").read_text())
+        check_file = clone / "train-check.json"
+        subprocess.run([str(clone / ".venv" / "bin" / "python"), "tools/train_check.py", "runs/residual-drive",
+                        "--json", str(check_file)], cwd=clone, check=False)
+        check = json.loads(check_file.read_text())
     finally:
         shutil.rmtree(clone)  # the clone this tool made, nothing else
     record = {
@@ -50,6 +55,7 @@ def main() -> int:
         "make_train_wall_s": round(wall, 1),
         "settings": {k: config.get(k) for k in SETTINGS},
         "summary": summary,
+        "check": check,
     }
     tmp = OUT.with_suffix(".json.tmp")
     tmp.write_text(json.dumps(record, indent=1) + "\n")

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import functools
 import re
+import statistics
 import sys
 import textwrap
 from collections import Counter
@@ -529,14 +530,29 @@ def _best_classical(scenario: str, stats: dict) -> tuple[str, dict] | None:
     return min(classical.items(), key=lambda kv: kv[1]["iqm"]) if classical else None
 
 
-def _seed_wins(rows: list[dict], base: str) -> list[float]:
-    """Per run of the drive method: the fraction of tasks (seeds) on which it has a lower RMS than ``base``."""
+def _seed_ratios(rows: list[dict], base: str) -> dict[int, list[float]]:
+    """Per run of the drive method: its RMS over ``base``'s on each task (seed) both ran."""
     base_rms = {m["seed"]: m["pos_rms_mm"] for m in rows if m.get("name") == base and not m.get("method")}
-    runs: dict[int, list[bool]] = {}
+    runs: dict[int, list[float]] = {}
     for m in rows:
         if m.get("method") == DRIVE_METHOD and m["seed"] in base_rms:
-            runs.setdefault(int(m.get("run", 0)), []).append(m["pos_rms_mm"] < base_rms[m["seed"]])
-    return [sum(w) / len(w) for _, w in sorted(runs.items())]
+            runs.setdefault(int(m.get("run", 0)), []).append(m["pos_rms_mm"] / base_rms[m["seed"]])
+    return dict(sorted(runs.items()))
+
+
+def _seed_wins(rows: list[dict], base: str) -> list[float]:
+    """Per run of the drive method: the fraction of tasks (seeds) on which it has a lower RMS than ``base``."""
+    return [sum(r < 1.0 for r in ratios) / len(ratios) for ratios in _seed_ratios(rows, base).values()]
+
+
+def _seed_gains(rows: list[dict]) -> str:
+    """Per run of the drive method: the residual authority commissioning kept (``commission_gain``; — without)."""
+    gains: dict[int, set] = {}
+    for m in rows:
+        if m.get("method") == DRIVE_METHOD:
+            gains.setdefault(int(m.get("run", 0)), set()).add(m.get("commission_gain"))
+    return ", ".join("/".join("—" if g is None else f"{g:g}" for g in sorted(v, key=str))
+                     for _, v in sorted(gains.items()))
 
 
 #: the trained methods of benchmark-learned: name → a folder of one of its runs (every run trains the same)
@@ -586,8 +602,9 @@ def _drive_method_results() -> str:
         return "(no drive-method benchmark: run `make train-drive` and `make benchmark-learned`)"
     data = json.loads(LEARNED.read_text())
     out = ["| scenario | residual-drive IQM mm [95 % CI] | best classical (no repetition) IQM mm [95 % CI] | ratio | "
-           "P(residual-drive lower) | seeds' wins over their base | max saturation; ended early |",
-           "|---|---|---|---|---|---|---|"]
+           "P(residual-drive lower) | seeds' wins over their base | median ratio to the base | commissioned g | "
+           "max saturation; ended early |",
+           "|---|---|---|---|---|---|---|---|---|"]
     single = []
     for scenario, label in _LEARNED_SCENARIOS.items():
         stats = data.get("statistics", {}).get(scenario)
@@ -603,11 +620,13 @@ def _drive_method_results() -> str:
         poi = f"{pairs[0]['probability']:.3f} [{pairs[0]['ci_low']:.3f}–{pairs[0]['ci_high']:.3f}]" if pairs else "—"
         rows = data["scenarios"][scenario]
         wins = ", ".join(f"{w:.0%}" for w in _seed_wins(rows, DRIVE_METHOD_BASE))
+        ratios = [r for v in _seed_ratios(rows, DRIVE_METHOD_BASE).values() for r in v]
         runs = [m for m in rows if m.get("method") == DRIVE_METHOD]
         sat = max(m["saturation_fraction"] for m in runs)
         ended = sum(bool(m.get("termination")) for m in runs)
         out.append(f"| {label} | {_ci(mine)} | {name}: {_ci(theirs)} | {mine['iqm'] / theirs['iqm']:.2f} | {poi} | "
-                   f"{wins} | {sat:.1%}; {ended}/{len(runs)} |")
+                   f"{wins} | {statistics.median(ratios):.3f} | {_seed_gains(rows)} | {sat:.1%}; "
+                   f"{ended}/{len(runs)} |")
     if single:
         out += ["", f"(One path, so no interval: {', '.join(single)}; the means per run are in the table of "
                     "[evals](evals.md#learning-from-the-robot).)"]

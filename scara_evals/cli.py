@@ -55,6 +55,11 @@ def shipped_policies() -> dict[str, Path]:
 #: The most seeds per scenario and workers a command takes (the benchmark runs 20 seeds; 10 000 runs of a 45 s path
 #: are days of this machine, and a job list beyond would fill its memory before the first run).
 MAX_SEEDS, MAX_WORKERS = 10_000, 256
+#: scara-eval's numeric options, each a whole number from 1: option → (its most, unit, why; docs/reliability.md#bounds)
+COUNTS: dict[str, tuple[int, str, str]] = {
+    "--seeds": (MAX_SEEDS, "seeds", "per multi-seed scenario: a job each, all built before the first runs"),
+    "--workers": (MAX_WORKERS, "processes", "a worker process each"),
+}
 
 
 def _count(most: int):
@@ -97,14 +102,14 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
                     "path (not the scenarios of random paths; the IK algorithms keep the report's); a TOML file of "
                     "[[points]] x, y, z [m], phi [rad], mark and segment_time, blend_time [s], read as data "
                     "(docs/evals.md)")
-    ap.add_argument("--seeds", type=_count(MAX_SEEDS), default=None,
+    ap.add_argument("--seeds", type=_count(COUNTS["--seeds"][0]), default=None,
                     help=f"seeds per multi-seed scenario, 1 to {MAX_SEEDS} (default: the scenario's)")
     ap.add_argument("--out", default=None, help="output folder (default: results/eval-<time>); must not exist")
     ap.add_argument("--force", action="store_true",
                     help="replace an existing output folder, if scara-eval created it (it holds the marker file "
                     ".scara-eval-result)")
-    ap.add_argument("--workers", type=_count(MAX_WORKERS), default=min(2, os.cpu_count() or 1),
-                    help="parallel worker processes, >= 1")
+    ap.add_argument("--workers", type=_count(COUNTS["--workers"][0]), default=min(2, os.cpu_count() or 1),
+                    help=f"parallel worker processes, 1 to {MAX_WORKERS}")
     ap.add_argument("--no-figures", dest="figures", action="store_false",
                     help="skip the PNG figures (skipped anyway, with a note, without matplotlib: the plots extra)")
     ap.add_argument("--video", action="store_true", help="also record an MP4 of each controller on the report path")

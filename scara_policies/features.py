@@ -14,10 +14,13 @@ policy file records its :meth:`Features.spec`, and :meth:`Features.from_spec` re
 
 from __future__ import annotations
 
+import math
 from typing import Any, TypeGuard
 
 import numpy as np
 
+from scara_gym.bounds import BOUNDS as ENV_BOUNDS
+from scara_gym.bounds import Bound
 from scara_gym.tracking import OBSERVATION_SIZE, OBSERVATION_SLICES
 
 CONTROL_DT = 0.01  #: s, the policy's period
@@ -30,6 +33,19 @@ HISTORY_CLIP = 50.0  #: a history entry is clipped to ±50 (mm, mrad, mrad/s): a
 #: what a history frame holds, each ×1e3 (mm, mrad; mm/s, mrad/s): x_d − x, q_d − q, q̇_d − q̇
 HISTORY_PARTS = ("error", "joint_error", "joint_velocity_error")
 MAX_HISTORY = 50
+MAX_FEATURE_SCALE = 1e6  #: the largest factor (or clip) a policy file may scale a feature by: the shipped ones ≤ 1e3
+
+#: policy.json's numbers of ``features`` (field → its bound; docs/reliability.md#bounds)
+FEATURE_BOUNDS: dict[str, Bound] = {
+    "features.control_dt": ENV_BOUNDS["control_dt"],
+    "features.joint_error_scale": Bound(0.0, MAX_FEATURE_SCALE, "1", "q_d − q's factor (1e3: mrad, mm)",
+                                        low_open=True),
+    "features.integral_scale": Bound(0.0, MAX_FEATURE_SCALE, "1", "the error integral's factor (1e3: mm·s)",
+                                     low_open=True),
+    "features.integral_clip": Bound(0.0, MAX_FEATURE_SCALE, "1", "the scaled integral's clip (20)", low_open=True),
+    "features.scales": Bound(-MAX_FEATURE_SCALE, MAX_FEATURE_SCALE, "1", "an observation part's factor (≤ 1e3)"),
+    "features.history": Bound(0, MAX_HISTORY, "control periods", "12 features a period"),
+}
 
 #: (part, scale) of the features, in order; then q_d − q (4) and the error integral (4) in mm·s (rad·ms for φ).
 FEATURE_SCALES: tuple[tuple[str, float], ...] = (
@@ -110,13 +126,12 @@ class Features:
             raise ValueError(f"features.kind must be {KIND!r} or {RAW_KIND!r}, got {got!r}")
         numbers = ("control_dt", "joint_error_scale", "integral_scale", "integral_clip")
         for key in numbers:
-            value = spec.get(key)
-            if not finite_number(value) or value <= 0:
-                raise ValueError(f"features.{key} must be a positive number, got {value!r}")
+            check_number(spec.get(key), f"features.{key}")
         scales = spec.get("scales")
         if not isinstance(scales, list) or not scales or not all(_is_part(p) for p in scales):
-            raise ValueError("features.scales must be a list of [observation part, finite number] with parts of "
-                             f"{', '.join(OBSERVATION_SLICES)}; got {scales!r}")
+            raise ValueError("features.scales must be a list of [observation part, number] with parts of "
+                             f"{', '.join(OBSERVATION_SLICES)} and numbers in "
+                             f"{FEATURE_BOUNDS['features.scales'].text()}; got {scales!r}")
         history = spec.get("history", 0)
         if not _is_count(history):
             raise ValueError(f"features.history must be an integer in [0, {MAX_HISTORY}], got {history!r}")
@@ -142,10 +157,7 @@ class RawObservation:
 
     @classmethod
     def from_spec(cls, spec: dict[str, Any]) -> RawObservation:
-        value = spec.get("control_dt")
-        if not finite_number(value) or value <= 0:
-            raise ValueError(f"features.control_dt must be a positive number, got {value!r}")
-        return cls(value)
+        return cls(check_number(spec.get("control_dt"), "features.control_dt"))
 
 
 def check_history(history: Any) -> None:
@@ -159,8 +171,33 @@ def _is_count(value: Any) -> bool:
 
 
 def finite_number(value: Any) -> TypeGuard[float]:
-    return isinstance(value, int | float) and not isinstance(value, bool) and bool(np.isfinite(value))
+    """Whether ``value`` is a finite int or float (no bool; an int beyond a float is not)."""
+    if not isinstance(value, int | float) or isinstance(value, bool):
+        return False
+    try:
+        return math.isfinite(value)
+    except OverflowError:
+        return False
 
 
 def _is_part(pair: Any) -> bool:
-    return isinstance(pair, list) and len(pair) == 2 and pair[0] in OBSERVATION_SLICES and finite_number(pair[1])
+    return isinstance(pair, list) and len(pair) == 2 and pair[0] in OBSERVATION_SLICES and inside(
+        pair[1], FEATURE_BOUNDS["features.scales"])
+
+
+def inside(value: Any, bound: Bound) -> bool:
+    """Whether ``value`` is a number (an int or float, no bool) inside ``bound``: comparisons only, so NaN, inf and
+    an int beyond a float are outside (a bound's high is finite)."""
+    if not isinstance(value, int | float) or isinstance(value, bool):
+        return False
+    return bool((value > bound.low if bound.low_open else value >= bound.low) and value <= bound.high)
+
+
+def check_number(value: Any, name: str, bounds: dict[str, Bound] | None = None) -> Any:
+    """``value`` if it is a number inside ``(bounds or FEATURE_BOUNDS)[name]``; ValueError naming ``name``, the
+    bound, its unit and why otherwise."""
+    bound = (bounds or FEATURE_BOUNDS)[name]
+    if not inside(value, bound):
+        kind = "positive" if bound.low_open and bound.low == 0 else "finite"
+        raise ValueError(f"{name} must be a {kind} number in {bound.text()} {bound.unit} ({bound.why}), got {value!r}")
+    return value

@@ -30,8 +30,10 @@ from safetensors.numpy import load_file
 import scara_baselines
 import scara_gym
 from scara_gym import files
-from scara_policies.features import CONTROL_DT, Features, RawObservation
-from scara_policies.sidecar import ENV_IDS, POLICY_KEYS, Normalizer, PolicyEnv
+from scara_gym.bounds import BOUNDS as ENV_BOUNDS
+from scara_gym.bounds import Bound
+from scara_policies.features import CONTROL_DT, FEATURE_BOUNDS, Features, RawObservation, check_number, inside
+from scara_policies.sidecar import ENV_IDS, NORMALIZE_BOUNDS, POLICY_KEYS, Normalizer, PolicyEnv
 
 FORMAT, VERSION = "scara-gym-policy", 1
 JSON_FILE, WEIGHTS_FILE = "policy.json", "policy.safetensors"
@@ -39,6 +41,21 @@ ACTIVATIONS: dict[str, Callable[[np.ndarray], np.ndarray]] = {"relu": lambda h: 
 OUTPUTS = ("tanh", "clip")
 #: env kwargs a policy file may set (the rest of the env is the scenario's)
 ENV_KEYS = tuple("inner_controller" if k == "base" else k for k in POLICY_KEYS)
+MAX_LAYERS = 16  #: hidden layers of a policy's MLP (and of scara-train's --net)
+MAX_LAYER_SIZE = 4096  #: the widest layer of a policy's MLP: its input (≤ 643 features) too
+#: The largest |action bound| a policy file may give: the env's actions are in [−1, 1]; beyond this a bound is no
+#: action (and ±1e300 is finite in float64 but infinite in the float32 the policy computes in).
+MAX_ACTION_BOUND = 1e6
+_ACTION = Bound(-MAX_ACTION_BOUND, MAX_ACTION_BOUND, "1", "the env's actions are in [−1, 1]; float32 holds this")
+#: every number policy.json gives (field → its bound; docs/reliability.md#bounds, tests/test_bounds_cli.py)
+POLICY_BOUNDS: dict[str, Bound] = {
+    **FEATURE_BOUNDS,
+    "architecture.layers": Bound(1, MAX_LAYER_SIZE, "units", f"a layer's width; 2 to {MAX_LAYERS + 2} layers"),
+    "architecture.action_low": _ACTION,
+    "architecture.action_high": _ACTION,
+    "env.residual_scale": ENV_BOUNDS["residual_scale"],
+    **NORMALIZE_BOUNDS,
+}
 
 
 class MLP:
@@ -184,9 +201,11 @@ def _mlp(arch: Any, tensors: dict[str, np.ndarray], n_in: int) -> MLP:
     if not isinstance(arch, dict):
         raise ValueError("architecture must be an object")
     layers = arch.get("layers")
-    if not isinstance(layers, list) or len(layers) < 2 or not all(
-            isinstance(n, int) and not isinstance(n, bool) and n >= 1 for n in layers):
-        raise ValueError(f"architecture.layers must be a list of two or more sizes >= 1, got {layers!r}")
+    sizes = POLICY_BOUNDS["architecture.layers"]
+    if not isinstance(layers, list) or not 2 <= len(layers) <= MAX_LAYERS + 2 or not all(
+            isinstance(n, int) and inside(n, sizes) for n in layers):
+        raise ValueError(f"architecture.layers must be a list of 2 to {MAX_LAYERS + 2} sizes in {sizes.text()}, "
+                         f"got {layers!r}")
     if layers[0] != n_in or layers[-1] != 4:
         raise ValueError(f"architecture.layers must run from the {n_in} features to the 4 actions, got {layers}")
     if arch.get("activation") not in ACTIVATIONS:
@@ -210,22 +229,13 @@ def _mlp(arch: Any, tensors: dict[str, np.ndarray], n_in: int) -> MLP:
                arch["activation"], arch["output"], low, high)
 
 
-#: The largest |action bound| a policy file may give: the env's actions are in [−1, 1]; beyond this a bound is no
-#: action (and ±1e300 is finite in float64 but infinite in the float32 the policy computes in).
-MAX_ACTION_BOUND = 1e6
-
-
 def _bounds(low: Any, high: Any) -> tuple[np.ndarray, np.ndarray]:
-    """The action bounds: four finite numbers each, low < high, within ±:data:`MAX_ACTION_BOUND`."""
-    try:
-        lo, hi = np.array(low, dtype=np.float64), np.array(high, dtype=np.float64)
-    except (TypeError, ValueError, OverflowError):
-        lo = hi = np.zeros(0)
-    ok = lo.shape == hi.shape == (4,) and np.isfinite(lo).all() and np.isfinite(hi).all() and (lo < hi).all() \
-        and (np.abs(lo) <= MAX_ACTION_BOUND).all() and (np.abs(hi) <= MAX_ACTION_BOUND).all()
-    if not ok:
+    """The action bounds: four numbers each (no bool or string), low < high, within :data:`MAX_ACTION_BOUND`."""
+    ok = all(isinstance(v, list | tuple) and len(v) == 4 and all(inside(x, _ACTION) for x in v) for v in (low, high))
+    lo, hi = (np.array(low, dtype=np.float64), np.array(high, dtype=np.float64)) if ok else (np.zeros(0), np.zeros(0))
+    if not ok or not (lo < hi).all():
         raise ValueError(f"architecture.action_low/action_high must be four finite numbers each with low < high, "
-                         f"within ±{MAX_ACTION_BOUND:g}, got {low!r}, {high!r}")
+                         f"within ±{MAX_ACTION_BOUND:g} {_ACTION.text()}, got {low!r}, {high!r}")
     return lo.astype(np.float32), hi.astype(np.float32)
 
 
@@ -249,7 +259,8 @@ def _env(env: Any, features: Features | RawObservation) -> dict[str, Any]:
         raise ValueError(f"env.inner_controller must be one of {', '.join(scara_baselines.known())}, "
                          f"got {env.get('inner_controller')!r}")
     rho = env.get("residual_scale")
-    if not isinstance(rho, list) or len(rho) != 4 or not all(
-            isinstance(v, int | float) and not isinstance(v, bool) and 0 < v < float("inf") for v in rho):
-        raise ValueError(f"env.residual_scale must be four positive numbers, got {rho!r}")
+    if not isinstance(rho, list) or len(rho) != 4:
+        raise ValueError(f"env.residual_scale must be a list of four numbers, got {rho!r}")
+    for v in rho:
+        check_number(v, "env.residual_scale", POLICY_BOUNDS)
     return env

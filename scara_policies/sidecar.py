@@ -23,9 +23,10 @@ import numpy as np
 import scara_baselines
 import scara_gym
 from scara_gym import files
+from scara_gym.bounds import Bound
 from scara_gym.env import substeps
 from scara_gym.mjcf import PHYSICS_DT
-from scara_policies.features import Features, RawObservation, check_history, finite_number
+from scara_policies.features import Features, RawObservation, check_history, check_number, finite_number
 from scara_policies.residual_env import BASE_CONTROLLER, NO_BASE, TASK_DEFAULTS
 
 ENV_IDS = (scara_gym.ENV_ID, scara_gym.RESIDUAL_ENV_ID)
@@ -33,6 +34,18 @@ ENV_IDS = (scara_gym.ENV_ID, scara_gym.RESIDUAL_ENV_ID)
 #: policy file records it in its features, not in its env)
 POLICY_KEYS = ("base", "control_dt", "residual_scale", "position_scale", "orientation_scale", "reward_weights",
                "history")
+
+
+MAX_MOMENT = 1e15  #: the largest |mean| or variance a normaliser may give a feature (a 1000 m error is 1e6 mm)
+MAX_NORMALIZE_CLIP = 1e6  #: the largest clip of the normalised features (SB3's default: 10)
+#: policy.json's numbers of ``normalize`` (field → its bound; docs/reliability.md#bounds)
+NORMALIZE_BOUNDS: dict[str, Bound] = {
+    "normalize.mean": Bound(-MAX_MOMENT, MAX_MOMENT, "feature", "a feature's running mean"),
+    "normalize.var": Bound(0.0, MAX_MOMENT, "feature²", "a feature's running variance"),
+    "normalize.epsilon": Bound(0.0, 1.0, "feature²", "added to the variance (SB3's 1e-8)", low_open=True),
+    "normalize.clip": Bound(0.0, MAX_NORMALIZE_CLIP, "1", "the normalised features' clip (SB3's 10)",
+                            low_open=True),
+}
 
 
 @dataclass(frozen=True)
@@ -59,15 +72,14 @@ class Normalizer:
         mean: Any
         var: Any
         mean, var = (spec.get(k) for k in ("mean", "var"))
-        numbers = all(isinstance(v, list) and len(v) == size and all(finite_number(x) for x in v) for v in (mean, var))
-        if not numbers or min(var) < 0:
-            raise ValueError(f"normalize.mean and normalize.var must be lists of {size} finite numbers (var >= 0)")
-        mean, var = np.array(mean, dtype=np.float64), np.array(var, dtype=np.float64)
-        eps: Any = spec.get("epsilon")
-        clip: Any = spec.get("clip")
-        if not all(_positive(v) for v in (eps, clip)):
-            raise ValueError(f"normalize.epsilon and normalize.clip must be positive numbers, got {eps!r}, {clip!r}")
-        return cls(mean, var, float(eps), float(clip))
+        for key, values in (("mean", mean), ("var", var)):
+            if not isinstance(values, list) or len(values) != size:
+                raise ValueError(f"normalize.mean and normalize.var must be lists of {size} finite numbers")
+            for x in values:
+                check_number(x, f"normalize.{key}", NORMALIZE_BOUNDS)
+        eps = check_number(spec.get("epsilon"), "normalize.epsilon", NORMALIZE_BOUNDS)
+        clip = check_number(spec.get("clip"), "normalize.clip", NORMALIZE_BOUNDS)
+        return cls(np.array(mean, dtype=np.float64), np.array(var, dtype=np.float64), float(eps), float(clip))
 
 
 @dataclass(frozen=True)

@@ -14,7 +14,6 @@ import argparse
 import dataclasses
 import functools
 import json
-import math
 import os
 import re
 import textwrap
@@ -26,12 +25,15 @@ from typing import Any, get_args, get_origin, get_type_hints
 
 import scara_baselines
 from scara_gym import files
+from scara_gym.bounds import BOUNDS as ENV_BOUNDS
+from scara_gym.bounds import Bound as EnvBound
 from scara_gym.disturbances import MAX_TORQUE_DELAY
 from scara_gym.drive import PRESETS, RANGE_PRESETS, RANGES
 from scara_gym.env import substeps
 from scara_gym.mjcf import PHYSICS_DT
 from scara_policies.features import CONTROL_DT, MAX_HISTORY
 from scara_policies.loading import ALGORITHMS
+from scara_policies.policy import MAX_LAYER_SIZE, MAX_LAYERS
 from scara_policies.residual_env import (
     BASE_CONTROLLER,
     NO_BASE,
@@ -47,20 +49,80 @@ DRIVES = tuple(PRESETS)
 
 
 @dataclass(frozen=True)
+class Range:
+    """[low, high] of a number (``low_open``: low itself excluded), its unit and why: a row of the table of bounds
+    (docs/reliability.md#bounds). High is finite, so NaN, inf and an int beyond a float all fall outside."""
+
+    low: float
+    high: float
+    unit: str
+    why: str
+    low_open: bool = False
+
+    def holds(self, x: float) -> bool:
+        """Whether the number ``x`` lies in the range (comparisons only: no float() of a huge int)."""
+        return bool((x > self.low if self.low_open else x >= self.low) and x <= self.high)
+
+    def text(self) -> str:
+        return f"{'(' if self.low_open else '['}{number_text(self.low)}, {number_text(self.high)}]"
+
+    @classmethod
+    def of(cls, bound: EnvBound) -> Range:
+        """The range of a row of the env's table (scara_gym.bounds): a setting that is that kwarg."""
+        return cls(bound.low, bound.high, bound.unit, bound.why, bound.low_open)
+
+
+def number_text(x: float) -> str:
+    """A bound as the docs and messages write it: ``2**32 - 1``, ``10**9``, ``0.05``."""
+    if isinstance(x, int) and x > 2**16 and (x + 1) & x == 0:
+        return f"2**{x.bit_length()} - 1"
+    if isinstance(x, int) and x >= 10**4 and str(x).rstrip("0") == "1":
+        return f"10**{len(str(x)) - 1}"
+    return f"{x:g}"
+
+
+@dataclass(frozen=True)
 class Bound:
-    """What a setting's value must satisfy: a test, and the words the messages say it in."""
+    """What a setting's value must satisfy: a test, the words the messages say it in and, for a number (or a list
+    of numbers), the :class:`Range` it (each of them) lies in."""
 
     test: Callable[[Any], bool]
     words: str
+    range: Range | None = None
 
 
-AT_LEAST_1 = Bound(lambda v: v >= 1, ">= 1")
-AT_LEAST_0 = Bound(lambda v: v >= 0, ">= 0")
-POSITIVE = Bound(lambda v: 0 < v < math.inf, "> 0 and finite")
-FRACTION = Bound(lambda v: 0 <= v <= 1, "in [0, 1]")
-WHOLE_STEPS = Bound(lambda v: _whole_steps(v), f"a positive whole multiple of the physics step {PHYSICS_DT} s")
-DELAY = Bound(lambda v: v == 0 or (v <= MAX_TORQUE_DELAY and _whole_steps(v)),
-              f"0 or a whole multiple of the physics step {PHYSICS_DT} s up to {MAX_TORQUE_DELAY:g} s")
+def within(r: Range, also: Callable[[Any], bool] | None = None, words: str | None = None) -> Bound:
+    """The bound of a number in ``r`` (and passing ``also``), said as ``words`` (default: in [low, high])."""
+    return Bound(lambda v: r.holds(v) and (also is None or also(v)), words or f"in {r.text()}", r)
+
+
+def each_within(r: Range, what: str, also: Callable[[Any], bool] | None = None) -> Bound:
+    """The bound of a list whose every number lies in ``r`` (and which passes ``also``): ``what`` says the list."""
+    return Bound(lambda v: all(r.holds(x) for x in v) and (also is None or also(v)), f"{what} each in {r.text()}", r)
+
+
+MAX_STEPS = 10**9  #: the most env steps a setting may count (steps, learning_starts, the every-N): 116 days at 10 ms
+MAX_SEED = 2**32 - 1  #: seeds: numpy's and torch's 32-bit seed
+MAX_ENVS = 64  #: training envs (worker processes, or the arms of one vector env)
+MAX_PATHS = 10_000  #: seeded random paths of the training pool or of an evaluation
+MAX_BUFFER = 10**7  #: replay buffer [transitions]: SB3 allocates it whole (2.9 GB at 10**7, 58 MB at the default)
+MAX_GRADIENT_STEPS = 10_000  #: gradient steps of an update
+MAX_THREADS = 1024  #: torch's intra-op threads
+MAX_LEARNING_RATE = 1.0  #: Adam's step size: beyond 1 no training converges
+
+STEPS = Range(1, MAX_STEPS, "env steps", "a billion control periods: 116 days of robot time at 10 ms")
+SEEDS = Range(0, MAX_SEED, "1", "a 32-bit seed (numpy, torch)")
+PATHS = Range(1, MAX_PATHS, "paths", "each path is built when the run starts")
+AT_LEAST_0_STEPS = dataclasses.replace(STEPS, low=0)
+BUFFER = Range(1, MAX_BUFFER, "transitions", "SB3 allocates the buffer whole: 2.9 GB at 10**7")
+LAYER_SIZES = Range(1, MAX_LAYER_SIZE, "units", "a hidden layer's width (a policy file's bound)")
+FRACTION_RANGE = Range(0, 1, "1", "a fraction")
+WHOLE_STEPS = within(dataclasses.replace(Range.of(ENV_BOUNDS["control_dt"]), unit="s"), lambda v: _whole_steps(v),
+                     f"in {Range.of(ENV_BOUNDS['control_dt']).text()} and a whole multiple of the physics step "
+                     f"{PHYSICS_DT} s")
+DELAY_RANGE = Range(0, MAX_TORQUE_DELAY, "s", "the disturbance's longest transport delay (50 physics steps)")
+DELAY = within(DELAY_RANGE, lambda v: v == 0 or _whole_steps(v),
+               f"in {DELAY_RANGE.text()} and a whole multiple of the physics step {PHYSICS_DT} s (0: none)")
 
 
 def _whole_steps(value: float) -> bool:
@@ -86,44 +148,56 @@ class TrainConfig:
     algo: str = setting("sac", "the stable-baselines3 algorithm",
                         Bound(lambda v: v in ALGOS, "one of " + ", ".join(ALGOS)), metavar="|".join(ALGOS))
     steps: int = setting(20_000, "total env steps of the run (control_dt each); with --resume the new total "
-                         "(default there: the run's own target)", AT_LEAST_1)
+                         "(default there: the run's own target)", within(STEPS))
     seed: int = setting(0, "seed of the model and of the training envs (env r is reset with seed·1000 + r)",
-                        Bound(lambda v: 0 <= v < 2**32, "in [0, 2**32 - 1]"))
+                        within(SEEDS))
     n_envs: int = setting(1, "parallel training envs (worker processes when more than one; with vector_env the "
                           "arms of one vector env)",
-                          Bound(lambda v: 1 <= v <= 64, "in [1, 64]"))
+                          within(Range(1, MAX_ENVS, "envs", "a process (or an arm of one vector env) each")))
     vector_env: bool = setting(False, "step the n_envs training envs as the arms of one native vector env in this "
                                "process (scara_training.vec_env) instead of worker processes")
     window: float = setting(TRAINING_TASK["window"],
-                            "length of a training episode [s]: a window of a path from a random time", POSITIVE)
+                            "length of a training episode [s]: a window of a path from a random time",
+                            within(Range.of(ENV_BOUNDS["window"])))
     payload_range: tuple[float, float] = setting(
         TRAINING_POOL["payload_range"], "payload of a training episode that has one [kg]: uniform in [lo, hi]",
-        Bound(lambda v: 0 <= v[0] <= v[1] < math.inf, "[lo, hi] with 0 <= lo <= hi"), metavar="LO,HI")
+        each_within(Range.of(ENV_BOUNDS["payload_range"]), "[lo, hi] with lo <= hi,", lambda v: v[0] <= v[1]),
+        metavar="LO,HI")
     n_train_paths: int = setting(TRAINING_POOL["n_paths"],
                                  "seeded random paths in the training pool (the report's path is drawn in a "
-                                 "quarter of the episodes besides)", AT_LEAST_1)
+                                 "quarter of the episodes besides)", within(PATHS))
     zero_payload_fraction: float = setting(TRAINING_POOL["zero_payload_fraction"],
-                                           "fraction of the training episodes without payload", FRACTION)
-    train_path_seed: int = setting(TRAINING_POOL["path_seed"], "seed of the training pool's random paths", AT_LEAST_0)
-    eval_every: int = setting(5_000, "env steps between evaluations (each one is checkpointed)", AT_LEAST_1)
+                                           "fraction of the training episodes without payload",
+                                           within(FRACTION_RANGE))
+    train_path_seed: int = setting(TRAINING_POOL["path_seed"], "seed of the training pool's random paths",
+                                   within(SEEDS))
+    eval_every: int = setting(5_000, "env steps between evaluations (each one is checkpointed)",
+                             within(STEPS))
     eval_paths: int = setting(3, "held-out random paths of an evaluation besides the report scenario (whole paths, "
-                              "payloads uniform in [1, 5] kg)", AT_LEAST_0)
-    eval_path_seed: int = setting(5000, "seed of the held-out paths and their payloads", AT_LEAST_0)
-    checkpoint_every: int = setting(5_000, "env steps between checkpoints", AT_LEAST_1)
+                              "payloads uniform in [1, 5] kg)",
+                              within(dataclasses.replace(PATHS, low=0)))
+    eval_path_seed: int = setting(5000, "seed of the held-out paths and their payloads",
+                                  within(SEEDS))
+    checkpoint_every: int = setting(5_000, "env steps between checkpoints", within(STEPS))
     net: tuple[int, ...] = setting((64, 64), "hidden layer sizes of the actor and critic MLPs",
-                                   Bound(lambda v: len(v) >= 1 and all(n >= 1 for n in v),
-                                         "a non-empty list of layer sizes >= 1"), metavar="N,N,...")
-    learning_rate: float = setting(3e-4, "learning rate of the Adam optimisers", POSITIVE)
-    batch_size: int = setting(256, "minibatch of a gradient step [transitions] (SAC, TD3; PPO uses 64)", AT_LEAST_1)
-    gamma: float = setting(0.95, "discount per env step (0.95 at 10 ms: a 0.2 s horizon)", FRACTION)
+                                   each_within(LAYER_SIZES, f"a list of 1 to {MAX_LAYERS} layer sizes",
+                                               lambda v: 1 <= len(v) <= MAX_LAYERS), metavar="N,N,...")
+    learning_rate: float = setting(3e-4, "learning rate of the Adam optimisers",
+                                   within(Range(0, MAX_LEARNING_RATE, "1", "Adam's step size: beyond 1 no "
+                                                "training converges", low_open=True)))
+    batch_size: int = setting(256, "minibatch of a gradient step [transitions] (SAC, TD3; PPO uses 64)",
+                         within(dataclasses.replace(BUFFER, why="at most a replay buffer")))
+    gamma: float = setting(0.95, "discount per env step (0.95 at 10 ms: a 0.2 s horizon)",
+                           within(dataclasses.replace(FRACTION_RANGE, why="a discount")))
     learning_starts: int = setting(2_000, "env steps of random actions before the first update (SAC, TD3); with "
-                                   "init set on the command line or in a config file the default is 0", AT_LEAST_0)
-    buffer_size: int = setting(200_000, "replay buffer [transitions] (SAC, TD3)", AT_LEAST_1)
+                                   "init set on the command line or in a config file the default is 0",
+                                   within(AT_LEAST_0_STEPS))
+    buffer_size: int = setting(200_000, "replay buffer [transitions] (SAC, TD3)", within(BUFFER))
     control_dt: float = setting(CONTROL_DT, "the policy's period [s] (a whole multiple of the 1 ms physics step)",
                                 WHOLE_STEPS)
     position_scale: float = setting(TRAINING_TASK["position_scale"],
                                     "σ_p of the training reward's position term exp(-‖e_p‖/σ_p) [m]",
-                                    POSITIVE)
+                                    within(Range.of(ENV_BOUNDS["position_scale"])))
     init: str | None = setting(None, "start from this run folder's best model (fine-tuning; fresh replay buffer), "
                                "or from an SB3 .zip with --trust-pickle; unset: a new model (the zero residual)",
                                metavar="RUN")
@@ -140,16 +214,20 @@ class TrainConfig:
     residual_scale: tuple[float, float, float, float] = setting(
         RESIDUAL_SCALE, "ρ: the torque a unit action adds, as a fraction of each joint's effort limit (the residual "
         "env's residual_scale; residual bases only)",
-        Bound(lambda v: all(0 < x < math.inf for x in v), "four numbers > 0"), metavar="R1,R2,R3,R4")
+        each_within(Range.of(ENV_BOUNDS["residual_scale"]), "four numbers"), metavar="R1,R2,R3,R4")
     history: int = setting(TRAINING_TASK["history"],
                            "past control periods the residual features hold (12 numbers each: the error, joint "
                            "error and joint velocity error of that period); 0: none, as the first version",
-                           Bound(lambda v: 0 <= v <= MAX_HISTORY, f"in [0, {MAX_HISTORY}]"))
-    train_freq: int = setting(1, "env steps (of each env) between two updates (SAC, TD3)", AT_LEAST_1)
+                           within(Range(0, MAX_HISTORY, "control periods", "the features hold 12 numbers a period")))
+    train_freq: int = setting(1, "env steps (of each env) between two updates (SAC, TD3)",
+                           within(STEPS))
     gradient_steps: int = setting(1, "gradient steps of an update (SAC, TD3): with train_freq and n_envs the "
-                                  "update-to-data ratio, gradient_steps / (train_freq · n_envs)", AT_LEAST_1)
+                                  "update-to-data ratio, gradient_steps / (train_freq · n_envs)",
+                                  within(Range(1, MAX_GRADIENT_STEPS, "updates",
+                                               "each a gradient step on a minibatch")))
     torch_threads: int = setting(1, "torch's intra-op threads (1 measured fastest here for these small nets: "
-                                 "docs/training.md#speed); 0: torch's own default", AT_LEAST_0)
+                                 "docs/training.md#speed); 0: torch's own default",
+                                 within(Range(0, MAX_THREADS, "threads", "0: torch's own default")))
     base: str = setting(TRAINING_TASK["base"], "the controller the policy's residual is added to (Scara-Residual-v0's "
                         "base), or none: plain RL, torques directly (Scara-Track-v0 at control_dt)",
                         Bound(lambda v: v in BASES, "one of " + ", ".join(BASES)), metavar="NAME|none")
@@ -291,7 +369,7 @@ def conform(f: dataclasses.Field, value: Any) -> tuple[Any, str]:
     try:
         value = as_type(hint, value)
         ok = bound is None or bool(bound.test(value))
-    except TypeError:
+    except (TypeError, OverflowError):  # (an int beyond a float for a float)
         ok = False
     return (value, "") if ok else (value, f"must be {bound.words if bound else type_words(hint)}")
 
@@ -300,6 +378,8 @@ def _type_note(f: dataclasses.Field, value: Any) -> str:
     """`` (not an integer)`` when ``value`` is not of the type of ``f`` but its bound was named."""
     try:
         as_type(hints()[f.name], value)
+        return ""
+    except OverflowError:  # an int beyond a float: a number, out of its bound
         return ""
     except TypeError:
         return f" (not {type_words(hints()[f.name])})" if f.metadata["bound"] is not None else ""

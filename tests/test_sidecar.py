@@ -84,7 +84,8 @@ def test_a_zoo_run_says_what_it_lacks(tmp_path):
     ({"mean": [0.0] * 4, "var": [1.0, 1.0, float("nan"), 1.0], "epsilon": 1e-8, "clip": 10.0}, "finite"),
     ({"mean": [True] * 4, "var": [1.0] * 4, "epsilon": 1e-8, "clip": 10.0}, "finite"),
     ({"mean": {"a": 1}, "var": [1.0] * 4, "epsilon": 1e-8, "clip": 10.0}, "lists of 4"),
-    ({"mean": [0.0] * 4, "var": [-1.0] * 4, "epsilon": 1e-8, "clip": 10.0}, "var >= 0"),
+    ({"mean": [0.0] * 4, "var": [-1.0] * 4, "epsilon": 1e-8, "clip": 10.0},
+     r"normalize\.var must be a finite number in \[0, "),
     ({"mean": [0.0] * 4, "var": [1.0] * 4, "epsilon": 0, "clip": 10.0}, "positive"),
     ([1, 2], "must be an object"),
 ])

@@ -203,14 +203,14 @@ def listing(folder):
 
 
 @pytest.mark.parametrize("option, value, bound", [
-    ("--steps", "0", ">= 1"), ("--steps", "-5", ">= 1"), ("--checkpoint-every", "0", ">= 1"),
-    ("--eval-every", "0", ">= 1"), ("--n-envs", "0", "in [1, 64]"), ("--n-envs", "65", "in [1, 64]"),
-    ("--seed", "-1", "in [0, 2**32 - 1]"), ("--learning-starts", "-1", ">= 0"),
-    ("--position-scale", "0", "> 0 and finite"), ("--position-scale", "nan", "> 0 and finite"),
-    ("--position-scale", "inf", "> 0 and finite"), ("--position-scale", "-0.001", "> 0 and finite"),
-    ("--eval-torque-delay", "0.0015", "0 or a whole multiple of the physics step 0.001 s up to 0.05 s"),
-    ("--eval-torque-delay", "-0.001", "0 or a whole multiple of the physics step 0.001 s up to 0.05 s"),
-    ("--eval-torque-delay", "0.06", "0 or a whole multiple of the physics step 0.001 s up to 0.05 s"),
+    ("--steps", "0", "in [1, 10**9]"), ("--steps", "-5", "in [1, 10**9]"), ("--checkpoint-every", "0", "in [1, 10**9]"),
+    ("--eval-every", "0", "in [1, 10**9]"), ("--n-envs", "0", "in [1, 64]"), ("--n-envs", "65", "in [1, 64]"),
+    ("--seed", "-1", "in [0, 2**32 - 1]"), ("--learning-starts", "-1", "in [0, 10**9]"),
+    ("--position-scale", "0", "in [1e-09, 10]"), ("--position-scale", "nan", "in [1e-09, 10]"),
+    ("--position-scale", "inf", "in [1e-09, 10]"), ("--position-scale", "-0.001", "in [1e-09, 10]"),
+    ("--eval-torque-delay", "0.0015", "in [0, 0.05] and a whole multiple of the physics step 0.001 s (0: none)"),
+    ("--eval-torque-delay", "-0.001", "in [0, 0.05] and a whole multiple of the physics step 0.001 s (0: none)"),
+    ("--eval-torque-delay", "0.06", "in [0, 0.05] and a whole multiple of the physics step 0.001 s (0: none)"),
 ])
 def test_every_numeric_option_names_its_bound_before_anything_is_created(option, value, bound, tmp_path, capsys):
     argv = ["--out", str(tmp_path / "r"), option, value] + (["--steps", "50"] if option != "--steps" else [])
@@ -222,12 +222,12 @@ def test_every_numeric_option_names_its_bound_before_anything_is_created(option,
 
 
 @pytest.mark.parametrize("key, value, match", [
-    ("checkpoint_every", 0, r"checkpoint_every \(--checkpoint-every\) must be >= 1, got 0"),
-    ("steps", -5, r"steps \(--steps\) must be >= 1, got -5"),
-    ("batch_size", 0, r"batch_size \(--batch-size\) must be >= 1"),
+    ("checkpoint_every", 0, r"checkpoint_every \(--checkpoint-every\) must be in \[1, 10\*\*9\], got 0"),
+    ("steps", -5, r"steps \(--steps\) must be in \[1, 10\*\*9\], got -5"),
+    ("batch_size", 0, r"batch_size \(--batch-size\) must be in \[1, 10\*\*7\]"),
     ("gamma", 1.5, r"gamma \(--gamma\) must be in \[0, 1\]"),
     ("n_envs", 2.0, r"n_envs \(--n-envs\) must be in \[1, 64\], got 2.0 \(not an integer\)"),
-    ("net", [], r"net \(--net\) must be a non-empty list"), ("algo", "dqn", "algo .* must be one of sac, td3, ppo"),
+    ("net", [], r"net \(--net\) must be a list of 1 to 16"), ("algo", "dqn", "algo .* must be one of sac, td3, ppo"),
 ])
 def test_train_checks_its_config_before_anything_is_created(key, value, match, tmp_path):
     with pytest.raises(ValueError, match=match):

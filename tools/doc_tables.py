@@ -5,6 +5,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import re
 import sys
@@ -719,6 +720,62 @@ def _ilc_tables() -> str:
     return "\n".join(out)
 
 
+@dataclasses.dataclass(frozen=True)
+class InputBound:
+    """A number a user gives outside the env kwargs: ``kind`` (train: a TrainConfig field, its option and TOML key;
+    eval: a scara-eval option; policy: a policy.json field), ``name`` (the field, option or key), its range (as the
+    code checks it), whether it is whole, its unit and why."""
+
+    kind: str
+    name: str
+    low: float
+    high: float
+    low_open: bool
+    integer: bool
+    range: str
+    unit: str
+    why: str
+
+    def given_as(self) -> str:
+        if self.kind == "train":
+            return f"`scara-train --{self.name.replace('_', '-')}`, `--config` key `{self.name}`"
+        return f"`scara-eval {self.name}`" if self.kind == "eval" else f"policy.json `{self.name}`"
+
+
+def input_bounds() -> list[InputBound]:
+    """Every number ``scara-train``, ``scara-eval`` and ``policy.json`` take, from the bounds their checks read:
+    the :class:`~scara_training.config.Range` of each numeric TrainConfig field, scara_evals.cli.COUNTS,
+    scara_policies.policy.POLICY_BOUNDS (docs/reliability.md#bounds; tests/test_bounds_cli.py tries each row)."""
+    from typing import get_args
+
+    from scara_evals.cli import COUNTS
+    from scara_policies.policy import POLICY_BOUNDS
+    from scara_training import config as settings
+
+    rows = []
+    for f in dataclasses.fields(settings.TrainConfig):
+        bound = f.metadata["bound"]
+        if bound is None or bound.range is None:
+            continue
+        r = bound.range
+        more = "" if bound.words == f"in {r.text()}" else f"; must be {bound.words}"
+        integer = settings.hints()[f.name] is int or int in get_args(settings.hints()[f.name])
+        rows.append(InputBound("train", f.name, r.low, r.high, r.low_open, integer, r.text(), r.unit, r.why + more))
+    for option, (most, unit, why) in COUNTS.items():
+        rows.append(InputBound("eval", option, 1, most, False, True, f"[1, {most}]", unit, why))
+    for key, b in POLICY_BOUNDS.items():
+        integer = isinstance(b.low, int) and isinstance(b.high, int)
+        rows.append(InputBound("policy", key, b.low, b.high, b.low_open, integer, b.text(), b.unit, b.why))
+    return rows
+
+
+def _input_bounds() -> str:
+    rows = ["| given as | range | whole | unit | why |", "| --- | --- | --- | --- | --- |"]
+    rows += [f"| {b.given_as()} | {b.range} | {'yes' if b.integer else ''} | {b.unit} | {b.why} |"
+             for b in input_bounds()]
+    return "\n".join(rows) + f"\n\n{len(rows) - 2} numbers."
+
+
 def _env_bounds() -> str:
     from scara_gym.bounds import table
 
@@ -874,6 +931,7 @@ GENERATORS: dict[str, Callable[[], str]] = {
     "env-info": _env_info,
     "env-kwargs": _env_kwargs,
     "env-bounds": _env_bounds,
+    "input-bounds": _input_bounds,
     "env-reward": _env_reward,
     "metric-docs": _metric_docs,
     "scenarios": _scenarios,

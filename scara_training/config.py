@@ -203,6 +203,9 @@ class TrainConfig:
                                metavar="RUN")
     eval_at_start: bool = setting(True, "evaluate the new model at step 0 too (for a residual: the base controller "
                                   "itself), so that the best model is never worse than it on the evaluation paths")
+    keep_evaluated: bool = setting(False, "also keep each evaluated model's safe files (policy.json, "
+                                   "policy.safetensors) in evaluated/step-N/: its learning curve on other robots "
+                                   "(tools/seed_curves.py --drives)")
     train_torque_delay: float = setting(TRAINING_TASK["torque_delay"],
                                         "transport delay on the torque in the training envs [s] (the "
                                         "policy file does not record it: it is the training's, not the task's)",
@@ -310,7 +313,7 @@ LEGACY: Mapping[str, Any] = {"quick_eval": False, "init": None, "zero_payload_fr
                              "history": 0, "residual_scale": RESIDUAL_SCALE, "eval_at_start": False, "train_freq": 1,
                              "gradient_steps": 1, "torch_threads": 0, "eval_torque_delay": 0.0,
                              "train_torque_delay": 0.0, "drive": "ideal", "drive_range": None,
-                             "vector_env": False}
+                             "vector_env": False, "keep_evaluated": False}
 
 
 def option(name: str) -> str:

@@ -17,6 +17,7 @@ from scara_training import config as settings
 from scara_training.config import TrainConfig
 
 STATE, CHECKPOINTS, LOCK = "state.json", "checkpoints", ".scara-train.lock"
+EVALUATED = "evaluated"  #: the folder of each evaluated model's safe files (TrainConfig.keep_evaluated)
 #: 3: state.json records the SHA-256 of every file of the checkpoint (2: of its pickles; 1: none)
 STATE_VERSION = 3
 #: (file of the checkpoint, its published copy in the run folder); policy.*: the best model in the safe format

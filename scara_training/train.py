@@ -64,6 +64,7 @@ from scara_training.profile import Profile, instrumented
 from scara_training.residual import TrainingPaths, TrainingPool, make_env, zero_last_layer
 from scara_training.run_folder import (
     CHECKPOINTS,
+    EVALUATED,
     LOCK,
     PUBLISHED,
     STATE,
@@ -197,11 +198,16 @@ def run_seconds(folder: Path) -> float:
 
 
 def evaluate(model, config: TrainConfig, quick: bool = False) -> dict[str, Any]:
-    """The evals' metrics of the policy on held-out whole paths (and the report scenario)."""
+    """The evals' metrics of the SB3 ``model`` on held-out whole paths (and the report scenario)."""
+    return evaluate_policy(from_model(model, run_env(config.to_dict())), config, quick)
+
+
+def evaluate_policy(policy, config: TrainConfig, quick: bool = False) -> dict[str, Any]:
+    """The evals' metrics of a ``policy`` (:class:`scara_policies.policy.ResidualPolicy`) on ``config``'s
+    evaluation runs, on its robot (``drive``, ``drive_range``): a kept model's evaluation, on another robot too."""
     from scara_evals.metrics import metrics
     from scara_evals.rollout import rollout
 
-    policy = from_model(model, run_env(config.to_dict()))
     runs = evaluation_runs(config, quick)
     out: dict[str, Any] = {}
     setup = robot(config, training=False)
@@ -352,10 +358,22 @@ class Run:
             res = evaluate(self.model, self.config, quick=self.config.quick_eval)
         res["steps"], res["wall_s"] = step, time.perf_counter() - self.t0
         with self.stop.mode_as("hold"):
+            if self.config.keep_evaluated:
+                self._keep_evaluated(step)
             self.history.append(res)
             if res["mean_pos_rms_mm"] < self.best:
                 self.best, self.best_step = res["mean_pos_rms_mm"], step
         return res["mean_pos_rms_mm"]
+
+    def _keep_evaluated(self, step: int) -> None:
+        """The evaluated model's safe files in evaluated/step-N/ (written whole, then renamed into place)."""
+        final = self.out / EVALUATED / f"step-{step:09d}"
+        tmp = final.with_name(f".{final.name}.partial")
+        for leftover in (tmp, final):  # of a crashed session, this tool's own
+            shutil.rmtree(leftover, ignore_errors=True)
+        tmp.mkdir(parents=True)
+        export(self.model, self.config.to_dict(), tmp, name=f"{self.name}-step-{step}")
+        os.rename(tmp, final)
 
     def checkpoint(self) -> None:
         """Write the model, replay buffer, history and best model of this step to a new checkpoint folder, then

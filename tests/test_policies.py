@@ -122,7 +122,7 @@ def test_the_drive_methods_seeds_are_its_config_on_the_identified_base(monkeypat
     wanted = settings.TrainConfig.from_dict(settings.read_file(
         ROOT / "scara_training" / "configs" / "residual_drive.toml")).to_dict()
     for k, folder in enumerate(scara_policies.DRIVE_SEEDS):
-        assert json.loads((folder / "config.json").read_text()) == {**wanted, "seed": k}
+        assert settings.TrainConfig.from_run(folder / "config.json").to_dict() == {**wanted, "seed": k}
         policy = scara_policies.load(folder)
         assert policy.base == "computed_torque_integral_identified" and policy.features.history == 8
     monkeypatch.setattr(learned, "identified_on", lambda drive: type("I", (), {"model": None, "robot_seconds": 70.0}))

@@ -24,7 +24,7 @@ OTHER = {"algo": "td3", "steps": 77, "seed": 9, "n_envs": 3, "vector_env": True,
          "base": "inverse_dynamics", "history": 2, "train_freq": 2, "gradient_steps": 3, "torch_threads": 0,
          "eval_at_start": False, "eval_torque_delay": 0.002, "train_torque_delay": 0.001,
          "residual_scale": (0.05, 0.05, 0.3, 0.05), "drive": "industrial",
-         "drive_range": "industrial_wide"}
+         "drive_range": "industrial_wide", "keep_evaluated": True}
 
 #: a tiny run that never evaluates on its own and never updates (what the config file tests train)
 TINY = {"steps": 20, "learning_starts": 1000, "eval_every": 100_000, "checkpoint_every": 100_000, "quick_eval": True,

@@ -551,3 +551,21 @@ def test_a_run_someone_else_made_needs_trust_pickle_though_its_checksums_match(t
     assert not malicious.marker.exists()
     assert cli.main(["--out", str(tmp_path / "x"), "--init", str(out), "--steps", "10", "--no-progress"]) == 1
     assert "that your scara-train signed" in capsys.readouterr().err and not malicious.marker.exists()
+
+
+def test_each_evaluated_model_is_kept_and_evaluates_as_it_did_in_training(tmp_path):
+    """keep_evaluated: evaluated/step-N/ holds the safe files of the model each evaluation measured; evaluated
+    again (numpy's forward pass, not torch's), each gives its history entry."""
+    from scara_policies import load
+
+    cfg = replace(TINY, steps=120, eval_every=60, eval_at_start=True, keep_evaluated=True)
+    train.train(cfg, tmp_path / "run", progress=False)
+    history = json.loads((tmp_path / "run" / "eval.json").read_text())
+    kept = sorted((tmp_path / "run" / "evaluated").iterdir())
+    assert [p.name for p in kept] == [f"step-{h['steps']:09d}" for h in history] == [
+        "step-000000000", "step-000000060", "step-000000120"]
+    for folder, h in zip(kept, history, strict=True):
+        again = train.evaluate_policy(load(folder), cfg, quick=True)
+        assert again["mean_pos_rms_mm"] == pytest.approx(h["mean_pos_rms_mm"], rel=1e-6)
+    first, last = (load(p).actor(np.ones(load(p).features.size, np.float32)) for p in (kept[0], kept[-1]))
+    assert not np.array_equal(first, last)  # the models differ: each folder is its own step's

@@ -9,7 +9,7 @@ TORCH  ?= torch==2.13.0
 export MUJOCO_GL ?= egl
 
 .PHONY: test test-all lint eval figures bench docs clean benchmark-ideal benchmark-drives benchmark-learned benchmark-plain \
-        identification ilc drive-figures train train-check train-adaptive train-profile train-seeds train-drive train-drive-ablation train-ablation train-scratch train-plain \
+        identification ilc drive-figures train train-check train-adaptive drive-curves train-profile train-seeds train-drive train-drive-ablation train-ablation train-scratch train-plain \
         train-residual-id results \
         benchmark ablation
 
@@ -72,6 +72,11 @@ train-drive: $(STAMP)
 # The drive method's base ablation (docs/training.md#on-the-real-drives): its settings on computed torque + integral
 # with the datasheet's gains and the nominal model (no identification), seed 0, into
 # scara_policies/ablation/residual-drive-tuned.
+# The five seeds' learning curves on each drive preset (every model their runs evaluated, kept by keep_evaluated):
+# docs/img/drive_curves.png, docs/drive_curves.json. After `make train-drive`, whose runs/ it reads.
+drive-curves: $(STAMP)
+	$(PY) tools/drive_curves.py runs/residual-drive-seeds/seed-*
+
 train-drive-ablation: $(STAMP)
 	rm -rf runs/ablation-residual-drive-tuned
 	$(VENV)/bin/scara-train --config $(DRIVE_CONFIG) --base computed_torque_integral_tuned \

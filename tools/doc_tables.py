@@ -828,6 +828,26 @@ def _drive_observation() -> str:
     return "\n".join(out)
 
 
+def _drive_curves() -> str:
+    """The drive method's learning curves per drive preset (docs/drive_curves.json, tools/drive_curves.py): the IQM
+    [95 % CI] over seeds × evaluation runs at each kept step."""
+    import json
+
+    path = ROOT / "docs" / "drive_curves.json"
+    if not path.is_file():
+        return "(no curves: `make train-drive` then `make drive-curves` write docs/drive_curves.json)"
+    data = json.loads(path.read_text())
+    drives = list(data["drives"])
+    steps = [p["steps"] for p in data["drives"][drives[0]]]
+    out = ["| env steps | " + " | ".join(f"{d}: IQM mm [95 % CI]" for d in drives) + " |",
+           "|---|" + "---|" * len(drives)]
+    for i, step in enumerate(steps):
+        out.append(f"| {step} | " + " | ".join(_ci(data["drives"][d][i]) for d in drives) + " |")
+    out.append(f"\n({len(data['runs'])} seeds × the training's evaluation runs (the report path and the held-out "
+               "paths); step 0 is the base.)")
+    return "\n".join(out)
+
+
 def _train_profile() -> str:
     """A quiet `make train` on a fresh clone: the session's wall time per part and the make's own
     (docs/train_profile.json, written by tools/train_profile.py; kept apart from the shipped run's summary.json,
@@ -929,6 +949,7 @@ def _pi_hat_text() -> str:
 GENERATORS: dict[str, Callable[[], str]] = {
     "pi-hat-text": _pi_hat_text,
     "train-profile": _train_profile,
+    "drive-curves": _drive_curves,
     "seeds-table": _seeds_table,
     "ablation-table": _ablation_table,
     "report-results": _report_results,

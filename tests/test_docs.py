@@ -79,8 +79,17 @@ def test_the_drive_methods_numbers_in_the_readme_and_training_docs_are_the_bench
         return float(np.mean([m["pos_rms_mm"] for m in data["scenarios"][scenario]
                               if (m.get("method") or m["name"]) == name]))
 
-    ratio = mean("random", "residual-drive") / mean("random", "computed_torque_integral_identified")
-    assert f"at {ratio:.1f}× its base" in readme and f"{ratio:.1f}× its base there" in training
+    base_rms = {m["seed"]: m["pos_rms_mm"] for m in data["scenarios"]["random"]
+                if m["name"] == "computed_torque_integral_identified"}
+    ratios = [m["pos_rms_mm"] / base_rms[m["seed"]] for m in data["scenarios"]["random"]
+              if m.get("method") == "residual-drive"]
+    assert len(ratios) == 100 and all(m.get("commission_gain") == 0.0 for m in data["scenarios"]["random"]
+                                      if m.get("method") == "residual-drive")
+    assert f"median ratio to the base {np.median(ratios):.3f}" in readme
+    assert f"median ratio to the base {np.median(ratios):.3f} on the 20 held-out paths" in training
+    ideal = json.loads((root / "docs" / "drive_curves.json").read_text())["drives"]["ideal"]
+    rise = f"from its base's {ideal[0]['iqm']:.3f} mm to {ideal[-1]['iqm']:.3f} mm"
+    assert ideal[0]["steps"] == 0 and rise in readme and rise in training
     ilc = json.loads((root / "docs" / "ilc_industrial.json").read_text())
     assert f"{ilc['tool']['trials'][-1]['rms_mm']:.3f} mm after 11 trials" in training
     assert len(ilc["tool"]["trials"]) == 11 and f"{ilc['tool']['trials'][-1]['robot_time_s']:.0f} s" in training

@@ -48,10 +48,14 @@ def _seeds_type(text: str) -> tuple[int, ...]:
 _seeds_type.__name__ = "seeds"
 
 
+#: the most CPUs a Ray task may reserve for one seed (--cpus-per-run): a large node's
+MAX_CPUS_PER_RUN = 1024
+
+
 def _cpus_type(text: str) -> float:
     value = float(text)
-    if not 0 < value < float("inf"):
-        raise argparse.ArgumentTypeError(f"must be > 0, got {text}")
+    if not 0 < value <= MAX_CPUS_PER_RUN:  # (NaN fails both)
+        raise argparse.ArgumentTypeError(f"must be > 0 and at most {MAX_CPUS_PER_RUN} (a Ray node's CPUs), got {text}")
     return value
 
 

@@ -207,6 +207,8 @@ def test_seeds_syntax():
     (["--seeds", "3-1"], "argument --seeds: the range 3-1 ends below its start"),
     (["--seeds", "x"], "argument --seeds: 'x' is neither a seed nor a range"),
     (["--seeds", "0-1", "--ray", "--cpus-per-run", "0"], "argument --cpus-per-run: must be > 0"),
+    *[(["--seeds", "0-1", "--ray", "--cpus-per-run", bad], "argument --cpus-per-run: must be > 0 and at most 1024")
+      for bad in ("1024.5", "1e308", "inf", "nan", "-1")],
     (["--seeds", "0-1", "--seed", "3"], "--seed and --seeds: give one"),
     (["--ray"], "--ray trains the seeds of --seeds"),
     (["--seeds", "0-1", "--cpus-per-run", "2"], "--cpus-per-run is the CPUs of a Ray task: give --ray too"),

@@ -85,12 +85,11 @@ def _run(path: str, robot: dict[str, Any], trust_pickle: bool, policy_env: dict[
     from scara_evals.rollout import rollout
     from scara_policies.loading import load_policy
 
-    policy, kwargs = load_policy(path, trust_pickle, policy_env, policy_loader(robot))
-    if getattr(policy, "base", None) is None:
-        return Commissioning(1.0, (), 0.0)
     rms, seconds = [], 0.0
     for gain in GAINS:
         policy, kwargs = load_policy(path, trust_pickle, policy_env, policy_loader(robot))  # a fresh base per run
+        if getattr(policy, "base", None) is None:
+            return Commissioning(1.0, (), 0.0)
         run = rollout(base_alone(kwargs), seed=SEED, mode="inner", **robot) if gain == 0.0 else \
             rollout(policy, seed=SEED, mode="inner", **{**robot, **scaled(kwargs, gain)})
         m: dict[str, Any] = metrics(run)

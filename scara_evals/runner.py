@@ -91,8 +91,7 @@ def run_unit(jobs: list[Job], nthread: int | None = None) -> list[dict[str, Any]
 
     made = {name: scara_baselines.make(name, **gains_for(name, first.env))
             for name in dict.fromkeys(j.name for j in jobs)}
-    env = {k: v for k, v in first.env.items() if k != "payload_mass"}
-    options = [{"payload_mass": j.env["payload_mass"]} if "payload_mass" in j.env else {} for j in jobs]
+    env, options = _arms(jobs, first.env)
     threads = {} if nthread is None else {"nthread": nthread}
     if _single(jobs):
         logs = [rollout(made[first.name], first.seed, first.label, reset_options=options[0] or None, mode=first.mode,
@@ -106,6 +105,12 @@ def run_unit(jobs: list[Job], nthread: int | None = None) -> list[dict[str, Any]
             arm = sum(other.name == j.name for other in jobs[:i])  # the controller's arms are its jobs, in order
             r["log"]["phase_plane"] = robust_phase_plane(made[j.name], arm, log)
     return results
+
+
+def _arms(jobs: list[Job], env: dict[str, Any]) -> tuple[dict[str, Any], list[dict[str, Any]]]:
+    """(the vector env's kwargs: ``env`` without the payload, each arm's reset options: its job's payload)."""
+    shared = {k: v for k, v in env.items() if k != "payload_mass"}
+    return shared, [{"payload_mass": j.env["payload_mass"]} if "payload_mass" in j.env else {} for j in jobs]
 
 
 def _policy_unit(jobs: list[Job]) -> list[dict[str, Any]]:
@@ -129,8 +134,7 @@ def _policy_unit(jobs: list[Job]) -> list[dict[str, Any]]:
     if len(jobs) == 1:
         log = rollout(policies[0], seed=first.seed, name=first.label, mode="inner", **{**first.env, **extra})
         return [_result(first, log, policies[0], commissioned)]
-    env = {k: v for k, v in {**first.env, **extra}.items() if k != "payload_mass"}
-    options = [{"payload_mass": j.env["payload_mass"]} if "payload_mass" in j.env else {} for j in jobs]
+    env, options = _arms(jobs, {**first.env, **extra})
     logs = rollout_policies(policies, [j.seed for j in jobs], [j.label for j in jobs], options, **env)
     return [_result(j, log, p, commissioned) for j, log, p in zip(jobs, logs, policies, strict=True)]
 
@@ -140,8 +144,7 @@ def _base_unit(jobs: list[Job], policies: list, kwargs: dict[str, Any], commissi
     from scara_evals.commissioning import base_alone
     from scara_evals.rollout import rollout_batch
 
-    env = {k: v for k, v in jobs[0].env.items() if k != "payload_mass"}
-    options = [{"payload_mass": j.env["payload_mass"]} if "payload_mass" in j.env else {} for j in jobs]
+    env, options = _arms(jobs, jobs[0].env)
     logs = rollout_batch(base_alone(kwargs), [j.seed for j in jobs], [j.label for j in jobs], options, mode="inner",
                          **env)
     return [_result(j, log, p, commissioned) for j, log, p in zip(jobs, logs, policies, strict=True)]

@@ -3,6 +3,7 @@ PYTHON ?= python3
 VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed-stamp
+FULL   := $(VENV)/.full-stamp
 # torch 2.13.0 (CPU build) is the one this machine kind keeps on disk; any other resolves to a multi-GB CUDA build.
 TORCH  ?= torch==2.13.0
 
@@ -44,7 +45,7 @@ train-profile: $(STAMP)
 
 # RAY=1: the seeds as Ray tasks on a local Ray (RAY=ADDRESS: a cluster's), docs/scale.md.
 SEEDS ?= 1-4
-train-seeds: $(STAMP)
+train-seeds: $(STAMP) $(if $(RAY),$(FULL))
 	rm -rf runs/residual-adaptive-seeds
 	$(VENV)/bin/scara-train --config $(TRAIN_CONFIG) --out runs/residual-adaptive-seeds --seeds $(SEEDS) --no-progress \
 	   $(if $(RAY),--ray $(filter-out 1,$(RAY)))
@@ -134,12 +135,17 @@ train-residual-id: $(STAMP)
 	$(PY) -m scara_training.export scara_policies/residual-id --trust-pickle
 	$(PY) -m scara_training.verify scara_policies/residual-id
 
+# One resolve, no byte-compiling at install (Python compiles what it imports, once): `make test`'s set, the train and
+# test extras; FULL adds what only the slow tests and Ray runs need (the ray and zoo extras: half the install time).
 $(STAMP): pyproject.toml Makefile
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
-	$(PY) -m pip install --quiet --disable-pip-version-check "$(TORCH)"
-	$(PY) -m pip install --quiet --disable-pip-version-check -e ".[train,dev]"
+	$(PY) -m pip install --quiet --disable-pip-version-check --no-compile "$(TORCH)" -e ".[train,test]"
 	$(PY) -m scara_evals.warm
 	touch $(STAMP)
+
+$(FULL): $(STAMP)
+	$(PY) -m pip install --quiet --disable-pip-version-check --no-compile -e ".[train,dev]"
+	touch $(FULL)
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .
@@ -154,7 +160,7 @@ SERIAL_TESTS := tests/test_cli_safety.py tests/test_training.py
 test: lint
 	$(PYTEST) -n 2 --dist loadfile -m "not slow"
 
-test-all: lint
+test-all: lint $(FULL)
 	$(PYTEST) -n 2 --dist loadfile $(foreach t,$(SERIAL_TESTS),--ignore=$(t))
 	$(PYTEST) $(SERIAL_TESTS)
 

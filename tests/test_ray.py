@@ -9,7 +9,6 @@ import zipfile
 from pathlib import Path
 
 import pytest
-import ray
 import ray_faults
 
 from scara_evals import cli, on_ray
@@ -39,6 +38,8 @@ def faults(tmp_path_factory):
                                                               os.environ.get("PYTHONPATH")])))
         mp.setattr(seeds, "seed_task", ray_faults.dying_seed_task(folder, seeds.seed_task))
         mp.setattr(on_ray, "unit_task", ray_faults.dying_unit_task(folder, on_ray.unit_task))
+        import ray  # here, not at the top: the file's fast tests run without the ray extra (`make test`)
+
         ray.init(num_cpus=2, include_dashboard=False)
         try:
             yield folder

@@ -275,6 +275,7 @@ def test_a_search_space_is_checked_for_what_it_draws(tmp_path, text, match):
         read_space(tmp_path / "s.toml")
 
 
+@pytest.mark.slow  # needs the ray extra, which `make test-all` installs
 @pytest.mark.parametrize("address, match", [("127.0.0.1:1", "nothing answers there within 10 s"),
                                             ("ray://127.0.0.1:1", "nothing answers there"),
                                             ("no-port", "an address is HOST:PORT")])
@@ -288,6 +289,7 @@ def test_a_ray_cluster_that_cannot_be_joined_fails_before_any_work(address, matc
     assert not (tmp_path / "r").exists()
 
 
+@pytest.mark.slow  # needs the ray extra
 def test_a_listening_port_passes_the_probe():
     import socket
 

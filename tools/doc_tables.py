@@ -646,9 +646,10 @@ def _learned_tables() -> str:
     if not LEARNED.is_file():
         return "(no learned-baseline benchmark: run `make benchmark-learned`)"
     data = json.loads(LEARNED.read_text())
-    if PLAIN.is_file():  # plain PPO's rows, from its own run of the same scenarios and seeds
+    if PLAIN.is_file():  # plain PPO's rows (and the defaults beside it), from its own run of the same seeds
         for s, rows in json.loads(PLAIN.read_text())["scenarios"].items():
-            data["scenarios"].setdefault(s, []).extend(rows)
+            have = {_method(m) for m in data["scenarios"].get(s, [])}  # a controller both ran: its runs once
+            data["scenarios"].setdefault(s, []).extend(m for m in rows if _method(m) not in have)
     scenarios = [s for s in _LEARNED_SCENARIOS if s in data["scenarios"]]
     order = ["computed_torque_integral", "computed_torque_integral_tuned", "computed_torque_integral_identified",
              "adaptive_identified"]

@@ -32,13 +32,18 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument("--out", required=True, help="a new folder for the trials' runs, best.toml and trials.json")
     ap.add_argument("--address", default=None, help="the Ray cluster to run on (default: ray.init()'s, a local "
                     "cluster)")
-    args = ap.parse_args(argv)
+    return ap.parse_args(argv)
+
+
+def _require_ray(address: str | None) -> None:
+    """Exit 2 naming the ray extra, or the address nothing answers at (after the search file is checked: a file's
+    mistakes are said whether Ray is installed or not)."""
     try:
         require_ray("scara-tune")
-        require_ray("--address", args.address)
+        require_ray("--address", address)
     except InputError as exc:
-        ap.exit(2, f"scara-tune: {exc}\n")
-    return args
+        print(f"scara-tune: {exc}", file=sys.stderr)
+        raise SystemExit(2) from None
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -53,6 +58,7 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as exc:
         print(f"scara-tune: {exc}", file=sys.stderr)
         return 1
+    _require_ray(args.address)
     try:
         with connected(args.address):
             trials = search(space, out)

@@ -66,6 +66,22 @@ class Range:
     def text(self) -> str:
         return f"{'(' if self.low_open else '['}{number_text(self.low)}, {number_text(self.high)}]"
 
+    def words(self, whole: bool = False) -> str:
+        """The range as the messages say it: ``a whole number in [1, 10**4]``, ``a number in (0, 1024]``."""
+        return f"{'a whole number' if whole else 'a number'} in {self.text()}"
+
+    def checked(self, value: Any, name: str, whole: bool = False) -> int | float:
+        """``value`` as an int (``whole``) or a float inside the range; ValueError naming ``name``, the range, its
+        unit and why otherwise (a bool, a string, NaN, ±inf, an int beyond a float, a fraction for ``whole``)."""
+        try:
+            x = as_type(int if whole else float, value)
+            ok = self.holds(x)
+        except (TypeError, OverflowError):  # (not of the type; an int beyond a float)
+            ok = False
+        if not ok:
+            raise ValueError(f"{name} must be {self.words(whole)} ({self.unit}: {self.why}), got {value!r}")
+        return x
+
     @classmethod
     def of(cls, bound: EnvBound) -> Range:
         """The range of a row of the env's table (scara_gym.bounds): a setting that is that kwarg."""
@@ -89,11 +105,13 @@ class Bound:
     test: Callable[[Any], bool]
     words: str
     range: Range | None = None
+    only_range: bool = False  #: every number of ``range`` passes ``test`` (no other rule): an interval of numbers
 
 
 def within(r: Range, also: Callable[[Any], bool] | None = None, words: str | None = None) -> Bound:
     """The bound of a number in ``r`` (and passing ``also``), said as ``words`` (default: in [low, high])."""
-    return Bound(lambda v: r.holds(v) and (also is None or also(v)), words or f"in {r.text()}", r)
+    return Bound(lambda v: r.holds(v) and (also is None or also(v)), words or f"in {r.text()}", r,
+                 only_range=also is None)
 
 
 def each_within(r: Range, what: str, also: Callable[[Any], bool] | None = None) -> Bound:

@@ -13,6 +13,7 @@ from pathlib import Path
 
 from scara_gym import files
 from scara_policies.policy import JSON_FILE, WEIGHTS_FILE
+from scara_policies.sidecar import is_zoo_run, read_zoo_run
 from scara_training import config as settings
 from scara_training.config import TrainConfig
 
@@ -111,14 +112,17 @@ def init_source(init: str | Path, trust_pickle: bool = False) -> tuple[Path, str
                              "any code when loaded: pass --trust-pickle to start from it anyway (only a run you "
                              "trust)")
         return ckpt / "best.zip", expected
-    model = path / "model.zip" if path.is_dir() else path
+    if path.exists() and is_zoo_run(path):  # its YAML is read as data: no pickle
+        model, what = read_zoo_run(path).model, "an RL Zoo run"
+    else:
+        model = path / "model.zip" if path.is_dir() else path
+        what = "a folder that is not a scara-train run (no state.json)" if path.is_dir() else "an SB3 .zip"
     if not model.is_file():
         raise ValueError(f"--init {init} is neither a model .zip nor a run folder with model.zip")
     if not trust_pickle:
-        what = "a folder that is not a scara-train run (no state.json)" if path.is_dir() else "an SB3 .zip"
-        raise ValueError(f"--init {init} is {what}: its model is a pickle, which can run any code when loaded; pass "
-                         "--trust-pickle to start from it anyway (only a file you trust), or --init a run folder "
-                         "scara-train wrote")
+        raise ValueError(f"--init {init} is {what}: its model {model} is a pickle, which can run any code when "
+                         "loaded; pass --trust-pickle to start from it anyway (only a file you trust), or --init a "
+                         "run folder scara-train wrote")
     return model, None
 
 

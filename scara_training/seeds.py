@@ -75,14 +75,15 @@ class SeedRun:
 
 
 def train_or_resume(config: TrainConfig, out: Path, progress: bool = False,
-                    on_evaluation: Callable[[dict], None] | None = None) -> dict:
+                    on_evaluation: Callable[[dict], None] | None = None, trust_pickle: bool = False) -> dict:
     """Train the run ``out`` to ``config.steps``: a new run if it has no checkpoint yet, else resumed from its last
-    one (a retried task); a run already there is left as it is. Its summary."""
+    one (a retried task); a run already there is left as it is. Its summary. ``trust_pickle``: as :func:`train`'s."""
     if not (out / STATE).is_file():
-        return train(config, out, progress=progress, on_evaluation=on_evaluation)
+        return train(config, out, progress=progress, on_evaluation=on_evaluation, trust_pickle=trust_pickle)
     state = read_state(out)
     if state["step"] < config.steps:
-        return train(config, out, resume=True, progress=progress, on_evaluation=on_evaluation)
+        return train(config, out, resume=True, progress=progress, on_evaluation=on_evaluation,
+                     trust_pickle=trust_pickle)
     # done already: a task that died after its last checkpoint (its summary.json is of this session, or none)
     summary = json.loads((out / "summary.json").read_text()) if (out / "summary.json").is_file() else {}
     if summary.get("steps") == state["step"]:

@@ -180,6 +180,52 @@ def test_the_eval_options_take_their_counts_from_the_table():
     assert {r.name: r.high for r in EVAL} == {"--seeds": eval_cli.MAX_SEEDS, "--workers": eval_cli.MAX_WORKERS}
 
 
+# --- scara-tune: its [tune] keys -------------------------------------------------------------------------------------
+
+TUNE = [r for r in ROWS if r.kind == "tune"]
+#: a valid search file but for its [tune] table
+TUNE_SPACE = "[train]\nsteps = 160\neval_every = 80\n[search]\nlearning_rate = { loguniform = [1e-4, 1e-2] }\n"
+
+
+def _tune_file(tmp_path: Path, key: str, value: Any) -> Path:
+    path = tmp_path / "space.toml"
+    path.write_text(f"{TUNE_SPACE}[tune]\n{key} = {settings.toml_value(value)}\n")
+    return path
+
+
+@pytest.mark.parametrize("row", TUNE, ids=[r.name for r in TUNE])
+def test_a_tune_key_at_its_bound_is_taken(row, tmp_path):
+    from scara_training.tune.space import read_space
+
+    for v in at_bounds(row):
+        assert read_space(_tune_file(tmp_path, row.name, v)).tune[row.name] == v
+
+
+@pytest.mark.parametrize("row", TUNE, ids=[r.name for r in TUNE])
+def test_a_tune_key_beyond_its_bound_is_a_value_error_naming_it_and_the_bound_before_ray_starts(row, tmp_path,
+                                                                                                capsys, monkeypatch):
+    from scara_training.tune import cli as tune_cli
+    from scara_training.tune.space import read_space
+
+    monkeypatch.setattr(tune_cli, "connected", lambda *a: pytest.fail("Ray was started"))
+    fractions = [row.low + 0.5] if row.integer else []
+    for v in [*beyond(row), *fractions, "x", True, [1]]:
+        path = _tune_file(tmp_path, row.name, v)
+        with pytest.raises(ValueError, match=rf"--space .*space\.toml \[tune\] {row.name} must be "
+                                             rf"a{' whole' if row.integer else ''} number in {_bound_pattern(row)}"):
+            read_space(path)
+        assert tune_cli.main(["--space", str(path), "--out", str(tmp_path / "out")]) == 1
+        assert f"[tune] {row.name} must be" in capsys.readouterr().err
+        assert not (tmp_path / "out").exists()
+
+
+def test_every_tune_key_has_a_row():
+    """A new [tune] number without a bound fails here."""
+    from scara_training.tune.space import TUNE_DEFAULTS
+
+    assert [r.name for r in TUNE] == list(TUNE_DEFAULTS)
+
+
 # --- policy.json: every number it gives ------------------------------------------------------------------------------
 
 def _meta() -> dict[str, Any]:

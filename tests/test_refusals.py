@@ -263,7 +263,8 @@ def test_an_env_pickled_mid_episode_with_pick_place_and_a_pulse_steps_on_as_the_
 
 
 @pytest.mark.parametrize("text, match", [
-    ("[search]\nhistory = { uniform = [0, 4] }\n", r"a value it draws: 1\.48"),
+    ("[search]\nhistory = { uniform = [0, 4] }\n", r"\[search\] history: a uniform draws any number in \[lo, hi\], "
+                                                   r"but history is an integer and must be in \[0, 50\]"),
     ("[search]\nlearning_rate = { loguniform = [1e-4, 1e-3] }\n[tune]\ncpus_per_trial = inf\n", "cpus_per_trial"),
     ("[search]\nlearning_rate = { loguniform = [1e-4, 1e-3] }\n[tune]\nsamples = 100000000\n", "samples"),
 ])

@@ -386,7 +386,7 @@ def test_init_from_a_zip_needs_trust_pickle_and_from_a_run_its_own_best_model(ti
              "--quick-eval", "--no-progress"]
     assert cli.main(["--out", str(tmp_path / "a"), "--init", str(evil), *small]) == 1
     err = capsys.readouterr().err
-    assert f"--init {evil} is an SB3 .zip: its model is a pickle" in err and "pass --trust-pickle" in err
+    assert f"--init {evil} is an SB3 .zip: its model {evil} is a pickle" in err and "pass --trust-pickle" in err
     assert cli.main(["--out", str(tmp_path / "b"), "--init", str(tampered), *small]) == 1
     assert "best.zip is not the file this run wrote" in capsys.readouterr().err
     assert not malicious.marker.exists() and not (tmp_path / "a").exists() and not (tmp_path / "b").exists()

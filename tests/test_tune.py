@@ -2,6 +2,7 @@
 best trial's settings as a config that scara-train reads and trains again to the same evaluations."""
 
 import json
+import re
 import sys
 from pathlib import Path
 
@@ -52,7 +53,7 @@ def test_the_shipped_search_file_reads():
     (TINY_TRAIN + "[search]\nhistory = { choice = [0, 99] }\n", "history (--history) must be in"),
     (TINY_TRAIN + "[search]\nsteps = { choice = [100] }\n", "steps both in [train] and [search]"),
     ("[train]\nstep = 3\n" + SEARCH, "unknown settings step"),
-    (TINY_TRAIN + SEARCH + "[tune]\nsamples = 0\n", "[tune] samples: bad value 0"),
+    (TINY_TRAIN + SEARCH + "[tune]\nsamples = 0\n", "[tune] samples must be a whole number in [1, 10**4]"),
     (TINY_TRAIN + SEARCH + "[tune]\nasha = 1\n", "[tune]: unknown keys asha"),
     (TINY_TRAIN + SEARCH + "[searh]\n", "unknown tables searh"),
 ])
@@ -99,3 +100,42 @@ def test_without_ray_scara_tune_names_the_extra(tmp_path, capsys, monkeypatch):
     assert exit_.value.code == 2 and err == "scara-tune: scara-tune needs ray, which this install lacks: " \
         "pip install 'scara-gym[ray]'\n"
     assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("search, words", [
+    ("control_dt = { uniform = [0.01, 0.02] }", "control_dt is a number and must be in (0, 1] and a whole multiple"),
+    ("train_torque_delay = { uniform = [0.0, 0.002] }", "train_torque_delay is a number and must be in [0, 0.05]"),
+    ("history = { uniform = [0, 4] }", "history is an integer and must be in [0, 50]"),
+    ("residual_scale = { uniform = [0.01, 0.1] }", "residual_scale is a list of 4 numbers"),
+])
+def test_a_range_whose_ends_are_valid_but_whose_draws_are_not_is_refused(search, words, tmp_path):
+    """Both ends are valid settings (each refused alone below would be a different test): what a range draws
+    between them (0.0137 s is no whole number of 1 ms steps, 1.48 no history) is not, so the range is refused."""
+    text = TINY_TRAIN + f"[search]\n{search}\n"
+    with pytest.raises(ValueError, match=re.escape(words) + r".*give the values to try as \{ choice"):
+        read_space(_space(tmp_path, text))
+    name, ends = search.split(" = ")[0], re.findall(r"[\d.]+", search)
+    if name != "residual_scale":
+        for end in ends:  # each end alone is a valid setting: only the draws between them are not
+            read_space(_space(tmp_path, TINY_TRAIN + f"[search]\n{name} = {{ choice = [{end}] }}\n"))
+
+
+def test_every_value_ray_draws_from_a_checked_range_is_a_valid_setting(tmp_path):
+    """The oracle: TrainConfig itself, given each of Ray Tune's own draws (its samplers, not this project's
+    reasoning), up to the bound's very end (learning_rate's 1, gamma's 0 and 1, window's 2000 s)."""
+    from ray import tune
+
+    text = TINY_TRAIN.replace("window = 0.5\n", "") + """[search]
+learning_rate = { loguniform = [1e-4, 1.0] }
+gamma = { uniform = [0.0, 1.0] }
+window = { loguniform = [0.01, 2000.0] }
+position_scale = { uniform = [1e-9, 10.0] }
+"""
+    space = read_space(_space(tmp_path, text))
+    make = {"loguniform": tune.loguniform, "uniform": tune.uniform}
+    draws = {name: make[kind](*values).sample(size=2000) for name, (kind, values) in space.search.items()}
+    for i in range(2000):
+        values = {name: float(d[i]) for name, d in draws.items()}
+        config = space.config(values)
+        for name, v in values.items():  # each draw is the setting (clamped into [lo, hi] by an ulp at most)
+            assert getattr(config, name) == pytest.approx(v, rel=1e-15, abs=0)

@@ -742,7 +742,8 @@ def _ilc_tables() -> str:
 @dataclasses.dataclass(frozen=True)
 class InputBound:
     """A number a user gives outside the env kwargs: ``kind`` (train: a TrainConfig field, its option and TOML key;
-    eval: a scara-eval option; policy: a policy.json field), ``name`` (the field, option or key), its range (as the
+    eval: a scara-eval option; tune: a key of a scara-tune search file's [tune]; policy: a policy.json field),
+    ``name`` (the field, option or key), its range (as the
     code checks it), whether it is whole, its unit and why."""
 
     kind: str
@@ -758,18 +759,22 @@ class InputBound:
     def given_as(self) -> str:
         if self.kind == "train":
             return f"`scara-train --{self.name.replace('_', '-')}`, `--config` key `{self.name}`"
+        if self.kind == "tune":
+            return f"`scara-tune --space` key `[tune] {self.name}`"
         return f"`scara-eval {self.name}`" if self.kind == "eval" else f"policy.json `{self.name}`"
 
 
 def input_bounds() -> list[InputBound]:
-    """Every number ``scara-train``, ``scara-eval`` and ``policy.json`` take, from the bounds their checks read:
-    the :class:`~scara_training.config.Range` of each numeric TrainConfig field, scara_evals.cli.COUNTS,
-    scara_policies.policy.POLICY_BOUNDS (docs/reliability.md#bounds; tests/test_bounds_cli.py tries each row)."""
+    """Every number ``scara-train``, ``scara-eval``, ``scara-tune``'s [tune] and ``policy.json`` take, from the
+    bounds their checks read: the :class:`~scara_training.config.Range` of each numeric TrainConfig field,
+    scara_evals.cli.COUNTS, scara_training.tune.space.TUNE_BOUNDS, scara_policies.policy.POLICY_BOUNDS
+    (docs/reliability.md#bounds; tests/test_bounds_cli.py tries each row)."""
     from typing import get_args
 
     from scara_evals.cli import COUNTS
     from scara_policies.policy import POLICY_BOUNDS
     from scara_training import config as settings
+    from scara_training.tune.space import TUNE_BOUNDS
 
     rows = []
     for f in dataclasses.fields(settings.TrainConfig):
@@ -782,6 +787,10 @@ def input_bounds() -> list[InputBound]:
         rows.append(InputBound("train", f.name, r.low, r.high, r.low_open, integer, r.text(), r.unit, r.why + more))
     for option, (most, unit, why) in COUNTS.items():
         rows.append(InputBound("eval", option, 1, most, False, True, f"[1, {most}]", unit, why))
+    for key, t in TUNE_BOUNDS.items():
+        r = t.range
+        rows.append(InputBound("tune", key, r.low, r.high, r.low_open, t.whole, r.text(), r.unit,
+                               r.why + ("; may be left out" if t.optional else "")))
     for key, b in POLICY_BOUNDS.items():
         integer = isinstance(b.low, int) and isinstance(b.high, int)
         rows.append(InputBound("policy", key, b.low, b.high, b.low_open, integer, b.text(), b.unit, b.why))

@@ -30,6 +30,10 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument("--space", required=True, metavar="FILE", help="the search (TOML: [train], [search], [tune]; "
                     "an example: scara_training/tune/residual.toml)")
     ap.add_argument("--out", required=True, help="a new folder for the trials' runs, best.toml and trials.json")
+    ap.add_argument("--trust-pickle", action="store_true",
+                    help="let the trials start from an init model that is a pickle your scara-train did not write "
+                         "(an SB3 .zip, an RL Zoo run, another's run folder): it can run any code (only a file you "
+                         "trust)")
     ap.add_argument("--address", default=None, help="the Ray cluster to run on (default: ray.init()'s, a local "
                     "cluster)")
     args = ap.parse_args(argv)
@@ -47,7 +51,7 @@ def main(argv: list[str] | None = None) -> int:
     out = Path(args.out).absolute()
     try:
         require_extra(TRAIN_EXTRA, "train", "scara-tune")
-        space = read_space(args.space)
+        space = read_space(args.space, args.trust_pickle)
         if out.exists() and (not out.is_dir() or any(out.iterdir())):
             raise ValueError(f"--out {args.out} exists and is not an empty folder")
     except ValueError as exc:

@@ -32,7 +32,8 @@ def run_trial(values: dict[str, Any], space: SearchSpace, out: str) -> None:
 
     # the last evaluation is reported once the run has ended: at max_t the scheduler stops the trial at once,
     # which would cut off the run's last files
-    train_or_resume(config, folder, on_evaluation=lambda e: report(e) if e["steps"] < config.steps else None)
+    train_or_resume(config, folder, on_evaluation=lambda e: report(e) if e["steps"] < config.steps else None,
+                    trust_pickle=space.trust_pickle)
     history = json.loads((folder / "eval.json").read_text())
     if history and history[-1]["steps"] >= config.steps:
         report(history[-1])

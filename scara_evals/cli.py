@@ -40,7 +40,7 @@ from scara_evals.runner import Job, mean_over_seeds, run_jobs, summarise, worker
 from scara_evals.scenarios import SCENARIOS, condition_label, jobs_for
 from scara_evals.tables import IK_COLUMNS, scenario_table, table
 from scara_gym.drive import PRESETS
-from scara_policies.loading import load_policy, needs_pickle
+from scara_policies.loading import PICKLE_REFUSED, load_policy, needs_pickle, pickle_clause
 from scara_policies.sidecar import ENV_IDS, PolicyEnv, is_zoo_run, parse_env_kwargs
 
 if TYPE_CHECKING:
@@ -220,10 +220,7 @@ def _check_pickle(p: Path, trust_pickle: bool) -> None:
         raise InputError(f"--policy {p} is neither a policy folder (policy.json + policy.safetensors), a "
                          "training run folder (model.zip) nor an RL Zoo run folder (<env>/args.yml)")
     if not trust_pickle:
-        what = "its model.zip" if p.is_dir() else "it"
-        raise InputError(f"--policy {p}: {what} is a pickle (a stable-baselines3 zip), which can run any code "
-                         "when it is loaded; pass --trust-pickle to load it anyway (only a file you trust), or give a "
-                         "policy folder with policy.json (python -m scara_training.export FOLDER --trust-pickle)")
+        raise InputError(f"--policy {p}: " + PICKLE_REFUSED.format(what=pickle_clause(p)))
     print(f"scara-eval: warning: --trust-pickle: loading {p}, a pickle that can run any code; do this only for "
           "files you trust", file=sys.stderr)
 

@@ -20,10 +20,34 @@ from scara_gym import files
 from scara_policies.policy import from_model
 from scara_policies.sidecar import Normalizer, PolicyEnv, is_zoo_run, read_zoo_run, run_env
 
-#: The refusal of a pickle without --trust-pickle (one line; ``{what}`` names the file).
-PICKLE_REFUSED = ("{what} is a pickle (a stable-baselines3 zip), which can run any code when it is loaded; pass "
-                  "--trust-pickle to load it anyway (only a file you trust), or give a policy folder with "
-                  "policy.json (python -m scara_training.export FOLDER --trust-pickle)")
+#: The refusal of a pickle without --trust-pickle (one line; ``{what}`` names the file and says it is a pickle:
+#: :func:`pickle_clause`).
+PICKLE_REFUSED = ("{what}, which can run any code when loaded; pass --trust-pickle to load it anyway (only a "
+                  "file you trust), or give a policy folder with policy.json (python -m scara_training.export "
+                  "FOLDER --trust-pickle)")
+
+
+def pickle_files(path: str | Path) -> list[Path]:
+    """The pickles that loading ``path`` (not a policy folder) unpickles: an RL Zoo run's model and VecNormalize
+    statistics (its YAML read as data, no pickle), a run folder's model.zip, or the file itself."""
+    p = Path(path)
+    if is_zoo_run(p):
+        run = read_zoo_run(p)
+        return [run.model, *([run.vecnormalize] if run.vecnormalize is not None else [])]
+    return [p / "model.zip"] if p.is_dir() else [p]
+
+
+def pickle_clause(path: str | Path) -> str:
+    """Which files of ``path`` are pickles, as a refusal says it: ``it is a pickle (a stable-baselines3 zip)``,
+    ``its model.zip is a pickle (…)``, ``its Env.zip and Env/vecnormalize.pkl are pickles (…)``."""
+    p = Path(path)
+    found = pickle_files(p)
+    if found == [p]:
+        return "it is a pickle (a stable-baselines3 zip)"
+    names = [str(f.relative_to(p.parent if p.is_file() else p)) for f in found]
+    if len(names) == 1:
+        return f"its {names[0]} is a pickle (a stable-baselines3 zip)"
+    return f"its {' and '.join(names)} are pickles (a stable-baselines3 zip, VecNormalize statistics)"
 
 
 #: The stable-baselines3 algorithms a policy is trained with: name → class name in ``stable_baselines3``.
@@ -64,8 +88,7 @@ def load_policy(path: str | Path, trust_pickle: bool = False, env: dict[str, Any
         policy = scara_policies.load(p)
         return policy, _kwargs(policy, base_kwargs)
     if not trust_pickle:
-        what = f"{p}/model.zip" if p.is_dir() and not is_zoo_run(p) else str(p)
-        raise ValueError(PICKLE_REFUSED.format(what=what))
+        raise ValueError(f"policy {p}: " + PICKLE_REFUSED.format(what=pickle_clause(p)))
     if is_zoo_run(p):
         policy = load_zoo_run(p)
     elif p.is_dir():

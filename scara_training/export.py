@@ -25,7 +25,7 @@ import numpy as np
 
 from scara_evals.output import atomic_write_bytes, atomic_write_text
 from scara_gym import files
-from scara_policies.loading import ALGORITHMS, load_model, load_zoo_run
+from scara_policies.loading import ALGORITHMS, load_model, load_zoo_run, pickle_clause
 from scara_policies.policy import FORMAT, JSON_FILE, VERSION, WEIGHTS_FILE
 from scara_policies.sidecar import Normalizer, PolicyEnv, is_zoo_run, read_zoo_run, run_env
 
@@ -118,8 +118,7 @@ def export_folder(folder: str | Path, trust_pickle: bool = False) -> Path:
     with ``trust_pickle``; ValueError otherwise, before anything is read)."""
     folder = Path(folder)
     if not trust_pickle:
-        kind = "an RL Zoo run's SB3 zip" if is_zoo_run(folder) else "an SB3 zip"
-        raise ValueError(f"{folder}'s model is a pickle ({kind}), which can run any code when loaded: pass "
+        raise ValueError(f"{folder}: {pickle_clause(folder)}, which can run any code when loaded: pass "
                          "--trust-pickle to export it (only a model you trust: your own run, the shipped one)")
     if is_zoo_run(folder):
         return export_zoo_run(folder)

@@ -91,7 +91,7 @@ def test_a_crafted_sb3_zip_is_refused_unread_and_runs_only_with_trust_pickle(tmp
         assert cli.main([*base, "--policy", str(policy), "--out", str(tmp_path / "o")]) == 1
         err = capsys.readouterr().err.strip()
         assert err == f"scara-eval: --policy {policy}: {what} is a pickle (a stable-baselines3 zip), which can run " \
-            "any code when it is loaded; pass --trust-pickle to load it anyway (only a file you trust), or give a " \
+            "any code when loaded; pass --trust-pickle to load it anyway (only a file you trust), or give a " \
             "policy folder with policy.json (python -m scara_training.export FOLDER --trust-pickle)"
         assert not malicious.marker.exists() and not (tmp_path / "o").exists() and ran == []
     # with the flag SB3 loads it (the payload runs: this is the code path the flag opens) after a warning

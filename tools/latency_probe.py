@@ -18,8 +18,9 @@ from scara_policies.loading import load_policy
 
 def _runner(name: str, scenario: dict):
     """(policy or controller, the env kwargs it runs with in ``scenario``: a learned base or baseline is given the
-    model identified on the scenario's robot)."""
-    if Path(name).is_dir():
+    model identified on the scenario's robot). A path is loaded as scara-eval's --policy is, without
+    --trust-pickle: a policy folder only (an SB3 zip or an RL Zoo run is refused, naming its pickle)."""
+    if Path(name).exists():
         return load_policy(name, base_kwargs=policy_loader(scenario))
     return scara_baselines.make(name, **gains_for(name, scenario)), {}
 

@@ -344,6 +344,38 @@ def check_for(drive: Drive, params: ScaraParams, dt: float = PHYSICS_DT) -> None
                   f"stiffness that can be simulated is {limits[i]:.4g} N m/rad (K1 + 3cφ² at the effort limit)")
 
 
+def stiffest(r: DriveRange) -> tuple[Drive, Drive]:
+    """The two drives of the box ``r`` whose stability check (:func:`check_for`) covers every drive ``r`` draws:
+    K1 at each end with the hardening c at its high end, per joint (``low``'s K1 with ``high``'s c, and ``high``).
+
+    Why two corners suffice. The check is K_t < K_max per elastic joint, where K_max (:func:`largest_stiffness`)
+    depends only on the robot and on which joints are elastic (the same for every draw: a range keeps them), and
+    K_t(K1, c) = K1 + 3cφ² is the tangent stiffness at φ, the deflection under the effort limit τ:
+    K1 φ + c φ³ = τ. Joint i's K_t depends on its own K1 and c only, drawn independently in [K1_lo, K1_hi] ×
+    [c_lo, c_hi]. From the spring equation, K_t = 3τ/φ − 2K1; by implicit differentiation, ∂φ/∂c = −φ³/K_t and
+    ∂φ/∂K1 = −φ/K_t, so
+
+    - ∂K_t/∂c = −(3τ/φ²)·∂φ/∂c = 3τφ/K_t ≥ 0: K_t grows with c, its largest at c_hi for any K1;
+    - ∂K_t/∂K1 = 3τ/(φ K_t) − 2 = (K1 − 3cφ²)/K_t (with τ/φ = K1 + cφ²): not of one sign (K_t is *not*
+      monotone in K1: a soft spring with a hard cubic term is stiff at the effort limit), but K1 − 3cφ² strictly
+      grows with K1 (φ falls), so it changes sign at most once, from − to +: K_t falls then rises, and its largest
+      value on [K1_lo, K1_hi] is at an end.
+
+    So max K_t over the box = max(K_t(K1_lo, c_hi), K_t(K1_hi, c_hi)): the two returned drives. The corner
+    (K1_lo, c_hi) is neither end of the range, and it can be the unstable one (tests/test_drive.py)."""
+    return dataclasses.replace(r.low, hardening=r.high.hardening), r.high
+
+
+def check_range_for(r: DriveRange, params: ScaraParams, dt: float = PHYSICS_DT) -> None:
+    """Refuse (``ValueError`` naming ``DriveRange.stiffness``) a range any of whose draws :func:`check_for` would
+    refuse: the check of its two stiffest corners (:func:`stiffest` says why they cover the whole box)."""
+    for corner, what in zip(stiffest(r), ("low's stiffness with high's hardening", "high"), strict=True):
+        try:
+            check_for(corner, params, dt)
+        except ValueError as exc:
+            raise ValueError(f"DriveRange.stiffness: a drive it draws ({what}) cannot be simulated: {exc}") from None
+
+
 def encoder_quantum(drive: Drive, params: ScaraParams) -> np.ndarray:
     """The link-side quantum Δ = 2π/(2^bits k_r) (4,) [rad, rad, m, rad] of the motor encoders; 0 where exact."""
     if drive.encoder_bits is None:

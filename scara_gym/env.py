@@ -618,9 +618,11 @@ def _drive(drive, drive_range, params: ScaraParams) -> Drive | DriveRange | None
         result: Drive | DriveRange = drives.resolve_range(drive_range)
     else:
         result = drive if isinstance(drive, DriveRange) else drives.resolve(drive)
-    ends = (result.low, result.high) if isinstance(result, DriveRange) else (result,)
-    for d in ends:
-        drives.check_for(d, params.with_payload(0.0))  # the lightest arm has the highest modes
+    lightest = params.with_payload(0.0)  # the lightest arm has the highest modes
+    if isinstance(result, DriveRange):
+        drives.check_range_for(result, lightest)  # every drive it can draw, not only its ends
+    else:
+        drives.check_for(result, lightest)
     return None if isinstance(result, Drive) and result.is_ideal else result
 
 

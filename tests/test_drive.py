@@ -501,3 +501,64 @@ def test_a_range_without_friction_at_its_low_end_gets_the_stiff_friction_constra
     np.testing.assert_array_equal(ranged.dof_solref, direct.dof_solref)
     np.testing.assert_array_equal(ranged.dof_solimp, direct.dof_solimp)
     assert ranged.dof_solref[0, 0] == 0.002
+
+
+def _tangent(k1: float, c: float, joint: int, params: ScaraParams) -> float:
+    """K_t at the effort limit, found by bisection on K1 φ + c φ³ = τ (not the closed form the check uses)."""
+    tau, lo, hi = params.effort_limits[joint], 0.0, 1.0
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if k1 * mid + c * mid**3 < tau else (lo, mid)
+    return k1 + 3.0 * c * lo * lo
+
+
+#: a range whose two ends can be simulated, but whose corner "low's soft K1, high's hard c" cannot: joint 1 from a
+#: soft spring without hardening to a stiff one with a large cubic term
+SOFT_END = INDUSTRIAL.replace(stiffness=(100.0, 5.7e3), hardening=(0.0, 6.8e7))
+HARD_END = INDUSTRIAL.replace(stiffness=(1e6, 5.7e3), hardening=(1.5e13, 6.8e7))
+
+
+def test_a_range_whose_ends_are_stable_but_whose_corner_is_not_is_refused():
+    light = ScaraParams().with_payload(0.0)
+    limit = dr.largest_stiffness(INDUSTRIAL, light)[0]
+    # the oracle: a bisection's K_t at each end and at the corner, against the stability limit
+    assert _tangent(100.0, 0.0, 0, light) < limit and _tangent(1e6, 1.5e13, 0, light) < limit
+    assert _tangent(100.0, 1.5e13, 0, light) > limit
+    dr.check_for(SOFT_END, light)
+    dr.check_for(HARD_END, light)  # each end alone is a robot that can be simulated
+    r = DriveRange(SOFT_END, HARD_END)
+    with pytest.raises(ValueError, match=r"DriveRange\.stiffness: a drive it draws \(low's stiffness with high's "
+                                         r"hardening\) cannot be simulated: .*ω·dt = .* >= 2"):
+        dr.check_range_for(r, light)
+    import gymnasium as gym
+
+    with pytest.raises(ValueError, match=r"DriveRange\.stiffness"):
+        gym.make("Scara-Track-v0", drive=r)
+    # and the draws near that corner are the unstable ones the check stands for
+    near = [dr.draw(r, np.random.default_rng(s)).drive for s in range(400)]
+    assert any(_tangent(d.stiffness[0], d.hardening[0], 0, light) > limit for d in near)
+
+
+def test_the_two_stiffest_corners_bound_every_draw_of_a_box():
+    """The claim behind stiffest(): over [K1_lo, K1_hi] × [c_lo, c_hi], K_t is largest at (K1_lo, c_hi) or
+    (K1_hi, c_hi). Tried on random boxes against a 41 × 41 grid of bisected K_t (not the closed form), spanning
+    the soft-spring-hard-cubic corner where K_t is not monotone in K1."""
+    light = ScaraParams().with_payload(0.0)
+    rng = np.random.default_rng(0)
+    for _ in range(40):
+        k1 = np.sort(10 ** rng.uniform(1, 6.5, 2))
+        c = np.sort(10 ** rng.uniform(6, 14, 2))
+        r = DriveRange(INDUSTRIAL.replace(stiffness=(k1[0], 5.7e3), hardening=(c[0], 6.8e7)),
+                       INDUSTRIAL.replace(stiffness=(k1[1], 5.7e3), hardening=(c[1], 6.8e7)))
+        corners = max(_tangent(d.stiffness[0], d.hardening[0], 0, light) for d in dr.stiffest(r))
+        grid = max(_tangent(a, b, 0, light) for a in np.linspace(*k1, 41) for b in np.linspace(*c, 41))
+        assert grid <= corners * (1 + 1e-9)
+
+
+def test_every_draw_of_a_range_that_passes_can_be_simulated():
+    light = ScaraParams().with_payload(0.0)
+    r = DriveRange(INDUSTRIAL.replace(stiffness=(100.0, 2e3), hardening=(0.0, 0.0)),
+                   INDUSTRIAL.replace(stiffness=(1e6, 5.7e3), hardening=(1e13, 6.8e7)))
+    dr.check_range_for(r, light)
+    for s in range(300):
+        dr.check_for(dr.draw(r, np.random.default_rng(s)).drive, light)

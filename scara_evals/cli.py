@@ -750,7 +750,8 @@ def main(argv: list[str] | None = None) -> int:
         try:
             plan = prepare(args)
             summary, elapsed = execute(plan, args, stop)
-        except KeyboardInterrupt as exc:
+        except KeyboardInterrupt as caught:
+            exc = stop.as_interrupted(caught)  # (under --ray: Ray's own KeyboardInterrupt for our signal)
             stop.set_mode("hold")
             _discard(plan)
             workers.end(wait=3.0)

@@ -431,6 +431,14 @@ class StopSignals:
         self.mode = mode
         self._maybe_raise()
 
+    def as_interrupted(self, exc: KeyboardInterrupt) -> KeyboardInterrupt:
+        """``exc``, or an :class:`Interrupted` of the signal this caught if ``exc`` is a plain KeyboardInterrupt
+        raised for it: Ray's ``ray.get`` runs the handler while it waits, catches the Interrupted it raises and
+        raises a KeyboardInterrupt of its own in its place (the signal's number lost)."""
+        if isinstance(exc, Interrupted) or self.signum is None:
+            return exc
+        return Interrupted(self.signum)
+
     @contextmanager
     def mode_as(self, mode: str) -> Iterator[StopSignals]:
         previous = self.mode

@@ -10,7 +10,9 @@ machine if there is one, else a new local Ray that ends with the command. ``--ra
 
 from __future__ import annotations
 
+import signal
 import socket
+import threading
 from collections.abc import Callable, Generator, Iterator, Sequence
 from contextlib import contextmanager
 from typing import Any
@@ -43,20 +45,38 @@ def require_ray(needed_for: str, address: str | None = None) -> None:
                          f"({exc.strerror or exc}); is the cluster up?") from None
 
 
+#: The stop signals whose handlers ``ray.init`` replaces (SIGTERM: its Python ``sys.exit`` and then its C++
+#: failure handler, which prints a stack dump and ends the process with exit 1), put back by :func:`connected`.
+STOP_SIGNALS = ("SIGINT", "SIGTERM", "SIGHUP")
+
+
 @contextmanager
 def connected(address: str | None) -> Iterator[None]:
     """Ray connected for the block: to ``address`` (None or "": ``ray.init()``'s own choice). A Ray this process
-    had connected before is used as it is, and left connected."""
+    had connected before is used as it is, and left connected. The command's own handlers of the stop signals
+    (scara_evals.output.StopSignals: exit 143 and one line on SIGTERM) are put back once Ray is up, so that a
+    signal under ``--ray`` ends the command as it does without."""
     import ray
 
     if ray.is_initialized():
         yield
         return
+    handlers = _stop_handlers()
     ray.init(address=address or None)
     try:
+        for sig, handler in handlers.items():
+            signal.signal(sig, handler)
         yield
     finally:
         ray.shutdown()
+
+
+def _stop_handlers() -> dict[signal.Signals, Any]:
+    """The Python handlers of :data:`STOP_SIGNALS` now (none off the main thread: only it may set them)."""
+    if threading.current_thread() is not threading.main_thread():
+        return {}
+    found: list[signal.Signals] = [getattr(signal, name) for name in STOP_SIGNALS if hasattr(signal, name)]
+    return {sig: h for sig in found if (h := signal.getsignal(sig)) is not None}
 
 
 def cluster_cpus() -> int:

@@ -240,6 +240,41 @@ def test_a_signal_ends_the_workers_and_leaves_nothing(tmp_path, sig, to_group, c
     assert listing(tmp_path) == []
 
 
+def _ray_tasks_running() -> set[int]:
+    """The processes running a task of scara-eval --ray (Ray names a worker ``ray::unit_task`` while it runs one)."""
+    found = set()
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                if b"ray::unit_task" in (entry / "cmdline").read_bytes():
+                    found.add(int(entry.name))
+            except OSError:
+                continue
+    return found
+
+
+def test_sigterm_under_ray_exits_143_with_the_interrupted_line_and_leaves_no_process(tmp_path):
+    """ray.init replaces the SIGTERM handler (Python's sys.exit, then its C++ handler's stack dump and exit 1):
+    the command's own is put back, so --ray ends as a local run does. A local Ray of this machine's CPUs (2 here)."""
+    args = ["--ray", "--controllers", "pd_gravity,inverse_dynamics", "--ik", "none", "--scenarios", "sweep",
+            "--no-figures", "--quiet", "--out", "ev"]
+    proc = start_cli("scara_evals", *args, cwd=tmp_path)
+    # Ray's processes (GCS, raylet, its workers) are the command's descendants; wait until a task runs
+    tasks = wait_for(lambda: _ray_tasks_running() & descendants(proc.pid), 120, "a Ray task to run", proc)
+    time.sleep(1.0)
+    started = descendants(proc.pid) | tasks
+    direct = set(map(int, subprocess.run(["pgrep", "-P", str(proc.pid)], capture_output=True,
+                                         text=True).stdout.split()))
+    assert direct and direct <= started
+    proc.send_signal(signal.SIGTERM)
+    out, err = proc.communicate(timeout=120)
+    wait_for(lambda: not alive(started), 30, "Ray's processes to end")  # a hang guard
+    assert proc.returncode == 143, err
+    assert "scara-eval: interrupted (SIGTERM); no results written" in err, err
+    assert "Traceback" not in err and "SIGTERM received" not in err, err  # (Ray's C++ dump)
+    assert listing(tmp_path) == []
+
+
 # --------------------------------------------------------------------------------------------------- scara-train
 
 

@@ -201,13 +201,14 @@ def planned_runs(args: argparse.Namespace) -> list[SeedRun]:
         raise ValueError(f"--out {root} is a run folder; --seeds trains its runs in folders seed-K inside --out")
     if args.resume:
         found = [SeedRun(s, resume_config(argparse.Namespace(**{**vars(args), "out": str(seed_folder(root, s))})),
-                         seed_folder(root, s)) for s in args.seeds]
+                         seed_folder(root, s), args.trust_pickle) for s in args.seeds]
         for r in found:
             if r.config.seed != r.seed:
                 raise ValueError(f"--resume: {r.out} holds a run of seed {r.config.seed}, not {r.seed}")
         return found
     config = new_config(args)
-    runs = [SeedRun(s, dataclasses.replace(config, seed=s), seed_folder(root, s)) for s in args.seeds]
+    runs = [SeedRun(s, dataclasses.replace(config, seed=s), seed_folder(root, s), args.trust_pickle)
+            for s in args.seeds]
     for r in runs:
         check_new_out(r.out)
     return runs

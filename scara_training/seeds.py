@@ -67,11 +67,13 @@ def seed_folder(out: Path, seed: int) -> Path:
 
 @dataclasses.dataclass(frozen=True)
 class SeedRun:
-    """One seed's run: its settings and its folder."""
+    """One seed's run: its settings, its folder, and whether it may load pickles it did not write
+    (``--trust-pickle``: an ``init`` SB3 zip, a run of an older scara-train)."""
 
     seed: int
     config: TrainConfig
     out: Path
+    trust_pickle: bool = False
 
 
 def train_or_resume(config: TrainConfig, out: Path, progress: bool = False,
@@ -104,7 +106,7 @@ def train_here(runs: list[SeedRun], progress: bool) -> dict[str, dict]:
     out: dict[str, dict] = {}
     for r in runs:
         try:
-            summary = train_or_resume(r.config, r.out, progress)
+            summary = train_or_resume(r.config, r.out, progress, trust_pickle=r.trust_pickle)
         except Interrupted as exc:
             out[r.out.name] = failure(f"interrupted ({exc}) during set-up", exc.exit_code)
             break
@@ -119,7 +121,8 @@ def train_here(runs: list[SeedRun], progress: bool) -> dict[str, dict]:
 
 def seed_task(run: SeedRun, on_evaluation: Callable[[dict], None] | None = None) -> dict[str, Any]:
     """The body of a seed's Ray task: {"summary", "node"} (the host that trained it)."""
-    return {"summary": train_or_resume(run.config, run.out, on_evaluation=on_evaluation),
+    return {"summary": train_or_resume(run.config, run.out, on_evaluation=on_evaluation,
+                                       trust_pickle=run.trust_pickle),
             "node": socket.gethostname()}
 
 

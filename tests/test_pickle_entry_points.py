@@ -179,3 +179,14 @@ def test_scara_tune_with_trust_pickle_passes_the_init_on_to_its_trials(clean_zip
     with pytest.raises(ValueError, match=rf"\[train\] init: --init {evil} is an SB3 \.zip: its model {evil} is a "
                                          "pickle"):
         read_space(space)
+
+
+def test_scara_train_seeds_passes_trust_pickle_on_to_each_seed(clean_zip, malicious, tmp_path, capsys):
+    """``--seeds`` with ``--init ZIP``: refused naming it without the flag; with it, each seed's training loads the
+    zip (the payload runs: the path the flag opens; the PPO zip then fails as a SAC model, exit 1)."""
+    evil, _ = _sb3_form(malicious, clean_zip, tmp_path)
+    argv = ["--seeds", "0", "--out", str(tmp_path / "runs"), "--init", str(evil), "--steps", "10", "--no-progress"]
+    assert train_cli.main(argv) == 1
+    assert f"its model {evil} is a pickle" in capsys.readouterr().err and not malicious.marker.exists()
+    train_cli.main([*argv, "--trust-pickle"])
+    assert malicious.marker.read_text() == "this pickle ran code"

@@ -17,7 +17,7 @@ from collections.abc import Callable, Generator, Iterator, Sequence
 from contextlib import contextmanager
 from typing import Any
 
-from scara_evals.output import InputError, require_extra
+from scara_evals.output import InputError, StopSignals, require_extra
 
 EXTRA = "ray"  #: the extra that brings Ray (pip install 'scara-gym[ray]')
 #: Ray's retries of a task whose worker died (killed, out of memory, its node lost); an exception is not retried
@@ -45,8 +45,9 @@ def require_ray(needed_for: str, address: str | None = None) -> None:
                          f"({exc.strerror or exc}); is the cluster up?") from None
 
 
-#: The stop signals whose handlers ``ray.init`` replaces (SIGTERM: its Python ``sys.exit`` and then its C++
-#: failure handler, which prints a stack dump and ends the process with exit 1), put back by :func:`connected`.
+#: The stop signals whose handlers ``ray.init`` may replace (SIGTERM: its Python ``sys.exit`` and then its C++
+#: failure handler, which prints a stack dump and aborts), put back by :func:`connected` where the command's own
+#: :class:`~scara_evals.output.StopSignals` handled them.
 STOP_SIGNALS = ("SIGINT", "SIGTERM", "SIGHUP")
 
 
@@ -54,8 +55,9 @@ STOP_SIGNALS = ("SIGINT", "SIGTERM", "SIGHUP")
 def connected(address: str | None) -> Iterator[None]:
     """Ray connected for the block: to ``address`` (None or "": ``ray.init()``'s own choice). A Ray this process
     had connected before is used as it is, and left connected. The command's own handlers of the stop signals
-    (scara_evals.output.StopSignals: exit 143 and one line on SIGTERM) are put back once Ray is up, so that a
-    signal under ``--ray`` ends the command as it does without."""
+    (a :class:`~scara_evals.output.StopSignals`: exit 143 and one line on SIGTERM) are put back once Ray is up,
+    so that a signal under ``--ray`` ends the command as it does without; any other handler is left as Ray set
+    it."""
     import ray
 
     if ray.is_initialized():
@@ -72,11 +74,12 @@ def connected(address: str | None) -> Iterator[None]:
 
 
 def _stop_handlers() -> dict[signal.Signals, Any]:
-    """The Python handlers of :data:`STOP_SIGNALS` now (none off the main thread: only it may set them)."""
+    """The handlers of :data:`STOP_SIGNALS` that a StopSignals holds now (none off the main thread: only it may
+    set them)."""
     if threading.current_thread() is not threading.main_thread():
         return {}
     found: list[signal.Signals] = [getattr(signal, name) for name in STOP_SIGNALS if hasattr(signal, name)]
-    return {sig: h for sig in found if (h := signal.getsignal(sig)) is not None}
+    return {sig: h for sig in found if isinstance(getattr(h := signal.getsignal(sig), "__self__", None), StopSignals)}
 
 
 def cluster_cpus() -> int:

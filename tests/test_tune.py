@@ -139,3 +139,20 @@ position_scale = { uniform = [1e-9, 10.0] }
         config = space.config(values)
         for name, v in values.items():  # each draw is the setting (clamped into [lo, hi] by an ulp at most)
             assert getattr(config, name) == pytest.approx(v, rel=1e-15, abs=0)
+
+
+@pytest.mark.slow  # Ray
+def test_a_trial_larger_than_the_cluster_is_refused_before_the_search(tmp_path, capsys):
+    """cpus_per_trial within its bound but above the cluster's CPUs: Ray Tune would wait for ever."""
+    import ray
+
+    ray.init(num_cpus=1, include_dashboard=False)
+    try:
+        for cpus in (2, 1.5):
+            path = _space(tmp_path, TINY_TRAIN + SEARCH + f"[tune]\ncpus_per_trial = {cpus}\n")
+            assert cli.main(["--space", str(path), "--out", str(tmp_path / "out")]) == 1
+            err = capsys.readouterr().err
+            assert f"[tune] cpus_per_trial {cpus:g} exceeds the cluster's 1 CPU(s)" in err, err
+            assert not (tmp_path / "out").exists()
+    finally:
+        ray.shutdown()

@@ -59,6 +59,9 @@ def main(argv: list[str] | None = None) -> int:
         return 1
     try:
         with connected(args.address):
+            if (beyond := beyond_cluster(space)) is not None:
+                print(f"scara-tune: --space {args.space} [tune] {beyond}", file=sys.stderr)
+                return 1
             trials = search(space, out)
     except (ConnectionError, ValueError) as exc:  # no cluster at that address, a malformed address
         print(f"scara-tune: --address {args.address}: {exc}", file=sys.stderr)
@@ -73,6 +76,19 @@ def main(argv: list[str] | None = None) -> int:
                       f"({METRIC} {best['best']:.6g})\n" + space.config(best["values"]).to_toml())
     print(json.dumps({"best": best, "config": str(out / BEST)}, indent=1))
     return 0
+
+
+def beyond_cluster(space: SearchSpace) -> str | None:
+    """Why no trial of ``space`` could start on the connected cluster (None if one can): a trial reserving more
+    CPUs than the cluster has, for which Ray Tune would wait for ever. (A cluster that would grow on demand is
+    judged by the CPUs it has now.)"""
+    import ray
+
+    cpus, need = float(ray.cluster_resources().get("CPU", 0.0)), space.tune["cpus_per_trial"]
+    if need > cpus:
+        return (f"cpus_per_trial {need:g} exceeds the cluster's {cpus:g} CPU(s): no trial could start (Ray Tune "
+                "would wait for ever)")
+    return None
 
 
 def search(space: SearchSpace, out: Path) -> list[dict[str, Any]]:

@@ -67,22 +67,25 @@ def seed_folder(out: Path, seed: int) -> Path:
 
 @dataclasses.dataclass(frozen=True)
 class SeedRun:
-    """One seed's run: its settings and its folder."""
+    """One seed's run: its settings, its folder, and whether it may load pickles it did not write
+    (``--trust-pickle``: an ``init`` SB3 zip, a run of an older scara-train)."""
 
     seed: int
     config: TrainConfig
     out: Path
+    trust_pickle: bool = False
 
 
 def train_or_resume(config: TrainConfig, out: Path, progress: bool = False,
-                    on_evaluation: Callable[[dict], None] | None = None) -> dict:
+                    on_evaluation: Callable[[dict], None] | None = None, trust_pickle: bool = False) -> dict:
     """Train the run ``out`` to ``config.steps``: a new run if it has no checkpoint yet, else resumed from its last
-    one (a retried task); a run already there is left as it is. Its summary."""
+    one (a retried task); a run already there is left as it is. Its summary. ``trust_pickle``: as :func:`train`'s."""
     if not (out / STATE).is_file():
-        return train(config, out, progress=progress, on_evaluation=on_evaluation)
+        return train(config, out, progress=progress, on_evaluation=on_evaluation, trust_pickle=trust_pickle)
     state = read_state(out)
     if state["step"] < config.steps:
-        return train(config, out, resume=True, progress=progress, on_evaluation=on_evaluation)
+        return train(config, out, resume=True, progress=progress, on_evaluation=on_evaluation,
+                     trust_pickle=trust_pickle)
     # done already: a task that died after its last checkpoint (its summary.json is of this session, or none)
     summary = json.loads((out / "summary.json").read_text()) if (out / "summary.json").is_file() else {}
     if summary.get("steps") == state["step"]:
@@ -103,7 +106,7 @@ def train_here(runs: list[SeedRun], progress: bool) -> dict[str, dict]:
     out: dict[str, dict] = {}
     for r in runs:
         try:
-            summary = train_or_resume(r.config, r.out, progress)
+            summary = train_or_resume(r.config, r.out, progress, trust_pickle=r.trust_pickle)
         except Interrupted as exc:
             out[r.out.name] = failure(f"interrupted ({exc}) during set-up", exc.exit_code)
             break
@@ -118,7 +121,8 @@ def train_here(runs: list[SeedRun], progress: bool) -> dict[str, dict]:
 
 def seed_task(run: SeedRun, on_evaluation: Callable[[dict], None] | None = None) -> dict[str, Any]:
     """The body of a seed's Ray task: {"summary", "node"} (the host that trained it)."""
-    return {"summary": train_or_resume(run.config, run.out, on_evaluation=on_evaluation),
+    return {"summary": train_or_resume(run.config, run.out, on_evaluation=on_evaluation,
+                                       trust_pickle=run.trust_pickle),
             "node": socket.gethostname()}
 
 

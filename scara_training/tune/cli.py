@@ -30,6 +30,10 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument("--space", required=True, metavar="FILE", help="the search (TOML: [train], [search], [tune]; "
                     "an example: scara_training/tune/residual.toml)")
     ap.add_argument("--out", required=True, help="a new folder for the trials' runs, best.toml and trials.json")
+    ap.add_argument("--trust-pickle", action="store_true",
+                    help="let the trials start from an init model that is a pickle your scara-train did not write "
+                         "(an SB3 .zip, an RL Zoo run, another's run folder): it can run any code (only a file you "
+                         "trust)")
     ap.add_argument("--address", default=None, help="the Ray cluster to run on (default: ray.init()'s, a local "
                     "cluster)")
     return ap.parse_args(argv)
@@ -52,7 +56,7 @@ def main(argv: list[str] | None = None) -> int:
     out = Path(args.out).absolute()
     try:
         require_extra(TRAIN_EXTRA, "train", "scara-tune")
-        space = read_space(args.space)
+        space = read_space(args.space, args.trust_pickle)
         if out.exists() and (not out.is_dir() or any(out.iterdir())):
             raise ValueError(f"--out {args.out} exists and is not an empty folder")
     except ValueError as exc:
@@ -61,6 +65,9 @@ def main(argv: list[str] | None = None) -> int:
     _require_ray(args.address)
     try:
         with connected(args.address):
+            if (beyond := beyond_cluster(space)) is not None:
+                print(f"scara-tune: --space {args.space} [tune] {beyond}", file=sys.stderr)
+                return 1
             trials = search(space, out)
     except (ConnectionError, ValueError) as exc:  # no cluster at that address, a malformed address
         print(f"scara-tune: --address {args.address}: {exc}", file=sys.stderr)
@@ -75,6 +82,19 @@ def main(argv: list[str] | None = None) -> int:
                       f"({METRIC} {best['best']:.6g})\n" + space.config(best["values"]).to_toml())
     print(json.dumps({"best": best, "config": str(out / BEST)}, indent=1))
     return 0
+
+
+def beyond_cluster(space: SearchSpace) -> str | None:
+    """Why no trial of ``space`` could start on the connected cluster (None if one can): a trial reserving more
+    CPUs than the cluster has, for which Ray Tune would wait for ever. (A cluster that would grow on demand is
+    judged by the CPUs it has now.)"""
+    import ray
+
+    cpus, need = float(ray.cluster_resources().get("CPU", 0.0)), space.tune["cpus_per_trial"]
+    if need > cpus:
+        return (f"cpus_per_trial {need:g} exceeds the cluster's {cpus:g} CPU(s): no trial could start (Ray Tune "
+                "would wait for ever)")
+    return None
 
 
 def search(space: SearchSpace, out: Path) -> list[dict[str, Any]]:

@@ -48,8 +48,9 @@ def known() -> list[str]:
 def make(name: str, **gains) -> Controller:
     """A controller by registry name, or by import path ``"package.module:Factory"`` (a user's own
     :class:`Controller` subclass or a function returning one: importing it runs that module, the user's own code);
-    keyword arguments override its gains. ``identified=`` (an identified model) and ``datasheet=`` give any
-    joint-space baseline the identified model and its feed-forward (:func:`scara_baselines.identified.on_model`)."""
+    keyword arguments override its gains. ``identified=`` (an identified model) gives any model-based baseline
+    the identified model; ``datasheet=`` a joint-space one its gains and, with the model, its feed-forward
+    (:func:`scara_baselines.identified.on_model`)."""
     factory = _imported(name) if ":" in name else REGISTRY.get(name) or LEARNED.get(name)
     if factory is None:
         raise ValueError(f"unknown controller {name!r}; the controllers are {', '.join([*REGISTRY, *LEARNED])}, or "

@@ -49,23 +49,15 @@ def _sheet(datasheet: Datasheet | None) -> Datasheet:
     return datasheet
 
 
-class _Learned:
-    """The shared part: the identified model with the task's known payload, and the reference table with the
-    feed-forward terms. ``identified`` and ``datasheet`` are checked (a model file read) at construction."""
+class _OnModel:
+    """The identified model in place of the nominal one, with the task's known payload; ``identified`` is checked
+    (a model file read) at construction."""
 
     identified: IdentifiedModel | str | Path | None
-    datasheet: Datasheet | None
-    friction_feed_forward: bool
-    flexible_feed_forward: bool
-    reference: str
     _identified: IdentifiedModel | None
-    _sheet: Datasheet
 
     def __post_init__(self) -> None:
-        self._identified, self._sheet = _model(self.identified), _sheet(self.datasheet)
-        for name in ("friction_feed_forward", "flexible_feed_forward"):
-            if not isinstance(getattr(self, name), bool):
-                raise ValueError(f"{name} must be True or False, got {getattr(self, name)!r}")
+        self._identified = _model(self.identified)
         parent = getattr(super(), "__post_init__", None)
         if parent is not None:
             parent()
@@ -76,6 +68,24 @@ class _Learned:
             return p
         model.check_robot(p)
         return model.params.with_payload(p.payload_mass, p.payload_inertia)
+
+
+class _Learned(_OnModel):
+    """The joint-space part: the identified model, and the reference table with the feed-forward terms;
+    ``datasheet`` is checked at construction."""
+
+    datasheet: Datasheet | None
+    friction_feed_forward: bool
+    flexible_feed_forward: bool
+    reference: str
+    _sheet: Datasheet
+
+    def __post_init__(self) -> None:
+        self._sheet = _sheet(self.datasheet)
+        for name in ("friction_feed_forward", "flexible_feed_forward"):
+            if not isinstance(getattr(self, name), bool):
+                raise ValueError(f"{name} must be True or False, got {getattr(self, name)!r}")
+        super().__post_init__()
 
     def _reference_table(self, task: Task) -> np.ndarray:
         """The path's table with the feed-forward terms, one per path and nominal model (the arms of one path
@@ -124,22 +134,25 @@ _VARIANTS: dict[type, type] = {}
 
 
 def on_model(cls: type) -> type:
-    """The joint-space baseline ``cls`` with the keywords ``identified=``, ``datasheet=``,
-    ``friction_feed_forward=`` and ``flexible_feed_forward=`` (its law unchanged, on the identified model, the
-    feed-forward terms in its reference table): how ``scara_baselines.make(name, identified=...)`` gives any
-    joint-space baseline an identified model."""
-    if issubclass(cls, _Learned):
+    """The model-based baseline ``cls`` with the keyword ``identified=`` (its law unchanged, on the identified
+    model): how ``scara_baselines.make(name, identified=...)`` gives any of them an identified model. A joint-space
+    one also takes ``datasheet=``, ``friction_feed_forward=`` and ``flexible_feed_forward=`` (the feed-forward terms
+    in its reference table); the operational-space law, whose reference is the tool's path, takes the model alone."""
+    if issubclass(cls, _OnModel):
         return cls
-    if not issubclass(cls, Controller) or cls.__module__ != "scara_baselines.joint_space":
-        raise ValueError(f"identified= and datasheet= apply to the joint-space baselines, not {cls.__name__}")
+    joint_space = cls.__module__ == "scara_baselines.joint_space"
+    if not issubclass(cls, Controller) or not (joint_space or cls.__module__ == "scara_baselines.operational_space"):
+        raise ValueError(f"identified= applies to the model-based baselines, not {cls.__name__}")
     hit = _VARIANTS.get(cls)
     if hit is None:
         name = f"{cls.__name__}OnModel"
+        fields: list = [("identified", IdentifiedModel | str | Path | None, None)]
+        if joint_space:  # the feed-forward terms and the datasheet's gains are joint-space ones
+            fields += [("datasheet", Datasheet | None, None), ("friction_feed_forward", bool, True),
+                       ("flexible_feed_forward", bool, True)]
         hit = _VARIANTS[cls] = dataclasses.make_dataclass(
-            name, [("identified", IdentifiedModel | str | Path | None, None), ("datasheet", Datasheet | None, None),
-                   ("friction_feed_forward", bool, True), ("flexible_feed_forward", bool, True)],
-            bases=(_Learned, cls), namespace={"name": f"{cls.name}_on_model", "__module__": __name__,
-                                              "__qualname__": name})
+            name, fields, bases=(_Learned if joint_space else _OnModel, cls),
+            namespace={"name": f"{cls.name}_on_model", "__module__": __name__, "__qualname__": name})
         globals()[name] = hit  # (pickle finds it by module and name)
     return hit
 

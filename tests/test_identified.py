@@ -164,6 +164,28 @@ def test_every_joint_space_baseline_takes_an_identified_model(name):
     np.testing.assert_allclose(diff, np.array(coulomb) * np.sign(qd_ref) + np.array(offset), atol=1e-9)
 
 
-def test_operational_space_refuses_an_identified_model():
-    with pytest.raises(ValueError, match="joint-space"):
-        scara_baselines.make("os_inverse_dynamics", identified=IdentifiedModel(BARE))
+def _os_torques(controller, params: ScaraParams = BARE, steps=200) -> np.ndarray:
+    """τ of the operational-space law at states near the report path's joint reference (its own reference is the
+    tool's path)."""
+    task = Task(trajectory=report_trajectory(), params=params, dt=0.001, physics_dt=0.001, duration=5.0)
+    controller.reset(task)
+    rng, out = np.random.default_rng(5), []
+    for k in range(steps):
+        ref = controller.reference_at(k * 0.001)
+        out.append(controller(k * 0.001, ref.q[0] + rng.normal(scale=1e-3, size=4),
+                              ref.qd[0] + rng.normal(scale=1e-2, size=4)))
+    return np.array(out)
+
+
+def test_operational_space_takes_an_identified_model_alone():
+    exact = IdentifiedModel.from_theta(regressor.truth(BARE), BARE)
+    np.testing.assert_allclose(_os_torques(scara_baselines.make("os_inverse_dynamics", identified=exact)),
+                               _os_torques(scara_baselines.make("os_inverse_dynamics")), rtol=1e-12, atol=1e-9)
+    # a model 20 % off in every parameter: the law on it is the law on a robot whose nominal model it is
+    rough = IdentifiedModel.from_theta(np.concatenate([regressor.truth(BARE)[:14] * 1.2, np.zeros(8)]), BARE)
+    on_rough = _os_torques(scara_baselines.make("os_inverse_dynamics", identified=rough))
+    np.testing.assert_allclose(on_rough, _os_torques(scara_baselines.make("os_inverse_dynamics"), rough.params),
+                               rtol=1e-12, atol=1e-9)
+    assert np.abs(on_rough - _os_torques(scara_baselines.make("os_inverse_dynamics"))).max() > 1.0
+    with pytest.raises(ValueError, match="datasheet"):  # the datasheet's gains and feed-forward are joint-space
+        scara_baselines.make("os_inverse_dynamics", identified=exact, datasheet=SHEET)

@@ -165,3 +165,57 @@ def test_every_hyperparameter_entry_is_scara_trains_set_up_and_builds_its_env(al
         obs, _ = pool.reset(seed=0)
         assert env.observation_space.shape == obs.shape and env.unwrapped.dt == 0.01
         assert hp["env_kwargs"]["window"] == train.window
+
+
+@pytest.mark.parametrize("algo", ["sac", "td3", "ppo"])
+def test_every_hyperparameter_entry_puts_torch_on_one_thread_when_the_zoo_trains(algo):
+    import torch
+    from rl_zoo3.utils import get_callback_list
+    from stable_baselines3 import PPO
+
+    from scara_training.zoo import OneTorchThread
+
+    entries = yaml.safe_load((HYPERPARAMS / f"{algo}.yml").read_text())
+    before = torch.get_num_threads()
+    try:
+        for hp in entries.values():
+            callbacks = get_callback_list(hp)  # as RL Zoo builds them from the file
+            assert [type(c) for c in callbacks] == [OneTorchThread]
+            torch.set_num_threads(3)
+            model = PPO("MlpPolicy", "Pendulum-v1", n_steps=16, batch_size=16, n_epochs=1, device="cpu", seed=0)
+            model.learn(16, callback=callbacks)
+            assert torch.get_num_threads() == 1
+    finally:
+        torch.set_num_threads(before)
+
+
+@pytest.mark.parametrize("threads", [0, -1, 1.5, True])
+def test_the_thread_callback_refuses_a_count_that_is_not_a_whole_positive_number(threads):
+    from scara_training.zoo import OneTorchThread
+
+    with pytest.raises(ValueError, match="threads must be a whole number"):
+        OneTorchThread(threads)
+
+
+ZOO_THREADS = """
+import sys, torch
+from rl_zoo3.train import train
+print("before", torch.get_num_threads(), flush=True)
+sys.argv = ["rl_zoo3.train", *sys.argv[1:]]
+train()
+print("after", torch.get_num_threads(), flush=True)
+"""
+
+
+@pytest.mark.slow  # RL Zoo
+def test_the_readme_zoo_line_trains_with_torch_on_one_thread_whatever_omp_num_threads_says(tmp_path):
+    args = README_ZOO.split()[3:]
+    args[args.index("--conf-file") + 1] = str(HYPERPARAMS / "sac.yml")
+    args += ["-n", "300", "-f", str(tmp_path), "--seed", "0", "--eval-freq", "-1",
+             "--hyperparams", "learning_starts:200", "batch_size:32"]
+    res = subprocess.run([sys.executable, "-c", ZOO_THREADS, *args], cwd=tmp_path,
+                         env=dict(_env(), OMP_NUM_THREADS="3"), capture_output=True, text=True, timeout=600)
+    assert res.returncode == 0, res.stderr[-3000:]
+    lines = [line for line in res.stdout.splitlines() if line.startswith(("before ", "after "))]
+    assert len(lines) == 2 and int(lines[0].split()[1]) > 1  # torch starts on more than one thread (here, 2 cores)
+    assert lines[1] == "after 1"  # the zoo trained on one

@@ -16,6 +16,8 @@ Scara-Residual-v0: &residual
     - scara_training.residual.PathPool:
         n_paths: 32
         path_seed: 1000
+  callback:  # torch on one thread (scara_training.zoo: 34 s instead of 7 min 16 s for the SAC line here)
+    - scara_training.zoo.OneTorchThread
 
 Scara-Track-v0:
   <<: *residual

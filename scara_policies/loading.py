@@ -29,12 +29,15 @@ PICKLE_REFUSED = ("{what}, which can run any code when loaded; pass --trust-pick
 
 def pickle_files(path: str | Path) -> list[Path]:
     """The pickles that loading ``path`` (not a policy folder) unpickles: an RL Zoo run's model and VecNormalize
-    statistics (its YAML read as data, no pickle), a run folder's model.zip, or the file itself."""
+    statistics (its YAML read as data, no pickle), a run folder's model.zip (and the vecnormalize.pkl beside it, if
+    there is one), or the file itself."""
     p = Path(path)
     if is_zoo_run(p):
         run = read_zoo_run(p)
         return [run.model, *([run.vecnormalize] if run.vecnormalize is not None else [])]
-    return [p / "model.zip"] if p.is_dir() else [p]
+    if p.is_dir():
+        return [p / "model.zip", *([p / VECNORMALIZE_FILE] if (p / VECNORMALIZE_FILE).is_file() else [])]
+    return [p]
 
 
 def pickle_clause(path: str | Path) -> str:
@@ -108,18 +111,35 @@ def _kwargs(policy: Any, base_kwargs: Callable[[str], dict[str, Any]] | None) ->
 
 def load_zoo_run(folder: Path) -> scara_policies.ResidualPolicy:
     """The policy of an RL Zoo run folder: its model, env and VecNormalize statistics (pickles: trusted only)."""
+    run = read_zoo_run(folder)
+    normalizer = None if run.vecnormalize is None else load_vecnormalize(run.vecnormalize)
+    return from_model(load_sb3_zip(run.model), run.env, normalizer, name=Path(folder).name)
+
+
+#: the file name of SB3's ``VecNormalize.save`` in an RL Zoo run (``<env>/``) and beside a run folder's model.zip
+VECNORMALIZE_FILE = "vecnormalize.pkl"
+
+
+def load_vecnormalize(path: str | Path) -> Normalizer | None:
+    """The observation normaliser of a ``VecNormalize.save`` file (SB3's statistics: ``obs_rms`` mean and var,
+    ``epsilon``, ``clip_obs``), None if it did not normalise observations; ValueError if it is not one. A pickle
+    load: trusted files only."""
     import pickle
 
-    run = read_zoo_run(folder)
-    normalizer = None
-    if run.vecnormalize is not None:
-        with open(run.vecnormalize, "rb") as f:
-            stats = pickle.load(f)  # noqa: S301 - the caller trusts the folder (--trust-pickle)
-        if getattr(stats, "norm_obs", False):
-            normalizer = Normalizer(np.asarray(stats.obs_rms.mean, dtype=np.float64),
-                                    np.asarray(stats.obs_rms.var, dtype=np.float64), float(stats.epsilon),
-                                    float(stats.clip_obs))
-    return from_model(load_sb3_zip(run.model), run.env, normalizer, name=Path(folder).name)
+    algorithm("sac")  # a ValueError naming the extra if stable-baselines3 is not installed
+    try:
+        with open(path, "rb") as f:
+            stats = pickle.load(f)  # noqa: S301 - the caller trusts the file (--trust-pickle)
+    except Exception as exc:  # noqa: BLE001 - any unreadable file is reported the same way
+        raise ValueError(f"{path} is not a readable VecNormalize file ({type(exc).__name__}: {exc})") from None
+    if not all(hasattr(stats, k) for k in ("norm_obs", "obs_rms", "epsilon", "clip_obs")):
+        raise ValueError(f"{path} holds a {type(stats).__name__}, not SB3's VecNormalize (VecNormalize.save)")
+    if not stats.norm_obs:
+        return None
+    if isinstance(stats.obs_rms, dict):
+        raise ValueError(f"{path} normalises a dict observation; scara-gym's observations are arrays")
+    return Normalizer(np.asarray(stats.obs_rms.mean, dtype=np.float64), np.asarray(stats.obs_rms.var, dtype=np.float64),
+                      float(stats.epsilon), float(stats.clip_obs))
 
 
 def load_sb3_zip(path: Path):
@@ -136,7 +156,8 @@ def load_sb3_zip(path: Path):
 
 def load_sb3_run(folder: Path, base_kwargs: Callable[[str], dict[str, Any]] | None = None,
                  ) -> tuple[scara_policies.ResidualPolicy, dict[str, Any]]:
-    """(policy, env kwargs) of a training run folder's SB3 ``model.zip`` (a pickle load: trusted folders only)."""
+    """(policy, env kwargs) of a training run folder's SB3 ``model.zip`` (a pickle load: trusted folders only), with
+    the observation normalisation of a ``vecnormalize.pkl`` beside it (if there is one)."""
     folder = Path(folder)
     cfg_path, model_path = folder / "config.json", folder / "model.zip"
     if not cfg_path.is_file() or not model_path.is_file():
@@ -146,5 +167,7 @@ def load_sb3_run(folder: Path, base_kwargs: Callable[[str], dict[str, Any]] | No
         model = load_model(model_path, config["algo"])
     except Exception as exc:  # noqa: BLE001 - any unreadable file is reported the same way
         raise ValueError(f"run folder {folder} cannot be loaded: {type(exc).__name__}: {exc}") from None
-    policy = from_model(model, run_env(config), name=config.get("name", "residual-id"))
+    stats = folder / VECNORMALIZE_FILE
+    normalizer = load_vecnormalize(stats) if stats.is_file() else None
+    policy = from_model(model, run_env(config), normalizer, name=config.get("name", "residual-id"))
     return policy, _kwargs(policy, base_kwargs)

@@ -135,9 +135,17 @@ def from_model(model, env: PolicyEnv, normalizer: Normalizer | None = None, name
         hint = f"--env-id {fit}" if fit and fit != env.env_id else "the env id and kwargs it was trained with"
         raise ValueError(f"the model {name} observes {shape} but {env.env_id} gives ({features.size},): pass "
                          f"{hint} (--env-id / --env-kwargs)")
+    check_normalizer(normalizer, features.size, env.env_id)
     policy = ResidualPolicy(predict_actor(model), features, env.spec(), name=name, normalizer=normalizer)
     policy.model = model
     return policy
+
+
+def check_normalizer(normalizer: Normalizer | None, size: int, env_id: str) -> None:
+    """ValueError unless ``normalizer`` (if any) normalises observations of ``size`` (those of ``env_id``)."""
+    if normalizer is not None and normalizer.mean.shape != (size,):
+        raise ValueError(f"the VecNormalize statistics are of observations {normalizer.mean.shape}, {env_id} gives "
+                         f"({size},): they are not this policy's")
 
 
 def residual_env(control_dt: float = CONTROL_DT, **more: Any) -> dict[str, Any]:

@@ -7,6 +7,12 @@ Run: ``python -m scara_training.export FOLDER`` reads ``FOLDER/model.zip`` and `
 beside them. It loads the zip — a pickle that can run code — only with ``--trust-pickle`` (``trust_pickle=True``):
 give it on models you trust (your own runs, the shipped one).
 
+A model trained under SB3's ``VecNormalize``: ``--vecnormalize FILE`` (what ``VecNormalize.save`` wrote; a
+``vecnormalize.pkl`` beside ``model.zip`` is taken without it) folds its observation statistics (``obs_rms`` mean and
+var, ``epsilon``, ``clip_obs``) into ``policy.json``'s ``normalize``, so that the policy folder sees the observations
+SB3 fed the model. ``FOLDER`` can also be an SB3 ``.zip`` of one's own, with the env it was trained in
+(``--env-id``, ``--env-kwargs``, as ``scara-eval`` takes them): the two files go beside it.
+
 ``python -m scara_training.export --onnx FOLDER`` writes ``FOLDER/policy.onnx``, the actor (with the observation
 normalisation) as an ONNX graph, from ``policy.json`` and ``policy.safetensors`` only (no pickle, no torch; the
 ``onnx`` extra): :mod:`scara_policies.onnx_export`.
@@ -25,9 +31,17 @@ import numpy as np
 
 from scara_evals.output import atomic_write_bytes, atomic_write_text
 from scara_gym import files
-from scara_policies.loading import ALGORITHMS, load_model, load_zoo_run, pickle_clause
-from scara_policies.policy import FORMAT, JSON_FILE, VERSION, WEIGHTS_FILE
-from scara_policies.sidecar import Normalizer, PolicyEnv, is_zoo_run, read_zoo_run, run_env
+from scara_policies.loading import (
+    ALGORITHMS,
+    VECNORMALIZE_FILE,
+    load_model,
+    load_sb3_zip,
+    load_vecnormalize,
+    load_zoo_run,
+    pickle_clause,
+)
+from scara_policies.policy import FORMAT, JSON_FILE, VERSION, WEIGHTS_FILE, check_normalizer
+from scara_policies.sidecar import ENV_IDS, Normalizer, PolicyEnv, is_zoo_run, parse_env_kwargs, read_zoo_run, run_env
 
 #: torch activation class name → the policy file's name for it
 ACTIVATIONS = {"ReLU": "relu", "Tanh": "tanh"}
@@ -82,6 +96,7 @@ def policy_files(model, config: dict[str, Any], name: str, env: PolicyEnv | None
     sizes = [linears[0].in_features] + [layer.out_features for layer in linears]
     if sizes[0] != features.size:
         raise ValueError(f"the model takes {sizes[0]} inputs, the features of {env.env_id} are {features.size}")
+    check_normalizer(normalizer, features.size, env.env_id)
     meta = {
         "format": FORMAT, "version": VERSION, "name": name, "algo": config.get("algo", type(model).__name__.lower()),
         "architecture": {"layers": sizes, "activation": activation, "output": output,
@@ -113,14 +128,26 @@ def export(model, config: dict[str, Any], folder: str | Path, name: str | None =
     return folder
 
 
-def export_folder(folder: str | Path, trust_pickle: bool = False) -> Path:
-    """Export ``folder/model.zip`` trained with ``folder/config.json`` beside them (loads the zip: a pickle, so only
-    with ``trust_pickle``; ValueError otherwise, before anything is read)."""
+def export_folder(folder: str | Path, trust_pickle: bool = False, vecnormalize: str | Path | None = None,
+                  env: PolicyEnv | None = None) -> Path:
+    """Export ``folder/model.zip`` trained with ``folder/config.json`` beside them, or the SB3 zip ``folder`` trained
+    in ``env`` (into its folder), with the observation statistics of the ``VecNormalize.save`` file
+    ``vecnormalize`` (default: ``vecnormalize.pkl`` beside the model, if there is one). Loads the zip and the
+    statistics, pickles, so only with ``trust_pickle``; ValueError otherwise, before anything is read."""
     folder = Path(folder)
     if not trust_pickle:
         raise ValueError(f"{folder}: {pickle_clause(folder)}, which can run any code when loaded: pass "
                          "--trust-pickle to export it (only a model you trust: your own run, the shipped one)")
+    if vecnormalize is not None and not Path(vecnormalize).is_file():
+        raise ValueError(f"--vecnormalize {vecnormalize}: no such file")
+    if folder.is_file() and not is_zoo_run(folder):
+        return export_zip(folder, env, vecnormalize)
+    if env is not None:
+        raise ValueError(f"--env-id / --env-kwargs are for an SB3 .zip; {folder} records its env")
     if is_zoo_run(folder):
+        if vecnormalize is not None:
+            raise ValueError(f"{folder} is an RL Zoo run: its statistics are its own <env>/{VECNORMALIZE_FILE}, "
+                             "drop --vecnormalize")
         return export_zoo_run(folder)
     model_path, config_path = folder / "model.zip", folder / "config.json"
     missing = [p.name for p in (model_path, config_path) if not p.is_file()]
@@ -129,7 +156,25 @@ def export_folder(folder: str | Path, trust_pickle: bool = False) -> Path:
     config = files.load_json(config_path, str(config_path))
     if not isinstance(config, dict) or config.get("algo") not in ALGORITHMS:
         raise ValueError(f"{config_path} names no algo ({', '.join(ALGORITHMS)})")
-    return export(load_model(model_path, config["algo"]), config, folder, source=model_path)
+    normalizer = _normalizer(vecnormalize, folder)
+    return export(load_model(model_path, config["algo"]), config, folder, source=model_path, normalizer=normalizer)
+
+
+def export_zip(path: Path, env: PolicyEnv | None, vecnormalize: str | Path | None = None) -> Path:
+    """Export the SB3 zip ``path`` trained in ``env`` (with the statistics of ``vecnormalize``, default a
+    ``vecnormalize.pkl`` beside it) into its folder; ValueError without ``env`` (a zip does not record it)."""
+    if env is None:
+        raise ValueError(f"{path} does not record the env it was trained in: pass --env-id ({', '.join(ENV_IDS)}) "
+                         "and --env-kwargs (its period, base ...), e.g. --env-id Scara-Residual-v0 --env-kwargs '{}'")
+    model = load_sb3_zip(path)
+    return export(model, {"algo": type(model).__name__.lower()}, path.parent, name=path.stem, source=path, env=env,
+                  normalizer=_normalizer(vecnormalize, path.parent))
+
+
+def _normalizer(vecnormalize: str | Path | None, folder: Path) -> Normalizer | None:
+    """The statistics of ``vecnormalize``, else of ``folder/vecnormalize.pkl`` if it is there, else None."""
+    path = Path(vecnormalize) if vecnormalize is not None else folder / VECNORMALIZE_FILE
+    return load_vecnormalize(path) if vecnormalize is not None or path.is_file() else None
 
 
 def export_zoo_run(folder: Path) -> Path:
@@ -158,14 +203,26 @@ def main(argv: list[str] | None = None) -> int:
     FOLDER``: exit code 0, or 1 with a one-line message."""
     ap = argparse.ArgumentParser(prog="python -m scara_training.export", description=__doc__.splitlines()[0])
     ap.add_argument("folder", help="a folder with model.zip and config.json (a run folder, "
-                                   "scara_policies/residual-id); with --onnx, a policy folder (policy.json and "
+                                   "scara_policies/residual-id), an RL Zoo run folder, or an SB3 .zip (with --env-id "
+                                   "and --env-kwargs); with --onnx, a policy folder (policy.json and "
                                    "policy.safetensors)")
     ap.add_argument("--trust-pickle", action="store_true",
                     help="load the folder's model.zip, a pickle that can run any code (only a model you trust)")
     ap.add_argument("--onnx", action="store_true",
                     help="write FOLDER/policy.onnx, the actor as an ONNX graph, from the folder's policy.json and "
                          "policy.safetensors (no pickle is read; needs the onnx extra)")
+    ap.add_argument("--vecnormalize", metavar="FILE", default=None,
+                    help="the model's VecNormalize statistics (VecNormalize.save's file, a pickle: with "
+                         f"--trust-pickle), folded into policy.json; default: a {VECNORMALIZE_FILE} beside the model")
+    ap.add_argument("--env-id", default=None, choices=ENV_IDS,
+                    help="for an SB3 .zip: the id it was trained in (default with --env-kwargs: "
+                         f"{PolicyEnv.env_id})")
+    ap.add_argument("--env-kwargs", default=None, metavar="JSON",
+                    help="for an SB3 .zip: its task's kwargs as a JSON object, e.g. '{\"control_dt\": 0.01}'")
     args = ap.parse_args(argv)
+    if args.onnx and (args.vecnormalize or args.env_id or args.env_kwargs):
+        ap.error("--onnx reads the policy folder's own normalisation and env; --vecnormalize, --env-id and "
+                 "--env-kwargs are for the export of an SB3 model (without --onnx)")
     if args.onnx and args.trust_pickle:
         ap.error("--onnx reads only policy.json and policy.safetensors, it loads no model.zip: export the safe "
                  "files first (without --onnx), then pass --onnx without --trust-pickle")
@@ -173,14 +230,18 @@ def main(argv: list[str] | None = None) -> int:
         if args.onnx:
             path = export_onnx(args.folder)
         else:
-            export_folder(args.folder, trust_pickle=args.trust_pickle)
+            env = None
+            if args.env_id is not None or args.env_kwargs is not None:
+                env = PolicyEnv(args.env_id or PolicyEnv.env_id, parse_env_kwargs(args.env_kwargs or "{}")).strict()
+            export_folder(args.folder, trust_pickle=args.trust_pickle, vecnormalize=args.vecnormalize, env=env)
     except (ValueError, OSError, ImportError) as exc:
         print(f"python -m scara_training.export: {exc}", file=sys.stderr)
         return 1
     if args.onnx:
         print(f"wrote {path}")
     else:
-        print(f"wrote {Path(args.folder) / JSON_FILE} and {Path(args.folder) / WEIGHTS_FILE}")
+        out = Path(args.folder).parent if Path(args.folder).is_file() else Path(args.folder)
+        print(f"wrote {out / JSON_FILE} and {out / WEIGHTS_FILE}")
     return 0
 
 

@@ -310,19 +310,26 @@ def _add_link(spec: mujoco.MjSpec, parent: mujoco.MjsBody, p: ScaraParams, i: in
 # ---- the scene part ----
 
 def _add_scene(spec: mujoco.MjSpec, p: ScaraParams) -> None:
-    """Offscreen buffer, skybox, a checker floor twice the reach wide, a directional light, two cameras."""
+    """Offscreen buffer, skybox, a matte checker floor 2.5 times the reach wide, a directional light, a dimmed
+    headlight, two cameras.
+
+    The floor has no specular highlight and the headlight (which moves with the camera) is dimmed from MuJoCo's
+    0.4 diffuse, 0.5 specular to 0.3: straight down from ``top`` both met the floor head-on and washed it out (56 %
+    of the frame near-white, the default headlight with the default specular 0.5; tests/test_env.py)."""
     spec.visual.global_.offwidth, spec.visual.global_.offheight = 1280, 960
     spec.visual.quality.shadowsize = 2048
+    spec.visual.headlight.diffuse = spec.visual.headlight.specular = (0.3, 0.3, 0.3)
     spec.add_texture(type=mujoco.mjtTexture.mjTEXTURE_SKYBOX, builtin=mujoco.mjtBuiltin.mjBUILTIN_GRADIENT,
                      rgb1=(0.55, 0.65, 0.80), rgb2=(0.10, 0.12, 0.16), width=256, height=256)
     spec.add_texture(name="grid", type=mujoco.mjtTexture.mjTEXTURE_2D, builtin=mujoco.mjtBuiltin.mjBUILTIN_CHECKER,
                      rgb1=(0.82, 0.84, 0.86), rgb2=(0.72, 0.74, 0.76), width=300, height=300)
-    floor = spec.add_material(name="floor", texrepeat=(8, 8), reflectance=0.05)
+    floor = spec.add_material(name="floor", texrepeat=(10, 10), reflectance=0.05, specular=0.0, shininess=0.0)
     floor.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = "grid"
     world, reach = spec.worldbody, p.a1 + p.a2
     world.add_light(name="key", pos=(0.5, -1.5, 3), dir=(-0.2, 0.5, -1), type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL)
-    world.add_geom(name="floor", type=_GEOM.mjGEOM_PLANE, size=(2 * reach, 2 * reach, 0.05), pos=(0, 0, -0.01),
+    world.add_geom(name="floor", type=_GEOM.mjGEOM_PLANE, size=(2.5 * reach, 2.5 * reach, 0.05), pos=(0, 0, -0.01),
                    material="floor", contype=0, conaffinity=0)
     world.add_camera(name="overview", pos=(2.0 * reach, -2.3 * reach, p.d0 + 1.2),
                      xyaxes=(0.77, 0.64, 0, -0.3, 0.36, 0.88))
-    world.add_camera(name="top", pos=(0.3, 0, p.d0 + 2.2), xyaxes=(1, 0, 0, 0, 1, 0))
+    # straight down on the base, the reach (a disc of a1 + a2) inside the frame and the frame inside the floor
+    world.add_camera(name="top", pos=(0, 0, p.d0 + 2.6 * reach), xyaxes=(1, 0, 0, 0, 1, 0))

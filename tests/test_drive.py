@@ -12,7 +12,7 @@ from scara_gym import drive as dr
 from scara_gym.drive import IDEAL, INDUSTRIAL, PRESETS, WORN, Drive, DriveRange
 from scara_gym.mjcf import PHYSICS_DT, drive_layout, home_qpos, load_model, to_xml
 from scara_gym.params import ScaraParams
-from tests.test_mjcf import differing_fields
+from tests.test_mjcf import differing_fields, todays_scene
 
 #: to_xml of main at 3d72f71 (before drives existed): the ideal drive must give these files, byte for byte.
 FROZEN = Path(__file__).parent / "data" / "mjcf_3d72f71"
@@ -38,13 +38,13 @@ def model_for(drive: Drive, params: ScaraParams = P, gravity: bool = False) -> t
                          ids=["none", "name", "IDEAL", "explicit"])
 def test_the_ideal_drive_writes_todays_xml_byte_for_byte(name, drive):
     params, integrator = FROZEN_CASES[name]
-    assert to_xml(params, integrator, drive=drive) == (FROZEN / name).read_text()
+    assert to_xml(params, integrator, drive=drive) == todays_scene((FROZEN / name).read_text(), params)
 
 
 @pytest.mark.parametrize("name", sorted(FROZEN_CASES))
 def test_the_ideal_drive_compiles_todays_model_in_every_field(name):
     params, integrator = FROZEN_CASES[name]
-    today = mujoco.MjModel.from_xml_string((FROZEN / name).read_text())
+    today = mujoco.MjModel.from_xml_string(todays_scene((FROZEN / name).read_text(), params))
     assert differing_fields(today, load_model(params, integrator, drive=IDEAL)) == []
 
 

@@ -290,6 +290,50 @@ def test_rgb_array_frames_are_not_blank():
     env.close()
 
 
+def _top_view(env) -> dict[str, float]:
+    """What the ``top`` camera's frame shows: the env's own frame, and which geom each pixel is (MuJoCo's
+    segmentation rendering of the same camera: the oracle of which pixels are floor, robot or sky)."""
+    frame = env.render()
+    model, data = env.unwrapped.model, env.unwrapped.data
+    seg_renderer = mujoco.Renderer(model, frame.shape[0], frame.shape[1])
+    seg_renderer.enable_segmentation_rendering()
+    seg_renderer.update_scene(data, camera="top")
+    geom = seg_renderer.render()[..., 0]
+    seg_renderer.close()
+    lum = (0.2126 * frame[..., 0] + 0.7152 * frame[..., 1] + 0.0722 * frame[..., 2]) / 255.0  # Rec. 709
+    floor = geom == mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "floor")
+    robot = (geom >= 0) & ~floor
+    return {"near_white": float((lum > 0.95).mean()), "floor_near_white": float((lum[floor] > 0.95).mean()),
+            "floor": float(np.median(lum[floor])), "floor_std": float(lum[floor].std()),
+            "robot": float(np.median(lum[robot])), "robot_share": float(robot.mean()), "sky": float((geom < 0).mean()),
+            "std": float(lum.std())}
+
+
+def _reads_well(view: dict[str, float]) -> bool:
+    return (view["near_white"] < 0.01 and view["floor"] < 0.9 and view["floor_std"] > 0.03  # the checker shows
+            and abs(view["floor"] - view["robot"]) > 0.1 and view["std"] > 0.08  # the arm stands out of it
+            and view["robot_share"] > 0.02 and view["sky"] == 0.0)  # the arm in view, the floor fills the frame
+
+
+def test_the_top_camera_frame_is_not_washed_out_by_the_floor():
+    env = gym.make(ENV_ID, render_mode="rgb_array", camera="top")
+    env.reset(seed=0)
+    view = _top_view(env)
+    print(f"\ntop camera: {view}")
+    assert _reads_well(view), view
+    # the scene before: a floor with MuJoCo's default specular 0.5 and shininess 0.5 under the default headlight
+    # (diffuse 0.4, specular 0.5), the camera 2.2 m above the base at x = 0.3 m: more than half the frame near-white
+    model = env.unwrapped.model
+    floor_material = model.geom_matid[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "floor")]
+    model.mat_specular[floor_material] = model.mat_shininess[floor_material] = 0.5
+    model.vis.headlight.diffuse[:], model.vis.headlight.specular[:] = 0.4, 0.5
+    model.cam_pos[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, "top")] = (0.3, 0.0, 1.0 + 2.2)
+    mujoco.mj_forward(model, env.unwrapped.data)
+    before = _top_view(env)
+    assert before["near_white"] > 0.5 and before["floor_near_white"] > 0.5 and not _reads_well(before), before
+    env.close()
+
+
 def test_png_of_a_configuration_and_video_of_an_episode(tmp_path):
     from scara_gym.manipulability import REPORT_CONFIGURATIONS
     from scara_gym.rendering import record_episode, render_configuration

@@ -1,6 +1,7 @@
 """The MJCF: the model built from ScaraParams is, to the last bit, the model the f-string generator of c631572 built."""
 
 import math
+import re
 from pathlib import Path
 
 import mujoco
@@ -32,8 +33,28 @@ CASES: dict[str, tuple[ScaraParams, str]] = {
 KEYFRAME_FIELDS = {"nkey", "name_keyadr", "names", "names_map", "nnames", "nnames_map", "nbuffer", "signature"}
 
 
+def _num(x: float) -> str:
+    """``x`` as MuJoCo's XML writer prints it: the shortest text that reads back to the same double."""
+    return f"{x:g}" if float(f"{x:g}") == x else repr(x)
+
+
+def todays_scene(xml: str, params: ScaraParams) -> str:
+    """A frozen model's text with the scene of today (issue 29, the ``top`` camera's frame no longer washed out):
+    a dimmed headlight, a matte floor 2.5 reaches wide, the ``top`` camera straight down on the base from
+    d0 + 2.6 reaches. Rendering only: nothing of the robot or its physics is touched."""
+    reach = params.a1 + params.a2
+    out = xml.replace('    <quality shadowsize="2048"/>\n', '    <quality shadowsize="2048"/>\n'
+                      '    <headlight diffuse="0.3 0.3 0.3" specular="0.3 0.3 0.3"/>\n')
+    out = out.replace('texrepeat="8 8" reflectance="0.05"', 'texrepeat="10 10" specular="0" shininess="0" '
+                      'reflectance="0.05"')
+    out = re.sub(r'(<geom name="floor"[^>]*?size=")[^"]*"', rf'\g<1>{_num(2.5 * reach)} {_num(2.5 * reach)} 0.05"', out)
+    out = re.sub(r'(<camera name="top"[^>]*?pos=")[^"]*"', rf'\g<1>0 0 {_num(params.d0 + 2.6 * reach)}"', out)
+    assert out.count("<headlight") == 1 and out.count('texrepeat="10 10"') == 1, "the frozen scene is not the old one"
+    return out
+
+
 def old_model(case: str) -> mujoco.MjModel:
-    return mujoco.MjModel.from_xml_string((OLD_XML / f"{case}.xml").read_text())
+    return mujoco.MjModel.from_xml_string(todays_scene((OLD_XML / f"{case}.xml").read_text(), CASES[case][0]))
 
 
 def model_fields(obj, prefix: str = "", depth: int = 0) -> dict:

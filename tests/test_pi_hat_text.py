@@ -66,3 +66,25 @@ def test_the_mass_estimate_quoted_is_the_figures(text, figure_data):
     # holding it from above
     rel = np.abs(est - true) / true
     assert rel[t > since + 0.02].max() * 100 <= band + 0.05 <= rel[t >= since - 0.02].max() * 100 + 0.1
+
+
+def test_the_payloads_table_row_of_the_scenarios_payload_is_the_figures_run(figure_data):
+    """docs/baselines.md's table of the estimates over payloads: its row for the scenario's payload quotes the
+    figure's run (one source for the text above and the table)."""
+    rows = re.search(r"<!-- pi-hat-payloads -->\n(.*?)<!-- /pi-hat-payloads -->", DOC.read_text(), re.S)
+    assert rows is not None
+    mass = figure_data["payload_mass"]
+    row = next(line for line in rows.group(1).splitlines() if line.startswith(f"| {mass:g} kg |"))
+    t, pi = figure_data["t"], figure_data["internal"]["pi_hat"]
+    true = dynamic_parameters(ScaraParams().with_payload(mass))
+    m, i = (DYNAMIC_PARAMETER_NAMES.index(n) for n in ("m_l3", "I_l4"))
+    along, end_rel, i_end, closed = _quoted(
+        row, rf"within {NUMBER} % \| [0-9.]+ kg, rel\. error {NUMBER} \| [0-9.]+ g m² \| {NUMBER} g m² "
+             rf"\(past it; {NUMBER} % of the error closed\)")
+    rel = np.abs(pi[:, m] - true[m]) / true[m]
+    path_end = figure_data["path_duration"]
+    # the envelope's bins from 1 s to the path's end bound the quoted maximum (3 significant digits: 0.005 %)
+    assert rel[(t > 1.02) & (t <= path_end - 0.02)].max() * 100 <= along + 0.005 <= rel[t > 0.98].max() * 100 + 0.01
+    assert end_rel == pytest.approx(rel[-1], rel=0.5)  # one significant digit
+    assert i_end == pytest.approx(1e3 * pi[-1, i], abs=5e-3)
+    assert closed == pytest.approx(100 * (1 - abs(pi[-1, i] - true[i]) / abs(pi[0, i] - true[i])), abs=0.5)

@@ -901,13 +901,24 @@ def _min_s(seconds: float) -> str:
 
 
 PI_HAT_SETTLED_S = 0.2  #: from when the adaptive m̂_l3's band around its true value is quoted [s]
+PI_HAT_ALONG_S = 1.0  #: from when m̂_l3's error along the path is quoted in the payloads' table [s]
+PI_HAT_PAYLOADS = (1.5, 3.0, 5.0)  #: the payloads of that table [kg] (3 kg: the report scenario's, the figure's)
+
+
+def pi_hat_run(payload: float | None = None) -> dict[str, dict[str, float]]:
+    """The adaptive controller's π̂(t) on the report scenario (the run behind eval_pi_hat_adaptive.png), with
+    ``payload`` [kg] on the arm instead of the scenario's (None: the scenario's): per adapted parameter its start,
+    min, max and end value, its true value and the robot's without the payload [kg, kg m²], and m̂_l3's largest
+    relative error from :data:`PI_HAT_SETTLED_S` on (``settled``), from :data:`PI_HAT_ALONG_S` to the path's end
+    (``along``) and at the end (``end_rel``); the payload [kg]. One run per payload (cached): the text under the
+    figure and the payloads' table quote the same one."""
+    from scara_evals.scenarios import jobs_for
+
+    return _pi_hat_run(float(jobs_for("report")[0]["env"]["payload_mass"] if payload is None else payload))
 
 
 @functools.cache
-def pi_hat_run() -> dict[str, dict[str, float]]:
-    """The adaptive controller's π̂(t) on the report scenario (the run behind eval_pi_hat_adaptive.png): per adapted
-    parameter its start, min, max and end value, its true value and the robot's without the payload [kg, kg m²], and
-    m̂_l3's largest relative error from :data:`PI_HAT_SETTLED_S` on; the payload [kg]."""
+def _pi_hat_run(payload: float) -> dict[str, dict[str, float]]:
     import numpy as np
 
     import scara_baselines
@@ -919,17 +930,37 @@ def pi_hat_run() -> dict[str, dict[str, float]]:
 
     job = jobs_for("report")[0]
     env = {k: v for k, v in job["env"].items() if k != "payload_mass"}
-    options = {"payload_mass": job["env"]["payload_mass"]} if "payload_mass" in job["env"] else None
     log = rollout(scara_baselines.make("adaptive", **gains_for("adaptive", job["env"])), job["seed"], "adaptive",
-                  reset_options=options, mode=job["mode"], **env)
+                  reset_options={"payload_mass": payload}, mode=job["mode"], **env)
     true, bare = true_parameters(log.payload_mass), true_parameters(0.0)
     out: dict[str, dict[str, float]] = {"payload": {"mass": float(log.payload_mass)}}
+    along = (log.t > PI_HAT_ALONG_S) & (log.t <= log.path_duration)
     for name in ADAPTED:
         v = log.internal["pi_hat"][:, DYNAMIC_PARAMETER_NAMES.index(name)]
+        rel = np.abs(v - true[name]) / true[name]
         out[name] = {"start": float(v[0]), "min": float(v.min()), "max": float(v.max()), "end": float(v[-1]),
-                     "true": true[name], "bare": bare[name],
-                     "settled": float(np.max(np.abs(v[log.t >= PI_HAT_SETTLED_S] - true[name])) / true[name])}
+                     "true": true[name], "bare": bare[name], "settled": float(np.max(rel[log.t >= PI_HAT_SETTLED_S])),
+                     "along": float(np.max(rel[along])), "end_rel": float(rel[-1])}
     return out
+
+
+def _closed(i: dict[str, float]) -> float:
+    """The share of Î_l4's initial error closed at the end."""
+    return 1.0 - abs(i["end"] - i["true"]) / abs(i["start"] - i["true"])
+
+
+def _pi_hat_payloads() -> str:
+    """The adaptive estimates' table over payloads (docs/baselines.md), from :func:`pi_hat_run`."""
+    lines = [f"| payload | true m_l3 | m̂_l3 along the path (from {PI_HAT_ALONG_S:g} s) | m̂_l3 at the end | true I_l4 "
+             "| Î_l4 at the end |", "| --- | --- | --- | --- | --- | --- |"]
+    for mass in PI_HAT_PAYLOADS:
+        run = pi_hat_run(mass)
+        m, i = run["m_l3"], run["I_l4"]
+        side = "past" if i["end"] > i["true"] else "short of"
+        lines.append(f"| {mass:g} kg | {m['true']:g} kg | within {100 * m['along']:.2f} % | {m['end']:.4g} kg, rel. "
+                     f"error {m['end_rel']:.0e} | {1e3 * i['true']:.2f} g m² | {1e3 * i['end']:.2f} g m² ({side} it; "
+                     f"{100 * _closed(i):.0f} % of the error closed) |")
+    return "\n".join(lines)
 
 
 def _sci(x: float) -> str:
@@ -942,7 +973,7 @@ def _pi_hat_text() -> str:
     """The paragraph under the adaptive π̂(t) figure, from :func:`pi_hat_run`."""
     run = pi_hat_run()
     m, i, payload = run["m_l3"], run["I_l4"], run["payload"]["mass"]
-    closed = 1.0 - abs(i["end"] - i["true"]) / abs(i["start"] - i["true"])  # as the table of docs/baselines.md
+    closed = _closed(i)  # as the payloads' table of docs/baselines.md
     side = "past" if i["end"] > i["true"] else "short of"
     text = ("`pi_hat_<name>.png`: the two adapted parameters against their true values, taken from `ScaraParams` "
             f"with the run's payload (m_l3 = quill + wrist {m['bare']:g} + payload {payload:g} = {m['true']:g} kg; "
@@ -958,6 +989,7 @@ def _pi_hat_text() -> str:
 
 GENERATORS: dict[str, Callable[[], str]] = {
     "pi-hat-text": _pi_hat_text,
+    "pi-hat-payloads": _pi_hat_payloads,
     "train-profile": _train_profile,
     "drive-curves": _drive_curves,
     "seeds-table": _seeds_table,

@@ -43,6 +43,11 @@ train-profile: $(STAMP)
 	$(PY) tools/train_profile.py
 	$(PY) tools/doc_tables.py
 
+# The five shipped seeds' learning curves (docs/training.md#learning-curve): IQM and 95 % interval over seeds ×
+# evaluation runs from their eval.json, docs/img/learning_curve.png (and .json); `make docs` and `make train-seeds`.
+SEED_CURVE = $(PY) tools/seed_curves.py scara_policies/residual-adaptive scara_policies/residual-adaptive-seeds/seed-* \
+	   --out docs/img/learning_curve.png --title "residual-adaptive on the ideal robot: the training's evaluation"
+
 # RAY=1: the seeds as Ray tasks on a local Ray (RAY=ADDRESS: a cluster's), docs/scale.md.
 SEEDS ?= 1-4
 train-seeds: $(STAMP) $(if $(RAY),$(FULL))
@@ -52,6 +57,7 @@ train-seeds: $(STAMP) $(if $(RAY),$(FULL))
 	for run in runs/residual-adaptive-seeds/seed-*; do k=$${run##*/}; \
 	  rm -rf scara_policies/residual-adaptive-seeds/$$k && mkdir -p scara_policies/residual-adaptive-seeds/$$k && \
 	  (cd $$run && cp $(SHIPPED_FILES) ../../../scara_policies/residual-adaptive-seeds/$$k/) || exit 1; done
+	$(SEED_CURVE)
 
 # The method on the real drives (docs/training.md#on-the-real-drives): DRIVE_CONFIG's residual on the identified
 # computed torque + integral, seeds 0-4 into scara_policies/residual-drive-seeds/seed-K (two at a time, one per
@@ -179,10 +185,12 @@ figures: $(STAMP)
 bench: $(STAMP)
 	for b in benchmarks/*.py; do echo "== $$b"; $(PY) $$b || exit 1; done
 
-# The generated tables of docs/ and README, and the performance profiles of the random scenarios
-# (docs/evals.md#performance-profiles: docs/img/profile_<scenario>.png) from the metrics kept in docs/.
+# The generated tables of docs/ and README, the performance profiles of the random scenarios
+# (docs/evals.md#performance-profiles: docs/img/profile_<scenario>.png) from the metrics kept in docs/, and the
+# shipped seeds' learning curves (SEED_CURVE).
 docs: $(STAMP)
 	$(PY) tools/profile_figures.py
+	$(SEED_CURVE)
 	$(PY) tools/doc_tables.py
 
 # The numbers README and docs show: a fresh evaluation of the report scenario, its metrics kept in docs/.

@@ -858,6 +858,46 @@ def _drive_curves() -> str:
     return "\n".join(out)
 
 
+LEARNING_CURVE = ROOT / "docs" / "img" / "learning_curve.json"  #: the shipped method's five seeds' curve's data
+
+
+def _steps(n: int) -> str:
+    """An env step count in the docs' form (10 000)."""
+    return f"{n:,}".replace(",", " ")
+
+
+def _learning_curve_text() -> str:
+    """The text under the shipped method's learning curve (docs/training.md), from the figure's data
+    (docs/img/learning_curve.json, tools/seed_curves.py) and the five seeds' eval.json and summary.json."""
+    import json
+
+    import scara_policies
+
+    if not LEARNING_CURVE.is_file():
+        return "(no curve: `make docs` draws docs/img/learning_curve.png and its .json)"
+    points = {p["steps"]: p for p in json.loads(LEARNING_CURVE.read_text())}
+    first, last = min(points), max(points)
+    seeds = [(json.loads((f / "eval.json").read_text()), json.loads((f / "summary.json").read_text()))
+             for f in scara_policies.SEEDS]
+    base = seeds[0][0][0]["report_delayed"]["pos_rms_mm"]
+    # the first evaluation from which a seed's models break under the delay (10 × the base's error) for good
+    broke = [min(e["steps"] for e in ev if all(x["report_delayed"]["pos_rms_mm"] > 10 * base
+                                               for x in ev if x["steps"] >= e["steps"])) for ev, _ in seeds]
+    delayed = [ev[-1]["report_delayed"]["pos_rms_mm"] for ev, _ in seeds]
+    kept = [summary["best_step"] for _, summary in seeds]
+    iqm = " → ".join(f"{points[k]['iqm']:.3f}" for k in sorted(points))
+    text = (f"The shipped method's {len(seeds)} seeds (`scara_policies.SEEDS`) from their `eval.json`: at each "
+            "evaluation the IQM over seeds × the evaluation's runs (the report path, the held-out paths and the "
+            "report path under the 3 ms torque delay) and its 95 % stratified-bootstrap interval (rliable, "
+            "`tools/seed_curves.py`, `make docs`); step 0 is the base, the adaptive controller. The IQM goes "
+            f"{iqm} mm from step {_steps(first)} to {_steps(last)}. The band's top is the delayed report path: every "
+            f"seed's models break under the delay from {_steps(min(broke))}–{_steps(max(broke))} steps on "
+            f"({min(delayed):.0f}–{max(delayed):.0f} mm at {_steps(last)} steps, against the base's {base:.3f} mm), "
+            "which is why the kept models are early ones (steps "
+            f"{', '.join(_steps(k) for k in kept)} for seeds 0–{len(seeds) - 1}; [five seeds](#five-seeds)).")
+    return textwrap.fill(text, width=116, break_long_words=False, break_on_hyphens=False)
+
+
 def _train_profile() -> str:
     """A quiet `make train` on a fresh clone: the session's wall time per part and the make's own
     (docs/train_profile.json, written by tools/train_profile.py; kept apart from the shipped run's summary.json,
@@ -990,6 +1030,7 @@ def _pi_hat_text() -> str:
 GENERATORS: dict[str, Callable[[], str]] = {
     "pi-hat-text": _pi_hat_text,
     "pi-hat-payloads": _pi_hat_payloads,
+    "learning-curve-text": _learning_curve_text,
     "train-profile": _train_profile,
     "drive-curves": _drive_curves,
     "seeds-table": _seeds_table,

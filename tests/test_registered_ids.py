@@ -19,14 +19,18 @@ IDS = sorted(i for i in gym.registry if i.startswith("Scara-"))
 #: what check_env says of any env given with its wrappers (the residual ids' wrappers are their task), and of the
 #: residual features' unbounded Box (scaled errors, clipped integral and history: docs/env.md#registered-ids)
 KNOWN = {"Scara-Track-v0": (), "Scara-Residual-v0": ("is different from the unwrapped version", "infinity"),
-         "Scara-ResidualTrain-v0": ("is different from the unwrapped version", "infinity")}
-#: small kwargs that keep each id's check short (windows of 0.5 s; the training id's pool of two paths)
+         "Scara-ResidualTrain-v0": ("is different from the unwrapped version", "infinity"),
+         "Scara-ResidualDriveTrain-v0": ("is different from the unwrapped version", "infinity")}
+#: small kwargs that keep each id's check short (windows of 0.5 s; the training ids' pools of two paths; the drive
+#: id's base on the nominal model, not identified: the identification's 25 s is the slow tests')
 QUICK = {"Scara-Track-v0": {"window": 0.5}, "Scara-Residual-v0": {"window": 0.5},
-         "Scara-ResidualTrain-v0": {"window": 0.5, "n_paths": 2}}
+         "Scara-ResidualTrain-v0": {"window": 0.5, "n_paths": 2},
+         "Scara-ResidualDriveTrain-v0": {"window": 0.5, "n_paths": 2, "base_kwargs": {}}}
 
 
-def test_the_package_registers_three_ids():
-    assert IDS == sorted([scara_gym.ENV_ID, scara_gym.RESIDUAL_ENV_ID, scara_gym.TRAINING_ENV_ID])
+def test_the_package_registers_four_ids():
+    assert IDS == sorted([scara_gym.ENV_ID, scara_gym.RESIDUAL_ENV_ID, scara_gym.TRAINING_ENV_ID,
+                          scara_gym.DRIVE_TRAINING_ENV_ID])
 
 
 @pytest.mark.parametrize("env_id", IDS)
@@ -99,6 +103,33 @@ def test_the_training_id_keeps_gymnasiums_wrappers_and_its_time_limit_is_the_win
     assert truncated_at and set(truncated_at) == {scara_gym.TRAINING_EPISODE_STEPS}
 
 
+@pytest.mark.slow  # the drive's identification (~25 s)
+def test_the_drive_training_id_is_scara_trains_env_with_the_drive_config():
+    """The same observations, rewards and flags as scara-train's training env of
+    scara_training/configs/residual_drive.toml (`make train`), seeded alike, across episodes."""
+    from scara_training.train import train_env_factory
+    from scara_training.training_ids import drive_config
+
+    mine, theirs = gym.make(scara_gym.DRIVE_TRAINING_ENV_ID), train_env_factory(drive_config(), 0)()
+    actions = np.random.default_rng(0).uniform(-1, 1, (40, 4)).astype(np.float32)
+    for seed in (0, 1, 2):
+        a, b = _episode(mine, seed, 40, actions), _episode(theirs, seed, 40, actions)
+        assert len(a) == len(b)
+        for x, y in zip(a, b, strict=True):
+            np.testing.assert_array_equal(x[0], y[0])
+            assert x[1:] == y[1:]
+
+
+def test_the_drive_training_id_has_the_drive_configs_window_and_gymnasiums_wrappers():
+    from scara_training.training_ids import drive_config
+
+    config = drive_config()
+    spec = gym.spec(scara_gym.DRIVE_TRAINING_ENV_ID)
+    assert spec.max_episode_steps == round(config.window / config.control_dt)
+    assert not spec.disable_env_checker and spec.order_enforce
+    assert config.base == "computed_torque_integral_identified" and config.drive_range == "industrial_train"
+
+
 @pytest.mark.parametrize("kwargs, match", [
     ({"n_paths": 0}, "n_paths must be an integer >= 1"),
     ({"path_seed": -1}, "path_seed must be an integer >= 0"),
@@ -138,3 +169,42 @@ def test_sb3_sac_trains_on_the_training_id_as_gym_make_gives_it():
     assert timeouts.any() and (dones > timeouts).any()  # both kinds of end occurred
     action, _ = model.predict(env.reset(seed=0)[0], deterministic=True)
     assert action.shape == (4,) and np.isfinite(action).all() and np.abs(action).max() <= 1.0
+
+
+def _window_rms(env, act, seeds) -> tuple[float, int]:
+    """(mean RMS ‖e_p‖ [mm], early ends) of ``act(obs)`` over the windows of ``seeds``."""
+    errors, early = [], 0
+    for seed in seeds:
+        obs, _ = env.reset(seed=seed)
+        e, done, term = [], False, False
+        while not done:
+            obs, _, term, trunc, info = env.step(act(obs))
+            e.append(info["position_error"])
+            done = term or trunc
+        errors.append(float(np.sqrt(np.mean(np.square(e)))) * 1e3)
+        early += int(term)
+    return float(np.mean(errors)), early
+
+
+@pytest.mark.slow  # real training: 25 000 SAC steps (~4-8 min here)
+def test_sb3_sac_on_the_drive_training_id_beats_its_base():
+    """SB3's SAC with the method's settings (``scara_training.train.make_model`` of the drive config: its network,
+    learning rate, γ, warm-up and the zero output layer) on ``gym.make("Scara-ResidualDriveTrain-v0")``, seed 0,
+    25 000 steps, against its base (the zero residual) on 16 windows of seeds the training never reset with.
+    Measured once (2026-12-21, docs/measurements/training_id_sac.md): 2.53 mm → 1.01 mm mean RMS (15 000 steps:
+    2.36; 20 000: 1.31), no early end; asserted with margin: at most 0.75 × the base's, no more early ends."""
+    import torch
+
+    from scara_training.train import make_model
+    from scara_training.training_ids import drive_config
+
+    torch.set_num_threads(1)
+    env = gym.make(scara_gym.DRIVE_TRAINING_ENV_ID)
+    model = make_model(drive_config(), env, None)
+    model.learn(25_000)
+    held_out = range(100, 116)  # SB3 resets the training env with seed 0 once; later resets draw on from it
+    base = _window_rms(gym.make(scara_gym.DRIVE_TRAINING_ENV_ID), lambda o: np.zeros(4, np.float32), held_out)
+    trained = _window_rms(gym.make(scara_gym.DRIVE_TRAINING_ENV_ID),
+                          lambda o: model.predict(o, deterministic=True)[0], held_out)
+    print(f"\nbase {base}, SAC 25 000 steps {trained}")
+    assert trained[0] <= 0.75 * base[0] and trained[1] <= base[1], (base, trained)

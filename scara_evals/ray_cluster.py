@@ -17,7 +17,8 @@ from collections.abc import Callable, Generator, Iterator, Sequence
 from contextlib import contextmanager
 from typing import Any
 
-from scara_evals.output import InputError, StopSignals, require_extra
+from scara_evals.lifeline import swept
+from scara_evals.output import InputError, Interrupted, StopSignals, require_extra
 
 EXTRA = "ray"  #: the extra that brings Ray (pip install 'scara-gym[ray]')
 #: Ray's retries of a task whose worker died (killed, out of memory, its node lost); an exception is not retried
@@ -57,20 +58,33 @@ def connected(address: str | None) -> Iterator[None]:
     had connected before is used as it is, and left connected. The command's own handlers of the stop signals
     (a :class:`~scara_evals.output.StopSignals`: exit 143 and one line on SIGTERM) are put back once Ray is up,
     so that a signal under ``--ray`` ends the command as it does without; any other handler is left as Ray set
-    it."""
+    it; a signal that Ray's handler took while ``ray.init`` ran (a ``SystemExit`` of its number) is handed to the
+    command's and raised as an :class:`~scara_evals.output.Interrupted`. A local Ray that ``ray.init`` starts
+    for the command ends with it however it ends, SIGKILL included (:func:`scara_evals.lifeline.swept`: its
+    processes are killed when the block ends or the command dies)."""
     import ray
 
     if ray.is_initialized():
         yield
         return
     handlers = _stop_handlers()
-    ray.init(address=address or None)
-    try:
-        for sig, handler in handlers.items():
-            signal.signal(sig, handler)
-        yield
-    finally:
-        ray.shutdown()
+    with swept():
+        try:
+            ray.init(address=address or None)
+        except SystemExit as exc:  # Ray's SIGTERM handler, set early in ray.init, is sys.exit(signum)
+            sig = next((s for s in handlers if exc.code == s), None)
+            if sig is None:
+                raise
+            ray.shutdown()
+            signal.signal(sig, handlers[sig])
+            handlers[sig](sig, None)  # the command's handler, as if the signal came now (it raises Interrupted
+            raise Interrupted(sig) from None  # in its "raise" mode)
+        try:
+            for sig, handler in handlers.items():
+                signal.signal(sig, handler)
+            yield
+        finally:
+            ray.shutdown()
 
 
 def _stop_handlers() -> dict[signal.Signals, Any]:

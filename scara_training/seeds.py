@@ -26,7 +26,7 @@ from pathlib import Path
 from typing import Any
 
 from scara_evals import ray_cluster
-from scara_evals.output import Interrupted
+from scara_evals.output import Interrupted, StopSignals
 from scara_training.config import TrainConfig
 from scara_training.run_folder import STATE, read_state, where_it_stands
 from scara_training.train import train
@@ -130,18 +130,35 @@ def train_on_ray(runs: list[SeedRun], address: str | None, cpus_per_run: float =
     """Train the runs as Ray tasks on the cluster at ``address`` ("" or None: ``ray.init()``'s); by folder name
     its summary, or a :func:`failure`."""
     runs = [dataclasses.replace(r, out=r.out.absolute()) for r in runs]  # a worker's directory is not ours
-    with ray_cluster.connected(address):
-        refs = ray_cluster.submit(seed_task, [(r,) for r in runs], num_cpus=cpus_per_run)
-        results: dict[str, dict] = {}
+    results: dict[str, dict] = {}
+    # the command's own handlers of the stop signals, which connected() puts back over Ray's (whose SIGTERM is a
+    # sys.exit): a stop signal ends the command as it does without Ray, with 128 + its number
+    with StopSignals() as stop:
         try:
-            for r, ref in zip(runs, refs, strict=True):
-                results[r.out.name] = _result(r, *ray_cluster.outcome(ref))
-        except KeyboardInterrupt:
-            ray_cluster.stop(refs, WAIT_AFTER_CANCEL_S)
-            for r in runs:
-                results.setdefault(r.out.name, failure("interrupted (SIGINT); the run folder keeps its last "
-                                                       "checkpoint: --resume continues it", 130))
+            with ray_cluster.connected(address):
+                refs = ray_cluster.submit(seed_task, [(r,) for r in runs], num_cpus=cpus_per_run)
+                try:
+                    for r, ref in zip(runs, refs, strict=True):
+                        results[r.out.name] = _result(r, *ray_cluster.outcome(ref))
+                except KeyboardInterrupt as caught:
+                    _interrupted(runs, results, stop.as_interrupted(caught))
+                    try:
+                        with StopSignals():  # a second signal: the tasks are not waited for (Ray's shutdown
+                            ray_cluster.stop(refs, WAIT_AFTER_CANCEL_S)  # ends them)
+                    except KeyboardInterrupt:
+                        pass
+        except KeyboardInterrupt as caught:  # while Ray started or shut down
+            _interrupted(runs, results, stop.as_interrupted(caught))
     return results
+
+
+def _interrupted(runs: list[SeedRun], results: dict[str, dict], exc: KeyboardInterrupt) -> None:
+    """The runs without a result stopped by the signal of ``exc`` (an Interrupted; SIGINT for a plain
+    KeyboardInterrupt)."""
+    name, code = (str(exc), exc.exit_code) if isinstance(exc, Interrupted) else ("SIGINT", 130)
+    for r in runs:
+        results.setdefault(r.out.name, failure(f"interrupted ({name}); the run folder keeps its last checkpoint: "
+                                               "--resume continues it", code))
 
 
 def _result(run: SeedRun, got: Any, error: str | None) -> dict:

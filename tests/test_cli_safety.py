@@ -275,7 +275,147 @@ def test_sigterm_under_ray_exits_143_with_the_interrupted_line_and_leaves_no_pro
     assert listing(tmp_path) == []
 
 
+#: an evaluation on a local Ray (ray.init() of this machine's CPUs: 2 here) that lasts long enough to be stopped
+RAY_EVAL = ["--ray", "--controllers", "pd_gravity,inverse_dynamics", "--ik", "none", "--scenarios", "sweep",
+            "--no-figures", "--quiet", "--out", "ev"]
+
+
+def group(pgid: int) -> set[int]:
+    """The live processes of the process group ``pgid`` (Ray's processes stay in the group of the command that
+    starts them, whichever parent they end up with)."""
+    found = set()
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
+            except OSError:
+                continue
+            if fields[0] != "Z" and int(fields[2]) == pgid:
+                found.add(int(entry.name))
+    return found
+
+
+def _ray_started(proc: subprocess.Popen, task: str, timeout: float = 120) -> set[int]:
+    """Once a Ray task named ``task`` runs below ``proc`` (and a second more): the processes below ``proc``."""
+    def running() -> set[int]:
+        return {p for p in descendants(proc.pid) if task.encode() in _cmdline(p)}
+    tasks = wait_for(running, timeout, f"a Ray task {task} to run", proc)
+    time.sleep(1.0)
+    return descendants(proc.pid) | tasks
+
+
+def _cmdline(pid: int) -> bytes:
+    try:
+        return Path(f"/proc/{pid}/cmdline").read_bytes()
+    except OSError:
+        return b""
+
+
+def test_ctrl_c_under_ray_exits_130_with_the_interrupted_line_and_leaves_no_process(tmp_path):
+    """Ctrl-C (SIGINT to the process group: Ray's processes get it too) under --ray ends as without it."""
+    proc = start_cli("scara_evals", *RAY_EVAL, cwd=tmp_path)
+    started = _ray_started(proc, "ray::unit_task")
+    os.killpg(proc.pid, signal.SIGINT)
+    out, err = proc.communicate(timeout=120)
+    wait_for(lambda: not alive(started) and group(proc.pid) == set(), 30, "Ray's processes to end")
+    assert proc.returncode == 130, err
+    assert "scara-eval: interrupted (SIGINT); no results written" in err, err
+    assert "Traceback" not in err, err
+    assert listing(tmp_path) == []
+
+
+def test_sigterm_while_ray_starts_exits_143_with_the_interrupted_line_and_leaves_no_process(tmp_path):
+    """A SIGTERM while ray.init runs (its raylet is up, no task yet) meets Ray's own handler, a sys.exit(15): the
+    command exited 15 without a word; the signal is handed to the command's handler (scara_evals.ray_cluster)."""
+    proc = start_cli("scara_evals", *RAY_EVAL, cwd=tmp_path)
+    wait_for(lambda: any(b"raylet" in _cmdline(p) for p in descendants(proc.pid)), 120, "Ray's raylet", proc)
+    started = descendants(proc.pid)
+    proc.send_signal(signal.SIGTERM)
+    out, err = proc.communicate(timeout=120)
+    wait_for(lambda: not alive(started) and not group(proc.pid), 30, "Ray's processes to end")
+    assert proc.returncode == 143, err
+    assert "scara-eval: interrupted (SIGTERM); no results written" in err, err
+    assert "Traceback" not in err and "SIGTERM received" not in err, err
+    assert listing(tmp_path) == []
+
+
+@pytest.mark.parametrize("leads", [True, False], ids=["leading-its-process-group", "in-its-callers-group"])
+def test_sigkill_under_ray_leaves_no_process_no_open_pipe_and_the_previous_result(tmp_path, leads):
+    """A SIGKILL of scara-eval --ray --force (nothing runs in it): the local Ray it started ends within 30 s --
+    Ray's agents outlived it by more than 40 s before (scara_evals.lifeline.swept) --, nothing holds its pipes
+    open (communicate() returns), and the result it was replacing is as it was. Either as a shell's job (its own
+    process group) or inside its caller's group (then the group's other process, here a `sleep`, is not touched)."""
+    first = run_cli("scara_evals", *ONE_JOB, "--out", "ev", cwd=tmp_path)
+    assert first.returncode == 0, first.stderr
+    before = {p: (tmp_path / p).read_bytes() for p in listing(tmp_path) if (tmp_path / p).is_file()}
+    holder = None if leads else subprocess.Popen(["sleep", "300"], process_group=0)
+    try:
+        if leads:
+            proc = start_cli("scara_evals", *RAY_EVAL, "--force", cwd=tmp_path)
+        else:
+            proc = subprocess.Popen([sys.executable, "-m", "scara_evals", *RAY_EVAL, "--force"], cwd=tmp_path,
+                                    env=_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                                    process_group=holder.pid)
+        pgid, spare = (proc.pid, set()) if leads else (holder.pid, {holder.pid})
+        started = _ray_started(proc, "ray::unit_task")
+        assert any(b"raylet" in _cmdline(p) for p in started), "a local Ray of the command's own"
+        t0 = time.monotonic()
+        proc.kill()
+        out, err = proc.communicate(timeout=30)  # every holder of its stdout and stderr has ended
+        wait_for(lambda: not alive(started) and not group(pgid) - spare, 30, "Ray's processes to end")
+        print(f"\nSIGKILL: every process of the command's Ray ended within {time.monotonic() - t0:.2f} s")
+        assert holder is None or holder.poll() is None, "a process of the caller's group was killed"
+        after = {p: (tmp_path / p).read_bytes() for p in listing(tmp_path) if (tmp_path / p).is_file()
+                 and not p.startswith(".ev.")}
+        assert after == before  # the previous result, intact (its partial folder and free lock stay beside it)
+    finally:
+        if holder is not None:
+            os.killpg(holder.pid, signal.SIGKILL)
+            holder.wait()
+
+
 # --------------------------------------------------------------------------------------------------- scara-train
+
+
+#: a tiny scara-train run that would last: small nets, a short window, one training path
+TINY_LONG = ["--steps", "100000", "--learning-starts", "50", "--eval-every", "100000", "--checkpoint-every", "80",
+             "--no-eval-at-start", "--quick-eval", "--n-train-paths", "1", "--window", "0.5", "--buffer-size", "1000",
+             "--batch-size", "16", "--net", "8", "--no-progress"]
+
+
+def test_sigterm_of_seeds_on_ray_exits_143_with_the_interrupted_line_and_leaves_no_process(tmp_path):
+    """scara-train --seeds --ray under SIGTERM: 143 and the interrupted line, as without Ray (Ray's SIGTERM
+    handler, a sys.exit, is replaced by the command's); each seed's folder keeps a checkpoint to resume."""
+    proc = start_cli("scara_training", "--out", "x", "--seeds", "0-1", "--ray", *TINY_LONG, cwd=tmp_path)
+    started = _ray_started(proc, "ray::seed_task", timeout=180)
+    wait_for(lambda: list(tmp_path.glob("x/seed-*/state.json")), 120, "a seed's first checkpoint", proc)
+    proc.send_signal(signal.SIGTERM)
+    out, err = proc.communicate(timeout=120)
+    wait_for(lambda: not alive(started) and not group(proc.pid), 30, "Ray's processes to end")
+    assert proc.returncode == 143, err
+    assert "interrupted (SIGTERM); the run folder keeps its last checkpoint" in err, err
+    assert "Traceback" not in err, err
+    assert list(tmp_path.glob("x/seed-*/state.json"))
+
+
+def test_sigterm_of_scara_tune_exits_143_with_the_interrupted_line_and_leaves_no_process(tmp_path):
+    """scara-tune under SIGTERM: 143 and one line, not Ray's sys.exit; no process of its local Ray left."""
+    (tmp_path / "space.toml").write_text(
+        "[train]\nsteps = 100000\nlearning_starts = 50\neval_every = 100000\ncheckpoint_every = 80\n"
+        "quick_eval = true\nn_train_paths = 1\nwindow = 0.5\nbuffer_size = 1000\nbatch_size = 16\nnet = [8]\n"
+        "[search]\nlearning_rate = { choice = [1e-3, 3e-4] }\n[tune]\nsamples = 1\n")
+    tune = "import sys; from scara_training.entry import scara_tune; sys.exit(scara_tune())"  # (the command)
+    proc = start_cli("", cwd=tmp_path, argv=[sys.executable, "-c", tune, "--space", "space.toml", "--out", "tune"])
+    wait_for(lambda: list(tmp_path.glob("tune/trials/*/state.json")), 240, "a trial's first checkpoint", proc)
+    time.sleep(1.0)
+    started = descendants(proc.pid)
+    proc.send_signal(signal.SIGTERM)
+    out, err = proc.communicate(timeout=120)
+    wait_for(lambda: not alive(started) and not group(proc.pid), 30, "Ray's processes to end")
+    assert proc.returncode == 143, err
+    assert "scara-tune: interrupted (SIGTERM)" in err, err
+    assert "Traceback" not in err, err
+    assert not (tmp_path / "tune" / "best.toml").exists()
 
 
 def _read(run: Path) -> dict:

@@ -100,3 +100,44 @@ def test_the_commands_start_through_the_entry():
 
     scripts = tomllib.loads((Path(__file__).parents[1] / "pyproject.toml").read_text())["project"]["scripts"]
     assert all(v.split(":")[0] in ("scara_evals.entry", "scara_training.entry") for v in scripts.values()), scripts
+
+
+SWEPT = """
+import os, subprocess, sys, time
+sys.path.insert(0, sys.argv[1])
+from scara_evals.lifeline import swept
+before = subprocess.Popen(["sleep", "60"])
+with swept():
+    # a process that leaves: its own session, its parent (sh) gone at once, so only its token ties it
+    inside = subprocess.run(["sh", "-c", "setsid sleep 60 >/dev/null 2>&1 & echo $!"], capture_output=True,
+                            text=True).stdout
+    print(before.pid, inside.strip(), flush=True)
+    time.sleep(60)
+"""
+
+
+def test_a_process_started_in_a_swept_block_dies_with_the_command_even_detached():
+    """scara_evals.lifeline.swept (what a local Ray of a command is started in): a SIGKILL of the command ends a
+    process started in the block that left its session and its parent; one started before is not touched."""
+    if not sys.platform.startswith("linux"):
+        return
+    root = os.path.dirname(os.path.dirname(os.path.abspath(lifeline.__file__)))
+    command = subprocess.Popen([sys.executable, "-c", SWEPT, root], stdout=subprocess.PIPE, text=True)
+    before, inside = map(int, command.stdout.readline().split())
+    try:
+        time.sleep(1.5)
+        assert _alive(inside) and _alive(before)
+        command.send_signal(signal.SIGKILL)
+        command.wait()
+        for _ in range(100):
+            if not _alive(inside):
+                break
+            time.sleep(0.1)
+        assert not _alive(inside)
+        assert _alive(before)
+    finally:
+        for pid in (before, inside):
+            try:
+                os.kill(pid, signal.SIGKILL)
+            except OSError:
+                pass

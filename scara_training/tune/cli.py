@@ -16,7 +16,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from scara_evals.output import InputError, atomic_write_text, require_extra
+from scara_evals.output import InputError, Interrupted, StopSignals, atomic_write_text, require_extra
 from scara_evals.ray_cluster import connected, require_ray
 from scara_training.cli import TRAIN_EXTRA
 from scara_training.tune.space import METRIC, SearchSpace, read_space, tune_distribution
@@ -51,7 +51,8 @@ def _require_ray(address: str | None) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Exit codes: 0 done; 1 bad input or no trial that reported; 2 a malformed option or no Ray."""
+    """Exit codes: 0 done; 1 bad input or no trial that reported; 2 a malformed option or no Ray; 143 stopped by
+    SIGTERM, 129 by SIGHUP (130 by a SIGINT that Ray Tune did not take)."""
     args = parse_args(argv)
     out = Path(args.out).absolute()
     try:
@@ -63,15 +64,25 @@ def main(argv: list[str] | None = None) -> int:
         print(f"scara-tune: {exc}", file=sys.stderr)
         return 1
     _require_ray(args.address)
-    try:
-        with connected(args.address):
-            if (beyond := beyond_cluster(space)) is not None:
-                print(f"scara-tune: --space {args.space} [tune] {beyond}", file=sys.stderr)
-                return 1
-            trials = search(space, out)
-    except (ConnectionError, ValueError) as exc:  # no cluster at that address, a malformed address
-        print(f"scara-tune: --address {args.address}: {exc}", file=sys.stderr)
-        return 1
+    # the command's own handlers of the stop signals, which connected() puts back over Ray's (whose SIGTERM is a
+    # sys.exit): SIGTERM or SIGHUP ends the search with 128 + its number and one line (Ray Tune takes SIGINT
+    # itself while it runs: it stops the trials and returns what they did)
+    with StopSignals() as stop:
+        try:
+            with connected(args.address):
+                if (beyond := beyond_cluster(space)) is not None:
+                    print(f"scara-tune: --space {args.space} [tune] {beyond}", file=sys.stderr)
+                    return 1
+                trials = search(space, out)
+        except (ConnectionError, ValueError) as exc:  # no cluster at that address, a malformed address
+            print(f"scara-tune: --address {args.address}: {exc}", file=sys.stderr)
+            return 1
+        except KeyboardInterrupt as caught:
+            stopped = stop.as_interrupted(caught)
+            name, code = (str(stopped), stopped.exit_code) if isinstance(stopped, Interrupted) else ("SIGINT", 130)
+            print(f"scara-tune: interrupted ({name}); the trials' run folders in {out / 'trials'} keep their last "
+                  "checkpoints, and no best.toml was written", file=sys.stderr)
+            return code
     reported = [t for t in trials if t["best"] is not None]
     atomic_write_text(out / TRIALS_JSON, json.dumps(trials, indent=1))
     if not reported:

@@ -141,16 +141,17 @@ train-residual-id: $(STAMP)
 	$(PY) -m scara_training.export scara_policies/residual-id --trust-pickle
 	$(PY) -m scara_training.verify scara_policies/residual-id
 
-# One resolve, no byte-compiling at install (Python compiles what it imports, once): `make test`'s set, the train and
-# test extras; FULL adds what only the slow tests and Ray runs need (the ray and zoo extras: half the install time).
+# One resolve: `make test`'s set, the train and test extras; FULL adds what only the slow tests and Ray runs need
+# (the ray and zoo extras: a third of the install). pip byte-compiles at install: with PYTHONDONTWRITEBYTECODE set
+# (as on this machine) nothing else ever would, and every process would compile torch's sources on import.
 $(STAMP): pyproject.toml Makefile
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
-	$(PY) -m pip install --quiet --disable-pip-version-check --no-compile "$(TORCH)" -e ".[train,test]"
+	$(PY) -m pip install --quiet --disable-pip-version-check "$(TORCH)" -e ".[train,test]"
 	$(PY) -m scara_evals.warm
 	touch $(STAMP)
 
 $(FULL): $(STAMP)
-	$(PY) -m pip install --quiet --disable-pip-version-check --no-compile -e ".[train,dev]"
+	$(PY) -m pip install --quiet --disable-pip-version-check -e ".[train,dev]"
 	touch $(FULL)
 
 lint: $(STAMP)

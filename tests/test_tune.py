@@ -120,6 +120,7 @@ def test_a_range_whose_ends_are_valid_but_whose_draws_are_not_is_refused(search,
             read_space(_space(tmp_path, TINY_TRAIN + f"[search]\n{name} = {{ choice = [{end}] }}\n"))
 
 
+@pytest.mark.slow  # Ray's own draws: the ray extra, which `make test-all` installs
 def test_every_value_ray_draws_from_a_checked_range_is_a_valid_setting(tmp_path):
     """The oracle: TrainConfig itself, given each of Ray Tune's own draws (its samplers, not this project's
     reasoning), up to the bound's very end (learning_rate's 1, gamma's 0 and 1, window's 2000 s)."""

@@ -167,6 +167,7 @@ def test_every_hyperparameter_entry_is_scara_trains_set_up_and_builds_its_env(al
         assert hp["env_kwargs"]["window"] == train.window
 
 
+@pytest.mark.slow  # RL Zoo's own callback builder: the zoo extra, which `make test-all` installs
 @pytest.mark.parametrize("algo", ["sac", "td3", "ppo"])
 def test_every_hyperparameter_entry_puts_torch_on_one_thread_when_the_zoo_trains(algo):
     import torch

@@ -111,26 +111,27 @@ def training_pool(config: TrainConfig) -> TrainingPool:
                                zero_payload_fraction=config.zero_payload_fraction)
 
 
-def train_env_overrides(config: TrainConfig) -> dict[str, Any]:
-    """The kwargs of the run's training env over :func:`scara_training.residual.make_env`'s defaults."""
+def train_env_overrides(config: TrainConfig, identify: bool = True) -> dict[str, Any]:
+    """The kwargs of the run's training env over :func:`scara_training.residual.make_env`'s defaults (without
+    ``identify``, without a learned base's ``base_kwargs``: the caller gives its own)."""
     residual: dict[str, Any] = {} if config.base == NO_BASE else {"residual_scale": config.residual_scale}
     if config.history:
         residual["history"] = config.history
     if config.train_torque_delay:
         residual["torque_delay"] = config.train_torque_delay
     return {"window": config.window, "position_scale": config.position_scale, "control_dt": config.control_dt,
-            **residual, **robot(config, training=True)}
+            **residual, **robot(config, training=True, identify=identify)}
 
 
-def robot(config: TrainConfig, training: bool) -> dict[str, Any]:
+def robot(config: TrainConfig, training: bool, identify: bool = True) -> dict[str, Any]:
     """The env kwargs of the run's robot: its drive (in ``training``, the drive range's draws if the run has one)
-    and a learned base's model identified on the drive preset (``base_kwargs``)."""
+    and (with ``identify``) a learned base's model identified on the drive preset (``base_kwargs``)."""
     kw: dict[str, Any] = {}
     if training and config.drive_range is not None:
         kw["drive_range"] = config.drive_range
     elif config.drive != "ideal":
         kw["drive"] = config.drive
-    if config.base in scara_baselines.LEARNED:
+    if identify and config.base in scara_baselines.LEARNED:
         from scara_evals.learned import gains_for
 
         kw["base_kwargs"] = gains_for(config.base, {"drive": config.drive})

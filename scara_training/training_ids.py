@@ -28,12 +28,12 @@ def drive_config() -> TrainConfig:
     return settings.layered(settings.read_file(str(DRIVE_CONFIG)), {}, source=str(DRIVE_CONFIG))
 
 
-def drive_training_kwargs(config: TrainConfig | None = None) -> dict[str, Any]:
+def drive_training_kwargs(config: TrainConfig | None = None, identify: bool = True) -> dict[str, Any]:
     """The :func:`~scara_policies.residual_env.make_training` kwargs of ``config``'s training env (default:
     :func:`drive_config`): every setting scara-train gives its env, the ones the training id would otherwise take
-    from the adaptive method (base, history, torque delay) included."""
+    from the adaptive method (base, history, torque delay) included; without ``identify``, no ``base_kwargs``."""
     config = config or drive_config()
-    return {**train_env_overrides(config), "base": config.base, "history": config.history,
+    return {**train_env_overrides(config, identify), "base": config.base, "history": config.history,
             "torque_delay": config.train_torque_delay, "n_paths": config.n_train_paths,
             "path_seed": config.train_path_seed, "payload_range": config.payload_range,
             "zero_payload_fraction": config.zero_payload_fraction}
@@ -41,5 +41,5 @@ def drive_training_kwargs(config: TrainConfig | None = None) -> dict[str, Any]:
 
 def make_drive_training(**kwargs: Any) -> gym.Env:
     """``Scara-ResidualDriveTrain-v0``: :func:`make_training` with :func:`drive_training_kwargs`, ``kwargs`` over
-    them."""
-    return make_training(**{**drive_training_kwargs(), **kwargs})
+    them (given ``base_kwargs``, the drive is not identified)."""
+    return make_training(**{**drive_training_kwargs(identify="base_kwargs" not in kwargs), **kwargs})

@@ -142,16 +142,18 @@ train-residual-id: $(STAMP)
 	$(PY) -m scara_training.verify scara_policies/residual-id
 
 # One resolve: `make test`'s set, the train and test extras; FULL adds what only the slow tests and Ray runs need
-# (the ray and zoo extras: a third of the install). pip byte-compiles at install: with PYTHONDONTWRITEBYTECODE set
-# (as on this machine) nothing else ever would, and every process would compile torch's sources on import.
+# (the ray and zoo extras: a third of the install). No byte-compiling at install (75 of its 110 s here): Python
+# compiles what it imports, once, into __pycache__ (ignored by git) — which is why make's commands may write
+# bytecode even where PYTHONDONTWRITEBYTECODE is set (as on this machine: every process would compile torch again).
+unexport PYTHONDONTWRITEBYTECODE
 $(STAMP): pyproject.toml Makefile
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
-	$(PY) -m pip install --quiet --disable-pip-version-check "$(TORCH)" -e ".[train,test]"
+	$(PY) -m pip install --quiet --disable-pip-version-check --no-compile "$(TORCH)" -e ".[train,test]"
 	$(PY) -m scara_evals.warm
 	touch $(STAMP)
 
 $(FULL): $(STAMP)
-	$(PY) -m pip install --quiet --disable-pip-version-check -e ".[train,dev]"
+	$(PY) -m pip install --quiet --disable-pip-version-check --no-compile -e ".[train,dev]"
 	touch $(FULL)
 
 lint: $(STAMP)

@@ -324,16 +324,22 @@ def test_ctrl_c_under_ray_exits_130_with_the_interrupted_line_and_leaves_no_proc
     assert listing(tmp_path) == []
 
 
+def _terminated(proc: subprocess.Popen, started: set[int]) -> str:
+    """SIGTERM to ``proc``; its stderr, once it, the processes of ``started`` and its group have ended; exit 143."""
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=120)
+    wait_for(lambda: not alive(started) and not group(proc.pid), 30, "Ray's processes to end")
+    assert proc.returncode == 143, err
+    return err
+
+
 def test_sigterm_while_ray_starts_exits_143_with_the_interrupted_line_and_leaves_no_process(tmp_path):
     """A SIGTERM while ray.init runs (its raylet is up, no task yet) meets Ray's own handler, a sys.exit(15): the
     command exited 15 without a word; the signal is handed to the command's handler (scara_evals.ray_cluster)."""
     proc = start_cli("scara_evals", *RAY_EVAL, cwd=tmp_path)
     wait_for(lambda: any(b"raylet" in _cmdline(p) for p in descendants(proc.pid)), 120, "Ray's raylet", proc)
     started = descendants(proc.pid)
-    proc.send_signal(signal.SIGTERM)
-    out, err = proc.communicate(timeout=120)
-    wait_for(lambda: not alive(started) and not group(proc.pid), 30, "Ray's processes to end")
-    assert proc.returncode == 143, err
+    err = _terminated(proc, started)
     assert "scara-eval: interrupted (SIGTERM); no results written" in err, err
     assert "Traceback" not in err and "SIGTERM received" not in err, err
     assert listing(tmp_path) == []
@@ -389,10 +395,7 @@ def test_sigterm_of_seeds_on_ray_exits_143_with_the_interrupted_line_and_leaves_
     proc = start_cli("scara_training", "--out", "x", "--seeds", "0-1", "--ray", *TINY_LONG, cwd=tmp_path)
     started = _ray_started(proc, "ray::seed_task", timeout=180)
     wait_for(lambda: list(tmp_path.glob("x/seed-*/state.json")), 120, "a seed's first checkpoint", proc)
-    proc.send_signal(signal.SIGTERM)
-    out, err = proc.communicate(timeout=120)
-    wait_for(lambda: not alive(started) and not group(proc.pid), 30, "Ray's processes to end")
-    assert proc.returncode == 143, err
+    err = _terminated(proc, started)
     assert "interrupted (SIGTERM); the run folder keeps its last checkpoint" in err, err
     assert "Traceback" not in err, err
     assert list(tmp_path.glob("x/seed-*/state.json"))
@@ -409,10 +412,7 @@ def test_sigterm_of_scara_tune_exits_143_with_the_interrupted_line_and_leaves_no
     wait_for(lambda: list(tmp_path.glob("tune/trials/*/state.json")), 240, "a trial's first checkpoint", proc)
     time.sleep(1.0)
     started = descendants(proc.pid)
-    proc.send_signal(signal.SIGTERM)
-    out, err = proc.communicate(timeout=120)
-    wait_for(lambda: not alive(started) and not group(proc.pid), 30, "Ray's processes to end")
-    assert proc.returncode == 143, err
+    err = _terminated(proc, started)
     assert "scara-tune: interrupted (SIGTERM)" in err, err
     assert "Traceback" not in err, err
     assert not (tmp_path / "tune" / "best.toml").exists()

@@ -47,11 +47,15 @@ def test_a_process_tied_to_its_parent_dies_when_the_parent_is_killed():
     assert _alive(grandchild)
     child.send_signal(signal.SIGKILL)
     child.wait()
-    for _ in range(50):
-        if not _alive(grandchild):
-            break
+    assert _ends_within(grandchild, 5.0)
+
+
+def _ends_within(pid: int, seconds: float) -> bool:
+    """Whether process ``pid`` is gone within ``seconds`` (polled every 0.1 s)."""
+    deadline = time.monotonic() + seconds
+    while _alive(pid) and time.monotonic() < deadline:
         time.sleep(0.1)
-    assert not _alive(grandchild)
+    return not _alive(pid)
 
 
 def _descendants(pid: int) -> list[int]:
@@ -129,11 +133,7 @@ def test_a_process_started_in_a_swept_block_dies_with_the_command_even_detached(
         assert _alive(inside) and _alive(before)
         command.send_signal(signal.SIGKILL)
         command.wait()
-        for _ in range(100):
-            if not _alive(inside):
-                break
-            time.sleep(0.1)
-        assert not _alive(inside)
+        assert _ends_within(inside, 10.0)
         assert _alive(before)
     finally:
         for pid in (before, inside):

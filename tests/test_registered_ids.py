@@ -65,7 +65,11 @@ def test_the_training_id_is_scara_trains_env_with_its_default_config():
     from scara_training.config import TrainConfig
     from scara_training.train import train_env_factory
 
-    mine, theirs = gym.make(scara_gym.TRAINING_ENV_ID), train_env_factory(TrainConfig(), 0)()
+    _same_episodes(gym.make(scara_gym.TRAINING_ENV_ID), train_env_factory(TrainConfig(), 0)())
+
+
+def _same_episodes(mine, theirs) -> None:
+    """Three episodes of the same seeds and random actions: the same observations, rewards, flags and times."""
     actions = np.random.default_rng(0).uniform(-1, 1, (40, 4)).astype(np.float32)
     for seed in (0, 1, 2):
         a, b = _episode(mine, seed, 40, actions), _episode(theirs, seed, 40, actions)
@@ -110,14 +114,7 @@ def test_the_drive_training_id_is_scara_trains_env_with_the_drive_config():
     from scara_training.train import train_env_factory
     from scara_training.training_ids import drive_config
 
-    mine, theirs = gym.make(scara_gym.DRIVE_TRAINING_ENV_ID), train_env_factory(drive_config(), 0)()
-    actions = np.random.default_rng(0).uniform(-1, 1, (40, 4)).astype(np.float32)
-    for seed in (0, 1, 2):
-        a, b = _episode(mine, seed, 40, actions), _episode(theirs, seed, 40, actions)
-        assert len(a) == len(b)
-        for x, y in zip(a, b, strict=True):
-            np.testing.assert_array_equal(x[0], y[0])
-            assert x[1:] == y[1:]
+    _same_episodes(gym.make(scara_gym.DRIVE_TRAINING_ENV_ID), train_env_factory(drive_config(), 0)())
 
 
 def test_the_drive_training_id_has_the_drive_configs_window_and_gymnasiums_wrappers():

@@ -2,7 +2,8 @@
 PYTHON ?= python3
 VENV   := .venv
 PY     := $(VENV)/bin/python
-STAMP  := $(VENV)/.installed-stamp
+INSTALLED := $(VENV)/.installed-stamp
+STAMP  := $(VENV)/.kernels-stamp
 FULL   := $(VENV)/.full-stamp
 # torch 2.13.0 (CPU build) is the one this machine kind keeps on disk; any other resolves to a multi-GB CUDA build.
 TORCH  ?= torch==2.13.0
@@ -146,9 +147,13 @@ train-residual-id: $(STAMP)
 # compiles what it imports, once, into __pycache__ (ignored by git) — which is why make's commands may write
 # bytecode even where PYTHONDONTWRITEBYTECODE is set (as on this machine: every process would compile torch again).
 unexport PYTHONDONTWRITEBYTECODE
-$(STAMP): pyproject.toml Makefile
+$(INSTALLED): pyproject.toml Makefile
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --disable-pip-version-check --no-compile "$(TORCH)" -e ".[train,test]"
+	touch $(INSTALLED)
+
+# STAMP: installed, and the kernels compiled (numba's cache; scara_gym.compiled) — what every run target needs
+$(STAMP): $(INSTALLED)
 	$(PY) -m scara_evals.warm
 	touch $(STAMP)
 
@@ -156,7 +161,7 @@ $(FULL): $(STAMP)
 	$(PY) -m pip install --quiet --disable-pip-version-check --no-compile -e ".[train,dev]"
 	touch $(FULL)
 
-lint: $(STAMP)
+lint: $(INSTALLED)
 	$(VENV)/bin/ruff check .
 	$(VENV)/bin/mypy
 
@@ -166,10 +171,13 @@ lint: $(STAMP)
 # run alone after the two-worker run (they failed beside a loaded second worker).
 PYTEST := OMP_NUM_THREADS=1 $(PY) -m pytest -q
 SERIAL_TESTS := tests/test_cli_safety.py tests/test_training.py
-test: lint
+# lint beside the kernels' compile (one core each), then the tests
+test: $(INSTALLED)
+	$(MAKE) --no-print-directory -j2 lint $(STAMP)
 	$(PYTEST) -n 2 --dist loadfile -m "not slow"
 
-test-all: lint $(FULL)
+test-all: $(INSTALLED)
+	$(MAKE) --no-print-directory -j2 lint $(FULL)
 	$(PYTEST) -n 2 --dist loadfile $(foreach t,$(SERIAL_TESTS),--ignore=$(t))
 	$(PYTEST) $(SERIAL_TESTS)
 

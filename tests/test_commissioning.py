@@ -74,7 +74,12 @@ def _harmful(tmp_path) -> str:
     return str(folder)
 
 
-def test_a_residual_that_hurts_leaves_the_base_alone(tmp_path) -> None:
+def test_a_residual_that_hurts_leaves_the_base_alone(tmp_path, monkeypatch) -> None:
+    from scara_evals import commissioning
+
+    seen = []
+    real = commissioning.commission
+    monkeypatch.setattr(commissioning, "commission", lambda *a, **k: seen.append(real(*a, **k)) or seen[-1])
     rows = _runs(tmp_path, "out", _harmful(tmp_path), "adaptive", "--commission")
     base = sorted((r for r in rows if r["name"] == "adaptive"), key=lambda r: r["seed"])
     policy = sorted((r for r in rows if r["name"] == "harmful"), key=lambda r: r["seed"])
@@ -84,8 +89,9 @@ def test_a_residual_that_hurts_leaves_the_base_alone(tmp_path) -> None:
     # the robot time: three whole runs of the commissioning path, one per gain (the adaptive base learns none)
     assert len(GAINS) == 3
     assert policy[0]["learning_robot_s"] == pytest.approx(3 * _path_seconds(), rel=1e-12)
-    uncommissioned = _runs(tmp_path, "plain", _harmful(tmp_path / "again"), "none")
-    assert min(r["pos_rms_mm"] for r in uncommissioned) > 2 * max(r["pos_rms_mm"] for r in base)  # it does hurt
+    # it does hurt: at g = 1 (the uncommissioned policy, tests below) against g = 0 (the base) on that path
+    (kept,) = seen
+    assert kept.rms_mm[GAINS.index(1.0)] > 2 * kept.rms_mm[GAINS.index(0.0)]
 
 
 def _path_seconds() -> float:

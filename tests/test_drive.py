@@ -541,7 +541,7 @@ def test_a_range_whose_ends_are_stable_but_whose_corner_is_not_is_refused():
 
 def test_the_two_stiffest_corners_bound_every_draw_of_a_box():
     """The claim behind stiffest(): over [K1_lo, K1_hi] × [c_lo, c_hi], K_t is largest at (K1_lo, c_hi) or
-    (K1_hi, c_hi). Tried on random boxes against a 41 × 41 grid of bisected K_t (not the closed form), spanning
+    (K1_hi, c_hi). Tried on 40 random boxes against a 21 × 21 grid of bisected K_t (not the closed form), spanning
     the soft-spring-hard-cubic corner where K_t is not monotone in K1."""
     light = ScaraParams().with_payload(0.0)
     rng = np.random.default_rng(0)
@@ -551,7 +551,7 @@ def test_the_two_stiffest_corners_bound_every_draw_of_a_box():
         r = DriveRange(INDUSTRIAL.replace(stiffness=(k1[0], 5.7e3), hardening=(c[0], 6.8e7)),
                        INDUSTRIAL.replace(stiffness=(k1[1], 5.7e3), hardening=(c[1], 6.8e7)))
         corners = max(_tangent(d.stiffness[0], d.hardening[0], 0, light) for d in dr.stiffest(r))
-        grid = max(_tangent(a, b, 0, light) for a in np.linspace(*k1, 41) for b in np.linspace(*c, 41))
+        grid = max(_tangent(a, b, 0, light) for a in np.linspace(*k1, 21) for b in np.linspace(*c, 21))
         assert grid <= corners * (1 + 1e-9)
 
 

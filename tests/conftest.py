@@ -1,4 +1,6 @@
 import os
+import re
+from pathlib import Path
 
 os.environ.setdefault("MUJOCO_GL", "egl")  # headless rendering; must precede the first `import mujoco`
 
@@ -16,6 +18,20 @@ def random_states(params: ScaraParams, n: int, seed: int = 0, margin: float = 0.
     for _ in range(n):
         q = rng.uniform(lo + margin * span, hi - margin * span)
         yield q, rng.normal(scale=[1.5, 2.0, 0.5, 3.0]), rng.normal(scale=[3.0, 4.0, 2.0, 5.0])
+
+
+#: The path file of docs/evals.md ("Bring your own path"), as written there: two 1.5 s segments and the 5 s hold, an
+#: 8 s episode for the tests whose property does not need the report's 45 s path.
+DOCS_PATH_FILE = re.search(r"```toml\n(.*?)```", (Path(__file__).resolve().parents[1] / "docs" / "evals.md").read_text()
+                           .split("## Bring your own path", 1)[1], re.S).group(1)
+
+
+@pytest.fixture
+def short_path(tmp_path) -> str:
+    """The docs' path file written into ``tmp_path``: its path, for ``scara-eval --path``."""
+    path = tmp_path / "short_path.toml"
+    path.write_text(DOCS_PATH_FILE)
+    return str(path)
 
 
 @pytest.fixture(params=[0.0, 3.0], ids=["no-payload", "payload-3kg"])

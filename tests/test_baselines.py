@@ -323,8 +323,10 @@ def test_the_log_holds_what_a_controller_exposes_and_nothing_otherwise(runs):
 
 
 def test_policy_and_inner_controller_modes_agree():
-    inner = rollout(scara_baselines.make("inverse_dynamics"), seed=0, hold_time=0.0)
-    as_policy = rollout(scara_baselines.make("inverse_dynamics"), seed=0, hold_time=0.0, mode="policy")
+    # 5 s of the report path, the start that the seed draws alike for both (the modes' agreement needs no more)
+    inner = rollout(scara_baselines.make("inverse_dynamics"), seed=0, hold_time=0.0, window=5.0)
+    as_policy = rollout(scara_baselines.make("inverse_dynamics"), seed=0, hold_time=0.0, window=5.0, mode="policy")
+    assert len(inner.t) == len(as_policy.t) > 4000
     np.testing.assert_allclose(as_policy.error, inner.error, atol=1e-8)  # float32 actions, same law
 
 

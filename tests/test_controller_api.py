@@ -133,12 +133,13 @@ def test_bad_shapes_are_refused_naming_the_argument(call, match):
         call(ctrl)
 
 
-def test_the_docs_example_runs_in_scara_eval_and_tracks_as_inverse_dynamics(mylaws, tmp_path):
+def test_the_docs_example_runs_in_scara_eval_and_tracks_as_inverse_dynamics(mylaws, tmp_path, short_path):
+    # the docs' own path file (8 s): the same law is the same law on any path
     assert cli.main(["--controllers", "mylaws:MyComputedTorque,inverse_dynamics", "--ik", "none", "--no-figures",
-                     "--quiet", "--workers", "1", "--out", str(tmp_path / "ev")]) == 0
+                     "--quiet", "--workers", "1", "--path", short_path, "--out", str(tmp_path / "ev")]) == 0
     rows = {r["name"]: r for r in json.loads((tmp_path / "ev" / "metrics.json").read_text())["scenarios"]["report"]}
     mine, base = rows["mylaws:MyComputedTorque"], rows["inverse_dynamics"]
     for key in ("pos_rms_mm", "pos_max_mm", "steady_state_mm", "tau_peak_theta1", "tau_peak_d3"):
         assert mine[key] == pytest.approx(base[key], rel=1e-6), key
-    assert mine["pos_max_mm"] < 0.7  # docs/baselines.md: inverse dynamics 0.63 mm on the report scenario
+    assert mine["pos_max_mm"] < 0.7  # the 0.6 mm offset of the 3 kg unknown to the model (0.64 mm on this path)
     assert scara_baselines.make("mylaws:MyComputedTorque").name == "my_computed_torque"

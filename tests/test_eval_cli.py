@@ -177,12 +177,12 @@ def test_a_model_inside_a_training_run_folder_asks_for_the_folder(tmp_path, caps
         assert code == 1 and f"pass the folder (--policy {run})" in err, err
 
 
-def test_policies_with_the_same_file_name_get_distinct_rows_and_figures(tmp_path):
+def test_policies_with_the_same_file_name_get_distinct_rows_and_figures(tmp_path, short_path):
     a, b = _tiny_sb3_model(tmp_path / "a" / "ppo.zip"), _tiny_sb3_model(tmp_path / "b" / "ppo.zip")
     out = tmp_path / "ev"
     code = cli.main(["--controllers", "none", "--ik", "none", "--policy", str(a), "--policy", str(b), "--policy",
                      str(a), "--out", str(out), "--workers", "1", "--quiet", "--trust-pickle", "--env-id",
-                     "Scara-Track-v0"])
+                     "Scara-Track-v0", "--path", short_path])
     assert code == 0
     rows = json.loads((out / "metrics.json").read_text())["scenarios"]["report"]
     assert sorted(r["name"] for r in rows) == ["a/ppo", "b/ppo"]  # the same file given twice runs once
@@ -360,10 +360,11 @@ def not_a_controller():
 '''
 
 
-def test_a_users_controller_by_import_path_joins_the_table(tmp_path):
+def test_a_users_controller_by_import_path_joins_the_table(tmp_path, short_path):
     (tmp_path / "mylaw.py").write_text(MY_LAW)
     res = subprocess.run([sys.executable, "-m", "scara_evals", "--controllers", "mylaw:Stiffer,pd_gravity", "--ik",
-                          "none", "--no-figures", "--quiet", "--workers", "2", "--out", "ev"], cwd=tmp_path,
+                          "none", "--no-figures", "--quiet", "--workers", "2", "--path", short_path, "--out", "ev"],
+                         cwd=tmp_path,
                          capture_output=True, text=True, timeout=600)
     assert res.returncode == 0, res.stderr
     rows = {r["name"]: r for r in json.loads((tmp_path / "ev" / "metrics.json").read_text())["scenarios"]["report"]}

@@ -4,17 +4,14 @@ entry refused by name before anything runs) and a core install without matplotli
 from __future__ import annotations
 
 import json
-import re
 import sys
 from pathlib import Path
 
 import pytest
+from conftest import DOCS_PATH_FILE as GOOD  # the path file of docs/evals.md, as written there
 
 from scara_evals import cli
 
-DOC = Path(__file__).resolve().parents[1] / "docs" / "evals.md"
-#: the path file of docs/evals.md, as written there
-GOOD = re.search(r"```toml\n(.*?)```", DOC.read_text().split("## Bring your own path", 1)[1], re.S).group(1)
 QUICK = ["--controllers", "inverse_dynamics", "--ik", "none", "--workers", "1", "--quiet"]
 
 
@@ -81,10 +78,11 @@ def test_a_path_file_that_is_code_is_data_only(tmp_path, capsys):
     assert "not valid TOML" in capsys.readouterr().err and not marker.exists()
 
 
-def test_without_matplotlib_a_bare_run_evaluates_and_says_the_figures_were_skipped(tmp_path, monkeypatch, capsys):
+def test_without_matplotlib_a_bare_run_evaluates_and_says_the_figures_were_skipped(tmp_path, monkeypatch, capsys,
+                                                                                  short_path):
     monkeypatch.setitem(sys.modules, "matplotlib", None)  # what a core install looks like to an import
     out = tmp_path / "ev"
-    assert cli.main([*QUICK, "--out", str(out)]) == 0
+    assert cli.main([*QUICK, "--path", short_path, "--out", str(out)]) == 0
     err = capsys.readouterr().err
     notes = [line for line in err.splitlines() if "figures skipped" in line]
     assert len(notes) == 1 and "pip install 'scara-gym[plots]'" in notes[0], err

@@ -69,6 +69,10 @@ class Episode:
     noise_seed: int | None = None  #: seed of the torque-noise stream (``torque_noise``), else None
     drive: DrawnDrive | None = None  #: this episode's drive (its draws), None for ideal drives
 
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        self.reference.flags.writeable = False  # as built (a pickle restores arrays writable; see Tracking)
+
     @property
     def first_step(self) -> int:
         """The physics step at the episode's start: start_time / 1 ms."""
@@ -99,6 +103,11 @@ class ReferenceCache:
     def __init__(self, size: int = 8) -> None:
         self._tables: OrderedDict[tuple, tuple[Trajectory, np.ndarray]] = OrderedDict()
         self.size = size
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        for _, table in self._tables.values():
+            table.flags.writeable = False  # as built (a pickle restores arrays writable; see Tracking)
 
     @property
     def nbytes(self) -> int:

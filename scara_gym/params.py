@@ -139,6 +139,10 @@ class ScaraParams:
     def effort(self) -> np.ndarray:
         return np.array(self.effort_limits)
 
+    def __getstate__(self) -> dict:
+        # without the cache beside the fields (scara_gym.dynamics.constants): rebuilt read-only after a pickle
+        return {k: v for k, v in self.__dict__.items() if k != "_dynamics_constants"}
+
     def with_payload(self, mass: float, inertia: Vec3 | None = None) -> ScaraParams:
         """A copy carrying a payload of ``mass`` kg at the tip.
 

@@ -184,6 +184,11 @@ class Tracking:
                    bounded(max_position_error, "max_position_error"),
                    bounded(max_orientation_error, "max_orientation_error"))
 
+    def __getstate__(self) -> dict:
+        # the cached arrays are rebuilt read-only after a pickle (which restores arrays writable: a writable
+        # constants array would make the kernels compile a second signature, seconds at the first step)
+        return {k: v for k, v in self.__dict__.items() if k not in ("constants", "bounds")}
+
     @property
     def reward_weights(self) -> dict[str, float]:
         return {"position": self.w_position, "orientation": self.w_orientation, "effort": self.w_effort}

@@ -146,6 +146,10 @@ class Trajectory:
         if check_reachable:
             self.check_reachable(self.params, self.elbow)
 
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        self.points.setflags(write=False)  # as built: the content hash ``key`` holds for it (a pickle unfreezes)
+
     # ---- construction ----
     def _build_segments(self) -> list[_Segment]:
         pts, marks, dt = self.points, self.marks, self.blend_time

@@ -11,6 +11,7 @@ import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 from gymnasium.utils.env_checker import check_env as gym_check_env  # noqa: E402
 
+import scara_baselines  # noqa: E402
 import scara_gym  # noqa: E402, F401
 from scara_gym import dynamics  # noqa: E402
 from scara_gym.env import INFO_KEYS, OBSERVATION_PARTS, REFERENCE_PARTS, ScaraTrackEnv  # noqa: E402
@@ -154,6 +155,32 @@ def test_pickle_round_trip_continues_bit_identically():
     # and a fresh env pickled before its first reset replays the same episode
     fresh = pickle.loads(pickle.dumps(ScaraTrackEnv(**RANDOMISED)))
     _same(first, _rollout(fresh, 300, seed=5))
+
+
+def _kernel_signatures() -> int:
+    """How many (kernel, argument types) numba holds compiled or loaded in this process: numba's own record."""
+    import sys
+
+    kernels = {id(v): v for name, mod in list(sys.modules.items()) if name.startswith(("scara_gym", "scara_baselines"))
+               for v in vars(mod).values() if hasattr(v, "signatures") and hasattr(v, "stats")}
+    return sum(len(k.signatures) for k in kernels.values())
+
+
+@pytest.mark.parametrize("kwargs", [{}, {"drive": "industrial"}], ids=["ideal", "industrial"])
+def test_an_unpickled_env_steps_on_the_kernels_already_loaded(kwargs):
+    """A pickle restores numpy arrays writable; the read-only ones the kernels read (the reference rows, the task's
+    and the dynamics' constants, the path's points) come back read-only, so the clone needs no new compile."""
+    env = gym.make(ENV_ID, inner_controller=scara_baselines.make("inverse_dynamics"), **kwargs).unwrapped
+    _rollout(env, 5, seed=1)
+    before = _kernel_signatures()
+    clone = pickle.loads(pickle.dumps(env))
+    for _ in range(5):
+        clone.step(np.zeros(4, dtype=np.float32))
+    clone.reset(seed=2)
+    assert _kernel_signatures() == before
+    for a in (clone.episode.reference, clone.tracking.constants, dynamics.constants(clone.params),
+              clone.settings.trajectory.points):
+        assert not a.flags.writeable
 
 
 @pytest.mark.parametrize("mode", ["sync", "async"])

@@ -284,12 +284,13 @@ def test_the_first_reset_resets_every_arm():
 
 @pytest.mark.parametrize("seed", [1.5, [0, "a"], [0, -1], "7", [True, 1]])
 def test_bad_seeds_are_refused_before_any_arm_changes(seed):
-    venv = ScaraTrackVectorEnv(2, trajectory="random")
+    venv = ScaraTrackVectorEnv(2, window=1.0)  # each reset draws its window's start from the arm's generator
     first, _ = venv.reset(seed=4)
     with pytest.raises(ValueError, match="seed"):
         venv.reset(seed=seed)
     again, _ = venv.reset()  # no arm was re-seeded by the refused call: the generators go on as after seed=4
-    expected = ScaraTrackVectorEnv(2, trajectory="random")
+    assert not np.array_equal(again, first)
+    expected = ScaraTrackVectorEnv(2, window=1.0)
     expected.reset(seed=4)
     np.testing.assert_array_equal(again, expected.reset()[0])
 

@@ -100,7 +100,7 @@ def torques(u: object, n: int) -> np.ndarray:
         return u
     try:
         arr = np.asarray(u, dtype=np.float64)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise ValueError(f"inner controller must return real torques of shape {(n, 4)}, got {u!r}") from None
     if arr.shape != (n, 4) and not (n == 1 and arr.shape == (4,)):
         want = "(4,)" if n == 1 else f"({n}, 4)"

@@ -14,7 +14,7 @@ def vec(value: object, name: str, size: int = 4) -> np.ndarray:
         if isinstance(value, str | bytes) or value is None:
             raise TypeError(type(value).__name__)
         arr = np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
+    except (TypeError, ValueError, OverflowError) as exc:  # (an int beyond float64: OverflowError)
         raise ValueError(f"{name} must be an array of {size} numbers, got {value!r}") from exc
     if arr.shape != (size,):
         raise ValueError(f"{name} must have shape ({size},), got shape {arr.shape}")
@@ -40,6 +40,8 @@ def positive(value: object, name: str, allow_zero: bool = False) -> float:
         raise ValueError(f"{name} must be a number, got {value!r}")
     try:
         x = float(value)  # type: ignore[arg-type]
+    except OverflowError as exc:  # an int beyond float64's range
+        raise ValueError(f"{name} must be a finite number, got an integer of {len(str(value))} digits") from exc
     except (TypeError, ValueError) as exc:
         raise ValueError(f"{name} must be a number, got {value!r}") from exc
     if not math.isfinite(x) or x < 0.0 or (x == 0.0 and not allow_zero):

@@ -6,7 +6,7 @@ import os
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 import numpy as np  # noqa: E402
-from hypothesis import HealthCheck, given, settings  # noqa: E402
+from hypothesis import HealthCheck, example, given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 
 from scara_gym.env import ScaraTrackEnv  # noqa: E402
@@ -80,6 +80,7 @@ def test_any_kwargs_build_a_usable_env_or_raise_a_value_error(kwargs):
 @SETTINGS
 @given(options=st.one_of(st.none(), st.dictionaries(st.sampled_from(["payload_mass", "trajectory", "seed", "x"]),
                                                     st.one_of(numbers, junk), max_size=3)))
+@example(options={"payload_mass": 10**400})  # beyond float64: it raised OverflowError (found by this test)
 def test_any_reset_options_reset_or_raise_and_leave_the_env_usable(options):
     env = ScaraTrackEnv(**FAST)
     try:

@@ -68,6 +68,36 @@ def test_design_is_reproducible(designed):
     assert np.array_equal(again.a, exc.a) and np.array_equal(again.b, exc.b)
 
 
+def test_the_shipped_designs_are_stored_and_returned_whole_on_any_blas():
+    """The designs of the shipped identifications (seed 0 and its held-out seed) come from designs.json, whatever
+    the BLAS kernels: an SLSQP design ends elsewhere under OpenBLAS's Haswell kernels than under this CPU's
+    (docs/measurements/new_machine.md), and every identified number would follow it. The fitted one is the
+    design docs/identification_industrial.json records."""
+    import json
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    from scara_baselines.identification.pipeline import HELD_OUT_SEED
+
+    root = Path(__file__).resolve().parents[1]
+    stored = json.loads(excitation.STORE.read_text())["designs"]
+    report = json.loads((root / "docs" / "identification_industrial.json").read_text())["excitation"]
+    code = ("import json; from scara_baselines.identification import excitation as x, pipeline as p\n"
+            "q0, nominal = p.start({'payload_mass': 0.0}, 0)\n"
+            "print(json.dumps([x.design(nominal, q0, seed=s).a.tolist() for s in (0, p.HELD_OUT_SEED)]))")
+    env = {"PYTHONPATH": str(root), "PATH": "/usr/bin:/bin", "MUJOCO_GL": "egl", "OMP_NUM_THREADS": "1",
+           "OPENBLAS_CORETYPE": "Haswell"}
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=300)
+    assert res.returncode == 0, res.stderr
+    fitted, held = json.loads(res.stdout)
+    by_seed = {d["seed"]: d for d in stored.values()}
+    assert fitted == by_seed[0]["a"] == report["a"] and held == by_seed[HELD_OUT_SEED]["a"]
+    q0, nominal = start({"payload_mass": 0.0}, 0)  # arguments not stored are designed (here: another seed)
+    other = excitation.design(nominal, q0, seed=7, starts=1, iterations=5)
+    assert not any(np.array_equal(other.a, np.array(d["a"])) for d in stored.values())
+
+
 def test_base_parameters_report_the_unidentifiable_combination():
     basis = regressor.base(BARE)
     assert basis.rank == 19

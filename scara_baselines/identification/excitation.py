@@ -12,19 +12,30 @@ the amplitude (a column's scale cancels), and on real drives a weak excitation l
 friction; so the cost adds −log σ_min of the regressor in relative units (each column times its parameter's
 nominal magnitude: the torque a 100 % change of the weakest combination makes), which drives the motion to its
 limits (a decision: Swevers et al. combine the condition number with the limits the same way).
+
+Stored designs: SLSQP's path follows the rounding of the BLAS kernels its cost runs on (OpenBLAS picks them per CPU),
+and a different path ends at another excitation, so the same arguments designed on two machines give two
+identified models. The designs the shipped identifications used are kept as data (``designs.json`` beside this
+module, keyed by :func:`design_key`; written by ``tools/store_excitations.py``): :func:`design` returns a stored
+design for its arguments and designs only the others (docs/identification.md).
 """
 
 from __future__ import annotations
 
+import dataclasses
+import functools
+import hashlib
+import json
 import math
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 from scipy import optimize
 
 from scara_gym import dynamics
 from scara_gym.params import ScaraParams
-from scara_gym.validation import positive, vec
+from scara_gym.validation import is_seed, positive, vec
 
 #: Default acceleration limits [rad/s², rad/s², m/s², rad/s²] (assumed: a few times what the report's path asks).
 ACCELERATION_LIMITS = (15.0, 20.0, 4.0, 40.0)
@@ -170,6 +181,10 @@ def design(params: ScaraParams, q0: np.ndarray, seed: int = 0, base_frequency: f
     if ((q0 < lo) | (q0 > hi)).any():
         raise ValueError(f"q0 {q0.tolist()} must lie within the joint range less the margin, [{lo.tolist()}, "
                          f"{hi.tolist()}]")
+    stored = _stored().get(design_key(params, q0, seed, base_frequency, harmonics, limits, samples, starts,
+                                      iterations)) if is_seed(seed) else None
+    if stored is not None:
+        return Excitation(q0, base_frequency, *stored).with_periods(periods)
     rng = np.random.default_rng(seed)
     base = base_columns(params)
     scale = np.maximum(np.abs(truth(params)), SCALE_FLOOR)[base]
@@ -217,6 +232,29 @@ def design(params: ScaraParams, q0: np.ndarray, seed: int = 0, base_frequency: f
     if not np.any(best[1]):
         raise ValueError("no excitation within the limits moves the robot (every start shrank to rest): widen Limits")
     return make(best[1]).with_periods(periods)
+
+
+STORE = Path(__file__).with_name("designs.json")  #: the stored designs (module docstring)
+
+
+def design_key(params: ScaraParams, q0: np.ndarray, seed: int, base_frequency: float, harmonics: int, limits: Limits,
+               samples: int, starts: int, iterations: int) -> str:
+    """SHA-256 of every argument a design depends on (the periods are not one: they repeat the motion), each number
+    exactly (``repr`` of its float)."""
+    fields = {"params": dataclasses.asdict(params), "q0": [float(x) for x in q0], "seed": int(seed),
+              "base_frequency": float(base_frequency), "harmonics": int(harmonics),
+              "limits": dataclasses.asdict(limits), "samples": int(samples), "starts": int(starts),
+              "iterations": int(iterations)}
+    return hashlib.sha256(json.dumps(fields, sort_keys=True, default=float).encode()).hexdigest()
+
+
+@functools.cache
+def _stored() -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """key → (A, B) of the stored designs (none if the file is absent)."""
+    if not STORE.is_file():
+        return {}
+    data = json.loads(STORE.read_text())
+    return {key: (np.array(d["a"], dtype=float), np.array(d["b"], dtype=float)) for key, d in data["designs"].items()}
 
 
 #: Bounds of the whole-number arguments: harmonics (the design samples 100 points a period), periods (robot time),

@@ -34,7 +34,7 @@ import scara_gym
 import scara_policies
 from scara_baselines.clik import ALGORITHMS
 from scara_evals import statistics
-from scara_evals.output import InputError, Interrupted, ResultFolder, StopSignals, require_extra
+from scara_evals.output import InputError, ResultFolder, StopSignals, require_extra
 from scara_evals.ray_cluster import connected, require_ray
 from scara_evals.runner import Job, mean_over_seeds, run_jobs, summarise, worker_pool
 from scara_evals.scenarios import SCENARIOS, condition_label, jobs_for
@@ -755,8 +755,8 @@ def main(argv: list[str] | None = None) -> int:
             stop.set_mode("hold")
             _discard(plan)
             workers.end(wait=3.0)
-            print(f"scara-eval: interrupted ({exc or 'SIGINT'}); no results written", file=sys.stderr)
-            return exc.exit_code if isinstance(exc, Interrupted) else 130
+            print(f"scara-eval: interrupted ({exc}); no results written", file=sys.stderr)
+            return exc.exit_code
         except (ValueError, OSError) as exc:  # InputError: bad input or a refused folder; or a job that failed
             _discard(plan)
             print(f"scara-eval: {exc}", file=sys.stderr)

@@ -431,13 +431,13 @@ class StopSignals:
         self.mode = mode
         self._maybe_raise()
 
-    def as_interrupted(self, exc: KeyboardInterrupt) -> KeyboardInterrupt:
-        """``exc``, or an :class:`Interrupted` of the signal this caught if ``exc`` is a plain KeyboardInterrupt
-        raised for it: Ray's ``ray.get`` runs the handler while it waits, catches the Interrupted it raises and
-        raises a KeyboardInterrupt of its own in its place (the signal's number lost)."""
-        if isinstance(exc, Interrupted) or self.signum is None:
+    def as_interrupted(self, exc: KeyboardInterrupt) -> Interrupted:
+        """``exc`` as an :class:`Interrupted`: itself, or for a plain KeyboardInterrupt the signal this caught (Ray's
+        ``ray.get`` runs the handler while it waits, catches the Interrupted it raises and raises a
+        KeyboardInterrupt of its own in its place, the signal's number lost), else SIGINT's (exit code 130)."""
+        if isinstance(exc, Interrupted):
             return exc
-        return Interrupted(self.signum)
+        return Interrupted(signal.SIGINT if self.signum is None else self.signum)
 
     @contextmanager
     def mode_as(self, mode: str) -> Iterator[StopSignals]:

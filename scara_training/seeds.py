@@ -152,13 +152,11 @@ def train_on_ray(runs: list[SeedRun], address: str | None, cpus_per_run: float =
     return results
 
 
-def _interrupted(runs: list[SeedRun], results: dict[str, dict], exc: KeyboardInterrupt) -> None:
-    """The runs without a result stopped by the signal of ``exc`` (an Interrupted; SIGINT for a plain
-    KeyboardInterrupt)."""
-    name, code = (str(exc), exc.exit_code) if isinstance(exc, Interrupted) else ("SIGINT", 130)
+def _interrupted(runs: list[SeedRun], results: dict[str, dict], exc: Interrupted) -> None:
+    """The runs without a result stopped by the signal of ``exc``."""
     for r in runs:
-        results.setdefault(r.out.name, failure(f"interrupted ({name}); the run folder keeps its last checkpoint: "
-                                               "--resume continues it", code))
+        results.setdefault(r.out.name, failure(f"interrupted ({exc}); the run folder keeps its last checkpoint: "
+                                               "--resume continues it", exc.exit_code))
 
 
 def _result(run: SeedRun, got: Any, error: str | None) -> dict:

@@ -16,7 +16,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from scara_evals.output import InputError, Interrupted, StopSignals, atomic_write_text, require_extra
+from scara_evals.output import InputError, StopSignals, atomic_write_text, require_extra
 from scara_evals.ray_cluster import connected, require_ray
 from scara_training.cli import TRAIN_EXTRA
 from scara_training.tune.space import METRIC, SearchSpace, read_space, tune_distribution
@@ -79,10 +79,9 @@ def main(argv: list[str] | None = None) -> int:
             return 1
         except KeyboardInterrupt as caught:
             stopped = stop.as_interrupted(caught)
-            name, code = (str(stopped), stopped.exit_code) if isinstance(stopped, Interrupted) else ("SIGINT", 130)
-            print(f"scara-tune: interrupted ({name}); the trials' run folders in {out / 'trials'} keep their last "
+            print(f"scara-tune: interrupted ({stopped}); the trials' run folders in {out / 'trials'} keep their last "
                   "checkpoints, and no best.toml was written", file=sys.stderr)
-            return code
+            return stopped.exit_code
     reported = [t for t in trials if t["best"] is not None]
     atomic_write_text(out / TRIALS_JSON, json.dumps(trials, indent=1))
     if not reported:

@@ -27,11 +27,9 @@ def main() -> int:
     q0, nominal = pipeline.start(identify_kwargs("industrial"), SEED)
     if not np.array_equal(np.asarray(report["q0"]), q0):
         raise SystemExit("store_excitations: the report's start is not the env's: run `make identification` first")
-    excitation.STORE.unlink(missing_ok=True)  # (the file this tool writes) design the held-out one afresh
-    excitation._stored.cache_clear()
     defaults = {"base_frequency": 0.1, "harmonics": 5, "limits": excitation.Limits(), "samples": 100, "starts": 2,
                 "iterations": 100}
-    held = excitation.design(nominal, q0, seed=SEED + pipeline.HELD_OUT_SEED, **defaults)
+    held = excitation.design(nominal, q0, seed=SEED + pipeline.HELD_OUT_SEED, stored=False, **defaults)
     designs = {}
     for seed, (a, b), origin in ((SEED, (report["a"], report["b"]), "docs/identification_industrial.json"),
                                  (SEED + pipeline.HELD_OUT_SEED, (held.a.tolist(), held.b.tolist()), "designed")):

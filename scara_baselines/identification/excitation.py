@@ -163,10 +163,11 @@ def check(exc: Excitation, params: ScaraParams, limits: Limits) -> None:
 
 def design(params: ScaraParams, q0: np.ndarray, seed: int = 0, base_frequency: float = 0.1, harmonics: int = 5,
            limits: Limits | None = None, periods: int = 1, samples: int = 100, starts: int = 2,
-           iterations: int = 100) -> Excitation:
+           iterations: int = 100, stored: bool = True) -> Excitation:
     """The excitation from ``q0`` [rad, m] that minimises the condition number of the base regressor (module
     docstring): ``starts`` seeded random starts, each scaled into the limits, refined by SLSQP with the limits as
-    constraints over ``samples`` points of a period. Reproducible: the same arguments give the same bits."""
+    constraints over ``samples`` points of a period. Reproducible: the same arguments give the same bits on one
+    machine; a stored design of these arguments is returned instead unless ``stored`` is False (module docstring)."""
     from scara_baselines.identification.estimate import SCALE_FLOOR
     from scara_baselines.identification.regressor import base_columns, condition_number, rows, truth
 
@@ -181,10 +182,10 @@ def design(params: ScaraParams, q0: np.ndarray, seed: int = 0, base_frequency: f
     if ((q0 < lo) | (q0 > hi)).any():
         raise ValueError(f"q0 {q0.tolist()} must lie within the joint range less the margin, [{lo.tolist()}, "
                          f"{hi.tolist()}]")
-    stored = _stored().get(design_key(params, q0, seed, base_frequency, harmonics, limits, samples, starts,
-                                      iterations)) if is_seed(seed) else None
-    if stored is not None:
-        return Excitation(q0, base_frequency, *stored).with_periods(periods)
+    kept = _stored().get(design_key(params, q0, seed, base_frequency, harmonics, limits, samples, starts,
+                                    iterations)) if stored and is_seed(seed) else None
+    if kept is not None:
+        return Excitation(q0, base_frequency, *kept).with_periods(periods)
     rng = np.random.default_rng(seed)
     base = base_columns(params)
     scale = np.maximum(np.abs(truth(params)), SCALE_FLOOR)[base]

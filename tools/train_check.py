@@ -16,7 +16,6 @@ import tempfile
 from pathlib import Path
 
 import numpy as np
-from scipy import stats
 
 ROOT = Path(__file__).resolve().parent.parent
 SCENARIO, PATHS, METHOD = "random_industrial", 20, "residual-drive"
@@ -24,8 +23,10 @@ METRICS = ROOT / "docs" / "learned_metrics.json"
 
 
 def iqm(values) -> float:
-    """The interquartile mean: the mean of the middle half (rliable's IQM, scipy's 25 % trimmed mean)."""
-    return float(stats.trim_mean(np.asarray(values, dtype=float), 0.25))
+    """The interquartile mean of ``values``: the benchmark's own (scara_evals.statistics, rliable's IQM)."""
+    from scara_evals.statistics import aggregates
+
+    return float(aggregates(np.asarray(values, dtype=float)[:, None])[0])
 
 
 def shipped_iqms(metrics: Path = METRICS) -> dict[int, float]:

@@ -143,13 +143,14 @@ train-residual-id: $(STAMP)
 	$(PY) -m scara_training.verify scara_policies/residual-id
 
 # One resolve: `make test`'s set, the train and test extras; FULL adds what only the slow tests and Ray runs need
-# (the ray and zoo extras: a third of the install). No byte-compiling at install (75 of its 110 s here): Python
-# compiles what it imports, once, into __pycache__ (ignored by git) — which is why make's commands may write
-# bytecode even where PYTHONDONTWRITEBYTECODE is set (as on this machine: every process would compile torch again).
+# (the ray and zoo extras). tools/install.py installs with uv on pip's settings (≈ 6 s against pip's 40 s here; pip
+# where uv fails). No byte-compiling at install: Python compiles what it imports, once, into __pycache__ (ignored by
+# git) — which is why make's commands may write bytecode even where PYTHONDONTWRITEBYTECODE is set (as on this
+# machine: every process would compile torch again).
 unexport PYTHONDONTWRITEBYTECODE
-$(INSTALLED): pyproject.toml Makefile
+$(INSTALLED): pyproject.toml Makefile tools/install.py
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
-	$(PY) -m pip install --quiet --disable-pip-version-check --no-compile "$(TORCH)" -e ".[train,test]"
+	$(PY) tools/install.py "$(TORCH)" -e ".[train,test]"
 	touch $(INSTALLED)
 
 # STAMP: installed, and the kernels compiled (numba's cache; scara_gym.compiled) — what every run target needs
@@ -158,7 +159,7 @@ $(STAMP): $(INSTALLED)
 	touch $(STAMP)
 
 $(FULL): $(STAMP)
-	$(PY) -m pip install --quiet --disable-pip-version-check --no-compile -e ".[train,dev]"
+	$(PY) tools/install.py "$(TORCH)" -e ".[train,dev]"
 	touch $(FULL)
 
 lint: $(INSTALLED)

@@ -25,6 +25,7 @@ from scara_baselines.controller import ACCELERATION, POSITION, VELOCITY, Control
 from scara_baselines.datasheet import Datasheet, bandwidths, flexible_reference, largest_inertia, velocity_gain_bound
 from scara_baselines.identification.model import IdentifiedModel
 from scara_baselines.joint_space import Adaptive, ComputedTorqueIntegral, bandwidth
+from scara_baselines.vibration import Guard
 from scara_gym import dynamics
 from scara_gym.mjcf import PHYSICS_DT
 from scara_gym.params import ScaraParams
@@ -82,8 +83,8 @@ class _Learned(_OnModel):
 
     def __post_init__(self) -> None:
         self._sheet = _sheet(self.datasheet)
-        for name in ("friction_feed_forward", "flexible_feed_forward"):
-            if not isinstance(getattr(self, name), bool):
+        for name in ("friction_feed_forward", "flexible_feed_forward", "vibration_guard"):
+            if hasattr(self, name) and not isinstance(getattr(self, name), bool):  # (the guard: CT + I's alone)
                 raise ValueError(f"{name} must be True or False, got {getattr(self, name)!r}")
         super().__post_init__()
 
@@ -163,6 +164,9 @@ class ComputedTorqueIntegralIdentified(_Learned, ComputedTorqueIntegral):
     model, τ += F̂_c sgn(q̇_d) + ô, the motor reference q_d + K⁻¹τ_s of the catalogue stiffness, and per-joint
     ω from the datasheet's rule (unless ``omega`` or the gains are given).
 
+    ``vibration_guard`` (default on): the elastic joints' gains lowered where they ring
+    (:mod:`scara_baselines.vibration`); without an elastic joint in the datasheet it does nothing.
+
     Assumes: the identified rigid model and friction, the catalogue stiffness and loop delay; the state it is given
     is the motor encoders' reading. Nothing of the simulated drive.
     """
@@ -172,6 +176,26 @@ class ComputedTorqueIntegralIdentified(_Learned, ComputedTorqueIntegral):
     datasheet: Datasheet | None = None
     friction_feed_forward: bool = True
     flexible_feed_forward: bool = True
+    vibration_guard: bool = True
+
+    def _allocate(self, n: int) -> None:
+        super()._allocate(n)
+        joints = self._sheet.elastic if self.vibration_guard else ()
+        p = self._nominal(self.tasks[0]).with_payload(0.0)
+        self._guard = Guard(n, joints, largest_inertia(p)[list(joints)] / self._effort[list(joints)], self.dt) \
+            if joints else None
+
+    def _reset_arms(self, arms: np.ndarray) -> None:
+        super()._reset_arms(arms)
+        if self._guard is not None:
+            self._guard.reset(arms)
+
+    def law(self, q, qd, ref, out) -> None:
+        """The law of :class:`~scara_baselines.joint_space.ComputedTorqueIntegral`, its gains first lowered by the
+        vibration guard where an elastic joint rings."""
+        if self._guard is not None:
+            self._guard.update(ref[:, VELOCITY:VELOCITY + 4] - qd, self._placed, self._rows_of_gains)
+        super().law(q, qd, ref, out)
 
 
 

@@ -66,11 +66,11 @@ def _inverse_dynamics(q, qd, ref, kp, kd, k, out):
 @jit
 def _computed_torque_integral(q, qd, ref, kp, kd, ki, integral, bound, dt, k, out):
     for i in range(q.shape[0]):
-        y = _outer(q, qd, ref, i, kp, kd)
+        y = _outer(q, qd, ref, i, kp[i], kd[i])
         integ = integrate(integral, i, minus(ref, i, POSITION, row4(q, i, 0)), dt, bound)
         out[i, 0], out[i, 1], out[i, 2], out[i, 3] = inverse_dynamics_of(
-            q[i, 1], row4(qd, i, 0), (y[0] + ki[0] * integ[0], y[1] + ki[1] * integ[1], y[2] + ki[2] * integ[2],
-                                      y[3] + ki[3] * integ[3]), k[i])
+            q[i, 1], row4(qd, i, 0), (y[0] + ki[i, 0] * integ[0], y[1] + ki[i, 1] * integ[1],
+                                      y[2] + ki[i, 2] * integ[2], y[3] + ki[i, 3] * integ[3]), k[i])
         add_feed_forward(ref, i, out)
 
 
@@ -328,6 +328,9 @@ class ComputedTorqueIntegral(InverseDynamics):
                                         in ((self.kp, "kp", 3.0 * w**2), (self.kd, "kd", 3.0 * w),
                                             (self.ki, "ki", w**3)))
         self._bound, self.integral = np.zeros((n, 4)), np.zeros((n, 4))
+        #: each arm's K_P, K_D, K_I (3, N, 4): the placed ones, or lower (scara_baselines.vibration)
+        self._placed = np.stack([self._kp, self._kd, self._ki])
+        self._rows_of_gains = np.tile(self._placed[:, None], (1, n, 1))
 
     def _poles(self) -> float | np.ndarray:
         """ω [rad/s] (one, or per joint) of the pole-placed gains: ``omega`` or the call period's bandwidth."""
@@ -336,11 +339,12 @@ class ComputedTorqueIntegral(InverseDynamics):
     def _reset_arms(self, arms: np.ndarray) -> None:
         ki = np.broadcast_to(self._ki, (len(arms), 4))
         self._bound[arms] = _integral_bound(self.i_max, ki, _start_inertia(self, arms), self._effort)
-        self.integral[arms] = 0.0
+        self.integral[arms], self._rows_of_gains[:, arms] = 0.0, self._placed[:, None]
 
     def law(self, q, qd, ref, out) -> None:
         """y of :class:`InverseDynamics` plus K_I ∫q̃ dt, the integral advanced by this call's q̃."""
-        _computed_torque_integral(q, qd, ref, self._kp, self._kd, self._ki, self.integral, self._bound, self.dt,
+        kp, kd, ki = self._rows_of_gains
+        _computed_torque_integral(q, qd, ref, kp, kd, ki, self.integral, self._bound, self.dt,
                                   self.model, out)
 
     def log_state(self) -> dict[str, np.ndarray]:

@@ -18,6 +18,7 @@ import numpy as np
 import scara_baselines
 import scara_gym  # noqa: F401  (registers the env ids)
 from scara_baselines import clik
+from scara_evals.learned import datasheet_of
 from scara_gym.params import ScaraParams
 from scara_gym.trajectory import report_trajectory
 from scara_gym.vector_env import ScaraTrackVectorEnv
@@ -48,6 +49,8 @@ def warm() -> float:
     for drive in ("industrial", "worn"):  # the drive trains' kernels (worn: a one-step-longer delay line)
         _steps(gym.make("Scara-Track-v0", drive=drive, inner_controller=scara_baselines.make("inverse_dynamics")),
                zero)
+        tuned = scara_baselines.make("computed_torque_integral_tuned", datasheet=datasheet_of(drive))  # the guard's
+        _steps(gym.make("Scara-Track-v0", drive=drive, inner_controller=tuned), zero)
         _steps(ScaraTrackVectorEnv(2, drive=drive), np.zeros((2, 4), dtype=np.float32))
     params = ScaraParams()
     for algorithm in clik.ALGORITHMS.values():

@@ -1,0 +1,106 @@
+"""The vibration guard of the datasheet-tuned joint loops: a servo drive's oscillation detection, which lowers the
+velocity gain of a joint that rings.
+
+On an elastic joint fed back from its motor encoder, the datasheet's rule (:mod:`scara_baselines.datasheet`) puts the
+velocity loop's crossover just above the transmission's mode on the catalogue's robot. A drive softer or slower than
+its catalogue (worn joints, a longer delay than the datasheet's) moves the mode or the phase under the crossover: the
+motor's velocity error rings at 40–60 Hz and grows to the torque limits within a second. The guard measures that ring
+as a drive's oscillation detection does:
+
+- the motor velocity error q̃̇_j of each elastic joint, band-passed to :data:`BAND_HZ` (2nd-order Butterworth: the
+  modes and the delay-limited crossover, above the path's content);
+- its mean square E_j over :data:`TIME_CONSTANT` (an exponential average);
+- expressed as the torque it drives through the velocity gain, a share of the effort limit:
+  level_j = √E_j · K_D,j b̂_jj,max / τ_max,j.
+
+When a joint's level exceeds :data:`THRESHOLD`, the gains of every elastic joint step down by :data:`SHRINK`, at
+most once per :data:`HOLDOFF`: first K_D alone, down to :data:`FLOOR` × the rule's (the velocity loop, where the
+ring is; K_P and K_I keep the path's stiffness); if the joint still rings, the bandwidth ω of the whole (s + ω)³
+placement, down to :data:`FLOOR` × the rule's (K_D ∝ ω, K_P ∝ ω², K_I ∝ ω³). The loop with K_D scaled by c stays
+Hurwitz at every ω while c > 1/9 (s³ + c·3ω s² + 3ω² s + ω³). The lowered gains hold to the end of the episode, as
+a drive's second gain set does until it is reset. The numbers are decisions, measured
+(docs/measurements/vibration_guard.md): the level stays below 0.34 in every industrial and surviving worn run of
+the benchmark's random paths and reaches 4 in the worn runs that leave the path; K_D alone keeps every worn run on
+the path, and ω is what a loop with twice the datasheet's delay needs.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from scara_gym.compiled import jit
+
+BAND_HZ = (25.0, 150.0)  #: [Hz] pass band of the velocity error's filter
+TIME_CONSTANT = 0.05  #: [s] of the mean square's exponential average
+THRESHOLD = 0.5  #: the level (torque share of the effort limit) above which the gains step down
+SHRINK = 0.5  #: the factor of each step: on K_D first, then on ω
+FLOOR = 0.3  #: the lowest factor of K_D's own, and of ω
+HOLDOFF = 0.03  #: [s] between two steps down
+
+
+def band_sections(dt: float) -> np.ndarray:
+    """Second-order sections (2, 6) of the :data:`BAND_HZ` band-pass at the sampling period ``dt`` [s] (scipy's
+    ``butter(2, BAND_HZ, "bandpass", output="sos")``). ValueError if the period's Nyquist frequency is not above
+    the band."""
+    from scipy import signal
+
+    if not 0.5 / dt > BAND_HZ[1]:
+        raise ValueError(f"the vibration guard needs a call period dt below {0.5 / BAND_HZ[1]:g} s (its band reaches "
+                         f"{BAND_HZ[1]:g} Hz), got dt = {dt:g} s; pass vibration_guard=False")
+    return np.ascontiguousarray(signal.butter(2, BAND_HZ, "bandpass", fs=1.0 / dt, output="sos"))
+
+
+class Guard:
+    """The guard's state for N arms on the ``joints`` it watches: filter memory, mean square, the factors on K_D and
+    on ω, hold-off. ``gain`` (len(joints),): b̂_jj,max / τ_max,j, the torque share per unit K_D q̃̇ [s/rad]."""
+
+    def __init__(self, n: int, joints: tuple[int, ...], gain: np.ndarray, dt: float) -> None:
+        self.joints = np.asarray(joints, dtype=np.int64)
+        self.gain = np.ascontiguousarray(gain, dtype=float)
+        self.sections = band_sections(dt)
+        self.alpha, self.holdoff = dt / TIME_CONSTANT, int(round(HOLDOFF / dt))
+        m = len(self.joints)
+        self.memory = np.zeros((n, m, len(self.sections), 2))
+        self.mean_square = np.zeros((n, m))
+        self.velocity_scale, self.bandwidth_scale = np.ones(n), np.ones(n)  #: K_D's own factor, ω's
+        self.hold = np.zeros(n, dtype=np.int64)
+
+    def reset(self, arms: np.ndarray) -> None:
+        """The arms' filters and averages at rest and their factors back to 1 (the gains are the law's to reset)."""
+        self.memory[arms], self.mean_square[arms], self.hold[arms] = 0.0, 0.0, 0
+        self.velocity_scale[arms], self.bandwidth_scale[arms] = 1.0, 1.0
+
+    def update(self, velocity_error: np.ndarray, gains: np.ndarray, rows: np.ndarray) -> None:
+        """Advance by one call with q̃̇ (N, 4); where a joint rings, lower the rows (3, N, 4) of K_P, K_D, K_I from
+        the rule's ``gains`` (3, 4)."""
+        _guard(velocity_error, self.joints, self.sections, self.memory, self.mean_square, self.velocity_scale,
+               self.bandwidth_scale, self.hold, self.gain, gains, self.alpha, self.holdoff, rows)
+
+
+@jit
+def _guard(ev, joints, sos, memory, mean_square, velocity_scale, bandwidth_scale, hold, gain, gains, alpha, holdoff,
+           rows):
+    for i in range(ev.shape[0]):
+        ring = False
+        for m in range(joints.shape[0]):
+            x = ev[i, joints[m]]
+            for s in range(sos.shape[0]):  # direct form II transposed, as scipy's sosfilt (a0 = 1)
+                y = sos[s, 0] * x + memory[i, m, s, 0]
+                memory[i, m, s, 0] = sos[s, 1] * x - sos[s, 4] * y + memory[i, m, s, 1]
+                memory[i, m, s, 1] = sos[s, 2] * x - sos[s, 5] * y
+                x = y
+            mean_square[i, m] += alpha * (x * x - mean_square[i, m])
+            ring = ring or np.sqrt(mean_square[i, m]) * rows[1, i, joints[m]] * gain[m] > THRESHOLD
+        if hold[i] > 0:
+            hold[i] -= 1
+        elif ring and (velocity_scale[i] > FLOOR or bandwidth_scale[i] > FLOOR):
+            if velocity_scale[i] > FLOOR:
+                velocity_scale[i] = max(FLOOR, velocity_scale[i] * SHRINK)
+            else:
+                bandwidth_scale[i] = max(FLOOR, bandwidth_scale[i] * SHRINK)
+            hold[i] = holdoff
+            c = bandwidth_scale[i]
+            for m in range(joints.shape[0]):
+                j = joints[m]
+                rows[0, i, j], rows[1, i, j], rows[2, i, j] = (gains[0, j] * c * c, gains[1, j] * velocity_scale[i] * c,
+                                                               gains[2, j] * c * c * c)

@@ -1,0 +1,159 @@
+"""The vibration guard (scara_baselines.vibration): its filter against scipy's, when it lowers K_D, and what it does
+on the robots: nothing where nothing rings, the worn run that rang kept on the path."""
+
+from __future__ import annotations
+
+import json
+import pickle
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy import signal
+
+import scara_baselines
+from scara_baselines import vibration
+from scara_baselines.datasheet import RIGID, Datasheet
+from scara_baselines.identification.model import IdentifiedModel
+from scara_baselines.vibration import Guard
+from scara_evals.learned import datasheet_of
+from scara_evals.metrics import metrics
+from scara_evals.rollout import rollout
+from scara_evals.scenarios import SCENARIOS
+from scara_gym.params import ScaraParams
+from scara_gym.task import Task
+from scara_gym.trajectory import report_trajectory
+
+DT = 0.001
+DOCS = Path(__file__).resolve().parents[1] / "docs"
+SHEET = Datasheet((2.5e4, 5.7e3, RIGID, RIGID), 0.0027)
+
+
+def _gains(arms: int = 2) -> tuple[np.ndarray, np.ndarray]:
+    """The placed K_P, K_D, K_I (3, 4) of ω = (20, 25, 60, 40) rad/s and their rows (3, arms, 4)."""
+    w = np.array([20.0, 25.0, 60.0, 40.0])
+    placed = np.stack([3 * w**2, 3 * w, w**3])
+    return placed, np.tile(placed[:, None], (1, arms, 1))
+
+
+def _run(guard: Guard, ev: np.ndarray) -> np.ndarray:
+    """The gain rows (steps, 3, N, 4) after each update with the velocity errors ``ev`` (steps, N, 4)."""
+    placed, rows = _gains(ev.shape[1])
+    out = []
+    for e in ev:
+        guard.update(np.ascontiguousarray(e), placed, rows)
+        out.append(rows.copy())
+    return np.array(out)
+
+
+def test_the_mean_square_is_scipys_band_pass_averaged():
+    rng = np.random.default_rng(0)
+    ev = rng.normal(size=(2000, 3, 4))
+    guard = Guard(3, (0, 1), np.array([0.0, 0.0]), DT)  # gain 0: the level stays 0, nothing is lowered
+    _run(guard, ev)
+    sos = signal.butter(2, vibration.BAND_HZ, "bandpass", fs=1 / DT, output="sos")
+    band = signal.sosfilt(sos, ev[:, :, :2], axis=0)
+    a = DT / vibration.TIME_CONSTANT
+    averaged = signal.lfilter([a], [1.0, a - 1.0], band**2, axis=0)[-1]
+    np.testing.assert_allclose(guard.mean_square, averaged, rtol=1e-9)
+
+
+def _sine(hz: float, amplitude: float, steps: int, arm: int = 0, joint: int = 0, arms: int = 2) -> np.ndarray:
+    ev = np.zeros((steps, arms, 4))
+    ev[:, arm, joint] = amplitude * np.sin(2 * np.pi * hz * DT * np.arange(steps))
+    return ev
+
+
+def _amplitude(hz: float, level: float, kd: float, gain: float) -> float:
+    """The sine amplitude of q̃̇ whose band-passed RMS makes ``level`` through K_D and the gain."""
+    _, h = signal.sosfreqz(signal.butter(2, vibration.BAND_HZ, "bandpass", fs=1 / DT, output="sos"), [hz], fs=1 / DT)
+    return level * np.sqrt(2.0) / (abs(h[0]) * kd * gain)
+
+
+GAIN = np.array([0.05, 0.1])
+
+
+def test_a_ring_lowers_kd_then_omega_to_their_floors_on_that_arm_alone():
+    placed, _ = _gains()
+    ev = _sine(50.0, _amplitude(50.0, 8.0 * vibration.THRESHOLD, placed[1, 0], GAIN[0]), 800)
+    rows = _run(Guard(2, (0, 1), GAIN, DT), ev)
+    kp, kd, ki = (rows[:, g, 0, 0] / placed[g, 0] for g in range(3))
+    steps = np.flatnonzero(np.diff(kd)) + 1
+    f = vibration.FLOOR
+    velocity, omega = np.array([0.5, f, f, f]), np.array([1.0, 1.0, 0.5, f])  # K_D's own factor, then ω's
+    np.testing.assert_allclose(kd[steps], velocity * omega)
+    np.testing.assert_allclose(kp[steps], omega**2)
+    np.testing.assert_allclose(ki[steps], omega**3)
+    assert len(steps) == 4 and kd[-1] == f * f  # no lower than the floors
+    assert (np.diff(steps) == round(vibration.HOLDOFF / DT) + 1).all()  # at most once per hold-off
+    np.testing.assert_array_equal(rows[:, :, 0, 1] / placed[:, 1], rows[:, :, 0, 0] / placed[:, 0])  # θ2 with θ1
+    np.testing.assert_array_equal(rows[:, :, 0, 2:], np.broadcast_to(placed[:, 2:], (800, 3, 2)))  # d3, θ4 keep
+    np.testing.assert_array_equal(rows[:, :, 1], np.broadcast_to(placed, (800, 3, 4)))  # the quiet arm: the rule's
+
+
+def test_below_the_threshold_or_outside_the_band_nothing_is_lowered():
+    placed, rows = _gains()
+    quiet = _sine(50.0, _amplitude(50.0, 0.8 * vibration.THRESHOLD, placed[1, 0], GAIN[0]), 1000)
+    slow = _sine(1.0, 50 * _amplitude(50.0, vibration.THRESHOLD, placed[1, 0], GAIN[0]), 1000)  # the path's content
+    for ev in (quiet, slow):
+        np.testing.assert_array_equal(_run(Guard(2, (0, 1), GAIN, DT), ev)[-1], rows)
+
+
+def test_the_floor_of_kd_keeps_the_placed_loop_stable():
+    """s³ + c·3ω s² + 3ω² s + ω³ (K_D scaled by c, K_P and K_I of ω) is Hurwitz iff c > 1/9: so at the floor."""
+    roots = [np.roots([1.0, 3.0 * c, 3.0, 1.0]).real.max() for c in (vibration.FLOOR, 1 / 9 - 1e-3)]
+    assert roots[0] < -0.05 and roots[1] > 0.0
+
+
+def test_bad_input():
+    with pytest.raises(ValueError, match="vibration_guard"):
+        scara_baselines.make("computed_torque_integral_tuned", datasheet=SHEET, vibration_guard="yes")
+    with pytest.raises(ValueError, match="dt"):
+        vibration.band_sections(0.004)
+
+
+def _base(env: dict, guard: bool, folder: Path):
+    """The drive method's base as the benchmark makes it, on the model docs/identification_<drive>.json records."""
+    drive = env["drive"]
+    model = folder / f"{drive}.json"
+    model.write_text(json.dumps(json.loads((DOCS / f"identification_{drive}.json").read_text())["model"]))
+    return scara_baselines.make("computed_torque_integral_identified", datasheet=datasheet_of(drive),
+                                identified=IdentifiedModel.load(model), vibration_guard=guard)
+
+
+def test_without_an_elastic_joint_or_switched_off_there_is_no_guard():
+    task = Task(trajectory=report_trajectory(), params=ScaraParams().with_payload(0.0), dt=DT, physics_dt=DT,
+                duration=1.0)
+    for kwargs in ({"datasheet": Datasheet()}, {"datasheet": SHEET, "vibration_guard": False}):
+        law = scara_baselines.make("computed_torque_integral_tuned", **kwargs)
+        law.reset(task)
+        assert law._guard is None
+    law = scara_baselines.make("computed_torque_integral_tuned", datasheet=SHEET)
+    law.reset(task)
+    assert law._guard is not None and law._guard.joints.tolist() == [0, 1]
+
+
+def test_the_worn_run_that_rang_stays_on_the_path_and_a_quiet_run_is_unchanged_to_the_bit(tmp_path):
+    """random_worn seed 1: the unguarded base rings at 50 Hz from 1.9 s and leaves the path at 2.6 s; guarded it
+    ends the path. random_industrial seed 0, where nothing rings: the same bits with and without the guard."""
+    worn = dict(SCENARIOS["random_worn"].env)
+    ringing, guarded = (metrics(rollout(_base(worn, g, tmp_path), seed=1, **worn)) for g in (False, True))
+    assert ringing["ended_early"] and not guarded["ended_early"]
+    assert guarded["saturation_fraction"] < 1e-3
+    industrial = dict(SCENARIOS["random_industrial"].env)
+    logs = [rollout(_base(industrial, g, tmp_path), seed=0, **industrial) for g in (False, True)]
+    np.testing.assert_array_equal(logs[0].error, logs[1].error)
+
+
+def test_the_guard_pickles_midway():
+    placed, _ = _gains()
+    ev = _sine(50.0, _amplitude(50.0, 8.0 * vibration.THRESHOLD, placed[1, 0], GAIN[0]), 400)
+    whole = _run(Guard(2, (0, 1), GAIN, DT), ev)
+    first = Guard(2, (0, 1), GAIN, DT)
+    rows = _run(first, ev[:37])[-1]
+    second = pickle.loads(pickle.dumps(first))
+    out = []
+    for e in ev[37:]:
+        second.update(np.ascontiguousarray(e), placed, rows)
+        out.append(rows.copy())
+    np.testing.assert_array_equal(np.array(out), whole[37:])

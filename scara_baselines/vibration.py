@@ -35,7 +35,7 @@ TIME_CONSTANT = 0.05  #: [s] of the mean square's exponential average
 THRESHOLD = 0.5  #: the level (torque share of the effort limit) above which the gains step down
 SHRINK = 0.5  #: the factor of each step: on K_D first, then on ω
 FLOOR = 0.3  #: the lowest factor of K_D's own, and of ω
-HOLDOFF = 0.03  #: [s] between two steps down
+HOLDOFF = 0.01  #: [s] between two steps down
 
 
 def band_sections(dt: float) -> np.ndarray:

@@ -85,7 +85,9 @@ def test_a_ring_lowers_kd_then_omega_to_their_floors_on_that_arm_alone():
     np.testing.assert_allclose(kp[steps], omega**2)
     np.testing.assert_allclose(ki[steps], omega**3)
     assert len(steps) == 4 and kd[-1] == f * f  # no lower than the floors
-    assert (np.diff(steps) == round(vibration.HOLDOFF / DT) + 1).all()  # at most once per hold-off
+    gaps = np.diff(steps)
+    assert (gaps >= round(vibration.HOLDOFF / DT) + 1).all()  # at most once per hold-off,
+    assert gaps[0] == round(vibration.HOLDOFF / DT) + 1  # and as soon as it allows while the ring holds
     np.testing.assert_array_equal(rows[:, :, 0, 1] / placed[:, 1], rows[:, :, 0, 0] / placed[:, 0])  # θ2 with θ1
     np.testing.assert_array_equal(rows[:, :, 0, 2:], np.broadcast_to(placed[:, 2:], (800, 3, 2)))  # d3, θ4 keep
     np.testing.assert_array_equal(rows[:, :, 1], np.broadcast_to(placed, (800, 3, 4)))  # the quiet arm: the rule's

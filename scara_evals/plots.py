@@ -38,6 +38,9 @@ def _save(fig, path: Path, dpi: int = 90, margins: dict[str, float] | None = Non
 
     for a in fig.axes:
         a.tick_params(labelsize=7)
+        for axis in ("x", "y") if a.name != "3d" else ():  # at most 4 intervals: the ticks' text is a quarter of the
+            if getattr(a, f"get_{axis}scale")() == "linear":  # drawing, and a panel needs no more to be read
+                a.locator_params(axis=axis, nbins=4)
     if margins:
         fig.subplots_adjust(**margins)
     else:

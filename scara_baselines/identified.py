@@ -25,7 +25,7 @@ from scara_baselines.controller import ACCELERATION, POSITION, VELOCITY, Control
 from scara_baselines.datasheet import Datasheet, bandwidths, flexible_reference, largest_inertia, velocity_gain_bound
 from scara_baselines.identification.model import IdentifiedModel
 from scara_baselines.joint_space import Adaptive, ComputedTorqueIntegral, bandwidth
-from scara_baselines.vibration import Guard
+from scara_baselines.vibration import Guard, band_sections
 from scara_gym import dynamics
 from scara_gym.mjcf import PHYSICS_DT
 from scara_gym.params import ScaraParams
@@ -177,6 +177,11 @@ class ComputedTorqueIntegralIdentified(_Learned, ComputedTorqueIntegral):
     friction_feed_forward: bool = True
     flexible_feed_forward: bool = True
     vibration_guard: bool = True
+
+    def _check_reset(self, tasks: list[Task], arms) -> np.ndarray:
+        if self.vibration_guard and self._sheet.elastic:  # the guard's band at this period, before a reset changes
+            band_sections(tasks[0].dt if arms is None else self.dt)  # anything
+        return super()._check_reset(tasks, arms)
 
     def _allocate(self, n: int) -> None:
         super()._allocate(n)

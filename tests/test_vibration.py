@@ -114,6 +114,24 @@ def test_bad_input():
         vibration.band_sections(0.004)
 
 
+def test_a_period_too_slow_for_the_band_is_refused_before_the_reset_changes_anything():
+    law = scara_baselines.make("computed_torque_integral_tuned", datasheet=SHEET)
+    law.reset([_task(DT)] * 2)
+    before = (law.n, law.dt, law._guard, law._rows_of_gains.copy())
+    with pytest.raises(ValueError, match="dt"):
+        law.reset([_task(0.004)] * 5)
+    assert (law.n, law.dt, law._guard) == before[:3]
+    np.testing.assert_array_equal(law._rows_of_gains, before[3])
+    off = scara_baselines.make("computed_torque_integral_tuned", datasheet=SHEET, vibration_guard=False)
+    off.reset([_task(0.004)])  # without the guard the period is the law's own business
+    assert off._guard is None
+
+
+def _task(dt: float) -> Task:
+    return Task(trajectory=report_trajectory(), params=ScaraParams().with_payload(0.0), dt=dt, physics_dt=DT,
+                duration=1.0)
+
+
 def _base(env: dict, guard: bool, folder: Path):
     """The drive method's base as the benchmark makes it, on the model docs/identification_<drive>.json records."""
     drive = env["drive"]

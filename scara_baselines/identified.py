@@ -199,7 +199,7 @@ class ComputedTorqueIntegralIdentified(_Learned, ComputedTorqueIntegral):
         """The law of :class:`~scara_baselines.joint_space.ComputedTorqueIntegral`, its gains first lowered by the
         vibration guard where an elastic joint rings."""
         if self._guard is not None:
-            self._guard.update(ref[:, VELOCITY:VELOCITY + 4] - qd, self._placed, self._rows_of_gains)
+            self._guard.update(ref, qd, VELOCITY, self._placed, self._rows_of_gains)
         super().law(q, qd, ref, out)
 
 

@@ -70,20 +70,20 @@ class Guard:
         self.memory[arms], self.mean_square[arms], self.hold[arms] = 0.0, 0.0, 0
         self.velocity_scale[arms], self.bandwidth_scale[arms] = 1.0, 1.0
 
-    def update(self, velocity_error: np.ndarray, gains: np.ndarray, rows: np.ndarray) -> None:
-        """Advance by one call with q̃̇ (N, 4); where a joint rings, lower the rows (3, N, 4) of K_P, K_D, K_I from
-        the rule's ``gains`` (3, 4)."""
-        _guard(velocity_error, self.joints, self.sections, self.memory, self.mean_square, self.velocity_scale,
+    def update(self, ref: np.ndarray, qd: np.ndarray, velocity: int, gains: np.ndarray, rows: np.ndarray) -> None:
+        """Advance by one call with q̃̇ = ``ref[:, velocity:velocity + 4]`` − q̇ (N, 4); where a joint rings, lower the
+        rows (3, N, 4) of K_P, K_D, K_I from the rule's ``gains`` (3, 4)."""
+        _guard(ref, qd, velocity, self.joints, self.sections, self.memory, self.mean_square, self.velocity_scale,
                self.bandwidth_scale, self.hold, self.gain, gains, self.alpha, self.holdoff, rows)
 
 
 @jit
-def _guard(ev, joints, sos, memory, mean_square, velocity_scale, bandwidth_scale, hold, gain, gains, alpha, holdoff,
-           rows):
-    for i in range(ev.shape[0]):
+def _guard(ref, qd, velocity, joints, sos, memory, mean_square, velocity_scale, bandwidth_scale, hold, gain, gains,
+           alpha, holdoff, rows):
+    for i in range(qd.shape[0]):
         ring = False
         for m in range(joints.shape[0]):
-            x = ev[i, joints[m]]
+            x = ref[i, velocity + joints[m]] - qd[i, joints[m]]
             for s in range(sos.shape[0]):  # direct form II transposed, as scipy's sosfilt (a0 = 1)
                 y = sos[s, 0] * x + memory[i, m, s, 0]
                 memory[i, m, s, 0] = sos[s, 1] * x - sos[s, 4] * y + memory[i, m, s, 1]

@@ -41,7 +41,7 @@ def _run(guard: Guard, ev: np.ndarray) -> np.ndarray:
     placed, rows = _gains(ev.shape[1])
     out = []
     for e in ev:
-        guard.update(np.ascontiguousarray(e), placed, rows)
+        guard.update(np.ascontiguousarray(e), np.zeros_like(e), 0, placed, rows)
         out.append(rows.copy())
     return np.array(out)
 
@@ -174,6 +174,6 @@ def test_the_guard_pickles_midway():
     second = pickle.loads(pickle.dumps(first))
     out = []
     for e in ev[37:]:
-        second.update(np.ascontiguousarray(e), placed, rows)
+        second.update(np.ascontiguousarray(e), np.zeros_like(e), 0, placed, rows)
         out.append(rows.copy())
     np.testing.assert_array_equal(np.array(out), whole[37:])

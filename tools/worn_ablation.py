@@ -2,7 +2,8 @@
 (docs/measurements/worn_base_ablation.md).
 
 Two tables on the random worn scenario's paths and payloads (``random_worn``, reset seeds 0 … n − 1), the controller
-made as ``scara-eval`` makes it (its model identified on the worn preset, the worn datasheet's gains):
+made as ``scara-eval`` makes it (its model identified on the worn preset, the worn datasheet's gains) but
+without its vibration guard (the fixed gains these tables measure):
 
 - *effects*: the robot is ``worn`` with one group of its effects set back to ``industrial``'s (the controller is the
   same: identified on ``worn``), so a group whose removal ends the early ends is one the base is marginal against;
@@ -64,7 +65,7 @@ def run(job: tuple[str | None, tuple[float, float], int]) -> tuple[float, bool]:
     gains["datasheet"] = dataclasses.replace(gains["datasheet"],
                                              loop_delay=scale * gains["datasheet"].loop_delay + extra)
     env["drive"] = robot(group)
-    m = metrics(rollout(scara_baselines.make(NAME, **gains), seed=seed, **env))
+    m = metrics(rollout(scara_baselines.make(NAME, **gains, vibration_guard=False), seed=seed, **env))
     return float(m["pos_rms_mm"]), bool(m["ended_early"])
 
 
@@ -92,7 +93,8 @@ def run_velocity(job: tuple[str, float, int]) -> tuple[float, bool]:
     env = dict(SCENARIOS[scenario].env)
     gains = gains_for(NAME, env)
     w = rule_omega(gains)
-    law = scara_baselines.make(NAME, **gains, kp=tuple(3.0 * w**2), kd=tuple(scale * 3.0 * w), ki=tuple(w**3))
+    law = scara_baselines.make(NAME, **gains, kp=tuple(3.0 * w**2), kd=tuple(scale * 3.0 * w), ki=tuple(w**3),
+                               vibration_guard=False)
     m = metrics(rollout(law, seed=seed, **env))
     return float(m["pos_rms_mm"]), bool(m["ended_early"])
 

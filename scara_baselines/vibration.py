@@ -16,12 +16,22 @@ as a drive's oscillation detection does:
 When a joint's level exceeds :data:`THRESHOLD`, the gains of every elastic joint step down by :data:`SHRINK`, at
 most once per :data:`HOLDOFF`: first K_D alone, down to :data:`FLOOR` × the rule's (the velocity loop, where the
 ring is; K_P and K_I keep the path's stiffness); if the joint still rings, the bandwidth ω of the whole (s + ω)³
-placement, down to :data:`FLOOR` × the rule's (K_D ∝ ω, K_P ∝ ω², K_I ∝ ω³). The loop with K_D scaled by c stays
-Hurwitz at every ω while c > 1/9 (s³ + c·3ω s² + 3ω² s + ω³). The lowered gains hold to the end of the episode, as
-a drive's second gain set does until it is reset. The numbers are decisions, measured
-(docs/measurements/vibration_guard.md): the level stays below 0.34 in every industrial and surviving worn run of
-the benchmark's random paths and reaches 4 in the worn runs that leave the path; K_D alone keeps every worn run on
-the path, and ω is what a loop with twice the datasheet's delay needs.
+placement, down to :data:`FLOOR` × the rule's (K_D ∝ ω, K_P ∝ ω², K_I ∝ ω³).
+
+A ring that grows by itself is told from one the path drives by its growth: where a joint's mean square over
+:data:`FAST_TIME_CONSTANT` is :data:`GROWTH` × or more its mean square over :data:`TIME_CONSTANT`, at a level
+(the same torque share, from the fast mean square) of :data:`GROWTH_LEVEL` or more, the amplitude grows at least
+e-fold in 12.5 ms (for A e^{σt} the ratio is (1 + 2σ·50 ms)/(1 + 2σ·5 ms) ≥ 5 ⇔ σ ≥ 80 /s). That is a velocity
+loop without phase margin (a loop delay beyond the datasheet's), which reaches the torque limits within 20 ms,
+before the slow level sees it, and does not come back from them. K_D then goes straight to :data:`DELAY_FLOOR` ×
+the rule's (ω kept), counted as a step; a further ring steps ω as above.
+
+The loop with K_D scaled by c stays Hurwitz at every ω while c > 1/9 (s³ + c·3ω s² + 3ω² s + ω³). The lowered
+gains hold to the end of the episode, as a drive's second gain set does until it is reset. The numbers are
+decisions, measured (docs/measurements/vibration_guard.md): the level stays below 0.34 in every industrial and
+surviving worn run of the benchmark's random paths and reaches 4 in the worn runs that leave the path; K_D alone
+keeps every worn run on the path; on the wider draws with twice the datasheet's loop delay, only a K_D lowered
+before the torque limits keeps the run.
 """
 
 from __future__ import annotations
@@ -36,6 +46,10 @@ THRESHOLD = 0.5  #: the level (torque share of the effort limit) above which the
 SHRINK = 0.5  #: the factor of each step: on K_D first, then on ω
 FLOOR = 0.3  #: the lowest factor of K_D's own, and of ω
 HOLDOFF = 0.01  #: [s] between two steps down
+FAST_TIME_CONSTANT = 0.005  #: [s] of the fast mean square that tells a growing ring
+GROWTH = 5.0  #: the fast mean square over the slow one at which a ring grows by itself (σ ≥ 80 /s)
+GROWTH_LEVEL = 0.15  #: the fast level (torque share) from which a growth counts
+DELAY_FLOOR = 0.2  #: K_D's factor after a growing ring
 
 
 def band_sections(dt: float) -> np.ndarray:
@@ -59,29 +73,31 @@ class Guard:
         self.gain = np.ascontiguousarray(gain, dtype=float)
         self.sections = band_sections(dt)
         self.alpha, self.holdoff = dt / TIME_CONSTANT, int(round(HOLDOFF / dt))
+        self.fast_alpha = min(1.0, dt / FAST_TIME_CONSTANT)
         m = len(self.joints)
         self.memory = np.zeros((n, m, len(self.sections), 2))
-        self.mean_square = np.zeros((n, m))
+        self.mean_square, self.fast_mean_square = np.zeros((n, m)), np.zeros((n, m))
         self.velocity_scale, self.bandwidth_scale = np.ones(n), np.ones(n)  #: K_D's own factor, ω's
         self.hold = np.zeros(n, dtype=np.int64)
 
     def reset(self, arms: np.ndarray) -> None:
         """The arms' filters and averages at rest and their factors back to 1 (the gains are the law's to reset)."""
-        self.memory[arms], self.mean_square[arms], self.hold[arms] = 0.0, 0.0, 0
+        self.memory[arms], self.mean_square[arms], self.fast_mean_square[arms], self.hold[arms] = 0.0, 0.0, 0.0, 0
         self.velocity_scale[arms], self.bandwidth_scale[arms] = 1.0, 1.0
 
     def update(self, ref: np.ndarray, qd: np.ndarray, velocity: int, gains: np.ndarray, rows: np.ndarray) -> None:
         """Advance by one call with q̃̇ = ``ref[:, velocity:velocity + 4]`` − q̇ (N, 4); where a joint rings, lower the
         rows (3, N, 4) of K_P, K_D, K_I from the rule's ``gains`` (3, 4)."""
-        _guard(ref, qd, velocity, self.joints, self.sections, self.memory, self.mean_square, self.velocity_scale,
-               self.bandwidth_scale, self.hold, self.gain, gains, self.alpha, self.holdoff, rows)
+        _guard(ref, qd, velocity, self.joints, self.sections, self.memory, self.mean_square, self.fast_mean_square,
+               self.velocity_scale, self.bandwidth_scale, self.hold, self.gain, gains, self.alpha, self.fast_alpha,
+               self.holdoff, rows)
 
 
 @jit
-def _guard(ref, qd, velocity, joints, sos, memory, mean_square, velocity_scale, bandwidth_scale, hold, gain, gains,
-           alpha, holdoff, rows):
+def _guard(ref, qd, velocity, joints, sos, memory, mean_square, fast_mean_square, velocity_scale, bandwidth_scale,
+           hold, gain, gains, alpha, fast_alpha, holdoff, rows):
     for i in range(qd.shape[0]):
-        ring = False
+        ring, growing = False, False
         for m in range(joints.shape[0]):
             x = ref[i, velocity + joints[m]] - qd[i, joints[m]]
             for s in range(sos.shape[0]):  # direct form II transposed, as scipy's sosfilt (a0 = 1)
@@ -90,17 +106,25 @@ def _guard(ref, qd, velocity, joints, sos, memory, mean_square, velocity_scale, 
                 memory[i, m, s, 1] = sos[s, 2] * x - sos[s, 5] * y
                 x = y
             mean_square[i, m] += alpha * (x * x - mean_square[i, m])
-            ring = ring or np.sqrt(mean_square[i, m]) * rows[1, i, joints[m]] * gain[m] > THRESHOLD
+            fast_mean_square[i, m] += fast_alpha * (x * x - fast_mean_square[i, m])
+            share = rows[1, i, joints[m]] * gain[m]
+            ring = ring or np.sqrt(mean_square[i, m]) * share > THRESHOLD
+            growing = growing or (fast_mean_square[i, m] > GROWTH * mean_square[i, m]
+                                  and np.sqrt(fast_mean_square[i, m]) * share > GROWTH_LEVEL)
         if hold[i] > 0:
             hold[i] -= 1
-        elif ring and (velocity_scale[i] > FLOOR or bandwidth_scale[i] > FLOOR):
-            if velocity_scale[i] > FLOOR:
-                velocity_scale[i] = max(FLOOR, velocity_scale[i] * SHRINK)
-            else:
-                bandwidth_scale[i] = max(FLOOR, bandwidth_scale[i] * SHRINK)
-            hold[i] = holdoff
-            c = bandwidth_scale[i]
-            for m in range(joints.shape[0]):
-                j = joints[m]
-                rows[0, i, j], rows[1, i, j], rows[2, i, j] = (gains[0, j] * c * c, gains[1, j] * velocity_scale[i] * c,
-                                                               gains[2, j] * c * c * c)
+            continue
+        if growing and velocity_scale[i] > DELAY_FLOOR:
+            velocity_scale[i] = DELAY_FLOOR
+        elif (ring or growing) and velocity_scale[i] > FLOOR:
+            velocity_scale[i] = max(FLOOR, velocity_scale[i] * SHRINK)
+        elif (ring or growing) and bandwidth_scale[i] > FLOOR:
+            bandwidth_scale[i] = max(FLOOR, bandwidth_scale[i] * SHRINK)
+        else:
+            continue
+        hold[i] = holdoff
+        c = bandwidth_scale[i]
+        for m in range(joints.shape[0]):
+            j = joints[m]
+            rows[0, i, j], rows[1, i, j], rows[2, i, j] = (gains[0, j] * c * c, gains[1, j] * velocity_scale[i] * c,
+                                                           gains[2, j] * c * c * c)

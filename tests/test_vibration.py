@@ -16,7 +16,7 @@ from scara_baselines import vibration
 from scara_baselines.datasheet import RIGID, Datasheet
 from scara_baselines.identification.model import IdentifiedModel
 from scara_baselines.vibration import Guard
-from scara_evals.learned import datasheet_of
+from scara_evals.learned import datasheet_of, preset_of
 from scara_evals.metrics import metrics
 from scara_evals.rollout import rollout
 from scara_evals.scenarios import SCENARIOS
@@ -25,6 +25,8 @@ from scara_gym.task import Task
 from scara_gym.trajectory import report_trajectory
 
 DT = 0.001
+SLOW = 20.0  #: [1/s] growth of a driven ring: fast/slow mean square (1 + 2σ·50 ms)/(1 + 2σ·5 ms) = 2.5, below 5
+FAST = 200.0  #: [1/s] growth of a loop without phase margin: the ratio 7, above 5
 DOCS = Path(__file__).resolve().parents[1] / "docs"
 SHEET = Datasheet((2.5e4, 5.7e3, RIGID, RIGID), 0.0027)
 
@@ -53,14 +55,21 @@ def test_the_mean_square_is_scipys_band_pass_averaged():
     _run(guard, ev)
     sos = signal.butter(2, vibration.BAND_HZ, "bandpass", fs=1 / DT, output="sos")
     band = signal.sosfilt(sos, ev[:, :, :2], axis=0)
-    a = DT / vibration.TIME_CONSTANT
-    averaged = signal.lfilter([a], [1.0, a - 1.0], band**2, axis=0)[-1]
-    np.testing.assert_allclose(guard.mean_square, averaged, rtol=1e-9)
+    for tau, mean_square in ((vibration.TIME_CONSTANT, guard.mean_square),
+                             (vibration.FAST_TIME_CONSTANT, guard.fast_mean_square)):
+        a = DT / tau
+        averaged = signal.lfilter([a], [1.0, a - 1.0], band**2, axis=0)[-1]
+        np.testing.assert_allclose(mean_square, averaged, rtol=1e-9)
 
 
-def _sine(hz: float, amplitude: float, steps: int, arm: int = 0, joint: int = 0, arms: int = 2) -> np.ndarray:
+def _sine(hz: float, amplitude: float, steps: int, arm: int = 0, joint: int = 0, arms: int = 2,
+          growth: float = SLOW) -> np.ndarray:
+    """A sine of ``amplitude`` on one arm's joint, grown into from amplitude/1000 at e^{growth·t} (``growth`` [1/s],
+    a logistic envelope: the default a ring the path drives up slowly, the guard's K_D-then-ω sequence)."""
+    t = DT * np.arange(steps)
+    envelope = amplitude / (1.0 + 999.0 * np.exp(-growth * t))
     ev = np.zeros((steps, arms, 4))
-    ev[:, arm, joint] = amplitude * np.sin(2 * np.pi * hz * DT * np.arange(steps))
+    ev[:, arm, joint] = envelope * np.sin(2 * np.pi * hz * t)
     return ev
 
 
@@ -86,11 +95,29 @@ def test_a_ring_lowers_kd_then_omega_to_their_floors_on_that_arm_alone():
     np.testing.assert_allclose(ki[steps], omega**3)
     assert len(steps) == 4 and kd[-1] == f * f  # no lower than the floors
     gaps = np.diff(steps)
-    assert (gaps >= round(vibration.HOLDOFF / DT) + 1).all()  # at most once per hold-off,
-    assert gaps[0] == round(vibration.HOLDOFF / DT) + 1  # and as soon as it allows while the ring holds
+    assert (gaps >= round(vibration.HOLDOFF / DT) + 1).all()  # at most once per hold-off
     np.testing.assert_array_equal(rows[:, :, 0, 1] / placed[:, 1], rows[:, :, 0, 0] / placed[:, 0])  # θ2 with θ1
     np.testing.assert_array_equal(rows[:, :, 0, 2:], np.broadcast_to(placed[:, 2:], (800, 3, 2)))  # d3, θ4 keep
     np.testing.assert_array_equal(rows[:, :, 1], np.broadcast_to(placed, (800, 3, 4)))  # the quiet arm: the rule's
+
+
+def test_a_ring_that_grows_by_itself_takes_kd_straight_to_the_delay_floor():
+    """A 50 Hz ring growing at σ = 200 /s (to 1000 × the threshold): the first step, before the slow level reaches
+    the threshold, sets K_D's factor to DELAY_FLOOR with K_P and K_I kept; then ω steps, each as soon as the
+    hold-off allows. (The slowly grown ring of the test above takes K_D × SHRINK first.)"""
+    placed, _ = _gains()
+    ev = _sine(50.0, _amplitude(50.0, 1e3 * vibration.THRESHOLD, placed[1, 0], GAIN[0]), 400, growth=FAST)
+    rows = _run(Guard(2, (0, 1), GAIN, DT), ev)
+    kp, kd, ki = (rows[:, g, 0, 0] / placed[g, 0] for g in range(3))
+    steps = np.flatnonzero(np.diff(kd, prepend=1.0))
+    omega = np.array([1.0, vibration.SHRINK, vibration.FLOOR])
+    np.testing.assert_allclose(kd[steps], vibration.DELAY_FLOOR * omega)
+    np.testing.assert_allclose(kp[steps], omega**2)
+    np.testing.assert_allclose(ki[steps], omega**3)
+    assert (np.diff(steps) == round(vibration.HOLDOFF / DT) + 1).all()
+    before = Guard(2, (0, 1), GAIN, DT)
+    _run(before, ev[:steps[0] + 1])
+    assert np.sqrt(before.mean_square[0, 0]) * placed[1, 0] * GAIN[0] < vibration.THRESHOLD  # the slow level's
 
 
 def test_below_the_threshold_or_outside_the_band_nothing_is_lowered():
@@ -134,7 +161,7 @@ def _task(dt: float) -> Task:
 
 def _base(env: dict, guard: bool, folder: Path):
     """The drive method's base as the benchmark makes it, on the model docs/identification_<drive>.json records."""
-    drive = env["drive"]
+    drive = preset_of(env)
     model = folder / f"{drive}.json"
     model.write_text(json.dumps(json.loads((DOCS / f"identification_{drive}.json").read_text())["model"]))
     return scara_baselines.make("computed_torque_integral_identified", datasheet=datasheet_of(drive),
@@ -163,6 +190,19 @@ def test_the_worn_run_that_rang_stays_on_the_path_and_a_quiet_run_is_unchanged_t
     industrial = dict(SCENARIOS["random_industrial"].env)
     logs = [rollout(_base(industrial, g, tmp_path), seed=0, **industrial) for g in (False, True)]
     np.testing.assert_array_equal(logs[0].error, logs[1].error)
+
+
+def test_a_unit_with_twice_the_datasheets_loop_delay_stays_on_the_path(tmp_path):
+    """random_industrial_wide seed 10 draws a 3 ms observation delay (the datasheet's loop delay is 2.7 ms in all):
+    unguarded, its velocity loop rings from the start and leaves the path within 0.6 s; guarded, the growing ring
+    takes K_D to DELAY_FLOOR before the torque limits, and the run ends the path unsaturated."""
+    wide = dict(SCENARIOS["random_industrial_wide"].env)
+    ringing = rollout(_base(wide, False, tmp_path), seed=10, **wide)
+    assert ringing.termination and ringing.t[-1] < 0.6
+    law = _base(wide, True, tmp_path)
+    guarded = metrics(rollout(law, seed=10, **wide))
+    assert not guarded["ended_early"] and guarded["saturation_fraction"] < 1e-3
+    assert law._guard.velocity_scale[0] == vibration.DELAY_FLOOR
 
 
 def test_the_guard_pickles_midway():

@@ -20,8 +20,9 @@ placement, down to :data:`FLOOR` × the rule's (K_D ∝ ω, K_P ∝ ω², K_I �
 
 A ring that grows by itself is told from one the path drives by its growth: where a joint's mean square over
 :data:`FAST_TIME_CONSTANT` is :data:`GROWTH` × or more its mean square over :data:`TIME_CONSTANT`, at a level
-(the same torque share, from the fast mean square) of :data:`GROWTH_LEVEL` or more, the amplitude grows at least
-e-fold in 12.5 ms (for A e^{σt} the ratio is (1 + 2σ·50 ms)/(1 + 2σ·5 ms) ≥ 5 ⇔ σ ≥ 80 /s). That is a velocity
+(the same torque share, from the fast mean square) of :data:`GROWTH_LEVEL` or more, the ring's amplitude grows
+e-fold in 20 ms or less (for A e^{σt} the mean ratio is (1 + 2σ·50 ms)/(1 + 2σ·5 ms), 5 at σ = 80 /s; the ripple
+of a 40–60 Hz ring's square reaches 5 from σ ≈ 50 /s). That is a velocity
 loop without phase margin (a loop delay beyond the datasheet's), which reaches the torque limits within 20 ms,
 before the slow level sees it, and does not come back from them. K_D then goes straight to :data:`DELAY_FLOOR` ×
 the rule's (ω kept), counted as a step; a further ring steps ω as above.

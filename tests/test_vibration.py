@@ -63,11 +63,11 @@ def test_the_mean_square_is_scipys_band_pass_averaged():
 
 
 def _sine(hz: float, amplitude: float, steps: int, arm: int = 0, joint: int = 0, arms: int = 2,
-          growth: float = SLOW) -> np.ndarray:
-    """A sine of ``amplitude`` on one arm's joint, grown into from amplitude/1000 at e^{growth·t} (``growth`` [1/s],
-    a logistic envelope: the default a ring the path drives up slowly, the guard's K_D-then-ω sequence)."""
+          growth: float = SLOW, start: float = 1e-4) -> np.ndarray:
+    """A sine of ``amplitude`` on one arm's joint, grown into from ``start`` × amplitude at e^{growth·t} (``growth``
+    [1/s], a logistic envelope: the default a ring the path drives up slowly, the guard's K_D-then-ω sequence)."""
     t = DT * np.arange(steps)
-    envelope = amplitude / (1.0 + 999.0 * np.exp(-growth * t))
+    envelope = amplitude / (1.0 + (1.0 / start - 1.0) * np.exp(-growth * t))
     ev = np.zeros((steps, arms, 4))
     ev[:, arm, joint] = envelope * np.sin(2 * np.pi * hz * t)
     return ev
@@ -84,7 +84,7 @@ GAIN = np.array([0.05, 0.1])
 
 def test_a_ring_lowers_kd_then_omega_to_their_floors_on_that_arm_alone():
     placed, _ = _gains()
-    ev = _sine(50.0, _amplitude(50.0, 8.0 * vibration.THRESHOLD, placed[1, 0], GAIN[0]), 800)
+    ev = _sine(50.0, _amplitude(50.0, 8.0 * vibration.THRESHOLD, placed[1, 0], GAIN[0]), 1000)
     rows = _run(Guard(2, (0, 1), GAIN, DT), ev)
     kp, kd, ki = (rows[:, g, 0, 0] / placed[g, 0] for g in range(3))
     steps = np.flatnonzero(np.diff(kd)) + 1
@@ -97,16 +97,17 @@ def test_a_ring_lowers_kd_then_omega_to_their_floors_on_that_arm_alone():
     gaps = np.diff(steps)
     assert (gaps >= round(vibration.HOLDOFF / DT) + 1).all()  # at most once per hold-off
     np.testing.assert_array_equal(rows[:, :, 0, 1] / placed[:, 1], rows[:, :, 0, 0] / placed[:, 0])  # θ2 with θ1
-    np.testing.assert_array_equal(rows[:, :, 0, 2:], np.broadcast_to(placed[:, 2:], (800, 3, 2)))  # d3, θ4 keep
-    np.testing.assert_array_equal(rows[:, :, 1], np.broadcast_to(placed, (800, 3, 4)))  # the quiet arm: the rule's
+    np.testing.assert_array_equal(rows[:, :, 0, 2:], np.broadcast_to(placed[:, 2:], (1000, 3, 2)))  # d3, θ4 keep
+    np.testing.assert_array_equal(rows[:, :, 1], np.broadcast_to(placed, (1000, 3, 4)))  # the quiet arm: the rule's
 
 
 def test_a_ring_that_grows_by_itself_takes_kd_straight_to_the_delay_floor():
-    """A 50 Hz ring growing at σ = 200 /s (to 1000 × the threshold): the first step, before the slow level reaches
-    the threshold, sets K_D's factor to DELAY_FLOOR with K_P and K_I kept; then ω steps, each as soon as the
-    hold-off allows. (The slowly grown ring of the test above takes K_D × SHRINK first.)"""
+    """A 50 Hz ring growing at σ = 200 /s from a level of 5e-5 to 1000 × the threshold: the first step, before the
+    slow level reaches the threshold, sets K_D's factor to DELAY_FLOOR with K_P and K_I kept; then ω steps, each as
+    soon as the hold-off allows. Grown at σ = 30 /s (fast/slow mean square 2.9 < 5), its first step is K_D × SHRINK."""
     placed, _ = _gains()
-    ev = _sine(50.0, _amplitude(50.0, 1e3 * vibration.THRESHOLD, placed[1, 0], GAIN[0]), 400, growth=FAST)
+    amplitude = _amplitude(50.0, 1e3 * vibration.THRESHOLD, placed[1, 0], GAIN[0])
+    ev = _sine(50.0, amplitude, 400, growth=FAST, start=1e-7)
     rows = _run(Guard(2, (0, 1), GAIN, DT), ev)
     kp, kd, ki = (rows[:, g, 0, 0] / placed[g, 0] for g in range(3))
     steps = np.flatnonzero(np.diff(kd, prepend=1.0))
@@ -118,6 +119,8 @@ def test_a_ring_that_grows_by_itself_takes_kd_straight_to_the_delay_floor():
     before = Guard(2, (0, 1), GAIN, DT)
     _run(before, ev[:steps[0] + 1])
     assert np.sqrt(before.mean_square[0, 0]) * placed[1, 0] * GAIN[0] < vibration.THRESHOLD  # the slow level's
+    slow = _run(Guard(2, (0, 1), GAIN, DT), _sine(50.0, amplitude, 1000, growth=30.0, start=1e-7))[:, 1, 0, 0]
+    assert slow[np.flatnonzero(slow < placed[1, 0])[0]] == vibration.SHRINK * placed[1, 0]
 
 
 def test_below_the_threshold_or_outside_the_band_nothing_is_lowered():

@@ -16,23 +16,24 @@ as a drive's oscillation detection does:
 When a joint's level exceeds :data:`THRESHOLD`, the gains of every elastic joint step down by :data:`SHRINK`, at
 most once per :data:`HOLDOFF`: first K_D alone, down to :data:`FLOOR` × the rule's (the velocity loop, where the
 ring is; K_P and K_I keep the path's stiffness); if the joint still rings, the bandwidth ω of the whole (s + ω)³
-placement, down to :data:`FLOOR` × the rule's (K_D ∝ ω, K_P ∝ ω², K_I ∝ ω³).
+placement, down to :data:`OMEGA_FLOOR` × the rule's (K_D ∝ ω, K_P ∝ ω², K_I ∝ ω³).
 
 A ring that grows by itself is told from one the path drives by its growth: where a joint's mean square over
 :data:`FAST_TIME_CONSTANT` is :data:`GROWTH` × or more its mean square over :data:`TIME_CONSTANT`, at a level
 (the same torque share, from the fast mean square) of :data:`GROWTH_LEVEL` or more, the ring's amplitude grows
 e-fold in 20 ms or less (for A e^{σt} the mean ratio is (1 + 2σ·50 ms)/(1 + 2σ·5 ms), 5 at σ = 80 /s; the ripple
-of a 40–60 Hz ring's square reaches 5 from σ ≈ 50 /s). That is a velocity
-loop without phase margin (a loop delay beyond the datasheet's), which reaches the torque limits within 20 ms,
-before the slow level sees it, and does not come back from them. K_D then goes straight to :data:`DELAY_FLOOR` ×
-the rule's (ω kept), counted as a step; a further ring steps ω as above.
+of a 40–60 Hz ring's square reaches 5 from σ ≈ 50 /s). That is a velocity loop without phase margin (a loop delay
+beyond the datasheet's), which reaches the torque limits within 20 ms, before the slow level sees it, and does not
+come back from them. K_D then goes straight to :data:`FLOOR` × the rule's (ω kept), counted as a step; a further
+ring steps ω as above.
 
 The loop with K_D scaled by c stays Hurwitz at every ω while c > 1/9 (s³ + c·3ω s² + 3ω² s + ω³). The lowered
 gains hold to the end of the episode, as a drive's second gain set does until it is reset. The numbers are
 decisions, measured (docs/measurements/vibration_guard.md): the level stays below 0.34 in every industrial and
 surviving worn run of the benchmark's random paths and reaches 4 in the worn runs that leave the path; K_D alone
 keeps every worn run on the path; on the wider draws with twice the datasheet's loop delay, only a K_D lowered
-before the torque limits keeps the run.
+before the torque limits keeps the run, and K_D at 0.2 with ω kept keeps a residual policy on a base that would
+otherwise lose its stiffness to ω's steps.
 """
 
 from __future__ import annotations
@@ -45,12 +46,12 @@ BAND_HZ = (25.0, 150.0)  #: [Hz] pass band of the velocity error's filter
 TIME_CONSTANT = 0.05  #: [s] of the mean square's exponential average
 THRESHOLD = 0.5  #: the level (torque share of the effort limit) above which the gains step down
 SHRINK = 0.5  #: the factor of each step: on K_D first, then on ω
-FLOOR = 0.3  #: the lowest factor of K_D's own, and of ω
+FLOOR = 0.2  #: the lowest factor of K_D's own
+OMEGA_FLOOR = 0.3  #: the lowest factor of ω
 HOLDOFF = 0.01  #: [s] between two steps down
 FAST_TIME_CONSTANT = 0.005  #: [s] of the fast mean square that tells a growing ring
 GROWTH = 5.0  #: the fast mean square over the slow one at which a ring grows by itself (σ ≥ 80 /s)
 GROWTH_LEVEL = 0.15  #: the fast level (torque share) from which a growth counts
-DELAY_FLOOR = 0.2  #: K_D's factor after a growing ring
 
 
 def band_sections(dt: float) -> np.ndarray:
@@ -115,12 +116,12 @@ def _guard(ref, qd, velocity, joints, sos, memory, mean_square, fast_mean_square
         if hold[i] > 0:
             hold[i] -= 1
             continue
-        if growing and velocity_scale[i] > DELAY_FLOOR:
-            velocity_scale[i] = DELAY_FLOOR
+        if growing and velocity_scale[i] > FLOOR:
+            velocity_scale[i] = FLOOR
         elif (ring or growing) and velocity_scale[i] > FLOOR:
             velocity_scale[i] = max(FLOOR, velocity_scale[i] * SHRINK)
-        elif (ring or growing) and bandwidth_scale[i] > FLOOR:
-            bandwidth_scale[i] = max(FLOOR, bandwidth_scale[i] * SHRINK)
+        elif (ring or growing) and bandwidth_scale[i] > OMEGA_FLOOR:
+            bandwidth_scale[i] = max(OMEGA_FLOOR, bandwidth_scale[i] * SHRINK)
         else:
             continue
         hold[i] = holdoff

@@ -84,26 +84,26 @@ GAIN = np.array([0.05, 0.1])
 
 def test_a_ring_lowers_kd_then_omega_to_their_floors_on_that_arm_alone():
     placed, _ = _gains()
-    ev = _sine(50.0, _amplitude(50.0, 8.0 * vibration.THRESHOLD, placed[1, 0], GAIN[0]), 1000)
+    ev = _sine(50.0, _amplitude(50.0, 20.0 * vibration.THRESHOLD, placed[1, 0], GAIN[0]), 1000)
     rows = _run(Guard(2, (0, 1), GAIN, DT), ev)
     kp, kd, ki = (rows[:, g, 0, 0] / placed[g, 0] for g in range(3))
     steps = np.flatnonzero(np.diff(kd)) + 1
-    f = vibration.FLOOR
-    velocity, omega = np.array([0.5, f, f, f]), np.array([1.0, 1.0, 0.5, f])  # K_D's own factor, then ω's
+    f, g = vibration.FLOOR, vibration.OMEGA_FLOOR
+    velocity, omega = np.array([0.5, 0.25, f, f, f]), np.array([1.0, 1.0, 1.0, 0.5, g])  # K_D's own, then ω's
     np.testing.assert_allclose(kd[steps], velocity * omega)
     np.testing.assert_allclose(kp[steps], omega**2)
     np.testing.assert_allclose(ki[steps], omega**3)
-    assert len(steps) == 4 and kd[-1] == f * f  # no lower than the floors
+    assert len(steps) == 5 and kd[-1] == pytest.approx(f * g, rel=1e-12)  # no lower than the floors
     gaps = np.diff(steps)
     assert (gaps >= round(vibration.HOLDOFF / DT) + 1).all()  # at most once per hold-off
-    np.testing.assert_array_equal(rows[:, :, 0, 1] / placed[:, 1], rows[:, :, 0, 0] / placed[:, 0])  # θ2 with θ1
+    np.testing.assert_allclose(rows[:, :, 0, 1] / placed[:, 1], rows[:, :, 0, 0] / placed[:, 0], rtol=1e-12)  # θ2: θ1's
     np.testing.assert_array_equal(rows[:, :, 0, 2:], np.broadcast_to(placed[:, 2:], (1000, 3, 2)))  # d3, θ4 keep
     np.testing.assert_array_equal(rows[:, :, 1], np.broadcast_to(placed, (1000, 3, 4)))  # the quiet arm: the rule's
 
 
 def test_a_ring_that_grows_by_itself_takes_kd_straight_to_the_delay_floor():
     """A 50 Hz ring growing at σ = 200 /s from a level of 5e-5 to 1000 × the threshold: the first step, before the
-    slow level reaches the threshold, sets K_D's factor to DELAY_FLOOR with K_P and K_I kept; then ω steps, each as
+    slow level reaches the threshold, sets K_D's factor to FLOOR with K_P and K_I kept; then ω steps, each as
     soon as the hold-off allows. Grown at σ = 30 /s (fast/slow mean square 2.9 < 5), its first step is K_D × SHRINK."""
     placed, _ = _gains()
     amplitude = _amplitude(50.0, 1e3 * vibration.THRESHOLD, placed[1, 0], GAIN[0])
@@ -111,8 +111,8 @@ def test_a_ring_that_grows_by_itself_takes_kd_straight_to_the_delay_floor():
     rows = _run(Guard(2, (0, 1), GAIN, DT), ev)
     kp, kd, ki = (rows[:, g, 0, 0] / placed[g, 0] for g in range(3))
     steps = np.flatnonzero(np.diff(kd, prepend=1.0))
-    omega = np.array([1.0, vibration.SHRINK, vibration.FLOOR])
-    np.testing.assert_allclose(kd[steps], vibration.DELAY_FLOOR * omega)
+    omega = np.array([1.0, vibration.SHRINK, vibration.OMEGA_FLOOR])
+    np.testing.assert_allclose(kd[steps], vibration.FLOOR * omega)
     np.testing.assert_allclose(kp[steps], omega**2)
     np.testing.assert_allclose(ki[steps], omega**3)
     assert (np.diff(steps) == round(vibration.HOLDOFF / DT) + 1).all()
@@ -198,14 +198,14 @@ def test_the_worn_run_that_rang_stays_on_the_path_and_a_quiet_run_is_unchanged_t
 def test_a_unit_with_twice_the_datasheets_loop_delay_stays_on_the_path(tmp_path):
     """random_industrial_wide seed 10 draws a 3 ms observation delay (the datasheet's loop delay is 2.7 ms in all):
     unguarded, its velocity loop rings from the start and leaves the path within 0.6 s; guarded, the growing ring
-    takes K_D to DELAY_FLOOR before the torque limits, and the run ends the path unsaturated."""
+    takes K_D to FLOOR before the torque limits, and the run ends the path unsaturated."""
     wide = dict(SCENARIOS["random_industrial_wide"].env)
     ringing = rollout(_base(wide, False, tmp_path), seed=10, **wide)
     assert ringing.termination and ringing.t[-1] < 0.6
     law = _base(wide, True, tmp_path)
     guarded = metrics(rollout(law, seed=10, **wide))
     assert not guarded["ended_early"] and guarded["saturation_fraction"] < 1e-3
-    assert law._guard.velocity_scale[0] == vibration.DELAY_FLOOR
+    assert law._guard.velocity_scale[0] == vibration.FLOOR
 
 
 def test_the_guard_pickles_midway():

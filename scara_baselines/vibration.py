@@ -19,13 +19,20 @@ ring is; K_P and K_I keep the path's stiffness); if the joint still rings, the b
 placement, down to :data:`OMEGA_FLOOR` × the rule's (K_D ∝ ω, K_P ∝ ω², K_I ∝ ω³).
 
 A ring that grows by itself is told from one the path drives by its growth: where a joint's mean square over
-:data:`FAST_TIME_CONSTANT` is :data:`GROWTH` × or more its mean square over :data:`TIME_CONSTANT`, at a level
-(the same torque share, from the fast mean square) of :data:`GROWTH_LEVEL` or more, the ring's amplitude grows
+:data:`FAST_TIME_CONSTANT` is over :data:`GROWTH` × its mean square over :data:`TIME_CONSTANT`, at a level (the
+same torque share, from the fast mean square) over :data:`GROWTH_LEVEL`, the ring's amplitude grows
 e-fold in 20 ms or less (for A e^{σt} the mean ratio is (1 + 2σ·50 ms)/(1 + 2σ·5 ms), 5 at σ = 80 /s; the ripple
 of a 40–60 Hz ring's square reaches 5 from σ ≈ 50 /s). That is a velocity loop without phase margin (a loop delay
 beyond the datasheet's), which reaches the torque limits within 20 ms, before the slow level sees it, and does not
 come back from them. K_D then goes straight to :data:`FLOOR` × the rule's (ω kept), counted as a step; a further
-ring steps ω as above.
+ring or growth steps ω as above. The thresholds were measured at a 1 ms call period.
+
+A limit of the growth test: it cannot tell a ring that grows from one that starts at once. The first calls of a burst
+out of a quiet background also have a ratio of up to 10 (the two averages' factors), so an impact or a step of the
+velocity error whose fast level exceeds :data:`GROWTH_LEVEL` lowers K_D for the episode: the env's largest
+``force_pulse`` (1000 N for 5 ms) on a random industrial path does, and costs that run 1.45 → 5.1 mm; 600 N does not.
+Holding the test for a few ms would tell them apart, and was measured to lose wider-draw runs
+(docs/measurements/vibration_guard.md). The constants are compiled into the kernel.
 
 The loop with K_D scaled by c stays Hurwitz at every ω while c > 1/9 (s³ + c·3ω s² + 3ω² s + ω³). The lowered
 gains hold to the end of the episode, as a drive's second gain set does until it is reset. The numbers are
@@ -50,7 +57,7 @@ FLOOR = 0.2  #: the lowest factor of K_D's own
 OMEGA_FLOOR = 0.3  #: the lowest factor of ω
 HOLDOFF = 0.01  #: [s] between two steps down
 FAST_TIME_CONSTANT = 0.005  #: [s] of the fast mean square that tells a growing ring
-GROWTH = 5.0  #: the fast mean square over the slow one at which a ring grows by itself (σ ≥ 80 /s)
+GROWTH = 5.0  #: fast over slow mean square above which a ring grows (σ ≥ 80 /s on the mean, ≈ 50 /s at peaks)
 GROWTH_LEVEL = 0.15  #: the fast level (torque share) from which a growth counts
 
 
@@ -75,7 +82,7 @@ class Guard:
         self.gain = np.ascontiguousarray(gain, dtype=float)
         self.sections = band_sections(dt)
         self.alpha, self.holdoff = dt / TIME_CONSTANT, int(round(HOLDOFF / dt))
-        self.fast_alpha = min(1.0, dt / FAST_TIME_CONSTANT)
+        self.fast_alpha = dt / FAST_TIME_CONSTANT
         m = len(self.joints)
         self.memory = np.zeros((n, m, len(self.sections), 2))
         self.mean_square, self.fast_mean_square = np.zeros((n, m)), np.zeros((n, m))

@@ -63,11 +63,12 @@ def test_the_mean_square_is_scipys_band_pass_averaged():
 
 
 def _sine(hz: float, amplitude: float, steps: int, arm: int = 0, joint: int = 0, arms: int = 2,
-          growth: float = SLOW, start: float = 1e-4) -> np.ndarray:
+          growth: float | None = SLOW, start: float = 1e-4) -> np.ndarray:
     """A sine of ``amplitude`` on one arm's joint, grown into from ``start`` × amplitude at e^{growth·t} (``growth``
-    [1/s], a logistic envelope: the default a ring the path drives up slowly, the guard's K_D-then-ω sequence)."""
+    [1/s], a logistic envelope: the default a ring the path drives up slowly, the guard's K_D-then-ω sequence; None:
+    the whole amplitude from t = 0)."""
     t = DT * np.arange(steps)
-    envelope = amplitude / (1.0 + (1.0 / start - 1.0) * np.exp(-growth * t))
+    envelope = amplitude if growth is None else amplitude / (1.0 + (1.0 / start - 1.0) * np.exp(-growth * t))
     ev = np.zeros((steps, arms, 4))
     ev[:, arm, joint] = envelope * np.sin(2 * np.pi * hz * t)
     return ev
@@ -104,7 +105,8 @@ def test_a_ring_lowers_kd_then_omega_to_their_floors_on_that_arm_alone():
 def test_a_ring_that_grows_by_itself_takes_kd_straight_to_the_delay_floor():
     """A 50 Hz ring growing at σ = 200 /s from a level of 5e-5 to 1000 × the threshold: the first step, before the
     slow level reaches the threshold, sets K_D's factor to FLOOR with K_P and K_I kept; then ω steps, each as
-    soon as the hold-off allows. Grown at σ = 30 /s (fast/slow mean square 2.9 < 5), its first step is K_D × SHRINK."""
+    soon as the hold-off allows. Grown at σ = 30 /s (fast/slow mean square ≈ 3.1, peaks 4 < 5), its first step is
+    K_D × SHRINK."""
     placed, _ = _gains()
     amplitude = _amplitude(50.0, 1e3 * vibration.THRESHOLD, placed[1, 0], GAIN[0])
     ev = _sine(50.0, amplitude, 400, growth=FAST, start=1e-7)
@@ -118,9 +120,75 @@ def test_a_ring_that_grows_by_itself_takes_kd_straight_to_the_delay_floor():
     assert (np.diff(steps) == round(vibration.HOLDOFF / DT) + 1).all()
     before = Guard(2, (0, 1), GAIN, DT)
     _run(before, ev[:steps[0] + 1])
-    assert np.sqrt(before.mean_square[0, 0]) * placed[1, 0] * GAIN[0] < vibration.THRESHOLD  # the slow level's
+    slow_level = np.sqrt(before.mean_square[0, 0]) * placed[1, 0] * GAIN[0]
+    assert slow_level < vibration.GROWTH_LEVEL < vibration.THRESHOLD  # the fast level's trigger, not the slow one's
     slow = _run(Guard(2, (0, 1), GAIN, DT), _sine(50.0, amplitude, 1000, growth=30.0, start=1e-7))[:, 1, 0, 0]
     assert slow[np.flatnonzero(slow < placed[1, 0])[0]] == vibration.SHRINK * placed[1, 0]
+
+
+def _established(guard: Guard, level: float, steps: int = 400) -> np.ndarray:
+    """Feed ``guard`` a steady 50 Hz ring on arm 0's θ1 of ``level`` (at the rule's K_D) while its gain is 0 (it sees
+    no level, so it acts on none), then with its gain back: the rows after each of ``steps`` further calls."""
+    placed, rows = _gains()
+    gain = guard.gain.copy()
+    ev = _sine(50.0, _amplitude(50.0, level, placed[1, 0], gain[0]), 600 + steps, growth=None)
+    guard.gain[:] = 0.0
+    for e in ev[:600]:
+        guard.update(np.ascontiguousarray(e), np.zeros_like(e), 0, placed, rows)
+    guard.gain[:] = gain
+    out = []
+    for e in ev[600:]:
+        guard.update(np.ascontiguousarray(e), np.zeros_like(e), 0, placed, rows)
+        out.append(rows.copy())
+    return np.array(out)
+
+
+def test_an_established_ring_steps_once_per_hold_off_and_stops_when_the_level_falls():
+    """A steady ring the guard starts to see at 20 × the threshold (fast/slow ratio 1: the 50 ms path): steps
+    every HOLDOFF + 1 calls to both floors. At 3 × the threshold the level, from the current K_D, falls below the
+    threshold after K_D × ¼: no further step."""
+    placed, _ = _gains()
+    kd = _established(Guard(2, (0, 1), GAIN, DT), 20.0 * vibration.THRESHOLD)[:, 1, 0, 0] / placed[1, 0]
+    steps = np.flatnonzero(np.diff(kd, prepend=1.0))
+    np.testing.assert_allclose(kd[steps], [0.5, 0.25, 0.2, 0.1, 0.2 * vibration.OMEGA_FLOOR])
+    assert (np.diff(steps) == round(vibration.HOLDOFF / DT) + 1).all()
+    kd = _established(Guard(2, (0, 1), GAIN, DT), 3.0 * vibration.THRESHOLD)[:, 1, 0, 0] / placed[1, 0]
+    assert kd[-1] == 0.25 and len(np.flatnonzero(np.diff(kd, prepend=1.0))) == 2
+
+
+def test_a_reset_arm_starts_afresh_and_the_other_runs_on_bit_for_bit():
+    """Two arms ring; arm 0 is reset inside a hold-off: its state is a new guard's, and from there it runs as a new
+    guard fed the rest; arm 1 runs on as in a guard never reset."""
+    placed, _ = _gains()
+    amplitude = _amplitude(50.0, 8.0 * vibration.THRESHOLD, placed[1, 0], GAIN[0])
+    ev = _sine(50.0, amplitude, 700) + _sine(50.0, amplitude, 700, arm=1)
+    guards = [Guard(2, (0, 1), GAIN, DT) for _ in range(3)]  # never reset; reset at 500; new at 500
+    rows = [_gains()[1] for _ in guards]
+
+    def feed(k: int, part: np.ndarray) -> None:
+        for e in part:
+            guards[k].update(np.ascontiguousarray(e), np.zeros_like(e), 0, placed, rows[k])
+
+    never, guard, afresh = guards
+    held = []
+    for e in ev:
+        feed(0, e[None])
+        held.append(never.hold[0])
+    cut = int(np.flatnonzero(np.array(held) > 0)[-1])  # mid-hold-off after arm 0's last step
+    feed(1, ev[:cut + 1])
+    assert guard.velocity_scale[0] < 1.0 and guard.velocity_scale[1] < 1.0 and guard.hold[0] > 0
+    guard.reset(np.array([0]))
+    rows[1][:, 0] = placed  # (the law puts a reset arm's rows back to the rule's)
+    names = ("memory", "mean_square", "fast_mean_square", "velocity_scale", "bandwidth_scale", "hold")
+    for name in names:
+        np.testing.assert_array_equal(getattr(guard, name)[0], getattr(afresh, name)[0])
+    feed(1, ev[cut + 1:])
+    feed(2, ev[cut + 1:])
+    for name in names:
+        np.testing.assert_array_equal(getattr(guard, name)[0], getattr(afresh, name)[0])
+        np.testing.assert_array_equal(getattr(guard, name)[1], getattr(never, name)[1])
+    np.testing.assert_array_equal(rows[1][:, 1], rows[0][:, 1])
+    np.testing.assert_array_equal(rows[1][:, 0], rows[2][:, 0])
 
 
 def test_below_the_threshold_or_outside_the_band_nothing_is_lowered():

@@ -125,7 +125,7 @@ def _guard(ref, qd, velocity, joints, sos, memory, mean_square, fast_mean_square
             continue
         if growing and velocity_scale[i] > FLOOR:
             velocity_scale[i] = FLOOR
-        elif (ring or growing) and velocity_scale[i] > FLOOR:
+        elif ring and velocity_scale[i] > FLOOR:  # (a growth above the floor took the branch before)
             velocity_scale[i] = max(FLOOR, velocity_scale[i] * SHRINK)
         elif (ring or growing) and bandwidth_scale[i] > OMEGA_FLOOR:
             bandwidth_scale[i] = max(OMEGA_FLOOR, bandwidth_scale[i] * SHRINK)

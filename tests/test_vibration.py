@@ -38,9 +38,11 @@ def _gains(arms: int = 2) -> tuple[np.ndarray, np.ndarray]:
     return placed, np.tile(placed[:, None], (1, arms, 1))
 
 
-def _run(guard: Guard, ev: np.ndarray) -> np.ndarray:
-    """The gain rows (steps, 3, N, 4) after each update with the velocity errors ``ev`` (steps, N, 4)."""
-    placed, rows = _gains(ev.shape[1])
+def _run(guard: Guard, ev: np.ndarray, rows: np.ndarray | None = None) -> np.ndarray:
+    """The gain rows (steps, 3, N, 4) after each update with the velocity errors ``ev`` (steps, N, 4), on ``rows``
+    (3, N, 4; lowered in place) or on the placed ones."""
+    placed, placed_rows = _gains(ev.shape[1])
+    rows = placed_rows if rows is None else rows
     out = []
     for e in ev:
         guard.update(np.ascontiguousarray(e), np.zeros_like(e), 0, placed, rows)
@@ -133,14 +135,9 @@ def _established(guard: Guard, level: float, steps: int = 400) -> np.ndarray:
     gain = guard.gain.copy()
     ev = _sine(50.0, _amplitude(50.0, level, placed[1, 0], gain[0]), 600 + steps, growth=None)
     guard.gain[:] = 0.0
-    for e in ev[:600]:
-        guard.update(np.ascontiguousarray(e), np.zeros_like(e), 0, placed, rows)
+    _run(guard, ev[:600], rows)
     guard.gain[:] = gain
-    out = []
-    for e in ev[600:]:
-        guard.update(np.ascontiguousarray(e), np.zeros_like(e), 0, placed, rows)
-        out.append(rows.copy())
-    return np.array(out)
+    return _run(guard, ev[600:], rows)
 
 
 def test_an_established_ring_steps_once_per_hold_off_and_stops_when_the_level_falls():
@@ -164,26 +161,21 @@ def test_a_reset_arm_starts_afresh_and_the_other_runs_on_bit_for_bit():
     ev = _sine(50.0, amplitude, 700) + _sine(50.0, amplitude, 700, arm=1)
     guards = [Guard(2, (0, 1), GAIN, DT) for _ in range(3)]  # never reset; reset at 500; new at 500
     rows = [_gains()[1] for _ in guards]
-
-    def feed(k: int, part: np.ndarray) -> None:
-        for e in part:
-            guards[k].update(np.ascontiguousarray(e), np.zeros_like(e), 0, placed, rows[k])
-
     never, guard, afresh = guards
     held = []
     for e in ev:
-        feed(0, e[None])
+        _run(never, e[None], rows[0])
         held.append(never.hold[0])
     cut = int(np.flatnonzero(np.array(held) > 0)[-1])  # mid-hold-off after arm 0's last step
-    feed(1, ev[:cut + 1])
+    _run(guard, ev[:cut + 1], rows[1])
     assert guard.velocity_scale[0] < 1.0 and guard.velocity_scale[1] < 1.0 and guard.hold[0] > 0
     guard.reset(np.array([0]))
     rows[1][:, 0] = placed  # (the law puts a reset arm's rows back to the rule's)
     names = ("memory", "mean_square", "fast_mean_square", "velocity_scale", "bandwidth_scale", "hold")
     for name in names:
         np.testing.assert_array_equal(getattr(guard, name)[0], getattr(afresh, name)[0])
-    feed(1, ev[cut + 1:])
-    feed(2, ev[cut + 1:])
+    _run(guard, ev[cut + 1:], rows[1])
+    _run(afresh, ev[cut + 1:], rows[2])
     for name in names:
         np.testing.assert_array_equal(getattr(guard, name)[0], getattr(afresh, name)[0])
         np.testing.assert_array_equal(getattr(guard, name)[1], getattr(never, name)[1])
@@ -240,8 +232,7 @@ def _base(env: dict, guard: bool, folder: Path):
 
 
 def test_without_an_elastic_joint_or_switched_off_there_is_no_guard():
-    task = Task(trajectory=report_trajectory(), params=ScaraParams().with_payload(0.0), dt=DT, physics_dt=DT,
-                duration=1.0)
+    task = _task(DT)
     for kwargs in ({"datasheet": Datasheet()}, {"datasheet": SHEET, "vibration_guard": False}):
         law = scara_baselines.make("computed_torque_integral_tuned", **kwargs)
         law.reset(task)
@@ -283,8 +274,4 @@ def test_the_guard_pickles_midway():
     first = Guard(2, (0, 1), GAIN, DT)
     rows = _run(first, ev[:37])[-1]
     second = pickle.loads(pickle.dumps(first))
-    out = []
-    for e in ev[37:]:
-        second.update(np.ascontiguousarray(e), np.zeros_like(e), 0, placed, rows)
-        out.append(rows.copy())
-    np.testing.assert_array_equal(np.array(out), whole[37:])
+    np.testing.assert_array_equal(_run(second, ev[37:], rows.copy()), whole[37:])

@@ -197,10 +197,12 @@ class ComputedTorqueIntegralIdentified(_Learned, ComputedTorqueIntegral):
 
     def law(self, q, qd, ref, out) -> None:
         """The law of :class:`~scara_baselines.joint_space.ComputedTorqueIntegral`, its gains first lowered by the
-        vibration guard where an elastic joint rings."""
+        vibration guard where an elastic joint rings; its torques recorded for the guard's headroom test."""
         if self._guard is not None:
             self._guard.update(ref, qd, VELOCITY, self._placed, self._rows_of_gains)
         super().law(q, qd, ref, out)
+        if self._guard is not None:
+            self._guard.record(out, self._effort)
 
 
 

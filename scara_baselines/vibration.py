@@ -27,6 +27,15 @@ beyond the datasheet's), which reaches the torque limits within 20 ms, before th
 come back from them. K_D then goes straight to :data:`FLOOR` × the rule's (ω kept), counted as a step; a further
 ring or growth steps ω as above. The thresholds were measured at a 1 ms call period.
 
+A ring near the torque limits is the third case: a joint's command, a share of its effort limit, grown by the
+ring's present rate over :data:`HEADROOM_HORIZON`, |u_j|/τ_max,j · e^{σ̂ T}, over :data:`HEADROOM` while its slow
+level is over :data:`HEADROOM_LEVEL`. σ̂ is the growth the two mean squares' ratio R implies for A e^{σt},
+σ̂ = (R − 1)/(2(τ_s − R τ_f)) (none below R = 1, unbounded from R = τ_s/τ_f). It counts as a ring (K_D × ½, then
+ω): the ring's torque peaks on top of the path's take the joint to its limit before the slow level reaches
+:data:`THRESHOLD` (a worn joint ringing at 0.3 under a path torque of 0.6, a wider draw's ring growing 40 % a
+half-period). It reads the command of the law's previous call (:meth:`Guard.record`), the base's own: a residual
+added after the law is not in it.
+
 A limit of the growth test: it cannot tell a ring that grows from one that starts at once. The first calls of a burst
 out of a quiet background also have a ratio of up to 10 (the two averages' factors), so an impact or a step of the
 velocity error whose fast level exceeds :data:`GROWTH_LEVEL` lowers K_D for the episode: the env's largest
@@ -59,6 +68,9 @@ HOLDOFF = 0.01  #: [s] between two steps down
 FAST_TIME_CONSTANT = 0.005  #: [s] of the fast mean square that tells a growing ring
 GROWTH = 5.0  #: fast over slow mean square above which a ring grows (σ ≥ 80 /s on the mean, ≈ 50 /s at peaks)
 GROWTH_LEVEL = 0.15  #: the fast level (torque share) from which a growth counts
+HEADROOM = 0.9  #: the torque share a ringing joint's command may be projected to reach before the gains step
+HEADROOM_HORIZON = HOLDOFF  #: [s] how far the ring's growth is projected: one hold-off, the next step's earliest
+HEADROOM_LEVEL = 0.1  #: the slow level from which a joint counts as ringing for the headroom test
 
 
 def band_sections(dt: float) -> np.ndarray:
@@ -88,27 +100,57 @@ class Guard:
         self.mean_square, self.fast_mean_square = np.zeros((n, m)), np.zeros((n, m))
         self.velocity_scale, self.bandwidth_scale = np.ones(n), np.ones(n)  #: K_D's own factor, ω's
         self.hold = np.zeros(n, dtype=np.int64)
+        self.torque_share = np.zeros((n, m))  #: |u_j|/τ_max,j of the law's last call (:meth:`record`)
+
+    def __setstate__(self, state: dict) -> None:
+        """A guard pickled before the fast mean square and the headroom test: theirs at rest."""
+        n, m = state["mean_square"].shape
+        state.setdefault("fast_alpha", state["alpha"] * TIME_CONSTANT / FAST_TIME_CONSTANT)
+        state.setdefault("fast_mean_square", np.zeros((n, m)))
+        state.setdefault("torque_share", np.zeros((n, m)))
+        self.__dict__.update(state)
 
     def reset(self, arms: np.ndarray) -> None:
         """The arms' filters and averages at rest and their factors back to 1 (the gains are the law's to reset)."""
         self.memory[arms], self.mean_square[arms], self.fast_mean_square[arms], self.hold[arms] = 0.0, 0.0, 0.0, 0
         self.velocity_scale[arms], self.bandwidth_scale[arms] = 1.0, 1.0
+        self.torque_share[arms] = 0.0
+
+    def record(self, tau: np.ndarray, effort: np.ndarray) -> None:
+        """The law's torques ``tau`` (N, 4) [N·m or N] of this call on the effort limits ``effort`` (4,): what the
+        next call's headroom test reads."""
+        np.divide(np.abs(tau[:, self.joints]), effort[self.joints], out=self.torque_share)
 
     def update(self, ref: np.ndarray, qd: np.ndarray, velocity: int, gains: np.ndarray, rows: np.ndarray) -> None:
         """Advance by one call with q̃̇ = ``ref[:, velocity:velocity + 4]`` − q̇ (N, 4); where a joint rings, lower the
         rows (3, N, 4) of K_P, K_D, K_I from the rule's ``gains`` (3, 4)."""
         _guard(ref, qd, velocity, self.joints, self.sections, self.memory, self.mean_square, self.fast_mean_square,
                self.velocity_scale, self.bandwidth_scale, self.hold, self.gain, gains, self.alpha, self.fast_alpha,
-               self.holdoff, rows)
+               self.holdoff, rows, self.torque_share)
+
+
+@jit
+def projected_share(share: float, fast_mean_square: float, mean_square: float) -> float:
+    """|u|/τ_max grown over :data:`HEADROOM_HORIZON` at the rate σ̂ the mean squares' ratio R implies for A e^{σt}:
+    (1 + 2σ τ_s)/(1 + 2σ τ_f) = R, none below R = 1, unbounded (inf) from R = τ_s/τ_f."""
+    if not fast_mean_square > mean_square:
+        return share
+    ratio = fast_mean_square / mean_square
+    span = TIME_CONSTANT - ratio * FAST_TIME_CONSTANT
+    if span <= 0.0:
+        return np.inf
+    return share * np.exp(min(50.0, HEADROOM_HORIZON * (ratio - 1.0) / (2.0 * span)))
 
 
 @jit
 def _guard(ref, qd, velocity, joints, sos, memory, mean_square, fast_mean_square, velocity_scale, bandwidth_scale,
-           hold, gain, gains, alpha, fast_alpha, holdoff, rows):
+           hold, gain, gains, alpha, fast_alpha, holdoff, rows, torque_share):
     for i in range(qd.shape[0]):
         ring, growing = False, False
         for m in range(joints.shape[0]):
             x = ref[i, velocity + joints[m]] - qd[i, joints[m]]
+            if not np.isfinite(x):  # (a filter fed NaN would stay NaN: the joint would be unwatched for good)
+                continue
             for s in range(sos.shape[0]):  # direct form II transposed, as scipy's sosfilt (a0 = 1)
                 y = sos[s, 0] * x + memory[i, m, s, 0]
                 memory[i, m, s, 0] = sos[s, 1] * x - sos[s, 4] * y + memory[i, m, s, 1]
@@ -117,7 +159,9 @@ def _guard(ref, qd, velocity, joints, sos, memory, mean_square, fast_mean_square
             mean_square[i, m] += alpha * (x * x - mean_square[i, m])
             fast_mean_square[i, m] += fast_alpha * (x * x - fast_mean_square[i, m])
             share = rows[1, i, joints[m]] * gain[m]
-            ring = ring or np.sqrt(mean_square[i, m]) * share > THRESHOLD
+            level = np.sqrt(mean_square[i, m]) * share
+            ring = ring or level > THRESHOLD or (level > HEADROOM_LEVEL and projected_share(
+                torque_share[i, m], fast_mean_square[i, m], mean_square[i, m]) > HEADROOM)
             growing = growing or (fast_mean_square[i, m] > GROWTH * mean_square[i, m]
                                   and np.sqrt(fast_mean_square[i, m]) * share > GROWTH_LEVEL)
         if hold[i] > 0:

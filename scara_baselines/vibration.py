@@ -91,7 +91,7 @@ class Guard:
 
     def __init__(self, n: int, joints: tuple[int, ...], gain: np.ndarray, dt: float) -> None:
         self.joints = np.asarray(joints, dtype=np.int64)
-        self.gain = np.ascontiguousarray(gain, dtype=float)
+        self.gain = np.array(gain, dtype=float)  # (its own: the caller's array is not aliased)
         self.sections = band_sections(dt)
         self.alpha, self.holdoff = dt / TIME_CONSTANT, int(round(HOLDOFF / dt))
         self.fast_alpha = dt / FAST_TIME_CONSTANT

@@ -153,6 +153,62 @@ def test_an_established_ring_steps_once_per_hold_off_and_stops_when_the_level_fa
     assert kd[-1] == 0.25 and len(np.flatnonzero(np.diff(kd, prepend=1.0))) == 2
 
 
+def _near_the_limit(share: float, level: float, steps: int = 300) -> np.ndarray:
+    """A steady 50 Hz ring of ``level`` (below the threshold) on arm 0's θ1 once established, its law commanding
+    ``share`` of the effort limit on that joint at every call: K_D's factor after each further call."""
+    placed, rows = _gains()
+    guard = Guard(2, (0, 1), GAIN, DT)
+    effort = np.array([100.0, 50.0, 300.0, 10.0])
+    tau = np.zeros((2, 4))
+    tau[0, 0] = -share * effort[0]
+    ev = _sine(50.0, _amplitude(50.0, level, placed[1, 0], GAIN[0]), 600 + steps, growth=None)
+    guard.gain[:] = 0.0  # (established unseen, as in _established; the guard's gain is its own copy)
+    _run(guard, ev[:600], rows)
+    guard.gain[:] = GAIN
+    assert GAIN.tolist() == [0.05, 0.1]
+    kd = []
+    for e in ev[600:]:
+        guard.record(tau, effort)
+        _run(guard, e[None], rows)
+        kd.append(rows[1, 0, 0] / placed[1, 0])
+    np.testing.assert_array_equal(guard.torque_share[0], [share, 0.0])
+    return np.array(kd)
+
+
+def test_a_ring_whose_command_nears_the_limit_lowers_kd_below_the_threshold():
+    """A steady ring at 0.6 × the threshold: under a command of 0.95 of the limit K_D halves at the first call and
+    again after a hold-off (its level, from the lowered K_D, is then below HEADROOM_LEVEL); under 0.8 of the limit
+    (the 50 Hz ripple of the fast mean square projects it to ≈ 0.83) or with a ring below HEADROOM_LEVEL, nothing."""
+    level = 0.6 * vibration.THRESHOLD
+    near = _near_the_limit(0.95, level)
+    steps = np.flatnonzero(np.diff(near, prepend=1.0))
+    assert steps[0] == 0 and near[0] == vibration.SHRINK
+    assert near[-1] * level < 2 * vibration.HEADROOM_LEVEL
+    assert (_near_the_limit(0.8, level) == 1.0).all()
+    assert (_near_the_limit(0.99, 0.8 * vibration.HEADROOM_LEVEL) == 1.0).all()
+
+
+@pytest.mark.parametrize("sigma", [0.0, 10.0, 45.0, 150.0])
+def test_the_projection_inverts_the_mean_squares_of_a_growing_ring(sigma):
+    """For A e^{σt} the exponential averages of the square are e^{2σt}/(1 + 2στ): their ratio R gives back σ, and
+    the share grows by e^{σ·HEADROOM_HORIZON}. A decaying ring (R < 1) projects no growth; R ≥ τ_s/τ_f, no bound."""
+    slow, fast = (1.0 / (1.0 + 2 * sigma * tau) for tau in (vibration.TIME_CONSTANT, vibration.FAST_TIME_CONSTANT))
+    want = 0.5 * np.exp(sigma * vibration.HEADROOM_HORIZON)
+    assert vibration.projected_share(0.5, fast, slow) == pytest.approx(want, rel=1e-12)
+    assert vibration.projected_share(0.5, 0.5, 1.0) == 0.5
+    bound = vibration.TIME_CONSTANT / vibration.FAST_TIME_CONSTANT
+    assert vibration.projected_share(0.5, bound, 1.0) == np.inf
+
+
+def test_a_velocity_error_that_is_not_finite_leaves_the_joint_watched():
+    placed, _ = _gains()
+    ev = _sine(50.0, _amplitude(50.0, 20.0 * vibration.THRESHOLD, placed[1, 0], GAIN[0]), 400)
+    ev[5, 0, 0] = np.nan
+    guard = Guard(2, (0, 1), GAIN, DT)
+    rows = _run(guard, ev)
+    assert np.isfinite(guard.memory).all() and rows[-1, 1, 0, 0] < placed[1, 0]
+
+
 def test_a_reset_arm_starts_afresh_and_the_other_runs_on_bit_for_bit():
     """Two arms ring; arm 0 is reset inside a hold-off: its state is a new guard's, and from there it runs as a new
     guard fed the rest; arm 1 runs on as in a guard never reset."""
@@ -181,6 +237,9 @@ def test_a_reset_arm_starts_afresh_and_the_other_runs_on_bit_for_bit():
         np.testing.assert_array_equal(getattr(guard, name)[1], getattr(never, name)[1])
     np.testing.assert_array_equal(rows[1][:, 1], rows[0][:, 1])
     np.testing.assert_array_equal(rows[1][:, 0], rows[2][:, 0])
+    guard.torque_share[:] = 0.5
+    guard.reset(np.array([1]))
+    np.testing.assert_array_equal(guard.torque_share, [[0.5, 0.5], [0.0, 0.0]])
 
 
 def test_below_the_threshold_or_outside_the_band_nothing_is_lowered():
@@ -244,11 +303,13 @@ def test_without_an_elastic_joint_or_switched_off_there_is_no_guard():
 
 def test_the_worn_run_that_rang_stays_on_the_path_and_a_quiet_run_is_unchanged_to_the_bit(tmp_path):
     """random_worn seed 1: the unguarded base rings at 50 Hz from 1.9 s and leaves the path at 2.6 s; guarded it
-    ends the path. random_industrial seed 0, where nothing rings: the same bits with and without the guard."""
+    ends the path, never at a torque limit (without the headroom test θ2 touched it at 2.38 s, at a level of 0.26
+    under a path torque of 0.6). random_industrial seed 0, where nothing rings: the same bits with and without the
+    guard."""
     worn = dict(SCENARIOS["random_worn"].env)
     ringing, guarded = (metrics(rollout(_base(worn, g, tmp_path), seed=1, **worn)) for g in (False, True))
     assert ringing["ended_early"] and not guarded["ended_early"]
-    assert guarded["saturation_fraction"] < 1e-3
+    assert guarded["saturation_fraction"] == 0.0
     industrial = dict(SCENARIOS["random_industrial"].env)
     logs = [rollout(_base(industrial, g, tmp_path), seed=0, **industrial) for g in (False, True)]
     np.testing.assert_array_equal(logs[0].error, logs[1].error)
@@ -263,8 +324,18 @@ def test_a_unit_with_twice_the_datasheets_loop_delay_stays_on_the_path(tmp_path)
     assert ringing.termination and ringing.t[-1] < 0.6
     law = _base(wide, True, tmp_path)
     guarded = metrics(rollout(law, seed=10, **wide))
-    assert not guarded["ended_early"] and guarded["saturation_fraction"] < 1e-3
+    assert not guarded["ended_early"] and guarded["saturation_fraction"] == 0.0
     assert law._guard.velocity_scale[0] == vibration.FLOOR
+
+
+def test_a_guard_pickled_before_the_fast_mean_square_loads_with_it_at_rest():
+    old = Guard(2, (0, 1), GAIN, DT)
+    for name in ("fast_mean_square", "fast_alpha", "torque_share"):
+        del old.__dict__[name]
+    loaded = pickle.loads(pickle.dumps(old))
+    fresh = Guard(2, (0, 1), GAIN, DT)
+    for name in ("fast_mean_square", "fast_alpha", "torque_share"):
+        np.testing.assert_array_equal(getattr(loaded, name), getattr(fresh, name))
 
 
 def test_the_guard_pickles_midway():

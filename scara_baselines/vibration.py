@@ -30,8 +30,9 @@ ring or growth steps ω as above. The thresholds were measured at a 1 ms call pe
 A ring near the torque limits is the third case: a joint's command, a share of its effort limit, grown by the
 ring's present rate over :data:`HEADROOM_HORIZON`, |u_j|/τ_max,j · e^{σ̂ T}, over :data:`HEADROOM` while its slow
 level is over :data:`HEADROOM_LEVEL`. σ̂ is the growth the two mean squares' ratio R implies for A e^{σt},
-σ̂ = (R − 1)/(2(τ_s − R τ_f)) (none below R = 1, unbounded from R = τ_s/τ_f). It counts as a ring (K_D × ½, then
-ω): the ring's torque peaks on top of the path's take the joint to its limit before the slow level reaches
+σ̂ = (R − 1)/(2(τ_s − R τ_f)) (none below R = 1, unbounded from R = τ_s/τ_f; the ripple of a steady 50 Hz ring's
+square alone projects by up to 1.04, so such a ring steps from a command of ≈ 0.87). It counts as a ring (K_D × ½,
+then ω): the ring's torque peaks on top of the path's take the joint to its limit before the slow level reaches
 :data:`THRESHOLD` (a worn joint ringing at 0.3 under a path torque of 0.6, a wider draw's ring growing 40 % a
 half-period). It reads the command of the law's previous call (:meth:`Guard.record`), the base's own: a residual
 added after the law is not in it.
@@ -132,9 +133,11 @@ class Guard:
 @jit
 def projected_share(share: float, fast_mean_square: float, mean_square: float) -> float:
     """|u|/τ_max grown over :data:`HEADROOM_HORIZON` at the rate σ̂ the mean squares' ratio R implies for A e^{σt}:
-    (1 + 2σ τ_s)/(1 + 2σ τ_f) = R, none below R = 1, unbounded (inf) from R = τ_s/τ_f."""
-    if not fast_mean_square > mean_square:
+    (1 + 2σ τ_s)/(1 + 2σ τ_f) = R, none below R = 1, unbounded (inf) from R = τ_s/τ_f; 0 for a share of 0."""
+    if not fast_mean_square > mean_square or share == 0.0:
         return share
+    if not mean_square > 0.0:
+        return np.inf
     ratio = fast_mean_square / mean_square
     span = TIME_CONSTANT - ratio * FAST_TIME_CONSTANT
     if span <= 0.0:

@@ -153,21 +153,27 @@ def test_an_established_ring_steps_once_per_hold_off_and_stops_when_the_level_fa
     assert kd[-1] == 0.25 and len(np.flatnonzero(np.diff(kd, prepend=1.0))) == 2
 
 
-def _near_the_limit(share: float, level: float, steps: int = 300) -> np.ndarray:
-    """A steady 50 Hz ring of ``level`` (below the threshold) on arm 0's θ1 once established, its law commanding
-    ``share`` of the effort limit on that joint at every call: K_D's factor after each further call."""
+def _near_the_limit(share: float, level: float, steps: int = 300, growth: float | None = None) -> np.ndarray:
+    """A 50 Hz ring of ``level`` on arm 0's θ1, its law commanding ``share`` of the effort limit on that joint at
+    every call: K_D's factor after each call. Steady (``growth`` None): established unseen first, then watched;
+    else grown into from 1e-3 × the level at σ = ``growth`` [1/s] and watched from the start."""
     placed, rows = _gains()
     guard = Guard(2, (0, 1), GAIN, DT)
     effort = np.array([100.0, 50.0, 300.0, 10.0])
     tau = np.zeros((2, 4))
     tau[0, 0] = -share * effort[0]
-    ev = _sine(50.0, _amplitude(50.0, level, placed[1, 0], GAIN[0]), 600 + steps, growth=None)
-    guard.gain[:] = 0.0  # (established unseen, as in _established; the guard's gain is its own copy)
-    _run(guard, ev[:600], rows)
-    guard.gain[:] = GAIN
+    amplitude = _amplitude(50.0, level, placed[1, 0], GAIN[0])
+    if growth is None:
+        ev = _sine(50.0, amplitude, 600 + steps, growth=None)
+        guard.gain[:] = 0.0  # (established unseen, as in _established; the guard's gain is its own copy)
+        _run(guard, ev[:600], rows)
+        guard.gain[:] = GAIN
+        ev = ev[600:]
+    else:
+        ev = _sine(50.0, amplitude, steps, growth=growth, start=1e-3)
     assert GAIN.tolist() == [0.05, 0.1]
     kd = []
-    for e in ev[600:]:
+    for e in ev:
         guard.record(tau, effort)
         _run(guard, e[None], rows)
         kd.append(rows[1, 0, 0] / placed[1, 0])
@@ -177,15 +183,36 @@ def _near_the_limit(share: float, level: float, steps: int = 300) -> np.ndarray:
 
 def test_a_ring_whose_command_nears_the_limit_lowers_kd_below_the_threshold():
     """A steady ring at 0.6 × the threshold: under a command of 0.95 of the limit K_D halves at the first call and
-    again after a hold-off (its level, from the lowered K_D, is then below HEADROOM_LEVEL); under 0.8 of the limit
-    (the 50 Hz ripple of the fast mean square projects it to ≈ 0.83) or with a ring below HEADROOM_LEVEL, nothing."""
+    again after a hold-off, where its level (0.075) falls below HEADROOM_LEVEL; under 0.8 of the limit (the 50 Hz
+    ripple of the fast mean square projects it to ≈ 0.83), or with a ring below HEADROOM_LEVEL, nothing."""
     level = 0.6 * vibration.THRESHOLD
     near = _near_the_limit(0.95, level)
     steps = np.flatnonzero(np.diff(near, prepend=1.0))
-    assert steps[0] == 0 and near[0] == vibration.SHRINK
-    assert near[-1] * level < 2 * vibration.HEADROOM_LEVEL
+    np.testing.assert_array_equal(steps, [0, round(vibration.HOLDOFF / DT) + 1])
+    assert near[-1] == vibration.SHRINK**2
     assert (_near_the_limit(0.8, level) == 1.0).all()
-    assert (_near_the_limit(0.99, 0.8 * vibration.HEADROOM_LEVEL) == 1.0).all()
+    assert (_near_the_limit(0.99, 0.08) == 1.0).all()  # HEADROOM_LEVEL is 0.1
+    assert _near_the_limit(0.99, 0.12)[-1] < 1.0
+
+
+def test_a_growing_ring_is_projected_by_its_growth():
+    """A ring growing at σ = 30 /s (below the growth trigger) to 0.8 × the threshold under a command of 0.75 of the
+    limit: projected over a hold-off by e^{σ̂·10 ms} ≈ 1.35 it passes 0.9, so K_D halves while the ring grows
+    (the slow level never reaches the threshold); the same ring steady under the same command, nothing."""
+    level = 0.8 * vibration.THRESHOLD
+    grown = _near_the_limit(0.75, level, steps=1000, growth=30.0)
+    first = np.flatnonzero(grown < 1.0)
+    assert len(first) and grown[first[0]] == vibration.SHRINK  # a ring's step, not the growth trigger's floor
+    assert (_near_the_limit(0.75, level) == 1.0).all()
+
+
+def test_the_law_records_its_command_for_the_headroom_test():
+    law = scara_baselines.make("computed_torque_integral_tuned", datasheet=SHEET)
+    law.reset([_task(DT)] * 3)
+    rng = np.random.default_rng(1)
+    q, qd = rng.normal(scale=0.1, size=(3, 4)), rng.normal(size=(3, 4))
+    tau = law(np.full(3, 0.2), q, qd)
+    np.testing.assert_array_equal(law._guard.torque_share, np.abs(tau[:, :2]) / law.effort[:2])
 
 
 @pytest.mark.parametrize("sigma", [0.0, 10.0, 45.0, 150.0])
@@ -198,6 +225,7 @@ def test_the_projection_inverts_the_mean_squares_of_a_growing_ring(sigma):
     assert vibration.projected_share(0.5, 0.5, 1.0) == 0.5
     bound = vibration.TIME_CONSTANT / vibration.FAST_TIME_CONSTANT
     assert vibration.projected_share(0.5, bound, 1.0) == np.inf
+    assert vibration.projected_share(0.5, 1.0, 0.0) == np.inf and vibration.projected_share(0.0, 10.0, 1.0) == 0.0
 
 
 def test_a_velocity_error_that_is_not_finite_leaves_the_joint_watched():

@@ -71,14 +71,17 @@ def run(job: tuple[str | None, tuple[float, float], int]) -> tuple[float, bool]:
 
 def rule_omega(gains: dict) -> np.ndarray:
     """ω (4,) [rad/s] the datasheet's rule gives the identified law (its model without payload, the catalogue's rotors):
-    what ``computed_torque_integral_identified`` places its (s + ω)³ on."""
-    from scara_baselines.datasheet import bandwidths
-    from scara_baselines.joint_space import bandwidth
+    what ``computed_torque_integral_identified`` places its (s + ω)³ on, read from the law itself after a reset."""
+    import scara_baselines
     from scara_gym.mjcf import PHYSICS_DT
     from scara_gym.params import ScaraParams
+    from scara_gym.task import Task
+    from scara_gym.trajectory import report_trajectory
 
-    return bandwidths(gains["datasheet"], gains["identified"].params.with_payload(0.0), bandwidth(PHYSICS_DT),
-                      ScaraParams().with_payload(0.0))
+    law = scara_baselines.make(NAME, **gains)
+    law.reset(Task(trajectory=report_trajectory(), params=ScaraParams(), dt=PHYSICS_DT, physics_dt=PHYSICS_DT,
+                   duration=1.0))
+    return np.asarray(law._poles(), dtype=float)
 
 
 def run_velocity(job: tuple[str, float, int]) -> tuple[float, bool]:

@@ -120,7 +120,7 @@ class Guard:
     def record(self, tau: np.ndarray, effort: np.ndarray) -> None:
         """The law's torques ``tau`` (N, 4) [N·m or N] of this call on the effort limits ``effort`` (4,): what the
         next call's headroom test reads."""
-        np.divide(np.abs(tau[:, self.joints]), effort[self.joints], out=self.torque_share)
+        _record(tau, effort, self.joints, self.torque_share)
 
     def update(self, ref: np.ndarray, qd: np.ndarray, velocity: int, gains: np.ndarray, rows: np.ndarray) -> None:
         """Advance by one call with q̃̇ = ``ref[:, velocity:velocity + 4]`` − q̇ (N, 4); where a joint rings, lower the
@@ -128,6 +128,13 @@ class Guard:
         _guard(ref, qd, velocity, self.joints, self.sections, self.memory, self.mean_square, self.fast_mean_square,
                self.velocity_scale, self.bandwidth_scale, self.hold, self.gain, gains, self.alpha, self.fast_alpha,
                self.holdoff, rows, self.torque_share)
+
+
+@jit
+def _record(tau, effort, joints, torque_share):
+    for i in range(torque_share.shape[0]):  # (one compiled call a law call, the guard's 1 kHz rate)
+        for m in range(joints.shape[0]):
+            torque_share[i, m] = abs(tau[i, joints[m]]) / effort[joints[m]]
 
 
 @jit

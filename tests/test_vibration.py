@@ -128,15 +128,21 @@ def test_a_ring_that_grows_by_itself_takes_kd_straight_to_the_delay_floor():
     assert slow[np.flatnonzero(slow < placed[1, 0])[0]] == vibration.SHRINK * placed[1, 0]
 
 
-def _established(guard: Guard, level: float, steps: int = 400) -> np.ndarray:
-    """Feed ``guard`` a steady 50 Hz ring on arm 0's θ1 of ``level`` (at the rule's K_D) while its gain is 0 (it sees
-    no level, so it acts on none), then with its gain back: the rows after each of ``steps`` further calls."""
-    placed, rows = _gains()
+def _unseen(guard: Guard, ev: np.ndarray, rows: np.ndarray) -> None:
+    """Feed ``guard`` the velocity errors ``ev`` while its gain is 0 (it sees no level, so it acts on none), then
+    give its gain back."""
     gain = guard.gain.copy()
-    ev = _sine(50.0, _amplitude(50.0, level, placed[1, 0], gain[0]), 600 + steps, growth=None)
     guard.gain[:] = 0.0
-    _run(guard, ev[:600], rows)
+    _run(guard, ev, rows)
     guard.gain[:] = gain
+
+
+def _established(guard: Guard, level: float, steps: int = 400) -> np.ndarray:
+    """A steady 50 Hz ring on arm 0's θ1 of ``level`` (at the rule's K_D) established :func:`_unseen`, then seen:
+    the rows after each of ``steps`` further calls."""
+    placed, rows = _gains()
+    ev = _sine(50.0, _amplitude(50.0, level, placed[1, 0], guard.gain[0]), 600 + steps, growth=None)
+    _unseen(guard, ev[:600], rows)
     return _run(guard, ev[600:], rows)
 
 
@@ -165,9 +171,7 @@ def _near_the_limit(share: float, level: float, steps: int = 300, growth: float 
     amplitude = _amplitude(50.0, level, placed[1, 0], GAIN[0])
     if growth is None:
         ev = _sine(50.0, amplitude, 600 + steps, growth=None)
-        guard.gain[:] = 0.0  # (established unseen, as in _established; the guard's gain is its own copy)
-        _run(guard, ev[:600], rows)
-        guard.gain[:] = GAIN
+        _unseen(guard, ev[:600], rows)  # (the guard's gain is its own copy: GAIN stays)
         ev = ev[600:]
     else:
         ev = _sine(50.0, amplitude, steps, growth=growth, start=1e-3)

@@ -4,10 +4,13 @@ Before a scenario's runs, the policy runs once per residual authority g ∈ :dat
 — a random path of reset seed :data:`SEED`, which no scenario draws (``--seeds`` stops at 10 000) — with a
 :data:`PAYLOAD_MASS` payload unknown to it, on the scenario's robot type: its drive preset (the one its base is
 identified on, :func:`scara_evals.learned.preset_of`) and the delays and noise the scenario's cell adds. g scales the
-residual's share ρ of the effort limits (τ = u + g·a·ρ·τ_max); g = 0 is the base alone. The gain kept is the one of
-the lowest link-side RMS over the runs that reached the path's end (ties to the smaller g): a cell's engineer's
-A/B test before production, which keeps the base where the residual does not help. Its robot time, the runs'
-simulated seconds, is counted with the method's (``learning_robot_s``).
+residual's share ρ of the effort limits (τ = u + g·a·ρ·τ_max); g = 0 is the base alone. Every commissioned run, these
+and the scenario's, keeps a torque reserve: the residual is cut to what keeps the command within :data:`HEADROOM` of
+each effort limit, the base's own torque never (``residual_headroom``, :mod:`scara_gym.actuation`).
+
+The gain kept is the one of the lowest link-side RMS over the runs that reached the path's end (ties to the smaller
+g): a cell's engineer's A/B test before production, which keeps the base where the residual does not help. Its robot
+time, the runs' simulated seconds, is counted with the method's (``learning_robot_s``).
 
 A decision, measured in docs/training.md: the residual trained on the industrial drives adds its own jitter, a
 floor of ≈ 0.01–0.02 mm, which is nothing against the 0.9 mm its base leaves there and 1.5× its base on the ideal
@@ -29,6 +32,9 @@ SEED = 10_000  #: the commissioning path's reset seed (scara-eval's --seeds give
 PAYLOAD_MASS = 3.0  #: kg, the commissioning run's payload (the report's), unknown to the controllers
 #: the scenario's env keys that belong to the cell the robot stands in (kept for the commissioning runs)
 CELL_KEYS = ("torque_delay", "torque_noise", "position_noise", "velocity_noise")
+#: h: the share of each effort limit a commissioned residual may take the command to [1] (a decision,
+#: docs/measurements/vibration_guard.md: the base's feedback keeps a 10 % reserve the residual's kicks cannot take)
+HEADROOM = 0.9
 
 
 @dataclass(frozen=True)
@@ -50,9 +56,10 @@ def robot_of(env: dict[str, Any]) -> dict[str, Any]:
 
 
 def scaled(kwargs: dict[str, Any], gain: float) -> dict[str, Any]:
-    """A residual policy's env ``kwargs`` with its ρ scaled by ``gain`` > 0."""
+    """A residual policy's env ``kwargs`` as commissioned: its ρ scaled by ``gain`` > 0, the residual within
+    :data:`HEADROOM` of the effort limits."""
     rho = np.broadcast_to(np.asarray(kwargs["residual_scale"], dtype=float), (4,))
-    return {**kwargs, "residual_scale": tuple(float(gain * r) for r in rho)}
+    return {**kwargs, "residual_scale": tuple(float(gain * r) for r in rho), "residual_headroom": HEADROOM}
 
 
 def base_alone(kwargs: dict[str, Any]) -> Any:

@@ -1,5 +1,10 @@
-"""From the agent's action to the joint torques, for N arms: τ = a·τ_max, or τ = u + a·ρ·τ_max under an inner
-controller u, clipped to the effort limits ±τ_max.
+"""From the agent's action to the joint torques, for N arms: τ = a·τ_max, or τ = u + r with r = a·ρ·τ_max under an
+inner controller u, clipped to the effort limits ±τ_max.
+
+Under a residual headroom h (``residual_headroom``) the residual r is cut, before the sum, to what takes |u + r| to
+no more than h·τ_max; where |u| alone is past it, r may only pull the command back. The base's own u is never cut:
+its feedback keeps the torque it asks for, the residual gets the headroom the base leaves. Without one (a bound of
++inf) r is added whole, the same bits.
 
 The action a ∈ [−1, 1]⁴ per arm; components outside are clipped and counted. A torque that is not finite (an inner
 controller returning NaN) is never handed to MuJoCo, which would zero it silently: the arm's episode ends.
@@ -36,11 +41,24 @@ def clip_rows(action: np.ndarray, effort: np.ndarray, out: np.ndarray, counts: n
 
 
 @jit
-def saturate_rows(u: np.ndarray, residual: np.ndarray, effort: np.ndarray, running: np.ndarray, tau: np.ndarray,
-                   applied: np.ndarray, saturated: np.ndarray, failed: np.ndarray, nonfinite: int) -> bool:
-    """τ = clip(u + residual, ±effort) into ``tau`` and ``applied`` for the ``running`` arms; an arm whose τ is not
-    finite gets τ = 0, stops running and fails with code ``nonfinite``; an arm at a limit counts one more
-    ``saturated`` step. Is every arm still running?"""
+def within_headroom(u: float, r: float, bound: float) -> float:
+    """The residual r cut so that |u + r| ≤ ``bound`` (h·τ_max); where |u| is past it, r only toward zero command
+    (r = 0 if it would push further). ``bound`` = +inf: r itself."""
+    high, low = bound - u, -bound - u
+    if r > high:
+        r = high if high > 0.0 else min(r, 0.0)
+    if r < low:
+        r = low if low < 0.0 else max(r, 0.0)
+    return r
+
+
+@jit
+def saturate_rows(u: np.ndarray, residual: np.ndarray, bound: np.ndarray, effort: np.ndarray, running: np.ndarray,
+                  tau: np.ndarray, applied: np.ndarray, saturated: np.ndarray, failed: np.ndarray,
+                  nonfinite: int) -> bool:
+    """τ = clip(u + r, ±effort), r = the ``residual`` within its headroom ``bound`` (4,) (:func:`within_headroom`),
+    into ``tau`` and ``applied`` for the ``running`` arms; an arm whose τ is not finite gets τ = 0, stops running and
+    fails with code ``nonfinite``; an arm at a limit counts one more ``saturated`` step. Is every arm still running?"""
     every = True
     for i in range(u.shape[0]):
         if not running[i]:
@@ -48,7 +66,7 @@ def saturate_rows(u: np.ndarray, residual: np.ndarray, effort: np.ndarray, runni
             continue
         finite = True
         for j in range(4):
-            tau[i, j] = u[i, j] + residual[i, j]
+            tau[i, j] = u[i, j] + within_headroom(u[i, j], residual[i, j], bound[j])
             finite = finite and math.isfinite(tau[i, j])
         hit = False
         for j in range(4):
@@ -108,12 +126,15 @@ def torques(u: object, n: int) -> np.ndarray:
     return arr.reshape(n, 4)
 
 
-def inner_torque(u: object, residual: np.ndarray, effort: np.ndarray, running: np.ndarray, applied: np.ndarray,
-                 saturated: np.ndarray, failed: np.ndarray, nonfinite: int) -> tuple[np.ndarray, bool]:
-    """(τ = clip(u + residual, ±τ_max) (n, 4), is every arm still running?) for the inner controller's torques
-    ``u`` of the ``running`` arms of n (:func:`torques`), τ also into their rows of ``applied``. An arm whose τ is
+def inner_torque(u: object, residual: np.ndarray, bound: np.ndarray, effort: np.ndarray, running: np.ndarray,
+                 applied: np.ndarray, saturated: np.ndarray, failed: np.ndarray,
+                 nonfinite: int) -> tuple[np.ndarray, bool]:
+    """(τ = clip(u + r, ±τ_max) (n, 4), is every arm still running?) for the inner controller's torques ``u`` of the
+    ``running`` arms of n (:func:`torques`), r the ``residual`` within its headroom ``bound`` (4,), τ also into their
+    rows of ``applied``. An arm whose τ is
     not finite gets τ = 0, stops running and fails with code ``nonfinite``; an arm at a limit counts one more step
     in ``saturated``."""
     n = len(running)
     tau = np.empty((n, 4))
-    return tau, saturate_rows(torques(u, n), residual, effort, running, tau, applied, saturated, failed, nonfinite)
+    return tau, saturate_rows(torques(u, n), residual, bound, effort, running, tau, applied, saturated, failed,
+                              nonfinite)

@@ -46,6 +46,8 @@ BOUNDS: dict[str, Bound] = {
                                    low_open=True),
     "residual_scale": Bound(0.0, 2.0, "1", "ρ: the residual's share of τ_max (the sum is clipped to ±τ_max)",
                             low_open=True),
+    "residual_headroom": Bound(0.0, 1.0, "1", "h: the share of τ_max the residual may take the command to",
+                               low_open=True),
     "payload_range": Bound(0.0, 100.0, "kg", "as payload_mass"),
     "friction_range": Bound(0.0, 100.0, "1", "a factor on F_v", low_open=True),
     "force_pulse t_start": Bound(0.0, MAX_SECONDS, "s", "within an episode"),

@@ -8,7 +8,8 @@ termination and every kwarg are tabulated in ``docs/env.md`` (generated from :da
 
 Actions are joint torques/forces scaled by the effort limits: τ = a · τ_max, a ∈ [−1, 1]⁴. With an
 ``inner_controller`` the action is a *residual* added to the controller's torque: τ = u(t, q, q̇) + a · ρ · τ_max
-with ρ = ``residual_scale``; the sum is clipped to ±τ_max.
+with ρ = ``residual_scale``; the sum is clipped to ±τ_max. With ``residual_headroom`` h the residual is first cut
+to what keeps |τ| ≤ h·τ_max, the controller's own u never (:mod:`scara_gym.actuation`).
 
 Disturbances unknown to the controllers (pick-and-place, actuator delay and noise, randomised link and drive
 parameters, a force pulse on the tool), all off by default: :mod:`scara_gym.disturbances`.
@@ -83,6 +84,9 @@ KWARG_DOCS: Mapping[str, str] = {
     "max_orientation_error": "termination bound on |e_φ| [rad]",
     "inner_controller": "an `InnerController` run at every physics step; the action becomes a residual",
     "residual_scale": "ρ (one number or one per joint): with an inner controller, τ = u + a·ρ·τ_max",
+    "residual_headroom": "h: with an inner controller, the residual is cut to what keeps u + a·ρ·τ_max within "
+                         "±h·τ_max (u itself never; past it the residual only pulls back); None: the sum is clipped "
+                         "to ±τ_max",
     "render_mode": "None, 'rgb_array' (headless with MUJOCO_GL=egl), 'rgb_array_list' (a frame every "
                    "`render_every` steps, returned as a list: for RecordVideo) or 'human' (MuJoCo's viewer in real "
                    "time; needs a display)",
@@ -138,6 +142,7 @@ class ScaraTrackEnv(gym.Env):
         max_orientation_error: float = 1.0,
         inner_controller: InnerController | None = None,
         residual_scale: float | tuple[float, float, float, float] = 0.1,
+        residual_headroom: float | None = None,
         render_mode: str | None = None,
         width: int = 640,
         height: int = 480,
@@ -175,6 +180,8 @@ class ScaraTrackEnv(gym.Env):
                                       max_position_error, max_orientation_error)
         self.inner_controller = _inner(inner_controller)
         self.residual_scale, self.residual = _residual(residual_scale, self.params)
+        self.residual_headroom, self.residual_bound = _headroom(residual_headroom, self.inner_controller,
+                                                                self.params)
         self._effort = self.params.effort  # τ_max (4,), read at every step
         self.render_mode = _render_mode(render_mode, self.metadata["render_modes"])
         self.width, self.height = _image_size(width, "width"), _image_size(height, "height")
@@ -362,7 +369,8 @@ class ScaraTrackEnv(gym.Env):
         assert ep is not None, "step() after reset()"
         t0 = np.array([ep.start_time + self._k * self.control_dt])
         self._failed[0] = 0
-        saturated = self.plant.run_law(self._law, a * self.residual, t0, self.substeps, None, self._failed, self._tau)
+        saturated = self.plant.run_law(self._law, a * self.residual, self.residual_bound, t0, self.substeps, None,
+                                       self._failed, self._tau)
         return int(self._failed[0]), int(saturated[0])
 
     def _observe(self, a, clipped: int, saturated: int, failed: int):
@@ -573,6 +581,17 @@ def _residual(scale, params: ScaraParams) -> tuple[float | tuple, np.ndarray]:
     if len(scales) != 4:
         raise ValueError(f"residual_scale must be one number or four, got {scale!r}")
     return scales, np.array(scales) * params.effort
+
+
+def _headroom(headroom, inner, params: ScaraParams) -> tuple[float | None, np.ndarray]:
+    """(h as given, the residual's bound h·τ_max (4,); +inf without one); ValueError without an inner controller,
+    which has no residual to cut."""
+    if headroom is None:
+        return None, np.full(4, np.inf)
+    h = bounded(headroom, "residual_headroom")
+    if inner is None:
+        raise ValueError(f"residual_headroom needs an inner_controller (it cuts the residual), got {headroom!r}")
+    return h, h * params.effort
 
 
 def _noise_std(value, name: str) -> float:

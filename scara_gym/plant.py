@@ -222,27 +222,28 @@ class Plant:
         self._simulate(arms, nstep)  # (step_index counts only for the per-step disturbances, which read it)
         return tau
 
-    def run_law(self, law: Law, residual: np.ndarray, t0: np.ndarray, nstep: int, arms: np.ndarray | None,
-                failed: np.ndarray, applied: np.ndarray) -> np.ndarray:
-        """``nstep`` physics steps of τ = clip(u + residual, ±τ_max) with u = ``law(t, q, q̇)`` called at every one
-        (t = ``t0`` + k·1 ms), for ``arms`` (None: all). An arm whose τ is not finite stops with
-        ``failed[i] = NONFINITE_TORQUE``. The torques applied go into ``applied`` (N, 4); returns the physics steps
-        at which each arm's torque hit its limit (N,)."""
+    def run_law(self, law: Law, residual: np.ndarray, bound: np.ndarray, t0: np.ndarray, nstep: int,
+                arms: np.ndarray | None, failed: np.ndarray, applied: np.ndarray) -> np.ndarray:
+        """``nstep`` physics steps of τ = clip(u + r, ±τ_max) with u = ``law(t, q, q̇)`` called at every one
+        (t = ``t0`` + k·1 ms) and r the ``residual`` within its headroom ``bound`` (4,)
+        (:func:`actuation.within_headroom`; +inf: whole), for ``arms`` (None: all). An arm whose τ is not finite
+        stops with ``failed[i] = NONFINITE_TORQUE``. The torques applied go into ``applied`` (N, 4); returns the
+        physics steps at which each arm's torque hit its limit (N,)."""
         saturated = np.zeros(self.n, dtype=np.int64)
         running = self._all_arms.copy() if arms is None else arms.copy()
         if self.native is not None and not self.per_step:  # one arm: τ and its step in one compiled call
             tau, native = np.empty((1, 4)), self.native
             for sub in range(nstep):
                 u = law(t0 if sub == 0 else t0 + sub * PHYSICS_DT, self.q_law.copy(), self.qd_law.copy())
-                if not _step_one(actuation.torques(u, 1), residual, self._effort, running, tau, applied, saturated,
-                                 failed, NONFINITE_TORQUE, *native, self.ctrl):
+                if not _step_one(actuation.torques(u, 1), residual, bound, self._effort, running, tau, applied,
+                                 saturated, failed, NONFINITE_TORQUE, *native, self.ctrl):
                     break
             return saturated
         every = arms is None
         for sub in range(nstep):
             u = law(t0 if sub == 0 else t0 + sub * PHYSICS_DT, self.q_law.copy(), self.qd_law.copy())
-            tau, every = actuation.inner_torque(u, residual, self._effort, running, applied, saturated, failed,
-                                                NONFINITE_TORQUE)
+            tau, every = actuation.inner_torque(u, residual, bound, self._effort, running, applied, saturated,
+                                                failed, NONFINITE_TORQUE)
             if every:
                 applied[:] = self.hold(tau, 1)
                 continue
@@ -352,11 +353,11 @@ _TRUE, _FALSE = np.ones(1, dtype=bool), np.zeros(1, dtype=bool)
 
 
 @jit
-def _step_one(u, residual, effort, running, tau, applied, saturated, failed, nonfinite, function, model, data,
+def _step_one(u, residual, bound, effort, running, tau, applied, saturated, failed, nonfinite, function, model, data,
               ctrl) -> bool:
-    """One physics step of one arm (N = 1) under τ = clip(u + residual) (:func:`actuation.saturate_rows`), unless
-    its τ is not finite: then it stops (False). ``function``, ``model``, ``data``: :attr:`Plant.native`."""
-    saturate_rows(u, residual, effort, running, tau, applied, saturated, failed, nonfinite)
+    """One physics step of one arm (N = 1) under τ = clip(u + r) (:func:`actuation.saturate_rows`), unless its τ is
+    not finite: then it stops (False). ``function``, ``model``, ``data``: :attr:`Plant.native`."""
+    saturate_rows(u, residual, bound, effort, running, tau, applied, saturated, failed, nonfinite)
     if not running[0]:
         return False
     for j in range(4):

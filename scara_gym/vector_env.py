@@ -257,8 +257,8 @@ class ScaraTrackVectorEnv(VectorEnv):
 
     def _step_inner(self, a: np.ndarray, active: np.ndarray, failed: np.ndarray) -> np.ndarray:
         t0 = self._per_arm["start"] + self._k * self.dt
-        return self.plant.run_law(self.inner_controller, a * self.arm.residual, t0, self.arm.substeps,
-                                  None if active.all() else active, failed, self._tau)
+        return self.plant.run_law(self.inner_controller, a * self.arm.residual, self.arm.residual_bound, t0,
+                                  self.arm.substeps, None if active.all() else active, failed, self._tau)
 
     # ---- observe ----
     def _observe(self, a, clipped, saturated, failed):

@@ -19,6 +19,10 @@ def _kwargs(name: str, value: float) -> tuple[dict, str]:
         return {"force_pulse": (t, d, (1.0, 0.0, 0.0))}, name
     if name.endswith("_range"):
         return {name: (BOUNDS[name].low if not BOUNDS[name].low_open else 1e-9, value)}, name
+    if name == "residual_headroom":  # a residual to cut: an inner controller's
+        import scara_baselines
+
+        return {name: value, "inner_controller": scara_baselines.make("pd_gravity")}, name
     return {name: value}, name
 
 

@@ -42,33 +42,35 @@ def clip_rows(action: np.ndarray, effort: np.ndarray, out: np.ndarray, counts: n
 
 @jit
 def within_headroom(u: float, r: float, bound: float) -> float:
-    """The residual r cut so that |u + r| ≤ ``bound`` (h·τ_max); where |u| is past it, r only toward zero command
-    (r = 0 if it would push further). ``bound`` = +inf: r itself."""
-    high, low = bound - u, -bound - u
-    if r > high:
-        r = high if high > 0.0 else min(r, 0.0)
-    if r < low:
-        r = low if low < 0.0 else max(r, 0.0)
-    return r
+    """The command u + r with the residual r cut so that it stays within ±``bound`` (h·τ_max; on it exactly where
+    cut); where |u| is already past it, r only toward zero command (dropped if it would push further).
+    ``bound`` = +inf: u + r itself."""
+    command = u + r
+    if command > bound:
+        command = bound if u <= bound else (command if r < 0.0 else u)
+    elif command < -bound:
+        command = -bound if u >= -bound else (command if r > 0.0 else u)
+    return command
 
 
 @jit
 def saturate_rows(u: np.ndarray, residual: np.ndarray, bound: np.ndarray, effort: np.ndarray, running: np.ndarray,
                   tau: np.ndarray, applied: np.ndarray, saturated: np.ndarray, failed: np.ndarray,
                   nonfinite: int) -> bool:
-    """τ = clip(u + r, ±effort), r = the ``residual`` within its headroom ``bound`` (4,) (:func:`within_headroom`),
-    into ``tau`` and ``applied`` for the ``running`` arms; an arm whose τ is not finite gets τ = 0, stops running and
+    """τ = clip(u + r, ±effort), u + r within its headroom ``bound`` (4,) (:func:`within_headroom`), into ``tau``
+    and ``applied`` for the ``running`` arms; an arm whose τ is not finite gets τ = 0, stops running and
     fails with code ``nonfinite``; an arm at a limit counts one more ``saturated`` step. Is every arm still running?"""
     every = True
     for i in range(u.shape[0]):
         if not running[i]:
             every = False
             continue
-        finite = True
+        finite, hit = True, False
         for j in range(4):
-            tau[i, j] = u[i, j] + within_headroom(u[i, j], residual[i, j], bound[j])
+            tau[i, j] = within_headroom(u[i, j], residual[i, j], bound[j])
             finite = finite and math.isfinite(tau[i, j])
-        hit = False
+            # a cut that lands on the limit itself (h = 1) is the limit reached
+            hit = hit or (tau[i, j] != u[i, j] + residual[i, j] and abs(tau[i, j]) >= effort[j])
         for j in range(4):
             v = tau[i, j] if finite else 0.0
             if v > effort[j] or v < -effort[j]:

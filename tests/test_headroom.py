@@ -19,31 +19,25 @@ torque = st.floats(-500.0, 500.0, allow_nan=False)
 
 
 @given(u=torque, r=torque, bound=st.floats(0.1, 400.0))
-def test_the_cut_residual_is_the_nearest_one_that_keeps_the_command_in_bound(u: float, r: float,
-                                                                              bound: float) -> None:
-    cut = within_headroom(u, r, bound)
-    total, tol = u + cut, 1e-12 * (abs(u) + bound)
-    if abs(u + r) <= bound * (1 - 1e-9):  # it fits: added whole, to the bit
-        assert cut == r
-    elif abs(u + r) <= bound:  # on the bound to rounding: the same command to rounding
-        assert abs(total - (u + r)) <= tol
-    elif abs(u) <= bound:  # the base leaves headroom: the command ends on the bound, the side r pushed to
-        assert abs(abs(total) - bound) <= tol and math.copysign(1.0, total) == math.copysign(1.0, u + r)
-    else:  # the base alone is past it: the residual never pushes further, and pulls back at most to -bound
-        assert abs(total) <= abs(u) + tol
-        assert cut == 0.0 or math.copysign(1.0, cut) != math.copysign(1.0, u)
-        if u * r > 0:
-            assert cut == 0.0
+def test_the_cut_command_is_the_nearest_one_within_the_bound(u: float, r: float, bound: float) -> None:
+    command = within_headroom(u, r, bound)
+    if abs(u + r) <= bound:  # it fits: the residual added whole, to the bit
+        assert command == u + r
+    elif abs(u) <= bound:  # the base leaves headroom: the command ends on the bound exactly, the side r pushed to
+        assert command == math.copysign(bound, u + r)
+    elif u * r >= 0:  # the base alone is past it and r pushes further: dropped
+        assert command == u
+    else:  # ... r pulls back: kept, down to the bound on the other side
+        assert command == max(u + r, -bound) if u > 0 else command == min(u + r, bound)
 
 
 @given(u=torque, r=torque)
 def test_without_a_bound_the_residual_is_whole(u: float, r: float) -> None:
-    assert within_headroom(u, r, math.inf) == r
+    assert within_headroom(u, r, math.inf) == u + r
 
 
 def test_a_nan_torque_passes_through_to_the_nonfinite_check() -> None:
-    assert math.isnan(within_headroom(math.nan, 1.0, 10.0) + math.nan)
-    assert within_headroom(math.nan, 1.0, 10.0) == 1.0  # u + r is NaN: the env ends the episode on it
+    assert math.isnan(within_headroom(math.nan, 1.0, 10.0))  # the env ends the episode on it
 
 
 class _Constant:
@@ -80,6 +74,7 @@ def test_the_applied_torque_keeps_the_reserve(share: float, action: float, want:
     effort = ScaraParams().effort
     ctrl, info = _first_step(share, action, 0.9)
     assert ctrl == pytest.approx(want * effort, rel=1e-12, abs=1e-12)
+    assert np.all(np.abs(ctrl) <= 0.9 * effort) or share > 0.9  # the reserve exactly, no ulp over
     assert info["saturated"] == 0
 
 
@@ -87,6 +82,14 @@ def test_without_a_reserve_the_sum_saturates() -> None:
     ctrl, info = _first_step(0.9, 1.0, None)
     np.testing.assert_array_equal(ctrl, ScaraParams().effort)
     assert info["saturated"] == 10  # every 1 ms physics step of the 10 ms period
+
+
+def test_a_cut_onto_the_limit_itself_counts_as_saturated() -> None:
+    """At h = 1 the cut puts the command on τ_max exactly: the torque of the clip, and the step counted as the
+    clip's is."""
+    ctrl, info = _first_step(0.9, 1.0, 1.0)
+    np.testing.assert_array_equal(ctrl, ScaraParams().effort)
+    assert info["saturated"] == 10
 
 
 def test_a_residual_within_the_reserve_is_the_same_bits_as_none() -> None:
@@ -117,7 +120,7 @@ def test_a_vector_arm_equals_the_single_env_under_a_reserve() -> None:
 
     kept = run(False, 0.9)
     np.testing.assert_array_equal(run(True, 0.9), kept)
-    assert np.abs(kept / ScaraParams().effort).max() <= 0.9 + 1e-12
+    assert np.all(np.abs(kept) <= 0.9 * ScaraParams().effort)
     assert np.abs(run(False, None) / ScaraParams().effort).max() > 0.95  # the same actions go past it without
 
 
@@ -162,4 +165,4 @@ def test_the_reserve_takes_a_worn_runs_saturation_away() -> None:
     (bare, bare_peak), (kept, kept_peak) = out[None], out["commissioned"]
     assert bare["saturation_fraction"] > 0 and bare_peak[2] > 0.9
     assert kept["saturation_fraction"] == 0 and not kept["ended_early"]
-    assert kept_peak.max() <= 0.9 + 1e-12
+    assert kept_peak.max() <= 0.9

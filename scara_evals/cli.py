@@ -131,7 +131,9 @@ def add_method_option(ap: argparse.ArgumentParser) -> None:
     ap.add_argument("--commission", action="store_true",
                     help="commission each residual policy on each scenario's robot type before its runs: its "
                     "residual's authority g in {0, 0.5, 1} kept from one run each on a commissioning path, g = 0 "
-                    "the base alone; its robot time counts as the method's (scara_evals.commissioning)")
+                    "the base alone; its robot time counts as the method's; every residual run then keeps a torque "
+                    "reserve, the residual cut to keep the command within 0.9 of each effort limit "
+                    "(scara_evals.commissioning)")
     ap.add_argument("--method", action="append", default=[], metavar="NAME=PATH,PATH,...",
                     help="several runs (training seeds) of one learned method, each PATH a policy as for --policy; "
                     "evaluated on the same scenario runs, and on scenarios of several tasks (random, sweep, "

@@ -4,9 +4,9 @@ Before a scenario's runs, the policy runs once per residual authority g ∈ :dat
 — a random path of reset seed :data:`SEED`, which no scenario draws (``--seeds`` stops at 10 000) — with a
 :data:`PAYLOAD_MASS` payload unknown to it, on the scenario's robot type: its drive preset (the one its base is
 identified on, :func:`scara_evals.learned.preset_of`) and the delays and noise the scenario's cell adds. g scales the
-residual's share ρ of the effort limits (τ = u + g·a·ρ·τ_max); g = 0 is the base alone. Every commissioned run, these
-and the scenario's, keeps a torque reserve: the residual is cut to what keeps the command within :data:`HEADROOM` of
-each effort limit, the base's own torque never (``residual_headroom``, :mod:`scara_gym.actuation`).
+residual's share ρ of the effort limits (τ = u + g·a·ρ·τ_max); g = 0 is the base alone. Every commissioned residual
+run, these and the scenario's, keeps a torque reserve: the residual is cut to what keeps the command within
+±HEADROOM·τ_max (:data:`HEADROOM`), the base's own torque never (``residual_headroom``, :mod:`scara_gym.actuation`).
 
 The gain kept is the one of the lowest link-side RMS over the runs that reached the path's end (ties to the smaller
 g): a cell's engineer's A/B test before production, which keeps the base where the residual does not help. Its robot
@@ -57,7 +57,7 @@ def robot_of(env: dict[str, Any]) -> dict[str, Any]:
 
 def scaled(kwargs: dict[str, Any], gain: float) -> dict[str, Any]:
     """A residual policy's env ``kwargs`` as commissioned: its ρ scaled by ``gain`` > 0, the residual within
-    :data:`HEADROOM` of the effort limits."""
+    ±HEADROOM·τ_max (:data:`HEADROOM`)."""
     rho = np.broadcast_to(np.asarray(kwargs["residual_scale"], dtype=float), (4,))
     return {**kwargs, "residual_scale": tuple(float(gain * r) for r in rho), "residual_headroom": HEADROOM}
 

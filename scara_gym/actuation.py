@@ -1,10 +1,10 @@
 """From the agent's action to the joint torques, for N arms: τ = a·τ_max, or τ = u + r with r = a·ρ·τ_max under an
 inner controller u, clipped to the effort limits ±τ_max.
 
-Under a residual headroom h (``residual_headroom``) the residual r is cut, before the sum, to what takes |u + r| to
-no more than h·τ_max; where |u| alone is past it, r may only pull the command back. The base's own u is never cut:
-its feedback keeps the torque it asks for, the residual gets the headroom the base leaves. Without one (a bound of
-+inf) r is added whole, the same bits.
+Under a residual headroom h (``residual_headroom``), before the clip, the command u + r is put on ±h·τ_max (exactly)
+where it would pass it; where |u| alone is already past h·τ_max, r may only pull the command back. The base's own u
+is never cut: its feedback keeps the torque it asks for, the residual gets the headroom the base leaves. Without one
+(a bound of +inf) r is added whole, the same bits.
 
 The action a ∈ [−1, 1]⁴ per arm; components outside are clipped and counted. A torque that is not finite (an inner
 controller returning NaN) is never handed to MuJoCo, which would zero it silently: the arm's episode ends.
@@ -59,7 +59,8 @@ def saturate_rows(u: np.ndarray, residual: np.ndarray, bound: np.ndarray, effort
                   nonfinite: int) -> bool:
     """τ = clip(u + r, ±effort), u + r within its headroom ``bound`` (4,) (:func:`within_headroom`), into ``tau``
     and ``applied`` for the ``running`` arms; an arm whose τ is not finite gets τ = 0, stops running and
-    fails with code ``nonfinite``; an arm at a limit counts one more ``saturated`` step. Is every arm still running?"""
+    fails with code ``nonfinite``; an arm whose command passes a limit, or is cut onto it (h = 1), counts one more
+    ``saturated`` step. Is every arm still running?"""
     every = True
     for i in range(u.shape[0]):
         if not running[i]:
@@ -134,7 +135,8 @@ def inner_torque(u: object, residual: np.ndarray, bound: np.ndarray, effort: np.
     """(τ = clip(u + r, ±τ_max) (n, 4), is every arm still running?) for the inner controller's torques ``u`` of the
     ``running`` arms of n (:func:`torques`), r the ``residual`` within its headroom ``bound`` (4,), τ also into their
     rows of ``applied``. An arm whose τ is
-    not finite gets τ = 0, stops running and fails with code ``nonfinite``; an arm at a limit counts one more step
+    not finite gets τ = 0, stops running and fails with code ``nonfinite``; an arm whose command passes a limit (or is
+    cut onto it) counts one more step
     in ``saturated``."""
     n = len(running)
     tau = np.empty((n, 4))

@@ -9,7 +9,8 @@ termination and every kwarg are tabulated in ``docs/env.md`` (generated from :da
 Actions are joint torques/forces scaled by the effort limits: τ = a · τ_max, a ∈ [−1, 1]⁴. With an
 ``inner_controller`` the action is a *residual* added to the controller's torque: τ = u(t, q, q̇) + a · ρ · τ_max
 with ρ = ``residual_scale``; the sum is clipped to ±τ_max. With ``residual_headroom`` h the residual is first cut
-to what keeps |τ| ≤ h·τ_max, the controller's own u never (:mod:`scara_gym.actuation`).
+to what keeps |τ| ≤ h·τ_max, the controller's own u never; where u alone is past it, the residual only pulls back
+(:mod:`scara_gym.actuation`).
 
 Disturbances unknown to the controllers (pick-and-place, actuator delay and noise, randomised link and drive
 parameters, a force pulse on the tool), all off by default: :mod:`scara_gym.disturbances`.

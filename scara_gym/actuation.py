@@ -59,19 +59,18 @@ def saturate_rows(u: np.ndarray, residual: np.ndarray, bound: np.ndarray, effort
                   nonfinite: int) -> bool:
     """τ = clip(u + r, ±effort), u + r within its headroom ``bound`` (4,) (:func:`within_headroom`), into ``tau``
     and ``applied`` for the ``running`` arms; an arm whose τ is not finite gets τ = 0, stops running and
-    fails with code ``nonfinite``; an arm whose command passes a limit, or is cut onto it (h = 1), counts one more
-    ``saturated`` step. Is every arm still running?"""
+    fails with code ``nonfinite``; an arm whose command passes a limit counts one more ``saturated`` step. Is every
+    arm still running?"""
     every = True
     for i in range(u.shape[0]):
         if not running[i]:
             every = False
             continue
-        finite, hit = True, False
+        finite = True
         for j in range(4):
             tau[i, j] = within_headroom(u[i, j], residual[i, j], bound[j])
             finite = finite and math.isfinite(tau[i, j])
-            # a cut that lands on the limit itself (h = 1) is the limit reached
-            hit = hit or (tau[i, j] != u[i, j] + residual[i, j] and abs(tau[i, j]) >= effort[j])
+        hit = False
         for j in range(4):
             v = tau[i, j] if finite else 0.0
             if v > effort[j] or v < -effort[j]:
@@ -134,10 +133,8 @@ def inner_torque(u: object, residual: np.ndarray, bound: np.ndarray, effort: np.
                  nonfinite: int) -> tuple[np.ndarray, bool]:
     """(τ = clip(u + r, ±τ_max) (n, 4), is every arm still running?) for the inner controller's torques ``u`` of the
     ``running`` arms of n (:func:`torques`), r the ``residual`` within its headroom ``bound`` (4,), τ also into their
-    rows of ``applied``. An arm whose τ is
-    not finite gets τ = 0, stops running and fails with code ``nonfinite``; an arm whose command passes a limit (or is
-    cut onto it) counts one more step
-    in ``saturated``."""
+    rows of ``applied``. An arm whose τ is not finite gets τ = 0, stops running and fails with code ``nonfinite``;
+    an arm whose command passes a limit counts one more step in ``saturated``."""
     n = len(running)
     tau = np.empty((n, 4))
     return tau, saturate_rows(torques(u, n), residual, bound, effort, running, tau, applied, saturated, failed,

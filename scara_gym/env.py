@@ -585,14 +585,15 @@ def _residual(scale, params: ScaraParams) -> tuple[float | tuple, np.ndarray]:
 
 
 def _headroom(headroom, inner, params: ScaraParams) -> tuple[float | None, np.ndarray]:
-    """(h as given, the residual's bound h·τ_max (4,); +inf without one); ValueError without an inner controller,
-    which has no residual to cut."""
+    """(h as given, the residual's bound h·τ_max (4,); +inf without one, and for h = 1, whose cut is the clip to
+    ±τ_max itself, counted as saturated where the clip is); ValueError without an inner controller, which has no
+    residual to cut."""
     if headroom is None:
         return None, np.full(4, np.inf)
     h = bounded(headroom, "residual_headroom")
     if inner is None:
         raise ValueError(f"residual_headroom needs an inner_controller (it cuts the residual), got {headroom!r}")
-    return h, h * params.effort
+    return h, (h * params.effort if h < 1.0 else np.full(4, np.inf))
 
 
 def _noise_std(value, name: str) -> float:

@@ -85,8 +85,8 @@ def test_without_a_reserve_the_sum_saturates() -> None:
 
 
 def test_a_cut_onto_the_limit_itself_counts_as_saturated() -> None:
-    """At h = 1 the cut puts the command on τ_max exactly: the torque of the clip, and the step counted as the
-    clip's is."""
+    """At h = 1 the cut is the clip itself: the command on τ_max exactly, and the step counted as the clip's
+    is."""
     ctrl, info = _first_step(0.9, 1.0, 1.0)
     np.testing.assert_array_equal(ctrl, ScaraParams().effort)
     assert info["saturated"] == 10
